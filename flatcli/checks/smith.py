@@ -28,13 +28,13 @@ from __future__ import annotations
 
 import itertools
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from math import comb
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from ..kernel.generic import GenericOracle, SingularPoint, factor_for_report
+from ..kernel.generic import GenericOracle, SingularPoint
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, TotalDerivative, implicit_to_explicit, input_jet
 from ..kernel.ore import (OreAlgebra, OreMatrix, OrePoly, SmithDecomposition, TooLarge, inverse, is_unimodular,
                           normalize, right_product, right_product_inverse, right_product_inverse_rows, smith)
@@ -302,8 +302,6 @@ def echelon(F: JetForms, forms: Sequence[Form]) -> Tuple[List[Form], List[sympy.
                     new[k] = F.simp(new.get(k, ZERO) - f * v)
                 new[c] = ZERO
                 rows[j] = {k: v for k, v in new.items() if v != 0}
-            for b in basis:  # keep earlier basis rows reduced
-                pass
             free.remove(i)
             pivots.append(c)
             basis.append(i)
@@ -341,7 +339,7 @@ def solve_in_span(F: JetForms, basis: Sequence[Form], target: Form) -> Optional[
     cols = F.oracle.independent_rows(BT)[:r]
     A = sympy.Matrix([[B[i][j] for j in cols] for i in range(r)])        # r×r
     rhs = sympy.Matrix([[t[j] for j in cols]])                               # 1×r
-    sol = A.T.LUsolve(rhs.T)
+    sol = A.T.LUsolve(rhs.T, iszerofunc=F.oracle.is_zero)      # pivots decided by the oracle
     c = [F.simp(x) for x in sol]
     check = F.add(*basis, target, coeffs=c + [-1])
     if not F.is_zero(check):  # pragma: no cover - a generic LU pivot vanished
@@ -368,12 +366,15 @@ def left_kernel(F: JetForms, C: List[List[sympy.Expr]]) -> List[List[sympy.Expr]
     for k in range(r):
         if k in rows:
             continue
-        y = B.T.LUsolve(sympy.Matrix(Cs[k]))                       # y·B = Cs[k]
+        y = B.T.LUsolve(sympy.Matrix(Cs[k]), iszerofunc=F.oracle.is_zero)     # y·B = Cs[k]
         c = [ZERO] * r
         c[k] = ONE
         for s, i in enumerate(rows):
             c[i] = F.simp(-y[s])
         out.append(c)
+    check = [sum((c[i] * C[i][j] for i in range(r)), ZERO) for c in out for j in range(len(C[0]))]
+    if not F.oracle.all_zero(check):  # pragma: no cover - the oracle chose an invertible block
+        raise ArithmeticError("left kernel: the computed combinations do not annihilate C")
     return out
 
 
@@ -452,16 +453,20 @@ def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: L
     return [pairs[c] for c in chosen]
 
 
-def derived_flag_limit(F: JetForms, forms: Sequence[Form]) -> Tuple[List[Form], List[int]]:
+def derived_flag_limit(F: JetForms, forms: Sequence[Form], min_dim: int = 0) -> Tuple[List[Form], List[int]]:
     """The last term of the derived flag of span{forms}: its largest integrable sub-codistribution.
 
     W⁽ⁱ⁺¹⁾ = {α ∈ W⁽ⁱ⁾ : dα ≡ 0 mod W⁽ⁱ⁾}, computed on the kernel vector
     fields X_j = ∂_j − Σ a_ij ∂_{p_i} of the echelon basis β_i = dz_{p_i} + Σ a_ij dz_j.
-    Returns (basis of the limit, dimensions of the flag).
+    Returns (basis of the limit, dimensions of the flag).  As soon as a term of
+    the flag has dimension < ``min_dim`` the computation stops (the last
+    dimension is then an upper bound of the limit's) and the basis is empty.
     """
     W, piv = echelon(F, forms)
     dims = [len(W)]
     while W:
+        if len(W) < min_dim:
+            return [], dims
         coords = F.support(W)
         N = [c for c in coords if c not in piv]
         try:
@@ -471,6 +476,9 @@ def derived_flag_limit(F: JetForms, forms: Sequence[Form]) -> Tuple[List[Form], 
         if cols_idx is not None:
             if not cols_idx:                    # dβ ≡ 0 mod W for every β: integrable
                 break
+            if len(W) - len(cols_idx) < min_dim:
+                dims.append(len(W) - len(cols_idx))
+                return [], dims
             A = [{c: b.get((c,), ZERO) for c in N} for b in W]
             C = []
             for b_l in range(len(W)):
@@ -516,8 +524,12 @@ def derived_flag_limit(F: JetForms, forms: Sequence[Form]) -> Tuple[List[Form], 
         if not cols:
             break
         C = [[cols[j][i] for j in range(len(cols))] for i in range(len(W))]
-        if F.oracle.rank(C) == 0:
+        rank = F.oracle.rank(C)
+        if rank == 0:
             break
+        if len(W) - rank < min_dim:
+            dims.append(len(W) - rank)
+            return [], dims
         ker = left_kernel(F, C)
         new = [F.add(*W, coeffs=c) for c in ker]
         new = [f for f in new if f]
@@ -598,7 +610,7 @@ def _normalized(F: JetForms, rows: Sequence[Dict[sympy.Symbol, sympy.Expr]],
     A = [[row.get(c, ZERO) for c in pivots] for row in rows]
     if F.oracle.rank(A) < r:
         return None
-    Ainv = sympy.Matrix(A).inv(method="LU")
+    Ainv = sympy.Matrix(A).inv(method="LU", iszerofunc=F.oracle.is_zero)
     out = []
     for i in range(r):
         acc: Dict[sympy.Symbol, sympy.Expr] = {}
@@ -861,14 +873,10 @@ class Variational:
         return out
 
 
-def _rewrite(e: sympy.Expr) -> sympy.Expr:
-    return sympy.sympify(e)
-
-
 def variational_system(model: Model, oracle: GenericOracle) -> Variational:
     """P(F) of the model (DESIGN §2.4), on the jet space of its explicit form."""
     if model.is_explicit:
-        system = ExplicitSystem(tuple(model.states), tuple(model.inputs), tuple(_rewrite(e) for e in model.equations))
+        system = ExplicitSystem(tuple(model.states), tuple(model.inputs), tuple(sympy.sympify(e) for e in model.equations))
         F = JetForms(system, oracle)
         R = OreAlgebra(F.dt, oracle)
         z = tuple(system.states) + tuple(system.inputs)
@@ -1488,7 +1496,7 @@ def search_unimodular(V: Variational, omega: List[Form], max_order: int,
                 log.append({"k": k, "dim_W": len(Wbasis), "stopped": f"W_{k} has {size} > {SEARCH_SIZE_LIMIT} "
                                                                      f"operations: not searched"})
             break
-        limit, dims = derived_flag_limit(F, Wbasis)
+        limit, dims = derived_flag_limit(F, Wbasis, min_dim=m)
         entry = {"k": k, "dim_W": len(Wbasis), "derived_flag_dims": dims, "integrable_dim": len(limit)}
         if log is not None:
             log.append(entry)
@@ -1567,6 +1575,7 @@ def _actions_size(actions) -> int:
 
 
 SMITH_SIZE_LIMIT = 4000     # a Smith pivot larger than this (sympy operations) stops the test (deterministic bound)
+SMITH_DERIVATIVE_LIMIT = 20000   # ... and so does a coefficient derivative larger than this
 SEARCH_SIZE_LIMIT = 6000    # W_k whose forms are larger than this in total is not searched
 EXPAND_LIMIT = 150          # U, Û, Q₀ are expanded for the report while every entry stays below this size
 
@@ -1595,18 +1604,21 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
             right_prefix=()) -> CheckResult:
     """The test on a prepared variational system (optionally from a given decomposition)."""
     oracle = V.F.oracle
-    t0 = time.perf_counter()
     p, q = V.P.shape
     if dec is None:
+        V.R.max_ops = SMITH_DERIVATIVE_LIMIT
         try:
             dec = smith(V.P, right_prefix=right_prefix, max_ops=SMITH_SIZE_LIMIT)
         except TooLarge:
+            V.R.max_ops = None
             return CheckResult(TEST, "inconclusive", "",
-                               f"the Smith decomposition of P(F) was abandoned: a pivot exceeded "
-                               f"{SMITH_SIZE_LIMIT} operations (expression swell)",
+                               "the Smith decomposition of P(F) was abandoned: a pivot or a derivative "
+                               "exceeded the size limits (expression swell)",
                                None, {"P": _show_matrix(V.P), "variables": [v.name for v in V.variables]},
                                {"seed": options.seed, "points": options.points,
-                                "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT}})
+                                "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT,
+                                           "smith_derivative_ops": SMITH_DERIVATIVE_LIMIT}})
+        V.R.max_ops = None
     evidence: Dict = {
         "P": _show_matrix(V.P),
         "variables": [v.name for v in V.variables],
@@ -1641,6 +1653,7 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
         evidence["Q0"] = _show_matrix(Ui.submatrix(list(range(p, q)) + list(range(p)), range(q)))
         evidence["ord_U"] = U.degree()
     evidence["Q0_tilde"] = _show_matrix(Qt)
+    evidence["ord_Q0_tilde"] = Qt.degree()
     evidence["omega"] = [_show_form(V.F, w) for w in omega]
     log: List[dict] = []
     if V.m == 1:

@@ -30,6 +30,7 @@ from .generic import GenericOracle, factor_for_report
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
+_DISPLAY_D = sympy.Symbol("D", commutative=False)     # d/dt in displayed operators (kept on the right)
 
 
 def _reduce_pythagoras(poly_expr: sympy.Expr, s: sympy.Expr, c: sympy.Expr) -> sympy.Expr:
@@ -85,6 +86,10 @@ class OreError(ArithmeticError):
     """An operation that is undefined (division by zero, non-invertible scale...)."""
 
 
+class TooLarge(OreError):
+    """An expansion was abandoned because an entry exceeded the size limit."""
+
+
 # ---------------------------------------------------------------------------
 # the ring
 
@@ -104,6 +109,7 @@ class OreAlgebra:
         self.simplify = simplify
         self._der: Dict[Tuple[sympy.Expr, int], sympy.Expr] = {}
         self._zero: Dict[sympy.Expr, bool] = {}
+        self.max_ops: Optional[int] = None     # when set, a derivative larger than this raises TooLarge
 
     # -- coefficients -------------------------------------------------------
     def derivative(self, a, k: int = 1) -> sympy.Expr:
@@ -117,6 +123,8 @@ class OreAlgebra:
         hit = self._der.get(key)
         if hit is None:
             hit = self.simplify(self.derivation(self.derivative(a, k - 1)))
+            if self.max_ops is not None and sympy.count_ops(hit) > self.max_ops:
+                raise TooLarge(f"a derivative exceeds {self.max_ops} operations")
             self._der[key] = hit
         return hit
 
@@ -322,7 +330,7 @@ class OrePoly:
     def map_coeffs(self, fn) -> "OrePoly":
         return self.ring.poly([fn(c) for c in self.coeffs])
 
-    def as_expr(self, D: sympy.Symbol = sympy.Symbol("D")) -> sympy.Expr:
+    def as_expr(self, D: sympy.Symbol = _DISPLAY_D) -> sympy.Expr:
         """A sympy expression Σ a_k D^k (D a commuting placeholder) for display."""
         return sum((c * D ** k for k, c in enumerate(self.coeffs)), ZERO)
 
@@ -406,7 +414,7 @@ class OreMatrix:
         return [R.simplify(sum((self.rows[i][j].apply(fs[j]) for j in range(len(fs))), ZERO))
                 for i in range(len(self.rows))]
 
-    def as_sympy(self, D: sympy.Symbol = sympy.Symbol("D")) -> sympy.Matrix:
+    def as_sympy(self, D: sympy.Symbol = _DISPLAY_D) -> sympy.Matrix:
         return sympy.Matrix([[x.as_expr(D) for x in r] for r in self.rows])
 
     def __repr__(self) -> str:
@@ -455,19 +463,20 @@ class Action:
         return E
 
     def describe(self, side: str) -> str:
+        """Deterministic text (canonical ``lex`` order; D = d/dt written on the right of coefficients)."""
         what = "row" if side == "left" else "col"
         if self.kind == "swap":
             return f"swap {what}s {self.i + 1},{self.j + 1}"
         if self.kind == "scale":
-            return f"{what} {self.i + 1} scaled by {sympy.sstr(self.p.lc())}"
+            return f"{what} {self.i + 1} scaled by {sympy.sstr(self.p.lc(), order='lex')}"
+        text = sympy.sstr(self.p.as_expr(_DISPLAY_D), order="lex")
         if side == "left":
-            return f"row {self.i + 1} += ({sympy.sstr(self.p.as_expr())})·row {self.j + 1}"
-        return f"col {self.i + 1} += col {self.j + 1}·({sympy.sstr(self.p.as_expr())})"
+            return f"row {self.i + 1} += ({text})·row {self.j + 1}"
+        return f"col {self.i + 1} += col {self.j + 1}·({text})"
 
 
 def apply_left(A: OreMatrix, act: Action) -> None:
     """A ← E·A for the left action ``act`` (in place)."""
-    R = A.ring
     if act.kind == "swap":
         A.rows[act.i], A.rows[act.j] = A.rows[act.j], A.rows[act.i]
     elif act.kind == "scale":
@@ -489,10 +498,6 @@ def apply_right(A: OreMatrix, act: Action) -> None:
         for r in A.rows:
             if not r[act.j].is_zero():
                 r[act.i] = r[act.i] + r[act.j] * act.p
-
-
-class TooLarge(OreError):
-    """An expansion was abandoned because an entry exceeded the size limit."""
 
 
 def _check_size(polys, max_ops: Optional[int]) -> None:
