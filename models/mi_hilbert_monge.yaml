@@ -20,3 +20,4 @@ expect:
   flat: false
   tests:
     derived: [inconclusive, not_flat]   # controllable, not static FL, not Goursat: the flag alone does not decide
+    ruled: inconclusive                 # control-affine, hence ruled: Theorems 5 and 6 are necessary only (Rouchon 1992 §3.4)

@@ -23,7 +23,12 @@ def test_ruled_never_contradicts_a_flat_model(path):
 
 def test_double_pendulum_sweep_decides_only_where_the_condition_holds():
     m = load_model(str(Path(__file__).resolve().parents[1] / "models" / "r92_double_inverted_pendulum_sweep.yaml"))
-    verdicts = {}
+    seen = set()
     for point in grid_points(m):
-        verdicts[str(dict(point)["I2"])] = ruled_check(m.substitute(point_values(m, point)), CheckOptions()).verdict
-    assert verdicts == {"3": "not_flat", "7/5": "inconclusive"}
+        v = point_values(m, point)
+        # Rouchon 1992 §3.3: not flat when I/n1 != I2/n2 and I1/n1 != I/n2; a ruling exists otherwise
+        holds = v["I"] / v["n1"] != v["I2"] / v["n2"] and v["I1"] / v["n1"] != v["I"] / v["n2"]
+        seen.add(holds)
+        verdict = ruled_check(m.substitute(v), CheckOptions()).verdict
+        assert verdict == ("not_flat" if holds else "inconclusive"), (dict(point), verdict)
+    assert seen == {True, False}
