@@ -321,3 +321,111 @@ def test_explicit_ruled_by_construction_never_not_flat(c):
     for elim in (("solve", "groebner"), ()):
         r = ruled.check_explicit(m, OPTS, elimination=elim)
         assert r.verdict in ("inconclusive", "not_applicable"), r.reason
+
+
+# ----------------------------------------------------------------------------
+# the papers' worked computations, at the points the test reports
+
+
+def _q(s):
+    return sympy.Rational(s)
+
+
+def _proportional(p, q, gens):
+    """p = c·q for a nonzero rational constant c."""
+    P, Q = sympy.Poly(p, *gens, domain="QQ"), sympy.Poly(q, *gens, domain="QQ")
+    if P.is_zero or Q.is_zero:
+        return False
+    c = P.LC() / Q.LC()
+    return (P - Q * c).is_zero
+
+
+def test_levine_eq_57_conditions_at_every_point():
+    """Lévine 2011 §5.4, eq. (57): (x2' + λg2) - (x1' + λg1)²/2 ≡ 0 gives the coefficient of λ,
+    g2 - x1'·g1, and of λ², -g1²/2; g1 = 0 then g2 = 0: not ruled."""
+    r = ruled.check(implicit([x1, x2], [d(x2) - d(x1) ** 2 / 2]), OPTS)
+    assert r.verdict == "not_flat" and r.theorem == ruled.THEOREM_5
+    assert r.evidence["expansion"].startswith("exact")
+    g1, g2 = sympy.symbols("a_x1 a_x2")
+    assert len(r.evidence["points"]) >= 3
+    for pt in r.evidence["points"]:
+        p1 = _q(pt["coordinates"]["x1'"])
+        assert _q(pt["coordinates"]["x2'"]) == p1 ** 2 / 2          # a point of (56)
+        conds = [sympy.sympify(c, locals={"a_x1": g1, "a_x2": g2}) for c in pt["conditions"]]
+        assert len(conds) == 2
+        assert _proportional(conds[0], g2 - p1 * g1, [g1, g2])
+        assert _proportional(conds[1], -g1 ** 2 / 2, [g1, g2])
+        assert pt["ruling"] is None
+
+
+def test_rouchon_33_conditions_are_those_of_the_paper():
+    """Rouchon 1992 §3.3: the second-order conditions a1(ax sin al1 + ay cos al1) = 0,
+    a2(ax sin al2 + ay cos al2) = 0 and the first-order conditions
+    -ax cos al1 + ay sin al1 = I1/n1 a1 + I/n1 cos(al1 - al2) a2 (and the same with 2) are in the
+    ideal of the conditions computed at each point (I = 1, I1 = 2, I2 = 3, n1 = 5, n2 = 7)."""
+    r = ruled.check(_load("r92_double_inverted_pendulum"), OPTS)
+    assert r.verdict == "not_flat"
+    names = ["a_al1", "a_al2", "a_x", "a_y", "a_p1", "a_p2"]
+    A = sympy.symbols(names)
+    a1, a2, ax, ay = A[:4]
+    I, I1, I2, n1, n2 = 1, 2, 3, 5, 7
+    for pt in r.evidence["points"]:
+        c1, s1 = map(_q, pt["unit_circle"]["al1"])
+        c2, s2 = map(_q, pt["unit_circle"]["al2"])
+        c12 = c1 * c2 + s1 * s2
+        paper = [a1 * (ax * s1 + ay * c1), a2 * (ax * s2 + ay * c2),
+                 -ax * c1 + ay * s1 - sympy.Rational(I1, n1) * a1 - sympy.Rational(I, n1) * c12 * a2,
+                 -ax * c2 + ay * s2 - sympy.Rational(I, n2) * c12 * a1 - sympy.Rational(I2, n2) * a2]
+        ours = [sympy.sympify(c, locals=dict(zip(names, A))) for c in pt["conditions"]]
+        G = sympy.groebner(ours, *A, order="grevlex", domain="QQ")
+        assert all(G.reduce(sympy.expand(p))[1] == 0 for p in paper)
+        # and the paper's conclusion a = 0 (only the zero direction, over C already)
+        assert all(G.reduce(v ** 4)[1] == 0 for v in A) or G.exprs == [1]
+
+
+def test_rouchon_theorem_6_example_at_the_reported_points():
+    """Rouchon 1992 §3.4: for (x1')⁴x1'' + x2'x2'' = 0 the direction is a ∝ (x2', -(x1')⁴) (the
+    λ2-coefficient ∂F/∂x''·a is among the conditions) and no (b1, b2, c1, c2) makes
+    (x1' + λx2')⁴(x1'' + λb1 + λ²c1) + (x2' - λ(x1')⁴)(x2'' + λb2 + λ²c2) ≡ 0."""
+    r = ruled.check(_load("r92_second_order_example"), OPTS)
+    assert r.verdict == "not_flat" and r.evidence["order"] == 2
+    lam = sympy.Symbol("lambda")
+    b1, b2, c1, c2 = sympy.symbols("b1 b2 c1 c2")
+    ax1, ax2 = sympy.symbols("a_x1 a_x2")
+    for pt in r.evidence["points"]:
+        v = {k: _q(s) for k, s in pt["coordinates"].items()}
+        p1, p2, q1, q2 = v["x1'"], v["x2'"], v["x1''"], v["x2''"]
+        assert p1 ** 4 * q1 + p2 * q2 == 0
+        # conditions free of the corrections Q (their names are not sympy syntax)
+        conds = [sympy.sympify(c, locals={"a_x1": ax1, "a_x2": ax2}) for c in pt["conditions"] if "Q" not in c]
+        assert any(_proportional(c, p1 ** 4 * ax1 + p2 * ax2, [ax1, ax2]) for c in conds)
+        ident = sympy.expand((p1 + lam * p2) ** 4 * (q1 + lam * b1 + lam ** 2 * c1)
+                             + (p2 - lam * p1 ** 4) * (q2 + lam * b2 + lam ** 2 * c2))
+        coeffs = sympy.Poly(ident, lam).all_coeffs()
+        assert sympy.groebner([c for c in coeffs if c != 0], b1, b2, c1, c2, domain="QQ").exprs == [1]
+
+
+def test_non_rational_dependence_is_expanded_to_a_stated_order():
+    # x2' = sin(x1') (implicit; sin at rational points of the unit circle): the λ-expansion is a
+    # Taylor series, truncated at ruled_max_order, and the evidence says so
+    r = ruled.check(implicit([x1, x2], [d(x2) - sympy.sin(d(x1))]), OPTS)
+    assert r.verdict == "not_flat", r.reason
+    assert "truncated at order 4" in r.evidence["expansion"]
+    r = ruled.check(implicit([x1, x2], [d(x2) - sympy.sin(d(x1))]), CheckOptions(ruled_max_order=2))
+    assert "truncated at order 2" in r.evidence["expansion"]
+    # a non-rational F that is ruled: x3' = exp(x1' - x2') contains the lines along (1, 1, 0)
+    r = ruled.check(implicit([x1, x2, x3], [d(x3) - sympy.sin(x3) * sympy.exp(d(x1) - d(x2))]), OPTS)
+    assert r.verdict == "inconclusive", r.reason
+
+
+def test_bundled_averaged_models_are_not_rejected():
+    """Rouchon 1992 §4: the averaged Kapitsa pendulum (24) and ball and beam (28) are flat."""
+    from flatcli.loader import load_model
+    root = os.path.join(os.path.dirname(__file__), "..", "models")
+    for name, form in (("mi_kapitsa_averaged", "explicit, inputs eliminated"),
+                       ("mi_ball_and_beam_averaged", "explicit, control-affine")):
+        m = load_model(os.path.join(root, name + ".yaml"))
+        r = ruled.check(m.substitute(m.default_point()), OPTS)
+        assert r.verdict == "inconclusive", r.reason
+        assert r.evidence["form"].startswith(form)
+        assert r.evidence["ruling_directions"]
