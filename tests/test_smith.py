@@ -6,10 +6,12 @@ import pytest
 import sympy as sp
 
 from flatcli.checks import smith as S
+from flatcli.checks.certificate import Certificate
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem
 from flatcli.kernel.ore import Action
+from flatcli.kernel.series import NoSeries
 from flatcli.model import Model, Parameter, jet_symbol
 
 ACCEPTANCE = "/work/shared/acceptance"
@@ -57,22 +59,22 @@ def same_functions(f, g):
 
 def test_certificate_accepts_car_position():
     cert = S.certify_flat_output(CAR_SYSTEM, [x, y], oracle(), 6)
-    assert cert is not None and cert["order"] == 2 and cert["rank"] == 6
+    assert cert.ok and cert.order == 2 and cert["rank"] == 6
 
 
 def test_certificate_rejects_x_theta_for_the_car():
-    assert S.certify_flat_output(CAR_SYSTEM, [x, th], oracle(), 6) is None
+    assert S.certify_flat_output(CAR_SYSTEM, [x, th], oracle(), 6).ok is False
 
 
 def test_certificate_rejects_wrong_count_and_dependent_outputs():
-    assert S.certify_flat_output(CAR_SYSTEM, [x], oracle(), 6) is None
-    assert S.certify_flat_output(CAR_SYSTEM, [x, 2 * x + 1], oracle(), 6) is None
-    assert S.certify_flat_output(CAR_SYSTEM, [th, sp.sin(th)], oracle(), 6) is None
+    assert S.certify_flat_output(CAR_SYSTEM, [x], oracle(), 6).ok is False
+    assert S.certify_flat_output(CAR_SYSTEM, [x, 2 * x + 1], oracle(), 6).ok is False
+    assert S.certify_flat_output(CAR_SYSTEM, [th, sp.sin(th)], oracle(), 6).ok is False
 
 
 def test_certificate_other_flat_output_of_the_car():
     cert = S.certify_flat_output(CAR_SYSTEM, [y - x * sp.tan(th), th], oracle(), 6)
-    assert cert is not None and cert["order"] == 2
+    assert cert.ok and cert.order == 2
 
 
 @pytest.mark.parametrize("outputs,order", [((x, y), 2),
@@ -81,16 +83,16 @@ def test_certificate_other_flat_output_of_the_car():
 def test_certificate_series_and_symbolic_agree(outputs, order):
     for method in ("series", "symbolic"):
         cert = S.certify_flat_output(CAR_SYSTEM, list(outputs), oracle(), 6, method=method)
-        assert (cert and cert["order"]) == order
+        assert (cert.order if cert.ok else None) == order
 
 
 def test_certificate_falls_back_to_sympy_outside_the_series_evaluator():
     # sqrt of a non-square is not handled by the series evaluator
     system = ExplicitSystem((x1, x2), (u1, u2), (u1, u2))
-    with pytest.raises(S._NoSeries):
+    with pytest.raises(NoSeries):
         S.certify_flat_output(system, [sp.sqrt(x1 ** 2 + 1), x2], oracle(), 3, method="series")
     cert = S.certify_flat_output(system, [sp.sqrt(x1 ** 2 + 1) + x1, x2], oracle(), 3)
-    assert cert is not None and cert["method"] == "symbolic jacobian"
+    assert cert.ok and cert["method"] == "symbolic jacobian"
 
 
 def test_certificate_pendulum_huygens_centre():
@@ -98,8 +100,8 @@ def test_certificate_pendulum_huygens_centre():
     st = {s.name: s for s in V.system.states}
     ys = [st["x"] + APOS * sp.sin(st["theta"]), st["z"] + APOS * sp.cos(st["theta"])]
     cert = S.certify_flat_output(V.system, ys, oracle(), 6)
-    assert cert is not None and cert["order"] == 4
-    assert S.certify_flat_output(V.system, [st["x"], st["z"]], oracle(), 6) is None
+    assert cert.ok and cert.order == 4
+    assert S.certify_flat_output(V.system, [st["x"], st["z"]], oracle(), 6).ok is False
 
 
 # ---------------------------------------------------------------------------
@@ -222,7 +224,7 @@ def test_two_input_search_without_flat_output_is_inconclusive(monkeypatch):
 
 
 def test_failed_certificate_is_an_error_never_flat(monkeypatch):
-    monkeypatch.setattr(S, "certify_flat_output", lambda *a, **k: None)
+    monkeypatch.setattr(S, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
     res = S.check(CAR, OPTS)
     assert res.verdict == "error"
     assert res.flat_output is None

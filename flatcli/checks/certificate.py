@@ -5,19 +5,31 @@ on an open dense set iff, for some K, at a generic point of the jet space
 (a) the differentials of y, ẏ, ..., y^(K) are independent (rank m(K+1)), and
 (b) dx and du lie in their span (appending them does not raise the rank).
 (a) for every K is the differential independence of y; (b) says x and u are
-functions of finitely many derivatives of y.  Ranks are decided by the generic
-oracle; every check that says ``flat`` passes its output through here.
+functions of finitely many derivatives of y (Fliess, Lévine, Martin, Rouchon
+1995, Def. 1; Lévine 2011 Def. 2.1).  As a safety margin the rank at K+1 must
+be m(K+2).  Every check that says ``flat`` passes its output through here.
+
+The Jacobians are computed, by default, from truncated Taylor series of dual
+numbers along generic trajectories in GF(2^61−1) (:mod:`flatcli.kernel.series`):
+no symbolic derivative of y is built, so high orders K cost polynomial time.
+Expressions outside the series evaluator fall back to sympy derivatives with
+ranks decided by the generic oracle.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import List, Optional, Sequence
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence
 
 import sympy
 
-from ..kernel.generic import GenericOracle
-from ..kernel.jets import ExplicitSystem, TotalDerivative, input_jet
+from ..kernel.generic import PRIME, GenericOracle, PointMatrix, SingularPoint, rank_at
+from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
+from ..kernel.ore import normalize
+from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
 from ..model import split_jet
+
+ZERO = sympy.Integer(0)
+ONE = sympy.Integer(1)
 
 
 @dataclass(frozen=True)
@@ -25,49 +37,172 @@ class Certificate:
     ok: bool
     order: Optional[int]        # the K of (a)-(b) when ok
     reason: str
+    details: Dict = field(default_factory=dict, compare=False)
 
-    def to_dict(self):
-        return {"ok": self.ok, "order": self.order, "reason": self.reason}
+    def to_dict(self) -> Dict:
+        out = {"ok": self.ok, "order": self.order, "reason": self.reason}
+        out.update(self.details)
+        return out
+
+    def __getitem__(self, key):
+        return self.to_dict()[key]
 
 
-def _input_order(exprs, system: ExplicitSystem) -> int:
+def _statement(K: int, r: int) -> str:
+    return (f"rank d(y, ..., y^({K})) = {r} = m(K+1) and dx, du lie in its span "
+            f"(x and u are functions of y, ..., y^({K}))")
+
+
+def _dependent(K: int, r: int, m: int) -> Certificate:
+    return Certificate(False, None, f"the derivatives of y up to order {K} are dependent "
+                                    f"(rank {r} < {m * (K + 1)}): y is not differentially independent")
+
+
+def _next_order_fails(K: int, r: int, m: int) -> Certificate:
+    return Certificate(False, None, f"dx, du lie in the span of dy, ..., dy^({K}) but the rank at order "
+                                    f"{K + 1} is {r} < {m * (K + 2)}: y is not differentially independent")
+
+
+def _not_spanned(max_order: int) -> Certificate:
+    return Certificate(False, None, f"dx, du are not in the span of the derivatives of y up to order {max_order}")
+
+
+def input_order(exprs: Sequence[sympy.Expr], system: ExplicitSystem) -> int:
+    """1 + the highest input derivative occurring in ``exprs`` (0 when no input occurs)."""
     bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
     top = 0
     for e in exprs:
-        for s in e.free_symbols:
+        for s in sympy.sympify(e).free_symbols:
             b, k = split_jet(s)
-            if b in bases:
-                top = max(top, k - bases[b])
+            if b in bases and k >= bases[b]:
+                top = max(top, k - bases[b] + 1)
     return top
 
 
-def certify_flat_output(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle,
-                        max_order: int = 6) -> Certificate:
-    """Check (a) and (b) above for K = 0, 1, ..., max_order."""
-    outputs = [sympy.sympify(y) for y in outputs]
-    m = system.m
-    if len(outputs) != m:
-        return Certificate(False, None, f"{len(outputs)} outputs for a system with {m} inputs")
+def _lower_order(system: ExplicitSystem) -> int:
+    m = len(system.inputs)
+    return max(0, -(-len(system.states) // m) - 1)       # m(K+1) ≥ n + m is needed for (b)
+
+
+def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, order: int):
+    """Per regular point: (evaluator, rows[k][i] = gradient of y_i^(k)), k = 0..order+1."""
+    depth = input_order(outputs, system) + order + 2
+    per_point = []
+    idx = 0
+    while len(per_point) < oracle.points and idx < oracle.max_tries:
+        ev = SeriesEval(system, oracle.point(idx), order + 1, depth)
+        idx += 1
+        try:
+            per_point.append((ev, ev.jet_rows(outputs)))
+        except (SingularPoint, ZeroDivisionError):
+            continue
+    return per_point
+
+
+def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle,
+                        max_order: int) -> Certificate:
+    """The certificate with Jacobians from Taylor series (raises NoSeries to fall back).
+
+    The series are computed to an order that doubles until K is decided or
+    ``max_order`` is reached: the Taylor coefficients of low order do not
+    depend on the truncation, so a short series decides a small K exactly.
+    """
+    m = len(system.inputs)
+    lower = _lower_order(system)
+    order = min(max_order, lower + 2)
+    start = lower
+    while True:
+        per_point = _series_rows(system, outputs, oracle, order)
+        if not per_point:
+            return Certificate(False, None, "no regular point of the jet space was found")
+        ev0 = per_point[0][0]
+        unit_idx = [ev0.index[s_] for s_ in list(system.states) + list(system.inputs)]
+        for K in range(start, order + 1):
+            rJ = rJE = rN = 0
+            for ev, rows in per_point:
+                J = [r for k in range(K + 1) for r in rows[k]]
+                E = [[1 if c == i else 0 for c in range(ev.N)] for i in unit_idx]
+                rJ = max(rJ, rank_at(PointMatrix(J, True, PRIME)))
+                rJE = max(rJE, rank_at(PointMatrix(J + E, True, PRIME)))
+                rN = max(rN, rank_at(PointMatrix(J + rows[K + 1], True, PRIME)))
+            if rJ < m * (K + 1):
+                return _dependent(K, rJ, m)
+            if rJE != rJ:
+                continue
+            if rN != m * (K + 2):
+                return _next_order_fails(K, rN, m)
+            s0 = input_order(outputs, system)
+            return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})", {
+                "rank": rJ, "rank_next_order": rN,
+                "coordinates": [c.name for c in ev0.coords[:len(system.states) + m * (s0 + K + 2)]],
+                "seed": oracle.seed, "points": oracle.points, "method": "taylor series in GF(2^61-1)",
+                "statement": _statement(K, rJ)})
+        if order >= max_order:
+            return _not_spanned(max_order)
+        start = order + 1
+        order = min(max_order, 2 * order)
+
+
+def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], oracle: GenericOracle,
+                          max_order: int) -> Certificate:
+    """The same ranks with sympy derivatives (any expression the oracle can evaluate)."""
+    m = len(system.inputs)
     D = TotalDerivative(system)
-    rows_exprs: List[sympy.Expr] = []
-    grads: List[dict] = []              # ∂y^(k)/∂(coordinate), computed once per row
-    level = list(outputs)
-    for K in range(max_order + 1):
-        rows_exprs += level
-        grads += [{c: sympy.diff(y, c) for c in sorted(y.free_symbols, key=lambda s: s.name)} for y in level]
-        L = _input_order(rows_exprs, system)
-        coords = list(system.states) + [input_jet(u, k) for k in range(L + 1) for u in system.inputs]
-        jac = [[g.get(c, sympy.Integer(0)) for c in coords] for g in grads]
-        r = oracle.rank(jac)
+    levels = [[normalize(y) for y in outputs]]
+
+    def level(k):
+        while len(levels) <= k:
+            levels.append([normalize(D(e)) for e in levels[-1]])
+        return levels[k]
+
+    unit_syms = list(system.states) + list(system.inputs)
+    for K in range(_lower_order(system), max_order + 1):
+        rows = [e for k in range(K + 1) for e in level(k)]
+        L = input_order(rows + level(K + 1), system)
+        coords = list(system.states) + [input_jet(u, k) for k in range(max(L, 1)) for u in system.inputs]
+        jac = [[sympy.diff(e, c) for c in coords] for e in rows]
+        try:
+            r = oracle.rank(jac)
+        except SingularPoint:
+            return Certificate(False, None, "no regular point of the jet space was found")
         if r < m * (K + 1):
-            return Certificate(False, None, f"the derivatives of y up to order {K} are dependent "
-                                            f"(rank {r} < {m * (K + 1)}): y is not differentially independent")
-        unit = []
-        for i in range(system.n + m):
-            row = [sympy.Integer(0)] * len(coords)
-            row[i] = sympy.Integer(1)
-            unit.append(row)
-        if oracle.rank(jac + unit) == r:
-            return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})")
-        level = [D(y) for y in level]
-    return Certificate(False, None, f"dx, du are not in the span of the derivatives of y up to order {max_order}")
+            return _dependent(K, r, m)
+        unit = [[ONE if c == s else ZERO for c in coords] for s in unit_syms]
+        if oracle.rank(jac + unit) != r:
+            continue
+        r2 = oracle.rank(jac + [[sympy.diff(e, c) for c in coords] for e in level(K + 1)])
+        if r2 != m * (K + 2):
+            return _next_order_fails(K, r2, m)
+        return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})", {
+            "rank": r, "rank_next_order": r2, "coordinates": [c.name for c in coords],
+            "seed": oracle.seed, "points": oracle.points, "method": "symbolic jacobian",
+            "statement": _statement(K, r)})
+    return _not_spanned(max_order)
+
+
+def certify_flat_output(system: ExplicitSystem, outputs: Sequence, oracle: GenericOracle,
+                        max_order: int = 6, method: str = "auto") -> Certificate:
+    """Check (a) and (b) of the module docstring for K = 0, 1, ..., ``max_order``.
+
+    ``method``: "series" computes the Jacobian from Taylor series along a
+    generic trajectory (exact, in GF(2^61-1), no symbolic derivatives; raises
+    :class:`NoSeries` outside the evaluator); "symbolic" differentiates with
+    sympy and asks the oracle; "auto" (default) uses the series where the
+    expressions allow it (polynomial/rational functions, sin/cos/tan/exp of
+    integer combinations of coordinates) and sympy otherwise.
+    """
+    outputs = [sympy.sympify(y) for y in outputs]
+    m = len(system.inputs)
+    if len(outputs) != m or m == 0:
+        return Certificate(False, None, f"{len(outputs)} outputs for a system with {m} inputs")
+    plain, rep = plain_system(system)
+    rep = plain_map(outputs, system, rep)
+    outputs = [y.xreplace(rep) for y in outputs]
+    timed = any(TIME in sympy.sympify(e).free_symbols for e in list(plain.f) + outputs)
+    if method in ("auto", "series") and not timed:
+        try:
+            return _series_certificate(plain, outputs, oracle, max_order)
+        except NoSeries:
+            if method == "series":
+                raise
+    return _symbolic_certificate(plain, outputs, oracle, max_order)

@@ -35,11 +35,13 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..kernel.generic import GenericOracle, SingularPoint
-from ..kernel.jets import TIME, ConversionError, ExplicitSystem, TotalDerivative, implicit_to_explicit, input_jet
+from ..kernel.jets import TIME, ConversionError, ExplicitSystem, TotalDerivative, implicit_to_explicit
+from ..kernel.series import NoSeries, SeriesEval, plain_symbol
 from ..kernel.ore import (OreAlgebra, OreMatrix, OrePoly, SmithDecomposition, TooLarge, inverse, is_unimodular,
                           normalize, right_product, right_product_inverse, right_product_inverse_rows, smith)
 from ..model import Model, jet_symbol, split_jet
 from ..result import CheckResult, canonical, singular_set
+from .certificate import Certificate, certify_flat_output
 from .options import CheckOptions
 
 TEST = "smith"
@@ -391,7 +393,7 @@ def _x_apply(A, piv, j, f) -> sympy.Expr:
 def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: List[sympy.Symbol]):
     """Pairs (j, k) of non-pivot coordinates whose Frobenius columns dβ_l(X_j, X_k) = X_j(a_lk) − X_k(a_lj)
     are a basis of the column space, decided at the oracle's points from exact gradients in GF(p)
-    (no symbolic differentiation).  Empty list: W is integrable.  Raises _NoSeries when an expression
+    (no symbolic differentiation).  Empty list: W is integrable.  Raises NoSeries when an expression
     is outside the evaluator."""
     from ..kernel.generic import PRIME, PointMatrix, rank_at
     oracle = F.oracle
@@ -409,7 +411,7 @@ def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: L
     mats = []
     idx = 0
     while len(mats) < oracle.points and idx < oracle.max_tries:
-        ev = _SeriesEval(system, oracle.point(idx), 0, depth)
+        ev = SeriesEval(system, oracle.point(idx), 0, depth)
         idx += 1
         env = {}
         for i, st in enumerate(system.states):
@@ -438,7 +440,7 @@ def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: L
             rows.append(row)
         mats.append(rows)
     if not mats:
-        raise _NoSeries("no regular point")
+        raise NoSeries("no regular point")
     best = max(mats, key=lambda M: rank_at(PointMatrix(M, True, PRIME)))
     rank = rank_at(PointMatrix(best, True, PRIME))
     if rank == 0:
@@ -471,7 +473,7 @@ def derived_flag_limit(F: JetForms, forms: Sequence[Form], min_dim: int = 0) -> 
         N = [c for c in coords if c not in piv]
         try:
             cols_idx = _frobenius_columns(F, W, piv, N)
-        except _NoSeries:
+        except NoSeries:
             cols_idx = None
         if cols_idx is not None:
             if not cols_idx:                    # dβ ≡ 0 mod W for every β: integrable
@@ -914,472 +916,6 @@ def variational_system(model: Model, oracle: GenericOracle) -> Variational:
 
 
 # ===========================================================================
-# the certificate (DESIGN §2.5)
-
-
-def _input_order(exprs: Sequence[sympy.Expr], system: ExplicitSystem) -> int:
-    bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
-    top = 0
-    for e in exprs:
-        for s in sympy.sympify(e).free_symbols:
-            b, k = split_jet(s)
-            if b in bases and k >= bases[b]:
-                top = max(top, k - bases[b] + 1)
-    return top
-
-
-def _plain_symbol(s: sympy.Symbol) -> sympy.Symbol:
-    return sympy.Symbol(s.name)
-
-
-def _plain_system(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.Symbol, sympy.Symbol]]:
-    """The same system with assumption-free coordinate symbols (same names: same oracle values).
-
-    sympy spends most of its time in assumption queries on ``real=True``
-    symbols; coordinates never need assumptions (parameters keep theirs).
-    """
-    rep: Dict[sympy.Symbol, sympy.Symbol] = {}
-    bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
-    for s in list(system.states) + list(system.inputs):
-        rep[s] = _plain_symbol(s)
-    for e in system.f:
-        for s in e.free_symbols:
-            b, k = split_jet(s)
-            if b in bases and k >= bases[b]:
-                rep[s] = _plain_symbol(s)
-    if all(a == b for a, b in rep.items()):
-        return system, {}
-    out = ExplicitSystem(tuple(rep[s] for s in system.states), tuple(rep[s] for s in system.inputs),
-                         tuple(sympy.sympify(e).xreplace(rep) for e in system.f), system.singular, system.origin)
-    return out, rep
-
-
-def _plain_map(exprs: Sequence[sympy.Expr], system: ExplicitSystem, rep: Dict) -> Dict:
-    """``rep`` extended to the input jets of any order occurring in ``exprs``."""
-    bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
-    out = dict(rep)
-    for e in exprs:
-        for s in sympy.sympify(e).free_symbols:
-            if s in out or not isinstance(s, sympy.Symbol):
-                continue
-            b, k = split_jet(s)
-            if b in bases and k >= bases[b]:
-                out[s] = _plain_symbol(s)
-    return out
-
-
-# --- fast exact Jacobians: truncated Taylor series with gradients, in GF(p) --------------
-#
-# At a generic point of the jet space (the oracle's points, in GF(PRIME)) the
-# values of y, ẏ, …, y^(K) and their gradients with respect to the jet
-# coordinates are the Taylor coefficients (times k!) of y(x(t), u(t)) along the
-# solution with x(0) = x0 and u(t) = Σ u^(j) t^j / j!.  x(t) is obtained by
-# Picard iteration; every quantity is a truncated series whose coefficients are
-# dual numbers (value, gradient).  This is the Jacobian of the certificate,
-# computed without building the (huge) symbolic derivatives.
-
-
-class _NoSeries(Exception):
-    """The expression is outside what the series evaluator handles (fall back to sympy)."""
-
-
-class _SeriesEval:
-    def __init__(self, system: ExplicitSystem, point, order: int, jet_depth: int):
-        from ..kernel.generic import PRIME
-        self.p = PRIME
-        self.system = system
-        self.pt = point
-        self.T = order + 1                         # coefficients t^0 .. t^order
-        self.coords: List[sympy.Symbol] = list(system.states)
-        self.inputs = list(system.inputs)
-        self.jet_depth = jet_depth
-        for k in range(jet_depth + 1):
-            self.coords += [input_jet(u, k) for u in self.inputs]
-        self.index = {c: i for i, c in enumerate(self.coords)}
-        self.N = len(self.coords)
-        self._bases = {split_jet(u)[0]: (u, split_jet(u)[1]) for u in self.inputs}
-
-    # -- dual numbers: [value, g_1, ..., g_N] --------------------------------
-    def _zero(self):
-        return [0] * (self.N + 1)
-
-    def const(self, v: int):
-        s = [self._zero() for _ in range(self.T)]
-        s[0][0] = v % self.p
-        return s
-
-    def inv_int(self, v: int) -> int:
-        v %= self.p
-        if v == 0:
-            raise SingularPoint("division by zero")
-        return pow(v, self.p - 2, self.p)
-
-    def add(self, a, b, sign=1):
-        p = self.p
-        return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
-
-    def scal(self, c: int, a):
-        p = self.p
-        return [[c * x % p for x in ca] for ca in a]
-
-    def _dmul(self, x, y):
-        p = self.p
-        x0, y0 = x[0], y[0]
-        out = [x0 * y0 % p]
-        out.extend((x0 * b + y0 * a) % p for a, b in zip(x[1:], y[1:]))
-        return out
-
-    def mul(self, a, b):
-        p, T = self.p, self.T
-        out = []
-        for k in range(T):
-            acc = [0] * (self.N + 1)
-            for i in range(k + 1):
-                ai, bj = a[i], b[k - i]
-                if not ai[0] and not any(ai) or not any(bj):
-                    continue
-                d = self._dmul(ai, bj)
-                acc = [u + v for u, v in zip(acc, d)]
-            out.append([u % p for u in acc])
-        return out
-
-    def inv(self, a):
-        p, T = self.p, self.T
-        a0 = a[0]
-        iv = self.inv_int(a0[0])
-        b0 = [iv] + [(-g * iv % p) * iv % p for g in a0[1:]]
-        b = [b0]
-        for k in range(1, T):
-            acc = [0] * (self.N + 1)
-            for j in range(1, k + 1):
-                d = self._dmul(a[j], b[k - j])
-                acc = [u + v for u, v in zip(acc, d)]
-            acc = [u % p for u in acc]
-            b.append([(-x) % p for x in self._dmul(b0, acc)])
-        return b
-
-    def powi(self, a, k: int):
-        if k < 0:
-            return self.powi(self.inv(a), -k)
-        out = self.const(1)
-        base = a
-        while k:
-            if k & 1:
-                out = self.mul(out, base)
-            k >>= 1
-            if k:
-                base = self.mul(base, base)
-        return out
-
-    def deriv(self, a):
-        """Series of d/dt (coefficients shifted down, times k)."""
-        p = self.p
-        out = [[(k * x) % p for x in a[k]] for k in range(1, self.T)]
-        out.append(self._zero())
-        return out
-
-    def integ(self, a, c0):
-        """c0 + ∫_0^t a."""
-        out = [c0]
-        for k in range(1, self.T):
-            ik = self.inv_int(k)
-            out.append([x * ik % self.p for x in a[k - 1]])
-        return out
-
-    def sincos(self, g, arg: sympy.Expr):
-        """Series of (sin g, cos g); the value at t = 0 from the unit-circle point of the argument."""
-        p, T = self.p, self.T
-        cs = self._circle(arg)
-        c0v, s0v = cs
-        grad = g[0][1:]
-        s0 = [s0v] + [c0v * x % p for x in grad]
-        c0 = [c0v] + [(-s0v) * x % p for x in grad]
-        S, C = [s0], [c0]
-        for k in range(1, T):
-            acc_s = [0] * (self.N + 1)
-            acc_c = [0] * (self.N + 1)
-            for j in range(1, k + 1):
-                jg = [j * x for x in g[j]]
-                ds = self._dmul(jg, C[k - j])
-                dc = self._dmul(jg, S[k - j])
-                acc_s = [u + v for u, v in zip(acc_s, ds)]
-                acc_c = [u - v for u, v in zip(acc_c, dc)]
-            ik = self.inv_int(k)
-            S.append([u * ik % p for u in acc_s])
-            C.append([u * ik % p for u in acc_c])
-        return S, C
-
-    def expo(self, g, arg: sympy.Expr):
-        p, T = self.p, self.T
-        e0v = self._exp0(arg)
-        E = [[e0v] + [e0v * x % p for x in g[0][1:]]]
-        for k in range(1, T):
-            acc = [0] * (self.N + 1)
-            for j in range(1, k + 1):
-                d = self._dmul([j * x for x in g[j]], E[k - j])
-                acc = [u + v for u, v in zip(acc, d)]
-            ik = self.inv_int(k)
-            E.append([u * ik % p for u in acc])
-        return E
-
-    def _linear(self, arg):
-        const, rest = arg.as_independent(*arg.free_symbols, as_Add=True) if arg.free_symbols else (arg, ZERO)
-        terms = []
-        if rest != 0:
-            for term, coeff in rest.as_coefficients_dict().items():
-                if not (isinstance(term, sympy.Symbol) and coeff.is_Integer and term in self.index):
-                    raise _NoSeries(f"argument {arg}")
-                terms.append((term, int(coeff)))
-        return const, terms
-
-    def _circle(self, arg):
-        p = self.p
-        const, terms = self._linear(arg)
-        z = (1, 0)
-        if const != 0:
-            q = const / (sympy.pi / 2)
-            if not q.is_Integer:
-                raise _NoSeries(f"constant {const}")
-            z = {0: (1, 0), 1: (0, 1), 2: (p - 1, 0), 3: (0, p - 1)}[int(q) % 4]
-        for sym, k in terms:
-            c, s_ = self.pt.circle_mod(sym)
-            w = (c, s_) if k >= 0 else (c, (-s_) % p)
-            for _ in range(abs(k)):
-                z = ((z[0] * w[0] - z[1] * w[1]) % p, (z[0] * w[1] + z[1] * w[0]) % p)
-        return z
-
-    def _exp0(self, arg):
-        const, terms = self._linear(arg)
-        if const != 0:
-            raise _NoSeries("exp of a constant")
-        v = 1
-        for sym, k in terms:
-            e = self.pt.exp_mod(sym)
-            v = v * (pow(e, k, self.p) if k >= 0 else pow(self.inv_int(e), -k, self.p)) % self.p
-        return v
-
-    # -- coordinates ----------------------------------------------------------
-    def input_series(self, sym):
-        b, k = split_jet(sym)
-        u, k0 = self._bases[b]
-        r = k - k0
-        s_ = [self._zero() for _ in range(self.T)]
-        fact = 1
-        for j in range(self.T):
-            c = input_jet(u, r + j)
-            idx = self.index.get(c)
-            if idx is None:
-                raise _NoSeries("input jet beyond the evaluated depth")
-            ij = self.inv_int(fact)
-            s_[j][0] = self.pt.value_mod(c) * ij % self.p
-            s_[j][idx + 1] = ij
-            fact *= (j + 1)
-        return s_
-
-    def is_input_jet(self, sym) -> bool:
-        b, k = split_jet(sym)
-        hit = self._bases.get(b)
-        return hit is not None and k >= hit[1]
-
-    def evaluate(self, e: sympy.Expr, env: Dict, memo: Dict):
-        hit = memo.get(e)
-        if hit is not None:
-            return hit
-        if e.is_Rational:
-            v = self.const(int(e.p) * self.inv_int(int(e.q)))
-        elif e.is_Symbol:
-            if e in env:
-                v = env[e]
-            elif self.is_input_jet(e):
-                v = self.input_series(e)
-                env[e] = v
-            else:
-                v = self.const(self.pt.value_mod(e))
-        elif e.is_Add:
-            v = None
-            for a in e.args:
-                w = self.evaluate(a, env, memo)
-                v = w if v is None else self.add(v, w)
-        elif e.is_Mul:
-            v = None
-            for a in e.args:
-                w = self.evaluate(a, env, memo)
-                v = w if v is None else self.mul(v, w)
-        elif e.is_Pow:
-            b, x = e.args
-            if x.is_Integer:
-                v = self.powi(self.evaluate(b, env, memo), int(x))
-            elif b == sympy.E:
-                v = self.expo(self.evaluate(x, env, memo), x)
-            else:
-                raise _NoSeries(f"power {e}")
-        elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
-            S, C = self.sincos(self.evaluate(e.args[0], env, memo), e.args[0])
-            v = S if isinstance(e, sympy.sin) else C if isinstance(e, sympy.cos) else self.mul(S, self.inv(C))
-        elif isinstance(e, sympy.exp):
-            v = self.expo(self.evaluate(e.args[0], env, memo), e.args[0])
-        else:
-            raise _NoSeries(type(e).__name__)
-        memo[e] = v
-        return v
-
-    def trajectory(self) -> Dict:
-        """Series of the states along the generic solution (Picard iteration)."""
-        env: Dict = {}
-        x0 = {}
-        for i, s_ in enumerate(self.system.states):
-            c = self._zero()
-            c[0] = self.pt.value_mod(s_)
-            c[i + 1] = 1
-            x0[s_] = c
-            env[s_] = [c] + [self._zero() for _ in range(self.T - 1)]
-        fs = [sympy.sympify(f) for f in self.system.f]
-        for _ in range(self.T):
-            memo: Dict = {}
-            new = {}
-            for s_, f in zip(self.system.states, fs):
-                new[s_] = self.integ(self.evaluate(f, env, memo), x0[s_])
-            env = {k: v for k, v in env.items() if k not in new}
-            env.update(new)
-        return env
-
-    def jet_rows(self, outputs: Sequence[sympy.Expr]) -> List[List[List[int]]]:
-        """rows[k][i] = gradient of y_i^(k) at the point (k = 0 .. order)."""
-        env = self.trajectory()
-        memo: Dict = {}
-        series = [self.evaluate(sympy.sympify(y), dict(env), memo) for y in outputs]
-        rows = []
-        fact = 1
-        for k in range(self.T):
-            rows.append([[g * fact % self.p for g in ser[k][1:]] for ser in series])
-            fact *= (k + 1)
-        return rows
-
-
-def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle,
-                        max_order: int) -> Optional[dict]:
-    """The certificate with Jacobians from Taylor series (raises _NoSeries to fall back)."""
-    from ..kernel.generic import PRIME, PointMatrix, rank_at
-    m = len(system.inputs)
-    s0 = _input_order(outputs, system)
-    depth = s0 + max_order + 2
-    per_point = []
-    idx = 0
-    while len(per_point) < oracle.points and idx < oracle.max_tries:
-        ev = _SeriesEval(system, oracle.point(idx), max_order + 1, depth)
-        idx += 1
-        try:
-            per_point.append((ev, ev.jet_rows(outputs)))
-        except (SingularPoint, ZeroDivisionError):
-            continue
-    if not per_point:
-        return None
-    lower = max(0, -(-len(system.states) // m) - 1)
-    ev0 = per_point[0][0]
-    unit_idx = [ev0.index[s_] for s_ in list(system.states) + list(system.inputs)]
-    for K in range(lower, max_order + 1):
-        rJ = rJE = rN = 0
-        for ev, rows in per_point:
-            J = [r for k in range(K + 1) for r in rows[k]]
-            E = [[1 if c == i else 0 for c in range(ev.N)] for i in unit_idx]
-            rJ = max(rJ, rank_at(PointMatrix(J, True, PRIME)))
-            rJE = max(rJE, rank_at(PointMatrix(J + E, True, PRIME)))
-            rN = max(rN, rank_at(PointMatrix(J + rows[K + 1], True, PRIME)))
-        if rJ < m * (K + 1):
-            return None
-        if rJE != rJ:
-            continue
-        if rN != m * (K + 2):
-            return None
-        return {"order": K, "rank": rJ, "rank_next_order": rN,
-                "coordinates": [c.name for c in ev0.coords[:len(system.states) + m * (s0 + K + 2)]],
-                "seed": oracle.seed, "points": oracle.points, "method": "taylor series in GF(2^61-1)",
-                "statement": (f"rank d(y, ..., y^({K})) = {rJ} = m(K+1) and dx, du lie in its span "
-                              f"(x and u are functions of y, ..., y^({K}))")}
-    return None
-
-
-def certify_flat_output(system: ExplicitSystem, outputs: Sequence, oracle: GenericOracle,
-                        max_order: int = 6, method: str = "auto") -> Optional[dict]:
-    """Independent certificate of a flat output y of x' = f(x, u) (DESIGN §2.5).
-
-    At the oracle's seeded random points of the jet space: for some
-    K ≤ ``max_order`` the Jacobian of (y, ẏ, …, y^(K)) with respect to the jet
-    coordinates (states, input jets up to the order needed) has rank m(K+1),
-    appending the rows dx, du does not raise the rank, and (a safety margin)
-    the rank at K+1 is m(K+2).  Returns a JSON-ready dict, or None.
-
-    ``method``: "series" computes the Jacobian from Taylor series along a
-    generic trajectory (exact, in GF(2^61-1), no symbolic derivatives);
-    "symbolic" differentiates with sympy and asks the oracle; "auto" (default)
-    uses the series where the expressions allow it (polynomial/rational
-    functions, sin/cos/tan/exp of integer combinations of coordinates).
-    """
-    outputs = [sympy.sympify(y) for y in outputs]
-    m = len(system.inputs)
-    if len(outputs) != m or m == 0:
-        return None
-    rep = _plain_map(outputs, system, _plain_system(system)[1])
-    system = _plain_system(system)[0]
-    outputs = [y.xreplace(rep) for y in outputs]
-    timed = any(TIME in sympy.sympify(e).free_symbols for e in list(system.f) + outputs)
-    if method in ("auto", "series") and not timed:
-        try:
-            return _series_certificate(system, outputs, oracle, max_order)
-        except _NoSeries:
-            if method == "series":
-                raise
-    return _symbolic_certificate(system, outputs, oracle, max_order)
-
-
-def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], oracle: GenericOracle,
-                          max_order: int) -> Optional[dict]:
-    m = len(system.inputs)
-    D = TotalDerivative(system)
-    levels = [[normalize(y) for y in outputs]]
-
-    def level(k):
-        while len(levels) <= k:
-            levels.append([normalize(D(e)) for e in levels[-1]])
-        return levels[k]
-
-    unit_syms = list(system.states) + list(system.inputs)
-    lower = max(0, -(-len(system.states) // m) - 1)       # m(K+1) ≥ n + m is needed for (b)
-    for K in range(max_order + 1):
-        rows = [e for k in range(K + 1) for e in level(k)]
-        if K < lower:
-            continue
-        L = _input_order(rows + level(K + 1), system)
-        coords = list(system.states) + [input_jet(u, k) for k in range(max(L, 1)) for u in system.inputs]
-        jac = [[sympy.diff(e, c) for c in coords] for e in rows]
-        try:
-            r = oracle.rank(jac)
-        except SingularPoint:
-            return None
-        if r < m * (K + 1):
-            return None                      # y, ..., y^(K) are dependent: not a flat output
-        unit = [[ONE if c == s else ZERO for c in coords] for s in unit_syms]
-        if oracle.rank(jac + unit) != r:
-            continue
-        jac2 = jac + [[sympy.diff(e, c) for c in coords] for e in level(K + 1)]
-        r2 = oracle.rank(jac2)
-        if r2 != m * (K + 2):
-            return None
-        return {
-            "order": K,
-            "rank": r,
-            "rank_next_order": r2,
-            "coordinates": [c.name for c in coords],
-            "seed": oracle.seed,
-            "points": oracle.points,
-            "method": "symbolic jacobian",
-            "statement": (f"rank d(y, ..., y^({K})) = {r} = m(K+1) and dx, du lie in its span "
-                          f"(x and u are functions of y, ..., y^({K}))"),
-        }
-    return None
-
-
-# ===========================================================================
 # display helpers
 
 
@@ -1581,7 +1117,7 @@ EXPAND_LIMIT = 150          # U, Û, Q₀ are expanded for the report while ever
 
 
 def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOracle,
-                     max_order: int) -> Tuple[List[sympy.Expr], Optional[dict]]:
+                     max_order: int) -> Tuple[List[sympy.Expr], Certificate]:
     """Simplified outputs when they still pass the certificate (display), else the raw ones."""
     simp = []
     for y in ys:
@@ -1595,7 +1131,7 @@ def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOr
                 pass
         simp.append(s)
     cert = certify_flat_output(V.system, simp, oracle, max_order)
-    if cert is not None or all(a == b for a, b in zip(simp, ys)):
+    if cert.ok or all(a == b for a, b in zip(simp, ys)):
         return simp, cert
     return list(ys), certify_flat_output(V.system, ys, oracle, max_order)
 
@@ -1694,14 +1230,15 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
     evidence["moving_frame"] = mf
     ys, cert = _display_outputs(V, found.y, oracle, options.certificate_max_order)
     evidence["y"] = [canonical(y) for y in ys]
-    if not mf["ok"] or cert is None:
-        what = "the certificate rejected it" if cert is None else "the structure equations of Theorem 4 failed"
+    if not mf["ok"] or not cert.ok:
+        what = (f"the certificate rejected it ({cert.reason})" if not cert.ok
+                else "the structure equations of Theorem 4 failed")
         return CheckResult(TEST, "error", "", f"internal error: a flat output was derived but {what}",
                            None, evidence, assumptions)
-    evidence["certificate"] = cert
+    evidence["certificate"] = cert.to_dict()
     return CheckResult(TEST, "flat", THEOREM_FLAT,
                        f"hyper-regular; M unimodular of degree {found.M.degree()} with d(Mω) = 0 "
-                       f"(searched W_{found.order}); y certified at order {cert['order']}",
+                       f"(searched W_{found.order}); y certified at order {cert.order}",
                        [canonical(y) for y in ys], evidence, assumptions)
 
 
@@ -1718,9 +1255,9 @@ def plain_model(model: Model) -> Model:
     for e in list(model.equations) + list(model.implicit):
         for sym in sympy.sympify(e).free_symbols:
             if isinstance(sym, sympy.Symbol) and sym not in params:
-                rep[sym] = _plain_symbol(sym)
+                rep[sym] = plain_symbol(sym)
     for sym in list(model.states) + list(model.inputs) + list(model.variables):
-        rep[sym] = _plain_symbol(sym)
+        rep[sym] = plain_symbol(sym)
 
     def r(seq):
         return tuple(sympy.sympify(e).xreplace(rep) for e in seq)

@@ -1,0 +1,349 @@
+"""Exact Jacobians along generic trajectories: truncated Taylor series of dual numbers in GF(p).
+
+Used by the flat-output certificate (DESIGN §2.5) and by the Smith test's
+Frobenius columns.  At a generic point of the jet space (the oracle's points,
+reduced mod PRIME) the values of y, ẏ, …, y^(K) and their gradients with
+respect to the jet coordinates are the Taylor coefficients (times k!) of
+y(x(t), u(t)) along the solution with x(0) = x0 and u(t) = Σ u^(j) t^j / j!;
+x(t) comes from Picard iteration.  No symbolic derivative is ever built, so
+the cost grows polynomially with K where sympy's derivatives swell.
+"""
+from __future__ import annotations
+
+from typing import Dict, List, Sequence, Tuple
+
+import sympy
+
+ZERO = sympy.Integer(0)
+
+from ..model import split_jet
+from .generic import PRIME, SingularPoint
+from .jets import ExplicitSystem, input_jet
+
+def plain_symbol(s: sympy.Symbol) -> sympy.Symbol:
+    return sympy.Symbol(s.name)
+
+
+def plain_system(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.Symbol, sympy.Symbol]]:
+    """The same system with assumption-free coordinate symbols (same names: same oracle values).
+
+    sympy spends most of its time in assumption queries on ``real=True``
+    symbols; coordinates never need assumptions (parameters keep theirs).
+    """
+    rep: Dict[sympy.Symbol, sympy.Symbol] = {}
+    bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
+    for s in list(system.states) + list(system.inputs):
+        rep[s] = plain_symbol(s)
+    for e in system.f:
+        for s in e.free_symbols:
+            b, k = split_jet(s)
+            if b in bases and k >= bases[b]:
+                rep[s] = plain_symbol(s)
+    if all(a == b for a, b in rep.items()):
+        return system, {}
+    out = ExplicitSystem(tuple(rep[s] for s in system.states), tuple(rep[s] for s in system.inputs),
+                         tuple(sympy.sympify(e).xreplace(rep) for e in system.f), system.singular, system.origin)
+    return out, rep
+
+
+def plain_map(exprs: Sequence[sympy.Expr], system: ExplicitSystem, rep: Dict) -> Dict:
+    """``rep`` extended to the input jets of any order occurring in ``exprs``."""
+    bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
+    out = dict(rep)
+    for e in exprs:
+        for s in sympy.sympify(e).free_symbols:
+            if s in out or not isinstance(s, sympy.Symbol):
+                continue
+            b, k = split_jet(s)
+            if b in bases and k >= bases[b]:
+                out[s] = plain_symbol(s)
+    return out
+
+
+# --- fast exact Jacobians: truncated Taylor series with gradients, in GF(p) --------------
+#
+# At a generic point of the jet space (the oracle's points, in GF(PRIME)) the
+# values of y, ẏ, …, y^(K) and their gradients with respect to the jet
+# coordinates are the Taylor coefficients (times k!) of y(x(t), u(t)) along the
+# solution with x(0) = x0 and u(t) = Σ u^(j) t^j / j!.  x(t) is obtained by
+# Picard iteration; every quantity is a truncated series whose coefficients are
+# dual numbers (value, gradient).  This is the Jacobian of the certificate,
+# computed without building the (huge) symbolic derivatives.
+
+
+class NoSeries(Exception):
+    """The expression is outside what the series evaluator handles (fall back to sympy)."""
+
+
+class SeriesEval:
+    def __init__(self, system: ExplicitSystem, point, order: int, jet_depth: int):
+        self.p = PRIME
+        self.system = system
+        self.pt = point
+        self.T = order + 1                         # coefficients t^0 .. t^order
+        self.coords: List[sympy.Symbol] = list(system.states)
+        self.inputs = list(system.inputs)
+        self.jet_depth = jet_depth
+        for k in range(jet_depth + 1):
+            self.coords += [input_jet(u, k) for u in self.inputs]
+        self.index = {c: i for i, c in enumerate(self.coords)}
+        self.N = len(self.coords)
+        self._bases = {split_jet(u)[0]: (u, split_jet(u)[1]) for u in self.inputs}
+
+    # -- dual numbers: [value, g_1, ..., g_N] --------------------------------
+    def _zero(self):
+        return [0] * (self.N + 1)
+
+    def const(self, v: int):
+        s = [self._zero() for _ in range(self.T)]
+        s[0][0] = v % self.p
+        return s
+
+    def inv_int(self, v: int) -> int:
+        v %= self.p
+        if v == 0:
+            raise SingularPoint("division by zero")
+        return pow(v, self.p - 2, self.p)
+
+    def add(self, a, b, sign=1):
+        p = self.p
+        return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
+
+    def scal(self, c: int, a):
+        p = self.p
+        return [[c * x % p for x in ca] for ca in a]
+
+    def _dmul(self, x, y):
+        p = self.p
+        x0, y0 = x[0], y[0]
+        out = [x0 * y0 % p]
+        out.extend((x0 * b + y0 * a) % p for a, b in zip(x[1:], y[1:]))
+        return out
+
+    def mul(self, a, b):
+        p, T = self.p, self.T
+        out = []
+        for k in range(T):
+            acc = [0] * (self.N + 1)
+            for i in range(k + 1):
+                ai, bj = a[i], b[k - i]
+                if not ai[0] and not any(ai) or not any(bj):
+                    continue
+                d = self._dmul(ai, bj)
+                acc = [u + v for u, v in zip(acc, d)]
+            out.append([u % p for u in acc])
+        return out
+
+    def inv(self, a):
+        p, T = self.p, self.T
+        a0 = a[0]
+        iv = self.inv_int(a0[0])
+        b0 = [iv] + [(-g * iv % p) * iv % p for g in a0[1:]]
+        b = [b0]
+        for k in range(1, T):
+            acc = [0] * (self.N + 1)
+            for j in range(1, k + 1):
+                d = self._dmul(a[j], b[k - j])
+                acc = [u + v for u, v in zip(acc, d)]
+            acc = [u % p for u in acc]
+            b.append([(-x) % p for x in self._dmul(b0, acc)])
+        return b
+
+    def powi(self, a, k: int):
+        if k < 0:
+            return self.powi(self.inv(a), -k)
+        out = self.const(1)
+        base = a
+        while k:
+            if k & 1:
+                out = self.mul(out, base)
+            k >>= 1
+            if k:
+                base = self.mul(base, base)
+        return out
+
+    def deriv(self, a):
+        """Series of d/dt (coefficients shifted down, times k)."""
+        p = self.p
+        out = [[(k * x) % p for x in a[k]] for k in range(1, self.T)]
+        out.append(self._zero())
+        return out
+
+    def integ(self, a, c0):
+        """c0 + ∫_0^t a."""
+        out = [c0]
+        for k in range(1, self.T):
+            ik = self.inv_int(k)
+            out.append([x * ik % self.p for x in a[k - 1]])
+        return out
+
+    def sincos(self, g, arg: sympy.Expr):
+        """Series of (sin g, cos g); the value at t = 0 from the unit-circle point of the argument."""
+        p, T = self.p, self.T
+        cs = self._circle(arg)
+        c0v, s0v = cs
+        grad = g[0][1:]
+        s0 = [s0v] + [c0v * x % p for x in grad]
+        c0 = [c0v] + [(-s0v) * x % p for x in grad]
+        S, C = [s0], [c0]
+        for k in range(1, T):
+            acc_s = [0] * (self.N + 1)
+            acc_c = [0] * (self.N + 1)
+            for j in range(1, k + 1):
+                jg = [j * x for x in g[j]]
+                ds = self._dmul(jg, C[k - j])
+                dc = self._dmul(jg, S[k - j])
+                acc_s = [u + v for u, v in zip(acc_s, ds)]
+                acc_c = [u - v for u, v in zip(acc_c, dc)]
+            ik = self.inv_int(k)
+            S.append([u * ik % p for u in acc_s])
+            C.append([u * ik % p for u in acc_c])
+        return S, C
+
+    def expo(self, g, arg: sympy.Expr):
+        p, T = self.p, self.T
+        e0v = self._exp0(arg)
+        E = [[e0v] + [e0v * x % p for x in g[0][1:]]]
+        for k in range(1, T):
+            acc = [0] * (self.N + 1)
+            for j in range(1, k + 1):
+                d = self._dmul([j * x for x in g[j]], E[k - j])
+                acc = [u + v for u, v in zip(acc, d)]
+            ik = self.inv_int(k)
+            E.append([u * ik % p for u in acc])
+        return E
+
+    def _linear(self, arg):
+        const, rest = arg.as_independent(*arg.free_symbols, as_Add=True) if arg.free_symbols else (arg, ZERO)
+        terms = []
+        if rest != 0:
+            for term, coeff in rest.as_coefficients_dict().items():
+                if not (isinstance(term, sympy.Symbol) and coeff.is_Integer and term in self.index):
+                    raise NoSeries(f"argument {arg}")
+                terms.append((term, int(coeff)))
+        return const, terms
+
+    def _circle(self, arg):
+        p = self.p
+        const, terms = self._linear(arg)
+        z = (1, 0)
+        if const != 0:
+            q = const / (sympy.pi / 2)
+            if not q.is_Integer:
+                raise NoSeries(f"constant {const}")
+            z = {0: (1, 0), 1: (0, 1), 2: (p - 1, 0), 3: (0, p - 1)}[int(q) % 4]
+        for sym, k in terms:
+            c, s_ = self.pt.circle_mod(sym)
+            w = (c, s_) if k >= 0 else (c, (-s_) % p)
+            for _ in range(abs(k)):
+                z = ((z[0] * w[0] - z[1] * w[1]) % p, (z[0] * w[1] + z[1] * w[0]) % p)
+        return z
+
+    def _exp0(self, arg):
+        const, terms = self._linear(arg)
+        if const != 0:
+            raise NoSeries("exp of a constant")
+        v = 1
+        for sym, k in terms:
+            e = self.pt.exp_mod(sym)
+            v = v * (pow(e, k, self.p) if k >= 0 else pow(self.inv_int(e), -k, self.p)) % self.p
+        return v
+
+    # -- coordinates ----------------------------------------------------------
+    def input_series(self, sym):
+        b, k = split_jet(sym)
+        u, k0 = self._bases[b]
+        r = k - k0
+        s_ = [self._zero() for _ in range(self.T)]
+        fact = 1
+        for j in range(self.T):
+            c = input_jet(u, r + j)
+            idx = self.index.get(c)
+            if idx is None:
+                raise NoSeries("input jet beyond the evaluated depth")
+            ij = self.inv_int(fact)
+            s_[j][0] = self.pt.value_mod(c) * ij % self.p
+            s_[j][idx + 1] = ij
+            fact *= (j + 1)
+        return s_
+
+    def is_input_jet(self, sym) -> bool:
+        b, k = split_jet(sym)
+        hit = self._bases.get(b)
+        return hit is not None and k >= hit[1]
+
+    def evaluate(self, e: sympy.Expr, env: Dict, memo: Dict):
+        hit = memo.get(e)
+        if hit is not None:
+            return hit
+        if e.is_Rational:
+            v = self.const(int(e.p) * self.inv_int(int(e.q)))
+        elif e.is_Symbol:
+            if e in env:
+                v = env[e]
+            elif self.is_input_jet(e):
+                v = self.input_series(e)
+                env[e] = v
+            else:
+                v = self.const(self.pt.value_mod(e))
+        elif e.is_Add:
+            v = None
+            for a in e.args:
+                w = self.evaluate(a, env, memo)
+                v = w if v is None else self.add(v, w)
+        elif e.is_Mul:
+            v = None
+            for a in e.args:
+                w = self.evaluate(a, env, memo)
+                v = w if v is None else self.mul(v, w)
+        elif e.is_Pow:
+            b, x = e.args
+            if x.is_Integer:
+                v = self.powi(self.evaluate(b, env, memo), int(x))
+            elif b == sympy.E:
+                v = self.expo(self.evaluate(x, env, memo), x)
+            else:
+                raise NoSeries(f"power {e}")
+        elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
+            S, C = self.sincos(self.evaluate(e.args[0], env, memo), e.args[0])
+            v = S if isinstance(e, sympy.sin) else C if isinstance(e, sympy.cos) else self.mul(S, self.inv(C))
+        elif isinstance(e, sympy.exp):
+            v = self.expo(self.evaluate(e.args[0], env, memo), e.args[0])
+        else:
+            raise NoSeries(type(e).__name__)
+        memo[e] = v
+        return v
+
+    def trajectory(self) -> Dict:
+        """Series of the states along the generic solution (Picard iteration)."""
+        env: Dict = {}
+        x0 = {}
+        for i, s_ in enumerate(self.system.states):
+            c = self._zero()
+            c[0] = self.pt.value_mod(s_)
+            c[i + 1] = 1
+            x0[s_] = c
+            env[s_] = [c] + [self._zero() for _ in range(self.T - 1)]
+        fs = [sympy.sympify(f) for f in self.system.f]
+        for _ in range(self.T):
+            memo: Dict = {}
+            new = {}
+            for s_, f in zip(self.system.states, fs):
+                new[s_] = self.integ(self.evaluate(f, env, memo), x0[s_])
+            env = {k: v for k, v in env.items() if k not in new}
+            env.update(new)
+        return env
+
+    def jet_rows(self, outputs: Sequence[sympy.Expr]) -> List[List[List[int]]]:
+        """rows[k][i] = gradient of y_i^(k) at the point (k = 0 .. order)."""
+        env = self.trajectory()
+        memo: Dict = {}
+        series = [self.evaluate(sympy.sympify(y), dict(env), memo) for y in outputs]
+        rows = []
+        fact = 1
+        for k in range(self.T):
+            rows.append([[g * fact % self.p for g in ser[k][1:]] for ser in series])
+            fact *= (k + 1)
+        return rows
+
+
