@@ -429,3 +429,31 @@ def test_bundled_averaged_models_are_not_rejected():
         assert r.verdict == "inconclusive", r.reason
         assert r.evidence["form"].startswith(form)
         assert r.evidence["ruling_directions"]
+
+
+def test_symbolic_ruling_directions_of_a_non_affine_image():
+    # x3' = x1'² - x2'²: two rulings through each point, a = (1, ±1, 2(x1' ∓ x2'))
+    m = explicit([x1, x2, x3], [u1, u2], [u1, u2, u1 ** 2 - u2 ** 2])
+    r = ruled.check(m, OPTS)
+    assert r.verdict == "inconclusive"
+    assert r.evidence["ruling_directions"] == [["1", "-1", "2*(x1' + x2')"], ["1", "1", "2*(x1' - x2')"]]
+    assert "checked exactly at every random point" in r.evidence["ruling_directions_meaning"]
+    # only directions that are exact at the points are shown: a = (1, ±1/sqrt(2), ...) is not
+    r = ruled.check(explicit([x1, x2, x3], [u1, u2], [u1, u2, u1 ** 2 - 2 * u2 ** 2]), OPTS)
+    assert r.verdict == "inconclusive" and "ruling_directions" not in r.evidence
+
+
+def test_double_pendulum_ruling_where_the_first_condition_fails():
+    # I/n1 = I2/n2 (I2 = 7/5): a = (0, 1, -cos(al2)/n2·..., ...) with a_al1 = 0 (Rouchon 1992 §3.3)
+    r = ruled.check(_load("r92_double_inverted_pendulum", I2="7/5"), OPTS)
+    assert r.verdict == "inconclusive"
+    (a,) = r.evidence["ruling_directions"]
+    assert a[:4] == ["0", "1", "-cos(al2)/5", "sin(al2)/5"]
+
+
+def test_genericity_counts_in_the_assumptions():
+    c = GenericPoint(0, 0).value(x1)
+    c = sympy.Rational(c.numerator, c.denominator)
+    r = ruled.check(implicit([x1, x2], [d(x2) - d(x1) ** 2 / (x1 - c)]), OPTS)
+    g = r.assumptions["genericity"]
+    assert g["regular_points"] == 3 and g["skipped_points"] == r.evidence["skipped_points"] >= 1

@@ -54,7 +54,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from ..kernel.eliminate import EliminationError, eliminate_inputs, is_control_affine, velocity
+from ..kernel.eliminate import (EliminationError, eliminate_inputs, is_control_affine, polynomialize,
+                                solve_linearly, velocity)
 from ..kernel.generic import (GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint,
                               evaluate_exact, rank_at, row_echelon)
 from ..kernel.jets import ExplicitSystem
@@ -297,6 +298,12 @@ def _decide(model: Model, options: CheckOptions, oracle: GenericOracle, problem:
     sampler = make_sampler()
     outcome = _run_points(problem, sampler, options)
     extra = dict(extra)
+    symbolic = _symbolic_directions(problem, outcome, sampler, oracle)
+    if symbolic is not None:
+        extra["ruling_directions"] = symbolic["directions"]
+        extra["ruling_directions_meaning"] = (
+            f"a(x, x') with {symbolic['normalization']}, solved symbolically from the λ-conditions "
+            "(display only; checked exactly at every random point; components in the order of the variables)")
     if getattr(sampler, "solved", None):
         extra["solved_coordinates"] = [s.name for s in sampler.solved]
     if r > 1:
@@ -328,6 +335,105 @@ def _symbolic_kernel(jac, oracle: GenericOracle) -> Optional[List[List[str]]]:
             v[c] = sympy.together(sol[i])
         out.append([canonical(x) for x in v])
     return out
+
+
+def _symbolic_directions(problem: "_ImplicitProblem", outcome: "_Outcome", sampler,
+                         oracle: GenericOracle) -> Optional[dict]:
+    """Ruling directions a(x, x') in closed form, for display (DESIGN §2.3: "report the ruling
+    direction(s)"), or None.
+
+    Only for r = 1, F rational in x', a ruling at every point with the same normalization
+    a_1 = … = a_{k-1} = 0, a_k = 1 (Rouchon 1992 eq. (20): every λ-coefficient of the numerator of
+    F(x, p + λa) vanishes).  The coefficients are solved one linear unknown at a time
+    (:func:`flatcli.kernel.eliminate.solve_linearly`), a small quadratic remainder by
+    ``sympy.solve``; unknowns left free are set to 0.  A solution is kept only if every
+    λ-coefficient vanishes exactly at every random point of the manifold used for the verdict:
+    nothing here decides anything.
+    """
+    pts = outcome.points
+    if problem.r != 1 or not pts or any(p.direction is None or p.truncated for p in pts):
+        return None
+    norm = pts[0].direction["normalization"]
+    if len(problem.variables) > MAX_SYMBOLIC_KERNEL or any(p.direction["normalization"] != norm for p in pts):
+        return None
+    vel = problem.jets(1)
+    a = [_dir(v) for v in problem.variables]
+    lam = _lam(1)
+    line = {p: p + lam * av for p, av in zip(vel, a)}
+    coeffs: List[sympy.Expr] = []
+    for e in problem.equations:
+        if not _is_rational_in(e, set(vel)):
+            return None
+        num = sympy.together(e).as_numer_denom()[0]
+        P = sympy.Poly(sympy.expand(num.xreplace(line)), lam)
+        coeffs.extend(c for (k,), c in P.terms() if k >= 1)
+    cases = dict(part.split(" = ") for part in norm.split(", "))
+    fixed = {av: sympy.Integer(int(cases[av.name])) for av in a if av.name in cases}
+    unknowns = [av for av in a if av not in fixed]
+    eqs = [q for q in (sympy.expand(c.xreplace(fixed)) for c in coeffs) if q != 0]
+    sol, rest, left = solve_linearly(eqs, unknowns, oracle)
+    branches: List[dict] = [{}]
+    rest = [q for q in rest if q.free_symbols & set(left)]
+    if rest:
+        # a small quadratic remainder (e.g. a_2**2 = 1): sympy.solve, each branch checked below
+        if len(left) > 2 or any(sympy.Poly(q, *left).total_degree() > 2 for q in rest):
+            return None
+        try:
+            branches = sympy.solve(rest, left, dict=True)
+        except (NotImplementedError, ValueError, TypeError):
+            return None
+    found = []
+    for br in branches:
+        full = dict(fixed)
+        for av in unknowns:
+            val = br.get(av, sympy.Integer(0)) if av in left else sol[av].xreplace(br)
+            full[av] = sympy.together(sympy.sympify(val).xreplace({x: 0 for x in left if x not in br}))
+        direction = [full[av] for av in a]
+        if _checked_at_points(coeffs, full, direction, pts, sampler):
+            found.append([canonical(_display_form(x)) for x in direction])
+    if not found:
+        return None
+    return {"normalization": norm, "directions": sorted(found)}
+
+
+def _display_form(expr: sympy.Expr) -> sympy.Expr:
+    """``expr`` for display: trigonometric functions of symbols as (c, s), numerator and
+    denominator reduced modulo c² + s² - 1 (exact on the real circle), cancelled, written back.
+    Anything else (other transcendental functions) is returned unchanged."""
+    try:
+        (poly,), trig = polynomialize([sympy.together(expr)])
+    except EliminationError:
+        return expr
+    if not trig:
+        return sympy.factor(sympy.cancel(poly))
+    circle = []
+    gens = []
+    back = {}
+    for q, (c, s) in sorted(trig.items(), key=lambda kv: kv[0].name):
+        circle.append(s ** 2 + c ** 2 - 1)
+        gens += [s, c]
+        back.update({c: sympy.cos(q), s: sympy.sin(q)})
+    gens += sorted(poly.free_symbols - set(gens), key=lambda g: g.name)
+    num, den = sympy.together(poly).as_numer_denom()
+    num = sympy.reduced(sympy.expand(num), circle, *gens, order="lex")[1]
+    den = sympy.reduced(sympy.expand(den), circle, *gens, order="lex")[1]
+    return sympy.factor(sympy.cancel(num / den)).xreplace(back)
+
+
+def _checked_at_points(coeffs, full, direction, pts, sampler) -> bool:
+    """Every λ-coefficient vanishes and the direction is finite, exactly, at the verdict's points."""
+    try:
+        for p in pts:
+            gp = sampler(p.index)
+            memo: dict = {}
+            for c in coeffs:
+                if evaluate_exact(sympy.together(c.xreplace(full)), gp, memo) != 0:
+                    return False
+            for x in direction:
+                evaluate_exact(x, gp, memo)
+    except (NotExact, SingularPoint, ZeroDivisionError, _Skip):
+        return False
+    return True
 
 
 # ----------------------------------------------------------------------------
@@ -836,6 +942,8 @@ def _result(model: Model, options: CheckOptions, outcome: _Outcome, problem: Opt
         evidence["equations"] = [canonical(e) for e in problem.equations]
         evidence["variables"] = [v.name for v in problem.variables]
     assumptions = _assumptions(options, model, singular)
+    assumptions["genericity"].update({"regular_points": len(outcome.points),
+                                      "skipped_points": len(outcome.skipped)})
     need = max(MIN_POINTS, options.points)
     if len(outcome.points) < need:
         return CheckResult(TEST, "inconclusive", theorem,

@@ -165,10 +165,13 @@ def _eliminate_affine(system: ExplicitSystem, vel, fu, oracle: GenericOracle) ->
     return Elimination(system.states, system.inputs, vel, tuple(eqs), "affine", tuple(R), sol, singular)
 
 
-def _linear_steps(eqs: List[sympy.Expr], unknowns: List[sympy.Symbol], oracle: GenericOracle):
+def solve_linearly(eqs: List[sympy.Expr], unknowns: List[sympy.Symbol], oracle: GenericOracle):
     """Solve, one at a time, for unknowns that enter some equation linearly with a generically
     nonzero coefficient (constant coefficients and short equations first).  Returns the partial
-    solution, the equations left and the unknowns left."""
+    solution (free of the unknowns), the equations left and the unknowns left.  The coefficients
+    are tested by ``oracle`` (generic in all their symbols); a caller whose equations only hold on
+    a subvariety checks the solution there.  Used for the inputs here and for the symbolic ruling
+    directions of :mod:`flatcli.checks.ruled`."""
     eqs = list(eqs)
     left = list(unknowns)
     sol: Dict[sympy.Symbol, sympy.Expr] = {}
@@ -213,7 +216,7 @@ def _eliminate_solve(system: ExplicitSystem, vel, fu, oracle: GenericOracle) -> 
         others = [j for j in range(system.n) if j not in R]
         eqs = [vel[i] - system.f[i] for i in R]
         # the rows R determine u (rank m); only the inputs that the other rows need are computed
-        part, rest, left = _linear_steps(eqs, list(system.inputs), oracle)
+        part, rest, left = solve_linearly(eqs, list(system.inputs), oracle)
         reduced = [system.f[j].xreplace(part) for j in others]
         needed = [u for u in left if any(u in e.free_symbols for e in reduced)]
         if needed:
