@@ -181,3 +181,12 @@ def test_acceptance_explicit_models_eliminate(model):
     s = ExplicitSystem(tuple(model.states), tuple(model.inputs), tuple(model.equations))
     e = eliminate_inputs(model, oracle())
     check_elimination(s, e)
+
+
+def test_pivots_are_the_expressions_behind_the_singular_set():
+    s = ExplicitSystem((x1, x2), (u,), (u * (x2 - 1), u ** 2))
+    e = eliminate_inputs(s, oracle())
+    assert e.method == "solve" and len(e.pivots) == len(e.singular) == 1
+    assert oracle().is_zero(e.pivots[0] - (x2 - 1))
+    g = eliminate_inputs(ExplicitSystem((x1, x2), (u,), (u ** 2 / x1, u ** 3)), oracle(), methods=("groebner",))
+    assert g.pivots and oracle().is_zero(g.pivots[0] - x1)

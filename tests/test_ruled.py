@@ -457,3 +457,13 @@ def test_genericity_counts_in_the_assumptions():
     r = ruled.check(implicit([x1, x2], [d(x2) - d(x1) ** 2 / (x1 - c)]), OPTS)
     g = r.assumptions["genericity"]
     assert g["regular_points"] == 3 and g["skipped_points"] == r.evidence["skipped_points"] >= 1
+
+
+def test_explicit_points_on_the_elimination_singular_set_are_skipped():
+    # x1' = u·(x2 - c), x2' = u²: u = x1'/(x2 - c); point 0 has x2 = c (pivot and denominator vanish)
+    c = GenericPoint(0, 0).value(x2)
+    c = sympy.Rational(c.numerator, c.denominator)
+    r = ruled.check(explicit([x1, x2], [u], [u * (x2 - c), u ** 2]), OPTS)
+    assert r.verdict == "not_flat", r.reason
+    assert r.evidence["skipped_points"] >= 1 and r.evidence["points"][0]["index"] != 0
+    assert r.assumptions["singular_set"]

@@ -57,7 +57,7 @@ import sympy
 from ..kernel.eliminate import (EliminationError, eliminate_inputs, is_control_affine, polynomialize,
                                 solve_linearly, velocity)
 from ..kernel.generic import (GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint,
-                              evaluate_exact, rank_at, row_echelon)
+                              evaluate_exact, factor_for_report, rank_at, row_echelon)
 from ..kernel.jets import ExplicitSystem
 from ..model import Model, jet_symbol, split_jet
 from ..result import CheckResult, canonical, singular_set
@@ -160,8 +160,8 @@ def check_explicit(model: Model, options: CheckOptions, oracle: Optional[Generic
         extra = {"form": f"explicit, inputs eliminated ({elim.method})",
                  "eliminated_from_rows": [system.states[i].name for i in elim.input_rows]}
         try:
-            return _decide(model, options, oracle, problem, lambda: _ExplicitSampler(system, oracle.seed),
-                           extra, list(elim.singular))
+            return _decide(model, options, oracle, problem,
+                           lambda: _ExplicitSampler(system, oracle.seed, elim.pivots), extra, list(elim.singular))
         except _Unsupported as exc:
             why = f"inputs eliminated ({elim.method}) but {exc}"
     sampler = _ExplicitSampler(system, oracle.seed)
@@ -387,9 +387,9 @@ def _symbolic_directions(problem: "_ImplicitProblem", outcome: "_Outcome", sampl
         full = dict(fixed)
         for av in unknowns:
             val = br.get(av, sympy.Integer(0)) if av in left else sol[av].xreplace(br)
-            full[av] = sympy.together(sympy.sympify(val).xreplace({x: 0 for x in left if x not in br}))
+            full[av] = sympy.sympify(val).xreplace({x: 0 for x in left if x not in br})
         direction = [full[av] for av in a]
-        if _checked_at_points(coeffs, full, direction, pts, sampler):
+        if _checked_at_points(coeffs, full, pts, sampler):
             found.append([canonical(_display_form(x)) for x in direction])
     if not found:
         return None
@@ -401,11 +401,12 @@ def _display_form(expr: sympy.Expr) -> sympy.Expr:
     denominator reduced modulo c² + s² - 1 (exact on the real circle), cancelled, written back.
     Anything else (other transcendental functions) is returned unchanged."""
     try:
-        (poly,), trig = polynomialize([sympy.together(expr)])
+        (poly,), trig = polynomialize([expr])
     except EliminationError:
         return expr
+    poly = sympy.cancel(poly)
     if not trig:
-        return sympy.factor(sympy.cancel(poly))
+        return sympy.factor(poly)
     circle = []
     gens = []
     back = {}
@@ -414,23 +415,24 @@ def _display_form(expr: sympy.Expr) -> sympy.Expr:
         gens += [s, c]
         back.update({c: sympy.cos(q), s: sympy.sin(q)})
     gens += sorted(poly.free_symbols - set(gens), key=lambda g: g.name)
-    num, den = sympy.together(poly).as_numer_denom()
+    num, den = sympy.fraction(poly)
     num = sympy.reduced(sympy.expand(num), circle, *gens, order="lex")[1]
     den = sympy.reduced(sympy.expand(den), circle, *gens, order="lex")[1]
     return sympy.factor(sympy.cancel(num / den)).xreplace(back)
 
 
-def _checked_at_points(coeffs, full, direction, pts, sampler) -> bool:
+def _checked_at_points(coeffs, full, pts, sampler) -> bool:
     """Every λ-coefficient vanishes and the direction is finite, exactly, at the verdict's points."""
     try:
         for p in pts:
             gp = sampler(p.index)
             memo: dict = {}
-            for c in coeffs:
-                if evaluate_exact(sympy.together(c.xreplace(full)), gp, memo) != 0:
-                    return False
-            for x in direction:
-                evaluate_exact(x, gp, memo)
+            vals = {}
+            for av, x in full.items():
+                v = evaluate_exact(x, gp, memo)
+                vals[av] = sympy.Rational(v.numerator, v.denominator)
+            if any(evaluate_exact(c.xreplace(vals), gp, memo) != 0 for c in coeffs):
+                return False
     except (NotExact, SingularPoint, ZeroDivisionError, _Skip):
         return False
     return True
@@ -466,16 +468,21 @@ class _ImplicitProblem:
 
 
 class _ExplicitSampler:
-    """Random (x, u); the velocities are forced to p = f(x, u) (exactly)."""
+    """Random (x, u); the velocities are forced to p = f(x, u) (exactly).  A point where a pivot
+    of the elimination (``pivots``, expressions in x and u) vanishes is skipped."""
 
-    def __init__(self, system: ExplicitSystem, seed: int):
+    def __init__(self, system: ExplicitSystem, seed: int, pivots: Sequence[sympy.Expr] = ()):
         self.system = system
         self.seed = seed
+        self.pivots = tuple(pivots)
         self.forced = frozenset(velocity(x) for x in system.states)
 
     def __call__(self, index: int) -> GenericPoint:
         gp = GenericPoint(self.seed, index)
         memo: dict = {}
+        for piv in self.pivots:
+            if evaluate_exact(piv, gp, memo) == 0:
+                raise _Skip(f"the elimination pivot {factor_for_report(piv)} vanishes here")
         vals = [evaluate_exact(e, gp, memo) for e in self.system.f]
         for x, v in zip(self.system.states, vals):
             gp._values[velocity(x).name] = v

@@ -55,7 +55,8 @@ class Elimination:
     ``velocities[i]`` is the jet symbol ``x_i'`` of ``states[i]``.
     ``inputs_solution`` gives u = U(x, x') where the method found it
     (``affine`` and ``solve``).  ``singular`` lists factored expressions
-    assumed nonzero.
+    assumed nonzero; ``pivots`` holds the same expressions in the states and
+    inputs (for a caller that samples (x, u) and must avoid them).
     """
     states: Tuple[sympy.Symbol, ...]
     inputs: Tuple[sympy.Symbol, ...]
@@ -65,6 +66,7 @@ class Elimination:
     input_rows: Tuple[int, ...] = ()
     inputs_solution: Tuple[Tuple[sympy.Symbol, sympy.Expr], ...] = ()
     singular: Tuple[str, ...] = ()
+    pivots: Tuple[sympy.Expr, ...] = ()
 
     def to_model(self, model: Model) -> Model:
         """The model in implicit form (variables = states, implicit = F)."""
@@ -161,8 +163,9 @@ def _eliminate_affine(system: ExplicitSystem, vel, fu, oracle: GenericOracle) ->
         eqs.append(det * (vel[j] - f0[j]) - (Gj * adj * wR)[0, 0])
     inv = (adj * wR) / det
     sol = tuple((u, sympy.together(inv[k, 0])) for k, u in enumerate(system.inputs))
-    singular = () if det.is_number else (factor_for_report(det),)
-    return Elimination(system.states, system.inputs, vel, tuple(eqs), "affine", tuple(R), sol, singular)
+    pivots = () if det.is_number else (det,)
+    return Elimination(system.states, system.inputs, vel, tuple(eqs), "affine", tuple(R), sol,
+                       tuple(factor_for_report(p) for p in pivots), pivots)
 
 
 def solve_linearly(eqs: List[sympy.Expr], unknowns: List[sympy.Symbol], oracle: GenericOracle):
@@ -245,14 +248,14 @@ def _eliminate_solve(system: ExplicitSystem, vel, fu, oracle: GenericOracle) -> 
         best = min(range(len(branches)), key=lambda b: (sum(sympy.count_ops(e) for e in branches[b]), b))
         jac = sympy.Matrix([[sympy.diff(system.f[i], u) for u in system.inputs] for i in R])
         det = jac.det(method="berkowitz")
-        singular = () if det.is_number else (factor_for_report(det),)
+        pivots = () if det.is_number else (det,)
         full = dict(part)
         if len(sols) == 1:
             full.update(sols[0])
             full = {k: sympy.sympify(v).xreplace(sols[0]) for k, v in full.items()}
         sol = tuple((u, full[u]) for u in system.inputs if u in full and not (ins & full[u].free_symbols))
         return Elimination(system.states, system.inputs, vel, tuple(branches[best]), "solve", tuple(R),
-                           sol, singular)
+                           sol, tuple(factor_for_report(p) for p in pivots), pivots)
     raise EliminationError(last)
 
 
@@ -333,5 +336,6 @@ def _eliminate_groebner(system: ExplicitSystem, vel, oracle: GenericOracle) -> E
         raise EliminationError(f"the elimination ideal gives {len(picked)} independent equations, "
                                f"{need} needed")
     eqs = tuple(cands[i] for i in picked)
-    singular = () if dens.is_number else (factor_for_report(dens.xreplace(back)),)
-    return Elimination(system.states, system.inputs, vel, eqs, "groebner", (), (), singular)
+    pivots = () if dens.is_number else (dens.xreplace(back),)
+    return Elimination(system.states, system.inputs, vel, eqs, "groebner", (), (),
+                       tuple(factor_for_report(p) for p in pivots), pivots)
