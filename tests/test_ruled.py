@@ -418,12 +418,18 @@ def test_non_rational_dependence_is_expanded_to_a_stated_order():
     assert r.verdict == "inconclusive", r.reason
 
 
-def test_bundled_averaged_models_are_not_rejected():
-    """Rouchon 1992 §4: the averaged Kapitsa pendulum (24) and ball and beam (28) are flat."""
+MODELS_DIR = os.path.join(os.path.dirname(__file__), "..", "models")
+
+
+def test_bundled_flat_models_of_issue_5_are_not_rejected():
+    """Rouchon 1992 §4: the averaged Kapitsa pendulum (24) (not control-affine) and ball and beam
+    (28) are flat; PVTOL and the car are control-affine, hence trivially ruled (§3.2)."""
     from flatcli.loader import load_model
-    root = os.path.join(os.path.dirname(__file__), "..", "models")
+    root = MODELS_DIR
     for name, form in (("mi_kapitsa_averaged", "explicit, inputs eliminated"),
-                       ("mi_ball_and_beam_averaged", "explicit, control-affine")):
+                       ("mi_ball_and_beam_averaged", "explicit, control-affine"),
+                       ("mi_pvtol", "explicit, control-affine"),
+                       ("mi_kinematic_car", "explicit, control-affine")):
         m = load_model(os.path.join(root, name + ".yaml"))
         r = ruled.check(m.substitute(m.default_point()), OPTS)
         assert r.verdict == "inconclusive", r.reason
@@ -467,3 +473,29 @@ def test_explicit_points_on_the_elimination_singular_set_are_skipped():
     assert r.verdict == "not_flat", r.reason
     assert r.evidence["skipped_points"] >= 1 and r.evidence["points"][0]["index"] != 0
     assert r.assumptions["singular_set"]
+
+
+def _bundled_ruled_expectations():
+    from flatcli.loader import load_model
+    from flatcli.runner import grid_points, point_values
+    out = []
+    for path in sorted(glob.glob(os.path.join(MODELS_DIR, "*.yaml"))):
+        m = load_model(path)
+        want = (m.expect.tests or {}).get("ruled")
+        if not want:
+            continue
+        for point in grid_points(m):
+            values = point_values(m, point)
+            if all(values.get(k) == v for k, v in m.expect.when.items()):
+                out.append(pytest.param(m.substitute(values), want, id=m.name + "".join(f"-{k}={v}" for k, v in point)))
+    return out
+
+
+@pytest.mark.parametrize("model,want", _bundled_ruled_expectations())
+def test_bundled_ruled_expectations(model, want):
+    """Every `ruled` expectation of models/ (second-order example, Kapitsa, Lévine's quadratic,
+    double pendulum, Hilbert/Monge, averaged systems) holds."""
+    r = ruled.check(model, OPTS)
+    assert r.verdict in want, (r.verdict, r.reason)
+    if r.verdict == "not_flat":
+        assert r.theorem in (ruled.THEOREM_5, ruled.THEOREM_6) and r.evidence["regular_points"] >= 3
