@@ -17,7 +17,10 @@ are a ≠ 0 and polynomial corrections with, for all λ_1..λ_r,
 
 where the correction of the i-th derivative, Q_{i-1}, has degree ≤ i + 1 - k in
 λ_k (proof of Thm 6: x^(i) is linear in y^(α+i) with coefficient A_{y^(α)} and
-polynomial of degree ≤ i + 1 - k in y^(α+k)).  The coefficients of Q are
+polynomial of degree ≤ i + 1 - k in y^(α+k)).  The statement of Thm 6 indexes the
+correction of p_{i+1} as Q_i with the bound i + 1 - k, one less than the proof gives; the
+§3.4 example (λb + λ²c in x'', degree 2 in λ_1) needs the proof's bound, which is used here
+(more unknowns: weaker, hence sound).  The coefficients of Q are
 further unknowns; (a, Q) ↦ (ta, Q(t·)) keeps solutions, so a may be
 normalised.
 
@@ -31,7 +34,9 @@ a_1 = … = a_{k-1} = 0, a_k = 1 has a solution: a reduced Gröbner basis {1}
 means no complex (so no real) solution; a finite solution set is also
 discarded when a univariate eliminant has no real root (the lines are real).
 No direction ⇒ ``not_flat``; this is claimed only when at least 3 independent
-regular points agree.  Points
+regular points agree.  Otherwise the directions are reported per point (Gröbner
+bases) and, where the λ-conditions can be solved in closed form, as a(x, x')
+checked exactly at those points (display only, :func:`_symbolic_directions`).  Points
 where a denominator vanishes or ∂F/∂x^(r) drops rank are skipped and counted.
 
 Explicit models: control-affine f is trivially ruled (x' ∈ f0(x) + im G(x),
