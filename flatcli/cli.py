@@ -8,30 +8,16 @@ from __future__ import annotations
 
 import os
 import sys
-import tempfile
 import time
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import click
 
 from . import __version__
+from .cache import write_atomic
 from .model import TEST_NAMES, ModelError
 
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE, EXIT_MODEL = 0, 1, 2, 3
-
-
-def write_atomic(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".flatcli-", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _load_all(paths: Sequence[str]) -> Tuple[list, List[Dict[str, str]]]:
@@ -74,6 +60,13 @@ def main():
     """flatcli: check differential flatness of nonlinear control systems."""
 
 
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 @main.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option("--test", "tests", multiple=True, type=click.Choice(list(TEST_NAMES) + ["all"]), default=("all",),
@@ -87,22 +80,41 @@ def main():
               help="Worker processes (default: number of cores; 1 runs in-process).")
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Wall-clock limit per job in seconds (verdict `timeout`).")
+@click.option("--memory", "memory_mb", type=click.IntRange(min=1), default=None, metavar="MB",
+              help="Memory limit per job: MiB of address space above the worker's size (verdict `error`).")
+@click.option("--backend", type=click.Choice(["loky", "dask"]), default="loky", show_default=True,
+              help="Local worker processes (loky) or a Dask cluster.")
+@click.option("--scheduler", metavar="tcp://HOST:PORT", default=None,
+              help="Dask scheduler address (with --backend dask; default: a local cluster).")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False), default=None,
+              help="Reuse job results stored in this folder (content-addressed) and store new ones.")
+@click.option("--resume", type=click.Path(dir_okay=False), default=None, metavar="REPORT",
+              help="Take over the tests an earlier (partial) report holds; run the rest.")
 @click.option("--smith-max-order", type=click.IntRange(0, 10), default=2, show_default=True)
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="Set a parameter (one point).")
 @click.option("--grid", "grids", multiple=True, metavar="NAME=V1,V2,...", help="Sweep a parameter.")
 @click.option("--timing", is_flag=True, help="Add wall-clock times (field `timing`) to the JSON report.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress or summary on stderr.")
-def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, smith_max_order, params, grids, timing, quiet):
+def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, backend, scheduler, cache_dir,
+          resume, smith_max_order, params, grids, timing, quiet):
     """Run the flatness tests on model files or folders of them."""
+    from .cache import JobCache, ResumeError, resumed_units
     from .checks.options import CheckOptions
-    from .report import build_report, render_json, report_failed
-    from .runner import build_jobs, run_jobs
+    from .report import build_report, render_json, report_failed, report_options
+    from .runner import BatchInterrupted, build_jobs, collect, run_jobs
 
     overrides = _parse_assignments(grids, "--grid")
     for name, vals in _parse_assignments(params, "--param").items():
         if len(vals) != 1:
             raise click.BadParameter(f"{name}: one value expected", param_hint="--param")
         overrides[name] = vals
+    if scheduler and backend != "dask":
+        raise click.BadParameter("needs --backend dask", param_hint="--scheduler")
+    if backend == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise click.UsageError("--backend dask needs the dask extra: pip install 'flatcli[dask]'")
     selected = list(TEST_NAMES) if "all" in tests else [t for t in TEST_NAMES if t in tests]
     options = CheckOptions(seed=seed, points=points, smith_max_order=smith_max_order)
     start = time.perf_counter()
@@ -110,18 +122,31 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, smith_max_or
     for e in errors:
         click.echo(e["message"], err=True)
     jobs = build_jobs(models, selected, overrides)
-    n_jobs = n_jobs or (os.cpu_count() or 1)
-    progress = _progress(len(jobs), quiet)
+    units, skip = [], set()
+    if resume:
+        from .diff import ReportError, load_report
+        try:
+            units, skip = resumed_units(resume, load_report(resume), jobs, options, report_options(options))
+        except (ReportError, ResumeError) as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(EXIT_USAGE)
+    todo = _renumber([j for j in jobs if j.index not in skip])
+    cache = JobCache(cache_dir) if cache_dir else None
+    n_jobs = n_jobs or _cpu_count()
+    progress = _progress(len(todo), quiet)
+    interrupted = None
     try:
-        results = run_jobs(jobs, options, n_jobs=n_jobs, timeout=timeout, progress=progress.update)
-        complete = True
-    except KeyboardInterrupt:
-        results, complete = progress.results, False
-        click.echo("interrupted: writing the partial report", err=True)
+        results = run_jobs(todo, options, n_jobs=n_jobs, timeout=timeout,
+                           memory_mb=memory_mb, backend=backend, scheduler=scheduler, cache=cache,
+                           progress=progress.update)
+    except BatchInterrupted as exc:
+        results, interrupted = exc.results, exc.reason
+        click.echo(f"{exc.reason}: writing the partial report", err=True)
     finally:
         progress.close()
-    report = build_report(jobs, results, errors, options, complete=complete, timing=timing,
-                          total_seconds=time.perf_counter() - start)
+    units += collect(todo, results)
+    report = build_report(units, errors, options, complete=interrupted is None, timing=timing,
+                          total_seconds=time.perf_counter() - start, interrupted=interrupted)
     text = render_json(report) if fmt == "json" else None
     if output:
         write_atomic(output, text if text is not None else render_json(report))
@@ -133,27 +158,44 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, smith_max_or
         Console(file=sys.stdout, width=None if sys.stdout.isatty() else 160).print(report_table(report))
     if not quiet:
         _summary(report)
+        if resume:
+            click.echo(f"resumed: {len(skip)} job(s) taken from {resume}", err=True)
+        if cache is not None:
+            click.echo(f"cache: {cache.hits} hit(s), {cache.stored} stored", err=True)
     if errors:
         sys.exit(EXIT_MODEL)
-    if report_failed(report) or not complete:
+    if report_failed(report) or interrupted is not None:
         sys.exit(EXIT_FINDINGS)
     sys.exit(EXIT_OK)
+
+
+def _renumber(jobs):
+    """The jobs with indices 0..n-1 (after resume dropped some), order kept."""
+    from dataclasses import replace
+    return [replace(j, index=i) for i, j in enumerate(jobs)]
+
+
+def _stderr_console():
+    from rich.console import Console
+    return Console(stderr=True)
 
 
 class _progress:
     """A rich progress bar on stderr when it is a terminal (never in the kernel)."""
 
     def __init__(self, total: int, quiet: bool):
-        self.results: List = [None] * total
         self.bar = None
-        if not quiet and sys.stderr.isatty() and total > 1:
-            from rich.progress import Progress
-            self.bar = Progress(transient=True, console=None)
+        if quiet or total <= 1:
+            return
+        console = _stderr_console()
+        if console.is_terminal:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+            self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                TimeRemainingColumn(), console=console, transient=True)
             self.bar.start()
             self.task = self.bar.add_task("checking", total=total)
 
     def update(self, job, result):
-        self.results[job.index] = result
         if self.bar is not None:
             self.bar.update(self.task, advance=1, description=f"{job.model.name} {job.test}")
 

@@ -7,7 +7,8 @@ Both reports are indexed by the key ``(model, point, test, family)``:
 * ``test == "combined"``, ``family == ""``: the model's combined verdict;
 * ``test == <name>``,     ``family == ""``: one test (``tests.<name>``);
 * ``test == <name>``,     ``family == <f>``: one candidate family
-  (``tests.<name>.families.<f>``, e.g. of the reduction test).
+  (``tests.<name>.evidence.families.<f>`` as the reduction test writes it,
+  or ``tests.<name>.families.<f>``).
 
 A point is the canonical tuple ``(("a", "1"), ("b", "2"))`` of the report's
 ``point`` mapping.  ``timing`` and every key named ``seconds`` are dropped
@@ -232,7 +233,7 @@ def _index(report: Mapping[str, Any]) -> Dict[Key, Dict[str, Any]]:
                 "verdict": res.get("verdict"),
                 "flat_output": res.get("flat_output"),
             }
-            for fam, fres in sorted((res.get("families") or {}).items()):
+            for fam, fres in sorted(_families(res).items()):
                 if not isinstance(fres, dict):
                     continue
                 out[(name, point, test, fam)] = {
@@ -244,6 +245,15 @@ def _index(report: Mapping[str, Any]) -> Dict[Key, Dict[str, Any]]:
                     },
                 }
     return out
+
+
+def _families(res: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Candidate families of a test result: ``evidence.families`` (what the
+    reduction test writes) or a top-level ``families`` mapping."""
+    fams = res.get("families")
+    if not isinstance(fams, dict):
+        fams = (res.get("evidence") or {}).get("families") if isinstance(res.get("evidence"), dict) else None
+    return fams if isinstance(fams, dict) else {}
 
 
 def _label(key: Key) -> str:

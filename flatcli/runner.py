@@ -1,21 +1,43 @@
-"""Job list and execution: one job per (model, grid point, test).
+"""Job list and execution: one job per (model, grid point, test, candidate family).
 
-Jobs are built in a deterministic order (sorted paths, sorted points, test
-order of ``TEST_NAMES``) and run in-process (``jobs=1``) or in joblib (loky)
-worker processes.  A job's wall-clock limit is enforced inside the process
-that runs it (SIGALRM: a thread cannot stop sympy), so a runaway computation
-ends as verdict ``timeout`` and the batch goes on.  No printing here: progress
-is reported through the ``progress`` callback.
+DESIGN §5.  Jobs are built in a deterministic order (sorted paths, sorted
+points, test order of ``TEST_NAMES``, candidate families in file order) and
+run in-process (``jobs=1``), in joblib (loky) worker processes, or on a Dask
+cluster through joblib's dask backend.  The reduction test (Rathinam-Sluis
+1995 §3) treats each ``candidates:`` family independently, so each family is
+its own job; :func:`collect` merges them back into one test result per
+(model, point, test), so the report does not depend on how jobs were cut
+or scheduled.
+
+Limits a runaway symbolic computation cannot escape:
+
+* ``timeout``: SIGALRM in the process that runs the job (a thread cannot stop
+  sympy), raising :class:`JobTimeout` (a BaseException, re-armed every second).
+* ``memory_mb``: ``RLIMIT_AS`` of that process is set to its size at job start
+  plus ``memory_mb`` MiB; the ``MemoryError`` becomes verdict ``error`` whose
+  reason and ``assumptions.limit`` name the limit.
+
+SIGALRM only works in a main thread.  Where a job runs in another thread (Dask
+workers run tasks in a thread pool), :func:`run_job` forks a child process for
+the job, which enforces both limits itself; the parent thread also kills the
+child once the timeout plus a grace period has passed, and reports a child
+that died without answering as ``error``.
+
+No printing here: progress is reported through the ``progress`` callback.
 """
 from __future__ import annotations
 
 import itertools
+import os
+import pickle
+import select
 import signal
+import threading
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from fractions import Fraction
-from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import sympy
 
@@ -25,6 +47,9 @@ from .model import TEST_NAMES, Model
 from .result import CheckResult
 
 Point = Tuple[Tuple[str, sympy.Rational], ...]
+BACKENDS = ("loky", "dask")
+#: Seconds a forked job process may run past its timeout before it is killed.
+KILL_GRACE = 5.0
 
 
 class JobTimeout(BaseException):
@@ -36,16 +61,56 @@ class JobTimeout(BaseException):
     """
 
 
+class BatchInterrupted(Exception):
+    """The batch stopped early (Ctrl-C, a worker process that died, a lost
+    cluster).  ``results`` holds the finished jobs (``None`` for the others)."""
+
+    def __init__(self, reason: str, results: List[Optional[Dict]]):
+        super().__init__(reason)
+        self.reason = reason
+        self.results = results
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-job limits: wall-clock seconds and address-space MiB (None: unlimited)."""
+    timeout: Optional[float] = None
+    memory_mb: Optional[int] = None
+
+    @property
+    def active(self) -> bool:
+        return bool(self.timeout) or bool(self.memory_mb)
+
+
 @dataclass(frozen=True)
 class Job:
+    """One unit of work.  ``family`` names the candidate family of a reduction
+    job (the model's other families are left out when it runs), else ``""``."""
     index: int
     model: Model
     point: Point
     test: str
+    family: str = ""
 
     @property
-    def key(self) -> Tuple[str, str, Tuple[Tuple[str, str], ...], str]:
-        return (self.model.path, self.model.name, tuple((k, point_value(v)) for k, v in self.point), self.test)
+    def point_strings(self) -> Tuple[Tuple[str, str], ...]:
+        return tuple((k, point_value(v)) for k, v in self.point)
+
+    @property
+    def key(self) -> Tuple[str, str, Tuple[Tuple[str, str], ...], str, str]:
+        return (self.model.path, self.model.name, self.point_strings, self.test, self.family)
+
+    @property
+    def unit_key(self) -> Tuple[str, str, Tuple[Tuple[str, str], ...], str]:
+        """The (model, point, test) this job contributes to."""
+        return self.key[:4]
+
+    def job_model(self) -> Model:
+        """The model this job analyses: parameters of the point substituted, one family only."""
+        model = self.model
+        if self.family:
+            model = replace(model, candidates=tuple(c for c in model.candidates if c.name == self.family))
+        return model.substitute(point_values(self.model, self.point))
 
 
 def point_value(v: sympy.Rational) -> str:
@@ -79,18 +144,24 @@ def grid_points(model: Model, overrides: Mapping[str, Sequence[sympy.Rational]] 
     return sorted(pts, key=lambda p: tuple((k, Fraction(int(sympy.Rational(v).p), int(sympy.Rational(v).q))) for k, v in p))
 
 
+def _families(model: Model, test: str) -> Sequence[str]:
+    if test == "reduction" and model.candidates:
+        return [c.name for c in model.candidates]
+    return [""]
+
+
 def build_jobs(models: Sequence[Model], tests: Sequence[str],
                overrides: Mapping[str, Sequence[sympy.Rational]] = ()) -> List[Job]:
+    """Jobs in a deterministic order: models by (path, name), points sorted,
+    tests in ``TEST_NAMES`` order, candidate families in file order."""
     jobs: List[Job] = []
     ordered_tests = [t for t in TEST_NAMES if t in tests]
     for model in sorted(models, key=lambda m: (m.path, m.name)):
         for point in grid_points(model, overrides):
             for test in ordered_tests:
-                jobs.append(Job(len(jobs), model, point, test))
+                for family in _families(model, test):
+                    jobs.append(Job(len(jobs), model, point, test, family))
     return jobs
-
-
-_ARMED = [False]
 
 
 def point_values(model: Model, point: Point) -> Dict[str, sympy.Rational]:
@@ -100,65 +171,331 @@ def point_values(model: Model, point: Point) -> Dict[str, sympy.Rational]:
     return values
 
 
+# --------------------------------------------------------------------------
+# running one job
+
+_ARMED = [False]
+
+
 def _alarm(signum, frame):
     if _ARMED[0]:
         raise JobTimeout()
 
 
-def run_job(job: Job, options: CheckOptions, timeout: Optional[float]) -> Dict:
-    """Run one check with its limit; always returns a result dict (never raises)."""
+def _address_space() -> int:
+    """Current virtual size of this process in bytes (Linux /proc; 0 elsewhere)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
+def _limit_memory(memory_mb: Optional[int]):
+    """Lower RLIMIT_AS to the current size + ``memory_mb`` MiB; return the old limit."""
+    if not memory_mb:
+        return None
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return None
+    old = resource.getrlimit(resource.RLIMIT_AS)
+    limit = _address_space() + int(memory_mb) * 2 ** 20
+    if old[1] != resource.RLIM_INFINITY:
+        limit = min(limit, old[1])
+    resource.setrlimit(resource.RLIMIT_AS, (limit, old[1]))
+    return old
+
+
+def _restore_memory(old) -> None:
+    if old is not None:
+        import resource
+        resource.setrlimit(resource.RLIMIT_AS, old)
+
+
+def timeout_result(test: str, timeout: float) -> CheckResult:
+    return CheckResult(test, "timeout", reason=f"wall-clock limit of {timeout:g} s reached (--timeout)",
+                       assumptions={"limit": {"timeout_seconds": timeout}})
+
+
+def memory_result(test: str, memory_mb: int) -> CheckResult:
+    return CheckResult(test, "error", reason=f"memory limit of {memory_mb} MiB reached (--memory)",
+                       assumptions={"limit": {"memory_mb": memory_mb}})
+
+
+def _run_here(job: Job, options: CheckOptions, limits: Limits) -> Dict:
+    """Run one check in this (main) thread with its limits; never raises."""
     start = time.perf_counter()
+    timeout = limits.timeout
     use_alarm = bool(timeout) and hasattr(signal, "setitimer")
-    old = None
+    old = old_mem = None
     try:
         if use_alarm:
             old = signal.signal(signal.SIGALRM, _alarm)
             _ARMED[0] = True
             signal.setitimer(signal.ITIMER_REAL, float(timeout), 1.0)
-        model = job.model.substitute(point_values(job.model, job.point))
+        model = job.job_model()
+        old_mem = _limit_memory(limits.memory_mb)
         result = get_check(job.test)(model, options)
     except JobTimeout:
         _ARMED[0] = False
-        result = CheckResult(job.test, "timeout", reason=f"wall-clock limit of {timeout:g} s reached",
-                             assumptions={"limit": {"timeout_seconds": timeout}})
+        result = timeout_result(job.test, timeout)
+    except MemoryError:
+        _restore_memory(old_mem)
+        old_mem = None
+        result = (memory_result(job.test, limits.memory_mb) if limits.memory_mb else
+                  CheckResult(job.test, "error", reason="out of memory"))
     except RecursionError:
         result = CheckResult(job.test, "error", reason="recursion limit reached in the symbolic computation")
-    except MemoryError:
-        result = CheckResult(job.test, "error", reason="out of memory")
     except Exception as exc:  # a check must never take the batch down: report it as `error`
         tb = traceback.extract_tb(exc.__traceback__)[-1]
         where = f"{tb.filename.rsplit('/', 1)[-1]}:{tb.lineno}"
         result = CheckResult(job.test, "error", reason=f"internal error {type(exc).__name__}: {exc} ({where})")
     finally:
         _ARMED[0] = False
+        _restore_memory(old_mem)
         if use_alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
             if old is not None:
                 signal.signal(signal.SIGALRM, old)
-    seconds = time.perf_counter() - start
-    out = result.to_dict()
-    return {"index": job.index, "result": out, "seconds": seconds}
+    return {"index": job.index, "result": result.to_dict(), "seconds": time.perf_counter() - start}
 
 
-def _run_indexed(job: Job, options: CheckOptions, timeout: Optional[float]) -> Dict:
-    return run_job(job, options, timeout)
+def _import_checks() -> None:
+    """Import every check module (once per process), so that forked children inherit them."""
+    import importlib
+    from .checks import available_tests
+    for module in sorted(set(available_tests().values())):
+        importlib.import_module(f"flatcli.checks.{module}")
+
+
+def _run_forked(job: Job, options: CheckOptions, limits: Limits) -> Dict:
+    """Run the job in a forked child (which is single-threaded, so SIGALRM works).
+
+    The child sends its result dict through a pipe; the parent waits at most
+    ``timeout + KILL_GRACE`` seconds, then kills it.
+    """
+    _import_checks()
+    start = time.perf_counter()
+    rfd, wfd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child: never returns
+        code = 0
+        try:
+            os.close(rfd)
+            data = pickle.dumps(_run_here(job, options, limits))
+            with os.fdopen(wfd, "wb") as fh:
+                fh.write(data)
+        except BaseException:
+            code = 1
+        finally:
+            os._exit(code)
+    os.close(wfd)
+    deadline = None if not limits.timeout else start + limits.timeout + KILL_GRACE
+    chunks: List[bytes] = []
+    killed = False
+    with os.fdopen(rfd, "rb", buffering=0) as fh:
+        while True:
+            wait = None if deadline is None else max(0.0, deadline - time.perf_counter())
+            ready, _, _ = select.select([fh], [], [], wait)
+            if not ready:
+                os.kill(pid, signal.SIGKILL)
+                killed = True
+                break
+            chunk = fh.read(1 << 16)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    _, status = os.waitpid(pid, 0)
+    if killed:
+        result = timeout_result(job.test, limits.timeout)
+    elif chunks:
+        return pickle.loads(b"".join(chunks))
+    else:
+        how = (f"signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status) else f"exit code {os.WEXITSTATUS(status)}")
+        limit = f" (memory limit {limits.memory_mb} MiB)" if limits.memory_mb else ""
+        result = CheckResult(job.test, "error", reason=f"the job process died with {how}{limit}",
+                             assumptions={"limit": {"memory_mb": limits.memory_mb}} if limits.memory_mb else {})
+    return {"index": job.index, "result": result.to_dict(), "seconds": time.perf_counter() - start}
+
+
+def run_job(job: Job, options: CheckOptions, limits: Optional[Limits] = None) -> Dict:
+    """Run one check with its limits; always returns ``{"index", "result", "seconds"}``."""
+    limits = limits or Limits()
+    if limits.active and threading.current_thread() is not threading.main_thread() and hasattr(os, "fork"):
+        return _run_forked(job, options, limits)
+    return _run_here(job, options, limits)
+
+
+# --------------------------------------------------------------------------
+# running a batch
+
+
+def _parallel(backend: str, n_jobs: int, scheduler: Optional[str]):
+    """(context manager, joblib.Parallel) for a backend."""
+    import contextlib
+    from joblib import Parallel
+    if backend == "loky":
+        return contextlib.nullcontext(), Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")
+    if backend != "dask":
+        raise ValueError(f"unknown backend {backend!r} (expected one of {', '.join(BACKENDS)})")
+    from joblib import parallel_config
+    from distributed import Client
+    stack = contextlib.ExitStack()
+    client = (Client(scheduler) if scheduler else
+              Client(n_workers=n_jobs, threads_per_worker=1, processes=True, dashboard_address=None))
+    stack.enter_context(client)
+    stack.enter_context(parallel_config(backend="dask"))
+    return stack, Parallel(n_jobs=-1, return_as="generator_unordered")
 
 
 def run_jobs(jobs: Sequence[Job], options: CheckOptions, n_jobs: int = 1, timeout: Optional[float] = None,
-             progress: Optional[Callable[[Job, Dict], None]] = None) -> List[Dict]:
-    """Run every job; results in job order, whatever the worker count."""
+             progress: Optional[Callable[[Job, Dict], None]] = None, *, memory_mb: Optional[int] = None,
+             backend: str = "loky", scheduler: Optional[str] = None, cache=None,
+             func: Optional[Callable[[Job, CheckOptions, Limits], Dict]] = None) -> List[Optional[Dict]]:
+    """Run every job; results in job order, whatever the worker count or backend.
+
+    ``cache`` (a :class:`flatcli.cache.JobCache`) answers jobs it holds without
+    running them and stores the new results.  ``func`` replaces :func:`run_job`
+    (same signature; it must be picklable for worker processes).  Raises :class:`BatchInterrupted`
+    with the finished results on Ctrl-C or when a worker dies.
+    """
+    limits = Limits(timeout, memory_mb)
+    func = func or run_job
     results: List[Optional[Dict]] = [None] * len(jobs)
-    if n_jobs == 1 or len(jobs) <= 1:
-        for job in jobs:
-            r = run_job(job, options, timeout)
-            results[job.index] = r
-            if progress:
-                progress(job, r)
-        return results  # type: ignore[return-value]
-    from joblib import Parallel, delayed
-    par = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")
-    for r in par(delayed(_run_indexed)(job, options, timeout) for job in jobs):
-        results[r["index"]] = r
+
+    def done(job: Job, r: Dict, fresh: bool) -> None:
+        results[job.index] = r
+        if fresh and cache is not None:
+            cache.put(job, options, r)
         if progress:
-            progress(jobs[r["index"]], r)
-    return results  # type: ignore[return-value]
+            progress(job, r)
+
+    pending = []
+    for job in jobs:
+        hit = cache.get(job, options) if cache is not None else None
+        if hit is not None:
+            done(job, hit, False)
+        else:
+            pending.append(job)
+    try:
+        if backend == "loky" and (n_jobs == 1 or len(pending) <= 1):
+            for job in pending:
+                done(job, func(job, options, limits), True)
+        elif pending:
+            from joblib import delayed
+            ctx, par = _parallel(backend, n_jobs, scheduler)
+            with ctx:
+                for r in par(delayed(func)(job, options, limits) for job in pending):
+                    done(jobs[r["index"]], r, True)
+    except KeyboardInterrupt:
+        raise BatchInterrupted("interrupted (Ctrl-C)", results) from None
+    except Exception as exc:  # a worker died or the cluster went away: keep what finished
+        raise BatchInterrupted(f"batch aborted: {type(exc).__name__}: {exc}".splitlines()[0], results) from exc
+    return results
+
+
+# --------------------------------------------------------------------------
+# merging job results back per (model, point, test)
+
+
+@dataclass(frozen=True)
+class Unit:
+    """The result of one test on one model at one point (merged over families)."""
+    model: Model
+    point: Tuple[Tuple[str, str], ...]
+    test: str
+    result: Dict
+    seconds: Dict[str, float]   # per family ("" for a test without families)
+
+
+def _union_sorted(lists: Iterable[Sequence]) -> List:
+    return sorted({x for lst in lists for x in lst})
+
+
+def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
+    """One result of the reduction test from its per-family results (in family order).
+
+    Rathinam-Sluis 1995 §3 treats each family of candidate outputs on its own;
+    the test is ``flat`` if some family has a certified flat leaf (Prop. 15),
+    the flat family whose name sorts first supplies verdict, reason and flat
+    output, as in the single-run check.  A family that ended in ``error`` or
+    ``timeout`` stays visible under ``evidence.families``; without a flat
+    family the test takes that verdict (error before timeout).  Otherwise the
+    families' findings (Prop. 16) are joined into one ``inconclusive``.
+    """
+    if len(parts) == 1:
+        return parts[0][1]
+    results = dict(parts)
+    families: Dict[str, Dict] = {}
+    flat_leaves: List[Dict] = []
+    findings: List[str] = []
+    singular: List[Sequence[str]] = []
+    genericity: Dict = {}
+    base: Dict = {}
+    for name, r in parts:
+        ev = r.get("evidence") or {}
+        if r["verdict"] in ("timeout", "error"):
+            families[name] = {"verdict": r["verdict"], "reason": r["reason"], "assumptions": r["assumptions"]}
+            continue
+        families.update(ev.get("families") or {})
+        flat_leaves += ev.get("flat_leaves") or []
+        findings += ev.get("findings") or []
+        a = r.get("assumptions") or {}
+        singular.append(a.get("singular_set") or [])
+        for k, v in (a.get("genericity") or {}).items():
+            genericity[k] = genericity.get(k, 0) + v if k in ("skipped_points", "numeric_fallbacks") else v
+        base = base or r
+    flat = sorted(n for n, r in parts if r["verdict"] == "flat")
+    failed = [v for v in ("error", "timeout") if any(r["verdict"] == v for _, r in parts)]
+    if not base:  # every family failed
+        first = next(r for _, r in parts if r["verdict"] == failed[0])
+        return {**first, "reason": f"families {', '.join(sorted(results))}: {first['reason']}",
+                "evidence": {"families": families}}
+    if all(r["verdict"] == "not_applicable" for _, r in parts):
+        return parts[0][1]
+    head = results[flat[0]] if flat else base
+    evidence = {k: v for k, v in (head.get("evidence") or {}).items()
+                if k not in ("families", "flat_leaves", "findings")}
+    evidence["families"] = families
+    if flat_leaves:
+        evidence["flat_leaves"] = sorted(flat_leaves, key=lambda f: (not f.get("generic"), f.get("family", ""),
+                                                                    len(f.get("conditions", [])),
+                                                                    f.get("conditions", [])))
+    if findings:
+        evidence["findings"] = findings
+    assumptions = dict(base.get("assumptions") or {})
+    assumptions["singular_set"] = _union_sorted(singular)
+    if genericity:
+        assumptions["genericity"] = genericity
+    if flat:
+        return {**head, "evidence": evidence, "assumptions": assumptions}
+    if failed:
+        first = next(r for _, r in parts if r["verdict"] == failed[0])
+        bad = sorted(n for n, r in parts if r["verdict"] in failed)
+        return {**base, "verdict": failed[0], "reason": f"families {', '.join(bad)}: {first['reason']}",
+                "flat_output": None, "evidence": evidence,
+                "assumptions": {**assumptions, **({"limit": first["assumptions"]["limit"]}
+                                                  if "limit" in first.get("assumptions", {}) else {})}}
+    reason = ("no candidate family extends to a flat output" +
+              (": " + "; ".join(findings) if findings else " (some cases are undecided)") +
+              "; other flat outputs may exist")
+    return {**base, "verdict": "inconclusive", "reason": reason, "flat_output": None,
+            "evidence": evidence, "assumptions": assumptions}
+
+
+def collect(jobs: Sequence[Job], results: Sequence[Optional[Dict]]) -> List[Unit]:
+    """Merge job results per (model, point, test), in job order.  A test of
+    which some family job did not finish is left out (it is not a result)."""
+    groups: Dict[tuple, List[Job]] = {}
+    for job in jobs:
+        groups.setdefault(job.unit_key, []).append(job)
+    units = []
+    for key, group in groups.items():
+        if any(results[j.index] is None for j in group):
+            continue
+        parts = [(j.family, results[j.index]["result"]) for j in group]
+        first = group[0]
+        units.append(Unit(first.model, first.point_strings, first.test, merge_families(first.test, parts),
+                          {j.family: results[j.index]["seconds"] for j in group}))
+    return units

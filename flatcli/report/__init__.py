@@ -24,31 +24,38 @@ def _expect_dict(e: Expect) -> Dict[str, Any]:
     }
 
 
-def build_report(jobs, results, load_errors: Sequence[Mapping[str, str]], options: CheckOptions,
-                 complete: bool = True, timing: bool = False, total_seconds: float = 0.0) -> Dict[str, Any]:
-    """Merge job results back per (model, point) into the report structure."""
-    from ..runner import point_value
+def build_report(units, load_errors: Sequence[Mapping[str, str]], options: CheckOptions,
+                 complete: bool = True, timing: bool = False, total_seconds: float = 0.0,
+                 interrupted: Optional[str] = None) -> Dict[str, Any]:
+    """Assemble the report from per-(model, point, test) results
+    (:class:`flatcli.runner.Unit`, already merged over candidate families).
+
+    ``complete`` is true for a run that finished every job; an interrupted run
+    (Ctrl-C, a worker that died) has ``complete: false``, the finished tests
+    only, and ``interrupted`` gives the reason.
+    """
     entries: Dict[tuple, Dict[str, Any]] = {}
+    models_by_key: Dict[tuple, Any] = {}
     job_seconds: Dict[str, float] = {}
-    for job, res in zip(jobs, results):
-        if res is None:
-            continue
-        model = job.model
-        point = {k: point_value(v) for k, v in job.point}
+    for unit in units:
+        model = unit.model
+        point = dict(unit.point)
         key = (model.path, model.name, tuple(sorted(point.items())))
         entry = entries.get(key)
         if entry is None:
             entry = {"name": model.name, "path": model.path, "sha256": model.sha256, "point": point,
                      "kind": model.kind, "tests": {}, "expect": _expect_dict(model.expect)}
             entries[key] = entry
-        entry["tests"][job.test] = res["result"]
-        job_seconds["|".join([model.name, json.dumps(point, sort_keys=True), job.test])] = round(res["seconds"], 4)
+            models_by_key[key] = model
+        entry["tests"][unit.test] = unit.result
+        for family, seconds in sorted(unit.seconds.items()):
+            name = unit.test + (f"/{family}" if family else "")
+            job_seconds["|".join([model.name, json.dumps(point, sort_keys=True), name])] = round(seconds, 4)
     models = []
     for key in sorted(entries):
         entry = entries[key]
         verdict, decided_by, flat_output = combine(entry["tests"])
-        job_model = next(j.model for j in jobs if (j.model.path, j.model.name) == key[:2])
-        findings = expectation_findings(job_model.expect, verdict, entry["tests"], entry["point"])
+        findings = expectation_findings(models_by_key[key].expect, verdict, entry["tests"], entry["point"])
         entry.update(verdict=verdict, decided_by=decided_by, flat_output=flat_output,
                      findings=findings, expect_ok=not failing(findings))
         models.append(entry)
@@ -58,14 +65,21 @@ def build_report(jobs, results, load_errors: Sequence[Mapping[str, str]], option
                  "python": platform.python_version()},
         "seed": options.seed,
         "complete": complete,
-        "options": {"points": options.points, "smith_max_order": options.smith_max_order,
-                    "certificate_max_order": options.certificate_max_order},
+        "options": report_options(options),
         "models": models,
         "errors": sorted(load_errors, key=lambda e: (e["path"], e["message"])),
     }
+    if not complete:
+        report["interrupted"] = interrupted or "interrupted"
     if timing:
         report["timing"] = {"total_seconds": round(total_seconds, 3), "jobs": job_seconds}
     return report
+
+
+def report_options(options: CheckOptions) -> Dict[str, Any]:
+    """The options a report records (a resumed run must use the same)."""
+    return {"points": options.points, "smith_max_order": options.smith_max_order,
+            "certificate_max_order": options.certificate_max_order}
 
 
 def render_json(report: Mapping[str, Any]) -> str:

@@ -1,0 +1,124 @@
+"""Content-addressed job cache (``flatcli check --cache DIR``) and resuming a
+report (``--resume REPORT``).
+
+Cache: one JSON file per job under ``DIR/ab/abcd....json``, named by the
+sha256 of the job's key: model content hash, grid point, test, candidate
+family, every :class:`~flatcli.checks.options.CheckOptions` field (seed
+included), and the flatcli and sympy versions.  A changed model file, option
+or version is a different key, so stale entries are never read.  Results
+that depend on the machine (``timeout``, ``error``) are not stored.  Files are
+written through a temporary file and a rename, so concurrent runs sharing a
+folder never read half a file.
+
+Resume: the tests of an earlier report whose model (name and content hash),
+point and test match a job are taken over as they are; ``timeout`` and
+``error`` results are run again.  The earlier report must be of the same
+schema, seed, options and flatcli version.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import tempfile
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
+
+from . import __version__
+
+#: verdicts that are not results of the mathematics (never cached, re-run on resume)
+NOT_STORED = frozenset({"timeout", "error"})
+
+
+def write_atomic(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".flatcli-", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+class JobCache:
+    """Job results stored by content key; ``hits``/``stored`` count this run's use."""
+
+    def __init__(self, folder: str):
+        self.folder = folder
+        os.makedirs(folder, exist_ok=True)
+        self.hits = 0
+        self.stored = 0
+
+    @staticmethod
+    def key(job, options) -> str:
+        import sympy
+        data = {"model": job.model.sha256, "point": [list(p) for p in job.point_strings], "test": job.test,
+                "family": job.family, "options": dataclasses.asdict(options),
+                "flatcli": __version__, "sympy": sympy.__version__}
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+    def _path(self, key: str) -> str:
+        return os.path.join(self.folder, key[:2], key + ".json")
+
+    def get(self, job, options) -> Optional[Dict[str, Any]]:
+        """The stored result of ``job`` as a runner result dict, or None."""
+        try:
+            with open(self._path(self.key(job, options)), encoding="utf-8") as fh:
+                data = json.load(fh)
+            result, seconds = data["result"], float(data["seconds"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+        self.hits += 1
+        return {"index": job.index, "result": result, "seconds": seconds}
+
+    def put(self, job, options, r: Mapping[str, Any]) -> None:
+        if r["result"].get("verdict") in NOT_STORED:
+            return
+        path = self._path(self.key(job, options))
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        write_atomic(path, json.dumps({"result": r["result"], "seconds": r["seconds"]}, sort_keys=True))
+        self.stored += 1
+
+
+class ResumeError(ValueError):
+    """An earlier report that cannot be resumed; ``str()`` is one line."""
+
+
+def resumed_units(path: str, report: Mapping[str, Any], jobs: Sequence, options,
+                  recorded_options: Mapping[str, Any]) -> Tuple[List, Set[int]]:
+    """(units taken over from ``report``, indices of the jobs they answer).
+
+    ``report`` was read by :func:`flatcli.diff.load_report` (schema checked);
+    ``recorded_options`` is what this run would write under ``options``.
+    """
+    from .runner import Unit
+    mine = {"seed": options.seed, "options": dict(recorded_options), "version": __version__}
+    theirs = {"seed": report.get("seed"), "options": report.get("options"),
+              "version": (report.get("tool") or {}).get("version")}
+    for k in ("seed", "options", "version"):
+        if mine[k] != theirs[k]:
+            raise ResumeError(f"{path}: made with another {k} ({theirs[k]!r}, this run: {mine[k]!r}); "
+                              f"cannot resume")
+    held: Dict[tuple, Dict[str, Any]] = {}
+    for m in report.get("models") or []:
+        if not isinstance(m, dict) or not isinstance(m.get("tests"), dict):
+            raise ResumeError(f"{path}: malformed report (a model entry without tests)")
+        point = tuple(sorted((str(k), str(v)) for k, v in (m.get("point") or {}).items()))
+        for test, res in m["tests"].items():
+            if isinstance(res, dict) and res.get("verdict") not in NOT_STORED:
+                held[(m.get("name"), m.get("sha256"), point, test)] = res
+    units, skip = [], set()
+    seen: Set[tuple] = set()
+    for job in jobs:
+        k = (job.model.name, job.model.sha256, tuple(sorted(job.point_strings)), job.test)
+        if k not in held:
+            continue
+        skip.add(job.index)
+        if k not in seen:
+            seen.add(k)
+            units.append(Unit(job.model, job.point_strings, job.test, held[k], {}))
+    return units, skip

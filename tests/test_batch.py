@@ -1,0 +1,355 @@
+"""Batch engine (issue 7): family jobs, worker-count independence, progress bar,
+limits on every test and backend, partial reports, resume, cache, Dask."""
+import io
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import flatcli.cli as cli
+import flatcli.runner as runner
+from flatcli.checks.options import CheckOptions
+from flatcli.cli import main
+from flatcli.loader import load_model
+
+DATA = Path(__file__).parent / "data"
+ROOT = Path(__file__).resolve().parents[1]
+PVTOL = ROOT / "models" / "reduction_pvtol.yaml"
+EXPLODING = DATA / "exploding_multi.yaml"
+TESTS = ("derived", "reduction", "ruled", "smith")
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+def report_of(path):
+    return json.loads(Path(path).read_text())
+
+
+def verdicts(rep):
+    return {(m["name"], tuple(sorted(m["point"].items())), t): r["verdict"]
+            for m in rep["models"] for t, r in m["tests"].items()}
+
+
+# ---------------------------------------------------------------- job list
+
+def test_one_job_per_candidate_family_in_file_order():
+    m = load_model(str(PVTOL))
+    jobs = runner.build_jobs([m], ["derived", "reduction"])
+    assert [(j.test, j.family) for j in jobs] == [
+        ("derived", ""), ("reduction", "point_on_the_thrust_axis"), ("reduction", "body_fixed_point")]
+    assert [j.index for j in jobs] == [0, 1, 2]
+    assert [c.name for c in jobs[2].job_model().candidates] == ["body_fixed_point"]
+
+
+def test_family_jobs_merge_to_the_single_run_result():
+    """Rathinam-Sluis §3: families are independent; merging the per-family jobs
+    gives the result of one check over all families (PVTOL, lam = eps)."""
+    from flatcli.checks import get_check
+    m = load_model(str(PVTOL))
+    opts = CheckOptions()
+    jobs = runner.build_jobs([m], ["reduction"])
+    units = runner.collect(jobs, runner.run_jobs(jobs, opts, 1))
+    assert len(units) == 1
+    merged = units[0].result
+    assert merged == get_check("reduction")(m, opts).to_dict()
+    assert merged["verdict"] == "flat"
+    assert sorted(merged["evidence"]["families"]) == ["body_fixed_point", "point_on_the_thrust_axis"]
+
+
+def test_merge_keeps_a_failed_family_visible():
+    ok = {"verdict": "inconclusive", "theorem": "T", "reason": "r", "flat_output": None,
+          "evidence": {"families": {"a": {"verdict": "inconclusive"}}, "findings": ["a: none"]},
+          "assumptions": {"singular_set": ["x"], "genericity": {"skipped_points": 1, "seed": 0}}}
+    bad = runner.timeout_result("reduction", 2.0).to_dict()
+    out = runner.merge_families("reduction", [("a", ok), ("b", bad)])
+    assert out["verdict"] == "timeout" and out["assumptions"]["limit"] == {"timeout_seconds": 2.0}
+    assert out["evidence"]["families"]["b"]["verdict"] == "timeout"
+    assert out["evidence"]["families"]["a"] == {"verdict": "inconclusive"}
+    assert "b" in out["reason"]
+
+
+def test_identical_json_for_one_and_two_workers(tmp_path):
+    outs = []
+    for n in ("1", "2"):
+        out = tmp_path / f"r{n}.json"
+        r = run("check", PVTOL, DATA / "swept.yaml", DATA / "chain3.yaml", "--test", "derived",
+                "--test", "reduction", "--test", "ruled", "--grid", "k=1,2,3", "--jobs", n,
+                "--format", "json", "-o", out, "-q")
+        assert r.exit_code in (0, 1), r.output
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    rep = json.loads(outs[0])
+    assert sorted(m["point"].get("k") for m in rep["models"] if m["name"] == "swept") == ["1", "2", "3"]
+
+
+def test_default_jobs_is_the_number_of_cores(monkeypatch):
+    seen = {}
+
+    def fake(jobs, options, n_jobs=1, **kw):
+        seen["n"] = n_jobs
+        return [runner.run_job(j, options) for j in jobs]
+
+    monkeypatch.setattr(runner, "run_jobs", fake)
+    run("check", DATA / "chain3.yaml", "--test", "derived", "-q")
+    assert seen["n"] == cli._cpu_count() >= 1
+
+
+# ---------------------------------------------------------------- progress
+
+HUNDRED = "k=" + ",".join(str(i) for i in range(1, 101))
+
+
+def test_progress_bar_on_a_terminal_for_a_100_point_sweep(monkeypatch):
+    from rich.console import Console
+    buf = io.StringIO()
+    monkeypatch.setattr(cli, "_stderr_console", lambda: Console(file=buf, force_terminal=True, width=100))
+    r = run("check", DATA / "swept.yaml", "--test", "derived", "--grid", HUNDRED, "--jobs", "1",
+            "--format", "json")
+    assert r.exit_code == 0
+    assert "100/100" in buf.getvalue() and "swept derived" in buf.getvalue()
+    assert len(json.loads(r.stdout)["models"]) == 100
+    assert "100/100" not in r.stdout
+
+
+def test_no_progress_bar_when_stderr_is_not_a_terminal_or_quiet(monkeypatch):
+    r = run("check", DATA / "swept.yaml", "--test", "derived", "--grid", "k=1,2,3", "--jobs", "1",
+            "--format", "json")
+    assert "3/3" not in r.stderr and "checking" not in r.stderr
+    from rich.console import Console
+    buf = io.StringIO()
+    monkeypatch.setattr(cli, "_stderr_console", lambda: Console(file=buf, force_terminal=True))
+    run("check", DATA / "swept.yaml", "--test", "derived", "--grid", "k=1,2,3", "--jobs", "1", "-q",
+        "--format", "json")
+    assert buf.getvalue() == ""
+
+
+# ---------------------------------------------------------------- limits
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs):
+    out = tmp_path / "r.json"
+    r = run("check", EXPLODING, DATA / "chain3.yaml", "--timeout", "1", "--jobs", jobs,
+            "--format", "json", "-o", out, "-q")
+    assert r.exit_code == 0, r.output
+    rep = report_of(out)
+    by = {m["name"]: m for m in rep["models"]}
+    for t in TESTS:
+        res = by["exploding_multi"]["tests"][t]
+        assert res["verdict"] == "timeout", (t, res["reason"])
+        assert res["assumptions"]["limit"] == {"timeout_seconds": 1.0}
+        assert "--timeout" in res["reason"]
+    assert set(by["exploding_multi"]["tests"]["reduction"]["evidence"]["families"]) == {"mixed", "plain"}
+    assert by["chain3"]["verdict"] == "flat"
+    assert rep["complete"] is True
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_memory_limit_gives_error_naming_the_limit(tmp_path, jobs):
+    out = tmp_path / "r.json"
+    r = run("check", EXPLODING, DATA / "quadratic.yaml", "--test", "derived", "--memory", "2",
+            "--timeout", "60", "--jobs", jobs, "--format", "json", "-o", out, "-q")
+    assert r.exit_code in (0, 1)
+    rep = report_of(out)
+    res = {m["name"]: m for m in rep["models"]}["exploding_multi"]["tests"]["derived"]
+    assert res["verdict"] == "error"
+    assert "memory limit of 2 MiB" in res["reason"] and res["assumptions"]["limit"] == {"memory_mb": 2}
+    assert {m["name"] for m in rep["models"]} == {"exploding_multi", "quadratic"}
+
+
+def test_limits_in_a_thread_use_a_child_process():
+    """Dask runs tasks in threads, where SIGALRM cannot be used: run_job forks."""
+    import threading
+    m = load_model(str(EXPLODING))
+    job = runner.build_jobs([m], ["derived"])[0]
+    out = {}
+    t = threading.Thread(target=lambda: out.update(runner.run_job(job, CheckOptions(), runner.Limits(1.0))))
+    t.start()
+    t.join(60)
+    assert out["result"]["verdict"] == "timeout" and out["index"] == 0
+
+
+# ---------------------------------------------------------------- nothing lost
+
+def test_ctrl_c_writes_a_partial_report_and_resume_completes_it(tmp_path, monkeypatch):
+    files = [DATA / "chain3.yaml", DATA / "quadratic.yaml", DATA / "swept.yaml"]
+    full = tmp_path / "full.json"
+    run("check", *files, "--test", "derived", "--test", "ruled", "--jobs", "1", "--format", "json", "-o", full, "-q")
+    real = runner.run_job
+    calls = []
+
+    def interrupted(job, options, limits=None):
+        calls.append(job.index)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        return real(job, options, limits)
+
+    monkeypatch.setattr(runner, "run_job", interrupted)
+    part = tmp_path / "part.json"
+    r = run("check", *files, "--test", "derived", "--test", "ruled", "--jobs", "1", "--format", "json",
+            "-o", part, "-q")
+    assert r.exit_code == 1
+    rep = report_of(part)
+    assert rep["complete"] is False and "Ctrl-C" in rep["interrupted"]
+    assert sum(len(m["tests"]) for m in rep["models"]) == 3
+    monkeypatch.setattr(runner, "run_job", real)
+    again = tmp_path / "again.json"
+    r = run("check", *files, "--test", "derived", "--test", "ruled", "--jobs", "1", "--format", "json",
+            "-o", again, "--resume", part)
+    assert r.exit_code == 0 and "resumed: 3 job(s)" in r.stderr
+    assert again.read_bytes() == full.read_bytes()
+
+
+def test_a_worker_crash_keeps_the_finished_jobs():
+    m = load_model(str(DATA / "swept.yaml"))
+    jobs = runner.build_jobs([m], ["derived", "ruled"], {"k": [1, 2, 3]})
+
+    def crash_on_last(job, options, limits):
+        import os as _os
+        if job.index == len(jobs) - 1:
+            _os._exit(3)
+        return runner.run_job(job, options, limits)
+
+    with pytest.raises(runner.BatchInterrupted) as info:
+        runner.run_jobs(jobs, CheckOptions(), n_jobs=2, func=crash_on_last)
+    assert "batch aborted" in info.value.reason
+    res = info.value.results
+    assert len(res) == len(jobs) and res[-1] is None
+    assert all(r["result"]["verdict"] in ("flat", "inconclusive") for r in res if r is not None)
+
+
+def test_a_crash_writes_the_partial_report(tmp_path, monkeypatch):
+    real = runner.run_jobs
+
+    def crashing(jobs, options, **kw):
+        done = real(jobs[:1], options, **{**kw, "n_jobs": 1})
+        raise runner.BatchInterrupted("batch aborted: TerminatedWorkerError: a worker died",
+                                      done + [None] * (len(jobs) - 1))
+
+    monkeypatch.setattr(runner, "run_jobs", crashing)
+    out = tmp_path / "r.json"
+    r = run("check", DATA / "chain3.yaml", DATA / "quadratic.yaml", "--test", "derived", "--format", "json",
+            "-o", out)
+    assert r.exit_code == 1 and "writing the partial report" in r.stderr
+    rep = report_of(out)
+    assert rep["complete"] is False and "TerminatedWorkerError" in rep["interrupted"]
+    assert [m["name"] for m in rep["models"]] == ["chain3"]
+
+
+@pytest.mark.parametrize("content, message", [
+    ("{not json", "not a JSON report"),
+    ('{"schema": "other/2", "models": []}', "unsupported report schema"),
+    ("[1, 2]", "not a flatcli report"),
+])
+def test_resume_refuses_a_bad_report(tmp_path, content, message):
+    bad = tmp_path / "bad.json"
+    bad.write_text(content)
+    r = run("check", DATA / "chain3.yaml", "--test", "derived", "--jobs", "1", "--resume", bad, "-q")
+    assert r.exit_code == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in r.output
+
+
+def test_resume_refuses_a_report_of_another_seed(tmp_path):
+    out = tmp_path / "r.json"
+    run("check", DATA / "chain3.yaml", "--test", "derived", "--jobs", "1", "--format", "json", "-o", out, "-q")
+    r = run("check", DATA / "chain3.yaml", "--test", "derived", "--jobs", "1", "--seed", "7", "--resume", out, "-q")
+    assert r.exit_code == 2 and "another seed" in r.stderr
+
+
+def test_resume_reruns_a_changed_model_and_timeouts(tmp_path):
+    folder = tmp_path / "m"
+    folder.mkdir()
+    shutil.copy(DATA / "chain3.yaml", folder / "chain3.yaml")
+    shutil.copy(DATA / "quadratic.yaml", folder / "quadratic.yaml")
+    old = tmp_path / "old.json"
+    run("check", folder, "--test", "derived", "--jobs", "1", "--format", "json", "-o", old, "-q")
+    rep = report_of(old)
+    rep["models"][0]["tests"]["derived"]["verdict"] = "timeout"   # chain3: must run again
+    old.write_text(json.dumps(rep))
+    r = run("check", folder, "--test", "derived", "--jobs", "1", "--format", "json", "--resume", old)
+    assert "resumed: 1 job(s)" in r.stderr
+    assert {m["name"]: m["verdict"] for m in json.loads(r.stdout)["models"]} == {"chain3": "flat",
+                                                                                  "quadratic": "not_flat"}
+
+
+def test_cache_second_run_does_no_symbolic_work(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    files = [PVTOL, DATA / "chain3.yaml", DATA / "swept.yaml"]
+    args = ["--test", "derived", "--test", "reduction", "--jobs", "1", "--format", "json", "--cache", cache]
+    first = run("check", *files, *args)
+    assert "cache: 0 hit(s), 9 stored" in first.stderr
+    calls = []
+    monkeypatch.setattr(runner, "get_check", lambda name: calls.append(name) or (lambda *a: 1 / 0))
+    second = run("check", *files, *args)
+    assert calls == [] and "cache: 9 hit(s), 0 stored" in second.stderr
+    assert second.stdout == first.stdout
+    # another option is another key
+    third = run("check", *files, *args, "--seed", "1")
+    assert "cache: 0 hit(s)" in third.stderr
+
+
+def test_cache_key_covers_model_content_point_family_and_options():
+    from flatcli.cache import JobCache
+    m = load_model(str(PVTOL))
+    jobs = runner.build_jobs([m], ["reduction"], {})
+    o = CheckOptions()
+    keys = {JobCache.key(j, o) for j in jobs} | {JobCache.key(jobs[0], CheckOptions(points=4))}
+    assert len(keys) == 3
+    from dataclasses import replace
+    assert JobCache.key(replace(jobs[0], model=replace(m, sha256="0" * 64)), o) != JobCache.key(jobs[0], o)
+    assert JobCache.key(replace(jobs[0], index=9), o) == JobCache.key(jobs[0], o)
+
+
+def test_model_that_fails_to_load_is_located_and_others_run(tmp_path):
+    (tmp_path / "bad.yaml").write_text((DATA / "broken.yaml.txt").read_text())
+    shutil.copy(DATA / "swept.yaml", tmp_path / "swept.yaml")
+    r = run("check", tmp_path, "--test", "derived", "--jobs", "2", "--format", "json")
+    assert r.exit_code == 3 and "bad.yaml:6:" in r.stderr
+    assert len(json.loads(r.stdout)["models"]) == 2
+
+
+# ---------------------------------------------------------------- dask
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(host="127.0.0.1", n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as c:
+        yield c
+
+
+def _strip_timing(text):
+    rep = json.loads(text)
+    rep.pop("timing", None)
+    return rep
+
+
+def test_dask_cluster_gives_the_loky_report(cluster, tmp_path):
+    files = [PVTOL, DATA / "swept.yaml", DATA / "chain3.yaml"]
+    args = ["--test", "derived", "--test", "reduction", "--test", "ruled", "--grid", "k=1,2,3,4",
+            "--format", "json", "--timing", "-q"]
+    loky = run("check", *files, *args, "--jobs", "2")
+    dask = run("check", *files, *args, "--backend", "dask", "--scheduler", cluster.scheduler_address)
+    assert dask.exit_code == loky.exit_code
+    assert _strip_timing(dask.stdout) == _strip_timing(loky.stdout)
+    assert len(json.loads(dask.stdout)["models"]) == 6
+
+
+def test_dask_workers_enforce_the_timeout(cluster):
+    r = run("check", EXPLODING, DATA / "chain3.yaml", "--test", "derived", "--test", "smith", "--timeout", "1",
+            "--backend", "dask", "--scheduler", cluster.scheduler_address, "--format", "json", "-q")
+    rep = json.loads(r.stdout)
+    by = {m["name"]: m for m in rep["models"]}
+    for t in ("derived", "smith"):
+        assert by["exploding_multi"]["tests"][t]["verdict"] == "timeout"
+        assert by["exploding_multi"]["tests"][t]["assumptions"]["limit"] == {"timeout_seconds": 1.0}
+    assert by["chain3"]["verdict"] == "flat"
+
+
+def test_scheduler_needs_the_dask_backend():
+    assert run("check", DATA / "chain3.yaml", "--scheduler", "tcp://127.0.0.1:1").exit_code == 2
