@@ -17,11 +17,14 @@ Limits a runaway symbolic computation cannot escape:
   plus ``memory_mb`` MiB; the ``MemoryError`` becomes verdict ``error`` whose
   reason and ``assumptions.limit`` name the limit.
 
-SIGALRM only works in a main thread.  Where a job runs in another thread (Dask
-workers run tasks in a thread pool), :func:`run_job` forks a child process for
-the job, which enforces both limits itself; the parent thread also kills the
-child once the timeout plus a grace period has passed, and reports a child
-that died without answering as ``error``.
+A job with a memory limit always runs in a forked child process, so that the
+limit never applies to the process that collects the results and a job that
+dies of it (a C extension may abort where Python would raise) takes only
+itself down.  SIGALRM only works in a main thread: where a job with a timeout
+runs in another thread (Dask workers run tasks in a thread pool) it is forked
+too.  The child enforces both limits itself; the parent also kills it once the
+timeout plus a grace period has passed, and reports a child that died without
+answering as ``error``.
 
 No printing here: progress is reported through the ``progress`` callback.
 """
@@ -322,7 +325,8 @@ def _run_forked(job: Job, options: CheckOptions, limits: Limits) -> Dict:
 def run_job(job: Job, options: CheckOptions, limits: Optional[Limits] = None) -> Dict:
     """Run one check with its limits; always returns ``{"index", "result", "seconds"}``."""
     limits = limits or Limits()
-    if limits.active and threading.current_thread() is not threading.main_thread() and hasattr(os, "fork"):
+    in_thread = threading.current_thread() is not threading.main_thread()
+    if hasattr(os, "fork") and (limits.memory_mb or (limits.active and in_thread)):
         return _run_forked(job, options, limits)
     return _run_here(job, options, limits)
 

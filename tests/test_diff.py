@@ -296,3 +296,19 @@ def test_kernel_rule_no_cli_imports_or_prints():
         elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
             assert node.func.id not in {"print", "exit", "quit"}
     assert not names & {"click", "rich", "sys", "sympy"}
+
+
+def test_families_under_evidence_are_keyed_by_family():
+    """The reduction test writes its families under ``evidence.families``."""
+    def rep(verdict):
+        r = make_report()
+        for m in r["models"]:
+            red = m["tests"]["reduction"]
+            red["evidence"] = {"families": red.pop("families")}
+        r["models"][2]["tests"]["reduction"]["evidence"]["families"]["vel"]["verdict"] = verdict
+        return r
+
+    result = diff_reports(rep("not_flat"), rep("inconclusive"))
+    keys = [(c.model, c.test, c.family, c.what) for c in result.changes]
+    assert keys == [("pendulum", "reduction", "vel", "verdict")]
+    assert result.changes[0].kind == "regression"
