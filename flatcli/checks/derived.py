@@ -12,7 +12,7 @@ from typing import List, Optional, Sequence
 
 import sympy
 
-from ..kernel.distributions import (annihilator_at_points, derived_flag, system_distribution,
+from ..kernel.distributions import (annihilated_by, annihilator_at_points, derived_flag, system_distribution,
                                     system_manifold)
 from ..kernel.generic import GenericOracle
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
@@ -114,7 +114,7 @@ def _alpha_string(z: sympy.Expr, system: ExplicitSystem) -> str:
 
 
 def _annihilates(M, fields, z, oracle) -> bool:
-    return oracle.all_zero([M.apply(Y, z) for Y in fields]) and not oracle.all_zero(
+    return annihilated_by(M, fields, z, oracle) and not oracle.all_zero(
         [sympy.diff(z, s) for s in M.coords[1:]])
 
 

@@ -25,7 +25,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..kernel.distributions import (Manifold, cauchy_characteristics, derived_flag, distribution_flag,
-                                    system_distribution, system_manifold)
+                                    fields_rank_generic, kernel_of_differential, system_distribution,
+                                    system_manifold, vector_fields)
 from ..kernel.generic import GenericOracle
 from ..kernel.integrals import ansatz_first_integrals, dictionary, independent_extension, simplify_integral
 from ..kernel.jets import TIME, ExplicitSystem, input_jet
@@ -77,10 +78,11 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
     evidence["static_feedback_linearizable"] = (
         f"no: {{I^({first_bad}), dt}} is not integrable (this alone does not exclude dynamic feedback)")
 
-    decided = decided_class(system, oracle, evidence)
+    cache: Dict = {}
+    decided = decided_class(system, oracle, evidence, cache)
     found = None
     if decided is not None and decided[1] in (GOURSAT, ENGEL):
-        outputs = goursat_flat_outputs(system, oracle, options, evidence)
+        outputs = goursat_flat_outputs(system, oracle, options, evidence, cache)
         if outputs is not None:
             return _flat_or_error(result, system, outputs, oracle, options, decided[1], decided[2])
     # flat outputs through prolongations (also for the other decided classes)
@@ -160,27 +162,53 @@ def static_linearizing_outputs(system: ExplicitSystem, M: Manifold, X0, flag, or
     return [z for z, _ in found]
 
 
-def decided_class(system: ExplicitSystem, oracle: GenericOracle, evidence: Dict):
-    """('flat'|'not_flat', theorem, reason) for Rouchon Thm 2 / Goursat / Thm 3, or None."""
-    if not system.is_time_invariant() or not system.is_control_affine():
-        return None
-    n, m = system.n, system.m
+def _driftless_fields(system: ExplicitSystem, cache: Optional[Dict] = None):
+    """(state manifold, drift, input fields f_i = ∂f/∂u_i), built once per check (ring fields when possible)."""
+    if cache is not None and "fields" in cache:
+        return cache["fields"]
     zero = {u: 0 for u in system.inputs}
     X = Manifold(tuple(system.states))
     drift = tuple(e.xreplace(zero) for e in system.f)
-    fields = [tuple(sympy.diff(e, u) for e in system.f) for u in system.inputs]
-    if oracle.rank([list(f) for f in fields]) < m:
+    comps = [tuple(sympy.diff(e, u) for e in system.f) for u in system.inputs]
+    built = vector_fields(X, [drift] + comps)
+    out = (X, built[0], built[1:])
+    if cache is not None:
+        cache["fields"] = out
+    return out
+
+
+def _input_distribution_flag(system: ExplicitSystem, oracle: GenericOracle, cache: Optional[Dict] = None):
+    """The derived flag of span{f_1, ..., f_m} (computed once per check)."""
+    if cache is not None and "levels" in cache:
+        return cache["levels"]
+    X, _, fields = _driftless_fields(system, cache)
+    levels = distribution_flag(X, fields, oracle)
+    if cache is not None:
+        cache["levels"] = levels
+    return levels
+
+
+def decided_class(system: ExplicitSystem, oracle: GenericOracle, evidence: Dict, cache: Optional[Dict] = None):
+    """('flat'|'not_flat', theorem, reason) for Rouchon Thm 2 / Goursat / Thm 3, or None.
+
+    ``cache`` (a dict) shares the input fields and their flag with :func:`goursat_flat_outputs`.
+    """
+    if not system.is_time_invariant() or not system.is_control_affine():
+        return None
+    n, m = system.n, system.m
+    X, drift, fields = _driftless_fields(system, cache)
+    if fields_rank_generic(oracle, fields) < m:
         return None
     if m == n - 1:
-        gens = fields + [X.bracket(fields[i], fields[j]) for i in range(m) for j in range(i + 1, m)] + \
+        gens = list(fields) + [X.bracket(fields[i], fields[j]) for i in range(m) for j in range(i + 1, m)] + \
             [X.bracket(drift, fi) for fi in fields]
-        rank = oracle.rank([list(g) for g in gens])
+        rank = fields_rank_generic(oracle, gens)
         evidence["rouchon_thm2_rank"] = rank
         if rank == n:
             return ("flat", ROUCHON_THM2, f"rank{{f_i, [f_i, f_j], [f, f_i]}} = {n} = n")
         return ("not_flat", ROUCHON_THM2, f"rank{{f_i, [f_i, f_j], [f, f_i]}} = {rank} < n = {n}")
     if m == 2 and system.is_driftless():
-        levels = distribution_flag(X, fields, oracle)
+        levels = _input_distribution_flag(system, oracle, cache)
         ranks = [len(lv) for lv in levels]
         evidence["distribution_flag_ranks"] = ranks
         if ranks == list(range(2, n + 1)):
@@ -234,7 +262,7 @@ def prolongation_search(system: ExplicitSystem, oracle: GenericOracle, options: 
 
 
 def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions,
-                         evidence: Dict) -> Optional[List[sympy.Expr]]:
+                         evidence: Dict, cache: Optional[Dict] = None) -> Optional[List[sympy.Expr]]:
     """Flat outputs (h1, h2) of a driftless 2-input system with a Goursat flag.
 
     In chained form the flat outputs are first integrals of the Cauchy
@@ -245,9 +273,8 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
     α-condition is certified, simplest first.
     """
     n = system.n
-    X = Manifold(tuple(system.states))
-    fields = [tuple(sympy.diff(e, u) for e in system.f) for u in system.inputs]
-    levels = distribution_flag(X, fields, oracle)
+    X, _, _ = _driftless_fields(system, cache)
+    levels = _input_distribution_flag(system, oracle, cache)
     top = levels[n - 3] if n >= 3 else levels[0]
     params = _parameters(system)
     char = cauchy_characteristics(X, top, top, oracle) if n >= 4 else []
@@ -257,12 +284,9 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
         pool = ansatz_first_integrals(X.apply, char, basis, oracle) if char else basis
         for h1 in pool[:12]:
             # h2 is a first integral of Δ^(n-3) ∩ ker dh1 (then dh2 ∈ span{α, dh1})
-            a = [X.apply(Y, h1) for Y in top]
-            piv = next((i for i, ai in enumerate(a) if not oracle.is_zero(ai)), None)
-            if piv is None:
+            sub = kernel_of_differential(X, top, h1, oracle)
+            if sub is None:
                 continue
-            sub = [tuple(a[piv] * yc - a[i] * pc for yc, pc in zip(top[i], top[piv]))
-                   for i in range(len(top)) if i != piv]
             cands = ansatz_first_integrals(X.apply, sub, basis, oracle)
             for h2 in independent_extension([h1], cands, list(system.states), oracle, 3):
                 outs = [simplify_integral(h1), simplify_integral(h2)]

@@ -16,17 +16,28 @@ and their brackets, so nothing is lost).
 Free functions of time (the Y_j(t) of the reduction test) are supported: their
 jets Y, Y', ... are not coordinates, ∂t acts on them as Σ Y^(k+1) ∂/∂Y^(k)
 (DESIGN §2.2).
+
+Fast path: when the system lies in the differential ring of
+:mod:`flatcli.kernel.ring` (polynomial/rational in the coordinates, sin, cos
+and exp of coordinates; no free functions of time), the fields are
+:class:`~flatcli.kernel.ring.RingField` objects: brackets are lazy, ranks are
+read from their values at the oracle's points (JY·X − JX·Y needs only values
+of first derivatives), and only the brackets kept in a level are multiplied
+out.  The decisions are the oracle's (same points, same values).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
 from ..model import jet_symbol, split_jet
 from .generic import GenericOracle, nullspace_at
 from .jets import TIME, ExplicitSystem
+from .ring import (NotInRing, RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient,
+                   element_is_zero, fields_independent, fields_rank, fields_values_q, gradient, lazy_bracket,
+                   try_ring)
 
 VectorField = Tuple[sympy.Expr, ...]   # components over Manifold.coords
 
@@ -49,6 +60,11 @@ class Manifold:
 
     def apply(self, X: VectorField, g: sympy.Expr) -> sympy.Expr:
         """The derivative X(g)."""
+        if isinstance(X, RingField):
+            try:
+                return X.ring.to_expr(apply_element(X, X.ring.convert(g)))
+            except NotInRing:
+                pass
         out = sympy.Integer(0)
         for c, Xc in zip(self.coords, X):
             if Xc == 0:
@@ -60,6 +76,8 @@ class Manifold:
 
     def bracket(self, X: VectorField, Y: VectorField) -> VectorField:
         """Lie bracket [X, Y]^c = X(Y^c) - Y(X^c)."""
+        if isinstance(X, RingField) and isinstance(Y, RingField) and X.ring is Y.ring:
+            return lazy_bracket(X, Y)
         return tuple(self.apply(X, yc) - self.apply(Y, xc) for xc, yc in zip(X, Y))
 
 
@@ -76,7 +94,74 @@ def system_distribution(system: ExplicitSystem, manifold: Manifold) -> Tuple[Vec
         v = [sympy.Integer(0)] * (1 + n + m)
         v[1 + n + j] = sympy.Integer(1)
         inputs.append(tuple(v))
-    return X0, inputs
+    fields = vector_fields(manifold, [X0] + inputs)
+    return fields[0], fields[1:]
+
+
+def vector_fields(manifold: Manifold, components: Sequence[Sequence[sympy.Expr]]) -> List[VectorField]:
+    """The fields as RingFields of one ring when they lie in it (and there are no free functions of
+    time), else as tuples of sympy expressions."""
+    if not manifold.time_functions:
+        exprs = [sympy.sympify(e) for comp in components for e in comp]
+        R = try_ring(manifold.coords, exprs)
+        if R is not None:
+            return [RingField(R, [R.convert(e) for e in comp]) for comp in components]
+    return [tuple(sympy.sympify(e) for e in comp) for comp in components]
+
+
+def annihilated_by(manifold: Manifold, fields: Sequence[VectorField], g: sympy.Expr, oracle: GenericOracle) -> bool:
+    """Y(g) = 0 for every field Y (decided by the oracle)."""
+    if all_ring_fields(fields) is not None:
+        try:
+            return applied_all_zero(oracle, fields, g)
+        except NotInRing:
+            pass
+    return oracle.all_zero([manifold.apply(Y, g) for Y in fields])
+
+
+def kernel_of_differential(manifold: Manifold, fields: Sequence[VectorField], h: sympy.Expr,
+                           oracle: GenericOracle) -> Optional[List[VectorField]]:
+    """Generators of span(fields) ∩ ker dh: a_p Y_i − a_i Y_p with a_i = Y_i(h) and a_p ≢ 0 the
+    first nonvanishing one; None when every a_i vanishes."""
+    R = all_ring_fields(fields)
+    if R is not None:
+        try:
+            grad = gradient(R, h)
+        except NotInRing:
+            grad = None
+        if grad is not None:
+            a = [apply_gradient(Y, grad) for Y in fields]
+            piv = next((i for i, ai in enumerate(a) if not element_is_zero(oracle, R, ai)), None)
+            if piv is None:
+                return None
+            P = fields[piv].elems
+            return [RingField(R, [a[piv] * yc - a[i] * pc for yc, pc in zip(fields[i].elems, P)])
+                    for i in range(len(fields)) if i != piv]
+    a = [manifold.apply(Y, h) for Y in fields]
+    piv = next((i for i, ai in enumerate(a) if not oracle.is_zero(ai)), None)
+    if piv is None:
+        return None
+    return [tuple(a[piv] * yc - a[i] * pc for yc, pc in zip(fields[i], fields[piv]))
+            for i in range(len(fields)) if i != piv]
+
+
+def fields_rank_generic(oracle: GenericOracle, fields: Sequence[VectorField], start: int = 0) -> int:
+    """Generic rank of the fields (components from ``start`` on)."""
+    return _rank(oracle, fields, start)
+
+
+def _rank(oracle: GenericOracle, fields: Sequence[VectorField], start: int = 0) -> int:
+    """Generic rank of the fields (components from ``start`` on)."""
+    if all_ring_fields(fields) is not None:
+        return fields_rank(oracle, fields, start)
+    return oracle.rank([list(f)[start:] for f in fields])
+
+
+def _independent(oracle: GenericOracle, fields: Sequence[VectorField], keep: Sequence[int] = (),
+                 start: int = 0) -> List[int]:
+    if all_ring_fields(fields) is not None:
+        return fields_independent(oracle, fields, keep, start)
+    return oracle.independent_rows([list(f)[start:] for f in fields], keep=keep)
 
 
 @dataclass
@@ -108,11 +193,11 @@ def distribution_flag(manifold: Manifold, fields: List[VectorField], oracle: Gen
 
     Used for driftless systems on the state space (Goursat / Engel flags).
     """
-    levels = [[fields[i] for i in oracle.independent_rows([list(f) for f in fields])]]
+    levels = [[fields[i] for i in _independent(oracle, fields)]]
     for _ in range(max_steps):
         cur = levels[-1]
         cand = cur + [manifold.bracket(cur[i], cur[j]) for i in range(len(cur)) for j in range(i + 1, len(cur))]
-        keep = oracle.independent_rows([list(f) for f in cand], keep=range(len(cur)))
+        keep = _independent(oracle, cand, keep=range(len(cur)))
         if len(keep) == len(cur):
             break
         levels.append([cand[i] for i in sorted(keep)])
@@ -129,12 +214,12 @@ def cauchy_characteristics(manifold: Manifold, fields: List[VectorField], within
     the normal forms used here, where the characteristic is spanned by some of
     the generators.
     """
-    base = [list(f) for f in fields]
-    r = oracle.rank(base)
+    base = list(fields)
+    r = _rank(oracle, base)
     out = []
     for W in within:
-        rows = base + [list(manifold.bracket(W, F)) for F in fields]
-        if oracle.rank(rows) == r:
+        rows = base + [manifold.bracket(W, F) for F in fields]
+        if _rank(oracle, rows) == r:
             out.append(W)
     return out
 
@@ -157,19 +242,24 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
     invol: List[bool] = []
     new = list(range(len(V)))
     pending: List[VectorField] = []
+    full = len(manifold.coords) - 1     # dim ker dt: a level of this size is everything (involutive)
     for _ in range(max_steps):
         cur = levels[-1]
+        if len(cur) == full:
+            if check_involutive:
+                invol.append(True)
+            break
         newf = set(new)
         pair_brackets = [manifold.bracket(cur[i], cur[j]) for i in range(len(cur)) for j in range(i + 1, len(cur))
                          if i in newf or j in newf]
         if check_involutive:
-            rows = _rows(cur + pair_brackets + pending)
-            invol.append(oracle.rank(rows) == len(cur) if rows else True)
+            rows = cur + pair_brackets + pending
+            invol.append(_rank(oracle, rows, 1) == len(cur) if rows else True)
             if stop_at_non_involutive and not invol[-1]:
                 return DerivedFlag(manifold, X0, levels, invol, complete=False)
         brackets = [manifold.bracket(X0, cur[i]) for i in new]
         cand = cur + pair_brackets + pending + brackets
-        keep = oracle.independent_rows(_rows(cand), keep=range(len(cur))) if cand else []
+        keep = _independent(oracle, cand, keep=range(len(cur)), start=1) if cand else []
         keep = sorted(keep)
         if len(keep) == len(cur):
             break
@@ -183,8 +273,8 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
         newf = set(new)
         pair_brackets = [manifold.bracket(cur[i], cur[j]) for i in range(len(cur)) for j in range(i + 1, len(cur))
                          if i in newf or j in newf]
-        rows = _rows(cur + pair_brackets)
-        invol.append(oracle.rank(rows) == len(cur) if rows else True)
+        rows = cur + pair_brackets
+        invol.append(_rank(oracle, rows, 1) == len(cur) if rows else True)
     return DerivedFlag(manifold, X0, levels, invol)
 
 
@@ -193,5 +283,7 @@ def annihilator_at_points(V: List[VectorField], oracle: GenericOracle):
 
     These are the (x, u)-parts of the forms of ann(V) modulo dt.
     """
+    if all_ring_fields(V) is not None:
+        return [(m.exact, nullspace_at(m)) for m in fields_values_q(oracle, V, 1)]
     rows = _rows(V)
     return [(m.exact, nullspace_at(m)) for m in oracle.values(rows)]

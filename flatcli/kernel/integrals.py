@@ -17,6 +17,7 @@ from typing import List, Sequence
 
 import sympy
 
+from .ring import NotInRing, all_ring_fields, applied_all_zero, applied_rows, gradient
 from .generic import (PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_mod,
                       rational_reconstruction, row_echelon)
 
@@ -71,7 +72,31 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
     Returns a basis of the solution space in reduced echelon form (few terms
     each), every element verified by the oracle; [] when the points are not exact.
     """
-    derivs = [[apply(Y, b) for b in basis] for Y in fields]
+    R = all_ring_fields(fields)
+    grads = None
+    if R is not None:
+        try:
+            grads = [gradient(R, b) for b in basis]
+        except NotInRing:
+            grads = None
+    if grads is not None:
+        # values of Y(b) from the values of the fields and of the gradients: no symbolic products
+        rows_at = applied_rows(fields, grads)
+
+        def verified(h):
+            try:
+                return applied_all_zero(oracle, fields, h)
+            except NotInRing:
+                return oracle.all_zero([apply(Y, h) for Y in fields])
+    else:
+        derivs = [[apply(Y, b) for b in basis] for Y in fields]
+
+        def rows_at(pt):
+            memo: dict = {}
+            return [[evaluate_mod(d, pt, memo) for d in drow] for drow in derivs]
+
+        def verified(h):
+            return oracle.all_zero([apply(Y, h) for Y in fields])
     need = len(basis) + 4
     rows: List[List[int]] = []
     idx = _ANSATZ_POINT_OFFSET + 1000 * oracle.seed
@@ -81,8 +106,7 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
         idx += 1
         tries += 1
         try:
-            memo: dict = {}
-            block = [[evaluate_mod(d, pt, memo) for d in drow] for drow in derivs]
+            block = rows_at(pt)
         except (SingularPoint, ZeroDivisionError):
             continue
         except NotExact:
@@ -108,7 +132,7 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
         if not ok:
             continue
         h = sum(sympy.Rational(v.numerator, v.denominator) * basis[k] for k, v in sorted(coeffs.items()))
-        if oracle.all_zero([apply(Y, h) for Y in fields]):
+        if verified(h):
             out.append(h)
     out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
     return out

@@ -1,0 +1,96 @@
+"""The differential ring of flatcli.kernel.ring against sympy (values at the oracle's points)."""
+import sympy as sp
+
+from flatcli.kernel.distributions import Manifold, derived_flag, distribution_flag, system_distribution, \
+    system_manifold
+from flatcli.kernel.generic import GenericOracle, GenericPoint, evaluate_exact, evaluate_mod
+from flatcli.kernel.jets import ExplicitSystem
+from flatcli.kernel.ring import RingField, gradient, lazy_bracket, try_ring
+
+x, y, a, b, u = sp.symbols("x y a b u", real=True)
+k = sp.Symbol("k", positive=True)
+EXPRS = [x ** 2 * sp.sin(a - b) + k * y, sp.cos(2 * a) * sp.exp(x) - y / 3,
+         (x + sp.sin(b)) / (1 + y ** 2), sp.tan(a) * x, sp.sin(a + sp.pi / 2) * b]
+
+
+def test_ring_derivative_agrees_with_sympy_diff_at_random_points():
+    R = try_ring((x, y, a, b), EXPRS)
+    assert R is not None
+    for e in EXPRS:
+        el = R.convert(e)
+        for i, c in enumerate(R.coords):
+            d = R.partial(el, i)
+            for idx in range(3):
+                pt = GenericPoint(0, idx)
+                assert R.value_mod(d, pt) == evaluate_mod(sp.diff(e, c), pt)
+
+
+def test_values_and_partials_in_one_pass_agree_with_symbolic_partials():
+    R = try_ring((x, y, a, b), EXPRS)
+    for e in EXPRS:
+        el = R.convert(e)
+        pt = GenericPoint(3, 1)
+        v, grad = R.value_and_partials_mod(el, pt)
+        assert v == evaluate_mod(e, pt)
+        assert grad == [R.value_mod(R.partial(el, i), pt) for i in range(len(R.coords))]
+
+
+def test_exact_rational_values_agree_with_evaluate_exact():
+    R = try_ring((x, y, a, b), EXPRS)
+    for e in EXPRS:
+        pt = GenericPoint(1, 2)
+        assert R.value_q(R.convert(e), pt) == evaluate_exact(e, pt)
+
+
+def test_expressions_outside_the_ring_are_refused():
+    assert try_ring((x,), [sp.sqrt(x)]) is None
+    assert try_ring((x,), [sp.sin(x ** 2)]) is None
+    assert try_ring((x,), [sp.sin(x / 2)]) is None
+
+
+def test_known_bracket_of_the_unicycle_fields():
+    # [g1, g2] with g1 = (cos a, sin a, 0), g2 = ∂a on (x, y, a): = (sin a, -cos a, 0)
+    R = try_ring((x, y, a), [sp.cos(a), sp.sin(a)])
+    g1 = RingField(R, [R.convert(sp.cos(a)), R.convert(sp.sin(a)), R.zero])
+    g2 = RingField(R, [R.zero, R.zero, R.one])
+    br = lazy_bracket(g1, g2)
+    pt = GenericPoint(0, 0)
+    lazy_values = br.values_mod(pt)      # from values and Jacobians of the parents
+    assert [sp.simplify(c) for c in br] == [sp.sin(a), -sp.cos(a), 0]
+    assert lazy_values == tuple(evaluate_mod(e, pt) for e in (sp.sin(a), -sp.cos(a), sp.Integer(0)))
+
+
+def test_gradient_of_a_log_is_taken_through_sympy_partials():
+    R = try_ring((x, a), [sp.sin(a), x])
+    grad = gradient(R, sp.log((1 - sp.cos(a)) / sp.sin(a)) + sp.log(x))
+    pt = GenericPoint(0, 4)
+    assert R.value_mod(grad[0], pt) == evaluate_mod(1 / x, pt)
+    assert R.value_mod(grad[1], pt) == evaluate_mod(1 / sp.sin(a), pt)
+
+
+def _sympy_fields(fields):
+    return [tuple(f) for f in fields]
+
+
+def test_derived_flag_in_the_ring_equals_the_sympy_flag():
+    x1, x2, x3 = sp.symbols("x1 x2 x3", real=True)
+    system = ExplicitSystem((x1, x2, x3), (u,), (x2 + x1 ** 2, x3 + sp.sin(x1) * u, u ** 2 + x1))
+    M = system_manifold(system)
+    X0, V = system_distribution(system, M)
+    assert isinstance(X0, RingField)
+    ring_flag = derived_flag(M, X0, V, GenericOracle())
+    sym_flag = derived_flag(M, tuple(X0), _sympy_fields(V), GenericOracle())
+    assert ring_flag.dims() == sym_flag.dims() and ring_flag.involutive == sym_flag.involutive
+
+
+def test_distribution_flag_of_the_car_with_one_trailer():
+    th0, th1 = sp.symbols("th0 th1", real=True)
+    X = Manifold((x, y, th0, th1))
+    f1 = (sp.cos(th1) * sp.cos(th0 - th1), sp.sin(th1) * sp.cos(th0 - th1), 0, sp.sin(th0 - th1))
+    f2 = (0, 0, 1, 0)
+    R = try_ring(X.coords, f1)
+    fields = [RingField(R, [R.convert(e) for e in f]) for f in (f1, f2)]
+    ranks = [len(lv) for lv in distribution_flag(X, fields, GenericOracle())]
+    sym = [len(lv) for lv in distribution_flag(X, [tuple(sp.sympify(e) for e in f) for f in (f1, f2)],
+                                               GenericOracle())]
+    assert ranks == sym == [2, 3, 4]
