@@ -54,7 +54,8 @@ def test_restriction_of_example4_is_eq5(acceptance_model):
     x1, x2, x3, x4 = sp.symbols("x1 x2 x3 x4", real=True)
     Y, Yd = sp.Symbol("Y"), sp.Symbol("Y'")
     x2d = sp.Symbol("x2'", real=True)
-    assert dict(R.solved) == {x1: Y + lam * x4}
+    ((s1, v1),) = R.solved
+    assert s1 == x1 and sp.expand(v1 - (Y + lam * x4)) == 0
     assert R.explicit is not None and R.explicit.inputs == (x2d,)
     f = dict(zip(R.explicit.states, R.explicit.f))
     # eq. (5): lam x2 x4' + x2 Y' - (Y + lam x4) x2' = x3 and (lam x4 + Y) x3' = x4
@@ -261,7 +262,7 @@ def test_differ_agrees_with_sympy():
     for v in (x, y):
         assert sp.simplify(D.diff(e, v) - sp.diff(e, v)) == 0
     Y = sp.Symbol("Y")
-    assert D.time_derivative(Y ** 2 * x, ("Y",)) == 2 * Y * sp.Symbol("Y'") * x
+    assert sp.expand(D.time_derivative(Y ** 2 * x, ("Y",)) - 2 * Y * sp.Symbol("Y'") * x) == 0
 
 
 def test_prolong_makes_inputs_states():

@@ -42,7 +42,7 @@ from ..kernel.distributions import Manifold
 from ..kernel.generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, _exp_value,
                               _unit_complex)
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
-from ..kernel.restrict import Differ, Restriction, RestrictionError, prolong, restrict
+from ..kernel.restrict import Differ, Restriction, RestrictionError, evaluated, prolong, restrict
 from ..model import Candidate, Model, jet_symbol, split_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import Certificate
@@ -244,9 +244,9 @@ class SymbolicPoint:
 
     def ev(self, e):
         e = sympy.sympify(e)
-        hit = self.memo.get(e)
+        hit = self.memo.get(id(e))         # keyed by node identity (hash-consed DAGs, see Differ)
         if hit is not None:
-            return hit
+            return hit[1]
         if e.is_Rational:
             v = LazyFrac(self.ring(QQ(int(e.p), int(e.q))), {}, self.A)
         elif e.is_Symbol:
@@ -290,7 +290,7 @@ class SymbolicPoint:
             v = self.const(_exp_value(e.args[0], self.point))
         else:
             raise NotExact(type(e).__name__)
-        self.memo[e] = v
+        self.memo[id(e)] = (e, v)
         return v
 
 
@@ -1018,16 +1018,17 @@ def _apply(D: Differ, coords, tf, X, g):
     """X(g) for a field X over (t, *coords)."""
     out = []
     if X[0] != 0:
-        out.append(X[0] * D.time_derivative(g, tf))
+        out.append(D.mul([X[0], D.time_derivative(g, tf)]))
     for c, Xc in zip(coords, X[1:]):
         if Xc != 0 and D.has(g, c):
-            out.append(Xc * D.diff(g, c))
-    return sympy.Add(*out)
+            out.append(D.mul([Xc, D.diff(g, c)]))
+    return D.add(out)
 
 
 def _bracket(D: Differ, coords, tf, X, Y):
-    """[X, Y]^c = X(Y^c) - Y(X^c)."""
-    return tuple(_apply(D, coords, tf, X, yc) - _apply(D, coords, tf, Y, xc) for xc, yc in zip(X, Y))
+    """[X, Y]^c = X(Y^c) - Y(X^c), built as an unevaluated DAG (only ever evaluated at points)."""
+    return tuple(D.add([_apply(D, coords, tf, X, yc), D.mul([-1, _apply(D, coords, tf, Y, xc)])])
+                 for xc, yc in zip(X, Y))
 
 
 def theorem9_flag(R: Restriction, oracle: GenericOracle, unknowns,
@@ -1633,7 +1634,7 @@ def short(e) -> str:
     """canonical(e), or a summary for an expression too large to be read."""
     e = sympy.sympify(e)
     if _size_at_most(e, PRINT_LIMIT):
-        return canonical(e)
+        return canonical(evaluated(e))
     return f"<expression of more than {PRINT_LIMIT} nodes>"
 
 

@@ -40,18 +40,81 @@ from .generic import GenericOracle
 from .jets import TIME, ExplicitSystem, input_jet
 
 
+def _split_numbers(items) -> Tuple[list, list]:
+    nums, rest = [], []
+    for t in items:
+        t = t if isinstance(t, sympy.Basic) else sympy.Integer(t)
+        (nums if t.is_Number else rest).append(t)
+    return nums, rest
+
+
 class Differ:
     """Memoized differentiation of expression trees (no sympy ``Derivative`` machinery).
 
     ``sympy.diff`` on the large nested expressions of restricted systems spends
     most of its time in ``free_symbols`` scans; here free symbols and
-    derivatives are cached per subexpression.  Functions outside the table
-    fall back to ``sympy.diff``.
+    derivatives are cached per subexpression, and derivatives are built as
+    unevaluated, hash-consed DAG nodes (:meth:`add`, :meth:`mul`).  Functions outside
+    the table fall back to ``sympy.diff``.
     """
 
     def __init__(self):
         self._free: Dict[sympy.Basic, frozenset] = {}
         self._d: Dict[Tuple[sympy.Basic, sympy.Symbol], sympy.Expr] = {}
+        self._nodes: Dict[tuple, sympy.Basic] = {}
+
+    # -- unevaluated, hash-consed construction ------------------------------------
+    #
+    # The brackets of the derived flag are large expression DAGs that are only
+    # ever evaluated at points (DESIGN §1: the oracle decides every zero and
+    # rank), so their nodes are built unevaluated: ``Add.flatten`` on them
+    # compares and sorts deep subtrees and dominated the running time (3D rigid
+    # body, Rathinam-Sluis §4.2).  Nodes are hash-consed (one object per
+    # (head, argument objects)), so that memos keyed by identity see the sharing.
+
+    def _intern(self, func, args):
+        key = (func, tuple(map(id, args)))
+        hit = self._nodes.get(key)
+        if hit is None:
+            hit = func(*args, evaluate=False)
+            self._nodes[key] = hit
+        return hit
+
+    def _node(self, func, rest, empty):
+        if not rest:
+            return empty
+        if len(rest) == 1:
+            return rest[0]
+        return self._intern(func, rest)
+
+    def add(self, terms) -> sympy.Expr:
+        """Sum without sympy's flattening and sorting (zero terms dropped, numbers folded)."""
+        nums, rest = _split_numbers(terms)
+        num = sympy.Add(*nums)
+        if num != 0:
+            rest.append(num)
+        return self._node(sympy.Add, rest, sympy.Integer(0))
+
+    def mul(self, factors) -> sympy.Expr:
+        """Product built unevaluated (see :meth:`add`): zero if a factor is zero, ones dropped."""
+        nums, rest = _split_numbers(factors)
+        num = sympy.Mul(*nums)
+        if num == 0:
+            return sympy.Integer(0)
+        if num != 1:
+            rest.insert(0, num)
+        return self._node(sympy.Mul, rest, sympy.Integer(1))
+
+    def pow(self, b, k) -> sympy.Expr:
+        """b**k (k a number), unevaluated unless b is a number or k is 0 or 1."""
+        b, k = sympy.sympify(b), sympy.sympify(k)
+        if b.is_Number or k == 0 or k == 1:
+            return b ** k
+        return self._intern(sympy.Pow, [b, k])
+
+    def inv(self, e) -> sympy.Expr:
+        """1/e (see :meth:`pow`)."""
+        return self.pow(e, -1)
 
     def free(self, e) -> frozenset:
         hit = self._free.get(e)
@@ -71,23 +134,28 @@ class Differ:
 
     def xreplace(self, e, rep: Dict[sympy.Basic, sympy.Basic], memo: Optional[dict] = None):
         """``e.xreplace(rep)`` for symbol keys, linear in the size of the expression DAG
-        (``Basic.xreplace`` walks shared subexpressions again at every occurrence)."""
+        (``Basic.xreplace`` walks shared subexpressions again at every occurrence);
+        sums and products are rebuilt unevaluated."""
         if not rep:
             return e
         keys = frozenset(rep)
-        memo = {} if memo is None else memo
+        memo = {} if memo is None else memo      # id(node) -> (node, image)
 
         def go(x):
-            hit = memo.get(x)
+            hit = memo.get(id(x))
             if hit is not None:
-                return hit
+                return hit[1]
             if x in rep:
                 out = rep[x]
             elif not x.args or not (self.free(x) & keys):
                 out = x
+            elif x.is_Add:
+                out = self.add([go(a) for a in x.args])
+            elif x.is_Mul:
+                out = self.mul([go(a) for a in x.args])
             else:
                 out = x.func(*[go(a) for a in x.args])
-            memo[x] = out
+            memo[id(x)] = (x, out)
             return out
 
         return go(sympy.sympify(e))
@@ -106,31 +174,32 @@ class Differ:
         if e.is_Symbol:
             out = sympy.Integer(1)
         elif e.is_Add:
-            out = sympy.Add(*[self._diff(a, s) for a in e.args])
+            out = self.add([self._diff(a, s) for a in e.args])
         elif e.is_Mul:
             args = e.args
             terms = []
             for i, a in enumerate(args):
                 da = self._diff(a, s)
                 if da != 0:
-                    terms.append(sympy.Mul(*(args[:i] + (da,) + args[i + 1:])))
-            out = sympy.Add(*terms)
+                    terms.append(self.mul(args[:i] + (da,) + args[i + 1:]))
+            out = self.add(terms)
         elif e.is_Pow:
             b, x = e.args
             if s not in self.free(x):
-                out = x * b ** (x - 1) * self._diff(b, s)
+                out = self.mul([x, self.pow(b, x - 1), self._diff(b, s)])
             else:
-                out = e * (self._diff(x, s) * sympy.log(b) + x * self._diff(b, s) / b)
+                out = self.mul([e, self.add([self.mul([self._diff(x, s), sympy.log(b)]),
+                                           self.mul([x, self._diff(b, s), self.inv(b)])])])
         elif isinstance(e, sympy.sin):
-            out = sympy.cos(e.args[0]) * self._diff(e.args[0], s)
+            out = self.mul([sympy.cos(e.args[0]), self._diff(e.args[0], s)])
         elif isinstance(e, sympy.cos):
-            out = -sympy.sin(e.args[0]) * self._diff(e.args[0], s)
+            out = self.mul([-1, sympy.sin(e.args[0]), self._diff(e.args[0], s)])
         elif isinstance(e, sympy.tan):
-            out = (1 + e ** 2) * self._diff(e.args[0], s)
+            out = self.mul([self.add([1, self.pow(e, 2)]), self._diff(e.args[0], s)])
         elif isinstance(e, sympy.exp):
-            out = e * self._diff(e.args[0], s)
+            out = self.mul([e, self._diff(e.args[0], s)])
         elif isinstance(e, sympy.log) and len(e.args) == 1:
-            out = self._diff(e.args[0], s) / e.args[0]
+            out = self.mul([self._diff(e.args[0], s), self.inv(e.args[0])])
         else:
             out = sympy.diff(e, s)
         self._d[key] = out
@@ -139,12 +208,27 @@ class Differ:
     def time_derivative(self, e, time_functions: Sequence[str]):
         """∂/∂t with the chain rule through the jets of the free functions of time."""
         e = sympy.sympify(e)
-        out = self._diff(e, TIME)
-        for sym in self.free(e):
+        out = [self._diff(e, TIME)]
+        for sym in sorted(self.free(e), key=lambda q: q.name):
             base, k = split_jet(sym)
             if base in time_functions:
-                out += self._diff(e, sym) * jet_symbol(sympy.Symbol(base, **sym.assumptions0), k + 1)
+                out.append(self.mul([self._diff(e, sym), jet_symbol(sympy.Symbol(base, **sym.assumptions0), k + 1)]))
+        return self.add(out)
+
+
+def evaluated(e) -> sympy.Expr:
+    """The expression rebuilt with sympy's evaluation (canonical form), for display only."""
+    memo: Dict[int, Tuple[sympy.Basic, sympy.Basic]] = {}
+
+    def go(x):
+        hit = memo.get(id(x))
+        if hit is not None:
+            return hit[1]
+        out = x.func(*[go(a) for a in x.args]) if x.args else x
+        memo[id(x)] = (x, out)
         return out
+
+    return go(sympy.sympify(e))
 
 
 class RestrictionError(Exception):
@@ -254,8 +338,8 @@ class _State:
             best = (None, o[4], o[5])
         if best is not None:
             _, c, a = best
-            b = g.xreplace({c: 0})
-            value = -b / a
+            b = D.xreplace(g, {c: sympy.Integer(0)})
+            value = D.mul([-1, b, D.inv(a)])
             self.pivots.append(a)
         else:
             value = None
