@@ -210,6 +210,19 @@ def _limit_memory(memory_mb: Optional[int]):
     return old
 
 
+def _at_memory_limit() -> bool:
+    """True when 1 MiB (an obmalloc arena) cannot be allocated any more.
+
+    Called while the failed computation is still referenced by the traceback,
+    so that its memory is not yet released.
+    """
+    try:
+        bytearray(1 << 20)
+    except MemoryError:
+        return True
+    return False
+
+
 def _restore_memory(old) -> None:
     if old is not None:
         import resource
@@ -253,7 +266,13 @@ def _run_here(job: Job, options: CheckOptions, limits: Limits) -> Dict:
     except Exception as exc:  # a check must never take the batch down: report it as `error`
         tb = traceback.extract_tb(exc.__traceback__)[-1]
         where = f"{tb.filename.rsplit('/', 1)[-1]}:{tb.lineno}"
-        result = CheckResult(job.test, "error", reason=f"internal error {type(exc).__name__}: {exc} ({where})")
+        what = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+        if old_mem is not None and _at_memory_limit():
+            # a MemoryError swallowed inside sympy/mpmath resurfaces as another exception
+            result = memory_result(job.test, limits.memory_mb)
+            result.reason += f"; the computation then failed with {what} ({where})"
+        else:
+            result = CheckResult(job.test, "error", reason=f"internal error {what} ({where})")
     finally:
         _ARMED[0] = False
         _restore_memory(old_mem)
