@@ -216,7 +216,7 @@ def test_uncontrollable_not_hyper_regular():
 
 def test_two_input_search_without_flat_output_is_inconclusive(monkeypatch):
     # no candidate is accepted: the test reports the order it searched, never flat
-    monkeypatch.setattr(S, "is_unimodular", lambda M: (False, None))
+    monkeypatch.setattr(S, "is_unimodular", lambda M, **k: (False, None))
     res = S.check(CAR, CheckOptions(smith_max_order=1))
     assert res.verdict == "inconclusive"
     assert "degree ≤ 1" in res.reason

@@ -34,11 +34,12 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from ..kernel.generic import GenericOracle, SingularPoint
+from ..kernel.generic import PRIME, GenericOracle, PointMatrix, SingularPoint, rank_at
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, TotalDerivative, implicit_to_explicit
 from ..kernel.series import NoSeries, SeriesEval, plain_symbol
 from ..kernel.ore import (OreAlgebra, OreMatrix, OrePoly, SmithDecomposition, TooLarge, inverse, is_unimodular,
                           normalize, right_product, right_product_inverse, right_product_inverse_rows, smith)
+from ..kernel.ore import ops as _ops
 from ..model import Model, jet_symbol, split_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import Certificate, certify_flat_output
@@ -245,7 +246,7 @@ class JetForms:
 
 def _cost(e: sympy.Expr) -> Tuple[int, int]:
     e = sympy.sympify(e)
-    return (0 if e.is_number else 1, sympy.count_ops(e))
+    return (0 if e.is_number else 1, _ops(e))
 
 
 def echelon(F: JetForms, forms: Sequence[Form]) -> Tuple[List[Form], List[sympy.Symbol]]:
@@ -390,27 +391,33 @@ def _x_apply(A, piv, j, f) -> sympy.Expr:
     return out
 
 
-def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: List[sympy.Symbol]):
-    """Pairs (j, k) of non-pivot coordinates whose Frobenius columns dβ_l(X_j, X_k) = X_j(a_lk) − X_k(a_lj)
-    are a basis of the column space, decided at the oracle's points from exact gradients in GF(p)
-    (no symbolic differentiation).  Empty list: W is integrable.  Raises NoSeries when an expression
-    is outside the evaluator."""
-    from ..kernel.generic import PRIME, PointMatrix, rank_at
-    oracle = F.oracle
-    system = F.system
-    coords = list(piv) + list(N)
-    depth = 0
+def _jet_depth(system: ExplicitSystem, exprs: Sequence[sympy.Expr]) -> int:
+    """Highest input derivative order (above the input itself) among the symbols of ``exprs``."""
     bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
-    for c in coords:
-        b, k = split_jet(c)
-        if c not in system.states and b in bases:
-            depth = max(depth, k - bases[b])
-    pairs = [(N[a], N[b]) for a in range(len(N)) for b in range(a + 1, len(N))]
-    if not pairs:
-        return []
-    mats = []
+    depth = 0
+    for e in exprs:
+        for c in sympy.sympify(e).free_symbols:
+            b, k = split_jet(c)
+            if c not in system.states and b in bases:
+                depth = max(depth, k - bases[b])
+    return depth
+
+
+def point_gradients(F: JetForms, exprs: Sequence[sympy.Expr],
+                    extra: Sequence[sympy.Symbol] = ()) -> List[Tuple[Dict[sympy.Symbol, int], List[list]]]:
+    """Exact values and gradients in GF(p) of ``exprs`` at the oracle's regular points.
+
+    Per point: (index of each jet coordinate in a dual vector, dual values [v, ∂v/∂z_1, ...]);
+    the same seeded points as :class:`GenericOracle` (a point where an expression is singular is
+    skipped).  No symbolic derivative is built.  Raises NoSeries when an expression is outside the
+    series evaluator or no regular point is found.  ``extra``: coordinates that must get an index.
+    """
+    oracle, system = F.oracle, F.system
+    exprs = [sympy.sympify(e) for e in exprs]
+    depth = max(_jet_depth(system, exprs), _jet_depth(system, extra))
+    out = []
     idx = 0
-    while len(mats) < oracle.points and idx < oracle.max_tries:
+    while len(out) < oracle.points and idx < oracle.max_tries:
         ev = SeriesEval(system, oracle.point(idx), 0, depth)
         idx += 1
         env = {}
@@ -421,10 +428,27 @@ def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: L
             env[st] = [c]
         memo: Dict = {}
         try:
-            vals = [{j: ev.evaluate(sympy.sympify(b.get((j,), ZERO)), env, memo)[0] for j in N} for b in W]
+            vals = [ev.evaluate(e, env, memo)[0] for e in exprs]
         except (SingularPoint, ZeroDivisionError):
             continue
-        gi = {c: ev.index[c] + 1 for c in coords}
+        out.append(({c: i + 1 for c, i in ev.index.items()}, vals))
+    if not out:
+        raise NoSeries("no regular point")
+    return out
+
+
+def _frobenius_columns(F: JetForms, W: List[Form], piv: List[sympy.Symbol], N: List[sympy.Symbol]):
+    """Pairs (j, k) of non-pivot coordinates whose Frobenius columns dβ_l(X_j, X_k) = X_j(a_lk) − X_k(a_lj)
+    are a basis of the column space, decided at the oracle's points from exact gradients in GF(p)
+    (no symbolic differentiation).  Empty list: W is integrable.  Raises NoSeries when an expression
+    is outside the evaluator."""
+    pairs = [(N[a], N[b]) for a in range(len(N)) for b in range(a + 1, len(N))]
+    if not pairs:
+        return []
+    exprs = [b.get((j,), ZERO) for b in W for j in N]
+    mats = []
+    for gi, flat in point_gradients(F, exprs, list(piv) + list(N)):
+        vals = [{j: flat[l * len(N) + t] for t, j in enumerate(N)} for l in range(len(W))]
         rows = []
         for l in range(len(W)):
             row = []
@@ -561,12 +585,26 @@ def _base_value(expr: sympy.Expr, var: sympy.Symbol) -> Optional[sympy.Expr]:
     return None
 
 
+INTEGRAND_SIZE_LIMIT = 300   # sympy.integrate is not attempted on larger integrands (deterministic bound)
+
+
+class IntegrandTooLarge(Exception):
+    """A quadrature was skipped: the integrand exceeds ``INTEGRAND_SIZE_LIMIT`` operations."""
+
+
 def _integrate1(g: sympy.Expr, v: sympy.Symbol) -> Optional[sympy.Expr]:
+    """∫ g dv by sympy (heuristic; the result is checked by the caller), None if it fails.
+
+    Raises :class:`IntegrandTooLarge` above the size bound (sympy's integrator has no
+    work limit of its own and may run for minutes on large trigonometric integrands).
+    """
     g = sympy.sympify(g)
     if g == 0:
         return ZERO
     if v not in g.free_symbols:
         return g * v
+    if _ops(g) > INTEGRAND_SIZE_LIMIT:
+        raise IntegrandTooLarge(v.name)
     for pre in (lambda e: e, sympy.cancel, sympy.trigsimp, sympy.simplify):
         try:
             h = sympy.integrate(pre(g), v)
@@ -612,7 +650,8 @@ def _normalized(F: JetForms, rows: Sequence[Dict[sympy.Symbol, sympy.Expr]],
     A = [[row.get(c, ZERO) for c in pivots] for row in rows]
     if F.oracle.rank(A) < r:
         return None
-    Ainv = sympy.Matrix(A).inv(method="LU", iszerofunc=F.oracle.is_zero)
+    # LU with oracle pivots (sympy's inv() would verify invertibility with simplify)
+    Ainv = sympy.Matrix(A).LUsolve(sympy.eye(r), iszerofunc=F.oracle.is_zero)
     out = []
     for i in range(r):
         acc: Dict[sympy.Symbol, sympy.Expr] = {}
@@ -630,8 +669,23 @@ def _normalized(F: JetForms, rows: Sequence[Dict[sympy.Symbol, sympy.Expr]],
 
 
 def _closed(F: JetForms, a: Dict[sympy.Symbol, sympy.Expr], frozen: Sequence[sympy.Symbol]) -> bool:
-    """d a = 0 in the coordinates not in ``frozen`` (those are held constant)."""
+    """d a = 0 in the coordinates not in ``frozen`` (those are held constant).
+
+    Decided from exact GF(p) gradients at the oracle's points (∂a_q/∂p = ∂a_p/∂q); sympy
+    derivatives and the oracle only for expressions outside the series evaluator.
+    """
     vars_ = sorted((set(a) | {s for v in a.values() for s in F.coords(v)}) - set(frozen), key=lambda c: c.name)
+    try:
+        pts = point_gradients(F, [a.get(v, ZERO) for v in vars_], vars_)
+    except NoSeries:
+        pts = None
+    if pts is not None:
+        for gi, vals in pts:
+            for i in range(len(vars_)):
+                for j in range(i + 1, len(vars_)):
+                    if (vals[j][gi[vars_[i]]] - vals[i][gi[vars_[j]]]) % PRIME:
+                        return False
+        return True
     exprs = []
     for i in range(len(vars_)):
         for j in range(i + 1, len(vars_)):
@@ -642,12 +696,17 @@ def _closed(F: JetForms, a: Dict[sympy.Symbol, sympy.Expr], frozen: Sequence[sym
     return F.oracle.all_zero(exprs)
 
 
+FACTOR_SIZE_LIMIT = 200      # coefficients larger than this are not factored for integrating-factor candidates
+
+
 def _integrating_factor(F: JetForms, a: Dict[sympy.Symbol, sympy.Expr], frozen: Sequence[sympy.Symbol],
                         max_trials: int = 81) -> Optional[sympy.Expr]:
     """λ with d(λ a) = 0 (frozen coordinates held constant), among products of the
     irreducible factors of the coefficients' numerators and denominators (powers -1, 0, 1, 2)."""
     factors = []
     for v in a.values():
+        if _ops(v) > FACTOR_SIZE_LIMIT:        # factor_list is not attempted on large coefficients
+            continue
         num, den = sympy.fraction(sympy.together(v))
         for part in (num, den):
             try:
@@ -657,7 +716,7 @@ def _integrating_factor(F: JetForms, a: Dict[sympy.Symbol, sympy.Expr], frozen: 
             for fac, _mult in fl:
                 if F.coords(fac) and fac not in factors:
                     factors.append(fac)
-    factors = sorted(factors, key=lambda e: (sympy.count_ops(e), sympy.default_sort_key(e)))[:4]
+    factors = sorted(factors, key=lambda e: (_ops(e), sympy.default_sort_key(e)))[:4]
     trials = 0
     for exps in sorted(itertools.product((0, 1, -1, 2), repeat=len(factors)),
                        key=lambda es: (sum(abs(e) for e in es), es)):
@@ -673,7 +732,8 @@ def _integrating_factor(F: JetForms, a: Dict[sympy.Symbol, sympy.Expr], frozen: 
     return None
 
 
-def first_integrals(F: JetForms, basis: Sequence[Form], max_pivot_sets: int = 60) -> List[sympy.Expr]:
+def first_integrals(F: JetForms, basis: Sequence[Form], max_pivot_sets: int = 60,
+                    stats: Optional[Dict[str, int]] = None) -> List[sympy.Expr]:
     """Independent functions f with df in the (integrable) span of ``basis``.
 
     Heuristic and sound (every result is checked by the oracle: df in the span,
@@ -757,7 +817,12 @@ def first_integrals(F: JetForms, basis: Sequence[Form], max_pivot_sets: int = 60
                         a = {c: F.simp(lam * v) for c, v in a.items()}
                     elif use_factor:
                         continue
-                    f = integrate_closed(F, a, frozen)
+                    try:
+                        f = integrate_closed(F, a, frozen)
+                    except IntegrandTooLarge:
+                        if stats is not None:
+                            stats["quadratures_skipped_size"] = stats.get("quadratures_skipped_size", 0) + 1
+                        continue
                     if f is not None:
                         accept(f)
     return found
@@ -922,10 +987,10 @@ def variational_system(model: Model, oracle: GenericOracle) -> Variational:
 def _display_expr(e, nice: bool = False, max_ops: int = 40) -> sympy.Expr:
     """Expression for display only.  ``nice``: small expressions also get ``trigsimp``."""
     e = normalize(e)
-    if nice and sympy.count_ops(e) <= max_ops and e.has(sympy.sin, sympy.cos, sympy.tan):
+    if nice and _ops(e) <= max_ops and e.has(sympy.sin, sympy.cos, sympy.tan):
         try:
             e2 = sympy.trigsimp(e)
-            if sympy.count_ops(e2) <= sympy.count_ops(e):
+            if _ops(e2) <= _ops(e):
                 e = e2
         except Exception:  # display only: keep the normalised expression
             pass
@@ -981,7 +1046,7 @@ class Found:
     y: List[sympy.Expr]
     M: OreMatrix
     order: int                    # the k of W_k
-    Mdec: SmithDecomposition
+    Mdec: Optional[SmithDecomposition]      # None: the Smith test of M hit its size bound (y certified)
 
 
 def _m_of(V: Variational, dy: Form, Wbasis: List[Form], k: int) -> Optional[OreMatrix]:
@@ -1008,7 +1073,7 @@ def _diagonal_order(V: Variational, M: OreMatrix) -> List[int]:
                 key.append((2, 0))
             else:
                 c = x.coeff(0) if x.degree() == 0 else x.lc()
-                key.append((0 if (x.degree() == 0 and c.is_number) else 1, sympy.count_ops(c)))
+                key.append((0 if (x.degree() == 0 and c.is_number) else 1, _ops(c)))
         key = (sum(k[0] for k in key), sum(k[1] for k in key), perm)
         if best is None or key < best:
             best = key
@@ -1017,16 +1082,36 @@ def _diagonal_order(V: Variational, M: OreMatrix) -> List[int]:
     return list(best[2])
 
 
+def _definitely_not_flat(cert: Certificate) -> bool:
+    """The certificate found a rank deficiency of (y, ẏ, ...): y is differentially dependent, so
+    no unimodular M has dy = Mω (a unimodular M maps the free basis ω to a free basis)."""
+    return not cert.ok and "not differentially independent" in cert.reason
+
+
 def search_unimodular(V: Variational, omega: List[Form], max_order: int,
-                      log: Optional[List[dict]] = None) -> Optional[Found]:
-    """Bounded search of y with dy = Mω, M unimodular of degree ≤ k ≤ max_order."""
+                      log: Optional[List[dict]] = None, certificate_order: int = 6) -> Optional[Found]:
+    """Bounded search of y with dy = Mω, M unimodular of degree ≤ k ≤ max_order.
+
+    Each candidate y (m first integrals of the integrable part of W_k) is first
+    passed through the GF(p) certificate: a rank deficiency of its derivatives
+    rejects it at once (differentially dependent y: M cannot be unimodular).
+    The others get the Smith test of M (Lévine 2011, Remark 8), bounded by
+    ``UNIMODULAR_SIZE_LIMIT``; a certified y whose Smith test hits that bound is
+    kept (the certificate shows y is flat, hence M unimodular) with ``Mdec`` None.
+    """
     F, m = V.F, V.m
     derivs = [omega]
     for k in range(max_order + 1):
-        if k > 0:
-            derivs.append([F.lie(w) for w in derivs[-1]])
+        size = sum(_ops(c) for lev in derivs for w in lev for c in w.values())
+        if k > 0:           # the next derivatives, one at a time: stop as soon as the bound is passed
+            nxt = []
+            for w in derivs[-1]:
+                if size > SEARCH_SIZE_LIMIT:
+                    break
+                nxt.append(F.lie(w))
+                size += sum(_ops(c) for c in nxt[-1].values())
+            derivs.append(nxt)
         Wbasis = [w for lev in derivs for w in lev]
-        size = sum(sympy.count_ops(c) for w in Wbasis for c in w.values())
         if size > SEARCH_SIZE_LIMIT:
             if log is not None:
                 log.append({"k": k, "dim_W": len(Wbasis), "stopped": f"W_{k} has {size} > {SEARCH_SIZE_LIMIT} "
@@ -1038,21 +1123,30 @@ def search_unimodular(V: Variational, omega: List[Form], max_order: int,
             log.append(entry)
         if len(limit) < m:
             continue
-        fis = first_integrals(F, limit)
+        stats: Dict[str, int] = {}
+        fis = first_integrals(F, limit, stats=stats)
         entry["first_integrals"] = len(fis)
+        entry.update(stats)
         if len(fis) < m:
             continue
         # candidates: m-subsets, lower jet order and simpler first
         def cost(f):
             lv = max((F.level(c) for c in F.coords(f)), default=0)
-            return (lv, sympy.count_ops(f))
+            return (lv, _ops(f))
         order = sorted(range(len(fis)), key=lambda i: cost(fis[i]) + (i,))
-        tried = 0
+        tried = rejected = 0
         for combo in itertools.combinations(order, m):
             tried += 1
             if tried > 64:
                 break
             ys = [fis[i] for i in sorted(combo)]
+            try:                        # the fast GF(p) series only: a filter, not the final certificate
+                cert = certify_flat_output(V.system, ys, F.oracle, certificate_order, method="series")
+            except NoSeries:
+                cert = Certificate(False, None, "outside the series evaluator")
+            if _definitely_not_flat(cert):
+                rejected += 1
+                continue
             rows = []
             for yv in ys:
                 row = _m_of(V, F.d(yv), Wbasis, k)
@@ -1061,22 +1155,35 @@ def search_unimodular(V: Variational, omega: List[Form], max_order: int,
                 rows.append(row.rows[0])
             if len(rows) < m:
                 continue
-            M = V.R.matrix(rows)
-            ok, dec = is_unimodular(M)
+            perm = _diagonal_order(V, V.R.matrix(rows))
+            ys = [ys[i] for i in perm]
+            M = V.R.matrix([rows[i] for i in perm])
+            try:
+                ok, dec = is_unimodular(M, max_ops=UNIMODULAR_SIZE_LIMIT)
+            except TooLarge:
+                ok, dec = (True if cert.ok else False), None
             if ok:
                 entry["candidates_tried"] = tried
-                perm = _diagonal_order(V, M)
-                ys = [ys[i] for i in perm]
-                M = V.R.matrix([rows[i] for i in perm])
+                entry["rejected_by_certificate"] = rejected
                 return Found(ys, M, k, dec)
         entry["candidates_tried"] = tried
+        entry["rejected_by_certificate"] = rejected
     return None
 
 
-def moving_frame_check(V: Variational, omega: List[Form], M: OreMatrix) -> dict:
-    """μ = −M⁻¹𝔡(M); verify dω = μω and 𝔡(μ) = μ² (Lévine 2011, Theorem 4)."""
+def moving_frame_check(V: Variational, omega: List[Form], M: OreMatrix,
+                       dec: Optional[SmithDecomposition] = None) -> dict:
+    """μ = −M⁻¹𝔡(M); verify dω = μω and 𝔡(μ) = μ² (Lévine 2011, Theorem 4).
+
+    ``dec``: the Smith decomposition of M from the search (reused for M⁻¹).  When M⁻¹
+    exceeds ``UNIMODULAR_SIZE_LIMIT`` the check is not made (``ok`` is None, the reason says so).
+    """
     ops = FormOps(V.F, V.R)
-    Minv = inverse(M)
+    try:
+        Minv = inverse(M, dec, max_ops=UNIMODULAR_SIZE_LIMIT)
+    except TooLarge:
+        return {"ok": None, "reason": f"not checked: M⁻¹ exceeds {UNIMODULAR_SIZE_LIMIT} operations "
+                                      f"(size limit); the flat output rests on the certificate"}
     if Minv is None:
         return {"ok": False, "reason": "M is not unimodular"}
     dM = [[ops.frak_d_poly(x) for x in row] for row in M.rows]
@@ -1107,12 +1214,13 @@ def _omega_from(V: Variational, dec: SmithDecomposition) -> Tuple[OreMatrix, Lis
 
 
 def _actions_size(actions) -> int:
-    return sum(sympy.count_ops(c) for a in actions if a.p is not None for c in a.p.coeffs)
+    return sum(_ops(c) for a in actions if a.p is not None for c in a.p.coeffs)
 
 
 SMITH_SIZE_LIMIT = 4000     # a Smith pivot larger than this (sympy operations) stops the test (deterministic bound)
 SMITH_DERIVATIVE_LIMIT = 20000   # ... and so does a coefficient derivative larger than this
 SEARCH_SIZE_LIMIT = 6000    # W_k whose forms are larger than this in total is not searched
+UNIMODULAR_SIZE_LIMIT = 2000     # Smith test of a candidate M / its inverse: pivot and derivative bound
 EXPAND_LIMIT = 150          # U, Û, Q₀ are expanded for the report while every entry stays below this size
 
 
@@ -1122,10 +1230,10 @@ def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOr
     simp = []
     for y in ys:
         s = normalize(y)
-        if sympy.count_ops(s) <= 80:
+        if _ops(s) <= 80:
             try:
                 s2 = sympy.simplify(s)
-                if sympy.count_ops(s2) <= sympy.count_ops(s):
+                if _ops(s2) <= _ops(s):
                     s = s2
             except Exception:  # display only
                 pass
@@ -1204,7 +1312,8 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
                                "one input and ω ∧ dω ≠ 0: the ideal Ω is not closed, so no integrating factor "
                                "(a 1×1 unimodular M is a function) exists",
                                None, evidence, assumptions)
-    found = search_unimodular(V, omega, 0 if V.m == 1 else options.smith_max_order, log)
+    found = search_unimodular(V, omega, 0 if V.m == 1 else options.smith_max_order, log,
+                              options.certificate_max_order)
     evidence["search"] = log
     assumptions["search_bound"] = {"max_degree_M": options.smith_max_order,
                                    "certificate_max_order": options.certificate_max_order,
@@ -1226,11 +1335,11 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
                            None, evidence, assumptions)
     evidence["M"] = _show_matrix(found.M, True)
     evidence["ord_M"] = found.M.degree()
-    mf = moving_frame_check(V, omega, found.M)
+    mf = moving_frame_check(V, omega, found.M, found.Mdec)
     evidence["moving_frame"] = mf
     ys, cert = _display_outputs(V, found.y, oracle, options.certificate_max_order)
     evidence["y"] = [canonical(y) for y in ys]
-    if not mf["ok"] or not cert.ok:
+    if mf["ok"] is False or not cert.ok:
         what = (f"the certificate rejected it ({cert.reason})" if not cert.ok
                 else "the structure equations of Theorem 4 failed")
         return CheckResult(TEST, "error", "", f"internal error: a flat output was derived but {what}",

@@ -45,6 +45,23 @@ def _reduce_pythagoras(poly_expr: sympy.Expr, s: sympy.Expr, c: sympy.Expr) -> s
     return e.xreplace({S: s, C: c})
 
 
+_OPS: Dict[sympy.Expr, int] = {}
+
+
+def ops(expr) -> int:
+    """``sympy.count_ops`` of an expression, memoised (sizes are asked for again and again:
+    pivot preferences, size bounds).  Bounded memo: cleared when it holds 200000 entries."""
+    e = sympy.sympify(expr)
+    if e.is_Atom:
+        return 0
+    hit = _OPS.get(e)
+    if hit is None:
+        if len(_OPS) > 200000:
+            _OPS.clear()
+        hit = _OPS[e] = int(sympy.count_ops(e))
+    return hit
+
+
 NORMALIZE_LIMIT = 250       # larger coefficients are left as they are (cancel's cost explodes)
 
 
@@ -58,7 +75,7 @@ def normalize(expr) -> sympy.Expr:
     e = sympy.sympify(expr)
     if e.is_Atom:
         return e
-    if sympy.count_ops(e) > NORMALIZE_LIMIT:      # cancel is pathological on large expressions
+    if ops(e) > NORMALIZE_LIMIT:      # cancel is pathological on large expressions
         return e
     if e.has(sympy.tan):
         e = e.replace(sympy.tan, lambda a: sympy.sin(a) / sympy.cos(a))
@@ -79,7 +96,7 @@ def normalize(expr) -> sympy.Expr:
         out = sympy.cancel(num / den)
     except (sympy.PolynomialError, TypeError, ValueError):  # pragma: no cover - defensive
         return e
-    return out if sympy.count_ops(out) <= sympy.count_ops(e) else e
+    return out if ops(out) <= ops(e) else e
 
 
 class OreError(ArithmeticError):
@@ -123,7 +140,7 @@ class OreAlgebra:
         hit = self._der.get(key)
         if hit is None:
             hit = self.simplify(self.derivation(self.derivative(a, k - 1)))
-            if self.max_ops is not None and sympy.count_ops(hit) > self.max_ops:
+            if self.max_ops is not None and ops(hit) > self.max_ops:
                 raise TooLarge(f"a derivative exceeds {self.max_ops} operations")
             self._der[key] = hit
         return hit
@@ -504,7 +521,7 @@ def _check_size(polys, max_ops: Optional[int]) -> None:
     if max_ops is None:
         return
     for x in polys:
-        if sum(sympy.count_ops(c) for c in x.coeffs) > max_ops:
+        if sum(ops(c) for c in x.coeffs) > max_ops:
             raise TooLarge(f"an entry exceeds {max_ops} operations")
 
 
@@ -600,9 +617,14 @@ def left_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra) ->
 def _cost(R: OreAlgebra, x: OrePoly, col_pref: int) -> tuple:
     """Pivot preference: low degree, a constant leading coefficient (ȧ = 0), small size."""
     lc = x.lc()
-    const = lc.is_number or R.derivative(lc) == 0
-    ops = sum(sympy.count_ops(c) for c in x.coeffs)
-    return (x.degree(), 0 if const else 1, ops, col_pref)
+    size = sum(ops(c) for c in x.coeffs)
+    # ȧ = 0 is only asked of small coefficients (a preference, not a decision: the derivative of a
+    # large coefficient would cost more than the choice saves)
+    const = lc.is_number or (ops(lc) <= CONST_TEST_OPS and R.derivative(lc) == 0)
+    return (x.degree(), 0 if const else 1, size, col_pref)
+
+
+CONST_TEST_OPS = 40
 
 
 @dataclass
@@ -786,18 +808,42 @@ def smith(A: OreMatrix, right_prefix: Sequence[Action] = (), left_prefix: Sequen
     return SmithDecomposition(A, W, left, right, diagonal, len(diagonal), pivots)
 
 
-def is_unimodular(M: OreMatrix) -> Tuple[bool, Optional[SmithDecomposition]]:
-    """A square matrix is unimodular iff its Smith form is the identity (Lévine 2011, Remark 8)."""
+def is_unimodular(M: OreMatrix, max_ops: Optional[int] = None) -> Tuple[bool, Optional[SmithDecomposition]]:
+    """A square matrix is unimodular iff its Smith form is the identity (Lévine 2011, Remark 8).
+
+    A zero row or column is decided at once (not unimodular).  ``max_ops``: a pivot or a
+    coefficient derivative larger than this raises :class:`TooLarge` (deterministic bound).
+    """
     p, q = M.shape
     if p != q:
         return False, None
-    dec = smith(M)
+    if any(all(x.is_zero() for x in r) for r in M.rows) or \
+            any(all(r[j].is_zero() for r in M.rows) for j in range(q)):
+        return False, None
+    R = M.ring
+    saved = R.max_ops
+    if max_ops is not None:
+        R.max_ops = max_ops if saved is None else min(saved, max_ops)
+    try:
+        dec = smith(M, max_ops=max_ops)
+    finally:
+        R.max_ops = saved
     return dec.hyper_regular, dec
 
 
-def inverse(M: OreMatrix) -> Optional[OreMatrix]:
-    """M⁻¹ for a unimodular M (from V·M·U = I: M⁻¹ = U·V), else None."""
-    ok, dec = is_unimodular(M)
+def inverse(M: OreMatrix, dec: Optional[SmithDecomposition] = None,
+            max_ops: Optional[int] = None) -> Optional[OreMatrix]:
+    """M⁻¹ for a unimodular M (from V·M·U = I: M⁻¹ = U·V), else None.
+
+    ``dec``: a Smith decomposition of M already computed (reused); ``max_ops`` as in
+    :func:`is_unimodular` (the product U·V is bounded by the same size).
+    """
+    if dec is None or dec.A is not M:
+        ok, dec = is_unimodular(M, max_ops)
+    else:
+        ok = dec.hyper_regular
     if not ok:
         return None
-    return dec.U() * dec.V()
+    n = M.shape[0]
+    U = right_product(dec.right, n, M.ring, max_ops=max_ops)
+    return U * left_product(dec.left, n, M.ring)
