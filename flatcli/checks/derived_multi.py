@@ -84,7 +84,7 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
     if decided is not None and decided[1] in (GOURSAT, ENGEL):
         outputs = goursat_flat_outputs(system, oracle, options, evidence, cache)
         if outputs is not None:
-            return _flat_or_error(result, system, outputs, oracle, options, decided[1], decided[2])
+            return _flat_or_error(result, system, outputs, oracle, options, decided[1], decided[2], cache)
     # flat outputs through prolongations (also for the other decided classes)
     found = prolongation_search(system, oracle, options, evidence)
     if decided is not None and decided[0] == "not_flat":
@@ -105,10 +105,21 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
                   f"search bound (total {_prolongation_bound(system)}) is linearizable")
 
 
-def _flat_or_error(result, system, outputs, oracle, options, theorem, reason):
+def _certify(system, outputs, oracle, options, cache: Optional[Dict] = None):
+    """The certificate of the outputs (each distinct list certified once per check)."""
+    key = ("certificate", tuple(outputs))
+    if cache is not None and key in cache:
+        return cache[key]
+    cert = certify_flat_output(system, outputs, oracle, max(options.certificate_max_order, 2 * system.n))
+    if cache is not None:
+        cache[key] = cert
+    return cert
+
+
+def _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache: Optional[Dict] = None):
     if outputs is None:
         return result("flat", theorem, reason + "; the flat outputs could not be integrated in closed form")
-    cert = certify_flat_output(system, outputs, oracle, max(options.certificate_max_order, 2 * system.n))
+    cert = _certify(system, outputs, oracle, options, cache)
     if not cert.ok:
         return result("error", theorem, f"BUG: flat outputs {[canonical(y) for y in outputs]} fail their "
                                         f"certificate: {cert.reason}", certificate=cert.to_dict())
@@ -290,7 +301,7 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
             cands = ansatz_first_integrals(X.apply, sub, basis, oracle)
             for h2 in independent_extension([h1], cands, list(system.states), oracle, 3):
                 outs = [simplify_integral(h1), simplify_integral(h2)]
-                if certify_flat_output(system, outs, oracle, max(options.certificate_max_order, 2 * n)).ok:
+                if _certify(system, outs, oracle, options, cache).ok:
                     return outs
     return None
 

@@ -37,7 +37,7 @@ from .generic import GenericOracle, nullspace_at
 from .jets import TIME, ExplicitSystem
 from .ring import (NotInRing, RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient,
                    element_is_zero, fields_independent, fields_rank, fields_values_q, gradient, lazy_bracket,
-                   try_ring)
+                   lazy_combination, try_ring)
 
 VectorField = Tuple[sympy.Expr, ...]   # components over Manifold.coords
 
@@ -134,8 +134,7 @@ def kernel_of_differential(manifold: Manifold, fields: Sequence[VectorField], h:
             piv = next((i for i, ai in enumerate(a) if not element_is_zero(oracle, R, ai)), None)
             if piv is None:
                 return None
-            P = fields[piv].elems
-            return [RingField(R, [a[piv] * yc - a[i] * pc for yc, pc in zip(fields[i].elems, P)])
+            return [lazy_combination([(a[piv], fields[i]), (-a[i], fields[piv])])
                     for i in range(len(fields)) if i != piv]
     a = [manifold.apply(Y, h) for Y in fields]
     piv = next((i for i, ai in enumerate(a) if not oracle.is_zero(ai)), None)

@@ -46,6 +46,7 @@ from sympy.polys.rings import PolyElement, ring
 from .generic import PRIME, GenericOracle, GenericPoint, PointMatrix, SingularPoint, rank_at
 
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
+_STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
 
 class NotInRing(Exception):
@@ -135,6 +136,8 @@ class DiffRing:
         self._expr_memo: Dict[int, Tuple[object, sympy.Expr]] = {}
         self._point_gens: Dict[Tuple[int, int, bool], list] = {}
         self._inv: Dict[int, int] = {}
+        self._compiled: Dict[int, tuple] = {}
+        self._pow_tables: Dict[int, tuple] = {}
 
     # ------------------------------------------------------------------ conversion
 
@@ -291,7 +294,52 @@ class DiffRing:
             self._inv[den] = iv
         return coeff.numerator * iv % PRIME
 
+    def _compile(self, p: PolyElement):
+        """The terms of p as (coefficient mod p, indices into the power table), cached per element."""
+        hit = self._compiled.get(id(p))
+        if hit is not None and hit[0] is p:
+            return hit[1], hit[2]
+        terms = []
+        maxe = 0
+        coeff_mod = self._coeff_mod
+        for monom, coeff in p.items():
+            top = max(monom) if monom else 0
+            if top > maxe:
+                maxe = top
+            terms.append((coeff_mod(coeff), tuple(g * _STRIDE + e for g, e in enumerate(monom) if e)))
+        self._compiled[id(p)] = (p, terms, maxe)
+        return terms, maxe
+
+    def _powers(self, vals, maxe: int) -> list:
+        """Flat table pw[g·STRIDE + e] = vals[g]^e mod p, extended on demand (cached with the values)."""
+        table = self._pow_tables.get(id(vals))
+        if table is None or table[0] is not vals:
+            table = (vals, [0] * (len(vals) * _STRIDE), [0])
+            self._pow_tables[id(vals)] = table
+        pw, done = table[1], table[2]
+        if done[0] < maxe:
+            for g, v in enumerate(vals):
+                base = g * _STRIDE
+                x = pw[base + done[0]] if done[0] else 1
+                for e in range(done[0] + 1, maxe + 1):
+                    x = x * v % PRIME
+                    pw[base + e] = x
+            done[0] = maxe
+        return pw
+
     def _poly_mod(self, p: PolyElement, vals) -> int:
+        terms, maxe = self._compile(p)
+        if maxe >= _STRIDE:
+            return self._poly_mod_slow(p, vals)
+        pw = self._powers(vals, maxe)
+        total = 0
+        for c, idx in terms:
+            for j in idx:
+                c = c * pw[j] % PRIME
+            total += c
+        return total % PRIME
+
+    def _poly_mod_slow(self, p: PolyElement, vals) -> int:
         coeff_mod = self._coeff_mod
         total = 0
         for monom, coeff in p.items():
@@ -430,6 +478,12 @@ class RingField:
 
     @property
     def elems(self) -> tuple:
+        if self._elems is None and self.parents[0] == "comb":
+            R = self.ring
+            out = [R.zero] * len(R.coords)
+            for coef, F in self.parents[1]:
+                out = [o + coef * e if e else o for o, e in zip(out, F.elems)]
+            self._elems = tuple(out)
         if self._elems is None:
             X, Y = self.parents
             R = self.ring
@@ -467,7 +521,14 @@ class RingField:
         key = (point.seed, point.index)
         v = self._vals.get(key)
         if v is None:
-            if self._elems is None:
+            if self._elems is None and self.parents[0] == "comb":
+                R = self.ring
+                acc = [0] * len(R.coords)
+                for coef, F in self.parents[1]:
+                    cv = R.value_mod(coef, point)
+                    acc = [a + cv * b for a, b in zip(acc, F.values_mod(point))]
+                v = tuple(a % PRIME for a in acc)
+            elif self._elems is None:
                 X, Y = self.parents
                 xv, yv = X.values_mod(point), Y.values_mod(point)
                 JX, JY = X.jacobian_mod(point), Y.jacobian_mod(point)
@@ -515,6 +576,11 @@ class RingField:
 
     def __getitem__(self, i):
         return self.exprs()[i]
+
+
+def lazy_combination(terms: Sequence[Tuple[object, RingField]]) -> RingField:
+    """Σ coef · F for ring elements coef, multiplied out only on demand."""
+    return RingField(terms[0][1].ring, parents=("comb", tuple(terms)))
 
 
 def lazy_bracket(X: RingField, Y: RingField) -> RingField:
