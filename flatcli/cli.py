@@ -197,7 +197,8 @@ class _progress:
 
     def update(self, job, result):
         if self.bar is not None:
-            self.bar.update(self.task, advance=1, description=f"{job.model.name} {job.test}")
+            what = f"{job.test}/{job.family}" if job.family else job.test
+            self.bar.update(self.task, advance=1, description=f"{job.model.name} {what}")
 
     def close(self):
         if self.bar is not None:
