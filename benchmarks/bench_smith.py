@@ -1,11 +1,16 @@
 """Seconds per model for the Smith / moving-frame test, printed as JSON.
 
-usage: PYTHONPATH=. python benchmarks/bench_smith.py [--repeat N] [--all]
+usage: PYTHONPATH=. python benchmarks/bench_smith.py [--repeat N] [--all] [--item5] [FILE ...]
 
 Targets (issue 6): car < 2 s, pendulum < 10 s, car with one trailer < 30 s.
 ``--all`` adds the car with two trailers and the remaining acceptance models.
-Each model is checked ``--repeat`` times (default 1) in this process; the best
-time is reported.
+``--item5`` adds the model files of issue 6, item 5 (car explicit and implicit,
+pendulum, quadratic non-flat example, averaged Kapitsa pendulum and ball and
+beam, PVTOL, car with one and two trailers, the uncontrollable systems) and the
+ones that used to time out (crane, Kapitsa pendulum, 3D rigid body); FILE
+arguments add model files.  A model file is checked at every grid point of its
+sweep (name ``model@a=2``).  Each model is checked ``--repeat`` times (default
+1) in this process; the best time is reported.
 """
 from __future__ import annotations
 
@@ -27,6 +32,14 @@ from flatcli.model import Model, jet_symbol  # noqa: E402
 
 ACCEPTANCE = os.path.join(os.path.dirname(os.path.dirname(HERE)), "shared", "acceptance")
 TARGETS = {"car": 2.0, "car_implicit": 2.0, "pendulum": 10.0, "car_1_trailer": 30.0}
+MODELS = os.path.join(os.path.dirname(HERE), "models")
+ITEM5 = [os.path.join(ACCEPTANCE, n + ".yaml") for n in
+         ("al08_car", "al08_car_implicit", "l11_pendulum", "l11_nonflat_quadratic", "r92_kapitsa_averaged",
+          "r92_ball_and_beam_averaged", "r92_uncontrollable_3x2")] + \
+        [os.path.join(MODELS, n + ".yaml") for n in
+         ("mi_pvtol", "reduction_pvtol", "mi_car_1_trailer", "mi_car_2_trailers", "mi_uncontrollable_3x2",
+          "mi_uncontrollable_integrators", "si_uncontrollable", "mi_crane_2d", "si_kapitsa_pendulum",
+          "reduction_rigid_body_3d")]
 
 
 def car_with_trailers(n: int) -> Model:
@@ -69,8 +82,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--all", action="store_true")
+    ap.add_argument("--item5", action="store_true")
+    ap.add_argument("files", nargs="*")
     args = ap.parse_args(argv)
     models = list(builtin_models())
+    files = list(args.files) + ([f for f in ITEM5 if os.path.exists(f)] if args.item5 else [])
+    if files:
+        from flatcli.loader import load_model
+        from flatcli.runner import grid_points, point_values
+        for path in files:
+            m = load_model(path)
+            for point in grid_points(m):
+                tag = m.name + "".join(f"@{k}={v}" for k, v in point)
+                models.append((tag, m.substitute(point_values(m, point))))
     if args.all:
         models.append(("car_2_trailers", car_with_trailers(2)))
         if os.path.isdir(ACCEPTANCE):
@@ -78,7 +102,7 @@ def main(argv=None) -> int:
             for path in sorted(glob.glob(os.path.join(ACCEPTANCE, "*.yaml"))):
                 m = load_model(path)
                 models.append((m.name, m.substitute(m.default_point())))
-    out = {"test": "smith", "seconds": {}, "verdicts": {}, "targets": TARGETS, "within_target": {}}
+    out = {"test": "smith", "seconds": {}, "verdicts": {}, "reasons": {}, "targets": TARGETS, "within_target": {}}
     for name, model in models:
         best = None
         for _ in range(max(1, args.repeat)):
@@ -88,6 +112,9 @@ def main(argv=None) -> int:
             best = dt if best is None else min(best, dt)
         out["seconds"][name] = round(best, 3)
         out["verdicts"][name] = res.verdict
+        if res.verdict != "flat":
+            out["reasons"][name] = res.reason
+        print(f"{name}: {best:.2f} s {res.verdict}", file=sys.stderr, flush=True)
         if name in TARGETS:
             out["within_target"][name] = best < TARGETS[name]
     print(json.dumps(out, indent=2, sort_keys=True))
