@@ -94,3 +94,16 @@ def test_distribution_flag_of_the_car_with_one_trailer():
     sym = [len(lv) for lv in distribution_flag(X, [tuple(sp.sympify(e) for e in f) for f in (f1, f2)],
                                                GenericOracle())]
     assert ranks == sym == [2, 3, 4]
+
+
+def test_lazy_combination_values_and_jacobian_equal_the_multiplied_out_field():
+    from flatcli.kernel.ring import lazy_combination
+    R = try_ring((x, y, a), [sp.cos(a), sp.sin(a) * x, y ** 2])
+    F = RingField(R, [R.convert(sp.cos(a)), R.convert(sp.sin(a) * x), R.zero])
+    G = RingField(R, [R.zero, R.convert(y ** 2), R.one])
+    c1, c2 = R.convert(x * y + 1), R.convert(-sp.sin(a))
+    lazy = lazy_combination([(c1, F), (c2, G)])
+    full = RingField(R, [c1 * f + c2 * g for f, g in zip(F.elems, G.elems)])
+    pt = GenericPoint(2, 5)
+    assert lazy.values_mod(pt) == full.values_mod(pt)
+    assert lazy.jacobian_mod(pt) == full.jacobian_mod(pt)

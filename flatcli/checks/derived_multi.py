@@ -25,7 +25,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..kernel.distributions import (Manifold, cauchy_characteristics, derived_flag, distribution_flag,
-                                    fields_rank_generic, kernel_of_differential, system_distribution,
+                                    fields_rank_generic, is_involutive, kernel_of_differential, system_distribution,
                                     system_manifold, vector_fields)
 from ..kernel.generic import GenericOracle
 from ..kernel.integrals import ansatz_first_integrals, dictionary, independent_extension, simplify_integral
@@ -296,7 +296,9 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
         for h1 in pool[:12]:
             # h2 is a first integral of Δ^(n-3) ∩ ker dh1 (then dh2 ∈ span{α, dh1})
             sub = kernel_of_differential(X, top, h1, oracle)
-            if sub is None:
+            # Frobenius: an h2 independent of h1 exists only if Δ^(n-3) ∩ ker dh1 is involutive (otherwise
+            # its first integrals are those of its involutive closure, functions of h1 alone)
+            if sub is None or not is_involutive(X, sub, oracle):
                 continue
             cands = ansatz_first_integrals(X.apply, sub, basis, oracle)
             for h2 in independent_extension([h1], cands, list(system.states), oracle, 3):

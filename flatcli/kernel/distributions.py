@@ -144,6 +144,13 @@ def kernel_of_differential(manifold: Manifold, fields: Sequence[VectorField], h:
             for i in range(len(fields)) if i != piv]
 
 
+def is_involutive(manifold: Manifold, fields: Sequence[VectorField], oracle: GenericOracle) -> bool:
+    """Frobenius test: the brackets of the fields lie in their span (generic ranks)."""
+    r = _rank(oracle, fields)
+    brackets = [manifold.bracket(fields[i], fields[j]) for i in range(len(fields)) for j in range(i + 1, len(fields))]
+    return not brackets or _rank(oracle, list(fields) + brackets) == r
+
+
 def fields_rank_generic(oracle: GenericOracle, fields: Sequence[VectorField], start: int = 0) -> int:
     """Generic rank of the fields (components from ``start`` on)."""
     return _rank(oracle, fields, start)

@@ -542,6 +542,20 @@ class RingField:
     def jacobian_mod(self, point: GenericPoint) -> list:
         key = (point.seed, point.index)
         v = self._jvals.get(key)
+        if v is None and self._elems is None and self.parents[0] == "comb":
+            # J(Σ c F) = Σ c JF + F ⊗ ∇c, from values only
+            R = self.ring
+            N = len(R.coords)
+            acc = [[0] * N for _ in range(N)]
+            for coef, F in self.parents[1]:
+                cv, cg = R.value_and_partials_mod(coef, point)
+                fv, JF = F.values_mod(point), F.jacobian_mod(point)
+                for c in range(N):
+                    row, jrow, f = acc[c], JF[c], fv[c]
+                    acc[c] = [r + cv * j + f * g for r, j, g in zip(row, jrow, cg)]
+            v = [[x % PRIME for x in row] for row in acc]
+            self._jvals[key] = v
+            return v
         if v is None:
             R = self.ring
             N = len(R.coords)
