@@ -2,7 +2,6 @@
 limits on every test and backend, partial reports, resume, cache, Dask."""
 import io
 import json
-import os
 import shutil
 from pathlib import Path
 
@@ -30,9 +29,11 @@ def report_of(path):
     return json.loads(Path(path).read_text())
 
 
-def verdicts(rep):
-    return {(m["name"], tuple(sorted(m["point"].items())), t): r["verdict"]
-            for m in rep["models"] for t, r in m["tests"].items()}
+def fits_schema_top_level(rep):
+    """Top-level keys of a report against flatcli/schema/report-v1.schema.json
+    (additionalProperties is false there)."""
+    schema = json.loads((ROOT / "flatcli" / "schema" / "report-v1.schema.json").read_text())
+    return set(schema["required"]) <= set(rep) <= set(schema["properties"])
 
 
 # ---------------------------------------------------------------- job list
@@ -198,6 +199,8 @@ def test_ctrl_c_writes_a_partial_report_and_resume_completes_it(tmp_path, monkey
     rep = report_of(part)
     assert rep["complete"] is False and "Ctrl-C" in rep["interrupted"]
     assert sum(len(m["tests"]) for m in rep["models"]) == 3
+    assert fits_schema_top_level(rep) and fits_schema_top_level(report_of(full))
+    assert report_of(full)["complete"] is True and "interrupted" not in report_of(full)
     monkeypatch.setattr(runner, "run_job", real)
     again = tmp_path / "again.json"
     r = run("check", *files, "--test", "derived", "--test", "ruled", "--jobs", "1", "--format", "json",

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 import platform
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Dict, Mapping, Optional, Sequence
 
 import sympy
 
