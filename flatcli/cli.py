@@ -101,7 +101,7 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, b
     from .cache import JobCache, ResumeError, resumed_units
     from .checks.options import CheckOptions
     from .report import build_report, render_json, report_failed, report_options
-    from .runner import BatchInterrupted, build_jobs, collect, run_jobs
+    from .runner import BackendError, BatchInterrupted, build_jobs, collect, run_jobs
 
     overrides = _parse_assignments(grids, "--grid")
     for name, vals in _parse_assignments(params, "--param").items():
@@ -142,6 +142,9 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, b
     except BatchInterrupted as exc:
         results, interrupted = exc.results, exc.reason
         click.echo(f"{exc.reason}: writing the partial report", err=True)
+    except BackendError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_USAGE)
     finally:
         progress.close()
     units += collect(todo, results)

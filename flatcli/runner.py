@@ -74,6 +74,10 @@ class BatchInterrupted(Exception):
         self.results = results
 
 
+class BackendError(Exception):
+    """The backend cannot start (e.g. no Dask scheduler at the address); one line."""
+
+
 @dataclass(frozen=True)
 class Limits:
     """Per-job limits: wall-clock seconds and address-space MiB (None: unlimited)."""
@@ -365,8 +369,12 @@ def _parallel(backend: str, n_jobs: int, scheduler: Optional[str]):
     from joblib import parallel_config
     from distributed import Client
     stack = contextlib.ExitStack()
-    client = (Client(scheduler) if scheduler else
-              Client(n_workers=n_jobs, threads_per_worker=1, processes=True, dashboard_address=None))
+    try:
+        client = (Client(scheduler) if scheduler else
+                  Client(n_workers=n_jobs, threads_per_worker=1, processes=True, dashboard_address=None))
+    except (OSError, TimeoutError, ValueError) as exc:
+        where = f"the Dask scheduler at {scheduler}" if scheduler else "a local Dask cluster"
+        raise BackendError(f"cannot connect to {where}: {type(exc).__name__}: {exc}".splitlines()[0]) from None
     stack.enter_context(client)
     stack.enter_context(parallel_config(backend="dask"))
     return stack, Parallel(n_jobs=-1, return_as="generator_unordered")
@@ -413,6 +421,8 @@ def run_jobs(jobs: Sequence[Job], options: CheckOptions, n_jobs: int = 1, timeou
                     done(jobs[r["index"]], r, True)
     except KeyboardInterrupt:
         raise BatchInterrupted("interrupted (Ctrl-C)", results) from None
+    except BackendError:
+        raise
     except Exception as exc:  # a worker died or the cluster went away: keep what finished
         raise BatchInterrupted(f"batch aborted: {type(exc).__name__}: {exc}".splitlines()[0], results) from exc
     return results

@@ -358,3 +358,14 @@ def test_dask_workers_enforce_the_timeout(cluster):
 
 def test_scheduler_needs_the_dask_backend():
     assert run("check", DATA / "chain3.yaml", "--scheduler", "tcp://127.0.0.1:1").exit_code == 2
+
+
+def test_unreachable_scheduler_is_a_one_line_usage_error():
+    dask = pytest.importorskip("dask")
+    pytest.importorskip("distributed")
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        r = run("check", DATA / "chain3.yaml", "--test", "derived", "--backend", "dask",
+                "--scheduler", "tcp://127.0.0.1:1", "-q")
+    assert r.exit_code == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot connect to the Dask scheduler at tcp://127.0.0.1:1" in lines[0]
