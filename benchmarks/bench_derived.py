@@ -1,18 +1,24 @@
 """Derived-system test benchmarks; prints JSON (seconds per case and ratios).
 
 usage: python benchmarks/bench_derived.py [--max-chain 14] [--max-trailers 10] [--quick]
+                                          [--case-timeout 120]
 
-* single input: nonlinear integrator chains n = 2..14 (target: n = 10 under 2 s) and
-  the single-input models of models/; baseline: plain sympy Theorem 9 on n = 6
-  (target ratio ≥ 20);
-* multi input: car with n trailers, derived flag + decision (Goursat) with and
-  without the flat-output search; baseline: symbolic brackets at n = 2, 3.
+* single input: nonlinear integrator chains n = 2..14, full ``single_input_check``
+  (target: n = 10 under 2 s); baseline: plain sympy Theorem 9 on n = 6 (target ratio ≥ 20);
+* multi input: car with n trailers, full ``multi_input_check`` (flag, Goursat decision,
+  flat-output search and certificate; targets n = 3 under 1 s, n = 8 under 30 s) and
+  the flag + decision alone; growth exponent of the full check over the last three
+  sizes; baseline: symbolic brackets with random-substitution ranks at n = 2, 3.
+
+Each case runs in a child process with a time limit (``--case-timeout``); a case over
+the limit is reported as ``"timeout"`` and the larger sizes of that family are skipped.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import multiprocessing
 import os
 import sys
 import time
@@ -24,7 +30,7 @@ from baseline_sympy import driftless_flag_plain, single_input_flat_plain  # noqa
 from systems import car_with_trailers, nonlinear_chain  # noqa: E402
 
 from flatcli.checks.derived import single_input_check  # noqa: E402
-from flatcli.checks.derived_multi import decided_class  # noqa: E402
+from flatcli.checks.derived_multi import decided_class, multi_input_check  # noqa: E402
 from flatcli.checks.options import CheckOptions  # noqa: E402
 from flatcli.kernel.distributions import derived_flag, system_distribution, system_manifold  # noqa: E402
 
@@ -35,26 +41,15 @@ def timed(fn, *a):
     return time.perf_counter() - t, out
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--max-chain", type=int, default=14)
-    ap.add_argument("--max-trailers", type=int, default=10)
-    ap.add_argument("--quick", action="store_true", help="small sizes only (smoke test)")
-    a = ap.parse_args()
-    if a.quick:
-        a.max_chain, a.max_trailers = 6, 3
+def _run_case(kind, n, queue):
     opt = CheckOptions()
-    out = {"chain": {}, "trailers_flag": {}, "trailers_full": {}}
-    for n in range(2, a.max_chain + 1):
+    if kind == "chain":
         s, r = timed(single_input_check, nonlinear_chain(n), opt.oracle(), opt)
-        assert r.verdict == "flat", r.reason
-        out["chain"][n] = round(s, 3)
-    base, ok = timed(single_input_flat_plain, nonlinear_chain(6))
-    assert ok
-    out["chain_baseline_plain_sympy_n6"] = round(base, 3)
-    out["chain_ratio_n6"] = round(base / out["chain"][6], 1)
-    # car with trailers: the flag and the Goursat decision (no output search)
-    for n in range(1, a.max_trailers + 1):
+        ok = r.verdict == "flat"
+    elif kind == "trailers_full":
+        s, r = timed(multi_input_check, car_with_trailers(n), opt.oracle(), opt)
+        ok = r.verdict == "flat" and bool(r.flat_output)
+    elif kind == "trailers_flag":
         sysn = car_with_trailers(n)
 
         def flag_and_class():
@@ -64,18 +59,80 @@ def main():
             derived_flag(M, X0, V, o)
             return decided_class(sysn, o, {})
         s, dec = timed(flag_and_class)
-        assert dec and dec[0] == "flat"
-        out["trailers_flag"][n] = round(s, 3)
-    ns = sorted(out["trailers_flag"])
-    if len(ns) >= 3:
-        x = [math.log(n) for n in ns[-3:]]
-        y = [math.log(max(out["trailers_flag"][n], 1e-6)) for n in ns[-3:]]
-        out["trailers_growth_exponent"] = round((y[-1] - y[0]) / (x[-1] - x[0]), 2)
+        ok = bool(dec) and dec[0] == "flat"
+    elif kind == "chain_baseline":
+        s, ok = timed(single_input_flat_plain, nonlinear_chain(n))
+    else:
+        s, _ = timed(driftless_flag_plain, car_with_trailers(n))
+        ok = True
+    queue.put((round(s, 3), ok))
+
+
+def case(kind, n, limit):
+    """Seconds of one case in a child process, or "timeout"."""
+    q = multiprocessing.Queue()
+    p = multiprocessing.Process(target=_run_case, args=(kind, n, q))
+    p.start()
+    p.join(limit)
+    if p.is_alive():
+        p.terminate()
+        p.join()
+        return "timeout"
+    s, ok = q.get()
+    assert ok, (kind, n)
+    return s
+
+
+def growth_exponent(times):
+    """Slope of log t against log n over the last three measured sizes."""
+    ns = sorted(n for n, t in times.items() if isinstance(t, float))
+    if len(ns) < 3:
+        return None
+    x = [math.log(n) for n in ns[-3:]]
+    y = [math.log(max(times[n], 1e-6)) for n in ns[-3:]]
+    return round((y[-1] - y[0]) / (x[-1] - x[0]), 2)
+
+
+def family(kind, sizes, limit):
+    out = {}
+    for n in sizes:
+        out[n] = case(kind, n, limit)
+        if out[n] == "timeout":
+            break
+    return out
+
+
+def ratio(base, ours):
+    if isinstance(base, float) and isinstance(ours, float) and ours > 0:
+        return round(base / ours, 1)
+    return None
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--max-chain", type=int, default=14)
+    ap.add_argument("--max-trailers", type=int, default=10)
+    ap.add_argument("--case-timeout", type=float, default=120.0)
+    ap.add_argument("--baseline-timeout", type=float, default=600.0)
+    ap.add_argument("--quick", action="store_true", help="small sizes only (smoke test)")
+    a = ap.parse_args()
+    if a.quick:
+        a.max_chain, a.max_trailers = 6, 3
+    out = {"machine_note": "2 cores shared with other jobs: timings are noisy",
+           "targets": {"chain_n10_s": 2, "chain_ratio_n6": 20, "trailers_full_n3_s": 1, "trailers_full_n8_s": 30}}
+    out["chain"] = family("chain", range(2, a.max_chain + 1), a.case_timeout)
+    out["chain_baseline_plain_sympy_n6"] = case("chain_baseline", 6, a.baseline_timeout)
+    out["chain_ratio_n6"] = ratio(out["chain_baseline_plain_sympy_n6"], out["chain"].get(6))
+    out["trailers_full"] = family("trailers_full", range(1, a.max_trailers + 1), a.case_timeout)
+    out["trailers_full_growth_exponent"] = growth_exponent(out["trailers_full"])
+    out["trailers_flag"] = family("trailers_flag", range(1, a.max_trailers + 1), a.case_timeout)
+    out["trailers_flag_growth_exponent"] = growth_exponent(out["trailers_flag"])
     for n in (2, 3):
         if n <= a.max_trailers:
-            b, _ = timed(driftless_flag_plain, car_with_trailers(n))
-            out[f"trailers_baseline_plain_sympy_n{n}"] = round(b, 3)
-            out[f"trailers_ratio_n{n}"] = round(b / out["trailers_flag"][n], 1)
+            b = case("trailers_baseline", n, a.baseline_timeout)
+            out[f"trailers_baseline_plain_sympy_n{n}"] = b
+            out[f"trailers_ratio_full_n{n}"] = ratio(b, out["trailers_full"].get(n))
+            out[f"trailers_ratio_flag_n{n}"] = ratio(b, out["trailers_flag"].get(n))
     print(json.dumps(out, indent=2, sort_keys=True))
 
 
