@@ -107,3 +107,18 @@ def test_lazy_combination_values_and_jacobian_equal_the_multiplied_out_field():
     pt = GenericPoint(2, 5)
     assert lazy.values_mod(pt) == full.values_mod(pt)
     assert lazy.jacobian_mod(pt) == full.jacobian_mod(pt)
+
+
+def test_fast_reduced_echelon_equals_gauss_jordan():
+    import random
+    from flatcli.kernel.generic import PRIME, PointMatrix, row_echelon
+    from flatcli.kernel.integrals import reduced_echelon_mod
+    rng = random.Random(7)
+    for shape in ((12, 10, 6), (9, 9, 9), (15, 11, 3)):
+        nrows, ncols, rank = shape
+        A = [[rng.randrange(PRIME) for _ in range(rank)] for _ in range(nrows)]
+        B = [[rng.randrange(PRIME) for _ in range(ncols)] for _ in range(rank)]
+        M = [[sum(a * b for a, b in zip(row, col)) % PRIME for col in zip(*B)] for row in A]
+        ref, piv = row_echelon(PointMatrix(M, True, PRIME))
+        fast, fpiv = reduced_echelon_mod(M, ncols)
+        assert fpiv == piv and fast == ref[:len(piv)]

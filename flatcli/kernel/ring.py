@@ -702,12 +702,27 @@ def gradient(R: DiffRing, g: sympy.Expr) -> list:
     return grad
 
 
-def applied_rows(fields: Sequence[RingField], grads: Sequence[list]):
-    """rows_at(point) = [[X(g)(point) for g] for X in fields] in GF(p), from values only."""
+def applied_rows(fields: Sequence[RingField], funcs: Sequence[sympy.Expr]):
+    """rows_at(point) = [[X(g)(point) for g in funcs] for X in fields] in GF(p), from values only.
+
+    The partial derivatives of a function inside the ring are read in one pass over its terms
+    (:meth:`DiffRing.value_and_partials_mod`); others (logs) through their gradient elements.
+    Raises NotInRing when a gradient is outside the ring."""
     R = fields[0].ring
+    sources = []
+    for g in funcs:
+        try:
+            sources.append((R.convert(g), None))
+        except NotInRing:
+            sources.append((None, gradient(R, g)))
 
     def rows_at(pt: GenericPoint) -> List[List[int]]:
-        gv = [[R.value_mod(d, pt) if d else 0 for d in grad] for grad in grads]
+        gv = []
+        for el, grad in sources:
+            if el is not None:
+                gv.append(R.value_and_partials_mod(el, pt)[1] if el else [0] * len(R.coords))
+            else:
+                gv.append([R.value_mod(d, pt) if d else 0 for d in grad])
         out = []
         for X in fields:
             xv = X.values_mod(pt)
@@ -733,7 +748,7 @@ def applied_all_zero(oracle: GenericOracle, fields: Sequence[RingField], g: symp
     grad = gradient(fields[0].ring, g)
     if not any(grad):
         return True
-    rows_at = applied_rows(fields, [grad])
+    rows_at = applied_rows(fields, [g])
     return max(rank_at(m) for m in point_matrices(oracle, lambda pt: [[r[0] for r in rows_at(pt)]])) == 0
 
 
