@@ -198,8 +198,27 @@ def _address_space() -> int:
         return 0
 
 
-def _limit_memory(memory_mb: Optional[int]):
-    """Lower RLIMIT_AS to the current size + ``memory_mb`` MiB; return the old limit."""
+@dataclass(frozen=True)
+class _MemoryLimit:
+    old: Tuple[int, int]     # the RLIMIT_AS before the job
+    limit: int               # bytes
+    peak_at_start: int       # VmPeak when the limit was set (bytes)
+
+
+def _peak_address_space() -> int:
+    """VmPeak of this process in bytes (Linux /proc; 0 elsewhere)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmPeak:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
+def _limit_memory(memory_mb: Optional[int]) -> Optional[_MemoryLimit]:
+    """Lower RLIMIT_AS to the current size + ``memory_mb`` MiB; return what to restore."""
     if not memory_mb:
         return None
     try:
@@ -210,27 +229,32 @@ def _limit_memory(memory_mb: Optional[int]):
     limit = _address_space() + int(memory_mb) * 2 ** 20
     if old[1] != resource.RLIM_INFINITY:
         limit = min(limit, old[1])
+    peak = _peak_address_space()
     resource.setrlimit(resource.RLIMIT_AS, (limit, old[1]))
-    return old
+    return _MemoryLimit(old, limit, peak)
 
 
-def _at_memory_limit() -> bool:
-    """True when 1 MiB (an obmalloc arena) cannot be allocated any more.
+def _at_memory_limit(mem: _MemoryLimit) -> bool:
+    """Whether the job ran into its address-space limit.
 
-    Called while the failed computation is still referenced by the traceback,
-    so that its memory is not yet released.
+    Called while the failed computation is still referenced by the traceback.
+    Either 1 MiB (an obmalloc arena) cannot be allocated any more, or the
+    peak size grew during the job to within 2 MiB of the limit (an allocation
+    failed there; sympy or a C extension then raised something else than
+    MemoryError, e.g. SystemError).
     """
     try:
         bytearray(1 << 20)
     except MemoryError:
         return True
-    return False
+    peak = _peak_address_space()
+    return peak > mem.peak_at_start and peak >= mem.limit - 2 * 2 ** 20
 
 
-def _restore_memory(old) -> None:
-    if old is not None:
+def _restore_memory(mem: Optional[_MemoryLimit]) -> None:
+    if mem is not None:
         import resource
-        resource.setrlimit(resource.RLIMIT_AS, old)
+        resource.setrlimit(resource.RLIMIT_AS, mem.old)
 
 
 def timeout_result(test: str, timeout: float) -> CheckResult:
@@ -244,47 +268,59 @@ def memory_result(test: str, memory_mb: int) -> CheckResult:
 
 
 def _run_here(job: Job, options: CheckOptions, limits: Limits) -> Dict:
-    """Run one check in this (main) thread with its limits; never raises."""
+    """Run one check in this (main) thread with its limits; never raises.
+
+    The timeout is caught around the error handlers too: an alarm that fires
+    while an exception is being reported still ends as verdict ``timeout``.
+    """
     start = time.perf_counter()
     timeout = limits.timeout
     use_alarm = bool(timeout) and hasattr(signal, "setitimer")
-    old = old_mem = None
+    old = None
+    mem = [None]
     try:
         if use_alarm:
             old = signal.signal(signal.SIGALRM, _alarm)
             _ARMED[0] = True
             signal.setitimer(signal.ITIMER_REAL, float(timeout), 1.0)
-        model = job.job_model()
-        old_mem = _limit_memory(limits.memory_mb)
-        result = get_check(job.test)(model, options)
+        result = _check_reporting_errors(job, options, limits, mem)
     except JobTimeout:
         _ARMED[0] = False
         result = timeout_result(job.test, timeout)
-    except MemoryError:
-        _restore_memory(old_mem)
-        old_mem = None
-        result = (memory_result(job.test, limits.memory_mb) if limits.memory_mb else
-                  CheckResult(job.test, "error", reason="out of memory"))
-    except RecursionError:
-        result = CheckResult(job.test, "error", reason="recursion limit reached in the symbolic computation")
-    except Exception as exc:  # a check must never take the batch down: report it as `error`
-        tb = traceback.extract_tb(exc.__traceback__)[-1]
-        where = f"{tb.filename.rsplit('/', 1)[-1]}:{tb.lineno}"
-        what = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
-        if old_mem is not None and _at_memory_limit():
-            # a MemoryError swallowed inside sympy/mpmath resurfaces as another exception
-            result = memory_result(job.test, limits.memory_mb)
-            result.reason += f"; the computation then failed with {what} ({where})"
-        else:
-            result = CheckResult(job.test, "error", reason=f"internal error {what} ({where})")
     finally:
         _ARMED[0] = False
-        _restore_memory(old_mem)
+        _restore_memory(mem[0])
         if use_alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
             if old is not None:
                 signal.signal(signal.SIGALRM, old)
     return {"index": job.index, "result": result.to_dict(), "seconds": time.perf_counter() - start}
+
+
+def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem: List) -> CheckResult:
+    """The check's result, or an ``error`` result for an exception (``mem[0]``:
+    the memory limit to restore, set here)."""
+    try:
+        model = job.job_model()
+        mem[0] = _limit_memory(limits.memory_mb)
+        return get_check(job.test)(model, options)
+    except MemoryError:
+        _restore_memory(mem[0])
+        mem[0] = None
+        return (memory_result(job.test, limits.memory_mb) if limits.memory_mb else
+                CheckResult(job.test, "error", reason="out of memory"))
+    except RecursionError:
+        return CheckResult(job.test, "error", reason="recursion limit reached in the symbolic computation")
+    except Exception as exc:  # a check must never take the batch down: report it as `error`
+        tb = traceback.extract_tb(exc.__traceback__)[-1]
+        where = f"{tb.filename.rsplit('/', 1)[-1]}:{tb.lineno}"
+        what = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+        if mem[0] is not None and _at_memory_limit(mem[0]):
+            # a MemoryError swallowed by sympy/mpmath, or a failed allocation in C, came back as another error
+            result = memory_result(job.test, limits.memory_mb)
+            result.reason += f"; the computation then failed with {what} ({where})"
+            return result
+        return CheckResult(job.test, "error", reason=f"internal error {what} ({where})")
 
 
 def _import_checks() -> None:
