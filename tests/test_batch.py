@@ -62,6 +62,17 @@ def test_family_jobs_merge_to_the_single_run_result():
     assert sorted(merged["evidence"]["families"]) == ["body_fixed_point", "point_on_the_thrust_axis"]
 
 
+def test_family_jobs_merge_to_the_single_run_result_when_no_family_is_flat():
+    from flatcli.checks import get_check
+    m = load_model(str(DATA / "car_families.yaml"))
+    opts = CheckOptions()
+    jobs = runner.build_jobs([m], ["reduction"])
+    assert [j.family for j in jobs] == ["heading_square", "radius"]
+    merged = runner.collect(jobs, runner.run_jobs(jobs, opts, 1))[0].result
+    assert merged == get_check("reduction")(m, opts).to_dict()
+    assert merged["verdict"] == "inconclusive"
+
+
 def test_merge_keeps_a_failed_family_visible():
     ok = {"verdict": "inconclusive", "theorem": "T", "reason": "r", "flat_output": None,
           "evidence": {"families": {"a": {"verdict": "inconclusive"}}, "findings": ["a: none"]},
