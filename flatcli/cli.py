@@ -218,6 +218,13 @@ def _summary(report) -> None:
         line += f"; {len(report['errors'])} file(s) failed to load"
     if bad:
         line += f"; {len(bad)} expectation mismatch(es)"
+    limits = Counter(k for m in report["models"] for t in m["tests"].values()
+                     for k in (t.get("assumptions") or {}).get("limit", {}))
+    if limits:
+        names = {"timeout_seconds": "--timeout", "memory_mb": "--memory"}
+        line += "; limit reached by " + ", ".join(f"{limits[k]} test(s) ({names.get(k, k)})" for k in sorted(limits))
+    if not report["complete"]:
+        line += f"; incomplete: {report.get('interrupted', 'interrupted')}"
     click.echo(line, err=True)
     for m in bad:
         for f in m["findings"]:

@@ -146,8 +146,9 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal_or_quiet(monkeypatch):
 def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs):
     out = tmp_path / "r.json"
     r = run("check", EXPLODING, DATA / "chain3.yaml", "--timeout", "1", "--jobs", jobs,
-            "--format", "json", "-o", out, "-q")
+            "--format", "json", "-o", out)
     assert r.exit_code == 0, r.output
+    assert "limit reached by 4 test(s) (--timeout)" in r.stderr
     rep = report_of(out)
     by = {m["name"]: m for m in rep["models"]}
     for t in TESTS:
