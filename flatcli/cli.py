@@ -108,6 +108,9 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, b
         if len(vals) != 1:
             raise click.BadParameter(f"{name}: one value expected", param_hint="--param")
         overrides[name] = vals
+    if output and not os.path.isdir(os.path.dirname(os.path.abspath(output))):
+        raise click.BadParameter(f"no folder {os.path.dirname(os.path.abspath(output))!r} to write {output!r} in",
+                                 param_hint="-o/--output")
     if scheduler and backend != "dask":
         raise click.BadParameter("needs --backend dask", param_hint="--scheduler")
     if backend == "dask":

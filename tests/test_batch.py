@@ -372,6 +372,11 @@ def test_scheduler_needs_the_dask_backend():
     assert run("check", DATA / "chain3.yaml", "--scheduler", "tcp://127.0.0.1:1").exit_code == 2
 
 
+def test_output_in_a_missing_folder_is_refused_before_running(tmp_path):
+    r = run("check", DATA / "chain3.yaml", "-o", tmp_path / "nope" / "r.json", "--jobs", "1")
+    assert r.exit_code == 2 and "no folder" in r.stderr
+
+
 def test_unreachable_scheduler_is_a_one_line_usage_error():
     dask = pytest.importorskip("dask")
     pytest.importorskip("distributed")
