@@ -27,6 +27,8 @@ What is compared at each key:
 * ``load_error`` (key: model = the file's path, other fields empty): a load
   error new in the new report is a regression, a changed message a change,
   a load error gone an improvement.
+* ``complete`` (empty key): a new report with ``complete: false`` (an
+  interrupted run) is a regression; the reverse an improvement.
 
 Changes are sorted regressions first, then changes, then improvements, and
 within each kind by key and ``what``: the output does not depend on the
@@ -106,7 +108,7 @@ class Change:
 
     kind: regression | change | improvement.
     model, point, test, family: the key (see the module docstring).
-    what: verdict | flat_output | conditions | added | removed | load_error.
+    what: verdict | flat_output | conditions | added | removed | load_error | complete.
     old, new: the compared values (None when absent), JSON-ready.
     message: one human-readable line.
     """
@@ -309,6 +311,19 @@ def _compare_errors(old: Mapping[str, Any], new: Mapping[str, Any]) -> List[Chan
     return out
 
 
+def _compare_complete(old: Mapping[str, Any], new: Mapping[str, Any]) -> List[Change]:
+    """An interrupted new report (``complete: false``) is a regression; an
+    interrupted old one completed is an improvement."""
+    a, b = old.get("complete", True) is not False, new.get("complete", True) is not False
+    key: Key = ("", (), "", "")
+    if a and not b:
+        why = new.get("interrupted") or "interrupted"
+        return [_change("regression", key, "complete", True, False, f"the new report is incomplete ({why})")]
+    if b and not a:
+        return [_change("improvement", key, "complete", False, True, "the new report is complete")]
+    return []
+
+
 def diff_reports(old: Mapping[str, Any], new: Mapping[str, Any]) -> DiffResult:
     """All differences from report ``old`` to report ``new`` (module docstring)."""
     a, b = _index(old), _index(new)
@@ -340,6 +355,7 @@ def diff_reports(old: Mapping[str, Any], new: Mapping[str, Any]) -> DiffResult:
         else:
             changes.extend(_compare_entries(key, a[key], b[key]))
     changes.extend(_compare_errors(old, new))
+    changes.extend(_compare_complete(old, new))
     return DiffResult(tuple(sorted(changes, key=Change.sort_key)))
 
 

@@ -312,3 +312,14 @@ def test_families_under_evidence_are_keyed_by_family():
     keys = [(c.model, c.test, c.family, c.what) for c in result.changes]
     assert keys == [("pendulum", "reduction", "vel", "verdict")]
     assert result.changes[0].kind == "regression"
+
+
+def test_an_incomplete_new_report_is_a_regression():
+    old, new = make_report(), make_report()
+    new["complete"] = False
+    new["interrupted"] = "interrupted (Ctrl-C)"
+    result = diff_reports(old, new)
+    assert [(c.kind, c.what) for c in result.changes] == [("regression", "complete")]
+    assert "Ctrl-C" in result.changes[0].message and exit_code(result) == 1
+    back = diff_reports(new, old)
+    assert [(c.kind, c.what) for c in back.changes] == [("improvement", "complete")]
