@@ -262,3 +262,32 @@ def test_not_hyper_regular_uncontrollable():
     dec = smith(A)
     assert not dec.hyper_regular
     assert sorted(dec.torsion_degrees()) == [0, 0, 1]
+
+
+# ---------------------------------------------------------------------------
+# unimodularity with bounds, inverse from a given decomposition
+
+
+def test_zero_row_or_column_is_not_unimodular_without_decomposition():
+    M = R.matrix([[1, D], [0, 0]])
+    assert is_unimodular(M) == (False, None)
+    assert is_unimodular(R.matrix([[1, 0], [D, 0]])) == (False, None)
+
+
+def test_inverse_reuses_the_decomposition():
+    # M = [[1, x D], [0, 1]] (Lévine 2011 §5.2 shape): M⁻¹ = [[1, -x D], [0, 1]]
+    M = R.matrix([[1, R.monomial(x, 1)], [0, 1]])
+    ok, dec = is_unimodular(M)
+    assert ok
+    Mi = inverse(M, dec)
+    assert Mi.equals(R.matrix([[1, R.monomial(-x, 1)], [0, 1]]))
+    assert (M * Mi).is_identity()
+
+
+def test_size_bound_raises_too_large():
+    from flatcli.kernel.ore import TooLarge
+    big = sum(sp.sin(k * th) * x ** k for k in range(1, 12))
+    M = R.matrix([[R.poly([big, big]), D], [R.poly([1, big]), R.poly([big, 1])]])
+    with pytest.raises(TooLarge):
+        is_unimodular(M, max_ops=5)
+    assert R.max_ops is None            # the ring's own bound is restored

@@ -141,6 +141,46 @@ def test_lie_derivative_commutes_with_d():
     assert F.is_zero(F.add(F.lie(F.d(f)), F.d(F.dt(f)), coeffs=[1, -1]))
 
 
+def test_closedness_from_gf_p_gradients_matches_sympy(monkeypatch):
+    V = S.variational_system(S.plain_model(CAR), oracle())
+    F = V.F
+    X, TH, U = (sp.Symbol(n) for n in ("x", "theta", "u"))
+    f = X * sp.cos(TH) + U ** 2 * sp.sin(TH)
+    closed = {c: F.d(f)[(c,)] for c in (X, TH, U)}
+    open_ = {X: sp.cos(TH), TH: U}                      # d(cos θ dx + u dθ) = -sin θ dθ∧dx + du∧dθ ≠ 0
+    fast = [S._closed(F, a, []) for a in (closed, open_)]
+    monkeypatch.setattr(S, "point_gradients", lambda *a, **k: (_ for _ in ()).throw(S.NoSeries("forced")))
+    slow = [S._closed(F, a, []) for a in (closed, open_)]
+    assert fast == slow == [True, False]
+    assert S._closed(F, {X: U}, [U])                    # u frozen: u dx is closed on u = const
+
+
+def test_point_gradients_are_the_exact_partial_derivatives():
+    from flatcli.kernel.generic import PRIME, evaluate_mod
+    V = S.variational_system(S.plain_model(CAR), oracle())
+    X, TH, U = (sp.Symbol(n) for n in ("x", "theta", "u"))
+    e = X ** 2 * sp.sin(TH) / (1 + U ** 2)
+    (gi, vals), = S.point_gradients(V.F, [e])[:1]
+    pt = V.F.oracle.point(0)
+    for c in (X, TH, U):
+        assert vals[0][gi[c]] == evaluate_mod(sp.diff(e, c), pt) % PRIME
+
+
+def test_quadrature_size_bound():
+    TH = sp.Symbol("theta")
+    big = sum(sp.sin(k * TH) ** 2 / (k + sp.cos(TH)) for k in range(1, 80))
+    assert S._ops(big) > S.INTEGRAND_SIZE_LIMIT
+    with pytest.raises(S.IntegrandTooLarge):
+        S._integrate1(big, TH)
+    assert S._integrate1(sp.cos(TH), TH) == sp.sin(TH)
+
+
+def test_certificate_filter_rejects_differentially_dependent_candidates():
+    assert S._definitely_not_flat(S.certify_flat_output(CAR_SYSTEM, [x, 2 * x + 1], oracle(), 6))
+    assert not S._definitely_not_flat(S.certify_flat_output(CAR_SYSTEM, [x, y], oracle(), 6))
+    assert not S._definitely_not_flat(Certificate(False, None, "outside the series evaluator"))
+
+
 # ---------------------------------------------------------------------------
 # the check
 

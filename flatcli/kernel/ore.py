@@ -618,13 +618,11 @@ def _cost(R: OreAlgebra, x: OrePoly, col_pref: int) -> tuple:
     """Pivot preference: low degree, a constant leading coefficient (ȧ = 0), small size."""
     lc = x.lc()
     size = sum(ops(c) for c in x.coeffs)
-    # ȧ = 0 is only asked of small coefficients (a preference, not a decision: the derivative of a
-    # large coefficient would cost more than the choice saves)
-    const = lc.is_number or (ops(lc) <= CONST_TEST_OPS and R.derivative(lc) == 0)
+    # "constant": free of every coordinate that d/dt moves (parameters only).  A preference, not a
+    # decision: the derivative of the coefficient itself (normalised) would cost more than the choice
+    # saves; a non-trivial first integral is merely treated as non-constant.
+    const = lc.is_number or all(R.derivative(s) == 0 for s in lc.free_symbols)
     return (x.degree(), 0 if const else 1, size, col_pref)
-
-
-CONST_TEST_OPS = 40
 
 
 @dataclass
