@@ -386,3 +386,22 @@ def test_unreachable_scheduler_is_a_one_line_usage_error():
     assert r.exit_code == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "cannot connect to the Dask scheduler at tcp://127.0.0.1:1" in lines[0]
+
+
+def test_a_corrupt_cache_entry_is_a_miss_and_is_rewritten(tmp_path):
+    from flatcli.cache import JobCache
+    m = load_model(str(DATA / "chain3.yaml"))
+    job = runner.build_jobs([m], ["derived"])[0]
+    opts = CheckOptions()
+    cache = JobCache(str(tmp_path / "c"))
+    first = runner.run_jobs([job], opts, 1, cache=cache)[0]
+    path = Path(cache._path(cache.key(job, opts)))
+    assert path.exists() and cache.stored == 1
+    path.write_text("{half a fi")
+    again = JobCache(str(tmp_path / "c"))
+    second = runner.run_jobs([job], opts, 1, cache=again)[0]
+    assert again.hits == 0 and again.stored == 1 and second["result"] == first["result"]
+    assert json.loads(path.read_text())["result"] == first["result"]
+    # timeouts depend on the machine: never stored
+    again.put(job, opts, {"result": runner.timeout_result("derived", 1.0).to_dict(), "seconds": 1.0})
+    assert JobCache(str(tmp_path / "c")).get(job, opts)["result"] == first["result"]
