@@ -122,3 +122,16 @@ def test_fast_reduced_echelon_equals_gauss_jordan():
         ref, piv = row_echelon(PointMatrix(M, True, PRIME))
         fast, fpiv = reduced_echelon_mod(M, ncols)
         assert fpiv == piv and fast == ref[:len(piv)]
+
+
+def test_circle_reduction_keeps_values_and_lowers_cosine_degree():
+    R = try_ring((a, b), [sp.cos(a), sp.sin(b)])
+    assert R.reduce_circle(R.convert((sp.cos(a) ** 2 + sp.sin(a) ** 2) ** 3 * sp.sin(b))) == R.convert(sp.sin(b))
+    el = R.convert((sp.cos(a) ** 5 * sp.sin(b) + sp.cos(a) ** 2 * sp.cos(b) ** 3 - 3) * (sp.cos(a) ** 2 + 1))
+    red = R.reduce_circle(el)
+    ci = [R._cos[a], R._cos[b]]
+    assert red is el or (all(m[c] <= 1 for m in red.keys() for c in ci) and len(red) < len(el))
+    for idx in range(3):
+        pt = GenericPoint(0, idx)
+        assert R.value_mod(red, pt) == R.value_mod(el, pt)
+        assert R.value_q(red, pt) == R.value_q(el, pt)

@@ -35,7 +35,7 @@ point-selection rules (``GenericOracle._eval_matrix_at_points``).
 from __future__ import annotations
 
 from fractions import Fraction
-from math import gcd as _gcd
+from math import comb as _binomial, gcd as _gcd
 from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import sympy
@@ -246,6 +246,38 @@ class DiffRing:
         self._expr_memo[id(el)] = (el, out)
         return out
 
+    def reduce_circle(self, el):
+        """A representative with every C_q of degree ≤ 1 (C_q² = 1 − S_q²), or el when that has more terms.
+
+        The derivations preserve the ideal (∂_q(S² + C² − 1) = 0), and the values at the generic
+        points (on the unit circle) do not change: only the size of deep brackets does."""
+        if not self._cos or not isinstance(el, PolyElement):
+            return el
+        pairs = [(self._sin[q], self._cos[q]) for q in sorted(self._cos, key=lambda s: s.name)]
+        if not any(m[ci] >= 2 for m in el.keys() for _, ci in pairs):
+            return el
+        terms = dict(el.items())
+        for si, ci in pairs:
+            if not any(m[ci] >= 2 for m in terms):
+                continue
+            out: Dict[tuple, object] = {}
+            for m, c in terms.items():
+                K, r = divmod(m[ci], 2)
+                if K == 0:
+                    out[m] = out.get(m, 0) + c
+                    continue
+                # C^(2K+r) = C^r (1 - S^2)^K = Σ_k binom(K, k) (-1)^k S^(2k) C^r
+                base = list(m)
+                base[ci] = r
+                s0 = base[si]
+                for k in range(K + 1):
+                    base[si] = s0 + 2 * k
+                    key = tuple(base)
+                    out[key] = out.get(key, 0) + (-1) ** k * _binomial(K, k) * c
+            terms = {m: c for m, c in out.items() if c}
+        red = self.R.from_dict(terms) if terms else self.zero
+        return red if len(red) < len(el) else el
+
     # ------------------------------------------------------------------ derivations
 
     def partial(self, el, a: int):
@@ -377,14 +409,44 @@ class DiffRing:
         return Fraction(total, den)
 
     def _poly_grad_mod(self, p: PolyElement, vals) -> Tuple[int, List[int]]:
-        """Value and gradient (over the generators) in one pass over the terms."""
+        """Value and gradient (over the generators) in one pass over the compiled terms."""
+        terms, maxe = self._compile(p)
+        if maxe >= _STRIDE:
+            return self._poly_grad_mod_slow(p, vals)
+        pw = self._powers(vals, maxe)
+        grad = [0] * len(vals)
+        total = 0
+        for c, idx in terms:
+            k = len(idx)
+            if k == 0:
+                total += c
+                continue
+            if k == 1:
+                j = idx[0]
+                g, e = divmod(j, _STRIDE)
+                total += c * pw[j]
+                grad[g] += c * e * (pw[j - 1] if e > 1 else 1)
+                continue
+            # prefix products, then suffix products: ∂/∂g of the term without division
+            pre = [c] * (k + 1)
+            for i in range(k):
+                pre[i + 1] = pre[i] * pw[idx[i]] % PRIME
+            total += pre[k]
+            suf = 1
+            for i in range(k - 1, -1, -1):
+                j = idx[i]
+                g, e = divmod(j, _STRIDE)
+                grad[g] += pre[i] * suf * (e * pw[j - 1] if e > 1 else 1)
+                suf = suf * pw[j] % PRIME
+        return total % PRIME, [x % PRIME for x in grad]
+
+    def _poly_grad_mod_slow(self, p: PolyElement, vals) -> Tuple[int, List[int]]:
         coeff_mod = self._coeff_mod
         grad = [0] * len(vals)
         total = 0
         for monom, coeff in p.items():
             c = coeff_mod(coeff)
             nz = [(g, e) for g, e in enumerate(monom) if e]
-            # prefix/suffix products of the factors: ∂/∂g of the term without division
             facs = [vals[g] if e == 1 else pow(vals[g], e, PRIME) for g, e in nz]
             k = len(facs)
             pre = [c] * (k + 1)
@@ -483,7 +545,7 @@ class RingField:
             out = [R.zero] * len(R.coords)
             for coef, F in self.parents[1]:
                 out = [o + coef * e if e else o for o, e in zip(out, F.elems)]
-            self._elems = tuple(out)
+            self._elems = tuple(R.reduce_circle(o) for o in out)
         if self._elems is None:
             X, Y = self.parents
             R = self.ring
@@ -500,7 +562,7 @@ class RingField:
                         d = X.partial(c, a)
                         if d:
                             acc = acc - ye[a] * d
-                out.append(acc)
+                out.append(R.reduce_circle(acc))
             self._elems = tuple(out)
         return self._elems
 
