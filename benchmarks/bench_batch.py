@@ -173,6 +173,9 @@ def main():
               "speedup_warm_workers": speedup_warm(files, tests, a.timeout, trivial_jobs(8)),
               "overhead": overhead(a.trivial_points)}
     result["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    # the engine's share of what the machine could give (1.0: as good as a plain Python loop)
+    result["speedup_over_calibration"] = round(result["speedup"]["speedup"] /
+                                               result["calibration_pure_python"]["speedup"], 2)
     print(json.dumps(result, indent=2, sort_keys=True))
 
 
