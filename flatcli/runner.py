@@ -399,7 +399,10 @@ def _parallel(backend: str, n_jobs: int, scheduler: Optional[str]):
     import contextlib
     from joblib import Parallel
     if backend == "loky":
-        return contextlib.nullcontext(), Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")
+        # one job per task: symbolic jobs differ in length by orders of magnitude, and
+        # joblib's automatic batching would queue short jobs behind a long one
+        return contextlib.nullcontext(), Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered",
+                                                  batch_size=1)
     if backend != "dask":
         raise ValueError(f"unknown backend {backend!r} (expected one of {', '.join(BACKENDS)})")
     from joblib import parallel_config
