@@ -416,7 +416,7 @@ def _parallel(backend: str, n_jobs: int, scheduler: Optional[str]):
         raise BackendError(f"cannot connect to {where}: {type(exc).__name__}: {exc}".splitlines()[0]) from None
     stack.enter_context(client)
     stack.enter_context(parallel_config(backend="dask"))
-    return stack, Parallel(n_jobs=-1, return_as="generator_unordered")
+    return stack, Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
 
 
 def run_jobs(jobs: Sequence[Job], options: CheckOptions, n_jobs: int = 1, timeout: Optional[float] = None,
