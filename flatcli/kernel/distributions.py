@@ -202,6 +202,8 @@ def distribution_flag(manifold: Manifold, fields: List[VectorField], oracle: Gen
     levels = [[fields[i] for i in _independent(oracle, fields)]]
     for _ in range(max_steps):
         cur = levels[-1]
+        if len(cur) == len(manifold.coords):
+            break           # the whole tangent space: nothing to add (no brackets needed)
         cand = cur + [manifold.bracket(cur[i], cur[j]) for i in range(len(cur)) for j in range(i + 1, len(cur))]
         keep = _independent(oracle, cand, keep=range(len(cur)))
         if len(keep) == len(cur):

@@ -256,25 +256,28 @@ class DiffRing:
         pairs = [(self._sin[q], self._cos[q]) for q in sorted(self._cos, key=lambda s: s.name)]
         if not any(m[ci] >= 2 for m in el.keys() for _, ci in pairs):
             return el
-        terms = dict(el.items())
-        for si, ci in pairs:
-            if not any(m[ci] >= 2 for m in terms):
+        # one pass: C^(2K+r) = C^r (1 - S^2)^K = C^r Σ_k binom(K, k) (-1)^k S^(2k), for every pair at once
+        terms: Dict[tuple, object] = {}
+        for m, c in el.items():
+            high = [(si, ci, m[ci] // 2) for si, ci in pairs if m[ci] >= 2]
+            if not high:
+                terms[m] = terms.get(m, 0) + c
                 continue
-            out: Dict[tuple, object] = {}
-            for m, c in terms.items():
-                K, r = divmod(m[ci], 2)
-                if K == 0:
-                    out[m] = out.get(m, 0) + c
-                    continue
-                # C^(2K+r) = C^r (1 - S^2)^K = Σ_k binom(K, k) (-1)^k S^(2k) C^r
-                base = list(m)
-                base[ci] = r
-                s0 = base[si]
-                for k in range(K + 1):
-                    base[si] = s0 + 2 * k
-                    key = tuple(base)
-                    out[key] = out.get(key, 0) + (-1) ** k * _binomial(K, k) * c
-            terms = {m: c for m, c in out.items() if c}
+            base = list(m)
+            for si, ci, K in high:
+                base[ci] -= 2 * K
+            partial = [(tuple(base), c)]
+            for si, ci, K in high:
+                nxt = []
+                for mono, cc in partial:
+                    for k in range(K + 1):
+                        mm = list(mono)
+                        mm[si] += 2 * k
+                        nxt.append((tuple(mm), cc * _binomial(K, k) * (-1) ** k))
+                partial = nxt
+            for mono, cc in partial:
+                terms[mono] = terms.get(mono, 0) + cc
+        terms = {m: c for m, c in terms.items() if c}
         red = self.R.from_dict(terms) if terms else self.zero
         return red if len(red) < len(el) else el
 
