@@ -344,8 +344,10 @@ def solve_in_span(F: JetForms, basis: Sequence[Form], target: Form) -> Optional[
     rhs = sympy.Matrix([[t[j] for j in cols]])                               # 1×r
     sol = A.T.LUsolve(rhs.T, iszerofunc=F.oracle.is_zero)      # pivots decided by the oracle
     c = [F.simp(x) for x in sol]
-    check = F.add(*basis, target, coeffs=c + [-1])
-    if not F.is_zero(check):  # pragma: no cover - a generic LU pivot vanished
+    # Σ c_i basis_i − target = 0, decided by the oracle on the raw sums (no normalisation needed)
+    check = [sum((ci * b.get((z,), ZERO) for ci, b in zip(c, basis)), ZERO) - target.get((z,), ZERO)
+             for z in coords]
+    if not F.oracle.all_zero(check):  # pragma: no cover - a generic LU pivot vanished
         return None
     return c
 
@@ -1317,7 +1319,9 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
     evidence["search"] = log
     assumptions["search_bound"] = {"max_degree_M": options.smith_max_order,
                                    "certificate_max_order": options.certificate_max_order,
-                                   "search_size_limit": SEARCH_SIZE_LIMIT}
+                                   "search_size_limit": SEARCH_SIZE_LIMIT,
+                                   "unimodular_size_limit": UNIMODULAR_SIZE_LIMIT,
+                                   "integrand_size_limit": INTEGRAND_SIZE_LIMIT}
     if found is None and V.m == 1:
         return CheckResult(TEST, "inconclusive", THEOREM_SINGLE_INPUT,
                            "one input and ω ∧ dω = 0 (Ω is closed), but no integrating factor was found by the "
@@ -1325,13 +1329,16 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
     if found is None:
         k = options.smith_max_order
         done = [e["k"] for e in log if "stopped" not in e]
+        skipped = sum(e.get("quadratures_skipped_size", 0) for e in log)
+        note = (f" ({skipped} quadrature(s) of first integrals skipped: integrand above "
+                f"{INTEGRAND_SIZE_LIMIT} operations)") if skipped else ""
         if len(done) < k + 1:
             k = max(done) if done else -1
             return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
                                f"hyper-regular; no unimodular M of degree ≤ {k} with d(Mω) = 0 was found, and the "
-                               f"search stopped at degree {k + 1} (size limit)", None, evidence, assumptions)
+                               f"search stopped at degree {k + 1} (size limit){note}", None, evidence, assumptions)
         return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
-                           f"hyper-regular, but no unimodular M of degree ≤ {k} with d(Mω) = 0 was found",
+                           f"hyper-regular, but no unimodular M of degree ≤ {k} with d(Mω) = 0 was found{note}",
                            None, evidence, assumptions)
     evidence["M"] = _show_matrix(found.M, True)
     evidence["ord_M"] = found.M.degree()
