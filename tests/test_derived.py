@@ -106,3 +106,16 @@ def test_prolongation_puts_integrators_before_inputs():
     p = prolong(s, [2])
     assert [str(v) for v in p.states] == ["x1", "u", "u'"]
     assert [str(v) for v in p.inputs] == ["u''"]
+
+
+@pytest.mark.slow
+def test_numeric_ranks_never_make_the_derived_flag_grow():
+    from pathlib import Path
+
+    from flatcli.checks import get_check
+    from flatcli.loader import load_model
+    model = load_model(str(Path(__file__).parent / "data" / "exp_couplings_16x2.yaml"))
+    res = get_check("derived")(model, CheckOptions())
+    dims = res.evidence["derived_flag_dims"]
+    assert all(a >= b for a, b in zip(dims, dims[1:])), dims
+    assert res.verdict != "not_flat"

@@ -99,3 +99,16 @@ def test_modular_and_rational_evaluation_agree():
     assert 0 <= v < PRIME
     assert rational_reconstruction(3 * pow(7, PRIME - 2, PRIME) % PRIME) == Fraction(3, 7)
     assert evaluate_mod(sp.cos(th) ** 2 + sp.sin(th) ** 2 - 1, p) == 0
+
+
+def test_numeric_rank_with_entries_of_very_different_magnitude():
+    # exp of a product is outside the exact evaluator; at a random point it is huge next to the
+    # polynomial entries, which must not be taken for zero (rows/columns are equilibrated)
+    a, b = sp.symbols("a b")
+    big = sp.exp(1000 * (a ** 2 + b ** 2))
+    oracle = GenericOracle()
+    assert oracle.rank([[big, 1], [1, 0]]) == 2
+    assert oracle.rank([[big, a], [0, 1]]) == 2
+    assert oracle.rank([[big, a], [2 * big, 2 * a]]) == 1
+    assert oracle.rank([[big * a, 1, 0], [0, a, big], [big * a, 1 + a, big]]) == 2
+    assert oracle.numeric_fallbacks > 0 and oracle.numeric_unstable == 0

@@ -420,14 +420,14 @@ def rational_reconstruction(a: int, m: int = PRIME) -> Optional[Fraction]:
 # numeric fallback: one consistent real point, 60 digits
 
 
-def evaluate_numeric(expr: sympy.Expr, point: GenericPoint) -> mpmath.mpf:
+def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERIC_DIGITS) -> mpmath.mpf:
     """Value of ``expr`` at the real point where every symbol has its rational value."""
     expr = sympy.sympify(expr)
     subs = {s: sympy.Rational(point.value(s).numerator, point.value(s).denominator)
             for s in expr.free_symbols}
-    with mpmath.workdps(NUMERIC_DIGITS):
+    with mpmath.workdps(digits):
         try:
-            val = expr.xreplace(subs).evalf(NUMERIC_DIGITS)
+            val = expr.xreplace(subs).evalf(digits)
         except (ZeroDivisionError, ValueError) as exc:
             raise SingularPoint(str(exc)) from exc
         if val.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or not val.is_number:
@@ -435,6 +435,12 @@ def evaluate_numeric(expr: sympy.Expr, point: GenericPoint) -> mpmath.mpf:
         if val.is_real is False or (val.as_real_imag()[1] != 0 and abs(complex(val).imag) > 1e-30):
             raise SingularPoint(f"complex value at the point: {expr}")
         return mpmath.mpf(str(sympy.re(val)))
+
+
+def evaluate_matrix_numeric(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint,
+                            digits: int = NUMERIC_DIGITS) -> PointMatrix:
+    with mpmath.workdps(digits):
+        return PointMatrix([[evaluate_numeric(x, point, digits) for x in row] for row in entries], False)
 
 
 # ----------------------------------------------------------------------------
@@ -464,8 +470,7 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
         return PointMatrix([[_ev(sympy.sympify(x), point, memo) for x in row] for row in entries], True)
     except NotExact:
         pass
-    with mpmath.workdps(NUMERIC_DIGITS):
-        return PointMatrix([[evaluate_numeric(x, point) for x in row] for row in entries], False)
+    return evaluate_matrix_numeric(entries, point)
 
 
 def _is_zero_value(v, exact: bool, scale) -> bool:
@@ -545,7 +550,30 @@ def _row_echelon(m: PointMatrix) -> Tuple[List[list], List[int]]:
     return rows, pivots
 
 
+def _equilibrated(m: PointMatrix) -> PointMatrix:
+    """A numeric matrix with every row, then every column, scaled to maximal entry 1.
+
+    The rank does not change, but entries of very different magnitude (exp of a
+    product at a random point next to a polynomial) no longer fall under the
+    absolute zero threshold of the elimination.
+    """
+    rows = [list(r) for r in m.rows]
+    with mpmath.workdps(NUMERIC_DIGITS):
+        for i, r in enumerate(rows):
+            big = max((abs(x) for x in r), default=0)
+            if big:
+                rows[i] = [x / big for x in r]
+        for c in range(len(rows[0]) if rows else 0):
+            big = max(abs(r[c]) for r in rows)
+            if big:
+                for r in rows:
+                    r[c] = r[c] / big
+    return PointMatrix(rows, False)
+
+
 def rank_at(m: PointMatrix) -> int:
+    if not m.exact and m.rows and m.rows[0]:
+        m = _equilibrated(m)
     return len(row_echelon(m)[1])
 
 
@@ -585,6 +613,7 @@ class GenericOracle:
     max_tries: int = 40
     skipped: int = 0
     numeric_fallbacks: int = 0
+    numeric_unstable: int = 0       # numeric points dropped: their rank changed with the precision
 
     def point(self, index: int) -> GenericPoint:
         return GenericPoint(self.seed, index)
@@ -595,9 +624,15 @@ class GenericOracle:
         while len(out) < self.points and idx < self.max_tries:
             try:
                 m = evaluate_matrix(entries, self.point(idx), modular)
-                out.append(m)
                 if not m.exact:
                     self.numeric_fallbacks += 1
+                    # a numeric rank counts only if it survives doubling the working precision
+                    if rank_at(m) != rank_at(evaluate_matrix_numeric(entries, self.point(idx),
+                                                                     2 * NUMERIC_DIGITS)):
+                        self.numeric_unstable += 1
+                        idx += 1
+                        continue
+                out.append(m)
             except (SingularPoint, ZeroDivisionError):
                 self.skipped += 1
             idx += 1

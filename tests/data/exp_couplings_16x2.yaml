@@ -1,10 +1,10 @@
 flatcli: 1
-name: suspect_derived_flag_grows
+name: exp_couplings_16x2
 description: >-
-  Reproduction for the lead (no test uses it yet). Two coupled 8-state chains with exp couplings.
-  flatcli check --test derived reports not_flat with derived_flag_dims [16, 14, 12, 11, 9, 13]
-  (33 numeric fallbacks): a derived flag cannot grow (I^(k+1) is inside I^(k)), so the verdict
-  is not justified.
+  Two coupled 8-state chains with exp couplings (exp of products: outside the exact evaluator, so
+  ranks are numeric). Regression: numeric ranks once made the derived flag grow
+  ([16, 14, 12, 11, 9, 13]) and the test said not_flat; ranks are now taken on equilibrated
+  matrices and only when stable under doubled precision. The flag must decrease.
 source: batch helper, found while building the exploding test fixture
 states: [x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x15, x16]
 inputs: [u1, u2]
