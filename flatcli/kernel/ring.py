@@ -138,6 +138,7 @@ class DiffRing:
         self._inv: Dict[int, int] = {}
         self._compiled: Dict[int, tuple] = {}
         self._pow_tables: Dict[int, tuple] = {}
+        self._chain_memo: Dict[int, tuple] = {}
 
     # ------------------------------------------------------------------ conversion
 
@@ -480,13 +481,22 @@ class DiffRing:
         else:
             v, grad = self._poly_grad_mod(el, vals)
         out = []
-        for rule in self._chain:
+        for rule in self._chain_values(vals):
             acc = 0
-            for g, mult in rule:
+            for g, mv in rule:
                 if grad[g]:
-                    acc += grad[g] * (1 if mult == 1 else self._poly_mod(mult, vals))
+                    acc += grad[g] * mv
             out.append(acc % PRIME)
         return v, out
+
+    def _chain_values(self, vals) -> list:
+        """The chain rule of every coordinate with its multipliers (1, C, −S, E) evaluated at the point."""
+        hit = self._chain_memo.get(id(vals))
+        if hit is None or hit[0] is not vals:
+            rules = [[(g, 1 if mult == 1 else self._poly_mod(mult, vals)) for g, mult in rule] for rule in self._chain]
+            hit = (vals, rules)
+            self._chain_memo[id(vals)] = hit
+        return hit[1]
 
     def value_mod(self, el, point: GenericPoint) -> int:
         vals = self._gen_values(point, True)
