@@ -4,8 +4,10 @@ description: >-
   Car with two trailers, each hitched at the middle of the previous rear axle; (x, y) the middle
   of the last trailer's axle, th0 the car heading, th1, th2 the trailer headings, ph the steering
   angle; inputs the car speed v and the steering rate w. Reduction test with the first output the
-  abscissa of an unknown point on the axis of the last trailer: the family extends to a flat
-  output only for the axle midpoint (lam = 0), with the ordinate y as the last output.
+  abscissa x + lam cos(th2) of the point at signed distance lam from the axle midpoint along the
+  last trailer's axis. The family extends to a flat output for every lam: the last output is
+  y + lam (sin(th2) - artanh(sin(th2))) (up to a constant), since the velocity of this point
+  stays along the trailer's heading; lam = 0 gives the classical flat output (x, y).
 source: >-
   Rouchon, Fliess, Levine, Martin 1993, "Flatness and motion planning: the car with n trailers",
   Proc. ECC'93, 1518-1522; Rathinam-Sluis 1995 §3 (reduction test).
@@ -33,4 +35,4 @@ expect:
   flat: true
   flat_output: ["x", "y"]
   tests:
-    reduction: flat          # lam = 0, z = y
+    reduction: flat          # every lam; lam = 0: z = y

@@ -7,10 +7,14 @@ description: >-
   the attitude (ZYX Euler angles ps, th, ph: R = Rz(ps) Ry(th) Rx(ph)), the body angular
   velocity w and the body velocity v = R^T x'; the inputs are w1', v1', v2', v3' and eq. (14)
   gives w2', w3' (k_i = I_i / (M l)). Candidate: the three coordinates of an unknown body-fixed
-  point y = x + R lam. The paper finds {I^(1), dt} integrable only in cases 1-6 (lam1 = -k2,
-  lam1 = -k3, lam2 = lam3 = 0, lam2 = k1 = 0, lam3 = k1 = 0, k2 = k3 = k1 = 0 in its numbering
-  of the restricted system, which is our I^(2)) and {I^(2), dt} (our I^(3)) never integrable:
-  no body-fixed point gives three flat outputs (Prop. 16).
+  point. The sign of lam is the one of the paper's Maple worksheet, whose forms eta4, eta5
+  contain -(lam1 + k2) dw2 + lam2 dw1 and (lam1 + k3) dw3 - lam3 dw1, i.e. y = x - R lam (the
+  text writes x + R lam, which flips the sign of lam and turns cases 1, 2 into lam1 = k2, k3).
+  The paper finds {I^(1), dt} integrable only in cases 1-6 (lam1 = -k2, lam1 = -k3,
+  lam2 = lam3 = 0, lam2 = k1 = 0, lam3 = k1 = 0, k2 - k3 = k1 = 0) and {I^(2), dt} never
+  integrable: no body-fixed point gives three flat outputs (Prop. 16). The paper's restricted
+  system has w1 as its input; ours has w1' (a prolongation), so the paper's I^(1), I^(2) are
+  our I^(2), I^(3).
 source: rathinam-sluis-1995-reduction-test.md, section 4.2, eq. (14)-(15) and the Maple worksheet
 states: [x1, x2, x3, ps, th, ph, w1, w2, w3, v1, v2, v3]
 inputs: [a1, b1, b2, b3]
@@ -46,7 +50,7 @@ equations:
   v3: b3
 candidates:
   - name: body_fixed_point
-    outputs: ["x1 + R11*lam1 + R12*lam2 + R13*lam3", "x2 + R21*lam1 + R22*lam2 + R23*lam3", "x3 + R31*lam1 + R32*lam2 + R33*lam3"]
+    outputs: ["x1 - R11*lam1 - R12*lam2 - R13*lam3", "x2 - R21*lam1 - R22*lam2 - R23*lam3", "x3 - R31*lam1 - R32*lam2 - R33*lam3"]
     unknowns: [lam1, lam2, lam3]
 expect:
   flat: unknown

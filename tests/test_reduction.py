@@ -270,3 +270,46 @@ def test_prolong_makes_inputs_states():
     x, u = sp.symbols("x u")
     s = prolong(ExplicitSystem((x,), (u,), (u ** 2,)), 2)
     assert [str(v) for v in s.states] == ["x", "u", "u'"] and [str(v) for v in s.inputs] == ["u''"]
+
+
+# ---------------------------------------------------------------------------
+# §4.2: the 3D rigid body with 4 inputs (cases 1-6 of the paper)
+
+# the paper's cases, in its numbering: 1. lam1 = -k2, 2. lam1 = -k3, 3. lam2 = lam3 = 0,
+# 4. lam2 = k1 = 0, 5. lam3 = k1 = 0, 6. k2 - k3 = k1 = 0
+RB3D_CASES = ["k1 = 0 and k2 = k3", "k1 = 0 and lam2 = 0", "k1 = 0 and lam3 = 0",
+              "lam1 = -k2", "lam1 = -k3", "lam2 = 0 and lam3 = 0"]
+
+
+def test_rigid_body_3d_root_splits_into_the_papers_cases_1_to_6(monkeypatch):
+    # the root case alone (its sub-cases are left unexplored): {I^(1), dt} of the paper (our
+    # {I^(2), dt}, the restricted system keeps w1' as its input) is integrable only in cases 1-6
+    monkeypatch.setattr(reduction, "MAX_CASES", 1)
+    r = check(load("reduction_rigid_body_3d"), OPT)
+    root = family(r, "body_fixed_point")["cases"][0]
+    assert root["restricted_system"]["input"] == "a1"
+    assert root["derived_flag_dims"] == [6, 5, 4] and root["integrable"] == [True, True, False]
+    assert root["verdict"] == "not_flat" and root["excluding"] == RB3D_CASES
+    whys = {" and ".join(c["conditions"]): c["why"] for c in root["cases"]}
+    assert "pivot" in whys["lam1 = -k2"] and "pivot" in whys["lam1 = -k3"]
+    for case in ("k1 = 0 and k2 = k3", "k1 = 0 and lam2 = 0", "k1 = 0 and lam3 = 0", "lam2 = 0 and lam3 = 0"):
+        assert "{I^(2), dt} integrable" in whys[case]
+    # unexplored cases keep the family undecided: no Prop. 16 finding
+    assert r.verdict == "inconclusive" and family(r, "body_fixed_point")["verdict"] == "inconclusive"
+
+
+@pytest.mark.slow
+def test_rigid_body_3d_no_body_fixed_point_gives_three_flat_outputs():
+    r = check(load("reduction_rigid_body_3d"), OPT)
+    fam = family(r, "body_fixed_point")
+    root = fam["cases"][0]
+    assert root["excluding"] == RB3D_CASES
+    by_case = {" and ".join(c["conditions"]): c for c in root["cases"]}
+    # in every case {I^(2), dt} of the paper (our {I^(3), dt}) or an earlier level fails
+    for case in RB3D_CASES:
+        assert by_case[case]["verdict"] == "not_flat", case
+    for case in ("k1 = 0 and k2 = k3", "k1 = 0 and lam2 = 0", "k1 = 0 and lam3 = 0", "lam2 = 0 and lam3 = 0"):
+        assert by_case[case]["integrable"] == [True, True, True, False]
+    assert not flat_leaves(fam)
+    assert fam["verdict"] == "not_flat" and fam["finding"] == PROP16
+    assert r.verdict == "inconclusive" and PROP16 in r.reason

@@ -39,10 +39,11 @@ from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
 from ..kernel.distributions import Manifold
-from ..kernel.generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, _exp_value,
-                              _unit_complex)
+from ..kernel.generic import (PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint,
+                              _exp_value, _unit_complex, evaluate_mod)
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
-from ..kernel.restrict import Differ, Restriction, RestrictionError, evaluated, prolong, restrict
+from ..kernel.restrict import (Differ, Restriction, RestrictionError, RestrictionSizeLimit, dag_size, evaluated,
+                               prolong, restrict)
 from ..model import Candidate, Model, jet_symbol, split_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import Certificate
@@ -56,6 +57,8 @@ PROP16 = "no member of this family is part of a flat output of any order (Rathin
 
 CONDITION_POINTS = 4      # coordinate points at which obstructions are expanded in λ
 MAX_CASES = 80            # bound on the number of case nodes per family
+MAX_RESTRICTION_NODES = 8000   # deterministic size limits (distinct DAG nodes) of the solved coordinates
+MAX_BRACKET_NODES = 60000      # ... and of one bracket of the derived flag
 SEED_SHIFT = 7919         # coordinate points for conditions differ from the oracle's points
 
 
@@ -71,6 +74,52 @@ class _FixedPoint(GenericPoint):
     def value(self, sym):
         v = self.fixed.get(sym.name)
         return v if v is not None else super().value(sym)
+
+
+class _IdMemo(dict):
+    """An evaluation memo keyed by node identity (the node is kept alive with its value): the
+    DAGs are hash-consed (:class:`Differ`), and equality of deep unevaluated trees is slow."""
+
+    def get(self, k, default=None):
+        hit = dict.get(self, id(k))
+        return default if hit is None else hit[1]
+
+    def __setitem__(self, k, v):
+        dict.__setitem__(self, id(k), (k, v))
+
+
+@dataclass
+class DagOracle(GenericOracle):
+    """The generic oracle (same seeded points, same GF(p) decisions) with one evaluation memo
+    per point that persists across questions: the derived flag asks about growing matrices
+    whose entries share most of their DAG (DESIGN §1, random-point evaluation)."""
+    _memos: Dict[int, _IdMemo] = field(default_factory=dict, repr=False)
+    _points: Dict[int, GenericPoint] = field(default_factory=dict, repr=False)
+
+    def point(self, index: int) -> GenericPoint:
+        p = self._points.get(index)
+        if p is None:
+            p = self._points[index] = GenericPoint(self.seed, index)
+        return p
+
+    def _eval_matrix_at_points(self, entries, modular: bool = True):
+        if not modular:
+            return super()._eval_matrix_at_points(entries, modular)
+        out = []
+        idx = 0
+        while len(out) < self.points and idx < self.max_tries:
+            memo = self._memos.setdefault(idx, _IdMemo())
+            try:
+                out.append(PointMatrix([[evaluate_mod(x, self.point(idx), memo) for x in row] for row in entries],
+                                       True, PRIME))
+            except (SingularPoint, ZeroDivisionError):
+                self.skipped += 1
+            except NotExact:
+                return super()._eval_matrix_at_points(entries, modular)
+            idx += 1
+        if not out:
+            raise SingularPoint("no regular point found: the expressions are singular everywhere sampled")
+        return out
 
 
 class _Atoms:
@@ -1031,6 +1080,10 @@ def _bracket(D: Differ, coords, tf, X, Y):
                  for xc, yc in zip(X, Y))
 
 
+class BracketSizeLimit(Exception):
+    """A bracket of the derived flag exceeds ``MAX_BRACKET_NODES``."""
+
+
 def theorem9_flag(R: Restriction, oracle: GenericOracle, unknowns,
                   cache: Optional[FlagCache] = None, differ: Optional[Differ] = None
                   ) -> Tuple[FlagOutcome, FlagCache]:
@@ -1052,6 +1105,11 @@ def theorem9_flag(R: Restriction, oracle: GenericOracle, unknowns,
             Wk = cache.Ws[k]
         else:
             Wk = _bracket(D, coords, tf, R.X, Ws[-1])
+            size = dag_size(Wk, MAX_BRACKET_NODES)
+            log.debug("bracket W%d: %d nodes", k, size)
+            if size > MAX_BRACKET_NODES:
+                raise BracketSizeLimit(f"the bracket ad_X^{k} W has more than {MAX_BRACKET_NODES} distinct "
+                                       f"expression nodes (deterministic size limit)")
             cache.Ws.append(Wk)
         rows = _rows(Ws + [Wk])
         if oracle.rank(rows) < k + 1:
@@ -1349,7 +1407,14 @@ class Family:
 
         def solve_sampled(fn, nonzero=(), what="", full=False):
             """Components of {fn(point) = 0 at every point}; first at random parameter values
-            (λ symbolic only, cheap): no solution there means none for generic parameters."""
+            (λ symbolic only, cheap): no solution there means none for generic parameters.
+            Below the root, once every unknown of the family is fixed, the only solutions left
+            are relations among the model's parameters: they are not searched (the oracle has
+            decided the generic case; the paper's cases are conditions on λ)."""
+            if depth and not lam:
+                if what:
+                    pruned.append(what)
+                return [], []
             if pool_lam is not None and not full:
                 polys1 = sample_span(pool_lam, fn)
                 if polys1 is not None:
@@ -1371,41 +1436,62 @@ class Family:
 
         def special(expr):
             """Components of the unknowns for which expr vanishes identically in the coordinates."""
-            if not unknowns or not expr.has(*unknowns):
+            if not unknowns or not (self.differ.free(expr) & set(unknowns)):
                 return []
             s = expr
             if s in pivot_cache:
                 return pivot_cache[s]
-            comps, _uns = solve_sampled(lambda sp: [sp.ev(expr).numer], full=True)
+            comps, _uns = solve_sampled(lambda sp: [sp.ev(expr).numer], what="pivots of the restriction", full=True)
             comps = [c for c in comps if c]
             pivot_cache[s] = comps
             return comps
 
         coordinates = set(system.states) | set(system.inputs)
 
+        origin = {u: sympy.Integer(0) for u in lam}
+
+        def vanishes_at_origin(a) -> bool:
+            try:
+                return self.oracle.is_zero(self.differ.xreplace(a, origin))
+            except (SingularPoint, ZeroDivisionError):
+                return True
+
         def pivot_key(a):
-            if a.is_number:
+            fa = self.differ.free(a)
+            if not fa:
                 return 0
-            if not unknowns or not a.has(*unknowns):
+            if not (fa & set(unknowns)):
                 return 1
-            if not (a.free_symbols & coordinates):
-                return 2          # a constant of the unknowns: its zeros are a separate case
-            return 3 if not special(a) else 4
+            # a pivot that vanishes for special unknowns makes those a separate case.  Among
+            # such pivots prefer one that does not vanish where the family's unknowns are 0, so
+            # that this natural member stays in the generic chart (3D rigid body: solve for
+            # w2', w3' with pivots lam1 + k2, lam1 + k3 as the paper does, not for w1' with
+            # pivot lam2 or lam3)
+            at_origin = 1 if lam and vanishes_at_origin(a) else 0
+            if not (fa & coordinates):
+                return 2 + at_origin
+            return 4 if not special(a) else 5 + at_origin
 
         try:
-            R = restrict(system, outputs, self.names, self.oracle, unknowns, pivot_key, differ=self.differ)
+            R = restrict(system, outputs, self.names, self.oracle, unknowns, pivot_key, differ=self.differ,
+                         max_nodes=MAX_RESTRICTION_NODES)
+        except RestrictionSizeLimit as exc:
+            node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the restriction: {exc}")
+            return node
         except RestrictionError as exc:
             node.update(verdict="inconclusive", reason=f"degenerate restriction: {exc}")
             return node
         except (SingularPoint, ZeroDivisionError) as exc:
             node.update(verdict="inconclusive", reason=f"the restriction is singular at every sampled point: {exc}")
             return node
-        log.debug("case %s: restricted to %s (%d completions)", node["conditions"], R.coords, R.completions)
+        log.debug("case %s: restricted to %s (%d completions, %d nodes)", node["conditions"], R.coords,
+                  R.completions, dag_size(R.X + R.W))
         node["restricted_system"] = _restricted_dict(R)
         branches: List[Tuple[Dict, str]] = []
-        for p in R.pivots:
+        for p, role in itertools.zip_longest(R.pivots, R.pivot_roles, fillvalue="pivot"):
             for comp in special(p):
-                branches.append((comp, f"pivot {_pivot_string(p)} of the restriction vanishes"))
+                branches.append((comp, f"pivot {_pivot_string(p)} of the restriction vanishes"
+                                 if _size_at_most(p, PRINT_LIMIT) else f"the {role} (a pivot of the restriction) vanishes"))
         # where a denominator of this case's solution vanishes, the solution does not exist
         dens = {sympy.fraction(sympy.cancel(v))[1] for v in sub.values()}
         for den in sorted((d for d in dens if not d.is_number), key=canonical):
@@ -1416,9 +1502,15 @@ class Family:
 
         try:
             flag, cache = theorem9_flag(R, self.oracle, unknowns, cache, self.differ)
+        except BracketSizeLimit as exc:
+            node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the derived flag: {exc}")
+            return node
         except (SingularPoint, ZeroDivisionError):
             try:
                 flag, cache = theorem9_flag(R, self.oracle, unknowns, None, self.differ)
+            except BracketSizeLimit as exc:
+                node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the derived flag: {exc}")
+                return node
             except (SingularPoint, ZeroDivisionError) as exc:
                 node.update(verdict="inconclusive", reason=f"the restricted system is singular at every sampled "
                                                            f"point: {exc}")
@@ -1470,8 +1562,8 @@ class Family:
         # sub-cases (a case contained in a larger one is explored within it)
         kept = Solver._drop_contained([c for c, _w in branches])
         branches = [(c, w) for c, w in branches if any(c is k for k in kept)]
-        children = []
-        done = set()
+        # one sub-case per component; the reasons of a component found several times are merged
+        merged: Dict[tuple, Tuple[Dict, Dict, List[str]]] = {}
         for comp, why in branches:
             full = {}
             for k0, v0 in sub.items():
@@ -1482,9 +1574,15 @@ class Family:
             if not self.solver.admissible(full):
                 continue
             k2 = self.key(full)
-            if k2 in done or k2 == key:
+            if k2 == key:
                 continue
-            done.add(k2)
+            if k2 not in merged:
+                merged[k2] = (comp, full, [])
+            if why not in merged[k2][2]:
+                merged[k2][2].append(why)
+        children = []
+        for k2, (comp, full, whys) in merged.items():
+            why = "; ".join(sorted(whys))
             if k2 in self.seen:
                 children.append({"conditions": _eq_string(full), "why": why, "same_as": self.seen[k2]})
                 continue
@@ -1708,11 +1806,22 @@ def _family_summary(root: dict) -> Tuple[str, List[List[str]], List[dict]]:
     return "inconclusive", [], special
 
 
+def _undecided_cases(root: dict) -> Optional[List[str]]:
+    """Conditions of the undecided generic leaves, when every other generic leaf is not flat
+    (and there is at least one such): the family fails wherever the test decided."""
+    generic = [lf for lf in _leaves(root) if not lf.get("fixes_parameters")]
+    failed = [lf for lf in generic if lf.get("verdict") == "not_flat"]
+    others = [lf for lf in generic if lf.get("verdict") != "not_flat"]
+    if not failed or not others or any(lf.get("verdict") == "flat" for lf in others):
+        return None
+    return sorted(" and ".join(lf["conditions"]) + f" ({lf.get('reason', '')})" for lf in others)
+
+
 def check(model: Model, options: CheckOptions) -> CheckResult:
     if not model.candidates:
         return CheckResult("reduction", "not_applicable",
                            reason="the model has no candidate families (candidates:) for the reduction test")
-    oracle = options.oracle()
+    oracle = DagOracle(seed=options.seed, points=options.points)
     try:
         original = model_to_explicit(model, oracle)
     except ConversionError as exc:
@@ -1743,6 +1852,13 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         if verdict == "not_flat":
             entry["finding"] = PROP16
             findings.append(f"{cand.name}: {PROP16}")
+        elif verdict == "inconclusive":
+            undecided = _undecided_cases(root)
+            if undecided is not None:
+                entry["undecided_cases"] = undecided
+                entry["partial_finding"] = (f"{PROP16}, outside the {len(undecided)} undecided case(s) "
+                                            f"(Prop. 16 holds in every decided case)")
+                findings.append(f"{cand.name}: {entry['partial_finding']}")
         families[cand.name] = entry
         flat_leaves += fam.flat_leaves
     evidence = {"families": families, "time_functions": list(names)}

@@ -216,6 +216,21 @@ class Differ:
         return self.add(out)
 
 
+def dag_size(exprs, limit: Optional[int] = None) -> int:
+    """Number of distinct nodes (by identity) of the expression DAGs; stops counting past ``limit``."""
+    seen = set()
+    stack = [sympy.sympify(e) for e in exprs]
+    while stack:
+        e = stack.pop()
+        if id(e) in seen:
+            continue
+        seen.add(id(e))
+        if limit is not None and len(seen) > limit:
+            break
+        stack.extend(e.args)
+    return len(seen)
+
+
 def evaluated(e) -> sympy.Expr:
     """The expression rebuilt with sympy's evaluation (canonical form), for display only."""
     memo: Dict[int, Tuple[sympy.Basic, sympy.Basic]] = {}
@@ -235,6 +250,10 @@ class RestrictionError(Exception):
     """The restricted system is degenerate (not codimension 2) or cannot be built."""
 
 
+class RestrictionSizeLimit(RestrictionError):
+    """The solved coordinates exceed the deterministic DAG size limit (``max_nodes``)."""
+
+
 @dataclass
 class Restriction:
     """D ∩ TN in the coordinates (t, *coords) of N (see the module docstring)."""
@@ -247,6 +266,7 @@ class Restriction:
     time_functions: Tuple[str, ...]
     explicit: Optional[ExplicitSystem] = None # when W = ∂v
     completions: int = 0
+    pivot_roles: Tuple[str, ...] = ()         # what each pivot is (same order)
 
     @property
     def n(self) -> int:
@@ -289,10 +309,12 @@ class _State:
     unknowns: Tuple[sympy.Symbol, ...]
     pivot_key: Callable[[sympy.Expr], int]
     differ: "Differ"
+    max_nodes: Optional[int] = None
     solved: Dict[sympy.Symbol, sympy.Expr] = field(default_factory=dict)
     order: List[sympy.Symbol] = field(default_factory=list)
     constraints: List[sympy.Expr] = field(default_factory=list)
     pivots: List[sympy.Expr] = field(default_factory=list)
+    roles: List[str] = field(default_factory=list)      # what each pivot is
 
     def sub(self, e: sympy.Expr) -> sympy.Expr:
         return self.differ.xreplace(sympy.sympify(e), self.solved) if self.solved else sympy.sympify(e)
@@ -317,30 +339,46 @@ class _State:
         # a constraint that involves the inputs is solved for an input when the pivots tie:
         # the states stay coordinates of N, so that a flat output of zero order is free of Y
         inputs_in_g = any(c not in states for c in cands)
-        options = []
-        for idx, c in enumerate(cands):
-            a = D.diff(g, c)
-            if D.has(a, c) or self.oracle.is_zero(a):
-                continue
+        def option(idx, c, a):
             fa = D.free(a)
             cheap = 0 if not fa else (1 if not (fa & U) else (2 if not (fa & coords) else 3))
             prefer = (0 if c not in states else 1) if inputs_in_g else (0 if c in states else 1)
-            options.append([cheap, prefer, len(fa), idx, c, a])
+            # coefficients involving the unknowns: the caller's pivot_key ranks them (e.g. one
+            # that cannot vanish identically for special unknowns first), after the preference
+            # for inputs (a special pivot only costs a sub-case; a state solved for in terms
+            # of the inputs makes the restricted system, and its brackets, much larger)
+            return [cheap, prefer, None, len(fa), idx, c, a]
+
+        options = []
+        nonlinear = []
+        for idx, c in enumerate(cands):
+            a = D.diff(g, c)
+            if D.has(a, c):
+                nonlinear.append((idx, c, a))
+            elif not self.oracle.is_zero(a):
+                options.append(option(idx, c, a))
+        if not options:
+            # the DAGs are not simplified: g is linear in c iff da/dc vanishes at generic points
+            for idx, c, a in nonlinear:
+                if self.oracle.is_zero(D.diff(a, c)):
+                    a = D.xreplace(a, {c: sympy.Integer(0)})
+                    if not self.oracle.is_zero(a):
+                        options.append(option(idx, c, a))
         best = None
         if options:
-            top = min(o[0] for o in options)
-            if top == 3:
-                # coefficients depending on the coordinates and the unknowns: prefer one that
-                # cannot vanish identically for special unknowns (the caller's pivot_key)
-                for o in options:
-                    o[0] = 3 if self.pivot_key(o[5]) <= 3 else 4
-            o = min(options, key=lambda o: tuple(o[:4]))
-            best = (None, o[4], o[5])
+            # pivot_key (it may sample) only within the best (cheap, prefer) group
+            top = min(tuple(o[:2]) for o in options)
+            group = [o for o in options if tuple(o[:2]) == top]
+            for o in group:
+                o[2] = self.pivot_key(o[6]) if o[0] >= 2 else 0
+            o = min(group, key=lambda o: tuple(o[:5]))
+            best = (None, o[5], o[6])
         if best is not None:
             _, c, a = best
             b = D.xreplace(g, {c: sympy.Integer(0)})
             value = D.mul([-1, b, D.inv(a)])
             self.pivots.append(a)
+            self.roles.append(f"coefficient of {c} in {what}")
         else:
             value = None
             n = 0
@@ -357,6 +395,7 @@ class _State:
                 if len(sols) == 1:
                     value = sols[0]
                     self.pivots.append(D.diff(g, c))
+                    self.roles.append(f"derivative by {c} of {what}")
                     break
             if value is None:
                 raise RestrictionError(f"cannot solve {what} {sympy.sstr(g)} = 0 for a coordinate")
@@ -367,18 +406,27 @@ class _State:
             self.solved[s] = self.differ.xreplace(self.solved[s], rep, memo)
         self.solved[c] = value
         self.order.append(c)
+        if self.max_nodes is not None:
+            size = dag_size(self.solved.values(), self.max_nodes)
+            if size > self.max_nodes:
+                raise RestrictionSizeLimit(
+                    f"after solving {what} for {c}, the solved coordinates have more than {self.max_nodes} "
+                    f"distinct expression nodes (deterministic size limit)")
 
 
 def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functions: Sequence[str],
              oracle: GenericOracle, unknowns: Sequence[sympy.Symbol] = (),
              pivot_key: Optional[Callable[[sympy.Expr], int]] = None,
-             max_completions: Optional[int] = None, differ: Optional[Differ] = None) -> Restriction:
-    """Restrict ``system`` to {outputs_k = Y_k(t)} (Y_k named ``time_functions[k]``) and complete it."""
+             max_completions: Optional[int] = None, differ: Optional[Differ] = None,
+             max_nodes: Optional[int] = None) -> Restriction:
+    """Restrict ``system`` to {outputs_k = Y_k(t)} (Y_k named ``time_functions[k]``) and complete it.
+
+    ``max_nodes`` bounds the DAG size of the solved coordinates (:class:`RestrictionSizeLimit`)."""
     tf = tuple(time_functions)
     if pivot_key is None:
         pivot_key = lambda a: _default_pivot_key(a, tuple(unknowns))  # noqa: E731
     differ = differ or Differ()
-    st = _State(system, tf, oracle, tuple(unknowns), pivot_key, differ)
+    st = _State(system, tf, oracle, tuple(unknowns), pivot_key, differ, max_nodes)
     for h, name in zip(outputs, tf):
         st.solve(sympy.sympify(h) - sympy.Symbol(name), "the output constraint")
     rhs = dict(zip(system.states, system.f))
@@ -409,6 +457,7 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
         c, piv = _obstruction(A, r, rho, oracle)
         if piv is not None:
             st.pivots.append(piv)
+            st.roles.append("determinant of the minor that gave the completion constraint")
         st.solve(c, "the completion constraint")
     xR = [s for s in system.states if s not in st.solved]
     uR = [u for u in system.inputs if u not in st.solved]
@@ -439,6 +488,7 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
         P = oracle.independent_rows(AQ)
         APQ = sympy.Matrix([AQ[i] for i in P])
         st.pivots.append(APQ.det(method="berkowitz"))
+        st.roles.append("determinant of the system for the rates of the promoted inputs")
         sol_d = APQ.LUsolve(sympy.Matrix([r[i] for i in P]))
         sol_k = APQ.LUsolve(sympy.Matrix([-A[i][jv] for i in P]))
         for idx, c in enumerate(Q):
@@ -455,7 +505,8 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
         W = (sympy.Integer(0),) * (len(coords)) + (sympy.Integer(1),)
         explicit = ExplicitSystem(tuple(xR + promoted), (v,), tuple(X[1:-1]), system.singular, "restricted")
     solved = tuple((s, st.solved[s]) for s in st.order)
-    return Restriction(coords, X, W, solved, tuple(st.constraints), tuple(st.pivots), tf, explicit, completions)
+    return Restriction(coords, X, W, solved, tuple(st.constraints), tuple(st.pivots), tf, explicit, completions,
+                       tuple(st.roles))
 
 
 def _obstruction(A, r, rho, oracle):
