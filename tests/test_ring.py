@@ -135,3 +135,19 @@ def test_circle_reduction_keeps_values_and_lowers_cosine_degree():
         pt = GenericPoint(0, idx)
         assert R.value_mod(red, pt) == R.value_mod(el, pt)
         assert R.value_q(red, pt) == R.value_q(el, pt)
+
+
+def test_involutivity_and_kernel_of_a_differential_agree_with_the_sympy_path():
+    from flatcli.kernel.distributions import fields_rank_generic, is_involutive, kernel_of_differential
+    X = Manifold((x, y, a))
+    comps = [(sp.cos(a), sp.sin(a), 0), (0, 0, 1)]
+    R = try_ring(X.coords, [sp.cos(a), sp.sin(a)])
+    ring_fields = [RingField(R, [R.convert(e) for e in c]) for c in comps]
+    sym_fields = [tuple(sp.sympify(e) for e in c) for c in comps]
+    O = GenericOracle()
+    assert not is_involutive(X, ring_fields, O) and not is_involutive(X, sym_fields, O)
+    # span{g1, g2} ∩ ker d(x): one field, a multiple of cos(a)·∂a − ... with zero x-component
+    for fields in (ring_fields, sym_fields):
+        sub = kernel_of_differential(X, fields, x, O)
+        assert len(sub) == 1 and O.is_zero(sub[0][0]) and fields_rank_generic(O, sub) == 1
+        assert is_involutive(X, sub, O)
