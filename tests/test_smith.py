@@ -263,6 +263,29 @@ def test_two_input_search_without_flat_output_is_inconclusive(monkeypatch):
     assert [e["k"] for e in res.evidence["search"]] == [0, 1]
 
 
+def _too_large(*a, **k):
+    raise S.TooLarge("forced by the test")
+
+
+def test_unimodularity_too_large_but_certified_is_flat_without_moving_frame(monkeypatch):
+    # the certificate shows y flat, hence M unimodular; Theorem 4 is reported as not checked
+    monkeypatch.setattr(S, "is_unimodular", _too_large)
+    monkeypatch.setattr(S, "inverse", _too_large)
+    res = S.check(CAR, OPTS)
+    assert res.verdict == "flat" and sorted(res.flat_output) == ["x", "y"]
+    assert res.evidence["moving_frame"]["ok"] is None
+    assert "size limit" in res.evidence["moving_frame"]["reason"]
+    assert res.evidence["certificate"]["ok"] is True
+
+
+def test_unimodularity_too_large_and_uncertified_is_never_flat(monkeypatch):
+    monkeypatch.setattr(S, "is_unimodular", _too_large)
+    monkeypatch.setattr(S, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
+    res = S.check(CAR, CheckOptions(smith_max_order=0))
+    assert res.verdict == "inconclusive" and res.flat_output is None
+    assert "degree ≤ 0" in res.reason
+
+
 def test_failed_certificate_is_an_error_never_flat(monkeypatch):
     monkeypatch.setattr(S, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
     res = S.check(CAR, OPTS)
