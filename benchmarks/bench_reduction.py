@@ -8,6 +8,8 @@ of sympy) on example (4) of the paper (both forms), the pendulum of Lévine
 (PVTOL, car with two trailers, crane, 3D rigid body of §4.2), and prints one
 JSON object: per model the best wall-clock time over the repeats, the verdict,
 the number of cases of the tree, and the target where the issue sets one
+(targets apply to the default model list only; the 1-minute load average is
+printed because the machine is shared and wall-clock times scale with it)
 (example (4) under 0.5 s, coupled rigid bodies under 60 s; for reference, a
 plain sympy derived-flag script with ``simplify`` took 11 s on example (4),
 and one on the pendulum family did not finish in 10 minutes).  Exit 1 if a
@@ -81,7 +83,8 @@ def main(argv=None) -> int:
             entry["within_target"] = best < target
             ok = ok and best < target
         out[model.name] = entry
-    print(json.dumps({"models": out, "seed": a.seed}, indent=2, sort_keys=True))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    print(json.dumps({"models": out, "seed": a.seed, "load_average_1min": load}, indent=2, sort_keys=True))
     return 0 if ok else 1
 
 

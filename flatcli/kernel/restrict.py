@@ -326,6 +326,9 @@ class _State:
         """Solve the constraint g = 0 for one remaining coordinate and record it."""
         g = self.sub(g)
         D = self.differ
+        if self.max_nodes is not None and dag_size([g], self.max_nodes) > self.max_nodes:
+            raise RestrictionSizeLimit(f"{what} has more than {self.max_nodes} distinct expression nodes "
+                                       f"(deterministic size limit)")
         cands = [c for c in self.remaining() if D.has(g, c)]
         if not cands:
             if self.oracle.is_zero(g):
