@@ -69,14 +69,26 @@ def _integer_linear(arg: sympy.Expr):
     return const, terms
 
 
-def _scan(exprs: Iterable[sympy.Expr]):
-    """Symbols and the coordinates under sin/cos/tan and under exp."""
+def _angle_key(terms) -> Tuple[tuple, int]:
+    """(normalized Σ k q as a sorted tuple with first k > 0, sign) for a multi-term angle."""
+    key = tuple(sorted(terms, key=lambda t: t[0].name))
+    if key and key[0][1] < 0:
+        return tuple((q, -k) for q, k in key), -1
+    return key, 1
+
+
+def _scan(exprs: Iterable[sympy.Expr], angles: Optional[set] = None):
+    """Symbols, the coordinates under sin/cos/tan and under exp (and, into ``angles``, the
+    normalized integer combinations of several coordinates under sin/cos)."""
     symbols, trig, exps = set(), set(), set()
     for e in exprs:
         e = sympy.sympify(e)
         symbols |= e.free_symbols
         for a in e.atoms(sympy.sin, sympy.cos, sympy.tan):
             trig |= a.args[0].free_symbols
+            lin = _integer_linear(a.args[0]) if angles is not None else None
+            if lin is not None and (len(lin[1]) > 1 or (len(lin[1]) == 1 and abs(lin[1][0][1]) != 1)):
+                angles.add(_angle_key(lin[1])[0])
         for a in e.atoms(sympy.exp):
             exps |= a.args[0].free_symbols
         for a in e.atoms(sympy.Pow):
@@ -90,7 +102,8 @@ class DiffRing:
 
     def __init__(self, coords: Sequence[sympy.Symbol], exprs: Iterable[sympy.Expr], domain=QQ):
         exprs = list(exprs)
-        symbols, trig, exps = _scan(exprs)
+        angle_set: set = set()
+        symbols, trig, exps = _scan(exprs, angle_set)
         self.coords = tuple(coords)
         coord_set = set(self.coords)
         params = sorted(symbols - coord_set, key=lambda s: s.name)
@@ -113,6 +126,16 @@ class DiffRing:
             self._exp[q] = len(names)
             names.append(f"e{index[q]}")
             self.kind.append(("e", index[q]))
+        # sin/cos of a combination L = Σ k q of several coordinates as generators of their own
+        # (∂_q S_L = k C_L, ∂_q C_L = −k S_L): products like Π cos(θ_(i−1) − θ_i) stay one term
+        # instead of 2^n after angle addition; their values at a point come from the same
+        # circle points, so they equal the values of the expanded form
+        self._atoms: List[tuple] = sorted(angle_set, key=lambda key: [(q.name, k) for q, k in key])
+        self._atom_index: Dict[tuple, Tuple[int, int]] = {}
+        for j, key in enumerate(self._atoms):
+            self._atom_index[key] = (len(names), len(names) + 1)
+            names += [f"S{j}", f"C{j}"]
+            self.kind += [("S", j), ("C", j)]
         self._index = index
         self.domain = domain
         self.R, *self.gens = ring(",".join(names), domain)
@@ -121,6 +144,10 @@ class DiffRing:
         self.one = self.R.one
         self._display = []
         for kind, i in self.kind:
+            if kind in "SC":
+                angle = sum(k * q for q, k in self._atoms[i])
+                self._display.append(sympy.sin(angle) if kind == "S" else sympy.cos(angle))
+                continue
             s = self.symbols[i]
             self._display.append({"v": s, "s": sympy.sin(s), "c": sympy.cos(s), "e": sympy.exp(s)}[kind])
         # ∂/∂coord_a as (generator, multiplier) pairs: P ↦ Σ mult · ∂P/∂gen
@@ -131,6 +158,11 @@ class DiffRing:
                 rule += [(self._sin[c], self.gens[self._cos[c]]), (self._cos[c], -self.gens[self._sin[c]])]
             if c in self._exp:
                 rule.append((self._exp[c], self.gens[self._exp[c]]))
+            for key in self._atoms:
+                for q, k in key:
+                    if q == c:
+                        si, ci = self._atom_index[key]
+                        rule += [(si, k * self.gens[ci]), (ci, -k * self.gens[si])]
             self._chain.append(rule)
         self._convert_memo: Dict[sympy.Expr, object] = {}
         self._expr_memo: Dict[int, Tuple[object, sympy.Expr]] = {}
@@ -213,6 +245,12 @@ class DiffRing:
                 raise NotInRing(f"trigonometric constant {const}")
             r = _HALF_PI_ROT[int(q) % 4]
             z = (self.R(r[0]), self.R(r[1]))
+        if terms:
+            key, sign = _angle_key(terms)
+            atom = self._atom_index.get(key)
+            if atom is not None:
+                w = (self.gens[atom[1]], sign * self.gens[atom[0]])
+                return (z[0] * w[0] - z[1] * w[1], z[0] * w[1] + z[1] * w[0])
         for sym, k in terms:
             if sym not in self._sin:
                 raise NotInRing(f"sin/cos of {sym}")
@@ -252,9 +290,10 @@ class DiffRing:
 
         The derivations preserve the ideal (∂_q(S² + C² − 1) = 0), and the values at the generic
         points (on the unit circle) do not change: only the size of deep brackets does."""
-        if not self._cos or not isinstance(el, PolyElement):
+        if not (self._cos or self._atoms) or not isinstance(el, PolyElement):
             return el
         pairs = [(self._sin[q], self._cos[q]) for q in sorted(self._cos, key=lambda s: s.name)]
+        pairs += [self._atom_index[key] for key in self._atoms]
         if not any(m[ci] >= 2 for m in el.keys() for _, ci in pairs):
             return el
         # one pass: C^(2K+r) = C^r (1 - S^2)^K = C^r Σ_k binom(K, k) (-1)^k S^(2k), for every pair at once
@@ -309,6 +348,9 @@ class DiffRing:
         if vals is None:
             vals = []
             for kind, i in self.kind:
+                if kind in "SC":
+                    vals.append(self._atom_value(self._atoms[i], point, modular)[kind == "S"])
+                    continue
                 s = self.symbols[i]
                 if kind == "v":
                     vals.append(point.value_mod(s) if modular else point.value(s))
@@ -319,6 +361,27 @@ class DiffRing:
                     vals.append(point.exp_mod(s) if modular else point.exp(s))
             self._point_gens[key] = vals
         return vals
+
+    @staticmethod
+    def _atom_value(key, point: GenericPoint, modular: bool):
+        """(cos L, sin L) at the point: Π (cos q + i sin q)^k on the point's circle values."""
+        if modular:
+            z = (1, 0)
+            for q, k in key:
+                c, s_ = point.circle_mod(q)
+                if k < 0:
+                    c, s_, k = c, -s_ % PRIME, -k
+                for _ in range(k):
+                    z = ((z[0] * c - z[1] * s_) % PRIME, (z[0] * s_ + z[1] * c) % PRIME)
+            return z
+        z = (Fraction(1), Fraction(0))
+        for q, k in key:
+            c, s_ = point.circle(q)
+            if k < 0:
+                s_, k = -s_, -k
+            for _ in range(k):
+                z = (z[0] * c - z[1] * s_, z[0] * s_ + z[1] * c)
+        return z
 
     def _coeff_mod(self, coeff) -> int:
         den = coeff.denominator
@@ -780,24 +843,51 @@ def gradient(R: DiffRing, g: sympy.Expr) -> list:
 def applied_rows(fields: Sequence[RingField], funcs: Sequence[sympy.Expr]):
     """rows_at(point) = [[X(g)(point) for g in funcs] for X in fields] in GF(p), from values only.
 
-    The partial derivatives of a function inside the ring are read in one pass over its terms
-    (:meth:`DiffRing.value_and_partials_mod`); others (logs) through their gradient elements.
-    Raises NotInRing when a gradient is outside the ring."""
+    Value and gradient of each function at the point: a product of two functions by the product
+    rule from its factors (the degree-2 terms of the ansatz dictionary); a function inside the
+    ring in one pass over its terms (:meth:`DiffRing.value_and_partials_mod`); others (logs)
+    through their gradient elements.  Raises NotInRing when a gradient is outside the ring."""
     R = fields[0].ring
-    sources = []
-    for g in funcs:
-        try:
-            sources.append((R.convert(g), None))
-        except NotInRing:
-            sources.append((None, gradient(R, g)))
+    N = len(R.coords)
+    recipes: list = []
+    where: Dict[sympy.Expr, int] = {}
+
+    def source(g) -> int:
+        g = sympy.sympify(g)
+        hit = where.get(g)
+        if hit is not None:
+            return hit
+        recipe = None
+        factors = None
+        if g.is_Mul and len(g.args) == 2 and not any(a.is_number for a in g.args):
+            factors = (source(g.args[0]), source(g.args[1]))
+        elif g.is_Pow and g.args[1] == 2:
+            factors = (source(g.args[0]),) * 2
+        if factors is not None and all(recipes[i][0] != "grad" for i in factors):
+            recipe = ("prod",) + factors       # both factors have values: product rule
+        if recipe is None:
+            try:
+                recipe = ("el", R.convert(g))
+            except NotInRing:
+                recipe = ("grad", gradient(R, g))
+        recipes.append(recipe)
+        where[g] = len(recipes) - 1
+        return where[g]
+
+    index = [source(g) for g in funcs]
 
     def rows_at(pt: GenericPoint) -> List[List[int]]:
-        gv = []
-        for el, grad in sources:
-            if el is not None:
-                gv.append(R.value_and_partials_mod(el, pt)[1] if el else [0] * len(R.coords))
+        vg: list = []
+        for recipe in recipes:
+            if recipe[0] == "prod":
+                (v1, g1), (v2, g2) = vg[recipe[1]], vg[recipe[2]]
+                vg.append((v1 * v2 % PRIME, [(v1 * b + v2 * a) % PRIME for a, b in zip(g1, g2)]))
+            elif recipe[0] == "el":
+                el = recipe[1]
+                vg.append(R.value_and_partials_mod(el, pt) if el else (0, [0] * N))
             else:
-                gv.append([R.value_mod(d, pt) if d else 0 for d in grad])
+                vg.append((None, [R.value_mod(d, pt) if d else 0 for d in recipe[1]]))
+        gv = [vg[i][1] for i in index]
         out = []
         for X in fields:
             xv = X.values_mod(pt)
