@@ -151,3 +151,17 @@ def test_involutivity_and_kernel_of_a_differential_agree_with_the_sympy_path():
         sub = kernel_of_differential(X, fields, x, O)
         assert len(sub) == 1 and O.is_zero(sub[0][0]) and fields_rank_generic(O, sub) == 1
         assert is_involutive(X, sub, O)
+
+
+def test_applied_rows_product_rule_and_logs_agree_with_sympy_derivatives():
+    from flatcli.kernel.ring import applied_rows
+    X = Manifold((x, y, a))
+    comps = [(sp.cos(a - b) * x, sp.sin(a), y), (0, x ** 2, 1)]
+    R = try_ring(X.coords, [e for c in comps for e in c])
+    fields = [RingField(R, [R.convert(e) for e in c]) for c in comps]
+    funcs = [x * sp.cos(a), sp.sin(a) ** 2, y * x, sp.log(x), sp.log(x) + y, sp.cos(a - b) * y]
+    rows = applied_rows(fields, funcs)(GenericPoint(0, 3))
+    pt = GenericPoint(0, 3)
+    for row, comp in zip(rows, comps):
+        expect = [evaluate_mod(sum(c * sp.diff(g, v) for c, v in zip(comp, X.coords)), pt) for g in funcs]
+        assert row == expect
