@@ -1220,7 +1220,8 @@ def _actions_size(actions) -> int:
 
 
 SMITH_SIZE_LIMIT = 4000     # a Smith pivot larger than this (sympy operations) stops the test (deterministic bound)
-SMITH_DERIVATIVE_LIMIT = 20000   # ... and so does a coefficient derivative larger than this
+SMITH_DERIVATIVE_LIMIT = 5000    # ... and so does a coefficient derivative larger than this (the largest in a
+#                                  completed decomposition of models/ and the acceptance suite is 1672, the crane)
 SEARCH_SIZE_LIMIT = 6000    # W_k whose forms are larger than this in total is not searched
 UNIMODULAR_SIZE_LIMIT = 2000     # Smith test of a candidate M / its inverse: pivot and derivative bound
 EXPAND_LIMIT = 150          # U, Û, Q₀ are expanded for the report while every entry stays below this size
@@ -1255,11 +1256,11 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
         V.R.max_ops = SMITH_DERIVATIVE_LIMIT
         try:
             dec = smith(V.P, right_prefix=right_prefix, max_ops=SMITH_SIZE_LIMIT)
-        except TooLarge:
+        except TooLarge as exc:
             V.R.max_ops = None
             return CheckResult(TEST, "inconclusive", "",
-                               "the Smith decomposition of P(F) was abandoned: a pivot or a derivative "
-                               "exceeded the size limits (expression swell)",
+                               f"the Smith decomposition of P(F) was abandoned: {exc} (deterministic size "
+                               f"limit; expression swell)",
                                None, {"P": _show_matrix(V.P), "variables": [v.name for v in V.variables]},
                                {"seed": options.seed, "points": options.points,
                                 "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT,

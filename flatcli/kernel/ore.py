@@ -141,7 +141,7 @@ class OreAlgebra:
         if hit is None:
             hit = self.simplify(self.derivation(self.derivative(a, k - 1)))
             if self.max_ops is not None and ops(hit) > self.max_ops:
-                raise TooLarge(f"a derivative exceeds {self.max_ops} operations")
+                raise TooLarge(f"a coefficient derivative exceeds {self.max_ops} operations")
             self._der[key] = hit
         return hit
 
@@ -517,12 +517,12 @@ def apply_right(A: OreMatrix, act: Action) -> None:
                 r[act.i] = r[act.i] + r[act.j] * act.p
 
 
-def _check_size(polys, max_ops: Optional[int]) -> None:
+def _check_size(polys, max_ops: Optional[int], what: str = "an entry") -> None:
     if max_ops is None:
         return
     for x in polys:
         if sum(ops(c) for c in x.coeffs) > max_ops:
-            raise TooLarge(f"an entry exceeds {max_ops} operations")
+            raise TooLarge(f"{what} exceeds {max_ops} operations")
 
 
 def right_product(actions: Sequence[Action], n: int, ring: OreAlgebra,
@@ -764,7 +764,7 @@ def smith(A: OreMatrix, right_prefix: Sequence[Action] = (), left_prefix: Sequen
             if piv.lc() not in pivots:
                 pivots.append(piv.lc())
             if max_ops is not None:
-                _check_size([piv], max_ops)
+                _check_size([piv], max_ops, "a pivot")
             rest = []
             unit = None
             order = sorted((_cost(R, W.rows[t][j], pref[colid[j]]), j) for j in range(t + 1, q)
