@@ -28,7 +28,7 @@ out.  The decisions are the oracle's (same points, same values).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import sympy
 
