@@ -290,15 +290,19 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
     params = _parameters(system)
     char = cauchy_characteristics(X, top, top, oracle) if n >= 4 else []
     evidence["cauchy_characteristic_dim"] = len(char)
+    subs: Dict = {}
     for degree in (1, 2):
         basis = dictionary(list(system.states), list(system.f), degree, params)
         pool = ansatz_first_integrals(X.apply, char, basis, oracle) if char else basis
         for h1 in pool[:12]:
             # h2 is a first integral of Δ^(n-3) ∩ ker dh1 (then dh2 ∈ span{α, dh1})
-            sub = kernel_of_differential(X, top, h1, oracle)
-            # Frobenius: an h2 independent of h1 exists only if Δ^(n-3) ∩ ker dh1 is involutive (otherwise
-            # its first integrals are those of its involutive closure, functions of h1 alone)
-            if sub is None or not is_involutive(X, sub, oracle):
+            if h1 not in subs:      # the same h1 recurs at degree 2: its sub-distribution is kept
+                sub = kernel_of_differential(X, top, h1, oracle)
+                # Frobenius: an h2 independent of h1 exists only if Δ^(n-3) ∩ ker dh1 is involutive
+                # (otherwise its first integrals are those of its involutive closure, functions of h1 alone)
+                subs[h1] = sub if sub is not None and is_involutive(X, sub, oracle) else None
+            sub = subs[h1]
+            if sub is None:
                 continue
             cands = ansatz_first_integrals(X.apply, sub, basis, oracle)
             for h2 in independent_extension([h1], cands, list(system.states), oracle, 3):
