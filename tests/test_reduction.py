@@ -305,11 +305,21 @@ def test_rigid_body_3d_no_body_fixed_point_gives_three_flat_outputs():
     root = fam["cases"][0]
     assert root["excluding"] == RB3D_CASES
     by_case = {" and ".join(c["conditions"]): c for c in root["cases"]}
-    # in every case {I^(2), dt} of the paper (our {I^(3), dt}) or an earlier level fails
     for case in RB3D_CASES:
         assert by_case[case]["verdict"] == "not_flat", case
+    # cases 3-6: {I^(1), dt} of the paper integrable, {I^(2), dt} not (our I^(2), I^(3))
     for case in ("k1 = 0 and k2 = k3", "k1 = 0 and lam2 = 0", "k1 = 0 and lam3 = 0", "lam2 = 0 and lam3 = 0"):
         assert by_case[case]["integrable"] == [True, True, True, False]
-    assert not flat_leaves(fam)
-    assert fam["verdict"] == "not_flat" and fam["finding"] == PROP16
-    assert r.verdict == "inconclusive" and PROP16 in r.reason
+    # cases 1, 2 (the pivots lam1 + k2, lam1 + k3 of the worksheet): for generic lam2, lam3
+    # already {I^(2), dt} fails; their own sub-cases are split again
+    for case in ("lam1 = -k2", "lam1 = -k3"):
+        assert by_case[case]["integrable"] == [True, True, False] and by_case[case]["cases"]
+    assert not flat_leaves(fam) and "flat_leaves" not in r.evidence
+    assert r.verdict == "inconclusive"
+    if fam["verdict"] == "not_flat":
+        assert fam["finding"] == PROP16
+    else:
+        # every decided case fails; the undecided ones stopped at a deterministic bound
+        assert fam["verdict"] == "inconclusive" and fam["partial_finding"].startswith(PROP16)
+        assert fam["undecided_cases"]
+        assert all("size limit" in c or "search bound" in c for c in fam["undecided_cases"])

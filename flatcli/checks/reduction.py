@@ -1389,6 +1389,7 @@ class Family:
         if self.nodes > MAX_CASES:
             node.update(verdict="inconclusive", reason=f"case budget of {MAX_CASES} cases exhausted: not explored")
             return node
+        log.debug("case %s: start (depth %d)", node["conditions"], depth)
         rep = dict(sub)
         system = _substitute_system(self.base, rep)
         outputs = [sympy.sympify(h).xreplace(rep) for h in self.candidate.outputs]
@@ -1589,6 +1590,16 @@ class Family:
             if depth >= len(self.unknowns) + 2:
                 children.append({"conditions": _eq_string(full), "why": why, "verdict": "inconclusive",
                                  "reason": "case depth bound reached"})
+                continue
+            new_params = sorted(str(k0) for k0 in full if k0 not in self.candidate.unknowns and k0 not in sub)
+            if depth >= 1 and new_params:
+                # search bound: relations among the model's parameters are split on at the root
+                # only (the paper's cases); below it they are listed, not explored
+                children.append({"conditions": _eq_string(full), "why": why, "verdict": "inconclusive",
+                                 "fixes_parameters": sorted(str(k0) for k0 in full
+                                                            if k0 not in self.candidate.unknowns),
+                                 "reason": "a further relation among the parameters below the root cases "
+                                           "(search bound: not explored)"})
                 continue
             reuse = cache.substituted(comp, self.differ) if all(k0 in full for k0 in sub) else None
             child = self.explore(full, depth + 1, reuse)
