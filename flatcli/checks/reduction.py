@@ -19,6 +19,17 @@ For each candidate family h(t, x; λ) of p-1 outputs of a p-input system:
    nonzero) that vanishes identically for special λ or parameter values, is a
    new case: it is substituted and the whole test is re-run on it.
 
+Everything that is only evaluated at points (the restricted system, the brackets
+of the flag) is built as an unevaluated, hash-consed expression DAG
+(:class:`~flatcli.kernel.restrict.Differ`) and evaluated in GF(p) with one
+persistent memo per point (:class:`DagOracle`); sympy's canonical form is
+rebuilt only for what the report shows.  Deterministic bounds, each reported
+where it stops a case: ``MAX_CASES`` nodes per family, the DAG size limits
+``MAX_RESTRICTION_NODES`` / ``MAX_BRACKET_NODES``, and relations among the
+model's parameters are split on at the root only (the paper's cases, e.g.
+k1 = 0 for the 3D rigid body of §4.2); below the root, once every λ is fixed,
+the remaining conditions would only be parameter relations and are not searched.
+
 The result is a case tree per family.  A leaf whose restricted system is flat
 gives the last output z (the first integral of {I^(n-1), dt}); it must not
 depend on Y, and the full output set (h, z) is certified on the original
