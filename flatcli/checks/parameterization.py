@@ -17,7 +17,6 @@ certificate alone decides that y is flat.
 """
 from __future__ import annotations
 
-import time
 from typing import Dict, List, Optional, Sequence
 
 import sympy
@@ -27,14 +26,27 @@ from ..kernel.jets import ExplicitSystem, TotalDerivative
 from ..model import jet_symbol, split_jet
 from ..result import canonical
 
-SOLVE_MAX_OPS = 300      # equations (tree nodes) larger than this are not handed to sympy.solve (it may not return)
-LINEAR_MAX_OPS = 3000    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
+SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
+LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
 DISPLAY_MAX_OPS = 80     # solutions larger than this are shown unsimplified
-DEFAULT_BUDGET = 1e9     # seconds (tests only: the default bound is deterministic, by sizes)
+WORK_LIMIT = 400         # oracle decisions (+10 when numeric) + 20 per nonlinear solve: a deterministic bound on the search
 
 
 class _OutOfBudget(Exception):
     pass
+
+
+class _Work:
+    """Counts the expensive steps; beyond ``limit`` the search stops (same point on every machine)."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self.spent = 0
+
+    def spend(self, n: int = 1) -> None:
+        self.spent += n
+        if self.spent > self.limit:
+            raise _OutOfBudget()
 
 
 def _flat_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr], m: int) -> List[sympy.Symbol]:
@@ -48,13 +60,15 @@ def _flat_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr], m: int)
     return [sympy.Dummy(f"Y{i + 1}") for i in range(m)]          # pragma: no cover - every prefix taken
 
 
-def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool) -> Optional[sympy.Expr]:
+def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
+               work: _Work) -> Optional[sympy.Expr]:
     """unknown as a function of the other symbols of ``eq = 0``, or None."""
     size = _size(eq)
     if size > LINEAR_MAX_OPS:
         return None
     coeff = sympy.diff(eq, unknown)
     if unknown not in coeff.free_symbols:                   # linear in the unknown
+        work.spend()
         try:
             if oracle.is_zero(coeff):
                 return None
@@ -63,17 +77,29 @@ def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, sin
         return -eq.xreplace({unknown: 0}) / coeff
     if not single or size > SOLVE_MAX_OPS:
         return None
+    work.spend(20)
     via_tan = _solve_through_tangent(eq, unknown)
     if via_tan is not None:
         return via_tan
-    try:
-        sols = sympy.solve(eq, unknown, dict=False, check=False, simplify=False)
-    except (NotImplementedError, ValueError, TypeError, ZeroDivisionError):
+    return _solve_quadratic(eq, unknown)
+
+
+def _solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
+    """A root of eq = 0 when its numerator is a polynomial of degree 2 in the unknown.
+
+    General ``sympy.solve`` is not used: on some 100-node equations it ran for minutes.  The
+    root with +sqrt is taken; the substitution check decides whether this branch is right.
+    """
+    num = sympy.numer(sympy.together(eq))
+    if not num.is_polynomial(unknown):
         return None
-    sols = [s for s in sols if unknown not in sympy.sympify(s).free_symbols]
-    if not sols:
+    P = sympy.Poly(num, unknown)
+    if P.degree() != 2:
         return None
-    return sorted(sols, key=lambda s: (sympy.count_ops(s), canonical(s)))[0]
+    a, b, c = P.all_coeffs()
+    if any(unknown in k.free_symbols for k in (a, b, c)):
+        return None
+    return (-b + sympy.sqrt(b ** 2 - 4 * a * c)) / (2 * a)
 
 
 def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
@@ -90,13 +116,11 @@ def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sy
     rest = sympy.Mul(*[f for f in factors if not (f == c or (f.is_Pow and f.base == c))])
     if unknown in rest.free_symbols or T not in rest.free_symbols:
         return None
-    try:
-        sols = [x for x in sympy.solve(rest, T, check=False, simplify=False) if T not in x.free_symbols]
-    except (NotImplementedError, ValueError, TypeError, ZeroDivisionError):
-        return None
-    if not sols:
-        return None
-    return sympy.atan(sorted(sols, key=lambda x: (sympy.count_ops(x), canonical(x)))[0])
+    slope = sympy.diff(rest, T)
+    if T not in slope.free_symbols:
+        return sympy.atan(sympy.cancel(-rest.xreplace({T: 0}) / slope)) if slope != 0 else None
+    root = _solve_quadratic(rest, T)
+    return sympy.atan(root) if root is not None else None
 
 
 def _size(e: sympy.Expr, limit: int = LINEAR_MAX_OPS) -> int:
@@ -110,22 +134,27 @@ def _size(e: sympy.Expr, limit: int = LINEAR_MAX_OPS) -> int:
     return n
 
 
-def _depends(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle) -> bool:
+def _depends(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, work: _Work) -> bool:
     """Whether e really depends on u (sympy keeps terms such as v·sin θ − v·cos θ·tan θ):
     e(u) − e(u*) ≢ 0 for a fresh symbol u*, decided at random points (no symbolic derivative)."""
     if u not in e.free_symbols:
         return False
+    work.spend()
     other = sympy.Symbol(u.name + "_other_value", **u.assumptions0)
+    before = oracle.numeric_fallbacks
     try:
         return not oracle.is_zero(e - e.xreplace({u: other}))
     except SingularPoint:
         return True
+    finally:
+        if oracle.numeric_fallbacks > before:       # numeric decisions cost ~100x exact ones
+            work.spend(10)
 
 
-def _clean(e: sympy.Expr, symbols, oracle: GenericOracle) -> sympy.Expr:
+def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.Expr:
     """e with the symbols it does not really depend on set to 0 (or 1 where 0 is singular)."""
     for u in sorted(set(symbols) & e.free_symbols, key=lambda s: s.name):
-        if not _depends(e, u, oracle):
+        if not _depends(e, u, oracle, work):
             for value in (0, 1):
                 cand = e.xreplace({u: sympy.Integer(value)})
                 if not cand.has(sympy.nan, sympy.zoo):
@@ -145,13 +174,13 @@ def _display(e: sympy.Expr) -> sympy.Expr:
 
 
 def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: int, oracle: GenericOracle,
-                 budget: float = DEFAULT_BUDGET) -> Dict:
+                 work_limit: int = WORK_LIMIT) -> Dict:
     """φ, ψ for a flat output certified at ``order`` K, checked by substitution; JSON-ready.
 
     Returns ``{"found": True, "flat_symbols", "x": {state: φ}, "u": {input: ψ},
     "check": ...}`` or ``{"found": False, "reason": ...}``.
     """
-    deadline = time.perf_counter() + budget
+    work = _Work(work_limit)
     outputs = [sympy.sympify(y) for y in outputs]
     m = system.m
     Ys = _flat_symbols(system, outputs, m)
@@ -181,35 +210,40 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
             final = _back_substitute(solved)
             needed = [u for u in targets if u not in solved]
             needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
-                              if s in jets and s not in solved and _depends(final[u], s, oracle)},
+                              if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
                              key=lambda s: s.name)
             if not needed:
                 break
-            if time.perf_counter() > deadline:
-                raise _OutOfBudget()
-            step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, deadline)
+            step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work)
             if step is None:
                 return {"found": False, "reason": f"sympy could not solve the output equations for "
                                                   f"{', '.join(u.name for u in needed)}"}
             i, u, sol = step
-            solved[u] = _clean(sympy.sympify(sol), unknowns, oracle)
-            remaining = [sympy.sympify(e).xreplace({u: sol}) for j, e in enumerate(remaining) if j != i]
+            sol = _clean(sympy.sympify(sol), unknowns, oracle, work)
+            solved[u] = sol
+            remaining = [e for j, e in enumerate(remaining) if j != i]
+            if sol.free_symbols & (set(unknowns) - set(solved)):
+                # depends on unknowns still to be solved: eliminate u from the other equations
+                remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
+            # else u is known: it stays a symbol in the other equations (no substitution swell,
+            # and the oracle keeps evaluating exactly, e.g. sin u on the unit circle)
+        for u in targets:
+            final[u] = _clean(final[u], unknowns, oracle, work)
     except _OutOfBudget:
-        return {"found": False, "reason": f"not found within the {budget:g} s budget"}
+        return {"found": False, "reason": f"not found within the search bound ({work_limit} oracle decisions)"}
     flat_jets = {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)}
     allowed = flat_jets | _parameter_symbols(system)
     for u in targets:
-        final[u] = _clean(final[u], unknowns, oracle)
         extra = final[u].free_symbols - allowed
         if extra:
             return {"found": False, "reason": f"the solution for {u.name} still depends on "
                                               f"{', '.join(sorted(s.name for s in extra))}"}
-    phi = {u: _clean(final[u], unknowns, oracle) for u in targets}
+    phi = {u: final[u] for u in targets}
     check = _check(system, outputs, Ys, phi, order, oracle)
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
                                           f"({check['failed']})"}
-    shown = {u: _display(e) for u, e in phi.items()} if time.perf_counter() < deadline else phi
+    shown = {u: _display(e) for u, e in phi.items()}
     return {
         "found": True,
         "flat_symbols": {Y.name: canonical(y) for Y, y in zip(Ys, outputs)},
@@ -222,10 +256,18 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
 
 
 def _back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbol, sympy.Expr]:
-    """Solutions in the order found; each later one is free of the earlier unknowns."""
-    final: Dict[sympy.Symbol, sympy.Expr] = {}
-    for u, sol in reversed(list(solved.items())):
-        final[u] = sympy.sympify(sol).xreplace(final)
+    """Every solution in terms of the flat output alone.
+
+    A solution may contain unknowns solved later (it was substituted into the other equations)
+    or known ones solved earlier (kept as symbols); the dependencies are acyclic, so
+    substituting at most len(solved) times reaches the fixpoint.
+    """
+    final = dict(solved)
+    keys = set(final)
+    for _ in range(len(final) + 1):
+        if not any(e.free_symbols & keys for e in final.values()):
+            break
+        final = {u: sympy.sympify(e).xreplace(final) for u, e in final.items()}
     return final
 
 
@@ -240,7 +282,7 @@ def _parameter_symbols(system: ExplicitSystem) -> set:
     return out
 
 
-def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: GenericOracle, deadline: float):
+def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _Work):
     """(equation index, unknown, solution): single-unknown equations first, then linear ones, smallest first."""
     live_set = set(live)
     order_of = {u: i for i, u in enumerate(live)}
@@ -250,16 +292,15 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
         size = _size(e)
         if size > LINEAR_MAX_OPS:
             continue
-        us = sorted((u for u in e.free_symbols & live_set if _depends(e, u, oracle)), key=lambda s: order_of[s])
+        us = sorted((u for u in e.free_symbols & live_set if _depends(e, u, oracle, work)),
+                    key=lambda s: order_of[s])
         if us:
             ranked.append((len(us) > 1, size, i, us))
     ranked.sort(key=lambda r: (r[0], r[1], r[2]))
     for multi, _, i, us in ranked:
         for u in us:
-            if time.perf_counter() > deadline:
-                raise _OutOfBudget()
-            sol = _solve_one(_clean(sympy.sympify(eqs[i]), live_set - {u}, oracle) if not multi
-                             else sympy.sympify(eqs[i]), u, oracle, single=not multi)
+            sol = _solve_one(_clean(sympy.sympify(eqs[i]), live_set - {u}, oracle, work) if not multi
+                             else sympy.sympify(eqs[i]), u, oracle, not multi, work)
             if sol is not None:
                 return i, u, sol
     return None
