@@ -38,6 +38,7 @@ class Certificate:
     order: Optional[int]        # the K of (a)-(b) when ok
     reason: str
     details: Dict = field(default_factory=dict, compare=False)
+    dependent: bool = False     # the derivatives of y are dependent: y is no flat output of any order
 
     def to_dict(self) -> Dict:
         out = {"ok": self.ok, "order": self.order, "reason": self.reason}
@@ -55,12 +56,14 @@ def _statement(K: int, r: int) -> str:
 
 def _dependent(K: int, r: int, m: int) -> Certificate:
     return Certificate(False, None, f"the derivatives of y up to order {K} are dependent "
-                                    f"(rank {r} < {m * (K + 1)}): y is not differentially independent")
+                                    f"(rank {r} < {m * (K + 1)}): y is not differentially independent",
+                       dependent=True)
 
 
 def _next_order_fails(K: int, r: int, m: int) -> Certificate:
     return Certificate(False, None, f"dx, du lie in the span of dy, ..., dy^({K}) but the rank at order "
-                                    f"{K + 1} is {r} < {m * (K + 2)}: y is not differentially independent")
+                                    f"{K + 1} is {r} < {m * (K + 2)}: y is not differentially independent",
+                       dependent=True)
 
 
 def _not_spanned(max_order: int) -> Certificate:

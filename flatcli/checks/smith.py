@@ -1087,7 +1087,7 @@ def _diagonal_order(V: Variational, M: OreMatrix) -> List[int]:
 def _definitely_not_flat(cert: Certificate) -> bool:
     """The certificate found a rank deficiency of (y, ẏ, ...): y is differentially dependent, so
     no unimodular M has dy = Mω (a unimodular M maps the free basis ω to a free basis)."""
-    return not cert.ok and "not differentially independent" in cert.reason
+    return not cert.ok and cert.dependent
 
 
 def search_unimodular(V: Variational, omega: List[Form], max_order: int,
