@@ -119,3 +119,31 @@ def test_numeric_ranks_never_make_the_derived_flag_grow():
     dims = res.evidence["derived_flag_dims"]
     assert all(a >= b for a, b in zip(dims, dims[1:])), dims
     assert res.verdict != "not_flat"
+
+
+def test_parameter_weighted_quadric_flat_output_of_the_dc_motor():
+    # Khalil §13.2: h = th·x2² + c·x3² (coefficients are parameters, degree 2); the ansatz rows of
+    # fields that kill every basis function (∂u, g) must not count towards the rows it needs
+    from pathlib import Path
+
+    from flatcli.loader import load_model
+    model = load_model(str(Path(__file__).parent.parent / "models" / "si_dc_motor_field_controlled.yaml"))
+    res = check(model, CheckOptions())
+    assert res.verdict == "flat" and res.flat_output == ["c*x3**2 + th*x2**2"]
+    assert res.evidence["certificate"]["ok"]
+
+
+def test_theorem_without_an_integrated_output_is_not_a_flat_verdict():
+    # Theorem 9 holds for this chain; if z could not be integrated, the verdict must not be `flat`
+    import flatcli.checks.derived as D
+    x1, x2, u = sp.symbols("x1 x2 u")
+    s = ExplicitSystem((x1, x2), (u,), (x2 + x1 ** 2, u))
+    orig = D.find_first_integral
+    try:
+        D.find_first_integral = lambda *a: None
+        o = CheckOptions()
+        res = D.single_input_check(s, o.oracle(), o)
+    finally:
+        D.find_first_integral = orig
+    assert res.verdict == "inconclusive" and res.flat_output is None
+    assert "Theorem 9 hold" in res.reason

@@ -7,7 +7,6 @@ field) form, see :mod:`flatcli.kernel.distributions`.
 """
 from __future__ import annotations
 
-from fractions import Fraction
 from typing import List, Optional, Sequence
 
 import sympy
@@ -74,10 +73,13 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
     bottom = flag.levels[n - 1]
     z = find_first_integral(M, bottom, system, oracle)
     if z is None:
+        # Theorem 9 proves flatness here, but a `flat` verdict always carries a certified output
         evidence["flat_output_form"] = "not integrated in closed form; z exists by Frobenius (Theorem 9)"
-        return CheckResult("derived", "flat", THEOREM_9,
-                           "the derived flag drops by one to 0 and every {I^(i), dt} is integrable; "
-                           "the flat output z(t, x) exists but sympy could not integrate it",
+        evidence["theorem_9_conditions"] = "hold"
+        return CheckResult("derived", "inconclusive", THEOREM_9,
+                           "the conditions of Theorem 9 hold (the derived flag drops by one to 0 and every "
+                           "{I^(i), dt} is integrable), so a flat output z(t, x) exists, but it could not be "
+                           "integrated in closed form: no certified flat output to report",
                            None, evidence, assumptions)
     cert = certify_flat_output(system, [z], oracle, max(options.certificate_max_order, n))
     evidence["certificate"] = cert.to_dict()
@@ -158,7 +160,23 @@ def find_first_integral(M, fields, system: ExplicitSystem, oracle: GenericOracle
         z = sum(sympy.Rational(c.numerator, c.denominator) * states[i] for c, i in zip(normalized[0], support))
         if _annihilates(M, fields, z, oracle):
             return z
-    return _integrate_symbolic_kernel(M, fields, system, support, oracle)
+    z = _integrate_symbolic_kernel(M, fields, system, support, oracle)
+    return z if z is not None else _dictionary_first_integral(M, fields, system, support, oracle)
+
+
+def _dictionary_first_integral(M, fields, system: ExplicitSystem, support, oracle: GenericOracle):
+    """A first integral among the combinations of monomials (degree ≤ 2, times parameters) of
+    the states in the kernel's support, found by the linear ansatz in GF(p) (kernel/integrals.py);
+    e.g. th·x2² + c·x3² for the field-controlled DC motor."""
+    from ..kernel.integrals import ansatz_first_integrals, dictionary, simplify_integral
+    from .derived_multi import _parameters
+    states = [system.states[i] for i in support]
+    for degree in (1, 2):
+        basis = dictionary(states, list(system.f), degree, _parameters(system))
+        for z in ansatz_first_integrals(M.apply, fields, basis, oracle):
+            if z.free_symbols & set(states) and _annihilates(M, fields, z, oracle):
+                return simplify_integral(z)
+    return None
 
 
 def _integrate_symbolic_kernel(M, fields, system, support, oracle):

@@ -98,8 +98,9 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
             f"static feedback linearizable after prolonging the inputs {prolongation}"
         return _flat_or_error(result, system, outputs, oracle, options, theorem, reason)
     if decided is not None:
-        return result("flat", decided[1], decided[2] + "; no flat output found in the bounded search "
-                      "(the theorem proves that one exists)")
+        # the theorem proves flatness, but a `flat` verdict always carries a certified output
+        return result("inconclusive", decided[1], decided[2] + ": the theorem proves that the system is flat, "
+                      "but no flat output was found in the bounded search, so none is certified")
     return result("inconclusive", "",
                   "not static feedback linearizable, in no decided class, and no prolongation within the "
                   f"search bound (total {_prolongation_bound(system)}) is linearizable")
@@ -118,7 +119,8 @@ def _certify(system, outputs, oracle, options, cache: Optional[Dict] = None):
 
 def _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache: Optional[Dict] = None):
     if outputs is None:
-        return result("flat", theorem, reason + "; the flat outputs could not be integrated in closed form")
+        return result("inconclusive", theorem, reason + " (so the system is flat), but the flat outputs could "
+                      "not be integrated in closed form: none is certified")
     cert = _certify(system, outputs, oracle, options, cache)
     if not cert.ok:
         return result("error", theorem, f"BUG: flat outputs {[canonical(y) for y in outputs]} fail their "

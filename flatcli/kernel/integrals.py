@@ -25,6 +25,9 @@ from .generic import (PRIME, GenericOracle, GenericPoint, NotExact, SingularPoin
 _ANSATZ_POINT_OFFSET = 10_000
 
 
+PARAMETER_PRODUCTS_UP_TO = 6   # degree-2 terms are also multiplied by parameters up to this many variables
+
+
 def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], degree: int = 2,
                parameters: Sequence[sympy.Symbol] = ()) -> List[sympy.Expr]:
     """Basis functions for the ansatz.
@@ -33,7 +36,8 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
     ``exprs``, and logarithmic terms (log x, log tan(q/2) = log((1 - cos q)/sin q)),
     so that first integrals such as x1/x2 = exp(log x1 - log x2) are found
     linearly; each also multiplied by each symbolic parameter (coefficients
-    may depend on parameters).  Degree 2 adds products of two non-log terms.
+    may depend on parameters).  Degree 2 adds products of two non-log terms (times each
+    parameter too, for up to PARAMETER_PRODUCTS_UP_TO polynomial terms).
     Only derivatives of basis functions are ever evaluated, and those are
     rational in the coordinates, cos and sin: exact at the random points.
     """
@@ -52,9 +56,10 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
     first = poly + logs
     basis = first + [p * b for p in parameters for b in first]
     if degree >= 2:
-        for i in range(len(poly)):
-            for j in range(i, len(poly)):
-                basis.append(poly[i] * poly[j])
+        products = [poly[i] * poly[j] for i in range(len(poly)) for j in range(i, len(poly))]
+        basis += products
+        if len(poly) <= PARAMETER_PRODUCTS_UP_TO:     # th·x2² + c·x3²: parameter-weighted quadrics
+            basis += [p * b for p in parameters for b in products]
     return basis
 
 
@@ -111,9 +116,10 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
             continue
         except NotExact:
             return []
-        rows += block
-    if len(rows) < need:
-        return []
+        rows += [r for r in block if any(r)]      # a field that kills every basis function adds nothing
+    if not rows:
+        rows = [[0] * len(basis)]    # the fields kill every basis function: all of them are integrals
+    # (fewer than ``need`` rows only widen the kernel; every candidate is verified below)
     # kernel of rows · c = 0 over GF(p), as reduced echelon basis vectors; the
     # coefficients of a genuine first integral are small rationals: reconstruct them
     rref, pivots = reduced_echelon_mod(rows, len(basis))
