@@ -38,7 +38,8 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
 
 def _genericity(oracle: GenericOracle, options: CheckOptions) -> dict:
     return {"seed": options.seed, "points": options.points, "skipped_points": oracle.skipped,
-            "numeric_fallbacks": oracle.numeric_fallbacks}
+            "numeric_fallbacks": oracle.numeric_fallbacks,
+            "numeric_unstable_points": oracle.numeric_unstable}
 
 
 def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions,
