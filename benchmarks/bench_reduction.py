@@ -14,6 +14,12 @@ printed because the machine is shared and wall-clock times scale with it)
 plain sympy derived-flag script with ``simplify`` took 11 s on example (4),
 and one on the pendulum family did not finish in 10 minutes).  Exit 1 if a
 target is missed.
+
+Measured 2026-12-13 (seed 0, shared 2-core machine, 1-minute load 2.5; the 3D
+rigid body at load about 5): example (4) implicit 0.106 s, explicit 0.084 s;
+pendulum family 0.20 s; coupled rigid bodies 2.77 s; PVTOL 0.48 s; crane 0.50 s;
+car with two trailers 4.8 s; 3D rigid body about 200 s (41 case nodes, the
+paper's cases 1-6 at the root; `--skip-slow` leaves it out).
 """
 from __future__ import annotations
 
