@@ -346,7 +346,8 @@ def _parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
 def attach_parameterization(model, result, options) -> None:
     """Add ``evidence["parameterization"]`` to a ``flat`` result (in place; never changes the verdict)."""
     from ..kernel.jets import ConversionError, model_to_explicit
-    from .certificate import certify_flat_output
+    from ..kernel.series import NoSeries
+    from .certificate import Certificate, certify_flat_output
     if result.verdict != "flat" or not result.flat_output or "parameterization" in result.evidence:
         return
     oracle = options.oracle()
@@ -360,10 +361,20 @@ def attach_parameterization(model, result, options) -> None:
         result.evidence["parameterization"] = {"found": False, "reason": f"no explicit form: {exc}"}
         return
     try:
-        cert = certify_flat_output(system, outputs, oracle, options.certificate_max_order + system.n)
+        # the order K: from the test's own certificate, else the fast series certificate only
+        # (the sympy fallback of the certificate can take minutes on log or artanh outputs)
+        given = result.evidence.get("certificate") or {}
+        if isinstance(given, dict) and given.get("ok") and isinstance(given.get("order"), int):
+            cert = Certificate(True, given["order"], "from the test's certificate")
+        else:
+            try:
+                cert = certify_flat_output(system, outputs, oracle, options.certificate_max_order + system.n,
+                                           method="series")
+            except NoSeries:
+                cert = Certificate(False, None, "outside the series evaluator")
         if not cert.ok:
-            found = {"found": False, "reason": "the flat output is not certified on the model's explicit form "
-                                               "(it was found on a prolonged or restricted system)"}
+            found = {"found": False, "reason": f"no certificate order on the model's explicit form "
+                                               f"({cert.reason})"}
         else:
             found = parameterize(system, outputs, cert.order, oracle)
     except BaseException as exc:  # noqa: BLE001
