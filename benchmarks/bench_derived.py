@@ -5,6 +5,8 @@ usage: python benchmarks/bench_derived.py [--max-chain 14] [--max-trailers 10] [
 
 * single input: nonlinear integrator chains n = 2..14, full ``single_input_check``
   (target: n = 10 under 2 s); baseline: plain sympy Theorem 9 on n = 6 (target ratio ≥ 20);
+  and the full derived check (with certificate) on every single-input model of models/
+  (``single_input_models``: seconds and verdict per model and grid point);
 * multi input: car with n trailers, full ``multi_input_check`` (flag, Goursat decision,
   flat-output search and certificate; targets n = 3 under 1 s, n = 8 under 30 s) and
   the flag + decision alone; growth exponent of the full check over the last three
@@ -102,6 +104,24 @@ def family(kind, sizes, limit):
     return out
 
 
+def single_input_models(root: str):
+    """Seconds of the derived check on each single-input model of ``root`` (every grid point)."""
+    from flatcli.checks import get_check
+    from flatcli.loader import discover, load_model
+    from flatcli.runner import grid_points, point_values
+    out = {}
+    for path in discover([root]):
+        model = load_model(path)
+        if not model.is_explicit or len(model.inputs) != 1:
+            continue
+        for point in grid_points(model):
+            at = model.substitute(point_values(model, point))
+            label = model.name + "".join(f" {k}={v}" for k, v in point)
+            s, r = timed(get_check("derived"), at, CheckOptions())
+            out[label] = {"seconds": round(s, 3), "verdict": r.verdict}
+    return out
+
+
 def ratio(base, ours):
     if isinstance(base, float) and isinstance(ours, float) and ours > 0:
         return round(base / ours, 1)
@@ -121,6 +141,8 @@ def main():
     out = {"machine_note": "2 cores shared with other jobs: timings are noisy",
            "targets": {"chain_n10_s": 2, "chain_ratio_n6": 20, "trailers_full_n3_s": 1, "trailers_full_n8_s": 30}}
     out["chain"] = family("chain", range(2, a.max_chain + 1), a.case_timeout)
+    out["single_input_models"] = single_input_models(os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                                                  "..", "models"))
     out["chain_baseline_plain_sympy_n6"] = case("chain_baseline", 6, a.baseline_timeout)
     out["chain_ratio_n6"] = ratio(out["chain_baseline_plain_sympy_n6"], out["chain"].get(6))
     out["trailers_full"] = family("trailers_full", range(1, a.max_trailers + 1), a.case_timeout)
