@@ -106,7 +106,7 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
                         max_order: int) -> Certificate:
     """The certificate with Jacobians from Taylor series (raises NoSeries to fall back).
 
-    The series are computed to an order that doubles until K is decided or
+    The series are computed to an order that grows (by half, at least 2) until K is decided or
     ``max_order`` is reached: the Taylor coefficients of low order do not
     depend on the truncation, so a short series decides a small K exactly.
     """
@@ -143,7 +143,7 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
         if order >= max_order:
             return _not_spanned(max_order)
         start = order + 1
-        order = min(max_order, 2 * order)
+        order = min(max_order, order + max(2, order // 2))     # geometric growth, small steps first
 
 
 def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], oracle: GenericOracle,
