@@ -33,3 +33,16 @@ def test_expectation_only_where_when_matches():
     e = Expect(flat=True, when={"a": 1})
     assert expectation_findings(e, "not_flat", {}, {"a": "2"}) == []
     assert failing(expectation_findings(e, "not_flat", {}, {"a": "1"}))
+
+
+def test_a_test_stopped_by_a_limit_is_not_an_expectation_mismatch():
+    from flatcli.checks.combined import expectation_findings, failing
+    from flatcli.model import Expect
+    expect = Expect(flat=False, tests={"reduction": ("inconclusive",), "derived": ("not_flat",)})
+    tests = {"reduction": {"verdict": "timeout", "assumptions": {"limit": {"timeout_seconds": 4}}},
+             "derived": {"verdict": "flat", "assumptions": {}}}
+    found = expectation_findings(expect, "inconclusive", tests, {})
+    kinds = sorted(f["kind"] for f in found)
+    assert kinds == ["limit", "mismatch", "undecided"]
+    assert failing(found)                     # the derived mismatch still fails
+    assert not failing([f for f in found if f["kind"] != "mismatch"])

@@ -30,8 +30,9 @@ def expectation_findings(expect: Expect, verdict: str, tests: Mapping[str, Mappi
 
     kind ``contradiction``: a decided verdict that contradicts the expectation;
     ``mismatch``: a test verdict outside the expected list; ``undecided``: the
-    combined verdict is inconclusive where the expectation decides (reported,
-    not a failure).
+    combined verdict is inconclusive where the expectation decides, and
+    ``limit``: a test stopped by --timeout/--memory where a verdict is expected
+    (both reported, not failures: the summary and ``flatcli diff`` report limits).
     """
     from fractions import Fraction
     for k, v in expect.when.items():
@@ -51,8 +52,10 @@ def expectation_findings(expect: Expect, verdict: str, tests: Mapping[str, Mappi
         if test not in tests:
             continue
         got = tests[test]["verdict"]
+        limited = bool((tests[test].get("assumptions") or {}).get("limit"))
         if got not in allowed:
-            out.append({"kind": "mismatch", "message": f"{test} gave {got}, expected {' or '.join(allowed)}"})
+            kind = "limit" if got == "timeout" or (got == "error" and limited) else "mismatch"
+            out.append({"kind": kind, "message": f"{test} gave {got}, expected {' or '.join(allowed)}"})
     return out
 
 

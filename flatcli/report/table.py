@@ -30,7 +30,9 @@ def report_table(report: Mapping[str, Any]) -> Table:
     for m in report["models"]:
         point = ", ".join(f"{k}={v}" for k, v in sorted(m["point"].items()))
         exp = Text("ok", style="green") if m["expect_ok"] else Text("MISMATCH", style="bold red")
-        if m["expect_ok"] and any(f["kind"] == "undecided" for f in m["findings"]):
+        if m["expect_ok"] and any(f["kind"] == "limit" for f in m["findings"]):
+            exp = Text("limit", style="yellow")
+        elif m["expect_ok"] and any(f["kind"] == "undecided" for f in m["findings"]):
             exp = Text("undecided", style="yellow")
         row = [m["name"], point, verdict_text(m["verdict"]), m["decided_by"] or "",
                ", ".join(m["flat_output"] or [])]
