@@ -165,3 +165,14 @@ def test_applied_rows_product_rule_and_logs_agree_with_sympy_derivatives():
     for row, comp in zip(rows, comps):
         expect = [evaluate_mod(sum(c * sp.diff(g, v) for c, v in zip(comp, X.coords)), pt) for g in funcs]
         assert row == expect
+
+
+def test_real_log_form_flips_arguments_negative_everywhere():
+    from flatcli.kernel.generic import GenericOracle
+    from flatcli.kernel.integrals import real_log_form
+    th, x = sp.symbols("th x")
+    h = x + (sp.log(sp.sin(th) - 1) - sp.log(sp.sin(th) + 1)) / 2
+    out = real_log_form(h, GenericOracle())
+    assert out == x + (sp.log(1 - sp.sin(th)) - sp.log(sp.sin(th) + 1)) / 2
+    assert sp.simplify(sp.diff(out - h, th)) == 0          # same differential
+    assert real_log_form(sp.log(x ** 2 + 1), GenericOracle()) == sp.log(x ** 2 + 1)

@@ -52,6 +52,7 @@ from sympy.polys.fields import field as frac_field
 from ..kernel.distributions import Manifold
 from ..kernel.generic import (PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint,
                               _exp_value, _unit_complex, evaluate_mod)
+from ..kernel.integrals import real_log_form
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
 from ..kernel.restrict import (Differ, Restriction, RestrictionError, RestrictionSizeLimit, dag_size, evaluated,
                                prolong, restrict)
@@ -1658,6 +1659,7 @@ class Family:
                                    f"{', '.join(ydep)} (try prolong)")
                 return
         node["z_depends_on_Y"] = bool(ydep)
+        z_full = real_log_form(z_full, self.oracle)        # same differential, real where shown
         outputs = [sympy.sympify(h).xreplace(sub) for h in self.candidate.outputs] + [z_full]
         original = _substitute_system(self.original, sub)
         order = max(self.options.certificate_max_order, original.n)

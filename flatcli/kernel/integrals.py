@@ -71,6 +71,26 @@ def simplify_integral(h: sympy.Expr) -> sympy.Expr:
     return h
 
 
+def real_log_form(h: sympy.Expr, oracle: GenericOracle) -> sympy.Expr:
+    """h with every log(a) whose argument is negative at all of the oracle's real points written
+    log(−a): the two differ by the constant iπ, so the differential (all a flat output's
+    certificate looks at) is the same, and the shown function is real (e.g. sympy's
+    ∫ sec gives log(sin θ − 1), read here as log(1 − sin θ))."""
+    from .generic import evaluate_numeric
+    rep = {}
+    for term in sorted(h.atoms(sympy.log), key=sympy.default_sort_key):
+        a = term.args[0]
+        signs = []
+        for i in range(oracle.points):
+            try:
+                signs.append(evaluate_numeric(a, oracle.point(i)) < 0)
+            except SingularPoint:
+                continue
+        if signs and all(signs):
+            rep[term] = sympy.log(sympy.expand(-a))
+    return h.xreplace(rep) if rep else h
+
+
 def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: GenericOracle) -> List[sympy.Expr]:
     """First integrals in span(basis) of the fields; ``apply(Y, g)`` is the derivative Y(g).
 
