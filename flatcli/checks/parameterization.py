@@ -3,15 +3,17 @@
 A certified flat output y of order K (see :mod:`flatcli.checks.certificate`)
 determines x and u as functions of y, …, y^(K) (Fliess, Lévine, Martin,
 Rouchon 1995, Def. 1).  Where sympy can solve the equations
-y_i^(k)(x, u, u̇, …) = Y_{i,k} (k ≤ K) for x and u — one unknown at a time,
-linear unknowns first, every step small — the functions φ, ψ are reported.
+y_i^(k)(x, u, u̇, …) = Y_{i,k} (k ≤ K) for x and u — one unknown at a time:
+linear unknowns first, then angles through their tangent and quadratics (general
+``sympy.solve`` is never called), within deterministic size and work bounds —
+the functions φ, ψ are reported.
 They are then *checked*, independently of how they were found, by
 substitution at seeded random jets of Y:
 
     d/dt φ(Y) = f(φ(Y), ψ(Y))   and   y(φ(Y), ψ(Y)) = Y_0,
 
-with d/dt = Σ Y_{i,k+1} ∂/∂Y_{i,k}.  Branches chosen by ``solve`` (atan,
-sqrt, …) are kept only when this check passes; otherwise nothing is
+with d/dt = Σ Y_{i,k+1} ∂/∂Y_{i,k}.  The branches chosen (atan of the
+tangent, the +sqrt root) are kept only when this check passes; otherwise nothing is
 reported.  The result is evidence for the report, never a verdict: the
 certificate alone decides that y is flat.
 """
