@@ -193,7 +193,10 @@ class _progress:
         self.bar = None
         if quiet or total <= 1:
             return
-        console = _stderr_console()
+        try:
+            console = _stderr_console()
+        except ImportError:             # rich absent (a bare interpreter on the checkout): no bar
+            return
         if console.is_terminal:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
             self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),

@@ -394,6 +394,11 @@ def run_job(job: Job, options: CheckOptions, limits: Optional[Limits] = None) ->
 # running a batch
 
 
+def have_joblib() -> bool:
+    import importlib.util
+    return importlib.util.find_spec("joblib") is not None
+
+
 def _parallel(backend: str, n_jobs: int, scheduler: Optional[str]):
     """(context manager, joblib.Parallel) for a backend."""
     import contextlib
@@ -449,7 +454,9 @@ def run_jobs(jobs: Sequence[Job], options: CheckOptions, n_jobs: int = 1, timeou
         else:
             pending.append(job)
     try:
-        if backend == "loky" and (n_jobs == 1 or len(pending) <= 1):
+        # without joblib (a declared dependency, but e.g. a bare interpreter running the
+        # checkout with ``python -m flatcli``) the loky backend degrades to in-process runs
+        if backend == "loky" and (n_jobs == 1 or len(pending) <= 1 or not have_joblib()):
             for job in pending:
                 done(job, func(job, options, limits), True)
         elif pending:

@@ -99,6 +99,16 @@ def test_identical_json_for_one_and_two_workers(tmp_path):
     assert sorted(m["point"].get("k") for m in rep["models"] if m["name"] == "swept") == ["1", "2", "3"]
 
 
+def test_without_joblib_the_jobs_run_in_process_with_the_same_report(tmp_path, monkeypatch):
+    out1, out2 = tmp_path / "a.json", tmp_path / "b.json"
+    args = ("check", DATA / "swept.yaml", DATA / "chain3.yaml", "--test", "derived", "--format", "json", "-q")
+    assert run(*args, "--jobs", "2", "-o", out1).exit_code in (0, 1)
+    monkeypatch.setattr(runner, "have_joblib", lambda: False)
+    monkeypatch.setattr(runner, "_parallel", lambda *a: pytest.fail("joblib must not be used"))
+    assert run(*args, "--jobs", "2", "-o", out2).exit_code in (0, 1)
+    assert out1.read_bytes() == out2.read_bytes()
+
+
 def test_default_jobs_is_the_number_of_cores(monkeypatch):
     seen = {}
 
