@@ -109,19 +109,41 @@ def test_lazy_combination_values_and_jacobian_equal_the_multiplied_out_field():
     assert lazy.jacobian_mod(pt) == full.jacobian_mod(pt)
 
 
+def _gauss_jordan_mod(M, p):
+    """Plain Gauss-Jordan over GF(p): the independent reference for the fast elimination."""
+    rows = [[x % p for x in r] for r in M]
+    pivots, r = [], 0
+    for c in range(len(rows[0])):
+        best = next((i for i in range(r, len(rows)) if rows[i][c]), None)
+        if best is None:
+            continue
+        rows[r], rows[best] = rows[best], rows[r]
+        inv = pow(rows[r][c], p - 2, p)
+        rows[r] = [x * inv % p for x in rows[r]]
+        for i in range(len(rows)):
+            if i != r and rows[i][c]:
+                f = rows[i][c]
+                rows[i] = [(a - f * b) % p for a, b in zip(rows[i], rows[r])]
+        pivots.append(c)
+        r += 1
+    return rows, pivots
+
+
 def test_fast_reduced_echelon_equals_gauss_jordan():
     import random
-    from flatcli.kernel.generic import PRIME, PointMatrix, row_echelon
+    from flatcli.kernel.generic import PRIME, PointMatrix, rank_at, row_echelon
     from flatcli.kernel.integrals import reduced_echelon_mod
     rng = random.Random(7)
-    for shape in ((12, 10, 6), (9, 9, 9), (15, 11, 3)):
+    for shape in ((12, 10, 6), (9, 9, 9), (15, 11, 3), (4, 7, 2)):
         nrows, ncols, rank = shape
         A = [[rng.randrange(PRIME) for _ in range(rank)] for _ in range(nrows)]
         B = [[rng.randrange(PRIME) for _ in range(ncols)] for _ in range(rank)]
         M = [[sum(a * b for a, b in zip(row, col)) % PRIME for col in zip(*B)] for row in A]
-        ref, piv = row_echelon(PointMatrix(M, True, PRIME))
+        ref, piv = _gauss_jordan_mod(M, PRIME)
         fast, fpiv = reduced_echelon_mod(M, ncols)
-        assert fpiv == piv and fast == ref[:len(piv)]
+        assert len(piv) == rank and fpiv == piv and fast == ref[:len(piv)]
+        rows, rpiv = row_echelon(PointMatrix(M, True, PRIME))     # zero rows kept at the bottom
+        assert rpiv == piv and rows == ref and rank_at(PointMatrix(M, True, PRIME)) == rank
 
 
 def test_circle_reduction_keeps_values_and_lowers_cosine_degree():

@@ -490,10 +490,20 @@ def row_echelon(m: PointMatrix) -> Tuple[List[list], List[int]]:
 
 
 def _row_echelon_mod(rows_in, p: int) -> Tuple[List[list], List[int]]:
+    """Reduced row echelon form over GF(p) (zero rows kept at the bottom) and pivot columns."""
+    if not rows_in:
+        return [], []
+    ncols = len(rows_in[0])
+    rows, pivots = reduced_echelon_mod(rows_in, ncols, p)
+    return rows + [[0] * ncols for _ in range(len(rows_in) - len(rows))], pivots
+
+
+def reduced_echelon_mod(rows_in: Sequence[Sequence[int]], ncols: int, p: int = PRIME):
+    """The reduced row echelon form over GF(p) and its pivot columns, as ``row_echelon`` returns them
+    (the reduced form is unique), computed by forward elimination on the columns right of each
+    pivot and back substitution on the free columns only: about a third of the Gauss-Jordan work
+    for the tall, nearly full-rank ansatz matrices.  Rows past the rank are not returned."""
     rows = [[x % p for x in r] for r in rows_in]
-    if not rows:
-        return rows, []
-    ncols = len(rows[0])
     pivots: List[int] = []
     r = 0
     for c in range(ncols):
@@ -504,15 +514,35 @@ def _row_echelon_mod(rows_in, p: int) -> Tuple[List[list], List[int]]:
             continue
         rows[r], rows[best] = rows[best], rows[r]
         inv = pow(rows[r][c], p - 2, p)
-        rows[r] = [x * inv % p for x in rows[r]]
-        pr = rows[r]
-        for i in range(len(rows)):
-            f = rows[i][c]
-            if i != r and f:
-                rows[i] = [(a - f * b) % p for a, b in zip(rows[i], pr)]
+        tail = [x * inv % p for x in rows[r][c:]]
+        rows[r][c:] = tail
+        for i in range(r + 1, len(rows)):
+            ri = rows[i]
+            f = ri[c]
+            if f:
+                ri[c:] = [(a - f * b) % p for a, b in zip(ri[c:], tail)]
         pivots.append(c)
         r += 1
-    return rows, pivots
+    rank = len(pivots)
+    pivset = set(pivots)
+    free = [c for c in range(ncols) if c not in pivset]
+    reduced: List[List[int]] = [[]] * rank
+    for i in range(rank - 1, -1, -1):
+        ri = rows[i]
+        acc = [ri[f] for f in free]
+        for k in range(i + 1, rank):
+            g = ri[pivots[k]]
+            if g:
+                acc = [(a - g * b) % p for a, b in zip(acc, reduced[k])]
+        reduced[i] = acc
+    out = []
+    for i in range(rank):
+        row = [0] * ncols
+        row[pivots[i]] = 1
+        for f, v in zip(free, reduced[i]):
+            row[f] = v
+        out.append(row)
+    return out, pivots
 
 
 def _row_echelon(m: PointMatrix) -> Tuple[List[list], List[int]]:

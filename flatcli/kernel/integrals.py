@@ -18,8 +18,8 @@ from typing import List, Sequence
 import sympy
 
 from .ring import NotInRing, all_ring_fields, applied_all_zero, applied_rows, gradient
-from .generic import (PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_mod,
-                      rational_reconstruction)
+from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_mod, rational_reconstruction,
+                      reduced_echelon_mod)
 
 # indices far from the oracle's decision points, so the ansatz points are independent of them
 _ANSATZ_POINT_OFFSET = 10_000
@@ -162,53 +162,6 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
             out.append(h)
     out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
     return out
-
-
-def reduced_echelon_mod(rows_in: Sequence[Sequence[int]], ncols: int, p: int = PRIME):
-    """The reduced row echelon form over GF(p) and its pivot columns, as ``row_echelon`` returns them
-    (the reduced form is unique), computed by forward elimination on the columns right of each
-    pivot and back substitution on the free columns only: about a third of the Gauss-Jordan work
-    for the tall, nearly full-rank ansatz matrices.  Rows past the rank are not returned."""
-    rows = [[x % p for x in r] for r in rows_in]
-    pivots: List[int] = []
-    r = 0
-    for c in range(ncols):
-        if r == len(rows):
-            break
-        best = next((i for i in range(r, len(rows)) if rows[i][c]), None)
-        if best is None:
-            continue
-        rows[r], rows[best] = rows[best], rows[r]
-        inv = pow(rows[r][c], p - 2, p)
-        tail = [x * inv % p for x in rows[r][c:]]
-        rows[r][c:] = tail
-        for i in range(r + 1, len(rows)):
-            ri = rows[i]
-            f = ri[c]
-            if f:
-                ri[c:] = [(a - f * b) % p for a, b in zip(ri[c:], tail)]
-        pivots.append(c)
-        r += 1
-    rank = len(pivots)
-    pivset = set(pivots)
-    free = [c for c in range(ncols) if c not in pivset]
-    reduced: List[List[int]] = [[]] * rank
-    for i in range(rank - 1, -1, -1):
-        ri = rows[i]
-        acc = [ri[f] for f in free]
-        for k in range(i + 1, rank):
-            g = ri[pivots[k]]
-            if g:
-                acc = [(a - g * b) % p for a, b in zip(acc, reduced[k])]
-        reduced[i] = acc
-    out = []
-    for i in range(rank):
-        row = [0] * ncols
-        row[pivots[i]] = 1
-        for f, v in zip(free, reduced[i]):
-            row[f] = v
-        out.append(row)
-    return out, pivots
 
 
 def independent_extension(known: Sequence[sympy.Expr], candidates: Sequence[sympy.Expr],
