@@ -259,15 +259,7 @@ class LazyFrac:
     @property
     def numer(self):
         """The numerator with the denominator's atoms cancelled where they divide it."""
-        n = self.n
-        for i in self.d:
-            f = self.A.polys[i]
-            while n:
-                q, r = n.div(f)
-                if r:
-                    break
-                n = q
-        return n
+        return _divide_out(self.n, [self.A.polys[i] for i in self.d])
 
     def den_poly(self):
         out = self.A.ring.one
@@ -392,14 +384,19 @@ def _bareiss_det(M):
     return M[n - 1][n - 1] * sign
 
 
-def _strip_atoms(n, A):
-    for f in A.polys:
+def _divide_out(n, polys):
+    """n divided by each of ``polys`` as often as it divides exactly."""
+    for f in polys:
         while n:
             q, r = n.div(f)
             if r:
                 break
             n = q
     return n
+
+
+def _strip_atoms(n, A):
+    return _divide_out(n, A.polys)
 
 
 def _symbolic_points(unknowns, seed, count, exprs_probe=()):

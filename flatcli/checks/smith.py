@@ -514,14 +514,7 @@ def derived_flag_limit(F: JetForms, forms: Sequence[Form], min_dim: int = 0) -> 
                 for (j, k) in cols_idx:
                     row.append(_x_apply(A, piv, j, A[b_l][k]) - _x_apply(A, piv, k, A[b_l][j]))
                 C.append(row)
-            ker = left_kernel(F, C)
-            new = [F.add(*W, coeffs=c) for c in ker]
-            new = [f for f in new if f]
-            if not new:
-                W, piv = [], []
-                dims.append(0)
-                break
-            W, piv = echelon(F, new)
+            W, piv = _next_flag_term(F, W, C)
             dims.append(len(W))
             continue
         dW = [F.dform(b, simplify=False) for b in W]
@@ -558,16 +551,16 @@ def derived_flag_limit(F: JetForms, forms: Sequence[Form], min_dim: int = 0) -> 
         if len(W) - rank < min_dim:
             dims.append(len(W) - rank)
             return [], dims
-        ker = left_kernel(F, C)
-        new = [F.add(*W, coeffs=c) for c in ker]
-        new = [f for f in new if f]
-        if not new:
-            W, piv = [], []
-            dims.append(0)
-            break
-        W, piv = echelon(F, new)
+        W, piv = _next_flag_term(F, W, C)
         dims.append(len(W))
     return W, dims
+
+
+def _next_flag_term(F: JetForms, W: List[Form], C) -> Tuple[List[Form], List[sympy.Symbol]]:
+    """The forms of span W whose dβ vanish mod W (left kernel of the Frobenius columns C), in
+    echelon form; ([], []) when none is left."""
+    new = [f for f in (F.add(*W, coeffs=c) for c in left_kernel(F, C)) if f]
+    return echelon(F, new) if new else ([], [])
 
 
 # ===========================================================================
