@@ -315,11 +315,17 @@ def test_rigid_body_3d_no_body_fixed_point_gives_three_flat_outputs():
     for case in ("lam1 = -k2", "lam1 = -k3"):
         assert by_case[case]["integrable"] == [True, True, False] and by_case[case]["cases"]
     assert not flat_leaves(fam) and "flat_leaves" not in r.evidence
-    assert r.verdict == "inconclusive"
-    if fam["verdict"] == "not_flat":
-        assert fam["finding"] == PROP16
-    else:
-        # every decided case fails; the undecided ones stopped at a deterministic bound
-        assert fam["verdict"] == "inconclusive" and fam["partial_finding"].startswith(PROP16)
-        assert fam["undecided_cases"]
-        assert all("size limit" in c or "search bound" in c for c in fam["undecided_cases"])
+    # the sub-cases of cases 1 and 2 mirror each other (rotation by 90 degrees about e1):
+    # lam1 = -k3, lam3 = 0 is decided like lam1 = -k2, lam2 = 0 (an algebraic constraint in
+    # the body rates, solved for w2 resp. w3); only relations among k1, k2, k3 stay undecided
+    sub1 = {" and ".join(c["conditions"]): c for c in by_case["lam1 = -k2"]["cases"]}
+    sub2 = {" and ".join(c["conditions"]): c for c in by_case["lam1 = -k3"]["cases"]}
+    assert sub1["lam1 = -k2 and lam2 = 0"]["integrable"] == sub2["lam1 = -k3 and lam3 = 0"]["integrable"] \
+        == [True, True, False]
+    assert sub1["lam1 = -k2 and lam3 = 0"]["integrable"] == sub2["lam1 = -k3 and lam2 = 0"]["integrable"] \
+        == [True, True, True, False]
+    # every case with generic inertia fails: Prop. 16 for generic k1, k2, k3
+    assert r.verdict == "inconclusive" and fam["verdict"] == "not_flat"
+    assert fam["finding"].startswith(PROP16 + ", for generic values of k1, k2, k3")
+    assert all(any(k in " ".join(c["conditions"]) for k in ("k1 =", "k2 =")) for c in fam["special_parameter_cases"])
+    assert "undecided_cases" not in fam

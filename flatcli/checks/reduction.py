@@ -17,7 +17,12 @@ For each candidate family h(t, x; λ) of p-1 outputs of a p-input system:
    conditions are solved (factorization and rational elimination), and every
    solution, and every pivot (a coefficient divided by, a minor assumed
    nonzero) that vanishes identically for special λ or parameter values, is a
-   new case: it is substituted and the whole test is re-run on it.
+   new case: it is substituted and the whole test is re-run on it.  Below the
+   root, when a single unknown λ is left, its special values come from GF(p)
+   samples instead (:func:`lambda_components`: rational reconstruction in λ,
+   the gcd over coordinate points, its roots, the same at two random parameter
+   values); the symbolic λ arithmetic of deep brackets is what made the 3D
+   rigid body's cases take minutes.
 
 Everything that is only evaluated at points (the restricted system, the brackets
 of the flag) is built as an unevaluated, hash-consed expression DAG
@@ -52,6 +57,7 @@ from sympy.polys.fields import field as frac_field
 from ..kernel.distributions import Manifold
 from ..kernel.generic import (PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint,
                               _exp_value, _unit_complex, evaluate_mod)
+from ..kernel import unipoly
 from ..kernel.integrals import real_log_form
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
 from ..kernel.restrict import (Differ, Restriction, RestrictionError, RestrictionSizeLimit, dag_size, evaluated,
@@ -345,6 +351,209 @@ class SymbolicPoint:
             raise NotExact(type(e).__name__)
         self.memo[id(e)] = (e, v)
         return v
+
+
+class _Mod:
+    """An element of GF(PRIME) with the interface of the field elements of
+    :class:`SymbolicPoint` (``field``, ``numer``, ``!= 0``, ``/``) so that the sampled
+    condition functions (:func:`minor_at`, :func:`residuals_at`) run unchanged at a
+    :class:`_ModPoint`."""
+    __slots__ = ("v",)
+
+    def __init__(self, v: int):
+        self.v = v % PRIME
+
+    @staticmethod
+    def field(v):
+        return _Mod(v)
+
+    @property
+    def numer(self):
+        return self
+
+    def __add__(self, o):
+        return _Mod(self.v + o.v)
+
+    def __sub__(self, o):
+        return _Mod(self.v - o.v)
+
+    def __neg__(self):
+        return _Mod(-self.v)
+
+    def __mul__(self, o):
+        return _Mod(self.v * o.v)
+
+    def __truediv__(self, o):
+        if not o.v:
+            raise ZeroDivisionError("division by zero in GF(p)")
+        return _Mod(self.v * pow(o.v, PRIME - 2, PRIME))
+
+    def __eq__(self, o):
+        return self.v == (o.v if isinstance(o, _Mod) else o % PRIME)
+
+    def __ne__(self, o):
+        return not self == o
+
+    def __bool__(self):
+        return bool(self.v)
+
+    __hash__ = None
+
+
+@dataclass
+class _ModGenericPoint(GenericPoint):
+    """A random GF(p) point of the coordinates with some symbols (λ, the parameters) fixed."""
+    fixed_mod: Dict[str, int] = field(default_factory=dict)
+
+    def value_mod(self, sym):
+        v = self.fixed_mod.get(sym.name)
+        return v if v is not None else super().value_mod(sym)
+
+
+class _SplitMemo(_IdMemo):
+    """The evaluation memo of one λ value: nodes free of λ go to the memo shared by every
+    λ value at the same coordinate point, so only the λ-dependent part is re-evaluated."""
+
+    def __init__(self, shared: _IdMemo, lam: sympy.Symbol, differ: Differ):
+        super().__init__()
+        self.shared, self.lam, self.differ = shared, lam, differ
+
+    def get(self, k, default=None):
+        hit = self.shared.get(k)
+        return hit if hit is not None else _IdMemo.get(self, k, default)
+
+    def __setitem__(self, k, v):
+        if self.lam in self.differ.free(k):
+            _IdMemo.__setitem__(self, k, v)
+        else:
+            self.shared[k] = v
+
+
+class _ModPoint:
+    """The stand-in of a :class:`SymbolicPoint` with the unknown λ set to a residue: the
+    values of ``fe`` are in GF(p)."""
+
+    def __init__(self, base: _ModGenericPoint, lam: sympy.Symbol, value: int, shared: _IdMemo, differ: Differ):
+        self.point = _ModGenericPoint(base.seed, base.index, fixed_mod={**base.fixed_mod, lam.name: value % PRIME})
+        self.memo = _SplitMemo(shared, lam, differ)
+
+    @staticmethod
+    def F(v):
+        return _Mod(v)
+
+    def fe(self, e):
+        return _Mod(evaluate_mod(e, self.point, self.memo))
+
+
+MAX_LAMBDA_DEGREE = 160   # bound on deg N + deg D of the rational functions of one λ reconstructed mod p
+
+
+def _fixed_mod(fixed: Dict[str, Fraction]) -> Dict[str, int]:
+    return {k: v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME for k, v in fixed.items()}
+
+
+def _values_mod(fn, lam, x: int, base: "_ModGenericPoint", shared: _IdMemo, differ) -> Optional[List[int]]:
+    """fn at λ = x (GF(p)), or None where this sample is singular."""
+    try:
+        return [v.v for v in fn(_ModPoint(base, lam, x, shared, differ))]
+    except (SingularPoint, ZeroDivisionError):
+        return None
+
+
+def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
+               coordinate_points: int = 2) -> Optional[list]:
+    """The gcd (mod p) of the numerators of the entries of fn, as rational functions of the
+    single unknown ``lam`` at random coordinate points with the other unknowns ``fixed``;
+    ``[]`` when every entry vanishes there, None when undecided (singular samples, degree
+    beyond ``MAX_LAMBDA_DEGREE``, functions that GF(p) cannot evaluate).
+
+    Each entry is evaluated in GF(p) at many values of λ and reconstructed as N/D by
+    :func:`~flatcli.kernel.unipoly.rational_reconstruction` (checked at three extra values).
+    Its roots are the values of λ for which fn vanishes at these coordinate points: a
+    superset (equal with high probability) of those for which it vanishes identically."""
+    fmod = _fixed_mod(fixed)
+    g: list = []
+    for index in range(coordinate_points):
+        base = _ModGenericPoint(seed + SEED_SHIFT, 1000 + index, fixed_mod=fmod)
+        shared = _IdMemo()
+        xs: List[int] = []
+        cols: Optional[List[List[int]]] = None
+        x = 0
+        need = 16
+        while True:
+            while len(xs) < need + 3:
+                x += 1
+                if x > 4 * MAX_LAMBDA_DEGREE + 64:
+                    return None
+                try:
+                    vals = _values_mod(fn, lam, x, base, shared, differ)
+                except NotExact:
+                    return None
+                if vals is None:
+                    continue
+                if cols is None:
+                    cols = [[] for _ in vals]
+                if len(vals) != len(cols):
+                    return None
+                xs.append(x)
+                for c, v in zip(cols, vals):
+                    c.append(v)
+            nums = []
+            for c in cols:
+                if not any(c):
+                    continue
+                rec = unipoly.rational_reconstruction(xs[:need], c[:need])
+                if rec is None or any(unipoly.evaluate(rec[0], xv) != cv * unipoly.evaluate(rec[1], xv) % PRIME
+                                      for xv, cv in zip(xs[need:], c[need:])):
+                    nums = None
+                    break
+                nums.append(rec[0])
+            if nums is not None:
+                break
+            if need >= MAX_LAMBDA_DEGREE:
+                return None
+            need = min(2 * need, MAX_LAMBDA_DEGREE)
+        for N in nums:
+            g = N if not g else unipoly.gcd(g, N)
+            if unipoly.degree(g) == 0:
+                return g
+    return g
+
+
+def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2: Dict[str, Fraction],
+                      seed: int, differ) -> Optional[List[sympy.Rational]]:
+    """The rational values c of the single unknown ``lam`` for which fn vanishes identically
+    (for generic values of the other unknowns), from GF(p) values only; None if undecided.
+
+    The roots of :func:`lambda_gcd` at two random values of the other unknowns (``fixed``,
+    ``fixed2``) must be the same residues, each the image of a small rational c (Wang's
+    rational reconstruction); c is then checked at random values of everything.  A root that
+    moves with the other unknowns (λ = φ(parameters)) leaves the question undecided."""
+    found = []
+    for fx in (fixed, fixed2):
+        g = lambda_gcd(fn, lam, fx, seed, differ)
+        if g is None or not g:
+            return None
+        rts = unipoly.roots(g, seed)
+        if rts is None:
+            return None
+        found.append(rts)
+    if found[0] != found[1]:
+        return None
+    out = []
+    for r in found[0]:
+        ab = unipoly.rational_from_residue(r)
+        if ab is None:
+            return None
+        c = sympy.Rational(*ab)
+        # c must make fn vanish at random values of everything (the other unknowns too)
+        for index in range(2):
+            base = _ModGenericPoint(seed + SEED_SHIFT, 2000 + index)
+            vals = _values_mod(fn, lam, int(ab[0] * pow(ab[1], PRIME - 2, PRIME)), base, _IdMemo(), differ)
+            if vals is None or any(vals):
+                return None
+        out.append(c)
+    return out
 
 
 def _poly_rows(rows):
@@ -988,8 +1197,8 @@ def minor_at(rows, Q):
         M = [[sp.fe(rows[i][c]) for c in Q] for i in range(len(rows))]
         try:
             _, det = _field_solve_residual(M, [sp.F(0)] * len(Q), list(range(len(Q))))
-        except ZeroDivisionError:
-            return []
+        except ZeroDivisionError:          # singular minor: its determinant is 0 here
+            return [sp.F(0).numer]
         return [det.numer]
     return fn
 
@@ -1005,7 +1214,7 @@ def residuals_at(rows, bad, Q):
         for C in bad:
             Cv = [sp.fe(x) for x in C[1:]]
             res, _det = _field_solve_residual(B, Cv, Q)
-            out += [x.numer for x in res if x != 0]
+            out += [x.numer for x in res]       # zeros too: same length at every point
         return out
     return fn
 
@@ -1410,6 +1619,7 @@ class Family:
         lam = tuple(u for u in unknowns if u in self.candidate.unknowns)
         params_here = tuple(u for u in unknowns if u not in lam)
         fixed = {u.name: GenericPoint(self.options.seed + 43, 0).value(u) for u in params_here}
+        fixed2 = {u.name: GenericPoint(self.options.seed + 47, 0).value(u) for u in params_here}
         # below the root, the large obstructions are first solved at random parameter values
         pool_lam = PointPool(lam, self.options.seed, fixed) if lam and params_here and depth else None
         solver_lam = Solver(lam, self.solver.positive, self.solver.nonzero, self.solver.primary)
@@ -1425,6 +1635,15 @@ class Family:
                 if what:
                     pruned.append(what)
                 return [], []
+            if pool_lam is not None and not full and len(lam) == 1:
+                # one unknown left: its values from GF(p) samples, without symbolic λ arithmetic
+                cs = lambda_components(fn, lam[0], fixed, fixed2, self.options.seed, self.differ)
+                if cs is not None:
+                    if what:
+                        pruned.append(what)
+                    comps = [{lam[0]: c} for c in cs
+                             if not any(self.oracle.is_zero(sympy.sympify(e).xreplace({lam[0]: c})) for e in nonzero)]
+                    return comps, []
             if pool_lam is not None and not full:
                 polys1 = sample_span(pool_lam, fn)
                 if polys1 is not None:
@@ -1871,8 +2090,15 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                  "special_parameter_cases": special,
                  "unknowns": [str(u) for u in cand.unknowns], "outputs": [canonical(h) for h in cand.outputs]}
         if verdict == "not_flat":
-            entry["finding"] = PROP16
-            findings.append(f"{cand.name}: {PROP16}")
+            # special parameter values (below the root) are listed apart: the finding is for
+            # generic values of the model's parameters when there are any
+            fam_params = sorted(str(u) for u in unknowns if u not in cand.unknowns)
+            undecided = sum(1 for c in special if c["verdict"] != "not_flat")
+            entry["finding"] = PROP16 + (
+                f", for generic values of {', '.join(fam_params)}"
+                + (f" ({undecided} case(s) of special parameter values undecided: special_parameter_cases)"
+                   if undecided else "") if fam_params and special else "")
+            findings.append(f"{cand.name}: {entry['finding']}")
         elif verdict == "inconclusive":
             undecided = _undecided_cases(root)
             if undecided is not None:

@@ -457,7 +457,7 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
         completions += 1
         if completions > limit:
             raise RestrictionError("the completion does not terminate")
-        c, piv = _obstruction(A, r, rho, oracle)
+        c, piv = min(_obstructions(A, r, rho, oracle), key=lambda o: _completion_order(o[0], uR, st))
         if piv is not None:
             st.pivots.append(piv)
             st.roles.append("determinant of the minor that gave the completion constraint")
@@ -512,25 +512,40 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
                        tuple(st.roles))
 
 
-def _obstruction(A, r, rho, oracle):
-    """A combination of the rows of A d = r whose u-part vanishes and whose right side does not."""
+def _completion_order(c, inputs, st: "_State"):
+    """Which of several completion constraints to solve first: one that can be solved for an
+    input (its coefficient nonzero), then the smallest.  The order matters for the size of the
+    solved coordinates, not for N: solving a purely algebraic constraint for a state before
+    a dynamic one for an input substitutes the state's value into the input's (3D rigid body
+    with lam1 = -k3, lam3 = 0: 21000 DAG nodes, against 4600 for its mirror lam1 = -k2, lam2 = 0)."""
+    D = st.differ
+    solvable_for_input = any(D.has(c, u) and not st.oracle.is_zero(D.diff(c, u)) for u in inputs)
+    return (0 if solvable_for_input else 1, dag_size([c], 10 ** 6))
+
+
+def _obstructions(A, r, rho, oracle):
+    """The combinations of the rows of A d = r whose u-part vanishes and whose right side does
+    not (one per dependent row), each with the minor it divided by (None when rho = 0)."""
     n = len(r)
+    out = []
     if rho == 0:
-        for i in range(n):
-            if not oracle.is_zero(r[i]):
-                return r[i], None
+        out = [(r[i], None) for i in range(n) if not oracle.is_zero(r[i])]
+    else:
+        P = oracle.independent_rows(A)
+        AP = sympy.Matrix([A[i] for i in P])
+        Qc = oracle.independent_rows(AP.T.tolist())
+        APQ = AP[:, Qc]
+        rP = sympy.Matrix([r[i] for i in P])
+        det = None
+        for s in range(n):
+            if s in P:
+                continue
+            aQ = sympy.Matrix([[A[s][c] for c in Qc]])
+            mu = APQ.T.LUsolve(aQ.T)          # aQ = mu^T APQ
+            c = r[s] - (mu.T * rP)[0, 0]
+            if not oracle.is_zero(c):
+                det = det if det is not None else APQ.det(method="berkowitz")
+                out.append((c, det))
+    if not out:
         raise RestrictionError("internal: no obstruction found")
-    P = oracle.independent_rows(A)
-    AP = sympy.Matrix([A[i] for i in P])
-    Qc = oracle.independent_rows(AP.T.tolist())
-    APQ = AP[:, Qc]
-    rP = sympy.Matrix([r[i] for i in P])
-    for s in range(n):
-        if s in P:
-            continue
-        aQ = sympy.Matrix([[A[s][c] for c in Qc]])
-        mu = APQ.T.LUsolve(aQ.T)          # aQ = mu^T APQ
-        c = r[s] - (mu.T * rP)[0, 0]
-        if not oracle.is_zero(c):
-            return c, APQ.det(method="berkowitz")
-    raise RestrictionError("internal: no obstruction found")
+    return out
