@@ -15,11 +15,12 @@ plain sympy derived-flag script with ``simplify`` took 11 s on example (4),
 and one on the pendulum family did not finish in 10 minutes).  Exit 1 if a
 target is missed.
 
-Measured 2026-12-13 (seed 0, shared 2-core machine, 1-minute load 2.5; the 3D
-rigid body at load about 5): example (4) implicit 0.106 s, explicit 0.084 s;
-pendulum family 0.20 s; coupled rigid bodies 2.77 s; PVTOL 0.48 s; crane 0.50 s;
-car with two trailers 4.8 s; 3D rigid body about 200 s (41 case nodes, the
-paper's cases 1-6 at the root; `--skip-slow` leaves it out).
+Measured 2026-12-13, session 3 (seed 0, shared 2-core machine, 1-minute load 1-2;
+``benchmarks/results/reduction.json``): example (4) implicit 0.03 s, explicit 0.04-0.05 s
+(the plain-sympy script of :func:`plain_example4` 3.2-3.6 s in the same run: ratio 66x);
+pendulum family 0.06 s; coupled rigid bodies 1.3 s; PVTOL 0.13 s; crane 0.20 s; car with
+two trailers 1.7 s; 3D rigid body about 265 s under load (every case with generic inertia
+decided, Prop. 16 for generic k1, k2, k3; `--skip-slow` leaves it out).
 """
 from __future__ import annotations
 
@@ -44,6 +45,39 @@ MODELS = [
     (os.path.join(ROOT, "models", "reduction_rigid_body_3d.yaml"), None),
 ]
 SLOW = {"reduction_rigid_body_3d"}
+
+
+def plain_example4(jets: int = 6) -> float:
+    """Seconds of a plain-sympy script for example (4) (what the issue's 11 s refers to): the
+    restriction x1 = Y + lam*x4 written by hand, the drift X = d/dt + f + sum Y_{k+1} d/dY_k
+    over (t, x, jets of Y), W = d/du-direction, lam symbolic; V^(k) = span{W, ad_X W, ...}
+    with symbolic brackets and ``simplify``, ranks and involutivity over the states with
+    ``rank(simplify=True)`` (Theorem 9, the same question the reduction test answers)."""
+    import sympy as sp
+
+    x2, x3, x4, u2, lam, t = sp.symbols("x2 x3 x4 u2 lam t")
+    Y = sp.symbols(f"Y0:{jets + 1}")
+    x1, u1 = Y[0] + lam * x4, Y[1] + lam * u2
+    xs = (x2, x3, x4)
+    coords = sp.Matrix((t,) + xs + (u2,) + Y[:-1])
+    X = sp.Matrix([1, (x2 * u1 - x3) / x1, x4 / x1, u2, 0] + list(Y[1:]))     # u2 a state, u2' = v
+    W = sp.Matrix([0, 0, 0, 0, 1] + [0] * jets)
+
+    def bracket(A, B):
+        return sp.simplify(B.jacobian(coords) * A - A.jacobian(coords) * B)
+
+    def rank(vs):
+        return sp.Matrix.hstack(*vs)[1:5, :].rank(simplify=True)
+    t0 = time.perf_counter()
+    V = [W]
+    while len(V) < 4:
+        V.append(bracket(X, V[-1]))
+        if rank(V) < len(V):
+            break
+        for i in range(len(V)):
+            for j in range(i + 1, len(V)):
+                rank(V + [bracket(V[i], V[j])])
+    return time.perf_counter() - t0
 
 
 def _cases(node) -> int:
@@ -89,6 +123,11 @@ def main(argv=None) -> int:
             entry["within_target"] = best < target
             ok = ok and best < target
         out[model.name] = entry
+    if not a.models and "rs95_example4_explicit" in out:
+        sys.path.insert(0, HERE)
+        base = plain_example4()
+        out["rs95_example4_explicit"]["plain_sympy_seconds"] = round(base, 3)
+        out["rs95_example4_explicit"]["ratio_to_plain"] = round(base / out["rs95_example4_explicit"]["seconds"], 1)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     print(json.dumps({"models": out, "seed": a.seed, "load_average_1min": load}, indent=2, sort_keys=True))
     return 0 if ok else 1

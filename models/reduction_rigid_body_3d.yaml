@@ -14,7 +14,10 @@ description: >-
   lam2 = lam3 = 0, lam2 = k1 = 0, lam3 = k1 = 0, k2 - k3 = k1 = 0) and {I^(2), dt} never
   integrable: no body-fixed point gives three flat outputs (Prop. 16). The paper's restricted
   system has w1 as its input; ours has w1' (a prolongation), so the paper's I^(1), I^(2) are
-  our I^(2), I^(3).
+  our I^(2), I^(3). The text says {I^(1), dt} is integrable in all six cases; in cases 1, 2 it
+  is so only in the sub-cases lam3 = 0 resp. lam2 = 0 (for generic lam2, lam3 it fails, as
+  flatcli finds and benchmarks/crosscheck_rigid_body_3d.py confirms with plain sympy in the
+  paper's own coordinates); the conclusion is the same.
 source: rathinam-sluis-1995-reduction-test.md, section 4.2, eq. (14)-(15) and the Maple worksheet
 states: [x1, x2, x3, ps, th, ph, w1, w2, w3, v1, v2, v3]
 inputs: [a1, b1, b2, b3]
