@@ -1,4 +1,5 @@
 """Flat-output certificate (DESIGN §2.5)."""
+import pytest
 import sympy as sp
 
 from flatcli.checks.certificate import certify_flat_output
@@ -39,3 +40,28 @@ def test_single_input_chain():
     s = ExplicitSystem((x1, x2, x3), (v,), (x2 + x1 ** 2, x3, v))
     assert certify_flat_output(s, [x1], O).ok
     assert not certify_flat_output(s, [x2], O).ok
+
+
+def test_additive_log_is_certified_by_the_series_like_by_sympy():
+    # log entering additively: only its gradient matters, so the series certificate handles
+    # it (it fell back to sympy before) and must agree with the symbolic one
+    flat = [[x, y + sp.log(1 + x ** 2)], [x + sp.log(2 + sp.cos(y)), 3 * sp.log(1 + y ** 2) - y]]
+    other = [[x + sp.log(1 + th ** 2), y], [x + sp.log(1 + x ** 2), x]]
+    for out in flat + other:
+        s = certify_flat_output(CAR, out, O, 3, method="series")
+        c = certify_flat_output(CAR, out, O, 3, method="symbolic")     # sympy: slow beyond order 3
+        assert (s.ok, s.order) == (c.ok, c.order) == ((out in flat), 2 if out in flat else None), out
+        if s.ok:
+            assert s.details["method"].startswith("taylor series"), s.details
+
+
+def test_log_inside_a_product_falls_back_to_sympy():
+    from flatcli.kernel.series import NoSeries, SeriesEval
+    ev = SeriesEval(CAR, O.point(0), 2, 3, unknown_constants=True)
+    env = ev.trajectory()
+    ev.evaluate(x + 2 * sp.log(1 + th ** 2), dict(env), {})        # additive, scaled: fine
+    for e in (x * sp.log(1 + th ** 2), sp.sin(sp.log(1 + th ** 2)), sp.log(1 + th ** 2) ** 2):
+        with pytest.raises(NoSeries):
+            ev.evaluate(e, dict(env), {})
+    with pytest.raises(NoSeries):      # callers that read values do not allow the unknown
+        SeriesEval(CAR, O.point(0), 2, 3).evaluate(sp.log(1 + th ** 2), dict(env), {})

@@ -93,7 +93,7 @@ def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: 
     per_point = []
     idx = 0
     while len(per_point) < oracle.points and idx < oracle.max_tries:
-        ev = SeriesEval(system, oracle.point(idx), order + 1, depth)
+        ev = SeriesEval(system, oracle.point(idx), order + 1, depth, unknown_constants=True)  # gradients only
         idx += 1
         try:
             per_point.append((ev, ev.jet_rows(outputs)))

@@ -537,6 +537,8 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
         rts = unipoly.roots(g, seed)
         if rts is None:
             return None
+        if not rts and not found:
+            return []          # no root at random parameter values: none for generic ones
         found.append(rts)
     if found[0] != found[1]:
         return None

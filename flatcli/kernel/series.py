@@ -76,7 +76,15 @@ class NoSeries(Exception):
 
 
 class SeriesEval:
-    def __init__(self, system: ExplicitSystem, point, order: int, jet_depth: int):
+    """``unknown_constants``: allow log(f), whose value at t = 0 (log f(0)) is not in GF(p), as a
+    series with that one value unknown (``None``): its gradient df/f and its higher Taylor
+    coefficients (∫ f'/f) are exact.  The unknown may only be added to, or scaled by a constant
+    (y = A + c log f, the shape of the derived test's and the reduction test's outputs); any
+    other use raises NoSeries.  For callers that read gradients only (:meth:`jet_rows`)."""
+
+    def __init__(self, system: ExplicitSystem, point, order: int, jet_depth: int,
+                 unknown_constants: bool = False):
+        self.unknown_constants = unknown_constants
         self.p = PRIME
         self.system = system
         self.pt = point
@@ -105,13 +113,31 @@ class SeriesEval:
             raise SingularPoint("division by zero")
         return pow(v, self.p - 2, self.p)
 
+    @staticmethod
+    def _unknown(a) -> bool:
+        return a[0][0] is None
+
+    @staticmethod
+    def _with_value(a, v):
+        return [[v] + a[0][1:]] + a[1:]
+
     def add(self, a, b, sign=1):
         p = self.p
+        if self._unknown(a) or self._unknown(b):      # an unknown constant stays unknown
+            return self._with_value(self.add(self._with_value(a, 0), self._with_value(b, 0), sign), None)
         return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
 
     def scal(self, c: int, a):
         p = self.p
+        if self._unknown(a):
+            return self._with_value(self.scal(c, self._with_value(a, 0)), None)
         return [[c * x % p for x in ca] for ca in a]
+
+    def _constant_value(self, a):
+        """The value of a series that is a constant (no gradient, no higher term), else None."""
+        if a[0][0] is None or any(a[0][1:]) or any(any(c) for c in a[1:]):
+            return None
+        return a[0][0]
 
     def _dmul(self, x, y):
         p = self.p
@@ -122,6 +148,12 @@ class SeriesEval:
 
     def mul(self, a, b):
         p, T = self.p, self.T
+        if self._unknown(a) or self._unknown(b):
+            a, b = (a, b) if self._unknown(a) else (b, a)
+            c = self._constant_value(b)
+            if c is None:
+                raise NoSeries("an unknown constant (log) in a product")
+            return self.scal(c, a)
         out = []
         for k in range(T):
             acc = [0] * (self.N + 1)
@@ -272,6 +304,19 @@ class SeriesEval:
         hit = self._bases.get(b)
         return hit is not None and k >= hit[1]
 
+    def log(self, f):
+        """Series of log f: value at t = 0 unknown (None), gradient df/f, then ∫ f'/f."""
+        if not self.unknown_constants:
+            raise NoSeries("log")
+        iv = self.inv_int(f[0][0])
+        c0 = [None] + [g * iv % self.p for g in f[0][1:]]
+        return self.integ(self.mul(self.deriv(f), self.inv(f)), c0)
+
+    def _known(self, v):
+        if self._unknown(v):
+            raise NoSeries("an unknown constant (log) inside a function")
+        return v
+
     def evaluate(self, e: sympy.Expr, env: Dict, memo: Dict):
         hit = memo.get(e)
         if hit is not None:
@@ -299,16 +344,18 @@ class SeriesEval:
         elif e.is_Pow:
             b, x = e.args
             if x.is_Integer:
-                v = self.powi(self.evaluate(b, env, memo), int(x))
+                v = self.powi(self._known(self.evaluate(b, env, memo)), int(x))
             elif b == sympy.E:
-                v = self.expo(self.evaluate(x, env, memo), x)
+                v = self.expo(self._known(self.evaluate(x, env, memo)), x)
             else:
                 raise NoSeries(f"power {e}")
         elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
-            S, C = self.sincos(self.evaluate(e.args[0], env, memo), e.args[0])
+            S, C = self.sincos(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
             v = S if isinstance(e, sympy.sin) else C if isinstance(e, sympy.cos) else self.mul(S, self.inv(C))
         elif isinstance(e, sympy.exp):
-            v = self.expo(self.evaluate(e.args[0], env, memo), e.args[0])
+            v = self.expo(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
+        elif isinstance(e, sympy.log) and len(e.args) == 1:
+            v = self.log(self._known(self.evaluate(e.args[0], env, memo)))
         else:
             raise NoSeries(type(e).__name__)
         memo[e] = v
@@ -329,7 +376,7 @@ class SeriesEval:
             memo: Dict = {}
             new = {}
             for s_, f in zip(self.system.states, fs):
-                new[s_] = self.integ(self.evaluate(f, env, memo), x0[s_])
+                new[s_] = self.integ(self._known(self.evaluate(f, env, memo)), x0[s_])
             env = {k: v for k, v in env.items() if k not in new}
             env.update(new)
         return env
