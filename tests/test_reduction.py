@@ -185,13 +185,22 @@ def test_pvtol_body_point():
     assert leaf["flat_output"] == ["-eps*sin(th) + x", "eps*cos(th) + z"]
 
 
-@pytest.mark.slow
 def test_coupled_rigid_bodies_eq12_eq13(acceptance_model):
+    # the acceptance line: the leaf of eq. (12) with a z proportional to eq. (13); 1.4 s
     r = check(acceptance_model("rs95_coupled_rigid_bodies"), OPT)
     assert r.verdict == "flat"
     fam = family(r, "body_fixed_point_of_body_2")
     assert ["l1 = mu*r2/(mu - r1 + 1)", "l2 = 0"] in fam["conditions"]
     leaf = [lf for lf in flat_leaves(fam) if lf["conditions"] == ["l1 = mu*r2/(mu - r1 + 1)", "l2 = 0"]][0]
+    # the special cases it split on: where the solution's denominator vanishes, and the
+    # parameter relation where a pivot minor of V^(2) vanishes (a leaf flat only there)
+    root = fam["cases"][0]
+    sub = {" and ".join(c["conditions"]): c for c in root["cases"]}
+    eq12 = sub["l1 = mu*r2/(mu - r1 + 1) and l2 = 0"]
+    assert [" and ".join(c["conditions"]) for c in eq12["cases"]] == ["l2 = 0 and mu = r1 - 1"]
+    assert "denominator mu - r1 + 1" in eq12["cases"][0]["why"]
+    assert "pivot minor of V^(2) vanishes" in sub["l2 = 0 and mu = (r2**2 + s2**2)/r2 and r1 = (r2 + s2**2)/r2"]["why"]
+    assert fam["special_parameter_cases"]
     mu, r1, r2, s1, s2 = sp.symbols("mu r1 r2 s1 s2", positive=True)
     th1, th2 = sp.symbols("th1 th2", real=True)
     eq13 = ((-r1 ** 3 + 2 * r1 ** 2 - r1 + s1 ** 2 * mu + r1 ** 2 * mu - s1 ** 2 * r1 - r1 * mu + s1 ** 2) * th1
