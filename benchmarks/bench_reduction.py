@@ -19,7 +19,7 @@ Measured 2026-12-13, session 3 (seed 0, shared 2-core machine, 1-minute load 1-2
 ``benchmarks/results/reduction.json``): example (4) implicit 0.03 s, explicit 0.04-0.05 s
 (the plain-sympy script of :func:`plain_example4` 3.2-3.6 s in the same run: ratio 66x);
 pendulum family 0.06 s; coupled rigid bodies 1.3 s; PVTOL 0.13 s; crane 0.20 s; car with
-two trailers 1.7 s; 3D rigid body about 265 s under load (every case with generic inertia
+two trailers 1.7 s; 3D rigid body 111 s (every case with generic inertia
 decided, Prop. 16 for generic k1, k2, k3; `--skip-slow` leaves it out).
 """
 from __future__ import annotations

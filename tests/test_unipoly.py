@@ -64,3 +64,19 @@ def test_lambda_components_from_gf_p_samples():
     assert rd.lambda_components(fn_of(e1 + 1, e2), lam, fixed, fixed2, 0, D) == []
     # a root that moves with the parameter (λ = k2) is left to the symbolic solver
     assert rd.lambda_components(fn_of((lam - k) * (x + lam * y)), lam, fixed, fixed2, 0, D) is None
+
+
+def test_batch_values_agree_with_one_value_at_a_time():
+    D = Differ()
+    lam, x, y = sympy.symbols("lam2 x y")
+    e = (lam ** 2 * sympy.sin(x) + y) / (lam - 3) + lam * sympy.cos(y) ** 2
+    base = rd._ModGenericPoint(11, 0)
+    shared = rd._IdMemo()
+    batch = rd._LambdaBatch(base, lam, range(1, 8), shared, D)
+    for j, xv in enumerate(batch.xs):
+        one = rd._ModPoint(base, lam, xv, rd._IdMemo(), D)
+        if xv == 3:              # the pole: marked bad below, its value is not used
+            continue
+        assert rd._BatchPoint(batch, j).fe(e) == one.fe(e)
+    batch.vec(e)
+    assert batch.bad == {2}

@@ -452,6 +452,64 @@ def _fixed_mod(fixed: Dict[str, Fraction]) -> Dict[str, int]:
     return {k: v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME for k, v in fixed.items()}
 
 
+class _LambdaBatch:
+    """Values in GF(p) at one coordinate point for a batch of values of λ at once: a node that
+    depends on λ holds the list of its values over the batch, so the λ-dependent part of the
+    DAG is walked once per batch instead of once per value (nodes free of λ: one scalar, in
+    the memo shared by every batch of the point).  A division by zero marks that value bad."""
+
+    def __init__(self, base: "_ModGenericPoint", lam: sympy.Symbol, xs: Sequence[int], shared: _IdMemo, differ):
+        self.base, self.lam, self.xs, self.shared, self.differ = base, lam, list(xs), shared, differ
+        self.memo = _IdMemo()
+        self.bad: set = set()
+
+    def vec(self, e):
+        if self.lam not in self.differ.free(e):
+            return evaluate_mod(e, self.base, self.shared)
+        hit = self.memo.get(e)
+        if hit is not None:
+            return hit
+        p = PRIME
+        if e.is_Symbol:
+            v = [x % p for x in self.xs]
+        elif e.is_Add or e.is_Mul:
+            add = e.is_Add
+            v = [0 if add else 1] * len(self.xs)
+            for a in e.args:
+                w = self.vec(a)
+                if isinstance(w, int):
+                    v = [(t + w) % p for t in v] if add else [t * w % p for t in v]
+                else:
+                    v = [(t + u) % p for t, u in zip(v, w)] if add else [t * u % p for t, u in zip(v, w)]
+        elif e.is_Pow and e.args[1].is_Integer:
+            b, k = self.vec(e.args[0]), int(e.args[1])
+            if k < 0:
+                for j, t in enumerate(b):
+                    if not t:
+                        self.bad.add(j)
+                b, k = [pow(t, p - 2, p) for t in b], -k
+            v = [pow(t, k, p) for t in b]
+        else:
+            raise NotExact(f"{type(e).__name__} of the unknown")
+        self.memo[e] = v
+        return v
+
+
+class _BatchPoint:
+    """The j-th value of λ of a :class:`_LambdaBatch`, with the interface of :class:`_ModPoint`."""
+
+    def __init__(self, batch: _LambdaBatch, j: int):
+        self.batch, self.j = batch, j
+
+    @staticmethod
+    def F(v):
+        return _Mod(v)
+
+    def fe(self, e):
+        v = self.batch.vec(sympy.sympify(e))
+        return _Mod(v if isinstance(v, int) else v[self.j])
+
+
 def _values_mod(fn, lam, x: int, base: "_ModGenericPoint", shared: _IdMemo, differ) -> Optional[List[int]]:
     """fn at λ = x (GF(p)), or None where this sample is singular."""
     try:
@@ -482,22 +540,27 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
         need = 16
         while True:
             while len(xs) < need + 3:
-                x += 1
-                if x > 4 * MAX_LAMBDA_DEGREE + 64:
+                want = need + 3 - len(xs)
+                if x + want > 4 * MAX_LAMBDA_DEGREE + 64:
                     return None
-                try:
-                    vals = _values_mod(fn, lam, x, base, shared, differ)
-                except NotExact:
-                    return None
-                if vals is None:
-                    continue
-                if cols is None:
-                    cols = [[] for _ in vals]
-                if len(vals) != len(cols):
-                    return None
-                xs.append(x)
-                for c, v in zip(cols, vals):
-                    c.append(v)
+                batch = _LambdaBatch(base, lam, range(x + 1, x + 1 + want), shared, differ)
+                x += want
+                for j, xv in enumerate(batch.xs):
+                    try:
+                        vals = [v.v for v in fn(_BatchPoint(batch, j))]
+                    except (SingularPoint, ZeroDivisionError):
+                        continue
+                    except NotExact:
+                        return None
+                    if j in batch.bad:
+                        continue
+                    if cols is None:
+                        cols = [[] for _ in vals]
+                    if len(vals) != len(cols):
+                        return None
+                    xs.append(xv)
+                    for c, v in zip(cols, vals):
+                        c.append(v)
             nums = []
             for c in cols:
                 if not any(c):
