@@ -86,6 +86,18 @@ def test_alpha_of_eq7_spans_the_second_derived_system(acceptance_model):
     assert len(flag.fields) == 3
 
 
+def test_without_a_closed_form_z_the_leaf_reports_its_one_form(acceptance_model, monkeypatch):
+    # issue 4 item 2: "the 1-form otherwise" -- pretend no first integral can be integrated
+    monkeypatch.setattr(reduction, "last_output", lambda *a, **k: None)
+    r = check(acceptance_model("rs95_example4_implicit"), OPT)
+    fam = family(r, "x1_minus_lam_x4")
+    leaf = [lf for lf in reduction._leaves(fam["cases"][0]) if lf["conditions"] == ["lam = 0"]][0]
+    assert leaf["verdict"] == "inconclusive" and "could not be integrated" in leaf["reason"]
+    # the generator of I^(n-1) mod dt is dz for z = x2 (up to a factor): only dx2 and dt appear
+    assert leaf["alpha"] == "(1)*dx2 + ((-Y1'*x2 + x3)/Y1)*dt"     # dx2 - x2' dt on N
+    assert r.verdict == "inconclusive"
+
+
 def test_example4_only_lambda_zero_and_z_is_x2(acceptance_model):
     r = check(acceptance_model("rs95_example4_implicit"), OPT)
     assert r.verdict == "flat" and r.flat_output == ["x1", "x2"]

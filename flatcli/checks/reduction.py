@@ -1627,6 +1627,26 @@ def _alpha_string(z: sympy.Expr, R: Restriction, M: Manifold) -> str:
     return " + ".join(terms) if terms else "0"
 
 
+def _alpha_from_flag(R: Restriction, fields) -> Optional[str]:
+    """α, the generator of I^(n-1) mod dt when no first integral z is found: the covector on
+    (t, coords) that annihilates X and V^(n-1) = span(fields) (Rathinam-Sluis Theorem 9: {α, dt}
+    is integrable, α = dz up to a factor and dt).  None when the fields are too large to show."""
+    rows = [list(R.X)] + [list(f) for f in fields]
+    if not all(_size_at_most(e, PRINT_LIMIT // 4) for r in rows for e in r):
+        return None
+    ns = sympy.Matrix(rows).nullspace()
+    if len(ns) != 1:
+        return None
+    a = ns[0]
+    lead = next((c for c in a[1:] if c != 0), None)
+    if lead is None:
+        return None
+    terms = [f"({short(sympy.cancel(c / lead))})*d{s}" for s, c in zip(R.coords, a[1:]) if c != 0]
+    if a[0] != 0:
+        terms.append(f"({short(sympy.cancel(a[0] / lead))})*dt")      # dt last, as in _alpha_string
+    return " + ".join(terms)
+
+
 # ----------------------------------------------------------------------------
 # cases
 
@@ -1920,9 +1940,14 @@ class Family:
             node.update(verdict="inconclusive", reason="the restricted system has no state: nothing to find")
             return
         if z is None:
+            alpha = _alpha_from_flag(R, flag.fields[:n])
+            if alpha is not None:
+                node["alpha"] = alpha
             node.update(verdict="inconclusive",
                         reason="the restricted system is flat (Theorem 9) but its flat output z could not be "
-                               "integrated in closed form, so independence of Y cannot be checked")
+                               "integrated in closed form, so independence of Y cannot be checked"
+                               + ("; alpha is the 1-form with {alpha, dt} = {dz, dt}" if alpha is not None else
+                                  "; its 1-form is too large to show"))
             return
         ynames = set(self.names)
         ydep = sorted({str(s) for s in z.free_symbols if split_jet(s)[0] in ynames})
