@@ -55,7 +55,7 @@ def test_additive_log_is_certified_by_the_series_like_by_sympy():
             assert s.details["method"].startswith("taylor series"), s.details
 
 
-def test_log_inside_a_product_falls_back_to_sympy():
+def test_series_refuses_log_outside_a_sum_or_a_constant_multiple():
     from flatcli.kernel.series import NoSeries, SeriesEval
     ev = SeriesEval(CAR, O.point(0), 2, 3, unknown_constants=True)
     env = ev.trajectory()

@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from flatcli.checks import reduction as rd
 from flatcli.kernel import unipoly as U
+from flatcli.kernel.generic import evaluate_mod, rational_reconstruction
 from flatcli.kernel.restrict import Differ
 
 P = U.PRIME
@@ -21,14 +22,14 @@ def _monic(a):
 
 @settings(max_examples=40, deadline=None)
 @given(coeffs, coeffs)
-def test_rational_reconstruction_recovers_n_over_d(n, d):
+def test_rational_function_reconstruction_recovers_n_over_d(n, d):
     N, D = U.trim(n), U.trim(d)
     if not N or not D or U.degree(U.gcd(N, D)) > 0:
         return
     # unique when deg N < n/2 and deg D <= n/2 (the Euclidean algorithm stops at n/2)
     xs = [x for x in range(1, 60) if U.evaluate(D, x)][:2 * max(len(N), len(D)) + 1]
     ys = [U.evaluate(N, x) * pow(U.evaluate(D, x), P - 2, P) % P for x in xs]
-    n2, d2 = U.rational_reconstruction(xs, ys)
+    n2, d2 = U.rational_function_reconstruction(xs, ys)
     # same function, up to a common constant
     assert U.mul(n2, D) == U.mul(N, d2)
 
@@ -40,12 +41,11 @@ def test_roots_of_a_product_of_linear_factors(rts):
     for r in rts:
         a = U.mul(a, [-r % P, 1])
     assert U.roots(a) == sorted(r % P for r in rts)
-    assert sorted(U.rational_from_residue(r)[0] for r in U.roots(a)) == sorted(rts)
+    assert sorted(rational_reconstruction(r) for r in U.roots(a)) == sorted(rts)
 
 
 def test_roots_outside_gf_p_are_undecided():
     assert U.roots(U.mul([1, 0, 1], [2, 1])) is None     # λ² + 1 is irreducible: p ≡ 3 mod 4
-    assert U.rational_from_residue(3 * pow(7, P - 2, P) % P) == (3, 7)
 
 
 def test_lambda_components_from_gf_p_samples():
@@ -67,16 +67,15 @@ def test_lambda_components_from_gf_p_samples():
 
 
 def test_batch_values_agree_with_one_value_at_a_time():
+    # the batch evaluator against plain evaluate_mod at a point where lam has that value
     D = Differ()
     lam, x, y = sympy.symbols("lam2 x y")
     e = (lam ** 2 * sympy.sin(x) + y) / (lam - 3) + lam * sympy.cos(y) ** 2
-    base = rd._ModGenericPoint(11, 0)
-    shared = rd._IdMemo()
-    batch = rd._LambdaBatch(base, lam, range(1, 8), shared, D)
+    base = rd._FixedPoint(11, 0)
+    batch = rd._LambdaBatch(base, lam, range(1, 8), rd._IdMemo(), D)
     for j, xv in enumerate(batch.xs):
-        one = rd._ModPoint(base, lam, xv, rd._IdMemo(), D)
         if xv == 3:              # the pole: marked bad below, its value is not used
             continue
-        assert rd._BatchPoint(batch, j).fe(e) == one.fe(e)
-    batch.vec(e)
+        one = rd._FixedPoint(11, 0, fixed={"lam2": Fraction(xv)})
+        assert rd._BatchPoint(batch, j).fe(e).v == evaluate_mod(e, one)
     assert batch.bad == {2}

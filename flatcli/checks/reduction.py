@@ -56,7 +56,7 @@ from sympy.polys.fields import field as frac_field
 
 from ..kernel.distributions import Manifold
 from ..kernel.generic import (PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint,
-                              _exp_value, _unit_complex, evaluate_mod)
+                              _exp_value, _unit_complex, evaluate_mod, rational_reconstruction)
 from ..kernel import unipoly
 from ..kernel.integrals import real_log_form
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
@@ -92,6 +92,12 @@ class _FixedPoint(GenericPoint):
     def value(self, sym):
         v = self.fixed.get(sym.name)
         return v if v is not None else super().value(sym)
+
+    def value_mod(self, sym):
+        v = self.fixed.get(sym.name)
+        if v is None:
+            return super().value_mod(sym)
+        return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
 
 
 class _IdMemo(dict):
@@ -357,7 +363,7 @@ class _Mod:
     """An element of GF(PRIME) with the interface of the field elements of
     :class:`SymbolicPoint` (``field``, ``numer``, ``!= 0``, ``/``) so that the sampled
     condition functions (:func:`minor_at`, :func:`residuals_at`) run unchanged at a
-    :class:`_ModPoint`."""
+    :class:`_BatchPoint`."""
     __slots__ = ("v",)
 
     def __init__(self, v: int):
@@ -400,56 +406,7 @@ class _Mod:
     __hash__ = None
 
 
-@dataclass
-class _ModGenericPoint(GenericPoint):
-    """A random GF(p) point of the coordinates with some symbols (λ, the parameters) fixed."""
-    fixed_mod: Dict[str, int] = field(default_factory=dict)
-
-    def value_mod(self, sym):
-        v = self.fixed_mod.get(sym.name)
-        return v if v is not None else super().value_mod(sym)
-
-
-class _SplitMemo(_IdMemo):
-    """The evaluation memo of one λ value: nodes free of λ go to the memo shared by every
-    λ value at the same coordinate point, so only the λ-dependent part is re-evaluated."""
-
-    def __init__(self, shared: _IdMemo, lam: sympy.Symbol, differ: Differ):
-        super().__init__()
-        self.shared, self.lam, self.differ = shared, lam, differ
-
-    def get(self, k, default=None):
-        hit = self.shared.get(k)
-        return hit if hit is not None else _IdMemo.get(self, k, default)
-
-    def __setitem__(self, k, v):
-        if self.lam in self.differ.free(k):
-            _IdMemo.__setitem__(self, k, v)
-        else:
-            self.shared[k] = v
-
-
-class _ModPoint:
-    """The stand-in of a :class:`SymbolicPoint` with the unknown λ set to a residue: the
-    values of ``fe`` are in GF(p)."""
-
-    def __init__(self, base: _ModGenericPoint, lam: sympy.Symbol, value: int, shared: _IdMemo, differ: Differ):
-        self.point = _ModGenericPoint(base.seed, base.index, fixed_mod={**base.fixed_mod, lam.name: value % PRIME})
-        self.memo = _SplitMemo(shared, lam, differ)
-
-    @staticmethod
-    def F(v):
-        return _Mod(v)
-
-    def fe(self, e):
-        return _Mod(evaluate_mod(e, self.point, self.memo))
-
-
 MAX_LAMBDA_DEGREE = 160   # bound on deg N + deg D of the rational functions of one λ reconstructed mod p
-
-
-def _fixed_mod(fixed: Dict[str, Fraction]) -> Dict[str, int]:
-    return {k: v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME for k, v in fixed.items()}
 
 
 class _LambdaBatch:
@@ -458,7 +415,7 @@ class _LambdaBatch:
     DAG is walked once per batch instead of once per value (nodes free of λ: one scalar, in
     the memo shared by every batch of the point).  A division by zero marks that value bad."""
 
-    def __init__(self, base: "_ModGenericPoint", lam: sympy.Symbol, xs: Sequence[int], shared: _IdMemo, differ):
+    def __init__(self, base: _FixedPoint, lam: sympy.Symbol, xs: Sequence[int], shared: _IdMemo, differ):
         self.base, self.lam, self.xs, self.shared, self.differ = base, lam, list(xs), shared, differ
         self.memo = _IdMemo()
         self.bad: set = set()
@@ -496,7 +453,8 @@ class _LambdaBatch:
 
 
 class _BatchPoint:
-    """The j-th value of λ of a :class:`_LambdaBatch`, with the interface of :class:`_ModPoint`."""
+    """The j-th value of λ of a :class:`_LambdaBatch`, with the interface of a
+    :class:`SymbolicPoint` (``F``, ``fe``) that the sampled condition functions use."""
 
     def __init__(self, batch: _LambdaBatch, j: int):
         self.batch, self.j = batch, j
@@ -510,14 +468,6 @@ class _BatchPoint:
         return _Mod(v if isinstance(v, int) else v[self.j])
 
 
-def _values_mod(fn, lam, x: int, base: "_ModGenericPoint", shared: _IdMemo, differ) -> Optional[List[int]]:
-    """fn at λ = x (GF(p)), or None where this sample is singular."""
-    try:
-        return [v.v for v in fn(_ModPoint(base, lam, x, shared, differ))]
-    except (SingularPoint, ZeroDivisionError):
-        return None
-
-
 def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
                coordinate_points: int = 2) -> Optional[list]:
     """The gcd (mod p) of the numerators of the entries of fn, as rational functions of the
@@ -526,13 +476,12 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
     beyond ``MAX_LAMBDA_DEGREE``, functions that GF(p) cannot evaluate).
 
     Each entry is evaluated in GF(p) at many values of λ and reconstructed as N/D by
-    :func:`~flatcli.kernel.unipoly.rational_reconstruction` (checked at three extra values).
+    :func:`~flatcli.kernel.unipoly.rational_function_reconstruction` (checked at three extra values).
     Its roots are the values of λ for which fn vanishes at these coordinate points: a
     superset (equal with high probability) of those for which it vanishes identically."""
-    fmod = _fixed_mod(fixed)
     g: list = []
     for index in range(coordinate_points):
-        base = _ModGenericPoint(seed + SEED_SHIFT, 1000 + index, fixed_mod=fmod)
+        base = _FixedPoint(seed + SEED_SHIFT, 1000 + index, fixed=dict(fixed))
         shared = _IdMemo()
         xs: List[int] = []
         cols: Optional[List[List[int]]] = None
@@ -565,7 +514,7 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
             for c in cols:
                 if not any(c):
                     continue
-                rec = unipoly.rational_reconstruction(xs[:need], c[:need])
+                rec = unipoly.rational_function_reconstruction(xs[:need], c[:need])
                 if rec is None or any(unipoly.evaluate(rec[0], xv) != cv * unipoly.evaluate(rec[1], xv) % PRIME
                                       for xv, cv in zip(xs[need:], c[need:])):
                     nums = None
@@ -607,17 +556,19 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
         return None
     out = []
     for r in found[0]:
-        ab = unipoly.rational_from_residue(r)
-        if ab is None:
+        c = rational_reconstruction(r)
+        if c is None:
             return None
-        c = sympy.Rational(*ab)
         # c must make fn vanish at random values of everything (the other unknowns too)
         for index in range(2):
-            base = _ModGenericPoint(seed + SEED_SHIFT, 2000 + index)
-            vals = _values_mod(fn, lam, int(ab[0] * pow(ab[1], PRIME - 2, PRIME)), base, _IdMemo(), differ)
-            if vals is None or any(vals):
+            batch = _LambdaBatch(_FixedPoint(seed + SEED_SHIFT, 2000 + index), lam, [r], _IdMemo(), differ)
+            try:
+                vals = [v.v for v in fn(_BatchPoint(batch, 0))]
+            except (SingularPoint, ZeroDivisionError, NotExact):
                 return None
-        out.append(c)
+            if batch.bad or any(vals):
+                return None
+        out.append(sympy.Rational(c.numerator, c.denominator))
     return out
 
 

@@ -9,6 +9,7 @@ Gerhard, *Modern Computer Algebra*, §5.7), and the gcd.
 """
 from __future__ import annotations
 
+import random
 from typing import List, Optional, Sequence, Tuple
 
 from .generic import PRIME
@@ -93,7 +94,7 @@ def interpolate(xs: Sequence[int], ys: Sequence[int]) -> Poly:
     return out
 
 
-def rational_reconstruction(xs: Sequence[int], ys: Sequence[int]) -> Optional[Tuple[Poly, Poly]]:
+def rational_function_reconstruction(xs: Sequence[int], ys: Sequence[int]) -> Optional[Tuple[Poly, Poly]]:
     """(N, D) with N/D = y at every x, deg N + deg D < len(xs), gcd(N, D) = 1, or None.
 
     The extended Euclidean algorithm on (∏(λ - x_i), interpolant) stopped at the first
@@ -165,18 +166,3 @@ def roots(a: Poly, seed: int = 0) -> Optional[List[int]]:
                 todo += [h, divmod_poly(f, h)[0]]
                 break
     return sorted(out)
-
-
-def rational_from_residue(r: int, bound: Optional[int] = None) -> Optional[Tuple[int, int]]:
-    """(a, b) with a/b ≡ r mod p, |a|, b ≤ bound (default sqrt(p/2)), or None (Wang's algorithm)."""
-    import math
-    bound = bound or math.isqrt(PRIME // 2)
-    r0, r1 = PRIME, r % PRIME
-    s0, s1 = 0, 1
-    while r1 > bound:
-        q = r0 // r1
-        r0, r1 = r1, r0 - q * r1
-        s0, s1 = s1, s0 - q * s1
-    if s1 == 0 or abs(s1) > bound:
-        return None
-    return (r1, s1) if s1 > 0 else (-r1, -s1)
