@@ -164,3 +164,55 @@ def test_parameterization_bounds_are_named_and_leave_the_verdict_alone(monkeypat
     monkeypatch.setattr(par, "LINEAR_MAX_OPS", 1)
     cut = parameterize(system, [x1], 3, oracle)
     assert not cut["found"] and "size bound reached" in cut["reason"] and "LINEAR_MAX_OPS" in cut["reason"]
+
+
+# ---------------------------------------------------------------- derived.py, derived_multi.py
+
+def _checked(name):
+    from flatcli.checks import derived
+    model = load_model(str(ROOT / "models" / f"{name}.yaml"))
+    return derived.check(model.substitute(model.default_point()), CheckOptions())
+
+
+@pytest.mark.parametrize("name, module", [("si_flexible_joint", "derived"), ("mi_two_link_arm", "derived_multi")])
+def test_derived_certificate_bound_proves_flat_without_showing_an_output(monkeypatch, name, module):
+    """Theorem 9 / Gardner–Shadwick prove flatness; a candidate stopped by the certificate's
+    order bound is not shown (and no "BUG" error): flat, flat_output null, the bound named."""
+    import importlib
+    mod = importlib.import_module(f"flatcli.checks.{module}")
+    monkeypatch.setattr(mod, "certify_flat_output", lambda *a, **k: certificate.order_bound_reached(1))
+    res = _checked(name)
+    assert res.verdict == "flat" and res.flat_output is None
+    assert "order bound reached" in res.reason and "none is shown" in res.reason
+
+
+def test_derived_prolongation_search_bound_is_named(monkeypatch):
+    import flatcli.checks.derived_multi as derived_multi
+    monkeypatch.setattr(derived_multi, "_prolongation_bound", lambda system: 1)
+    res = _checked("mi_pvtol")
+    assert res.verdict not in DECIDED and "search bound (total 1)" in res.reason
+
+
+def test_derived_without_a_regular_point_is_not_decided(monkeypatch):
+    """The regular-point search (GenericOracle.max_tries) exhausted: no verdict."""
+    from flatcli.kernel.generic import GenericOracle
+    # (a dataclass default is baked into __init__: patch the factory)
+    monkeypatch.setattr(CheckOptions, "oracle", lambda self: GenericOracle(seed=self.seed, points=self.points,
+                                                                           max_tries=0))
+    from flatcli.checks import derived
+    model = load_model(str(ROOT / "models" / "si_flexible_joint.yaml"))
+    try:
+        res = derived.check(model.substitute(model.default_point()), CheckOptions())
+    except Exception as exc:            # the runner turns it into an error result naming the cause
+        assert "regular point" in str(exc)
+    else:
+        assert res.verdict not in DECIDED
+
+
+# ---------------------------------------------------------------- ruled/
+
+def test_ruled_time_budget_is_named_and_not_a_verdict(monkeypatch):
+    import flatcli.checks.ruled as ruled
+    monkeypatch.setattr(ruled, "BUDGET_SECONDS", 0.0)
+    res = ruled.check(load_model(str(DATA / "quadratic.yaml")), CheckOptions())
+    assert res.verdict not in DECIDED and "budget" in res.reason

@@ -86,6 +86,13 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
     cert = certify_flat_output(system, [z], oracle, max(options.certificate_max_order, n))
     evidence["certificate"] = cert.to_dict()
     evidence["alpha"] = _alpha_string(z, system)
+    if not cert.ok and cert.bound:
+        # Theorem 9 already proves flatness; only the shown output is undecided (issue 18: a bound is no verdict)
+        evidence["flat_output_form"] = f"candidate {canonical(z)} not certified: {cert.bound} reached"
+        return CheckResult("derived", "flat", THEOREM_9,
+                           "the conditions of Theorem 9 hold, so the system is flat; the candidate flat output "
+                           f"{canonical(z)} was not certified within the bound ({cert.reason}), so none is shown",
+                           None, evidence, assumptions)
     if not cert.ok:
         return CheckResult("derived", "error", THEOREM_9,
                            f"BUG: the flat output {canonical(z)} built from the derived flag fails its certificate: "

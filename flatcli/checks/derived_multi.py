@@ -128,6 +128,11 @@ def _flat_or_error(result, system, outputs, oracle, options, theorem, reason, ca
                       "of the derived flag, by Frobenius), but they were not integrated in closed form, so none "
                       "is shown")
     cert = _certify(system, outputs, oracle, options, cache)
+    if not cert.ok and cert.bound:
+        # the theorem proves flatness; only the shown outputs are undecided (a bound is no verdict)
+        return result("flat", theorem, f"{reason}, so the system is flat; the candidate flat outputs "
+                      f"{[canonical(y) for y in outputs]} were not certified within the bound ({cert.reason}), "
+                      "so none is shown", certificate=cert.to_dict())
     if not cert.ok:
         return result("error", theorem, f"BUG: flat outputs {[canonical(y) for y in outputs]} fail their "
                                         f"certificate: {cert.reason}", certificate=cert.to_dict())
