@@ -425,6 +425,77 @@ def _summary(spool, header) -> None:
         click.echo(f"  ... and {spool.findings_total - len(spool.messages)} more (see the report)", err=True)
 
 
+def _report_of_models(paths: Sequence[str], selected: Sequence[str], overrides, options, timeout) -> Dict:
+    """Run ``selected`` tests on the models of ``paths`` in this process (one job at a time)
+    and return the JSON report as a dictionary; load errors print and exit 3."""
+    from .report import report_header
+    from .report.spool import EntryCollector, ReportSpool
+    from .runner import iter_jobs, job_families, stream_jobs
+    try:
+        models, errors = _load_all(paths)
+    except InputError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_MODEL)
+    for e in errors:
+        click.echo(e["message"], err=True)
+    if errors:
+        sys.exit(EXIT_MODEL)
+    spool = ReportSpool()
+    collector = EntryCollector(spool, job_families)
+    stream_jobs(iter_jobs(models, selected, overrides), options, collector.add, 1, timeout)
+    report = spool.report(report_header([], options))
+    spool.close()
+    return report
+
+
+@main.command()
+@click.argument("path", type=click.Path())
+@click.option("--model", "model_name", default=None, metavar="NAME", help="Only the model of this name.")
+@click.option("--point", "points_", multiple=True, metavar="K=V",
+              help="Only this parameter point (repeatable; with a model file the tests run there).")
+@click.option("--format", "fmt", type=click.Choice(["text", "markdown", "latex"]), default="text",
+              show_default=True, help="text, markdown (pull-request comments, $$ math), or a LaTeX fragment.")
+@click.option("--test", "tests", multiple=True, type=click.Choice(list(TEST_NAMES) + ["all"]), default=("all",),
+              show_default=True, help="Tests to run when PATH is a model file (repeatable).")
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Wall-clock limit per test in seconds, when PATH is a model file.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the generic random points.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the explanation here (atomically).")
+def explain(path, model_name, points_, fmt, tests, timeout, seed, output):
+    """Explain the results of a model file (runs the tests) or of a JSON report: per test the
+    verdict, theorem, reason, singular set, flat output and parameterization."""
+    from . import explain as ex
+    point = {}
+    for item in points_:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise click.BadParameter(f"{item!r} is not K=V", param_hint="--point")
+        point[name.strip()] = value.strip()
+    if path.endswith(".json"):
+        from .diff import ReportError, load_report
+        try:
+            report = load_report(path)
+        except ReportError as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(EXIT_USAGE)
+    else:
+        from .checks.options import CheckOptions
+        selected = list(TEST_NAMES) if "all" in tests else [t for t in TEST_NAMES if t in tests]
+        overrides = _overrides((), [f"{k}={v}" for k, v in point.items()])
+        report = _report_of_models([path], selected, overrides, CheckOptions(seed=seed), timeout)
+    entries = ex.select_entries(report, model_name, point)
+    if not entries:
+        what = " ".join(x for x in (model_name and f"model {model_name}", point and f"point {point}") if x)
+        click.echo(f"error: {path}: no result{' for ' + what if what else ''}", err=True)
+        sys.exit(EXIT_USAGE)
+    text = ex.render(entries, fmt)
+    if output:
+        write_atomic(output, text)
+    else:
+        click.echo(text, nl=False)
+    sys.exit(EXIT_OK)
+
+
 @main.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 def validate(paths):

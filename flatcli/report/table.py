@@ -7,6 +7,7 @@ from typing import Any, Mapping
 from rich.table import Table
 from rich.text import Text
 
+from ..explain import short_reason
 from ..model import TEST_NAMES
 
 STYLE = {"flat": "bold green", "not_flat": "bold red", "inconclusive": "yellow", "not_applicable": "dim",
@@ -40,7 +41,11 @@ def report_table(report: Mapping[str, Any]) -> Table:
     for t in tests:
         table.add_column(t)
     table.add_column("expect")
-    for m in report["models"]:
+    reasons = [short_reason(m) for m in report["models"]]
+    longest_word = max((len(w) for r in reasons for w in r.split()), default=0)
+    # wrapped at spaces only: the column is never narrower than its longest word
+    table.add_column("reason", min_width=min(max(longest_word, 6), 40), overflow="fold")
+    for m, reason in zip(report["models"], reasons):
         point = ", ".join(f"{k}={v}" for k, v in sorted(m["point"].items()))
         exp = Text("ok", style="green") if m["expect_ok"] else Text("MISMATCH", style="bold red")
         if m["expect_ok"] and not expects_something(m.get("expect") or {}, m["point"]):
@@ -53,6 +58,7 @@ def report_table(report: Mapping[str, Any]) -> Table:
                ", ".join(m["flat_output"] or [])]
         row += [verdict_text(m["tests"][t]["verdict"]) if t in m["tests"] else Text("") for t in tests]
         row.append(exp)
+        row.append(Text(reason))
         table.add_row(*row)
     return table
 

@@ -1,0 +1,96 @@
+"""flatcli explain (issue 17 item 1): reason, theorem and parameterization of every result."""
+import json
+import os
+
+import pytest
+from click.testing import CliRunner
+
+from flatcli import explain as X
+from flatcli.cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+GOLDEN = os.path.join(ROOT, "tests", "golden", "models.json")
+
+
+@pytest.fixture(scope="module")
+def golden():
+    with open(GOLDEN, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def _run(*args):
+    return CliRunner().invoke(main, ["explain", *args], catch_exceptions=False)
+
+
+def _found(golden):
+    return [(m, t, r["evidence"]["parameterization"]) for m in golden["models"] for t, r in sorted(m["tests"].items())
+            if (r.get("evidence") or {}).get("parameterization", {}).get("found")]
+
+
+def test_text_has_every_model_reason_and_parameterization(golden):
+    res = _run(GOLDEN)
+    assert res.exit_code == 0
+    for m in golden["models"]:
+        assert m["name"] in res.output
+        for r in m["tests"].values():
+            assert " ".join(r["reason"].split()) in res.output
+    for m, _, p in _found(golden):
+        for state, formula in p["x"].items():
+            assert f"      {state} = {formula}" in res.output
+
+
+def test_markdown_has_math_blocks_for_every_found_parameterization(golden):
+    res = _run(GOLDEN, "--format", "markdown")
+    assert res.exit_code == 0
+    assert res.output.count("\\begin{aligned}") == len(_found(golden)) > 0
+    assert res.output.count("### ") == len(golden["models"])
+    assert "parameterization not found: " in res.output          # the failures say why
+
+
+def test_latex_uses_sympys_printer_and_dots_for_derivatives(golden):
+    res = _run(GOLDEN, "--format", "latex", "--model", "mi_unicycle")
+    assert res.exit_code == 0
+    assert res.output.count("\\subsection*{") == 1
+    assert "\\begin{align*}" in res.output
+    assert "w &= \\dot{Y}_{1}" in res.output
+    assert "\\frac{" in res.output
+
+
+def test_point_selects_one_grid_point(golden):
+    res = _run(GOLDEN, "--model", "si_flexible_joint", "--point", "k=1")
+    assert res.exit_code == 0
+    assert res.output.count("si_flexible_joint (k=1)") == 1 and "k=10" not in res.output
+    bad = _run(GOLDEN, "--model", "si_flexible_joint", "--point", "k=7")
+    assert bad.exit_code == 2 and "no result" in bad.output
+
+
+def test_a_model_file_is_checked_then_explained(tmp_path):
+    out = tmp_path / "car.md"
+    res = _run(os.path.join(ROOT, "models", "mi_unicycle.yaml"), "--test", "derived", "--format", "markdown",
+               "-o", str(out))
+    assert res.exit_code == 0 and res.output == ""
+    text = out.read_text(encoding="utf-8")
+    assert "**flat**, decided by `derived`" in text and "\\begin{aligned}" in text
+
+
+def test_short_reason_is_cut_between_words():
+    long = "word " * 40
+    entry = {"decided_by": "derived", "tests": {"derived": {"verdict": "flat", "reason": long + "end"}}}
+    short = X.short_reason(entry, limit=23)
+    assert short.endswith(" \u2026") and len(short) <= 25
+    assert all(w == "word" for w in short[:-2].split())
+    entry["tests"]["derived"]["reason"] = "short reason"
+    assert X.short_reason(entry) == "short reason"
+
+
+def test_latex_of_an_unreadable_string_is_verbatim():
+    assert X.latex_of("__import__('os')") .startswith("\\texttt{")
+    assert X.latex_of("Y1''/Y1'") == "\\frac{\\ddot{Y}_{1}}{\\dot{Y}_{1}}"
+
+
+def test_check_table_has_a_reason_column_wrapped_at_words():
+    res = CliRunner().invoke(main, ["check", os.path.join(ROOT, "models", "si_quadratic_nonflat.yaml"),
+                                    "--test", "derived", "--jobs", "1", "-q"], catch_exceptions=False)
+    assert "reason" in res.output
+    cells = " ".join(line.split("\u2502")[-2].strip() for line in res.output.splitlines() if line.count("\u2502") > 3)
+    assert "is not integrable" in cells and "(condition 2 of Theorem 9" in cells
