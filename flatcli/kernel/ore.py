@@ -569,9 +569,21 @@ def right_product(actions: Sequence[Action], n: int, ring: OreAlgebra,
     """
     U = ring.identity(n)
     for a in actions:
+        if max_ops is not None and a.kind == "add":       # predicted before the product is paid for
+            _check_size([r[a.j] for r in U.rows], max_ops)
+            _check_size([a.p], max_ops, "an elementary action")
+            if any(_product_estimate(r[a.j], a.p) > max_ops for r in U.rows):
+                raise TooLarge(f"an entry would exceed {max_ops} operations")
         apply_right(U, a)
         _check_size([r[a.i] for r in U.rows], max_ops)
     return U
+
+
+def _product_estimate(x: OrePoly, p: OrePoly) -> int:
+    """A cheap size estimate of x·p (each D-power of x differentiates p's coefficients once more)."""
+    if x.is_zero() or p.is_zero():
+        return 0
+    return sum(ops(c) for c in x.coeffs) + (x.degree() + 1) * sum(ops(c) for c in p.coeffs)
 
 
 def right_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra,
@@ -581,6 +593,8 @@ def right_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra,
     for a in actions:
         if max_ops is not None and a.kind != "swap":
             _check_size([x for r in X.rows for x in r], max_ops)
+            if a.kind == "add" and any(_product_estimate(a.p, x) > max_ops for x in X.rows[a.i]):
+                raise TooLarge(f"an entry would exceed {max_ops} operations")
         # X ← E⁻¹·X: the inverse of a right action, as a row operation
         inv = a.inverse()
         if inv.kind == "add":
