@@ -63,9 +63,9 @@ KINDS = {"both": (True, True), "state": (True, False), "feedback": (False, True)
 DECIDED = ("flat", "not_flat")
 
 
-def load_cores():
-    """The core models of tests/invariance_cores.py (imported by path, not as a package)."""
-    spec = importlib.util.spec_from_file_location("invariance_cores", CORES)
+def load_cores(path: str = CORES):
+    """The core models of ``path`` (default tests/invariance_cores.py), imported by path."""
+    spec = importlib.util.spec_from_file_location("invariance_cores", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.core_models()
@@ -305,6 +305,8 @@ def main(argv=None) -> int:
     ap.add_argument("--check-seed", type=int, default=0, help="seed of the checks' generic points")
     ap.add_argument("--no-models", action="store_true", help="leave out models/")
     ap.add_argument("--no-cores", action="store_true", help="leave out the cores")
+    ap.add_argument("--cores", default=CORES, help="file of cores with core_models() (default: tests/invariance_cores.py;"
+                                                   " benchmarks/heldout_cores.py is the held-out set)")
     ap.add_argument("--only", nargs="*", default=None, help="only these model names")
     ap.add_argument("--out", default=OUT)
     ap.add_argument("--commit", default=None,
@@ -326,7 +328,7 @@ def main(argv=None) -> int:
             m = load_model(os.path.relpath(path, ROOT))
             (models if m.is_explicit else skipped).append(m if m.is_explicit else m.name)
     if not a.no_cores:
-        models += load_cores()
+        models += load_cores(a.cores)
     if a.only:
         models = [m for m in models if m.name in a.only]
     code = code_state(a.commit)
