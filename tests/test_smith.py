@@ -6,11 +6,14 @@ import pytest
 import sympy as sp
 
 from flatcli.checks import smith as S
+from flatcli.checks.smith import integrals as SI
+from flatcli.checks.smith import search as SS
+from flatcli.checks.smith import verdict as SV
 from flatcli.checks.certificate import Certificate
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem
-from flatcli.kernel.ore import Action
+from flatcli.kernel.ore import Action, TooLarge, smith
 from flatcli.kernel.series import NoSeries
 from flatcli.model import Model, Parameter, jet_symbol
 
@@ -148,11 +151,11 @@ def test_closedness_from_gf_p_gradients_matches_sympy(monkeypatch):
     f = X * sp.cos(TH) + U ** 2 * sp.sin(TH)
     closed = {c: F.d(f)[(c,)] for c in (X, TH, U)}
     open_ = {X: sp.cos(TH), TH: U}                      # d(cos θ dx + u dθ) = -sin θ dθ∧dx + du∧dθ ≠ 0
-    fast = [S._closed(F, a, []) for a in (closed, open_)]
-    monkeypatch.setattr(S, "point_gradients", lambda *a, **k: (_ for _ in ()).throw(S.NoSeries("forced")))
-    slow = [S._closed(F, a, []) for a in (closed, open_)]
+    fast = [SI.is_closed(F, a, []) for a in (closed, open_)]
+    monkeypatch.setattr(SI, "point_gradients", lambda *a, **k: (_ for _ in ()).throw(NoSeries("forced")))
+    slow = [SI.is_closed(F, a, []) for a in (closed, open_)]
     assert fast == slow == [True, False]
-    assert S._closed(F, {X: U}, [U])                    # u frozen: u dx is closed on u = const
+    assert SI.is_closed(F, {X: U}, [U])                    # u frozen: u dx is closed on u = const
 
 
 def test_point_gradients_are_the_exact_partial_derivatives():
@@ -169,16 +172,16 @@ def test_point_gradients_are_the_exact_partial_derivatives():
 def test_quadrature_size_bound():
     TH = sp.Symbol("theta")
     big = sum(sp.sin(k * TH) ** 2 / (k + sp.cos(TH)) for k in range(1, 80))
-    assert S._ops(big) > S.INTEGRAND_SIZE_LIMIT
-    with pytest.raises(S.IntegrandTooLarge):
-        S._integrate1(big, TH)
-    assert S._integrate1(sp.cos(TH), TH) == sp.sin(TH)
+    assert sp.count_ops(big) > SI.INTEGRAND_SIZE_LIMIT
+    with pytest.raises(SI.IntegrandTooLarge):
+        SI.integrate1(big, TH)
+    assert SI.integrate1(sp.cos(TH), TH) == sp.sin(TH)
 
 
 def test_certificate_filter_rejects_differentially_dependent_candidates():
-    assert S._definitely_not_flat(S.certify_flat_output(CAR_SYSTEM, [x, 2 * x + 1], oracle(), 6))
-    assert not S._definitely_not_flat(S.certify_flat_output(CAR_SYSTEM, [x, y], oracle(), 6))
-    assert not S._definitely_not_flat(Certificate(False, None, "outside the series evaluator"))
+    assert SS.definitely_not_flat(S.certify_flat_output(CAR_SYSTEM, [x, 2 * x + 1], oracle(), 6))
+    assert not SS.definitely_not_flat(S.certify_flat_output(CAR_SYSTEM, [x, y], oracle(), 6))
+    assert not SS.definitely_not_flat(Certificate(False, None, "outside the series evaluator"))
 
 
 # ---------------------------------------------------------------------------
@@ -214,8 +217,8 @@ def test_car_section_5_2_moving_frame():
     assert len(res.flat_output) == 2
     assert res.evidence["omega"] == ["(-sin(theta)/cos(theta))*dx + (1)*dy", "(1)*dtheta"]
     # re-run the search to inspect M and y symbolically
-    dec = S.smith(V.P, right_prefix=pre)
-    Qt, omega = S._omega_from(V, dec)
+    dec = smith(V.P, right_prefix=pre)
+    Qt, omega = SV.omega_from(V, dec)
     found = S.search_unimodular(V, omega, 0)
     assert found is not None and found.order == 0
     assert same_functions(found.y[0], Y - X * sp.tan(TH)) and same_functions(found.y[1], TH)
@@ -256,7 +259,7 @@ def test_uncontrollable_not_hyper_regular():
 
 def test_two_input_search_without_flat_output_is_inconclusive(monkeypatch):
     # no candidate is accepted: the test reports the order it searched, never flat
-    monkeypatch.setattr(S, "is_unimodular", lambda M, **k: (False, None))
+    monkeypatch.setattr(SS, "is_unimodular", lambda M, **k: (False, None))
     res = S.check(CAR, CheckOptions(smith_max_order=1))
     assert res.verdict == "inconclusive"
     assert "degree ≤ 1" in res.reason
@@ -264,13 +267,13 @@ def test_two_input_search_without_flat_output_is_inconclusive(monkeypatch):
 
 
 def _too_large(*a, **k):
-    raise S.TooLarge("forced by the test")
+    raise TooLarge("forced by the test")
 
 
 def test_unimodularity_too_large_but_certified_is_flat_without_moving_frame(monkeypatch):
     # the certificate shows y flat, hence M unimodular; Theorem 4 is reported as not checked
-    monkeypatch.setattr(S, "is_unimodular", _too_large)
-    monkeypatch.setattr(S, "inverse", _too_large)
+    monkeypatch.setattr(SS, "is_unimodular", _too_large)
+    monkeypatch.setattr(SS, "inverse", _too_large)
     res = S.check(CAR, OPTS)
     assert res.verdict == "flat" and sorted(res.flat_output) == ["x", "y"]
     assert res.evidence["moving_frame"]["ok"] is None
@@ -279,15 +282,17 @@ def test_unimodularity_too_large_but_certified_is_flat_without_moving_frame(monk
 
 
 def test_unimodularity_too_large_and_uncertified_is_never_flat(monkeypatch):
-    monkeypatch.setattr(S, "is_unimodular", _too_large)
-    monkeypatch.setattr(S, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
+    monkeypatch.setattr(SS, "is_unimodular", _too_large)
+    for mod in (SS, SV):
+        monkeypatch.setattr(mod, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
     res = S.check(CAR, CheckOptions(smith_max_order=0))
     assert res.verdict == "inconclusive" and res.flat_output is None
     assert "degree ≤ 0" in res.reason
 
 
 def test_failed_certificate_is_an_error_never_flat(monkeypatch):
-    monkeypatch.setattr(S, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
+    for mod in (SS, SV):
+        monkeypatch.setattr(mod, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
     res = S.check(CAR, OPTS)
     assert res.verdict == "error"
     assert res.flat_output is None
@@ -371,7 +376,7 @@ def test_tangent_ranks_decide_controllability_by_values():
 
 def test_uncontrollable_decided_by_values_when_the_smith_form_is_out_of_budget(monkeypatch):
     from flatcli.rewrite import rewrite_model
-    monkeypatch.setattr(S, "WORK_LIMIT_UNCONTROLLABLE", 0)
+    monkeypatch.setattr(SV, "WORK_LIMIT_UNCONTROLLABLE", 0)
     res = S.check(rewrite_model(_core("core_involutive_inputs"), 0), OPTS)
     assert res.verdict == "not_flat" and "Prop. 3" in res.theorem
     assert res.evidence["tangent_controllability_ranks"] == [2, 2, 2]
@@ -380,7 +385,7 @@ def test_uncontrollable_decided_by_values_when_the_smith_form_is_out_of_budget(m
 
 def test_work_bound_reached_is_inconclusive_naming_it(monkeypatch):
     from flatcli.rewrite import rewrite_model
-    monkeypatch.setattr(S, "WORK_LIMIT", 2000)
+    monkeypatch.setattr(SV, "WORK_LIMIT", 2000)
     res = S.check(rewrite_model(_core("core_brunovsky_2_2"), 0), OPTS)
     assert res.verdict == "inconclusive" and res.flat_output is None
     assert "symbolic work bound of 2000 operations" in res.reason

@@ -1,0 +1,296 @@
+"""The Smith / moving-frame test of one model: P(F), its Smith decomposition, ω (Lévine 2011 eq. 22-25),
+the search and the verdict (see the package docstring)."""
+from __future__ import annotations
+from typing import Dict, List, Optional, Sequence, Tuple
+import time
+
+import sympy
+
+from ...kernel.generic import GenericOracle
+from ...kernel.jets import TIME, ConversionError
+from ...kernel.ore import BudgetExhausted, OreMatrix, SmithDecomposition, TooLarge, WorkBudget, normalize, right_product, right_product_inverse, right_product_inverse_rows, smith
+from ...kernel.ore import ops as expr_ops
+from ...kernel.series import plain_symbol
+from ...model import Model
+from ...result import CheckResult, canonical, singular_set
+from ..certificate import Certificate, certify_flat_output
+from ..options import CheckOptions
+from ..tangent import THEOREM as TANGENT_THEOREM
+from ..tangent import TangentRanks, tangent_ranks
+from .display import cap, show_form, show_matrix
+from .forms import Form
+from .integrals import INTEGRAND_SIZE_LIMIT
+from .search import SEARCH_SIZE_LIMIT, UNIMODULAR_SIZE_LIMIT, moving_frame_check, search_unimodular
+from .variational import Variational, variational_system
+
+
+TEST = "smith"
+
+
+THEOREM_NOT_FLAT = ("Lévine 2011, Prop. 3: a flat system has a hyper-regular P(F) (its tangent system is "
+                    "controllable); here the Smith form of P(F) is not (I, 0), so the variational module has torsion")
+
+
+THEOREM_FLAT = ("Lévine 2011, Theorems 3-4 (Antritter–Lévine 2008, Thm 3): d(Mω) = 0 with M unimodular, "
+                "so y with dy = Mω is a flat output; certified independently (DESIGN §2.5)")
+
+
+THEOREM_SINGLE_INPUT = ("Lévine 2011, Corollary 5: with one input, flatness is equivalent to the closedness of Ω "
+                        "in the ordinary sense (dω ∧ ω = 0), i.e. to static feedback linearizability")
+
+
+THEOREM_INCONCLUSIVE = ("Lévine 2011, Theorem 4 / Sequential Procedures: no unimodular integrating factor M of "
+                        "degree ≤ {k} was found; the procedure has no a priori degree bound (§5.4)")
+
+
+def omega_from(V: Variational, dec: SmithDecomposition) -> Tuple[OreMatrix, List[Form]]:
+    """Q̃₀ = (I_m, 0) Q₀ = the last m rows of U⁻¹ (eq. 22-23) and ω = Q̃₀ dz (eq. 25)."""
+    p, q = V.P.shape
+    Qt = right_product_inverse_rows(dec.right, q, V.R, list(range(p, q)))
+    return Qt, V.forms_of(Qt)
+
+
+def _actions_size(actions) -> int:
+    return sum(expr_ops(c) for a in actions if a.p is not None for c in a.p.coeffs)
+
+
+SMITH_SIZE_LIMIT = 4000     # a Smith pivot larger than this (sympy operations) stops the test (deterministic bound)
+
+
+SMITH_DERIVATIVE_LIMIT = 5000    # ... and so does a coefficient derivative larger than this (the largest in a
+#                                  completed decomposition of models/ and the acceptance suite is 1672, the crane)
+
+
+EXPAND_LIMIT = 150          # U, Û, Q₀ are expanded for the report while every entry stays below this size
+
+
+def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOracle,
+                     max_order: int) -> Tuple[List[sympy.Expr], Certificate]:
+    """Simplified outputs when they still pass the certificate (display), else the raw ones."""
+    simp = []
+    for y in ys:
+        s = normalize(y)
+        if expr_ops(s) <= 80:
+            try:
+                s2 = sympy.simplify(s)
+                if expr_ops(s2) <= expr_ops(s):
+                    s = s2
+            except Exception:  # display only
+                pass
+        simp.append(s)
+    cert = certify_flat_output(V.system, simp, oracle, max_order)
+    if cert.ok or all(a == b for a, b in zip(simp, ys)):
+        return simp, cert
+    return list(ys), certify_flat_output(V.system, ys, oracle, max_order)
+
+
+def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposition] = None,
+            right_prefix=()) -> CheckResult:
+    """The test on a prepared variational system (optionally from a given decomposition)."""
+    oracle = V.F.oracle
+    p, q = V.P.shape
+    if dec is None:
+        V.R.max_ops = SMITH_DERIVATIVE_LIMIT
+        try:
+            dec = smith(V.P, right_prefix=right_prefix, max_ops=SMITH_SIZE_LIMIT)
+        except TooLarge as exc:
+            V.R.max_ops = None
+            return CheckResult(TEST, "inconclusive", "",
+                               f"the Smith decomposition of P(F) was abandoned: {exc} (deterministic size "
+                               f"limit; expression swell)",
+                               None, {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
+                               {"seed": options.seed, "points": options.points,
+                                "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT,
+                                           "smith_derivative_ops": SMITH_DERIVATIVE_LIMIT}})
+        V.R.max_ops = None
+    evidence: Dict = {
+        "P": show_matrix(V.P),
+        "variables": [v.name for v in V.variables],
+        "smith_form": show_matrix(dec.form),
+        "operator_symbol": "D = d/dt",
+    }
+    assumptions: Dict = {
+        "seed": options.seed, "points": options.points,
+        "singular": singular_set(list(V.system.singular) + dec.singular_set()),
+    }
+    if dec.rank < p:
+        return CheckResult(TEST, "not_applicable", "", "P(F) does not have full row rank: the equations are "
+                           "dependent", None, evidence, assumptions)
+    if not dec.hyper_regular:
+        evidence["torsion_degrees"] = dec.torsion_degrees()
+        return CheckResult(TEST, "not_flat", THEOREM_NOT_FLAT,
+                           "P(F) is not hyper-regular: the Smith form has a diagonal entry of degree "
+                           f"{max(dec.torsion_degrees())} (the tangent system is not controllable)",
+                           None, evidence, assumptions)
+    Qt, omega = omega_from(V, dec)
+    acts = [a.describe("right") for a in dec.right]
+    evidence["U_factors"] = [cap(a) for a in acts[:40]] + ([f"... {len(acts) - 40} more"] if len(acts) > 40 else [])
+    evidence["ord_U_factors"] = max((a.p.degree() for a in dec.right if a.p is not None), default=0)
+    try:
+        U = right_product(dec.right, q, V.R, max_ops=EXPAND_LIMIT)
+        Ui = right_product_inverse(dec.right, q, V.R, max_ops=EXPAND_LIMIT)
+    except TooLarge:
+        evidence["U"] = f"<product of the {len(dec.right)} elementary actions in U_factors (too large to expand)>"
+    else:
+        evidence["U"] = show_matrix(U)
+        evidence["U_hat"] = show_matrix(U.submatrix(range(q), range(p, q)))
+        evidence["Q0"] = show_matrix(Ui.submatrix(list(range(p, q)) + list(range(p)), range(q)))
+        evidence["ord_U"] = U.degree()
+    evidence["Q0_tilde"] = show_matrix(Qt)
+    evidence["ord_Q0_tilde"] = Qt.degree()
+    evidence["omega"] = [show_form(V.F, w) for w in omega]
+    log: List[dict] = []
+    if V.m == 1:
+        # Lévine 2011, Corollary 5: for one input, flat ⇔ Ω closed in the ordinary sense
+        w = omega[0]
+        three = V.F.wedge(w, V.F.dform(w))
+        closed = V.F.is_zero(three)
+        evidence["omega_wedge_d_omega_zero"] = bool(closed)
+        if not closed:
+            assumptions["search_bound"] = {"max_degree_M": 0}
+            return CheckResult(TEST, "not_flat", THEOREM_SINGLE_INPUT,
+                               "one input and ω ∧ dω ≠ 0: the ideal Ω is not closed, so no integrating factor "
+                               "(a 1×1 unimodular M is a function) exists",
+                               None, evidence, assumptions)
+    found = search_unimodular(V, omega, 0 if V.m == 1 else options.smith_max_order, log,
+                              options.certificate_max_order)
+    evidence["search"] = log
+    assumptions["search_bound"] = {"max_degree_M": options.smith_max_order,
+                                   "certificate_max_order": options.certificate_max_order,
+                                   "search_size_limit": SEARCH_SIZE_LIMIT,
+                                   "unimodular_size_limit": UNIMODULAR_SIZE_LIMIT,
+                                   "integrand_size_limit": INTEGRAND_SIZE_LIMIT}
+    if found is None and V.m == 1:
+        return CheckResult(TEST, "inconclusive", THEOREM_SINGLE_INPUT,
+                           "one input and ω ∧ dω = 0 (Ω is closed), but no integrating factor was found by the "
+                           "quadrature heuristics, so no flat output can be shown", None, evidence, assumptions)
+    if found is None:
+        k = options.smith_max_order
+        done = [e["k"] for e in log if "stopped" not in e]
+        skipped = sum(e.get("quadratures_skipped_size", 0) for e in log)
+        note = (f" ({skipped} quadrature(s) of first integrals skipped: integrand above "
+                f"{INTEGRAND_SIZE_LIMIT} operations)") if skipped else ""
+        if len(done) < k + 1:
+            k = max(done) if done else -1
+            return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
+                               f"hyper-regular; no unimodular M of degree ≤ {k} with d(Mω) = 0 was found, and the "
+                               f"search stopped at degree {k + 1} (size limit){note}", None, evidence, assumptions)
+        return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
+                           f"hyper-regular, but no unimodular M of degree ≤ {k} with d(Mω) = 0 was found{note}",
+                           None, evidence, assumptions)
+    evidence["M"] = show_matrix(found.M, True)
+    evidence["ord_M"] = found.M.degree()
+    mf = moving_frame_check(V, omega, found.M, found.Mdec)
+    evidence["moving_frame"] = mf
+    ys, cert = _display_outputs(V, found.y, oracle, options.certificate_max_order)
+    evidence["y"] = [canonical(y) for y in ys]
+    if mf["ok"] is False or not cert.ok:
+        what = (f"the certificate rejected it ({cert.reason})" if not cert.ok
+                else "the structure equations of Theorem 4 failed")
+        return CheckResult(TEST, "error", "", f"internal error: a flat output was derived but {what}",
+                           None, evidence, assumptions)
+    evidence["certificate"] = cert.to_dict()
+    return CheckResult(TEST, "flat", THEOREM_FLAT,
+                       f"hyper-regular; M unimodular of degree {found.M.degree()} with d(Mω) = 0 "
+                       f"(searched W_{found.order}); y certified at order {cert.order}",
+                       [canonical(y) for y in ys], evidence, assumptions)
+
+
+def plain_model(model: Model) -> Model:
+    """The model with assumption-free coordinate symbols (same names; parameters untouched).
+
+    Names are what reports show and what the oracle keys its values on, so
+    nothing visible changes; sympy is several times faster without
+    assumption queries on ``real=True`` symbols.
+    """
+    from dataclasses import replace
+    params = {p.symbol for p in model.parameters}
+    rep: Dict[sympy.Symbol, sympy.Symbol] = {}
+    for e in list(model.equations) + list(model.implicit):
+        for sym in sympy.sympify(e).free_symbols:
+            if isinstance(sym, sympy.Symbol) and sym not in params:
+                rep[sym] = plain_symbol(sym)
+    for sym in list(model.states) + list(model.inputs) + list(model.variables):
+        rep[sym] = plain_symbol(sym)
+
+    def r(seq):
+        return tuple(sympy.sympify(e).xreplace(rep) for e in seq)
+
+    return replace(model, states=r(model.states), inputs=r(model.inputs), variables=r(model.variables),
+                   equations=r(model.equations), implicit=r(model.implicit))
+
+
+WORK_LIMIT = 700000          # total sympy operations handed to the simplifier in one test (deterministic bound)
+
+
+WORK_LIMIT_UNCONTROLLABLE = 50000   # ... when the tangent system is already known not to be controllable
+
+
+def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget: WorkBudget) -> CheckResult:
+    """``inconclusive`` naming the work bound that was reached (never flat / not_flat)."""
+    return CheckResult(TEST, "inconclusive", "",
+                       f"stopped: {exc} (deterministic bound on the symbolic work; expression swell)", None,
+                       {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
+                       {"seed": options.seed, "points": options.points,
+                        "limits": {"work_ops": budget.limit}})
+
+
+def _tangent_result(V: Variational, ranks: TangentRanks, options: CheckOptions) -> CheckResult:
+    """``not_flat``: the tangent system is not controllable (P(F) not hyper-regular), decided by values."""
+    n = len(V.system.states)
+    return CheckResult(TEST, "not_flat", TANGENT_THEOREM,
+                       f"P(F) is not hyper-regular: the tangent system is not controllable, rank (B_0, …, B_{n - 1}) "
+                       f"= {ranks.ranks[-1]} < {n} at every one of {ranks.points} random points, so the "
+                       f"variational module has torsion of dimension {n - ranks.ranks[-1]}",
+                       None, {"variables": [v.name for v in V.variables],
+                              "tangent_controllability_ranks": list(ranks.ranks)},
+                       {"seed": options.seed, "points": options.points,
+                        "genericity": {"points": ranks.points, "skipped_points": ranks.skipped}})
+
+
+def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[TangentRanks]) -> CheckResult:
+    """:func:`analyse` under the work budget; the value-based tangent ranks (explicit models)
+    decide hyper-regularity when the symbolic Smith form does not (bound reached), and a
+    Smith form contradicting a proved controllability is an error, never a verdict."""
+    uncontrollable = ranks is not None and not ranks.controllable
+    budget = V.budget
+    if uncontrollable:
+        budget.limit = min(budget.limit, WORK_LIMIT_UNCONTROLLABLE)
+    try:
+        res = analyse(V, options)
+    except BudgetExhausted as exc:
+        res = _budget_result(exc, V, options, budget)
+    if res.verdict == "inconclusive" and uncontrollable:
+        return _tangent_result(V, ranks, options)
+    if ranks is not None and res.verdict == "not_flat" and res.theorem == THEOREM_NOT_FLAT and ranks.controllable:
+        return CheckResult(TEST, "error", "", "internal error: the Smith form of P(F) is not hyper-regular but the "
+                           "tangent system is controllable at a random point", None, res.evidence, res.assumptions)
+    if ranks is not None and uncontrollable and res.verdict == "flat":
+        return CheckResult(TEST, "error", "", "internal error: a flat output was certified but the tangent system "
+                           "is not controllable at the random points", None, res.evidence, res.assumptions)
+    if ranks is not None:
+        res.evidence["tangent_controllability_ranks"] = list(ranks.ranks)
+    return res
+
+
+def check(model: Model, options: CheckOptions) -> CheckResult:
+    """The Smith / moving-frame test of one model (see the module docstring)."""
+    t0 = time.perf_counter()
+    oracle = options.oracle()
+    exprs = list(model.equations) + list(model.implicit)
+    if any(TIME in sympy.sympify(e).free_symbols for e in exprs):
+        return CheckResult(TEST, "not_applicable", "", "time-varying systems are not supported by this test")
+    model = plain_model(model)
+    budget = WorkBudget(None)           # P(F) itself is always built; the bound starts after it
+    try:
+        V = variational_system(model, oracle, budget.simplifier())
+    except ConversionError as exc:
+        return CheckResult(TEST, "not_applicable", "", f"cannot build the jet space: {exc}")
+    V.budget = budget
+    budget.limit = WORK_LIMIT
+    if V.m <= 0:
+        return CheckResult(TEST, "not_applicable", "", "no free variables (m = 0)")
+    ranks = tangent_ranks(V.system, oracle) if V.model_kind == "explicit" else None
+    res = _analyse_bounded(V, options, ranks)
+    res.seconds = time.perf_counter() - t0
+    return res
