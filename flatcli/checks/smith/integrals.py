@@ -3,7 +3,7 @@
 among the coefficients' factors.  Heuristic and sound: every result is checked by the oracle.
 """
 from __future__ import annotations
-from typing import Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import itertools
 
 import sympy
@@ -236,36 +236,46 @@ def first_integrals(F: JetForms, basis: Sequence[Form], max_pivot_sets: int = 60
         idx = F.oracle.independent_rows([[r.get(c, ZERO) for c in cols] for r in red])
         red = [red[i] for i in idx]
         natural = tuple(redp[i] for i in idx)
-        normals: List[List[Dict]] = []
-        for use_factor in (False, True):           # closed normalisations first, then integrating factors
-            sets = itertools.chain([natural] if all(p not in frozen for p in natural) else [],
-                                   (S for S in itertools.combinations(cols, len(red)) if set(S) != set(natural)))
-            for n_set, S in enumerate(sets):
-                if len(found) >= target or n_set >= max_pivot_sets:
-                    break
-                if n_set >= len(normals):
-                    normals.append(_normalized(F, red, S))
-                normal = normals[n_set]
-                if normal is None:
-                    continue
-                for a in normal:
-                    if len(found) >= target:
-                        break
-                    if not is_closed(F, a, frozen):
-                        if not use_factor:
-                            continue
-                        lam = _integrating_factor(F, a, frozen)
-                        if lam is None:
-                            continue
-                        a = {c: F.simp(lam * v) for c, v in a.items()}
-                    elif use_factor:
-                        continue
-                    try:
-                        f = integrate_closed(F, a, frozen)
-                    except IntegrandTooLarge:
-                        if stats is not None:
-                            stats["quadratures_skipped_size"] = stats.get("quadratures_skipped_size", 0) + 1
-                        continue
-                    if f is not None:
-                        accept(f)
+        _integrate_level(F, red, cols, natural, frozen, target, found, accept, max_pivot_sets, stats)
     return found
+
+
+def _integrate_level(F: JetForms, red: List[Dict], cols: List[sympy.Symbol], natural: Tuple[sympy.Symbol, ...],
+                     frozen: Sequence[sympy.Symbol], target: int, found: List[sympy.Expr],
+                     accept: Callable[[sympy.Expr], bool], max_pivot_sets: int,
+                     stats: Optional[Dict[str, int]]) -> None:
+    """One jet level of :func:`first_integrals`: the reduced rows ``red`` normalised on pivot sets
+    (the natural one first), closed normal forms integrated by quadratures (then, second pass, with an
+    integrating factor); every function found is handed to ``accept`` until ``target`` are found."""
+    normals: List[List[Dict]] = []
+    for use_factor in (False, True):           # closed normalisations first, then integrating factors
+        sets = itertools.chain([natural] if all(p not in frozen for p in natural) else [],
+                               (S for S in itertools.combinations(cols, len(red)) if set(S) != set(natural)))
+        for n_set, S in enumerate(sets):
+            if len(found) >= target or n_set >= max_pivot_sets:
+                break
+            if n_set >= len(normals):
+                normals.append(_normalized(F, red, S))
+            normal = normals[n_set]
+            if normal is None:
+                continue
+            for a in normal:
+                if len(found) >= target:
+                    break
+                if not is_closed(F, a, frozen):
+                    if not use_factor:
+                        continue
+                    lam = _integrating_factor(F, a, frozen)
+                    if lam is None:
+                        continue
+                    a = {c: F.simp(lam * v) for c, v in a.items()}
+                elif use_factor:
+                    continue
+                try:
+                    f = integrate_closed(F, a, frozen)
+                except IntegrandTooLarge:
+                    if stats is not None:
+                        stats["quadratures_skipped_size"] = stats.get("quadratures_skipped_size", 0) + 1
+                    continue
+                if f is not None:
+                    accept(f)

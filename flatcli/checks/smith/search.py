@@ -107,46 +107,57 @@ def search_unimodular(V: Variational, omega: List[Form], max_order: int,
         entry.update(stats)
         if len(fis) < m:
             continue
-        # candidates: m-subsets, lower jet order and simpler first
-        def cost(f):
-            lv = max((F.level(c) for c in F.coords(f)), default=0)
-            return (lv, expr_ops(f))
-        order = sorted(range(len(fis)), key=lambda i: cost(fis[i]) + (i,))
-        tried = rejected = 0
-        for combo in itertools.combinations(order, m):
-            tried += 1
-            if tried > 64:
-                break
-            ys = [fis[i] for i in sorted(combo)]
-            try:                        # the fast GF(p) series only: a filter, not the final certificate
-                cert = certify_flat_output(V.system, ys, F.oracle, certificate_order, method="series")
-            except NoSeries:
-                cert = Certificate(False, None, "outside the series evaluator")
-            if definitely_not_flat(cert):
-                rejected += 1
-                continue
-            rows = []
-            for yv in ys:
-                row = _m_of(V, F.d(yv), Wbasis, k)
-                if row is None:
-                    break
-                rows.append(row.rows[0])
-            if len(rows) < m:
-                continue
-            perm = _diagonal_order(V, V.R.matrix(rows))
-            ys = [ys[i] for i in perm]
-            M = V.R.matrix([rows[i] for i in perm])
-            try:
-                ok, dec = is_unimodular(M, max_ops=UNIMODULAR_SIZE_LIMIT)
-            except TooLarge:
-                ok, dec = (True if cert.ok else False), None
-            if ok:
-                entry["candidates_tried"] = tried
-                entry["rejected_by_certificate"] = rejected
-                return Found(ys, M, k, dec)
-        entry["candidates_tried"] = tried
-        entry["rejected_by_certificate"] = rejected
+        found = _try_candidates(V, fis, Wbasis, k, entry, certificate_order)
+        if found is not None:
+            return found
     return None
+
+
+def _try_candidates(V: Variational, fis: List[sympy.Expr], Wbasis: List[Form], k: int, entry: dict,
+                    certificate_order: int) -> Optional[Found]:
+    """The m-subsets of the first integrals ``fis`` of W_k (lower jet order and simpler first, at most 64):
+    the GF(p) certificate filter, then M from dy = Mω and its Smith test (Lévine 2011, Remark 8)."""
+    F, m = V.F, V.m
+
+    def cost(f):
+        lv = max((F.level(c) for c in F.coords(f)), default=0)
+        return (lv, expr_ops(f))
+    order = sorted(range(len(fis)), key=lambda i: cost(fis[i]) + (i,))
+    tried = rejected = 0
+    found = None
+    for combo in itertools.combinations(order, m):
+        tried += 1
+        if tried > 64:
+            break
+        ys = [fis[i] for i in sorted(combo)]
+        try:                        # the fast GF(p) series only: a filter, not the final certificate
+            cert = certify_flat_output(V.system, ys, F.oracle, certificate_order, method="series")
+        except NoSeries:
+            cert = Certificate(False, None, "outside the series evaluator")
+        if definitely_not_flat(cert):
+            rejected += 1
+            continue
+        rows = []
+        for yv in ys:
+            row = _m_of(V, F.d(yv), Wbasis, k)
+            if row is None:
+                break
+            rows.append(row.rows[0])
+        if len(rows) < m:
+            continue
+        perm = _diagonal_order(V, V.R.matrix(rows))
+        ys = [ys[i] for i in perm]
+        M = V.R.matrix([rows[i] for i in perm])
+        try:
+            ok, dec = is_unimodular(M, max_ops=UNIMODULAR_SIZE_LIMIT)
+        except TooLarge:
+            ok, dec = (True if cert.ok else False), None
+        if ok:
+            found = Found(ys, M, k, dec)
+            break
+    entry["candidates_tried"] = tried
+    entry["rejected_by_certificate"] = rejected
+    return found
 
 
 def moving_frame_check(V: Variational, omega: List[Form], M: OreMatrix,

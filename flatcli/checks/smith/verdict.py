@@ -1,6 +1,7 @@
 """The Smith / moving-frame test of one model: P(F), its Smith decomposition, ω (Lévine 2011 eq. 22-25),
 the search and the verdict (see the package docstring)."""
 from __future__ import annotations
+from dataclasses import replace
 from typing import Dict, List, Optional, Sequence, Tuple
 import time
 
@@ -20,7 +21,7 @@ from ..tangent import TangentRanks, tangent_ranks
 from .display import cap, show_form, show_matrix
 from .forms import Form
 from .integrals import INTEGRAND_SIZE_LIMIT
-from .search import SEARCH_SIZE_LIMIT, UNIMODULAR_SIZE_LIMIT, moving_frame_check, search_unimodular
+from .search import SEARCH_SIZE_LIMIT, UNIMODULAR_SIZE_LIMIT, Found, moving_frame_check, search_unimodular
 from .variational import Variational, variational_system
 
 
@@ -84,45 +85,26 @@ def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOr
     return list(ys), certify_flat_output(V.system, ys, oracle, max_order)
 
 
-def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposition] = None,
-            right_prefix=()) -> CheckResult:
-    """The test on a prepared variational system (optionally from a given decomposition)."""
-    oracle = V.F.oracle
-    p, q = V.P.shape
-    if dec is None:
-        V.R.max_ops = SMITH_DERIVATIVE_LIMIT
-        try:
-            dec = smith(V.P, right_prefix=right_prefix, max_ops=SMITH_SIZE_LIMIT)
-        except TooLarge as exc:
-            V.R.max_ops = None
-            return CheckResult(TEST, "inconclusive", "",
-                               f"the Smith decomposition of P(F) was abandoned: {exc} (deterministic size "
-                               f"limit; expression swell)",
-                               None, {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
-                               {"seed": options.seed, "points": options.points,
-                                "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT,
-                                           "smith_derivative_ops": SMITH_DERIVATIVE_LIMIT}})
+def _decompose(V: Variational, options: CheckOptions, right_prefix=()):
+    """The Smith decomposition of P(F) under its size bounds, or the ``inconclusive`` result naming them."""
+    V.R.max_ops = SMITH_DERIVATIVE_LIMIT
+    try:
+        return smith(V.P, right_prefix=right_prefix, max_ops=SMITH_SIZE_LIMIT)
+    except TooLarge as exc:
+        return CheckResult(TEST, "inconclusive", "",
+                           f"the Smith decomposition of P(F) was abandoned: {exc} (deterministic size "
+                           f"limit; expression swell)",
+                           None, {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
+                           {"seed": options.seed, "points": options.points,
+                            "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT,
+                                       "smith_derivative_ops": SMITH_DERIVATIVE_LIMIT}})
+    finally:
         V.R.max_ops = None
-    evidence: Dict = {
-        "P": show_matrix(V.P),
-        "variables": [v.name for v in V.variables],
-        "smith_form": show_matrix(dec.form),
-        "operator_symbol": "D = d/dt",
-    }
-    assumptions: Dict = {
-        "seed": options.seed, "points": options.points,
-        "singular": singular_set(list(V.system.singular) + dec.singular_set()),
-    }
-    if dec.rank < p:
-        return CheckResult(TEST, "not_applicable", "", "P(F) does not have full row rank: the equations are "
-                           "dependent", None, evidence, assumptions)
-    if not dec.hyper_regular:
-        evidence["torsion_degrees"] = dec.torsion_degrees()
-        return CheckResult(TEST, "not_flat", THEOREM_NOT_FLAT,
-                           "P(F) is not hyper-regular: the Smith form has a diagonal entry of degree "
-                           f"{max(dec.torsion_degrees())} (the tangent system is not controllable)",
-                           None, evidence, assumptions)
-    Qt, omega = omega_from(V, dec)
+
+
+def _u_evidence(V: Variational, dec: SmithDecomposition, evidence: Dict) -> None:
+    """U, Û and Q₀ (eq. 22) for the report, expanded only while every entry stays below ``EXPAND_LIMIT``."""
+    p, q = V.P.shape
     acts = [a.describe("right") for a in dec.right]
     evidence["U_factors"] = [cap(a) for a in acts[:40]] + ([f"... {len(acts) - 40} more"] if len(acts) > 40 else [])
     evidence["ord_U_factors"] = max((a.p.degree() for a in dec.right if a.p is not None), default=0)
@@ -136,6 +118,76 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
         evidence["U_hat"] = show_matrix(U.submatrix(range(q), range(p, q)))
         evidence["Q0"] = show_matrix(Ui.submatrix(list(range(p, q)) + list(range(p)), range(q)))
         evidence["ord_U"] = U.degree()
+
+
+def _not_found(V: Variational, options: CheckOptions, log: List[dict], evidence: Dict,
+               assumptions: Dict) -> CheckResult:
+    """``inconclusive`` naming the degree searched and the bound that stopped the search."""
+    if V.m == 1:
+        return CheckResult(TEST, "inconclusive", THEOREM_SINGLE_INPUT,
+                           "one input and ω ∧ dω = 0 (Ω is closed), but no integrating factor was found by the "
+                           "quadrature heuristics, so no flat output can be shown", None, evidence, assumptions)
+    k = options.smith_max_order
+    done = [e["k"] for e in log if "stopped" not in e]
+    skipped = sum(e.get("quadratures_skipped_size", 0) for e in log)
+    note = (f" ({skipped} quadrature(s) of first integrals skipped: integrand above "
+            f"{INTEGRAND_SIZE_LIMIT} operations)") if skipped else ""
+    if len(done) < k + 1:
+        k = max(done) if done else -1
+        return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
+                           f"hyper-regular; no unimodular M of degree ≤ {k} with d(Mω) = 0 was found, and the "
+                           f"search stopped at degree {k + 1} (size limit){note}", None, evidence, assumptions)
+    return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
+                       f"hyper-regular, but no unimodular M of degree ≤ {k} with d(Mω) = 0 was found{note}",
+                       None, evidence, assumptions)
+
+
+def _found(V: Variational, options: CheckOptions, found: Found, omega: List[Form], evidence: Dict,
+           assumptions: Dict) -> CheckResult:
+    """Theorem 4's structure equations, then the certificate: ``flat`` with y, or ``error`` (never flat)."""
+    evidence["M"] = show_matrix(found.M, True)
+    evidence["ord_M"] = found.M.degree()
+    mf = moving_frame_check(V, omega, found.M, found.Mdec)
+    evidence["moving_frame"] = mf
+    ys, cert = _display_outputs(V, found.y, V.F.oracle, options.certificate_max_order)
+    evidence["y"] = [canonical(y) for y in ys]
+    if mf["ok"] is False or not cert.ok:
+        what = (f"the certificate rejected it ({cert.reason})" if not cert.ok
+                else "the structure equations of Theorem 4 failed")
+        return CheckResult(TEST, "error", "", f"internal error: a flat output was derived but {what}",
+                           None, evidence, assumptions)
+    evidence["certificate"] = cert.to_dict()
+    return CheckResult(TEST, "flat", THEOREM_FLAT,
+                       f"hyper-regular; M unimodular of degree {found.M.degree()} with d(Mω) = 0 "
+                       f"(searched W_{found.order}); y certified at order {cert.order}",
+                       [canonical(y) for y in ys], evidence, assumptions)
+
+
+def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposition] = None,
+            right_prefix=()) -> CheckResult:
+    """The test on a prepared variational system (optionally from a given decomposition):
+    Lévine 2011 Prop. 3 (hyper-regularity), eq. (22)-(25) (ω), Corollary 5 (one input),
+    Theorems 3-4 (the search of M)."""
+    p, q = V.P.shape
+    if dec is None:
+        dec = _decompose(V, options, right_prefix)
+        if isinstance(dec, CheckResult):
+            return dec
+    evidence: Dict = {"P": show_matrix(V.P), "variables": [v.name for v in V.variables],
+                      "smith_form": show_matrix(dec.form), "operator_symbol": "D = d/dt"}
+    assumptions: Dict = {"seed": options.seed, "points": options.points,
+                         "singular": singular_set(list(V.system.singular) + dec.singular_set())}
+    if dec.rank < p:
+        return CheckResult(TEST, "not_applicable", "", "P(F) does not have full row rank: the equations are "
+                           "dependent", None, evidence, assumptions)
+    if not dec.hyper_regular:
+        evidence["torsion_degrees"] = dec.torsion_degrees()
+        return CheckResult(TEST, "not_flat", THEOREM_NOT_FLAT,
+                           "P(F) is not hyper-regular: the Smith form has a diagonal entry of degree "
+                           f"{max(dec.torsion_degrees())} (the tangent system is not controllable)",
+                           None, evidence, assumptions)
+    Qt, omega = omega_from(V, dec)
+    _u_evidence(V, dec, evidence)
     evidence["Q0_tilde"] = show_matrix(Qt)
     evidence["ord_Q0_tilde"] = Qt.degree()
     evidence["omega"] = [show_form(V.F, w) for w in omega]
@@ -143,8 +195,7 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
     if V.m == 1:
         # Lévine 2011, Corollary 5: for one input, flat ⇔ Ω closed in the ordinary sense
         w = omega[0]
-        three = V.F.wedge(w, V.F.dform(w))
-        closed = V.F.is_zero(three)
+        closed = V.F.is_zero(V.F.wedge(w, V.F.dform(w)))
         evidence["omega_wedge_d_omega_zero"] = bool(closed)
         if not closed:
             assumptions["search_bound"] = {"max_degree_M": 0}
@@ -160,40 +211,9 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
                                    "search_size_limit": SEARCH_SIZE_LIMIT,
                                    "unimodular_size_limit": UNIMODULAR_SIZE_LIMIT,
                                    "integrand_size_limit": INTEGRAND_SIZE_LIMIT}
-    if found is None and V.m == 1:
-        return CheckResult(TEST, "inconclusive", THEOREM_SINGLE_INPUT,
-                           "one input and ω ∧ dω = 0 (Ω is closed), but no integrating factor was found by the "
-                           "quadrature heuristics, so no flat output can be shown", None, evidence, assumptions)
     if found is None:
-        k = options.smith_max_order
-        done = [e["k"] for e in log if "stopped" not in e]
-        skipped = sum(e.get("quadratures_skipped_size", 0) for e in log)
-        note = (f" ({skipped} quadrature(s) of first integrals skipped: integrand above "
-                f"{INTEGRAND_SIZE_LIMIT} operations)") if skipped else ""
-        if len(done) < k + 1:
-            k = max(done) if done else -1
-            return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
-                               f"hyper-regular; no unimodular M of degree ≤ {k} with d(Mω) = 0 was found, and the "
-                               f"search stopped at degree {k + 1} (size limit){note}", None, evidence, assumptions)
-        return CheckResult(TEST, "inconclusive", THEOREM_INCONCLUSIVE.format(k=k),
-                           f"hyper-regular, but no unimodular M of degree ≤ {k} with d(Mω) = 0 was found{note}",
-                           None, evidence, assumptions)
-    evidence["M"] = show_matrix(found.M, True)
-    evidence["ord_M"] = found.M.degree()
-    mf = moving_frame_check(V, omega, found.M, found.Mdec)
-    evidence["moving_frame"] = mf
-    ys, cert = _display_outputs(V, found.y, oracle, options.certificate_max_order)
-    evidence["y"] = [canonical(y) for y in ys]
-    if mf["ok"] is False or not cert.ok:
-        what = (f"the certificate rejected it ({cert.reason})" if not cert.ok
-                else "the structure equations of Theorem 4 failed")
-        return CheckResult(TEST, "error", "", f"internal error: a flat output was derived but {what}",
-                           None, evidence, assumptions)
-    evidence["certificate"] = cert.to_dict()
-    return CheckResult(TEST, "flat", THEOREM_FLAT,
-                       f"hyper-regular; M unimodular of degree {found.M.degree()} with d(Mω) = 0 "
-                       f"(searched W_{found.order}); y certified at order {cert.order}",
-                       [canonical(y) for y in ys], evidence, assumptions)
+        return _not_found(V, options, log, evidence, assumptions)
+    return _found(V, options, found, omega, evidence, assumptions)
 
 
 def plain_model(model: Model) -> Model:
@@ -203,7 +223,6 @@ def plain_model(model: Model) -> Model:
     nothing visible changes; sympy is several times faster without
     assumption queries on ``real=True`` symbols.
     """
-    from dataclasses import replace
     params = {p.symbol for p in model.parameters}
     rep: Dict[sympy.Symbol, sympy.Symbol] = {}
     for e in list(model.equations) + list(model.implicit):
