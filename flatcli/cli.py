@@ -425,9 +425,9 @@ def _summary(spool, header) -> None:
         click.echo(f"  ... and {spool.findings_total - len(spool.messages)} more (see the report)", err=True)
 
 
-def _report_of_models(paths: Sequence[str], selected: Sequence[str], overrides, options, timeout) -> Dict:
-    """Run ``selected`` tests on the models of ``paths`` in this process (one job at a time)
-    and return the JSON report as a dictionary; load errors print and exit 3."""
+def _report_of_models(paths: Sequence[str], selected: Sequence[str], overrides, options, timeout) -> Tuple[list, Dict]:
+    """Run ``selected`` tests on the models of ``paths`` in this process (one job at a time):
+    the models and the JSON report as a dictionary; load errors print and exit 3."""
     from .report import report_header
     from .report.spool import EntryCollector, ReportSpool
     from .runner import iter_jobs, job_families, stream_jobs
@@ -445,7 +445,7 @@ def _report_of_models(paths: Sequence[str], selected: Sequence[str], overrides, 
     stream_jobs(iter_jobs(models, selected, overrides), options, collector.add, 1, timeout)
     report = spool.report(report_header([], options))
     spool.close()
-    return report
+    return models, report
 
 
 @main.command()
@@ -482,7 +482,7 @@ def explain(path, model_name, points_, fmt, tests, timeout, seed, output):
         from .checks.options import CheckOptions
         selected = list(TEST_NAMES) if "all" in tests else [t for t in TEST_NAMES if t in tests]
         overrides = _overrides((), [f"{k}={v}" for k, v in point.items()])
-        report = _report_of_models([path], selected, overrides, CheckOptions(seed=seed), timeout)
+        _, report = _report_of_models([path], selected, overrides, CheckOptions(seed=seed), timeout)
     entries = ex.select_entries(report, model_name, point)
     if not entries:
         what = " ".join(x for x in (model_name and f"model {model_name}", point and f"point {point}") if x)
@@ -494,6 +494,141 @@ def explain(path, model_name, points_, fmt, tests, timeout, seed, output):
     else:
         click.echo(text, nl=False)
     sys.exit(EXIT_OK)
+
+
+def _numbers(text: str, what: str) -> List[float]:
+    try:
+        return [float(Fraction(v.strip())) for v in text.split(",") if v.strip()]
+    except (ValueError, ZeroDivisionError):
+        raise click.BadParameter(f"{text!r} is not a comma-separated list of numbers", param_hint=what)
+
+
+def _generated_module(path: str, model_name, tests, params, timeout, report_path, target: str):
+    """(model, FlatMaps, module text) of the flat output the tests find (or ``report_path`` holds);
+    a model that is not flat or has no parameterization is a one-line error, exit 1."""
+    from .checks.options import CheckOptions
+    from .explain import select_entries
+    from .export import ExportError, flat_maps, generate_module
+    selected = list(TEST_NAMES) if "all" in tests else [t for t in TEST_NAMES if t in tests]
+    overrides = _overrides((), params)
+    options = CheckOptions()
+    if report_path:
+        from .diff import ReportError, load_report
+        try:
+            models, _ = _load_all([path])
+            report = load_report(report_path)
+        except (InputError, ReportError) as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(EXIT_USAGE)
+    else:
+        models, report = _report_of_models([path], selected, overrides, options, timeout)
+    models = [m for m in models if model_name in (None, m.name)]
+    entries = select_entries(report, models[0].name if models else model_name) if models else []
+    if not entries:
+        click.echo(f"error: {path}: no model{' ' + model_name if model_name else ''} with results", err=True)
+        sys.exit(EXIT_USAGE)
+    entry = entries[0]
+    if entry["verdict"] != "flat" or not entry.get("flat_output"):
+        click.echo(f"error: {entry['name']}: verdict {entry['verdict']}, no certified flat output "
+                   f"(tests: {', '.join(sorted(entry['tests']))}); nothing to export", err=True)
+        sys.exit(EXIT_FINDINGS)
+    values = {k: float(v[0]) for k, v in overrides.items()}
+    try:
+        maps = flat_maps(models[0], entry["flat_output"], options.oracle(), options.certificate_max_order, values)
+    except ExportError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_FINDINGS)
+    return models[0], maps, generate_module(maps, target)
+
+
+_FLAT_TESTS = ("derived", "reduction", "smith")
+_flat_source_options = [
+    click.option("--model", "model_name", default=None, metavar="NAME", help="The model of this name (a folder or "
+                 "file with several)."),
+    click.option("--test", "tests", multiple=True, type=click.Choice(list(TEST_NAMES) + ["all"]),
+                 default=_FLAT_TESTS, show_default=True, help="Tests that may find the flat output (repeatable)."),
+    click.option("--param", "params", multiple=True, metavar="NAME=VALUE",
+                 help="A parameter value (the default of `params` in the generated maps)."),
+    click.option("--timeout", type=click.FloatRange(min=0, min_open=True), default=None,
+                 help="Wall-clock limit per test in seconds."),
+    click.option("--report", "report_path", type=click.Path(dir_okay=False), default=None,
+                 help="Take the flat output from this JSON report instead of running the tests."),
+]
+
+
+def _flat_source(func):
+    for option in reversed(_flat_source_options):
+        func = option(func)
+    return func
+
+
+@main.command()
+@click.argument("path", type=click.Path())
+@click.option("--to", "target", type=click.Choice(["python-control", "python"]), default="python-control",
+              show_default=True, help="python-control: also a control.flatsys.FlatSystem; python: numpy only.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the module here (default stdout).")
+@_flat_source
+def export(path, target, output, model_name, tests, params, timeout, report_path):
+    """Write the flat maps (forward, reverse, state update, self-test) as a Python module."""
+    _, _, text = _generated_module(path, model_name, tests, params, timeout, report_path, target)
+    if output:
+        write_atomic(output, text)
+    else:
+        click.echo(text, nl=False)
+    sys.exit(EXIT_OK)
+
+
+@main.command()
+@click.argument("path", type=click.Path())
+@click.option("--from", "x0", required=True, metavar="X0", help="Start state, comma-separated (missing trailing "
+              "states are 0).")
+@click.option("--to", "xf", required=True, metavar="XF", help="End state, comma-separated (missing trailing states "
+              "are 0).")
+@click.option("--time", "T", required=True, type=click.FloatRange(min=0, min_open=True), help="Duration.")
+@click.option("--inputs-at-ends", "ends", default=None, metavar="U0,UF",
+              help="Inputs at the start and the end (2m numbers, or m for both); default 0 (rest to rest).")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="Figure of the plan (PNG).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None, help="The plan as JSON samples.")
+@_flat_source
+def plan(path, x0, xf, T, ends, plot_path, output, model_name, tests, params, timeout, report_path):
+    """Plan a motion from X0 to XF in time T by polynomials in the flat output, then simulate it."""
+    try:
+        from . import plan as planner
+    except ImportError as exc:
+        click.echo(f"error: flatcli plan needs the plan extra (pip install 'flatcli[plan]'): {exc}", err=True)
+        sys.exit(EXIT_USAGE)
+    _, maps, text = _generated_module(path, model_name, tests, params, timeout, report_path, "python")
+    n, m = len(maps.states), len(maps.inputs)
+    start, end = _numbers(x0, "--from"), _numbers(xf, "--to")
+    if len(start) > n or len(end) > n:
+        raise click.BadParameter(f"at most {n} states ({', '.join(s.name for s in maps.states)})")
+    inputs = _numbers(ends, "--inputs-at-ends") if ends else [0.0] * m
+    if len(inputs) == m:
+        inputs = inputs * 2
+    if len(inputs) != 2 * m:
+        raise click.BadParameter(f"{m} or {2 * m} numbers expected", param_hint="--inputs-at-ends")
+    mod = planner.load_generated(text)
+    start += [0.0] * (n - len(start))
+    end += [0.0] * (n - len(end))
+    try:
+        result = planner.make_plan(mod, start, end, T, inputs[:m], inputs[m:])
+    except planner.PlanError as exc:
+        click.echo(f"error: {maps.name}: {exc}", err=True)
+        sys.exit(EXIT_FINDINGS)
+    data = planner.plan_json(mod, result, T)
+    if output:
+        import json
+        write_atomic(output, json.dumps(data, sort_keys=True, indent=1) + "\n")
+    if plot_path:
+        planner.plot_plan(mod, result, plot_path)
+    click.echo(f"{maps.name}: flat output {', '.join(mod.FLAT_OUTPUT)}; planned {T:g} s from "
+               f"{_pairs(mod.STATES, start)} to {_pairs(mod.STATES, end)}; simulated end-state error "
+               f"{result.end_error:.3g} (relative)")
+    sys.exit(EXIT_OK)
+
+
+def _pairs(names, values) -> str:
+    return "(" + ", ".join(f"{k}={v:g}" for k, v in zip(names, values)) + ")"
 
 
 @main.command()

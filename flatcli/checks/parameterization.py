@@ -182,21 +182,48 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
     Returns ``{"found": True, "flat_symbols", "x": {state: φ}, "u": {input: ψ},
     "check": ...}`` or ``{"found": False, "reason": ...}``.
     """
-    work = _Work(work_limit)
     outputs = [sympy.sympify(y) for y in outputs]
-    m = system.m
-    Ys = _flat_symbols(system, outputs, m)
+    solved = solve_parameterization(system, outputs, order, oracle, work_limit)
+    if not solved["found"]:
+        return solved
+    Ys, phi = solved["flat_symbols"], solved["phi"]
+    shown = {u: _display(e) for u, e in phi.items()}
+    return {
+        "found": True,
+        "flat_symbols": {Y.name: canonical(y) for Y, y in zip(Ys, outputs)},
+        "notation": f"{Ys[0].name}'' is the second derivative of {Ys[0].name}",
+        "x": {u.name: canonical(shown[u]) for u in system.states},
+        "u": {u.name: canonical(shown[u]) for u in system.inputs},
+        "check": "x' = f(x, u) and y(x, u) = Y hold identically at the oracle's random jets of Y "
+                 f"(seed {oracle.seed}, {oracle.points} points)",
+    }
+
+
+def _output_equations(system: ExplicitSystem, outputs: Sequence[sympy.Expr], Ys, order: int):
+    """y_i^(k)(x, u, u', ...) - Y_i^(k) for k <= K, or a reason string when a derivative is too big."""
     D = TotalDerivative(system)
     eqs: List[sympy.Expr] = []
     level = list(outputs)
     for k in range(order + 1):
         if any(_size(e) > LINEAR_MAX_OPS for e in level):
-            return {"found": False, "reason": f"size bound reached: the derivatives of order {k} of the flat "
-                                              f"output exceed LINEAR_MAX_OPS = {LINEAR_MAX_OPS} nodes: not solved"}
+            return (f"size bound reached: the derivatives of order {k} of the flat "
+                    f"output exceed LINEAR_MAX_OPS = {LINEAR_MAX_OPS} nodes: not solved")
         eqs += [sympy.expand(e - jet_symbol(Y, k)) if e.is_polynomial() else e - jet_symbol(Y, k)
                 for e, Y in zip(level, Ys)]
         if k < order:
             level = [D(e) for e in level]
+    return eqs
+
+
+def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: int,
+                           oracle: GenericOracle, work_limit: int = WORK_LIMIT) -> Dict:
+    """``{"found": True, "flat_symbols": [Y1, ...], "phi": {x or u: expression in the jets of Y}}``
+    (checked by substitution, unsimplified) or ``{"found": False, "reason"}``."""
+    work = _Work(work_limit)
+    Ys = _flat_symbols(system, outputs, system.m)
+    eqs = _output_equations(system, outputs, Ys, order)
+    if isinstance(eqs, str):
+        return {"found": False, "reason": eqs}
     targets = list(system.states) + list(system.inputs)
     jets = set()
     for e in eqs:
@@ -205,34 +232,12 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
             if any(split_jet(u)[0] == b and kk > split_jet(u)[1] for u in system.inputs):
                 jets.add(s)
     unknowns = targets + sorted(jets, key=lambda s: s.name)
-    solved: Dict[sympy.Symbol, sympy.Expr] = {}
     try:
-        remaining = list(eqs)
-        while True:
-            final = _back_substitute(solved)
-            needed = [u for u in targets if u not in solved]
-            needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
-                              if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
-                             key=lambda s: s.name)
-            if not needed:
-                break
-            step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work)
-            if step is None:
-                return {"found": False, "reason": f"sympy could not solve the output equations for "
-                                                  f"{', '.join(u.name for u in needed)}"}
-            i, u, sol = step
-            sol = _clean(sympy.sympify(sol), unknowns, oracle, work)
-            solved[u] = sol
-            remaining = [e for j, e in enumerate(remaining) if j != i]
-            if sol.free_symbols & (set(unknowns) - set(solved)):
-                # depends on unknowns still to be solved: eliminate u from the other equations
-                remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
-            # else u is known: it stays a symbol in the other equations (no substitution swell,
-            # and the oracle keeps evaluating exactly, e.g. sin u on the unit circle)
-        for u in targets:
-            final[u] = _clean(final[u], unknowns, oracle, work)
+        final = _solve_triangular(eqs, targets, jets, unknowns, oracle, work)
     except _OutOfBudget:
         return {"found": False, "reason": f"not found within the search bound ({work_limit} oracle decisions)"}
+    if isinstance(final, str):
+        return {"found": False, "reason": final}
     flat_jets = {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)}
     allowed = flat_jets | _parameter_symbols(system)
     for u in targets:
@@ -245,16 +250,35 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
                                           f"({check['failed']})"}
-    shown = {u: _display(e) for u, e in phi.items()}
-    return {
-        "found": True,
-        "flat_symbols": {Y.name: canonical(y) for Y, y in zip(Ys, outputs)},
-        "notation": f"{Ys[0].name}'' is the second derivative of {Ys[0].name}",
-        "x": {u.name: canonical(shown[u]) for u in system.states},
-        "u": {u.name: canonical(shown[u]) for u in system.inputs},
-        "check": "x' = f(x, u) and y(x, u) = Y hold identically at the oracle's random jets of Y "
-                 f"(seed {oracle.seed}, {oracle.points} points)",
-    }
+    return {"found": True, "flat_symbols": Ys, "phi": phi}
+
+
+def _solve_triangular(eqs, targets, jets, unknowns, oracle: GenericOracle, work: _Work):
+    """Solve the output equations one unknown at a time (:func:`_next_step`); the solutions in
+    terms of the flat output (dict), or the reason string when an unknown cannot be solved."""
+    solved: Dict[sympy.Symbol, sympy.Expr] = {}
+    remaining = list(eqs)
+    while True:
+        final = _back_substitute(solved)
+        needed = [u for u in targets if u not in solved]
+        needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
+                          if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
+                         key=lambda s: s.name)
+        if not needed:
+            break
+        step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work)
+        if step is None:
+            return f"sympy could not solve the output equations for {', '.join(u.name for u in needed)}"
+        i, u, sol = step
+        sol = _clean(sympy.sympify(sol), unknowns, oracle, work)
+        solved[u] = sol
+        remaining = [e for j, e in enumerate(remaining) if j != i]
+        if sol.free_symbols & (set(unknowns) - set(solved)):
+            # depends on unknowns still to be solved: eliminate u from the other equations
+            remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
+        # else u is known: it stays a symbol in the other equations (no substitution swell,
+        # and the oracle keeps evaluating exactly, e.g. sin u on the unit circle)
+    return {u: _clean(final[u], unknowns, oracle, work) for u in targets}
 
 
 def _back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbol, sympy.Expr]:
@@ -330,7 +354,7 @@ def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Ex
 
 
 
-def _parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
+def parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
     """The canonical flat-output strings of a result, read back with the safe parser."""
     from ..model import Location
     from ..parser import parse_expression
@@ -353,7 +377,7 @@ def attach_parameterization(model, result, options) -> None:
     if result.verdict != "flat" or not result.flat_output or "parameterization" in result.evidence:
         return
     oracle = options.oracle()
-    outputs = _parse_outputs(model, result.flat_output)
+    outputs = parse_outputs(model, result.flat_output)
     if outputs is None:
         result.evidence["parameterization"] = {"found": False, "reason": "the flat output could not be read back"}
         return
