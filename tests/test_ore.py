@@ -1,12 +1,13 @@
-"""Ore polynomials over K[d/dt] and the Smith (Jacobson) decomposition (flatcli.kernel.ore)."""
+"""Ore polynomials over K[d/dt] (flatcli.kernel.ore) and the Smith (Jacobson) decomposition (flatcli.kernel.ore_smith)."""
 import sympy as sp
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem, TotalDerivative, implicit_to_explicit
-from flatcli.kernel.ore import (Action, OreAlgebra, inverse, is_unimodular, normalize, right_product,
-                                right_product_inverse, right_product_inverse_rows, smith)
+from flatcli.kernel.ore import (Action, OreAlgebra, normalize, right_product, right_product_inverse,
+                                right_product_inverse_rows)
+from flatcli.kernel.ore_smith import inverse, is_unimodular, smith
 from flatcli.model import jet_symbol
 
 x, th, u, v = sp.symbols("x theta u v")

@@ -13,7 +13,8 @@ from flatcli.checks.certificate import Certificate
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem
-from flatcli.kernel.ore import Action, TooLarge, smith
+from flatcli.kernel.ore import Action, TooLarge
+from flatcli.kernel.ore_smith import smith
 from flatcli.kernel.series import NoSeries
 from flatcli.model import Model, Parameter, jet_symbol
 
@@ -90,11 +91,11 @@ def test_certificate_series_and_symbolic_agree(outputs, order):
 
 
 def test_certificate_falls_back_to_sympy_outside_the_series_evaluator():
-    # sqrt of a non-square is not handled by the series evaluator
+    # erf is not handled by the series evaluator
     system = ExplicitSystem((x1, x2), (u1, u2), (u1, u2))
     with pytest.raises(NoSeries):
-        S.certify_flat_output(system, [sp.sqrt(x1 ** 2 + 1), x2], oracle(), 3, method="series")
-    cert = S.certify_flat_output(system, [sp.sqrt(x1 ** 2 + 1) + x1, x2], oracle(), 3)
+        S.certify_flat_output(system, [sp.erf(x1), x2], oracle(), 3, method="series")
+    cert = S.certify_flat_output(system, [sp.erf(x1) + x1, x2], oracle(), 3)
     assert cert.ok and cert["method"] == "symbolic jacobian"
 
 

@@ -20,13 +20,13 @@ U⁻¹ = ... E2⁻¹ E1⁻¹ (and likewise for V) are rebuilt from the actions.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from math import comb
 from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import sympy
 
-from .generic import GenericOracle, factor_for_report
+from .generic import GenericOracle
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
@@ -553,7 +553,7 @@ def apply_right(A: OreMatrix, act: Action) -> None:
                 r[act.i] = r[act.i] + r[act.j] * act.p
 
 
-def _check_size(polys, max_ops: Optional[int], what: str = "an entry") -> None:
+def check_size(polys, max_ops: Optional[int], what: str = "an entry") -> None:
     if max_ops is None:
         return
     for x in polys:
@@ -570,12 +570,12 @@ def right_product(actions: Sequence[Action], n: int, ring: OreAlgebra,
     U = ring.identity(n)
     for a in actions:
         if max_ops is not None and a.kind == "add":       # predicted before the product is paid for
-            _check_size([r[a.j] for r in U.rows], max_ops)
-            _check_size([a.p], max_ops, "an elementary action")
+            check_size([r[a.j] for r in U.rows], max_ops)
+            check_size([a.p], max_ops, "an elementary action")
             if any(_product_estimate(r[a.j], a.p) > max_ops for r in U.rows):
                 raise TooLarge(f"an entry would exceed {max_ops} operations")
         apply_right(U, a)
-        _check_size([r[a.i] for r in U.rows], max_ops)
+        check_size([r[a.i] for r in U.rows], max_ops)
     return U
 
 
@@ -592,7 +592,7 @@ def right_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra,
     X = ring.identity(n)
     for a in actions:
         if max_ops is not None and a.kind != "swap":
-            _check_size([x for r in X.rows for x in r], max_ops)
+            check_size([x for r in X.rows for x in r], max_ops)
             if a.kind == "add" and any(_product_estimate(a.p, x) > max_ops for x in X.rows[a.i]):
                 raise TooLarge(f"an entry would exceed {max_ops} operations")
         # X ← E⁻¹·X: the inverse of a right action, as a row operation
@@ -658,240 +658,3 @@ def left_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra) ->
         else:
             apply_right(X, inv)
     return X
-
-
-# ---------------------------------------------------------------------------
-# Smith (Jacobson) decomposition
-
-
-def _cost(R: OreAlgebra, x: OrePoly, col_pref: int) -> tuple:
-    """Pivot preference: low degree, a constant leading coefficient (ȧ = 0), small size."""
-    lc = x.lc()
-    size = sum(ops(c) for c in x.coeffs)
-    # "constant": free of every coordinate that d/dt moves (parameters only).  A preference, not a
-    # decision: the derivative of the coefficient itself (normalised) would cost more than the choice
-    # saves; a non-trivial first integral is merely treated as non-constant.
-    const = lc.is_number or all(R.derivative(s) == 0 for s in lc.free_symbols)
-    return (x.degree(), 0 if const else 1, size, col_pref)
-
-
-@dataclass
-class SmithDecomposition:
-    """V·A·U = (Δ, 0) (or (Δ; 0)) with the actions that produced V and U.
-
-    ``diagonal`` are the diagonal entries of Δ (nonzero ones first, each of
-    degree 0 normalised to 1); ``rank`` their number.  ``pivots`` the
-    coefficients that were assumed nonzero (for the singular set).
-    """
-    A: OreMatrix
-    form: OreMatrix
-    left: List[Action]
-    right: List[Action]
-    diagonal: List[OrePoly]
-    rank: int
-    pivots: List[sympy.Expr] = field(default_factory=list)
-    _cache: Dict[str, OreMatrix] = field(default_factory=dict, repr=False)
-
-    @property
-    def ring(self) -> OreAlgebra:
-        return self.A.ring
-
-    def _get(self, key, build):
-        if key not in self._cache:
-            self._cache[key] = build()
-        return self._cache[key]
-
-    def V(self) -> OreMatrix:
-        return self._get("V", lambda: left_product(self.left, self.A.shape[0], self.ring))
-
-    def V_inv(self) -> OreMatrix:
-        return self._get("Vi", lambda: left_product_inverse(self.left, self.A.shape[0], self.ring))
-
-    def U(self) -> OreMatrix:
-        return self._get("U", lambda: right_product(self.right, self.A.shape[1], self.ring))
-
-    def U_inv(self) -> OreMatrix:
-        return self._get("Ui", lambda: right_product_inverse(self.right, self.A.shape[1], self.ring))
-
-    @property
-    def hyper_regular(self) -> bool:
-        """Δ = I of full size (Lévine 2011, Definition 6)."""
-        p, q = self.A.shape
-        return self.rank == min(p, q) and all(d.degree() == 0 for d in self.diagonal)
-
-    def torsion_degrees(self) -> List[int]:
-        """Degrees of the diagonal entries (positive ones are torsion, Prop. 3)."""
-        return [d.degree() for d in self.diagonal]
-
-    def singular_set(self) -> List[str]:
-        """The leading coefficients divided by (assumed nonzero), factored when small."""
-        out = set()
-        for p in self.pivots:
-            p = sympy.sympify(p)
-            if p.is_number:
-                continue
-            if sympy.count_ops(p) <= 60:
-                out.add(factor_for_report(p))
-            else:
-                text = sympy.sstr(p, order="lex")
-                out.add(text if len(text) <= 400 else f"<expression of {len(text)} characters>")
-        return sorted(out)
-
-
-def smith(A: OreMatrix, right_prefix: Sequence[Action] = (), left_prefix: Sequence[Action] = (),
-          column_preference: Optional[Sequence[int]] = None, max_steps: int = 10000,
-          max_ops: Optional[int] = None) -> SmithDecomposition:
-    """Smith (Jacobson) diagonal reduction V·A·U = (Δ, 0) by elementary actions.
-
-    The algorithm of Lévine (2011), Appendix A: bring an entry of least degree
-    to the pivot position, clear its row by right Euclidean division (column
-    actions) and its column by left division (row actions); a nonzero
-    remainder becomes the new pivot (its degree is smaller).  Degree-0 pivots
-    are normalised to 1.  ``right_prefix``/``left_prefix`` are actions applied
-    first (to start from a given partial decomposition, e.g. Lévine §5.2).
-    ``column_preference`` ranks columns for ties between pivots of equal
-    degree and simplicity (lower is preferred; default: later columns first,
-    so that for an explicit system the inputs are eliminated first).
-    ``max_ops``: raise :class:`TooLarge` when a pivot grows beyond this size
-    (a deterministic bound on the work, instead of a wall-clock limit).
-    """
-    R = A.ring
-    W = A.copy()
-    p, q = W.shape
-    left: List[Action] = []
-    right: List[Action] = []
-    pivots: List[sympy.Expr] = []
-    colid = list(range(q))          # original column currently at each position
-
-    def do_right(act: Action):
-        apply_right(W, act)
-        right.append(act)
-        if act.kind == "swap":
-            colid[act.i], colid[act.j] = colid[act.j], colid[act.i]
-
-    def do_left(act: Action):
-        apply_left(W, act)
-        left.append(act)
-
-    for act in right_prefix:
-        do_right(act)
-    for act in left_prefix:
-        do_left(act)
-    if column_preference is None:
-        pref = {j: q - 1 - j for j in range(q)}
-    else:
-        pref = {j: column_preference[j] for j in range(q)}
-
-    diagonal: List[OrePoly] = []
-    steps = 0
-    t = 0
-    while t < min(p, q):
-        # 1. an entry of least degree (then simplest) to position (t, t)
-        best = None
-        for i in range(t, p):
-            for j in range(t, q):
-                x = W.rows[i][j]
-                if x.is_zero():
-                    continue
-                c = _cost(R, x, pref[colid[j]]) + (i,)
-                if best is None or c < best[0]:
-                    best = (c, i, j)
-        if best is None:
-            break
-        _, i0, j0 = best
-        if i0 != t:
-            do_left(Action("swap", t, i0))
-        if j0 != t:
-            do_right(Action("swap", t, j0))
-        # 2. clear row t and column t.  Entries are reduced by the pivot in order
-        #    of increasing degree; a remainder that is a unit becomes the pivot at
-        #    once, otherwise the simplest remainder (of smaller degree) does.
-        while True:
-            steps += 1
-            if steps > max_steps:  # pragma: no cover - degrees strictly decrease
-                raise OreError("Smith decomposition did not terminate")
-            piv = W.rows[t][t]
-            if piv.lc() not in pivots:
-                pivots.append(piv.lc())
-            if max_ops is not None:
-                _check_size([piv], max_ops, "a pivot")
-            rest = []
-            unit = None
-            order = sorted((_cost(R, W.rows[t][j], pref[colid[j]]), j) for j in range(t + 1, q)
-                           if not W.rows[t][j].is_zero())
-            for _, j in order:
-                qq, r = R.divmod_left(W.rows[t][j], piv)     # a = piv·qq + r
-                if not qq.is_zero():
-                    do_right(Action("add", j, t, -qq))       # col_j ← col_j − col_t·qq
-                if not r.is_zero():
-                    if r.degree() == 0 and piv.degree() > 0:
-                        unit = j
-                        break
-                    rest.append((_cost(R, r, pref[colid[j]]), j))
-            if unit is not None or rest:
-                do_right(Action("swap", t, unit if unit is not None else min(rest)[1]))
-                continue
-            order = sorted((_cost(R, W.rows[i][t], 0), i) for i in range(t + 1, p)
-                           if not W.rows[i][t].is_zero())
-            for _, i in order:
-                qq, r = R.divmod_right(W.rows[i][t], piv)    # a = qq·piv + r
-                if not qq.is_zero():
-                    do_left(Action("add", i, t, -qq))        # row_i ← row_i − qq·row_t
-                if not r.is_zero():
-                    if r.degree() == 0 and piv.degree() > 0:
-                        unit = i
-                        break
-                    rest.append((_cost(R, r, 0), i))
-            if unit is not None or rest:
-                do_left(Action("swap", t, unit if unit is not None else min(rest)[1]))
-                continue
-            break
-        piv = W.rows[t][t]
-        if piv.lc() not in pivots:
-            pivots.append(piv.lc())
-        if piv.degree() == 0 and piv.lc() != 1:
-            do_right(Action("scale", t, -1, R.const(R.simplify(1 / piv.lc()))))
-        diagonal.append(W.rows[t][t])
-        t += 1
-    return SmithDecomposition(A, W, left, right, diagonal, len(diagonal), pivots)
-
-
-def is_unimodular(M: OreMatrix, max_ops: Optional[int] = None) -> Tuple[bool, Optional[SmithDecomposition]]:
-    """A square matrix is unimodular iff its Smith form is the identity (Lévine 2011, Remark 8).
-
-    A zero row or column is decided at once (not unimodular).  ``max_ops``: a pivot or a
-    coefficient derivative larger than this raises :class:`TooLarge` (deterministic bound).
-    """
-    p, q = M.shape
-    if p != q:
-        return False, None
-    if any(all(x.is_zero() for x in r) for r in M.rows) or \
-            any(all(r[j].is_zero() for r in M.rows) for j in range(q)):
-        return False, None
-    R = M.ring
-    saved = R.max_ops
-    if max_ops is not None:
-        R.max_ops = max_ops if saved is None else min(saved, max_ops)
-    try:
-        dec = smith(M, max_ops=max_ops)
-    finally:
-        R.max_ops = saved
-    return dec.hyper_regular, dec
-
-
-def inverse(M: OreMatrix, dec: Optional[SmithDecomposition] = None,
-            max_ops: Optional[int] = None) -> Optional[OreMatrix]:
-    """M⁻¹ for a unimodular M (from V·M·U = I: M⁻¹ = U·V), else None.
-
-    ``dec``: a Smith decomposition of M already computed (reused); ``max_ops`` as in
-    :func:`is_unimodular` (the product U·V is bounded by the same size).
-    """
-    if dec is None or dec.A is not M:
-        ok, dec = is_unimodular(M, max_ops)
-    else:
-        ok = dec.hyper_regular
-    if not ok:
-        return None
-    n = M.shape[0]
-    U = right_product(dec.right, n, M.ring, max_ops=max_ops)
-    return U * left_product(dec.left, n, M.ring)

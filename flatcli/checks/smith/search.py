@@ -7,8 +7,9 @@ import itertools
 
 import sympy
 
-from ...kernel.ore import OreMatrix, SmithDecomposition, TooLarge, inverse, is_unimodular
+from ...kernel.ore import OreMatrix, TooLarge
 from ...kernel.ore import ops as expr_ops
+from ...kernel.ore_smith import SmithDecomposition, inverse, is_unimodular
 from ...kernel.series import NoSeries
 from ..certificate import Certificate, certify_flat_output
 from .display import show_formop, show_matrix

@@ -9,8 +9,10 @@ import sympy
 
 from ...kernel.generic import GenericOracle
 from ...kernel.jets import TIME, ConversionError
-from ...kernel.ore import BudgetExhausted, OreMatrix, SmithDecomposition, TooLarge, WorkBudget, normalize, right_product, right_product_inverse, right_product_inverse_rows, smith
+from ...kernel.ore import (BudgetExhausted, OreMatrix, TooLarge, WorkBudget, normalize, right_product,
+                           right_product_inverse, right_product_inverse_rows)
 from ...kernel.ore import ops as expr_ops
+from ...kernel.ore_smith import SmithDecomposition, smith
 from ...kernel.series import plain_symbol
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
