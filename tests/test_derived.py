@@ -231,3 +231,15 @@ def test_subexpression_dictionary_reads_old_coordinates_off_the_equations():
     basis = subexpression_dictionary([y1, y2], f)
     assert y1 - sp.sin(y2 ** 2 / 3) in basis and sp.sin(y2 ** 2 / 3) in basis
     assert all(not (b.free_symbols & {w1}) for b in basis)
+
+
+def test_a_150_state_chain_is_flat_with_its_head():
+    # issue 18's acceptance: the derived test decides a 150-state chain (flag by incremental
+    # sparse echelons, certificate by the sparse Taylor mode) and certifies x0
+    from flatcli.checks.derived import single_input_check
+    n = 150
+    xs = sp.symbols(f"c0:{n}", real=True)
+    chain = ExplicitSystem(tuple(xs), (u,), tuple(xs[1:]) + (u,))
+    res = single_input_check(chain, OPT.oracle(), OPT)
+    assert res.verdict == "flat" and res.flat_output == ["c0"]
+    assert res.evidence["certificate"]["ok"] and res.evidence["certificate"]["order"] == n

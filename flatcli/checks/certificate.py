@@ -22,10 +22,11 @@ from typing import Dict, List, Optional, Sequence
 
 import sympy
 
-from ..kernel.generic import PRIME, GenericOracle, PointMatrix, SingularPoint, rank_at
+from ..kernel.generic import GenericOracle, SingularPoint
 from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
 from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
+from ..kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
 from ..model import split_jet
 
 ZERO = sympy.Integer(0)
@@ -104,19 +105,38 @@ def _lower_order(system: ExplicitSystem) -> int:
     return max(0, -(-len(system.states) // m) - 1)       # m(K+1) ≥ n + m is needed for (b)
 
 
+def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, order: int, depth: int):
+    """(coordinates, rows[k][i] = sparse gradient of y_i^(k)) at one point: the sparse Taylor
+    mode where the expressions are rational (many states: O(n·T) for a chain), else SeriesEval
+    (the same values at the same point, so the same ranks)."""
+    try:
+        ev = SparseTaylor(system, point, order + 1, depth)
+        return ev.coords, ev.jet_rows(outputs)
+    except NoSeries:
+        pass
+    ev = SeriesEval(system, point, order + 1, depth, unknown_constants=True)  # gradients only
+    return ev.coords, [[sparse_row(r) for r in level] for level in ev.jet_rows(outputs)]
+
+
 def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, order: int):
-    """Per regular point: (evaluator, rows[k][i] = gradient of y_i^(k)), k = 0..order+1."""
+    """Per regular point: (coordinates, rows[k][i] = gradient of y_i^(k)), k = 0..order+1."""
     depth = input_order(outputs, system) + order + 2
     per_point = []
     idx = 0
     while len(per_point) < oracle.points and idx < oracle.max_tries:
-        ev = SeriesEval(system, oracle.point(idx), order + 1, depth, unknown_constants=True)  # gradients only
+        point = oracle.point(idx)
         idx += 1
         try:
-            per_point.append((ev, ev.jet_rows(outputs)))
+            per_point.append(_jet_rows_at(system, outputs, point, order, depth))
         except (SingularPoint, ZeroDivisionError):
             continue
     return per_point
+
+
+def _rank_with(echelon: SparseEchelon, rows) -> int:
+    """rank(J + rows) for J the echelon's rows (J itself unchanged)."""
+    extra = echelon.copy()
+    return echelon.rank + sum(extra.add(r) for r in rows)
 
 
 def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle,
@@ -125,7 +145,10 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
 
     The series are computed to an order that grows (by half, at least 2) until K is decided or
     ``max_order`` is reached: the Taylor coefficients of low order do not
-    depend on the truncation, so a short series decides a small K exactly.
+    depend on the truncation, so a short series decides a small K exactly.  The ranks of
+    J_K = (dy, ..., dy^(K)) grow with K: each point keeps an echelon basis of J_K
+    (:class:`SparseEchelon`) and adds the next level's rows to it, instead of eliminating
+    J_K from scratch at every K.
     """
     m = len(system.inputs)
     lower = _lower_order(system)
@@ -135,16 +158,22 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
         per_point = _series_rows(system, outputs, oracle, order)
         if not per_point:
             return _no_regular_point(oracle.max_tries)
-        ev0 = per_point[0][0]
-        unit_idx = [ev0.index[s_] for s_ in list(system.states) + list(system.inputs)]
+        coords0 = per_point[0][0]
+        units = [{i: 1} for i in range(len(system.states) + m)]     # dx, du: the first columns
+        echelons = []
+        for _, rows in per_point:
+            ech = SparseEchelon()
+            for k in range(start + 1):
+                for r in rows[k]:
+                    ech.add(r)
+            echelons.append(ech)
         for K in range(start, order + 1):
-            rJ = rJE = rN = 0
-            for ev, rows in per_point:
-                J = [r for k in range(K + 1) for r in rows[k]]
-                E = [[1 if c == i else 0 for c in range(ev.N)] for i in unit_idx]
-                rJ = max(rJ, rank_at(PointMatrix(J, True, PRIME)))
-                rJE = max(rJE, rank_at(PointMatrix(J + E, True, PRIME)))
-                rN = max(rN, rank_at(PointMatrix(J + rows[K + 1], True, PRIME)))
+            rJ = max(e.rank for e in echelons)
+            rJE = max(_rank_with(e, units) for e in echelons)
+            for ech, (_, rows) in zip(echelons, per_point):
+                for r in rows[K + 1]:
+                    ech.add(r)
+            rN = max(e.rank for e in echelons)          # rank of J_K + level K+1 = J_{K+1}
             if rJ < m * (K + 1):
                 return _dependent(K, rJ, m)
             if rJE != rJ:
@@ -154,7 +183,7 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
             s0 = input_order(outputs, system)
             return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})", {
                 "rank": rJ, "rank_next_order": rN,
-                "coordinates": [c.name for c in ev0.coords[:len(system.states) + m * (s0 + K + 2)]],
+                "coordinates": [c.name for c in coords0[:len(system.states) + m * (s0 + K + 2)]],
                 "seed": oracle.seed, "points": oracle.points, "method": "taylor series in GF(2^61-1)",
                 "statement": _statement(K, rJ)})
         if order >= max_order:

@@ -35,6 +35,7 @@ import sympy
 from ..model import jet_symbol, split_jet
 from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at, value_gradient_mod
 from .jets import TIME, ExplicitSystem
+from .sparse_series import SparseEchelon, sparse_row
 from .ring import (NotInRing, RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient,
                    element_is_zero, fields_independent, fields_rank, fields_values_q, gradient, lazy_bracket,
                    lazy_combination, try_ring)
@@ -279,6 +280,64 @@ def cauchy_characteristics(manifold: Manifold, fields: List[VectorField], within
     return out
 
 
+class _LevelSpans:
+    """Echelon bases of a flag level's values (t-component dropped) at fixed regular points,
+    for ring fields: the next level keeps the current one, so its ranks need only the new
+    candidates reduced against these bases (:class:`SparseEchelon`), not an elimination of the
+    whole level at every step (issue 18: flags of hundreds of states).
+
+    The decisions are the oracle's rules: the rank is the maximum over the points, and the
+    independent subset is read at the first point of maximal rank, the current level first
+    (as :func:`~flatcli.kernel.ring.fields_independent`).  A point where a new field cannot be
+    evaluated ends this fast path (``None``): the caller then asks the oracle as before."""
+
+    def __init__(self, oracle: GenericOracle, fields: Sequence[VectorField]):
+        self.points, self.bases, self.flags = [], [], []
+        idx = 0
+        while len(self.points) < oracle.points and idx < oracle.max_tries:
+            pt = oracle.point(idx)
+            idx += 1
+            try:
+                rows = [self._row(f, pt) for f in fields]
+            except (SingularPoint, ZeroDivisionError):
+                continue
+            ech = SparseEchelon()
+            self.flags.append([ech.add(r) for r in rows])
+            self.points.append(pt)
+            self.bases.append(ech)
+        if not self.points:
+            raise SingularPoint("no regular point found: the expressions are singular everywhere sampled")
+
+    @staticmethod
+    def _row(f: VectorField, pt) -> dict:
+        return sparse_row(f.values_mod(pt)[1:])
+
+    def _extend(self, extra: Sequence[VectorField]):
+        """Per point: (the basis with ``extra`` added, which of them were independent)."""
+        out = []
+        for pt, ech in zip(self.points, self.bases):
+            e = ech.copy()
+            out.append((e, [e.add(self._row(f, pt)) for f in extra]))
+        return out
+
+    def rank_with(self, extra: Sequence[VectorField]) -> int:
+        return max(e.rank for e, _ in self._extend(extra))
+
+    def next_level(self, n_cur: int, extra: Sequence[VectorField]) -> Tuple[List[int], bool]:
+        """The kept indices of cur + extra (cur first), and whether the bases now hold that next
+        level (else the caller builds new spans on it)."""
+        ext = self._extend(extra)
+        best = max(range(len(ext)), key=lambda i: ext[i][0].rank)
+        keep = [i for i in range(n_cur) if self.flags[best][i]] + \
+            [n_cur + j for j, ok in enumerate(ext[best][1]) if ok]
+        kept_extra = [j - n_cur for j in keep if j >= n_cur]
+        if len(keep) - len(kept_extra) != n_cur:
+            return keep, False                          # part of the level dropped (a degenerate point)
+        for i, (pt, ech) in enumerate(zip(self.points, self.bases)):
+            self.flags[i] = self.flags[i] + [ech.add(self._row(extra[j], pt)) for j in kept_extra]
+        return keep, True
+
+
 def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], oracle: GenericOracle,
                  check_involutive: bool = True,
                  stop_at_non_involutive: bool = False) -> DerivedFlag:
@@ -303,6 +362,7 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
     new = list(range(len(V)))
     pending: List[VectorField] = []
     full = len(manifold.coords) - 1     # dim ker dt: a level of this size is everything (involutive)
+    spans = _spans_or_none(oracle, [X0] + list(V), V)
     while True:
         cur = levels[-1]
         if len(cur) == full:
@@ -314,13 +374,12 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
                          if i in newf or j in newf]
         if check_involutive:
             rows = cur + pair_brackets + pending
-            invol.append(_rank(oracle, rows, 1) == len(cur) if rows else True)
+            invol.append(_level_rank(oracle, spans, cur, pair_brackets + pending) == len(cur) if rows else True)
             if stop_at_non_involutive and not invol[-1]:
                 return DerivedFlag(manifold, X0, levels, invol, complete=False)
         brackets = [manifold.bracket(X0, cur[i]) for i in new]
         cand = cur + pair_brackets + pending + brackets
-        keep = _independent(oracle, cand, keep=range(len(cur)), start=1) if cand else []
-        keep = sorted(keep)
+        keep, spans = _level_keep(oracle, spans, cur, cand)
         if len(keep) == len(cur):
             break
         nxt = [cand[i] for i in keep]
@@ -334,8 +393,45 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
         pair_brackets = [manifold.bracket(cur[i], cur[j]) for i in range(len(cur)) for j in range(i + 1, len(cur))
                          if i in newf or j in newf]
         rows = cur + pair_brackets
-        invol.append(_rank(oracle, rows, 1) == len(cur) if rows else True)
+        invol.append(_level_rank(oracle, spans, cur, pair_brackets) == len(cur) if rows else True)
     return DerivedFlag(manifold, X0, levels, invol)
+
+
+def _spans_or_none(oracle: GenericOracle, probe: Sequence[VectorField], fields: Sequence[VectorField]):
+    """:class:`_LevelSpans` of ``fields`` when ``probe`` (the fields and the drift) are ring
+    fields, else None (the oracle decides each rank as before)."""
+    if all_ring_fields(list(probe)) is None or not fields:
+        return None
+    try:
+        return _LevelSpans(oracle, fields)
+    except (SingularPoint, ZeroDivisionError, NotExact):
+        return None
+
+
+def _level_rank(oracle, spans: Optional[_LevelSpans], cur, extra) -> int:
+    """Generic rank of cur + extra (t-components dropped), incrementally when ``spans`` holds cur."""
+    if spans is not None and all_ring_fields(list(extra)) is not None:
+        try:
+            return spans.rank_with(extra)
+        except (SingularPoint, ZeroDivisionError, NotExact):
+            pass
+    return _rank(oracle, list(cur) + list(extra), 1)
+
+
+def _level_keep(oracle, spans: Optional[_LevelSpans], cur, cand):
+    """(sorted kept indices of cand = cur + extra, cur first; the spans of the next level or None)."""
+    extra = cand[len(cur):]
+    if spans is not None and all_ring_fields(list(extra)) is not None:
+        try:
+            keep, extended = spans.next_level(len(cur), extra)
+            keep = sorted(keep)
+            if not extended:
+                spans = _spans_or_none(oracle, [cand[i] for i in keep], [cand[i] for i in keep])
+            return keep, spans
+        except (SingularPoint, ZeroDivisionError, NotExact):
+            pass
+    keep = _independent(oracle, cand, keep=range(len(cur)), start=1) if cand else []
+    return sorted(keep), None
 
 
 def annihilator_at_points(V: List[VectorField], oracle: GenericOracle):
