@@ -55,13 +55,15 @@ def test_additive_log_is_certified_by_the_series_like_by_sympy():
             assert s.details["method"].startswith("taylor series"), s.details
 
 
-def test_series_refuses_log_outside_a_sum_or_a_constant_multiple():
+def test_series_refuses_an_unknown_log_outside_a_sum_or_a_constant_multiple():
     from flatcli.kernel.series import NoSeries, SeriesEval
     ev = SeriesEval(CAR, O.point(0), 2, 3, unknown_constants=True)
     env = ev.trajectory()
-    ev.evaluate(x + 2 * sp.log(1 + th ** 2), dict(env), {})        # additive, scaled: fine
-    for e in (x * sp.log(1 + th ** 2), sp.sin(sp.log(1 + th ** 2)), sp.log(1 + th ** 2) ** 2):
+    ev.evaluate(x + 2 * sp.log(2 + sp.sin(th)), dict(env), {})        # additive, scaled: fine
+    for e in (x * sp.log(2 + sp.sin(th)), sp.sin(sp.log(2 + sp.sin(th))), sp.log(2 + sp.sin(th)) ** 2):
         with pytest.raises(NoSeries):
             ev.evaluate(e, dict(env), {})
     with pytest.raises(NoSeries):      # callers that read values do not allow the unknown
-        SeriesEval(CAR, O.point(0), 2, 3).evaluate(sp.log(1 + th ** 2), dict(env), {})
+        SeriesEval(CAR, O.point(0), 2, 3).evaluate(sp.log(2 + sp.sin(th)), dict(env), {})
+    # a log in the tower (kernel/tower.py: log|f| of a polynomial) has an exact value: no unknown
+    SeriesEval(CAR, O.point(0), 2, 3).evaluate(x * sp.log(1 + th ** 2), dict(env), {})

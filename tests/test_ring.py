@@ -43,9 +43,10 @@ def test_exact_rational_values_agree_with_evaluate_exact():
 
 
 def test_expressions_outside_the_ring_are_refused():
-    assert try_ring((x,), [sp.sqrt(x)]) is None
+    assert try_ring((x,), [sp.log(sp.sin(x))]) is None                 # a log outside the tower
+    assert try_ring((x,), [sp.cbrt(x)]) is None                        # cube roots are not unique in GF(p)
     assert try_ring((x,), [sp.sin(x ** 2) / sp.sin(1 / x)]) is None    # an argument with a denominator
-    assert try_ring((x,), [sp.sin(sp.sqrt(x))]) is None                 # an argument outside the ring
+    assert try_ring((x,), [sp.sin(sp.asin(x) + x)]) is None            # an argument outside the ring
     assert try_ring((x,), [sp.sin(x / 2)]) is not None                 # a general atom (x/2 in QQ[x])
 
 

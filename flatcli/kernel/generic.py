@@ -29,19 +29,12 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import mpmath
 import sympy
 
+from .tower import PRIME, NotExact, SingularPoint, Tower, atan_mod, log_mod, power_mod
+
 NUMERIC_DIGITS = 60
-PRIME = 2 ** 61 - 1          # Mersenne prime: ranks and zero tests are computed in GF(PRIME)
 PHASE_DENOMINATOR = 720720   # lcm(1..16): exp(i·a·t), exp(a·t) are exact in GF(p) when a's denominator divides it
 NUMERIC_ZERO = mpmath.mpf(10) ** -40
 DEFAULT_POINTS = 3
-
-
-class NotExact(Exception):
-    """The expression cannot be evaluated exactly in Q at this point."""
-
-
-class SingularPoint(ArithmeticError):
-    """A denominator vanishes (or a log/sqrt argument is invalid) at this point."""
 
 
 def _rng(seed: int, index: int, key: str) -> random.Random:
@@ -65,6 +58,21 @@ class GenericPoint:
     _values: Dict[str, Fraction] = field(default_factory=dict)
     _circle: Dict[str, Tuple[Fraction, Fraction]] = field(default_factory=dict)
     _exp: Dict[str, Fraction] = field(default_factory=dict)
+    _tower: Optional[Tower] = None
+
+    def tower(self) -> Tower:
+        """The elementary atoms (log, atan) met at this point and their values (kernel/tower.py)."""
+        if self._tower is None:
+            self._tower = Tower(self.seed, self.index)
+        return self._tower
+
+    def reduced(self) -> "ReducedPoint":
+        """This point's rational values reduced mod p, with the tower's atoms (:class:`ReducedPoint`)."""
+        red = self.__dict__.get("_reduced")
+        if red is None:
+            red = ReducedPoint(self.seed, self.index, base=self)
+            self.__dict__["_reduced"] = red
+        return red
 
     def value(self, sym: sympy.Symbol) -> Fraction:
         v = self._values.get(sym.name)
@@ -106,7 +114,7 @@ class GenericPoint:
             self._circle[key] = cs
         return cs
 
-    def phase_root_mod(self, key: str) -> Tuple[int, int]:
+    def phase_root_mod(self, key: str, coordinate: bool = False) -> Tuple[int, int]:
         """exp(i·t/PHASE_DENOMINATOR) in GF(p) for the term t named ``key``: a random point of
         the unit circle (t a coordinate or a monomial of the phase decomposition, see
         :func:`phase_terms`)."""
@@ -133,7 +141,7 @@ class GenericPoint:
             self._exp[key] = e
         return e
 
-    def exp_root_mod(self, key: str) -> int:
+    def exp_root_mod(self, key: str, coordinate: bool = False) -> int:
         """exp(t/PHASE_DENOMINATOR) in GF(p) for the term t named ``key`` (random, nonzero)."""
         k = "mer:" + key
         e = self._exp.get(k)
@@ -148,6 +156,126 @@ class GenericPoint:
             e = _random_rational(_rng(self.seed, self.index, "e:" + sym.name), True)
             self._exp[sym.name] = e
         return e
+
+
+@dataclass
+class ReducedPoint(GenericPoint):
+    """The rational point ``base`` (its values over Q) reduced modulo PRIME, with the tower's atoms
+    (log, atan, radicals, exp of monomials) added: the GF(p) value of an expression here is the
+    reduction of its rational value whenever that exists, so values computed over Q and here at
+    the same point may be combined (callers that need Fraction arithmetic on point values,
+    :meth:`GenericOracle.values`).  Roots exp(i·q/D), exp(q/D) of a coordinate's own circle or
+    exponential value are not available (their D-th power must be the rational value): NotExact."""
+    base: Optional[GenericPoint] = None
+
+    def value_mod(self, sym: sympy.Symbol) -> int:
+        return _reduce(self.base.value(sym))
+
+    def circle_mod(self, sym: sympy.Symbol) -> Tuple[int, int]:
+        c, s_ = self.base.circle(sym)
+        return _reduce(c), _reduce(s_)
+
+    def exp_mod(self, sym: sympy.Symbol) -> int:
+        return _reduce(self.base.exp(sym))
+
+    def phase_root_mod(self, key: str, coordinate: bool = False) -> Tuple[int, int]:
+        if coordinate:
+            raise NotExact(f"a root of the circle point of {key} over Q")
+        return GenericPoint.phase_root_mod(self, key)
+
+    def exp_root_mod(self, key: str, coordinate: bool = False) -> int:
+        if coordinate:
+            raise NotExact(f"a root of exp({key}) over Q")
+        return GenericPoint.exp_root_mod(self, key)
+
+    def tower(self) -> Tower:
+        return self.base.tower()
+
+
+def _reduce(v: Fraction) -> int:
+    if v.denominator % PRIME == 0:
+        raise SingularPoint("a denominator divisible by p")
+    return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
+
+
+class ModP:
+    """An element of GF(PRIME) that reads like a Fraction: field operations with ints, Fractions and
+    other ModP (a Fraction stands for its reduction), ==, hash, and ``numerator``/``denominator``
+    of its rational reconstruction (Wang).  The exact value of a tower atom at a
+    :class:`ReducedPoint`, for callers written for rational point values.  No order (<): a
+    residue has no sign."""
+    __slots__ = ("v",)
+
+    def __init__(self, v: int):
+        self.v = v % PRIME
+
+    @staticmethod
+    def _lift(x) -> int:
+        if isinstance(x, ModP):
+            return x.v
+        if isinstance(x, int):
+            return x % PRIME
+        if isinstance(x, Fraction):
+            return _reduce(x)
+        raise TypeError(f"ModP and {type(x).__name__}")
+
+    def __add__(self, o):
+        return ModP(self.v + ModP._lift(o))
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        return ModP(self.v - ModP._lift(o))
+
+    def __rsub__(self, o):
+        return ModP(ModP._lift(o) - self.v)
+
+    def __mul__(self, o):
+        return ModP(self.v * ModP._lift(o))
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        return ModP(self.v * _inv(ModP._lift(o)))
+
+    def __rtruediv__(self, o):
+        return ModP(ModP._lift(o) * _inv(self.v))
+
+    def __neg__(self):
+        return ModP(-self.v)
+
+    def __pos__(self):
+        return self
+
+    def __bool__(self):
+        return self.v != 0
+
+    def __eq__(self, o):
+        try:
+            return self.v == ModP._lift(o)
+        except (TypeError, SingularPoint):
+            return NotImplemented
+
+    def __hash__(self):
+        q = rational_reconstruction(self.v)
+        return hash(q) if q is not None else hash(("ModP", self.v))
+
+    def _fraction(self) -> Fraction:
+        q = rational_reconstruction(self.v)
+        if q is None:
+            raise NotExact("a residue without a small rational preimage")
+        return q
+
+    @property
+    def numerator(self) -> int:
+        return self._fraction().numerator
+
+    @property
+    def denominator(self) -> int:
+        return self._fraction().denominator
+
+    def __repr__(self):
+        return f"ModP({self.v})"
 
 
 # ----------------------------------------------------------------------------
@@ -342,9 +470,9 @@ def _admissible_factor(f: sympy.Expr) -> Optional[bool]:
     """True for a transcendental atom allowed in a phase term (sin/cos/tan/exp to the power 1:
     its own value at the point is exact and consistent, constants inside included), False for a
     power of a coordinate, None otherwise."""
-    if f.is_Symbol or (f.is_Pow and f.args[0].is_Symbol and f.args[1].is_Integer and f.args[1] > 0):
-        return False
-    if isinstance(f, (sympy.sin, sympy.cos, sympy.tan, sympy.exp)) and f.args[0].free_symbols:
+    if f.is_Symbol or (f.is_Pow and f.args[0].is_Symbol and f.args[1].is_Rational and f.args[1] > 0):
+        return False                # a (Puiseux) monomial: distinct ones are independent modulo constants
+    if isinstance(f, (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)) and f.args[0].free_symbols:
         return True
     return None
 
@@ -403,25 +531,45 @@ def _unit_complex_mod(arg, point: GenericPoint):
         if sym is not None and k % PHASE_DENOMINATOR == 0:
             base, k = point.circle_mod(sym), k // PHASE_DENOMINATOR
         else:
-            base = point.phase_root_mod(key)
+            base = point.phase_root_mod(key, sym is not None)
         z = _cmul_mod(z, _cpow_mod(base, k))
     return z
 
 
 def _exp_value_mod(arg, point: GenericPoint) -> int:
     """exp(arg) in GF(p), by the decomposition of :func:`phase_terms` (e^c for a rational c is
-    transcendental, Lindemann-Weierstrass: the term 1 gets its own random root; no π)."""
-    quarter, terms = phase_terms(arg)
+    transcendental, Lindemann-Weierstrass: the term 1 gets its own random root; no π).  Terms
+    c·log(b) are split off first: exp(c·log b) = b^c is an algebraic atom of the tower (Risch's
+    structure theorem, kernel/tower.py), evaluated by :func:`flatcli.kernel.tower.power_mod`."""
+    logs, rest = _split_log_terms(arg)
+    v = 1
+    for b, c in logs:
+        v = v * power_mod(b, c, lambda f: _ev_mod(f, point, {})) % PRIME
+    quarter, terms = phase_terms(rest)
     if quarter:
         raise NotExact(f"exp({arg})")
-    v = 1
     for key, sym, k in terms:
         if sym is not None and k % PHASE_DENOMINATOR == 0:
             e, k = point.exp_mod(sym), k // PHASE_DENOMINATOR
         else:
-            e = point.exp_root_mod(key)
+            e = point.exp_root_mod(key, sym is not None)
         v = v * (pow(e, k, PRIME) if k >= 0 else pow(_inv(e), -k, PRIME)) % PRIME
     return v
+
+
+@functools.lru_cache(maxsize=4096)
+def _split_log_terms(arg: sympy.Expr) -> Tuple[Tuple[Tuple[sympy.Expr, sympy.Rational], ...], sympy.Expr]:
+    """arg = Σ c·log(b) + rest with rational c (the log terms as ((b, c), ...), sorted)."""
+    if not arg.has(sympy.log):
+        return (), arg
+    logs, rest = [], []
+    for t in sympy.Add.make_args(sympy.expand(arg)):
+        c, f = t.as_coeff_Mul()
+        if isinstance(f, sympy.log) and c.is_Rational:
+            logs.append((f.args[0], c))
+        else:
+            rest.append(t)
+    return tuple(sorted(logs, key=lambda t: sympy.default_sort_key(t[0]))), sympy.Add(*rest)
 
 
 def evaluate_mod(expr: sympy.Expr, point: GenericPoint, _memo: Optional[dict] = None) -> int:
@@ -455,8 +603,14 @@ def _ev_mod(e, point, memo):
             v = pow(bv, k, PRIME) if k >= 0 else pow(_inv(bv), -k, PRIME)
         elif b == sympy.E:
             v = _exp_value_mod(x, point)
+        elif x.is_Rational:         # a radical of the tower (kernel/tower.py)
+            v = power_mod(b, x, lambda f: _ev_mod(f, point, memo))
         else:
             raise NotExact(f"power {e}")
+    elif isinstance(e, sympy.log) and len(e.args) == 1:
+        v = log_mod(e.args[0], point.tower(), lambda g: _ev_mod(g, point, memo))
+    elif isinstance(e, sympy.atan):
+        v = atan_mod(e.args[0], point.tower())
     elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
         c, s_ = _unit_complex_mod(e.args[0], point)
         if isinstance(e, sympy.sin):
@@ -545,6 +699,18 @@ def _vg_mod(e, point, index, memo, values):
         else:
             dv = v
         out = (v, [dv * x % PRIME for x in ag])
+    elif e.is_Pow and e.args[1].is_Rational:
+        b, x = e.args
+        bv, bg = _vg_mod(b, point, index, memo, values)
+        v = _ev_mod(e, point, values)
+        dv = v * int(x.p) % PRIME * _inv(int(x.q) * bv) % PRIME        # d b^x = x b^x db / b
+        out = (v, [dv * y % PRIME for y in bg])
+    elif isinstance(e, (sympy.log, sympy.atan)) and len(e.args) == 1:
+        a = e.args[0]
+        av, ag = _vg_mod(a, point, index, memo, values)
+        v = _ev_mod(e, point, values)
+        dv = _inv(av) if isinstance(e, sympy.log) else _inv(1 + av * av)
+        out = (v, [dv * y % PRIME for y in ag])
     else:
         raise NotExact(f"no exact derivative for {type(e).__name__}")
     memo[e] = out
@@ -617,6 +783,12 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
             memo = {}
     try:
         return PointMatrix([[_ev(sympy.sympify(x), point, memo) for x in row] for row in entries], True)
+    except NotExact:
+        pass
+    try:        # the tower's atoms (log, atan, radicals) at the reduction of the same rational point
+        red = point.reduced()
+        memo = {}
+        return PointMatrix([[ModP(_ev_mod(sympy.sympify(x), red, memo)) for x in row] for row in entries], True)
     except NotExact:
         pass
     return evaluate_matrix_numeric(entries, point)

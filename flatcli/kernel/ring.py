@@ -43,8 +43,9 @@ from sympy import QQ, ZZ
 from sympy.polys.fields import FracElement
 from sympy.polys.rings import PolyElement, ring
 
-from .generic import (PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_exact,
-                      evaluate_mod, independent_in_order, phase_terms, rank_at)
+from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, ReducedPoint, SingularPoint,
+                      evaluate_exact, evaluate_mod, independent_in_order, phase_terms, rank_at)
+from .tower import atan_normal, log_parts, radical_parts
 
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
@@ -121,6 +122,44 @@ def _general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[
     return sorted(trig, key=sympy.srepr), sorted(exps, key=sympy.srepr)
 
 
+def _tower_atoms(exprs: Iterable[sympy.Expr]):
+    """The tower atoms of kernel/tower.py in the expressions: arguments of log and atan, and
+    (base, q) of the radicals base**(n/q), sorted canonically."""
+    logs, atans, roots = set(), set(), set()
+    for e in exprs:
+        e = sympy.sympify(e)
+        for a in e.atoms(sympy.log):
+            logs.add(a.args[0])
+        for a in e.atoms(sympy.atan):
+            atans.add(a.args[0])
+        for a in e.atoms(sympy.Pow):
+            b, x = a.args
+            if x.is_Rational and not x.is_Integer and b != sympy.E:
+                roots.add((b, int(x.q)))
+    try:            # only atoms the tower evaluates exactly (their values are read at every point)
+        for a in logs:
+            log_parts(a)
+        for a in atans:
+            atan_normal(a)
+        for b, q in roots:
+            radical_parts(b, sympy.Rational(1, q))
+    except NotExact as exc:
+        raise NotInRing(str(exc)) from None
+    key = sympy.default_sort_key
+    return (sorted(logs, key=key), sorted(atans, key=key),
+            sorted(roots, key=lambda t: (key(t[0]), t[1])))
+
+
+_TOWER_ATOMS = (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)
+
+
+def _atom_depth(arg: sympy.Expr) -> int:
+    """How many atoms (sin, cos, tan, exp, log, atan, radicals) occur inside an argument: chain
+    rules are built innermost first."""
+    radicals = [a for a in arg.atoms(sympy.Pow) if not a.args[1].is_Integer]
+    return len(arg.atoms(*_TOWER_ATOMS)) + len(radicals)
+
+
 def _diff_poly(p: PolyElement, i: int) -> PolyElement:
     """∂p/∂(generator i), by the exponents (PolyElement.diff looks the generator up by equality
     over all generators, which dominates in rings of hundreds of coordinates)."""
@@ -185,6 +224,19 @@ class DiffRing:
             self._gexp_index[arg] = len(names)
             names.append(f"GE{j}")
             self.kind.append(("GE", j))
+        # the tower of kernel/tower.py: log a, atan a, radicals b^(1/q), with the inverses 1/a, 1/b and
+        # 1/(1 + a²) as generators of their own (their relations a·(1/a) = 1, ρ^q = b hold at every
+        # point where values are read, like S² + C² = 1)
+        self._tlog, self._tatan, self._troot = _tower_atoms(exprs)
+        inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
+        self._tindex: Dict[Tuple[str, object], int] = {}
+        for kind, items in (("GL", self._tlog), ("GT", self._tatan), ("GR", self._troot), ("GI", inverses),
+                            ("GJ", self._tatan)):
+            for j, item in enumerate(items):
+                self._tindex[(kind, item)] = len(names)
+                names.append(f"{kind}{j}")
+                self.kind.append((kind, j))
+        self._titems = {"GL": self._tlog, "GT": self._tatan, "GR": self._troot, "GI": inverses, "GJ": self._tatan}
         self._index = index
         self.domain = domain
         self.R, *self.gens = ring(",".join(names), domain)
@@ -193,6 +245,10 @@ class DiffRing:
         self.one = self.R.one
         self._display = []
         for kind, i in self.kind:
+            if kind in self._titems:
+                item = self._titems[kind][i]
+                self._display.append(_tower_display(kind, item))
+                continue
             if kind in ("GS", "GC", "GE"):
                 arg = self._general_exp[i] if kind == "GE" else self._general_trig[i]
                 self._display.append({"GS": sympy.sin, "GC": sympy.cos, "GE": sympy.exp}[kind](arg))
@@ -232,14 +288,11 @@ class DiffRing:
         general atoms (cos(x² + cos(3y/2))): atoms are processed innermost first, so the rules
         ∂_a g needs are in place when it is differentiated."""
         atoms = [(arg, "t") for arg in self._gtrig_index] + [(arg, "e") for arg in self._gexp_index]
-        general = set(self._general_trig) | set(self._general_exp)
-
-        def depth(arg):
-            inner = [a.args[0] for a in arg.atoms(sympy.sin, sympy.cos, sympy.tan, sympy.exp)]
-            return sum(1 for a in inner if a in general or -a in general)
-
-        for arg, kind in sorted(atoms, key=lambda t: (depth(t[0]), sympy.srepr(t[0]), t[1])):
-            g = self.convert(arg)
+        atoms += [(arg, "GL") for arg in self._tlog] + [(arg, "GT") for arg in self._tatan]
+        atoms += [(b, "GI") for b in self._titems["GI"]] + [(bq, "GR") for bq in self._troot]
+        for arg, kind in sorted(atoms, key=lambda t: (_atom_depth(t[0] if t[1] != "GR" else t[0][0]),
+                                                      sympy.srepr(t[0]), t[1])):
+            g = self.convert(arg if kind != "GR" else arg[0])
             if not isinstance(g, PolyElement):
                 raise NotInRing(f"argument {arg} of a general atom has a denominator")
             for a in range(len(self.coords)):
@@ -249,9 +302,30 @@ class DiffRing:
                 if kind == "t":
                     si, ci = self._gtrig_index[arg]
                     self._chain[a] += [(si, self.gens[ci] * d), (ci, -self.gens[si] * d)]
-                else:
+                elif kind == "e":
                     ei = self._gexp_index[arg]
                     self._chain[a].append((ei, self.gens[ei] * d))
+                else:
+                    self._chain[a].append(self._tower_rule(kind, arg, g, d))
+
+    def _tower_rule(self, kind: str, arg, g, d) -> Tuple[int, object]:
+        """(generator, multiplier) of the tower's derivation rules (kernel/tower.py):
+        ∂ log a = ∂a·(1/a), ∂(1/b) = −(1/b)²·∂b, ∂ atan a = ∂a·J with J = 1/(1 + a²), ∂J = −2a·J²·∂a,
+        ∂ b^(1/q) = b^(1/q)·(1/b)·∂b/q."""
+        gen = self.gens
+        me = self._tindex[(kind, arg)]
+        if kind == "GL":
+            return me, d * gen[self._tindex[("GI", arg)]]
+        if kind == "GI":
+            return me, -d * gen[me] ** 2
+        if kind == "GT":
+            return me, d * gen[self._tindex[("GJ", arg)]]
+        if kind == "GJ":
+            return me, -2 * g * d * gen[me] ** 2
+        b, q = arg
+        if self.domain != QQ:
+            raise NotInRing("a radical needs rational coefficients")
+        return me, d * gen[me] * gen[self._tindex[("GI", b)]] * QQ(1, q)
 
     # ------------------------------------------------------------------ conversion
 
@@ -296,7 +370,19 @@ class DiffRing:
                 return self.K.one / (self.K(bv) ** (-k)) if isinstance(bv, PolyElement) else bv ** k
             if b == sympy.E:
                 return self._exp_of(x)
+            if x.is_Rational and (b, int(x.q)) in self._troot:
+                rho = self.gens[self._tindex[("GR", (b, int(x.q)))]]
+                n, q = int(x.p), int(x.q)
+                if n >= 0:
+                    return rho ** n
+                m = -(n // q)                       # b^(n/q) = (1/b)^m · ρ^(n + m q), 0 ≤ n + m q < q
+                return self.gens[self._tindex[("GI", b)]] ** m * rho ** (n + m * q)
             raise NotInRing(f"power {e}")
+        if isinstance(e, (sympy.log, sympy.atan)) and len(e.args) == 1:
+            hit = self._tindex.get(("GL" if isinstance(e, sympy.log) else "GT", e.args[0]))
+            if hit is None:
+                raise NotInRing(f"atom {e}")
+            return self.gens[hit]
         if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             c, s = self._unit(e.args[0])
             if isinstance(e, sympy.sin):
@@ -432,13 +518,13 @@ class DiffRing:
     # ------------------------------------------------------------------ values at points
 
     def _gen_values(self, point: GenericPoint, modular: bool) -> list:
-        key = (point.seed, point.index, modular)
+        key = point_key(point) + (modular,)
         vals = self._point_gens.get(key)
         if vals is None:
             vals = []
             memo: dict = {}
             for g, (kind, i) in enumerate(self.kind):
-                if kind in ("GS", "GC", "GE"):
+                if kind in ("GS", "GC", "GE") or kind in self._titems:
                     # the value of the sympy atom itself (exact phase class of kernel/generic.py;
                     # over Q, NotExact outside integer combinations: callers fall back)
                     e = self._display[g]
@@ -676,6 +762,25 @@ class DiffRing:
         return self._poly_q(el, vals)
 
 
+def point_key(point: GenericPoint) -> tuple:
+    """The cache key of a point's values: (seed, index), and whether it is the reduction mod p of
+    the rational point (:class:`flatcli.kernel.generic.ReducedPoint`, other values)."""
+    return point.seed, point.index, isinstance(point, ReducedPoint)
+
+
+def _tower_display(kind: str, item) -> sympy.Expr:
+    """The sympy expression of a tower generator (its value at a point is that expression's value)."""
+    if kind == "GL":
+        return sympy.log(item)
+    if kind == "GT":
+        return sympy.atan(item)
+    if kind == "GR":
+        return sympy.Pow(item[0], sympy.Rational(1, item[1]))
+    if kind == "GI":
+        return sympy.Pow(item, -1)
+    return sympy.Pow(1 + item ** 2, -1)
+
+
 def try_ring(coords: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr]) -> Optional[DiffRing]:
     """A ring holding every expression, or None when one of them is outside it.
 
@@ -752,7 +857,7 @@ class RingField:
     # --- values at points (mod p) -------------------------------------------------
 
     def values_mod(self, point: GenericPoint) -> tuple:
-        key = (point.seed, point.index)
+        key = point_key(point)
         v = self._vals.get(key)
         if v is None:
             if self._elems is None and self.parents[0] == "comb":
@@ -782,7 +887,7 @@ class RingField:
         return v
 
     def jacobian_mod(self, point: GenericPoint) -> list:
-        key = (point.seed, point.index)
+        key = point_key(point)
         v = self._jvals.get(key)
         if v is None and self._elems is None and self.parents[0] == "comb":
             # J(Σ c F) = Σ c JF + F ⊗ ∇c, from values only
@@ -815,7 +920,13 @@ class RingField:
         return v
 
     def values_q(self, point: GenericPoint) -> tuple:
-        return tuple(self.ring.value_q(e, point) if e else Fraction(0) for e in self.elems)
+        """Exact values at the rational point; where a tower atom (log, atan, a radical) has no
+        rational value, the values at its reduction mod p (:class:`flatcli.kernel.generic.ModP`,
+        equal to the reductions of the rational values where those exist)."""
+        try:
+            return tuple(self.ring.value_q(e, point) if e else Fraction(0) for e in self.elems)
+        except NotExact:
+            return tuple(ModP(v) for v in self.values_mod(point.reduced()))
 
     # --- tuple-like view of sympy components --------------------------------------
 

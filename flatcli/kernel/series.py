@@ -241,8 +241,11 @@ class SeriesEval:
         return S, C
 
     def expo(self, g, arg: sympy.Expr):
+        return self._exp_series(g, self._exp0(arg))
+
+    def _exp_series(self, g, e0v: int):
+        """Series of E with E(0) = e0v and E' = g'·E (exp g, or b^r with g = r·log b)."""
         p, T = self.p, self.T
-        e0v = self._exp0(arg)
         E = [[e0v] + [e0v * x % p for x in g[0][1:]]]
         for k in range(1, T):
             acc = [0] * (self.N + 1)
@@ -252,6 +255,22 @@ class SeriesEval:
             ik = self.inv_int(k)
             E.append([u * ik % p for u in acc])
         return E
+
+    def atan(self, a, arg: sympy.Expr):
+        """Series of atan a: the value at t = 0 from the tower (kernel/tower.py), then ∫ a'/(1 + a²)."""
+        p = self.p
+        w = self.inv(self.add(self.const(1), self.mul(a, a)))
+        c0 = [self._generic_value(sympy.atan(arg))] + [g * w[0][0] % p for g in a[0][1:]]
+        return self.integ(self.mul(self.deriv(a), w), c0)
+
+    def radical(self, b, base: sympy.Expr, x: sympy.Rational):
+        """Series of b^x for a rational x: y(0) from the tower's radicals, y' = x·(b'/b)·y."""
+        p = self.p
+        r = int(x.p) * self.inv_int(int(x.q)) % p
+        ib = self.inv(b)
+        h = self.integ(self.scal(r, self.mul(self.deriv(b), ib)),
+                       [0] + [r * g * ib[0][0] % p for g in b[0][1:]])
+        return self._exp_series(h, self._generic_value(sympy.Pow(base, x)))
 
     def _circle(self, arg):
         """(cos, sin) of the argument at the point, from the exact phase evaluator of
@@ -291,12 +310,17 @@ class SeriesEval:
         hit = self._bases.get(b)
         return hit is not None and k >= hit[1]
 
-    def log(self, f):
-        """Series of log f: value at t = 0 unknown (None), gradient df/f, then ∫ f'/f."""
-        if not self.unknown_constants:
-            raise NoSeries("log")
+    def log(self, f, arg: sympy.Expr):
+        """Series of log f: the value at t = 0 from the tower (kernel/tower.py), or unknown (None)
+        where the tower has no exact value; gradient df/f, then ∫ f'/f."""
+        try:
+            v0 = evaluate_mod(sympy.log(arg), self.pt) % self.p
+        except NotExact:
+            if not self.unknown_constants:
+                raise NoSeries("log") from None
+            v0 = None
         iv = self.inv_int(f[0][0])
-        c0 = [None] + [g * iv % self.p for g in f[0][1:]]
+        c0 = [v0] + [g * iv % self.p for g in f[0][1:]]
         return self.integ(self.mul(self.deriv(f), self.inv(f)), c0)
 
     def _known(self, v):
@@ -334,6 +358,8 @@ class SeriesEval:
                 v = self.powi(self._known(self.evaluate(b, env, memo)), int(x))
             elif b == sympy.E:
                 v = self.expo(self._known(self.evaluate(x, env, memo)), x)
+            elif x.is_Rational:
+                v = self.radical(self._known(self.evaluate(b, env, memo)), b, x)
             else:
                 raise NoSeries(f"power {e}")
         elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
@@ -342,7 +368,9 @@ class SeriesEval:
         elif isinstance(e, sympy.exp):
             v = self.expo(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
         elif isinstance(e, sympy.log) and len(e.args) == 1:
-            v = self.log(self._known(self.evaluate(e.args[0], env, memo)))
+            v = self.log(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
+        elif isinstance(e, sympy.atan):
+            v = self.atan(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
         else:
             raise NoSeries(type(e).__name__)
         memo[e] = v

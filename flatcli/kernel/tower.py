@@ -1,0 +1,388 @@
+"""Elementary functions as a differential-field tower, evaluated exactly in GF(p) (issue 19).
+
+The zero tests of :mod:`flatcli.kernel.generic` evaluate an element of a differential field at
+a random point and read "zero" only when the value is zero (Schwartz-Zippel, DESIGN §1).  For
+the field Q(x) of the coordinates (and parameters) a random point of GF(p)^N will do; this
+module extends the field by the elementary atoms of a model, each a generator θ of a tower
+
+    K0 = Q(x)  ⊂  K1 = K0(log f_i, atan a_j)  ⊂  K2 = K1(exp t_k)  ⊂  K2(b^(1/q))
+
+with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ exp t = exp t·∂t,
+∂ b^(1/q) = b^(1/q)·∂b/(q b)), and says which values a random point may give each generator:
+
+* **primitives** (log f for an irreducible polynomial f, atan a for a rational function a):
+  an independent random value, *if* the primitives present are algebraically independent over
+  K0.  Kolchin-Ostrowski (Ostrowski 1946; Kolchin 1968, Ann. of Math. 88): primitives
+  θ_i over K with no new constants are algebraically dependent iff Σ c_i θ_i ∈ K for constants
+  c_i not all zero.  For logarithms of rational functions (atan a = (1/2i) log((1 + ia)/(1 − ia))
+  over Q(i)(x)) such a sum lies in K only if it is constant (its derivative has simple poles with
+  non-zero residues, a derivative of a rational function has none), so independence is exactly
+  the C-linear independence of the gradients ∂θ_i; it is decided by the rank of the gradients
+  at several auxiliary random points (:func:`primitives_independent`).  A dependent set (e.g.
+  atan x and atan(1/x), whose sum is ±π/2) is never given independent values: the evaluation
+  raises :class:`NotExact` (the numeric fallback, counted as today).
+* **exponentials** exp(t/D) of the phase terms of :func:`flatcli.kernel.generic.phase_terms`
+  (monomials times at most one atom; a term c·log f is an algebraic atom f^c and is split off
+  first, Risch's structure theorem 1979: exp(g) is algebraic over the tower iff g is a rational
+  combination of its logarithms and exponents plus a constant).  Over K1, Kolchin-Ostrowski again:
+  the exponentials are dependent iff Π exp(t_k/D)^(n_k) ∈ K1, which for distinct non-constant
+  terms without a bare c·log f needs n = 0.
+* **radicals** b^(n/q) for b rational in the symbols: b = ± Π primes^e Π f_i^(k_i) with
+  irreducible primitive f_i; b^(n/q) = Π f_i^(k_i n/q) ···, and every root is the unique q-th root
+  *in the subgroup of squares of GF(p)^×* (odd order (p − 1)/2) of the factor's value
+  (:func:`root_mod`).  Distinct irreducible factors (and distinct primes) are independent modulo
+  q-th powers, so K(f_1^(1/q), …) has the full degree (Kummer) and any consistent choice of roots
+  is a field embedding: a non-zero element maps to zero at the point only if its norm, an element
+  of K, vanishes there (probability ≤ deg/p per factor, times 2 for the conditioning on a square
+  radicand).  A point where an even root is taken of a non-square raises :class:`SingularPoint`
+  (the oracle skips it, like a pole); a root whose odd part shares a factor with p − 1 (cube
+  roots: 3 | p − 1) is not exact.
+* **constants**: log of a rational is split into logs of primes, each an independent random
+  value (that log 2, log 3, …, π, e satisfy no algebraic relation is Schanuel's conjecture;
+  each alone is transcendental, Lindemann 1882); atan of a constant is not exact (Machin's
+  relations atan(1/2) + atan(1/3) = π/4 are exactly such dependencies).
+
+Real branches: log means log|·| (d log|f| = df/f), a root of a product is the product of the roots
+of the factors (the principal branch where every factor is positive); a root of an even power of a
+non-constant factor, whose real value is an absolute value, is not exact.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import random
+from math import gcd
+from typing import Callable, Dict, List, Sequence, Tuple
+
+import sympy
+
+PRIME = 2 ** 61 - 1            # Mersenne prime: ranks and zero tests are computed in GF(PRIME)
+SQUARES_ORDER = (PRIME - 1) // 2   # order of the subgroup of squares of GF(p)^× (odd: p ≡ 3 mod 4)
+AUX_POINT_KEY = "tower-aux"
+
+
+class NotExact(Exception):
+    """The expression cannot be evaluated exactly in Q at this point."""
+
+
+class SingularPoint(ArithmeticError):
+    """A denominator vanishes (or a log/sqrt argument is invalid) at this point."""
+
+
+def seeded_residue(seed: int, index: int, key: str) -> int:
+    """A random non-zero element of GF(p) that depends only on (seed, index, key)."""
+    digest = hashlib.sha256(f"{seed}:{index}:{key}".encode()).digest()
+    return random.Random(int.from_bytes(digest[:8], "big")).randrange(1, PRIME)
+
+
+def check_root_order(q: int) -> None:
+    """NotExact unless q-th roots are unique in the squares of GF(p): q's odd part prime to p − 1."""
+    odd = q
+    while odd % 2 == 0:
+        odd //= 2
+    if gcd(odd, PRIME - 1) != 1:
+        raise NotExact(f"{q}-th root in GF(p) (not unique)")
+
+
+def root_mod(a: int, q: int) -> int:
+    """The q-th root of ``a`` in GF(p) that lies in the subgroup H of squares (unique there,
+    since |H| = (p − 1)/2 is odd and prime to q's odd part), or −(−a)^(1/q) for odd q and a
+    non-square a.  The choice is consistent: root(a, 2q)² = root(a, q) (exponents mod |H|).
+
+    Raises NotExact when q's odd part shares a factor with p − 1 (the root is not unique) and
+    SingularPoint for an even root of a non-square (no root in GF(p) at this point)."""
+    a %= PRIME
+    if a == 0:
+        return 0
+    check_root_order(q)
+    if pow(a, SQUARES_ORDER, PRIME) != 1:
+        if q % 2 == 0:
+            raise SingularPoint(f"even root of a non-square at this point")
+        return (-root_mod(-a, q)) % PRIME
+    return pow(a, pow(q, -1, SQUARES_ORDER), PRIME)
+
+
+# ----------------------------------------------------------------------------
+# normalization of arguments (pure sympy, cached)
+
+
+def _is_rational_in_symbols(e: sympy.Expr) -> bool:
+    return not e.atoms(sympy.Function) and not any(
+        p.args[0] == sympy.E or not p.args[1].is_Integer for p in e.atoms(sympy.Pow)) and not e.has(
+        sympy.pi, sympy.E, sympy.Float)
+
+
+@functools.lru_cache(maxsize=4096)
+def factorization(base: sympy.Expr) -> Tuple[int, Tuple[Tuple[int, int], ...], Tuple[Tuple[sympy.Expr, int], ...]]:
+    """base = sign · Π prime^e · Π f^k for a rational function of the symbols, as
+    (sign, ((prime, e), ...), ((f, k), ...)): f irreducible over Q, primitive, positive leading
+    coefficient (sympy's ``factor_list``), e and k non-zero integers.  NotExact otherwise."""
+    if not _is_rational_in_symbols(base):
+        raise NotExact(f"factors of {base}")
+    num, den = sympy.fraction(sympy.together(base))
+    sign, primes, factors = 1, {}, {}
+    for part, s in ((num, 1), (den, -1)):
+        c, fl = sympy.factor_list(sympy.expand(part))
+        c = sympy.Rational(c)
+        if c < 0:
+            sign, c = -sign, -c
+        for n, k in ((c.p, 1), (c.q, -1)):
+            for pr, e in sympy.factorint(int(n)).items():
+                primes[pr] = primes.get(pr, 0) + s * k * e
+        for f, k in fl:
+            if f.free_symbols:
+                factors[f] = factors.get(f, 0) + s * k
+    prim = tuple(sorted((p, e) for p, e in primes.items() if e))
+    fac = tuple(sorted(((f, k) for f, k in factors.items() if k), key=lambda t: sympy.default_sort_key(t[0])))
+    return sign, prim, fac
+
+
+def radical_parts(base: sympy.Expr, exponent: sympy.Rational):
+    """base^exponent as [(value key, expression or prime, integer power, root order)]: the value is
+    (expression's value)^power · (its root of that order), see :func:`root_mod`.  The sign of
+    ``base`` is absorbed into the first factor of odd multiplicity (−f is then the radicand)."""
+    sign, primes, factors = factorization(base)
+    out = []
+    signed = list(factors)
+    if sign < 0:
+        odd = next((i for i, (f, k) in enumerate(signed) if k % 2), None)
+        if odd is None:
+            if not (exponent * 1).q % 2:
+                raise NotExact(f"root of a negative number in {base}**{exponent}")
+            out.append((None, sympy.Integer(-1), int(exponent.p) % 2, 1))
+        else:
+            f, k = signed[odd]
+            signed[odd] = (sympy.expand(-f), k)
+    for f, k in signed:
+        if k % 2 == 0 and not (k * exponent).is_integer:
+            raise NotExact(f"root of an even power of {f} (an absolute value)")
+        if k % 2 == 0 and (k * exponent).is_integer and int(k * exponent) % 2:
+            raise NotExact(f"odd power of |{f}|")
+        out.append(_split_power("f", f, k * exponent))
+    for pr, e in primes:
+        out.append(_split_power("p", sympy.Integer(pr), e * exponent))
+    return out
+
+
+def _split_power(kind: str, base, e: sympy.Rational):
+    e = sympy.Rational(e)
+    whole = e.p // e.q
+    frac = e - whole
+    check_root_order(int(frac.q))
+    return (kind, base, whole, int(frac.q), int(frac.p))
+
+
+def power_mod(base: sympy.Expr, exponent: sympy.Rational, value: Callable[[sympy.Expr], int]) -> int:
+    """base^exponent in GF(p) for a rational exponent (radicals of the tower): ``value`` evaluates a
+    factor (a polynomial in the symbols) at the point."""
+    v = 1
+    for part in radical_parts(base, sympy.Rational(exponent)):
+        if part[0] is None:                 # (-1)^n
+            v = v * (-1) ** part[2] % PRIME
+            continue
+        _, f, whole, q, r = part
+        a = value(f) % PRIME
+        if a == 0:
+            if whole < 0:
+                raise SingularPoint(f"division by zero in {base}**{exponent}")
+            return 0
+        if whole:
+            v = v * (pow(a, whole, PRIME) if whole > 0 else pow(pow(a, PRIME - 2, PRIME), -whole, PRIME)) % PRIME
+        if r:
+            v = v * pow(root_mod(a, q), r, PRIME) % PRIME
+    return v
+
+
+@functools.lru_cache(maxsize=4096)
+def log_parts(arg: sympy.Expr) -> Tuple[Tuple[str, object, sympy.Rational], ...]:
+    """log|arg| = Σ c·(part) with parts ("prime", p) (log p, a constant), ("log", f) (log|f| of an
+    irreducible polynomial: a primitive of the tower) and ("value", g) (log exp g = g): the
+    normalization log(Π b_i^e_i) = Σ e_i log b_i, log exp g = g.  NotExact otherwise."""
+    parts: Dict[Tuple[str, object], sympy.Rational] = {}
+
+    def add(kind, obj, c):
+        parts[(kind, obj)] = parts.get((kind, obj), 0) + c
+
+    for factor in sympy.Mul.make_args(sympy.factor_terms(arg)):
+        b, e = factor.as_base_exp()
+        if not e.is_Rational:
+            if b == sympy.E:
+                add("value", e, sympy.Integer(1))
+                continue
+            raise NotExact(f"log of {factor}")
+        if isinstance(b, sympy.exp):
+            add("value", b.args[0], e)
+            continue
+        if b == sympy.E:
+            add("value", sympy.Integer(1), e)
+            continue
+        _, primes, factors = factorization(b)          # the sign is |·|: log|arg|
+        for pr, k in primes:
+            add("prime", pr, e * k)
+        for f, k in factors:
+            add("log", f, e * k)
+    out = tuple((kind, obj, sympy.Rational(c)) for (kind, obj), c in parts.items() if c)
+    return tuple(sorted(out, key=lambda t: (t[0], sympy.default_sort_key(sympy.sympify(t[1])))))
+
+
+@functools.lru_cache(maxsize=4096)
+def atan_normal(arg: sympy.Expr) -> Tuple[int, sympy.Expr]:
+    """atan(arg) = sign·atan(a) with a = arg in lowest terms and sign chosen so that a has no
+    extractable minus sign (atan is odd).  NotExact for a constant or a non-rational argument."""
+    if not arg.free_symbols:
+        raise NotExact(f"atan of the constant {arg}")
+    if not _is_rational_in_symbols(arg):
+        raise NotExact(f"atan of {arg}")
+    a = sympy.cancel(sympy.together(arg))
+    if a.could_extract_minus_sign():
+        return -1, sympy.cancel(-a)
+    return 1, a
+
+
+# ----------------------------------------------------------------------------
+# algebraic independence of the primitives (Kolchin-Ostrowski, see the module docstring)
+
+
+def _rational_mod(e: sympy.Expr, vals: Dict[sympy.Symbol, int]) -> int:
+    if e.is_Rational:
+        return int(e.p) * pow(int(e.q), PRIME - 2, PRIME) % PRIME
+    if e.is_Symbol:
+        return vals[e]
+    if e.is_Add:
+        return sum(_rational_mod(a, vals) for a in e.args) % PRIME
+    if e.is_Mul:
+        v = 1
+        for a in e.args:
+            v = v * _rational_mod(a, vals) % PRIME
+        return v
+    if e.is_Pow and e.args[1].is_Integer:
+        b = _rational_mod(e.args[0], vals)
+        k = int(e.args[1])
+        if k < 0:
+            if b == 0:
+                raise SingularPoint("pole")
+            b, k = pow(b, PRIME - 2, PRIME), -k
+        return pow(b, k, PRIME)
+    raise NotExact(f"{e} is not rational")
+
+
+@functools.lru_cache(maxsize=1024)
+def primitive_gradients(kind: str, f: sympy.Expr) -> Tuple[Tuple[sympy.Symbol, sympy.Expr], ...]:
+    """∂θ/∂s for θ = log|f| (∂f/f) or atan f (∂f/(1 + f²)), per symbol s of f (sorted)."""
+    syms = sorted(f.free_symbols, key=lambda s: s.name)
+    den = f if kind == "log" else 1 + f ** 2
+    return tuple((s, sympy.diff(f, s) / den) for s in syms)
+
+
+@functools.lru_cache(maxsize=1024)
+def primitives_independent(items: Tuple[Tuple[str, sympy.Expr], ...]) -> bool:
+    """Whether the primitives (("log", f) / ("atan", a), ...) are algebraically independent over
+    Q(symbols): the rank of their gradients at len(items) + 1 auxiliary random points of GF(p)
+    equals their number (C-linear independence of the gradients; module docstring)."""
+    n = len(items)
+    grads = [dict(primitive_gradients(k, f)) for k, f in items]
+    syms = sorted(set().union(*[g.keys() for g in grads]), key=lambda s: s.name)
+    rows: List[List[int]] = []
+    index, tries = 0, 0
+    while len(rows) < (n + 1) * max(1, len(syms)) and tries < 4 * (n + 1):
+        tries += 1
+        vals = {s: seeded_residue(index, tries, f"{AUX_POINT_KEY}:{s.name}") for s in syms}
+        try:
+            block = [[_rational_mod(g.get(s, sympy.Integer(0)), vals) for g in grads] for s in syms]
+        except SingularPoint:
+            continue
+        rows += block
+    return _rank_mod(rows, n) == n
+
+
+def _rank_mod(rows: Sequence[Sequence[int]], ncols: int) -> int:
+    rows = [list(r) for r in rows]
+    rank = 0
+    for c in range(ncols):
+        piv = next((i for i in range(rank, len(rows)) if rows[i][c] % PRIME), None)
+        if piv is None:
+            continue
+        rows[rank], rows[piv] = rows[piv], rows[rank]
+        inv = pow(rows[rank][c], PRIME - 2, PRIME)
+        rows[rank] = [x * inv % PRIME for x in rows[rank]]
+        for i in range(len(rows)):
+            if i != rank and rows[i][c] % PRIME:
+                f = rows[i][c]
+                rows[i] = [(x - f * y) % PRIME for x, y in zip(rows[i], rows[rank])]
+        rank += 1
+    return rank
+
+
+class Tower:
+    """The tower's generators met at one generic point, with their values.
+
+    ``primitive(kind, f)`` gives log|f| or atan f an independent random value after checking
+    that it is algebraically independent of the primitives already met at this point
+    (:func:`primitives_independent`); values depend only on (seed, index, generator)."""
+
+    def __init__(self, seed: int, index: int):
+        self.seed = seed
+        self.index = index
+        self.primitives: List[Tuple[str, sympy.Expr]] = []
+        self._values: Dict[Tuple[str, sympy.Expr], int] = {}
+
+    def primitive(self, kind: str, f: sympy.Expr) -> int:
+        key = (kind, f)
+        v = self._values.get(key)
+        if v is not None:
+            return v
+        items = tuple(sorted(self.primitives + [key], key=lambda t: (t[0], sympy.srepr(t[1]))))
+        if not primitives_independent(items):
+            raise NotExact(f"{kind}({f}) is algebraically dependent on {self.describe()}")
+        v = seeded_residue(self.seed, self.index, f"tower:{kind}:{sympy.srepr(f)}")
+        self.primitives.append(key)
+        self._values[key] = v
+        return v
+
+    def log_prime(self, p: int) -> int:
+        return seeded_residue(self.seed, self.index, f"tower:logprime:{p}")
+
+    def describe(self) -> List[str]:
+        return sorted(f"{'log' if k == 'log' else 'atan'}({sympy.sstr(f)})" for k, f in self.primitives)
+
+
+def log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> int:
+    """log|arg| in GF(p) by :func:`log_parts`; ``value`` evaluates the exponents g of exp factors."""
+    v = 0
+    for kind, obj, c in log_parts(arg):
+        if kind == "prime":
+            t = tower.log_prime(obj)
+        elif kind == "log":
+            t = tower.primitive("log", obj)
+        else:
+            t = value(obj)
+        v += int(c.p) * pow(int(c.q), PRIME - 2, PRIME) % PRIME * t
+    return v % PRIME
+
+
+def atan_mod(arg: sympy.Expr, tower: Tower) -> int:
+    sign, a = atan_normal(arg)
+    return sign * tower.primitive("atan", a) % PRIME
+
+
+RULES = {
+    "exp": "d exp(a) = exp(a) da",
+    "log": "d log(a) = da / a",
+    "atan": "d atan(a) = da / (1 + a^2)",
+    "root": "d a^(1/q) = a^(1/q) da / (q a); (a^(1/q))^q = a",
+}
+
+
+def tower_atoms(exprs: Sequence[sympy.Expr]) -> List[Tuple[str, str]]:
+    """The elementary atoms of the expressions as (atom, derivation rule), sorted: for reports."""
+    out = set()
+    for e in exprs:
+        e = sympy.sympify(e)
+        for a in e.atoms(sympy.exp, sympy.log, sympy.atan):
+            out.add((sympy.sstr(a), RULES[type(a).__name__]))
+        for a in e.atoms(sympy.Pow):
+            if a.args[0] == sympy.E:
+                out.add((sympy.sstr(a), RULES["exp"]))
+            elif a.args[1].is_Rational and not a.args[1].is_Integer and a.args[0].free_symbols:
+                out.add((sympy.sstr(a.args[0] ** sympy.Rational(1, a.args[1].q)), RULES["root"]))
+    return sorted(out)
