@@ -37,9 +37,10 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
     so that first integrals such as x1/x2 = exp(log x1 - log x2) are found
     linearly; each also multiplied by each symbolic parameter (coefficients
     may depend on parameters).  Degree 2 adds products of two non-log terms (times each
-    parameter too, for up to PARAMETER_PRODUCTS_UP_TO polynomial terms).
-    Only derivatives of basis functions are ever evaluated, and those are
-    rational in the coordinates, cos and sin: exact at the random points.
+    parameter too, for up to PARAMETER_PRODUCTS_UP_TO polynomial terms).  The model's elementary
+    atoms (:func:`tower_dictionary_atoms`) are basis functions of degree 1, and their products with a
+    variable of degree 2.  Only derivatives of basis functions are ever evaluated, and those lie
+    in the tower of kernel/tower.py: exact at the random points.
     """
     angles = set()
     for e in exprs:
@@ -53,14 +54,38 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
         poly += [sympy.cos(a), sympy.sin(a)]
     logs: List[sympy.Expr] = [sympy.log(v) for v in variables if v not in angles]
     logs += [sympy.log((1 - sympy.cos(a)) / sympy.sin(a)) for a in angles]
-    first = poly + logs
+    atoms = [a for a in tower_dictionary_atoms(exprs, variables) if a not in logs]
+    first = poly + logs + atoms
     basis = first + [p * b for p in parameters for b in first]
     if degree >= 2:
         products = [poly[i] * poly[j] for i in range(len(poly)) for j in range(i, len(poly))]
+        products += [v * a for a in atoms for v in variables if not isinstance(a, sympy.log)]
         basis += products
         if len(poly) <= PARAMETER_PRODUCTS_UP_TO:     # th·x2² + c·x3²: parameter-weighted quadrics
             basis += [p * b for p in parameters for b in products]
     return basis
+
+
+def tower_dictionary_atoms(exprs: Sequence[sympy.Expr], variables: Sequence[sympy.Symbol]) -> List[sympy.Expr]:
+    """The elementary atoms of the model in the variables alone (kernel/tower.py): exp(±a), log a,
+    atan a and the radicals b^(1/q), sorted.  Their derivatives are exact at the random points (the
+    tower), so first integrals such as x1 + log x2 or x3·exp(−x1) are found by the linear ansatz
+    (issue 19)."""
+    allowed = set(variables)
+    out = set()
+    for e in exprs:
+        e = sympy.sympify(e)
+        for a in e.atoms(sympy.exp, sympy.log, sympy.atan, sympy.Pow):
+            if not a.free_symbols or not a.free_symbols <= allowed:
+                continue
+            if isinstance(a, sympy.exp) or (a.is_Pow and a.args[0] == sympy.E):
+                arg = a.exp if a.is_Pow else a.args[0]
+                out |= {sympy.exp(arg), sympy.exp(-arg)}
+            elif isinstance(a, (sympy.log, sympy.atan)):
+                out.add(a)
+            elif a.is_Pow and a.args[1].is_Rational and not a.args[1].is_Integer:
+                out.add(a.args[0] ** sympy.Rational(1, a.args[1].q))
+    return sorted(out, key=lambda t: (sympy.count_ops(t), sympy.default_sort_key(t)))
 
 
 SUBEXPRESSIONS_UP_TO = 120    # largest subexpression dictionary (deterministic bound; beyond it: not found)
@@ -69,7 +94,7 @@ SUBEXPRESSIONS_UP_TO = 120    # largest subexpression dictionary (deterministic 
 def subexpression_dictionary(variables: Sequence[sympy.Expr], exprs: Sequence[sympy.Expr],
                              limit: int = SUBEXPRESSIONS_UP_TO) -> List[sympy.Expr]:
     """Basis functions read off the model itself: every subexpression of ``exprs`` in the
-    ``variables`` alone (sums, products, sin/cos/exp atoms), without its rational factor and
+    ``variables`` alone (sums, products, sin/cos/exp/log/atan atoms, radicals), without its rational factor and
     constant term, smallest first (at most ``limit``).
 
     Why: after a change of coordinates x = ψ⁻¹(z) the equations f(ψ⁻¹(z), ...) contain the
@@ -83,7 +108,8 @@ def subexpression_dictionary(variables: Sequence[sympy.Expr], exprs: Sequence[sy
         for sub in sympy.preorder_traversal(sympy.sympify(e)):
             if sub.is_Atom or not sub.free_symbols or not sub.free_symbols <= allowed:
                 continue
-            if not (sub.is_Add or sub.is_Mul or isinstance(sub, (sympy.sin, sympy.cos, sympy.exp))):
+            if not (sub.is_Add or sub.is_Mul or isinstance(sub, (sympy.sin, sympy.cos, sympy.exp, sympy.log, sympy.atan))
+                    or (sub.is_Pow and sub.args[1].is_Rational and not sub.args[1].is_Integer)):
                 continue
             core = sub.as_coeff_Add()[1] if sub.is_Add else sub
             core = core.as_coeff_Mul()[1]

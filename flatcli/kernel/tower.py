@@ -189,7 +189,13 @@ def power_mod(base: sympy.Expr, exponent: sympy.Rational, value: Callable[[sympy
         if whole:
             v = v * (pow(a, whole, PRIME) if whole > 0 else pow(pow(a, PRIME - 2, PRIME), -whole, PRIME)) % PRIME
         if r:
-            v = v * pow(root_mod(a, q), r, PRIME) % PRIME
+            try:
+                root = root_mod(a, q)
+            except SingularPoint:
+                if part[0] == "p":          # a constant radicand: no root at any point
+                    raise NotExact(f"{q}-th root of {f} in GF(p)") from None
+                raise
+            v = v * pow(root, r, PRIME) % PRIME
     return v
 
 

@@ -1,0 +1,139 @@
+"""Random strict-feedback systems with elementary functions (issue 19): decided share and seconds.
+
+usage: python benchmarks/bench_tower.py [--count 20] [--seed 0] [--min-states 6] [--max-states 10]
+                                        [--timeout 60] [--jobs 1] [--out benchmarks/results/tower.json]
+
+Single-input systems x_i' = x_(i+1) + φ_i(x_1..x_i), x_n' = u + φ_n(x), with φ_i random sums of
+terms c·x_j², c·x_j·x_k, c·sin x_j, c·cos x_j, c·exp(±x_j), c·atan x_j, c·log(1 + x_j²),
+c·sqrt(1 + x_j²), c·x_k·exp(−x_j) (j, k ≤ i): strict-feedback form, flat with flat output x1
+(Krstic-Kanellakopoulos-Kokotovic 1995, Ch. 2: backstepping; the output x1 has relative degree
+n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ n − 2: the input
+distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
+static feedback linearizable and, with one input, not flat (Charlet-Lévine-Marino 1989).
+
+Runs ``flatcli``'s derived test on each (``--timeout`` seconds each, ``--jobs`` workers) and
+records per system: states, expected verdict, verdict, seconds, certified flat output, and the
+numeric fallbacks of the genericity block; then the decided share and the largest time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp"]
+ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp")
+
+
+def term(rng: random.Random, kind: str, i: int) -> str:
+    """One term of φ_i in the states x_1..x_i."""
+    j, k = rng.randint(1, i), rng.randint(1, i)
+    c = rng.choice([1, 2, 3, -1, -2])
+    x, y = f"x{j}", f"x{k}"
+    body = {"sq": f"{x}**2", "prod": f"{x}*{y}", "sin": f"sin({x})", "cos": f"cos({x})",
+            "exp": f"exp({rng.choice(['', '-'])}{x})", "atan": f"atan({x})", "log": f"log(1 + {x}**2)",
+            "sqrt": f"sqrt(1 + {x}**2)", "xexp": f"{y}*exp(-{x})"}[kind]
+    return f"{c}*{body}"
+
+
+def system(rng: random.Random, index: int, n: int, coupled: bool) -> dict:
+    """A model dictionary (format v1) of one random system; every system has at least one
+    elementary term (exp, atan, log, sqrt)."""
+    eqs = {}
+    kinds_used = []
+    for i in range(1, n + 1):
+        nxt = f"x{i + 1}" if i < n else "u"
+        kinds = [rng.choice(TERMS) for _ in range(rng.randint(1, 2))]
+        kinds_used += kinds
+        eqs[f"x{i}"] = " + ".join([nxt] + [term(rng, kd, i) for kd in kinds])
+    if not any(k in ELEMENTARY for k in kinds_used):
+        i = rng.randint(1, n)
+        eqs[f"x{i}"] += " + " + term(rng, rng.choice(ELEMENTARY), i)
+    if coupled:
+        i = rng.randint(1, n - 2)
+        eqs[f"x{i}"] += f" + {rng.choice([1, 2, -1])}*x{i + 2}**2"
+    return {"flatcli": 1, "name": f"tower_{index:03d}_{'coupled' if coupled else 'sf'}_{n}",
+            "states": [f"x{i}" for i in range(1, n + 1)], "inputs": ["u"], "equations": eqs,
+            "expect": {"flat": not coupled}}
+
+
+def write_yaml(model: dict, path: str) -> None:
+    lines = [f"flatcli: 1", f"name: {model['name']}", f"states: [{', '.join(model['states'])}]",
+             "inputs: [u]", "equations:"]
+    lines += [f"  {k}: {v}" for k, v in model["equations"].items()]
+    lines += ["expect:", f"  flat: {'true' if model['expect']['flat'] else 'false'}"]
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
+def run(models, a):
+    from dataclasses import replace
+
+    from flatcli.checks.options import CheckOptions
+    from flatcli.loader import load_model
+    from flatcli.runner import build_jobs, collect, run_jobs
+    with tempfile.TemporaryDirectory() as tmp:
+        loaded = []
+        for m in models:
+            path = os.path.join(tmp, m["name"] + ".yaml")
+            write_yaml(m, path)
+            loaded.append(load_model(path))
+        jobs = [replace(j, index=i) for i, j in enumerate(build_jobs(loaded, ["derived"]))]
+        results = run_jobs(jobs, CheckOptions(), n_jobs=a.jobs, timeout=a.timeout)
+        return {u.model.name: (u.result, round(sum(u.seconds.values()), 3)) for u in collect(jobs, results)}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--count", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--min-states", type=int, default=6)
+    p.add_argument("--max-states", type=int, default=10)
+    p.add_argument("--timeout", type=float, default=60)
+    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--out", default=os.path.join(ROOT, "benchmarks", "results", "tower.json"))
+    a = p.parse_args(argv)
+    rng = random.Random(a.seed)
+    models = [system(rng, i, rng.randint(a.min_states, a.max_states), i % 3 == 2) for i in range(a.count)]
+    t0 = time.perf_counter()
+    table = run(models, a)
+    wall = time.perf_counter() - t0
+    rows = []
+    for m in models:
+        r, secs = table[m["name"]]
+        d = r.to_dict() if hasattr(r, "to_dict") else r
+        gen = ((d.get("assumptions") or {}).get("genericity") or {})
+        want = "flat" if m["expect"]["flat"] else "not_flat"
+        rows.append({"name": m["name"], "states": len(m["states"]), "equations": m["equations"],
+                     "expected": want, "verdict": d["verdict"], "seconds": secs,
+                     "flat_output": d.get("flat_output"), "numeric_fallbacks": gen.get("numeric_fallbacks"),
+                     "reason": (d.get("reason") or "")[:300]})
+    decided = [r for r in rows if r["verdict"] == r["expected"]]
+    wrong = [r["name"] for r in rows if r["verdict"] in ("flat", "not_flat") and r["verdict"] != r["expected"]]
+    small = [r for r in rows if r["states"] <= 8]
+    summary = {"systems": len(rows), "decided": len(decided), "decided_share": round(len(decided) / len(rows), 3),
+               "wrong": wrong, "flat_certified": sum(1 for r in rows if r["verdict"] == "flat" and r["flat_output"]),
+               "max_seconds": max(r["seconds"] for r in rows),
+               "max_seconds_6_to_8_states": max((r["seconds"] for r in small), default=None),
+               "decided_6_to_8_states_within_10s": sum(1 for r in small if r in decided and r["seconds"] <= 10),
+               "systems_6_to_8_states": len(small),
+               "numeric_fallbacks": sum(r["numeric_fallbacks"] or 0 for r in rows),
+               "wall_seconds": round(wall, 1), "seed": a.seed, "timeout": a.timeout, "jobs": a.jobs}
+    out = {"summary": summary, "systems": rows}
+    os.makedirs(os.path.dirname(a.out), exist_ok=True)
+    with open(a.out, "w") as fh:
+        json.dump(out, fh, indent=1, sort_keys=True)
+        fh.write("\n")
+    print(json.dumps(summary, indent=1, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

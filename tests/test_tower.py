@@ -1,0 +1,220 @@
+"""The tower of elementary atoms (kernel/tower.py, issue 19): identities hold, independent atoms
+stay independent, derivation rules, exact first integrals and certificates."""
+from fractions import Fraction
+
+import pytest
+import sympy as sp
+from hypothesis import given, settings, strategies as st
+
+from flatcli.checks.derived import single_input_check
+from flatcli.checks.options import CheckOptions
+from flatcli.kernel.distributions import Manifold, vector_fields
+from flatcli.kernel.generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, SingularPoint, evaluate_matrix,
+                                    evaluate_mod, value_gradient_mod)
+from flatcli.kernel.integrals import ansatz_first_integrals, dictionary
+from flatcli.kernel.jets import TIME, ExplicitSystem
+from flatcli.kernel.ring import try_ring
+from flatcli.kernel.tower import Tower, atan_normal, log_parts, primitives_independent, root_mod
+
+x, y, z, u = sp.symbols("x y z u")
+SMALL = st.integers(min_value=1, max_value=6)
+SIGNED = st.integers(min_value=-5, max_value=5).filter(lambda k: k != 0)
+
+
+def values_at(expr, points=4):
+    """GF(p) values at regular points (points where a radicand is not a square are skipped)."""
+    out = []
+    for i in range(40):
+        try:
+            out.append(evaluate_mod(expr, GenericPoint(3, i)))
+        except SingularPoint:
+            continue
+        if len(out) == points:
+            break
+    assert out, f"no regular point for {expr}"
+    return out
+
+
+def exact_zero(expr) -> bool:
+    o = GenericOracle(seed=3)
+    zero = o.is_zero(expr)
+    assert o.numeric_fallbacks == 0, expr
+    return zero
+
+
+# ---------------------------------------------------------------- identities hold
+
+
+@settings(max_examples=25, deadline=None)
+@given(SMALL, SIGNED)
+def test_exp_of_integer_multiples_is_a_power(k, c):
+    assert exact_zero(sp.exp(k * c * x) - sp.exp(c * x) ** k)
+    assert not exact_zero(sp.exp(k * c * x) - sp.exp(c * x) ** (k + 1))
+
+
+@settings(max_examples=25, deadline=None)
+@given(SMALL, SMALL)
+def test_exp_of_a_sum_is_a_product_and_exp_log_is_algebraic(a, b):
+    assert exact_zero(sp.exp(a * x + b * y) - sp.exp(x) ** a * sp.exp(y) ** b)
+    assert exact_zero(sp.exp(sp.Rational(1, 2) * sp.log(x) + y) - sp.sqrt(x) * sp.exp(y))
+    assert exact_zero(sp.exp(a * sp.log(1 + y ** 2)) - (1 + y ** 2) ** a)
+
+
+@settings(max_examples=25, deadline=None)
+@given(SMALL, SMALL)
+def test_square_roots_square_to_their_radicand(a, b):
+    r = a * x ** 2 + b
+    assert exact_zero(sp.sqrt(r) ** 2 - r)
+    assert exact_zero(sp.sqrt(x) * sp.sqrt(y) - sp.sqrt(x * y))                     # principal branch
+    xp, yp = sp.symbols("xp yp", positive=True)             # sqrt 3 is not in GF(p): numbers, at real points
+    assert GenericOracle().is_zero(sp.sqrt(a * xp) * sp.sqrt(b * yp) - sp.sqrt(a * b * xp * yp))
+    assert exact_zero(r ** sp.Rational(3, 2) - r * sp.sqrt(r))
+    assert exact_zero(r ** sp.Rational(-1, 2) * sp.sqrt(r) - 1)
+
+
+@settings(max_examples=25, deadline=None)
+@given(SIGNED, SIGNED)
+def test_log_of_products_and_powers(a, b):
+    assert exact_zero(sp.log(x ** a * (1 + y ** 2) ** b) - a * sp.log(x) - b * sp.log(1 + y ** 2))
+    assert exact_zero(sp.log(6 * x) - sp.log(2) - sp.log(3) - sp.log(x))
+    assert exact_zero(sp.atan(-a * x) + sp.atan(a * x))
+
+
+# ---------------------------------------------------------------- independent atoms stay independent
+
+
+@settings(max_examples=25, deadline=None)
+@given(SIGNED, SIGNED)
+def test_independent_atoms_are_never_identified(a, b):
+    assert not exact_zero(sp.log(x) - sp.Rational(a, abs(b)) * sp.log(y))
+    assert not exact_zero(sp.log(1 + x ** 2) - a * sp.atan(x))
+    assert not exact_zero(sp.sqrt(x) - sp.sqrt(y))
+    assert not exact_zero(sp.sqrt(1 + x ** 2) - a * x - b)
+    assert not exact_zero(sp.exp(x) - a * sp.exp(y))
+    assert not exact_zero(sp.atan(x) - a * sp.atan(y) - b)
+
+
+@settings(max_examples=25, deadline=None)
+@given(SMALL, SMALL)
+def test_dependent_primitives_never_get_independent_values(a, b):
+    """atan(x) + atan(1/x) = ±π/2, atan a + atan b = atan((a + b)/(1 − ab)) (mod π): the tower
+    must refuse to give them independent values (the oracle then falls back to numbers)."""
+    p = a * x + b
+    assert not primitives_independent(tuple(sorted([("atan", p), ("atan", 1 / p)], key=sp.srepr)))
+    q = (p + y) / (1 - p * y)
+    dependent = (("atan", atan_normal(q)[1]), ("atan", p), ("atan", y))
+    assert not primitives_independent(tuple(sorted(dependent, key=sp.srepr)))
+    assert primitives_independent((("atan", p), ("atan", y)))
+    assert primitives_independent((("atan", p), ("log", 1 + p ** 2)))
+    t = Tower(0, 0)
+    t.primitive("atan", p)
+    with pytest.raises(NotExact):
+        t.primitive("atan", atan_normal(1 / p)[1])
+
+
+def test_identity_of_dependent_atans_is_decided_numerically_not_by_random_values():
+    o = GenericOracle(seed=1)
+    pos = sp.Symbol("w", positive=True)
+    assert o.is_zero(sp.atan(pos) + sp.atan(1 / pos) - sp.pi / 2)
+    assert o.numeric_fallbacks > 0
+
+
+def test_log_normalization():
+    assert log_parts(x ** 2 * (1 + y) / 4) == (("log", x, 2), ("log", y + 1, 1), ("prime", 2, -2))
+    assert log_parts(sp.exp(y) * x) == (("log", x, 1), ("value", y, 1))
+    with pytest.raises(NotExact):
+        log_parts(1 + sp.sin(x))
+
+
+# ---------------------------------------------------------------- roots in GF(p)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(min_value=1, max_value=PRIME - 1))
+def test_roots_are_consistent(a):
+    s = a * a % PRIME
+    r2, r4 = root_mod(s, 2), root_mod(s, 4)
+    assert r2 * r2 % PRIME == s and pow(r4, 4, PRIME) == s and r4 * r4 % PRIME == r2
+    assert pow(root_mod(a, 17), 17, PRIME) == a
+    with pytest.raises(SingularPoint):
+        root_mod(-s % PRIME, 2)          # p ≡ 3 mod 4: −s is not a square
+    with pytest.raises(NotExact):
+        root_mod(s, 3)                   # 3 | p − 1: cube roots are not unique
+
+
+# ---------------------------------------------------------------- derivation rules
+
+
+RULES = [sp.log(1 + x ** 2 * y), sp.atan(x * y - 1), sp.sqrt(1 + x ** 2), (x + y ** 2) ** sp.Rational(-3, 2),
+         sp.exp(x * sp.atan(y)), sp.log(x) * sp.exp(-y), x * sp.sqrt(y) + sp.atan(x) ** 2]
+
+
+@pytest.mark.parametrize("e", RULES, ids=str)
+def test_forward_gradients_follow_the_derivation_rules(e):
+    seen = 0
+    for i in range(12):
+        pt = GenericPoint(5, i)
+        try:
+            v, g = value_gradient_mod(e, pt, [x, y])
+            want = [evaluate_mod(sp.diff(e, c), pt) for c in (x, y)]
+        except SingularPoint:
+            continue
+        assert v == evaluate_mod(e, pt) and g == want
+        seen += 1
+    assert seen >= 3
+
+
+@pytest.mark.parametrize("e", RULES, ids=str)
+def test_ring_generators_follow_the_derivation_rules(e):
+    R = try_ring((x, y), [e])
+    assert R is not None
+    el = R.convert(e)
+    seen = 0
+    for i in range(12):
+        pt = GenericPoint(5, i)
+        try:
+            got = [R.value_mod(R.partial(el, a), pt) for a in range(2)]
+            want = [evaluate_mod(sp.diff(e, c), pt) for c in (x, y)]
+        except SingularPoint:
+            continue
+        assert got == want
+        seen += 1
+    assert seen >= 3
+
+
+def test_rational_point_values_fall_back_to_its_reduction():
+    """Over Q a log has no value; the matrix is then read at the reduction of the same rational
+    point, so that its entries combine with rational values of the other entries."""
+    pt = GenericPoint(0, 1)
+    m = evaluate_matrix([[x, sp.log(1 + x ** 2)]], pt)
+    assert m.exact and isinstance(m.rows[0][1], ModP)
+    assert m.rows[0][0] == pt.value(x) and m.rows[0][0] - pt.value(x) == 0
+    assert ModP(3) / 6 == Fraction(1, 2) and (ModP(3) / 6).numerator == 1
+
+
+# ---------------------------------------------------------------- first integrals and certificates
+
+
+def test_first_integrals_in_the_tower_are_found_exactly():
+    M = Manifold((TIME, x, y, z))
+    o = GenericOracle(seed=0)
+    fields = vector_fields(M, [[0, 1, -y, 0]])              # x1 + log x2
+    basis = dictionary([x, y], [sp.log(y)], 1)
+    assert sp.expand(ansatz_first_integrals(M.apply, fields, basis, o)[0] - (x + sp.log(y))) == 0
+    fields = vector_fields(M, [[0, 1, 0, z]])               # x3 exp(−x1), and x2
+    basis = dictionary([x, z], [z * sp.exp(x)], 2)
+    found = ansatz_first_integrals(M.apply, fields, basis, o)
+    assert any(sp.simplify(h - z * sp.exp(-x)) == 0 for h in found)
+    assert o.numeric_fallbacks == 0
+
+
+def test_strict_feedback_system_with_elementary_atoms_is_certified_exactly():
+    x1, x2, x3, x4 = sp.symbols("x1:5")
+    f = (x2 + sp.atan(x1), x3 + sp.log(1 + x2 ** 2) - x1 * sp.exp(-x2), x4 + sp.sqrt(1 + x3 ** 2), u + x1 * x4)
+    system = ExplicitSystem((x1, x2, x3, x4), (u,), f)
+    opt = CheckOptions()
+    o = opt.oracle()
+    r = single_input_check(system, o, opt)
+    assert r.verdict == "flat" and r.flat_output == ["x1"]
+    assert r.evidence["certificate"]["ok"]
+    assert o.numeric_fallbacks == 0
