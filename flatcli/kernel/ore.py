@@ -20,6 +20,7 @@ U⁻¹ = ... E2⁻¹ E1⁻¹ (and likewise for V) are rebuilt from the actions.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from math import comb
 from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
@@ -118,16 +119,31 @@ class WorkBudget:
     """A deterministic bound on the symbolic work of one test: every coefficient handed to the
     budgeted simplifier is charged its size (``ops``); past ``limit`` operations in total,
     :class:`BudgetExhausted` is raised (instead of a wall-clock limit, which would make the
-    verdict depend on the machine; ``limit`` None only counts).  ``used`` is the total charged so far."""
+    verdict depend on the machine; ``limit`` None only counts).  ``used`` is the total charged so far.
 
-    def __init__(self, limit: Optional[int]):
+    ``seconds``: a wall-clock budget as well (checked at every charge, from :meth:`start_clock`):
+    it only turns a run that would exceed the caller's timeout into an ``inconclusive`` that
+    names the bound, never into a verdict."""
+
+    def __init__(self, limit: Optional[int], seconds: Optional[float] = None):
         self.limit = limit          # None: count only
         self.used = 0
+        self.seconds = seconds
+        self.deadline: Optional[float] = None
+
+    def start_clock(self) -> None:
+        if self.seconds is not None:
+            self.deadline = time.monotonic() + self.seconds
+
+    def out_of_time(self) -> bool:
+        return self.deadline is not None and time.monotonic() > self.deadline
 
     def charge(self, amount: int) -> None:
         self.used += amount
         if self.limit is not None and self.used > self.limit:
             raise BudgetExhausted(f"the symbolic work bound of {self.limit} operations was reached")
+        if self.out_of_time():
+            raise BudgetExhausted(f"the time budget of {self.seconds:g} s of the test was reached")
 
     def simplifier(self, simplify: Callable[[sympy.Expr], sympy.Expr] = None) -> Callable[[sympy.Expr], sympy.Expr]:
         """``simplify`` (default :func:`normalize`) charging each argument's size first."""

@@ -23,6 +23,7 @@ from ..tangent import TangentRanks, tangent_ranks
 from .display import cap, show_form, show_matrix
 from .forms import Form
 from .integrals import INTEGRAND_SIZE_LIMIT
+from .single import THEOREM_VALUES, SingleInputForm, single_input_closedness
 from .search import SEARCH_SIZE_LIMIT, UNIMODULAR_SIZE_LIMIT, Found, moving_frame_check, search_unimodular
 from .variational import Variational, variational_system
 
@@ -245,15 +246,44 @@ WORK_LIMIT = 700000          # total sympy operations handed to the simplifier i
 
 
 WORK_LIMIT_UNCONTROLLABLE = 50000   # ... when the tangent system is already known not to be controllable
+BUDGET_SECONDS = 7.0         # wall clock of one smith test (the runner's timeout is 10 s in the invariance runs)
 
 
 def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget: WorkBudget) -> CheckResult:
-    """``inconclusive`` naming the work bound that was reached (never flat / not_flat)."""
+    """``inconclusive`` naming the work or time bound that was reached (never flat / not_flat)."""
+    what = ("bound on the test's wall-clock time" if budget.out_of_time()
+            else "deterministic bound on the symbolic work")
     return CheckResult(TEST, "inconclusive", "",
-                       f"stopped: {exc} (deterministic bound on the symbolic work; expression swell)", None,
+                       f"stopped: {exc} ({what}; expression swell)", None,
                        {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
                        {"seed": options.seed, "points": options.points,
-                        "limits": {"work_ops": budget.limit}})
+                        "limits": {"work_ops": budget.limit, "seconds": budget.seconds}})
+
+
+def _single_input_result(V: Variational, options: CheckOptions, ranks: TangentRanks,
+                         form: SingleInputForm) -> CheckResult:
+    """``not_flat`` by Corollary 5 decided on values: ω ∧ dω ≠ 0 at a seeded point (:mod:`.single`)."""
+    return CheckResult(TEST, "not_flat", THEOREM_VALUES,
+                       "one input and ω ∧ dω ≠ 0 (exact value in GF(p) at a seeded point): the ideal Ω is not "
+                       "closed, so no integrating factor (a 1×1 unimodular M is a function) exists",
+                       None, {"variables": [v.name for v in V.variables],
+                              "tangent_controllability_ranks": list(ranks.ranks),
+                              "omega_wedge_d_omega_zero": False, "omega": "λ·dx with λ·B_j = 0, j ≤ n−2"},
+                       {"seed": options.seed, "points": options.points,
+                        "genericity": {"points": form.points, "witness_point": form.witness}})
+
+
+def _proved_by_values(res: CheckResult, V: Variational, ranks: TangentRanks, form: SingleInputForm) -> CheckResult:
+    """Corollary 5 proves flatness (ω ∧ dω = 0 at every seeded point) but the symbolic search found no
+    integrating factor: ``flat`` without a flat output, the reason naming why none is shown."""
+    evidence = dict(res.evidence)
+    evidence.update({"tangent_controllability_ranks": list(ranks.ranks), "omega_wedge_d_omega_zero": True})
+    assumptions = dict(res.assumptions)
+    assumptions["genericity"] = {"points": form.points}
+    return CheckResult(TEST, "flat", THEOREM_VALUES,
+                       f"one input and ω ∧ dω = 0 at {form.points} seeded points: Ω is closed, so a flat output "
+                       f"exists (Corollary 5), but it was not integrated in closed form ({res.reason})",
+                       None, evidence, assumptions)
 
 
 def _tangent_result(V: Variational, ranks: TangentRanks, options: CheckOptions) -> CheckResult:
@@ -302,7 +332,8 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     if any(TIME in sympy.sympify(e).free_symbols for e in exprs):
         return CheckResult(TEST, "not_applicable", "", "time-varying systems are not supported by this test")
     model = plain_model(model)
-    budget = WorkBudget(None)           # P(F) itself is always built; the bound starts after it
+    budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the work bound starts after it
+    budget.start_clock()
     try:
         V = variational_system(model, oracle, budget.simplifier())
     except ConversionError as exc:
@@ -312,6 +343,18 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     if V.m <= 0:
         return CheckResult(TEST, "not_applicable", "", "no free variables (m = 0)")
     ranks = tangent_ranks(V.system, oracle) if V.model_kind == "explicit" else None
+    form = None
+    if ranks is not None and ranks.controllable and V.m == 1:
+        form = single_input_closedness(V.F)
+        if form is not None and not form.closed:
+            res = _single_input_result(V, options, ranks, form)
+            res.seconds = time.perf_counter() - t0
+            return res
     res = _analyse_bounded(V, options, ranks)
+    if form is not None and res.verdict == "not_flat":
+        res = CheckResult(TEST, "error", "", "internal error: ω ∧ dω = 0 at the seeded points but the symbolic "
+                          f"test says not flat ({res.reason})", None, res.evidence, res.assumptions)
+    elif form is not None and res.verdict == "inconclusive":
+        res = _proved_by_values(res, V, ranks, form)
     res.seconds = time.perf_counter() - t0
     return res
