@@ -1,6 +1,6 @@
 """Issue 18, item 1: a bound is never a verdict.
 
-One test per bound of the audited files (checks/reduction.py, certificate.py,
+One test per bound of the audited files (checks/reduction/, certificate.py,
 parameterization.py, kernel/restrict.py, eliminate.py): the bound is forced
 (a constant monkeypatched small, or a small argument) and the result must be
 undecided (``inconclusive``, a certificate that is not a rejection, or
@@ -14,6 +14,8 @@ import sympy
 
 import flatcli.checks.combined as combined
 import flatcli.checks.reduction as reduction
+import flatcli.checks.reduction.cases as reduction_cases
+import flatcli.checks.reduction.flag as reduction_flag
 import flatcli.kernel.eliminate as eliminate
 from flatcli.checks import certificate
 from flatcli.checks.options import CheckOptions
@@ -103,7 +105,7 @@ def _leaf_reasons(result):
 def test_reduction_bounds_end_undecided_and_named(monkeypatch, name, value, words):
     """PVTOL (Rathinam-Sluis §3): flat with the thrust-axis family unbounded; every
     bound forced small leaves it undecided, and no leaf claims not_flat."""
-    monkeypatch.setattr(reduction, name, value)
+    monkeypatch.setattr(reduction_flag if name == "MAX_BRACKET_NODES" else reduction_cases, name, value)
     result = _reduction()
     assert result.verdict not in DECIDED
     leaves = _leaf_reasons(result)

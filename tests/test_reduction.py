@@ -6,6 +6,7 @@ import pytest
 import sympy as sp
 
 from flatcli.checks import reduction
+from flatcli.checks.reduction import cases as reduction_cases, verdict as reduction_verdict
 from flatcli.checks.options import CheckOptions
 from flatcli.checks.reduction import PROP16, RowSpace, Solver, check, theorem9_flag
 from flatcli.kernel.jets import TIME, model_to_explicit
@@ -88,10 +89,10 @@ def test_alpha_of_eq7_spans_the_second_derived_system(acceptance_model):
 
 def test_without_a_closed_form_z_the_leaf_reports_its_one_form(acceptance_model, monkeypatch):
     # issue 4 item 2: "the 1-form otherwise" -- pretend no first integral can be integrated
-    monkeypatch.setattr(reduction, "last_output", lambda *a, **k: None)
+    monkeypatch.setattr(reduction_cases, "last_output", lambda *a, **k: None)
     r = check(acceptance_model("rs95_example4_implicit"), OPT)
     fam = family(r, "x1_minus_lam_x4")
-    leaf = [lf for lf in reduction._leaves(fam["cases"][0]) if lf["conditions"] == ["lam = 0"]][0]
+    leaf = [lf for lf in reduction_verdict.case_leaves(fam["cases"][0]) if lf["conditions"] == ["lam = 0"]][0]
     assert leaf["verdict"] == "inconclusive" and "could not be integrated" in leaf["reason"]
     # the generator of I^(n-1) mod dt is dz for z = x2 (up to a factor): only dx2 and dt appear
     assert leaf["alpha"] == "(1)*dx2 + ((-Y1'*x2 + x3)/Y1)*dt"     # dx2 - x2' dt on N
@@ -305,7 +306,7 @@ RB3D_CASES = ["k1 = 0 and k2 = k3", "k1 = 0 and lam2 = 0", "k1 = 0 and lam3 = 0"
 def test_rigid_body_3d_root_splits_into_the_papers_cases_1_to_6(monkeypatch):
     # the root case alone (its sub-cases are left unexplored): {I^(1), dt} of the paper (our
     # {I^(2), dt}, the restricted system keeps w1' as its input) is integrable only in cases 1-6
-    monkeypatch.setattr(reduction, "MAX_CASES", 1)
+    monkeypatch.setattr(reduction_cases, "MAX_CASES", 1)
     r = check(load("reduction_rigid_body_3d"), OPT)
     root = family(r, "body_fixed_point")["cases"][0]
     assert root["restricted_system"]["input"] == "a1"

@@ -1,0 +1,254 @@
+"""The λ samples: special values of one unknown from GF(p) samples (rational reconstruction, gcd over
+coordinate points), and the span of the sampled condition polynomials (:func:`sample_span`).
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Dict, List, Optional
+
+import sympy
+from sympy import QQ
+
+from ...kernel.generic import PRIME, NotExact, SingularPoint, rational_reconstruction
+from ...kernel import unipoly
+from .points import MAX_LAMBDA_DEGREE, SEED_SHIFT, BatchPoint, LambdaBatch, SymbolicPoint
+from ...kernel.dag_oracle import FixedPoint, IdMemo
+
+
+def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
+               coordinate_points: int = 2) -> Optional[list]:
+    """The gcd (mod p) of the numerators of the entries of fn, as rational functions of the
+    single unknown ``lam`` at random coordinate points with the other unknowns ``fixed``;
+    ``[]`` when every entry vanishes there, None when undecided (singular samples, degree
+    beyond ``MAX_LAMBDA_DEGREE``, functions that GF(p) cannot evaluate).
+
+    Each entry is evaluated in GF(p) at many values of λ and reconstructed as N/D by
+    :func:`~flatcli.kernel.unipoly.rational_function_reconstruction` (checked at three extra values).
+    Its roots are the values of λ for which fn vanishes at these coordinate points: a
+    superset (equal with high probability) of those for which it vanishes identically."""
+    g: list = []
+    for index in range(coordinate_points):
+        base = FixedPoint(seed + SEED_SHIFT, 1000 + index, fixed=dict(fixed))
+        shared = IdMemo()
+        xs: List[int] = []
+        cols: Optional[List[List[int]]] = None
+        x = 0
+        need = 16
+        while True:
+            while len(xs) < need + 3:
+                want = need + 3 - len(xs)
+                if x + want > 4 * MAX_LAMBDA_DEGREE + 64:
+                    return None
+                batch = LambdaBatch(base, lam, range(x + 1, x + 1 + want), shared, differ)
+                x += want
+                for j, xv in enumerate(batch.xs):
+                    try:
+                        vals = [v.v for v in fn(BatchPoint(batch, j))]
+                    except (SingularPoint, ZeroDivisionError):
+                        continue
+                    except NotExact:
+                        return None
+                    if j in batch.bad:
+                        continue
+                    if cols is None:
+                        cols = [[] for _ in vals]
+                    if len(vals) != len(cols):
+                        return None
+                    xs.append(xv)
+                    for c, v in zip(cols, vals):
+                        c.append(v)
+            nums = []
+            for c in cols:
+                if not any(c):
+                    continue
+                rec = unipoly.rational_function_reconstruction(xs[:need], c[:need])
+                if rec is None or any(unipoly.evaluate(rec[0], xv) != cv * unipoly.evaluate(rec[1], xv) % PRIME
+                                      for xv, cv in zip(xs[need:], c[need:])):
+                    nums = None
+                    break
+                nums.append(rec[0])
+            if nums is not None:
+                break
+            if need >= MAX_LAMBDA_DEGREE:
+                return None
+            need = min(2 * need, MAX_LAMBDA_DEGREE)
+        for N in nums:
+            g = N if not g else unipoly.gcd(g, N)
+            if unipoly.degree(g) == 0:
+                return g
+    return g
+
+
+def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2: Dict[str, Fraction],
+                      seed: int, differ) -> Optional[List[sympy.Rational]]:
+    """The rational values c of the single unknown ``lam`` for which fn vanishes identically
+    (for generic values of the other unknowns), from GF(p) values only; None if undecided.
+
+    The roots of :func:`lambda_gcd` at two random values of the other unknowns (``fixed``,
+    ``fixed2``) must be the same residues, each the image of a small rational c (Wang's
+    rational reconstruction); c is then checked at random values of everything.  A root that
+    moves with the other unknowns (λ = φ(parameters)) leaves the question undecided."""
+    found = []
+    for fx in (fixed, fixed2):
+        g = lambda_gcd(fn, lam, fx, seed, differ)
+        if g is None or not g:
+            return None
+        rts = unipoly.roots(g, seed)
+        if rts is None:
+            return None
+        if not rts and not found:
+            return []          # no root at random parameter values: none for generic ones
+        found.append(rts)
+    if found[0] != found[1]:
+        return None
+    out = []
+    for r in found[0]:
+        c = rational_reconstruction(r)
+        if c is None:
+            return None
+        # c must make fn vanish at random values of everything (the other unknowns too)
+        for index in range(2):
+            batch = LambdaBatch(FixedPoint(seed + SEED_SHIFT, 2000 + index), lam, [r], IdMemo(), differ)
+            try:
+                vals = [v.v for v in fn(BatchPoint(batch, 0))]
+            except (SingularPoint, ZeroDivisionError, NotExact):
+                return None
+            if batch.bad or any(vals):
+                return None
+        out.append(sympy.Rational(c.numerator, c.denominator))
+    return out
+
+
+class PointPool:
+    """Symbolic points shared by every sampled quantity of one case (their caches too)."""
+
+    def __init__(self, unknowns, seed, fixed: Optional[Dict[str, Fraction]] = None):
+        self.unknowns = tuple(unknowns)
+        self.seed = seed
+        self.fixed = fixed
+        self._points: Dict[int, SymbolicPoint] = {}
+
+    def get(self, i: int) -> SymbolicPoint:
+        sp = self._points.get(i)
+        if sp is None:
+            sp = SymbolicPoint(self.unknowns, self.seed + SEED_SHIFT, i, self.fixed)
+            self._points[i] = sp
+        return sp
+
+
+class RowSpace:
+    """Reduced row echelon basis (over Q) of polynomials viewed as vectors over monomials.
+
+    Graded order, highest monomials eliminated first: the basis is canonical
+    (independent of the points that produced the polynomials once their span
+    is complete) and contains the lowest-degree polynomials of the span.
+    """
+
+    def __init__(self, gens):
+        self.gens = tuple(gens)
+        self.rows: Dict[tuple, Dict[tuple, object]] = {}   # leading monomial -> row
+
+    @staticmethod
+    def _key(m):
+        return (sum(m), m)
+
+    def add(self, p) -> bool:
+        v = {mon: c for mon, c in p.items() if c}
+        for lead in sorted(self.rows, key=self._key, reverse=True):
+            c = v.get(lead)
+            if c:
+                for mon, rc in self.rows[lead].items():
+                    nv = v.get(mon, 0) - c * rc
+                    if nv:
+                        v[mon] = nv
+                    else:
+                        v.pop(mon, None)
+        if not v:
+            return False
+        lead = max(v, key=self._key)
+        lc = v[lead]
+        v = {mon: c / lc for mon, c in v.items()}
+        for other, row in self.rows.items():
+            c = row.get(lead)
+            if c:
+                for mon, vc in v.items():
+                    nv = row.get(mon, 0) - c * vc
+                    if nv:
+                        row[mon] = nv
+                    else:
+                        row.pop(mon, None)
+        self.rows[lead] = v
+        return True
+
+    def polys(self) -> List[sympy.Poly]:
+        out = []
+        for lead in sorted(self.rows, key=self._key):
+            row = self.rows[lead]
+            out.append(sympy.Poly.from_dict({m: QQ(c) for m, c in row.items()}, *self.gens, domain=QQ)
+                       if self.gens else sympy.Poly(row.get((), 0), sympy.Dummy(), domain=QQ))
+        return out
+
+
+def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16) -> Optional[List[sympy.Poly]]:
+    """The span of the polynomials fn(point) over random coordinate points (λ symbolic).
+
+    Points are added until two consecutive ones add nothing.  None if no point is regular.
+    """
+    space = RowSpace(pool.unknowns)
+    used = stable = 0
+    i = 0
+    while used < max_points and i < 3 * max_points:
+        sp = pool.get(i)
+        i += 1
+        try:
+            polys = fn(sp)
+        except (SingularPoint, ZeroDivisionError, NotExact):
+            continue
+        used += 1
+        grew = False
+        for q in polys:
+            if space.add(q):
+                grew = True
+        stable = 0 if grew else stable + 1
+        if used >= min_points and stable >= 2:
+            break
+    if used == 0:
+        return None
+    return space.polys()
+
+
+def field_solve_residual(B, C, Q):
+    """Residual of the row C modulo the rows B (field elements), pivot columns Q.
+
+    Returns (residual entries outside Q, det of B_Q) or raises ZeroDivisionError
+    when B_Q is singular at this point.
+    """
+    r = len(B)
+    M = [list(B[i][c] for c in Q) for i in range(r)]
+    # solve alpha * M = C_Q  <=>  M^T alpha^T = C_Q^T, by Gaussian elimination
+    A = [[M[j][i] for j in range(r)] + [C[Q[i]]] for i in range(r)]
+    det = A[0][0].field(1) if r else None
+    for col in range(r):
+        piv = next((i for i in range(col, r) if A[i][col] != 0), None)
+        if piv is None:
+            raise ZeroDivisionError("singular pivot minor")
+        if piv != col:
+            A[col], A[piv] = A[piv], A[col]
+            det = -det
+        p = A[col][col]
+        det = det * p
+        A[col] = [x / p for x in A[col]]
+        for i in range(r):
+            if i != col and A[i][col] != 0:
+                f = A[i][col]
+                A[i] = [a - f * b for a, b in zip(A[i], A[col])]
+    alpha = [A[i][r] for i in range(r)]
+    res = []
+    for j in range(len(C)):
+        if j in Q:
+            continue
+        v = C[j]
+        for i in range(r):
+            v = v - alpha[i] * B[i][j]
+        res.append(v)
+    return res, det

@@ -1,0 +1,240 @@
+"""The last flat output z of a flat restricted system: a first integral of {I^(n-1), dt}
+(Rathinam-Sluis 1995, Theorem 9), found by a linear ansatz solved exactly at points, and its 1-form.
+"""
+from __future__ import annotations
+
+import itertools
+from typing import Optional
+
+import sympy
+
+from ...kernel.dag_oracle import FixedPoint
+from ...kernel.distributions import Manifold, annihilator_at_points
+from ...kernel.generic import GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_matrix, nullspace_at
+from ...kernel.jets import TIME, ExplicitSystem
+from ...kernel.restrict import Restriction
+from ..derived import find_first_integral
+from .points import SymbolicPoint
+from .show import PRINT_LIMIT, short, size_at_most
+
+
+# ----------------------------------------------------------------------------
+# the last flat output
+
+
+def _is_first_integral(M, fields, z, oracle) -> bool:
+    return oracle.all_zero([M.apply(Y, z) for Y in fields]) and not oracle.all_zero(
+        [sympy.diff(z, s) for s in M.coords[1:]])
+
+
+def _ansatz_basis(support, X, coords, degree):
+    """Monomials of degree 1..degree in the support coordinates and sin/cos of the angles among them."""
+    angles = set()
+    seen = set()
+    stack = [sympy.sympify(e) for e in X]
+    while stack:                      # the expression DAG, each shared node once
+        e = stack.pop()
+        if e in seen:
+            continue
+        seen.add(e)
+        if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
+            angles |= e.args[0].free_symbols
+        stack.extend(e.args)
+    atoms = []
+    for q in support:
+        atoms.append(q)
+        if q in angles:
+            atoms += [sympy.cos(q), sympy.sin(q)]
+    basis = []
+    for d in range(1, degree + 1):
+        for combo in itertools.combinations_with_replacement(atoms, d):
+            # sin(q)**2 = 1 - cos(q)**2: at most one sine of each angle keeps the basis free
+            if any(combo.count(sympy.sin(q)) > 1 for q in angles):
+                continue
+            m = sympy.Mul(*combo)
+            if m not in basis:
+                basis.append(m)
+    return basis
+
+
+def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M, degree):
+    """z = Σ c_b b over a monomial basis with Y(z) = 0 for every field (c_b in Q(λ)), or None.
+
+    First at fully random points (λ too) to find which monomials occur and that the
+    solution is unique; then the coefficients with λ symbolic, at as few points as needed.
+    """
+    basis = _ansatz_basis(support, X, coords, degree)
+    if not basis or len(basis) > 60:
+        return None
+    idx = [coords.index(q) for q in support]
+    entries = []
+    for Y in fields:
+        row = []
+        for b in basis:
+            row.append(sympy.Add(*[Y[1 + i] * sympy.diff(b, coords[i]) for i in idx]))
+        entries.append(row)
+    rows = []
+    exact = True
+    i = 0
+    fixed = {u.name: GenericPoint(seed + 31, 0).value(u) for u in unknowns}
+    while len(rows) < len(basis) + 3 and i < 4 * len(basis) + 12:
+        try:
+            m = evaluate_matrix(entries, FixedPoint(seed + 37, i, fixed=fixed))
+        except (SingularPoint, ZeroDivisionError):
+            i += 1
+            continue
+        i += 1
+        exact = exact and m.exact
+        rows += [r for r in m.rows if any(x != 0 for x in r)]
+    if not exact or len(rows) < len(basis):
+        return None
+    ker = nullspace_at(PointMatrix(rows, True))
+    if len(ker) != 1:
+        return None
+    cols = [j for j, v in enumerate(ker[0]) if v != 0]
+    if len(cols) == 1:
+        z = basis[cols[0]]
+    elif not unknowns:
+        vec = ker[0]
+        lead = vec[cols[0]]
+        z = sum(sympy.Rational((vec[j] / lead).numerator, (vec[j] / lead).denominator) * basis[j] for j in cols)
+    else:
+        sub = [[entries[r][j] for j in cols] for r in range(len(entries))]
+        srows = []
+        for k in range(12):
+            sp = SymbolicPoint(unknowns, seed + 29, k)
+            try:
+                new_rows = [[sp.fe(x) for x in r] for r in sub]
+            except (SingularPoint, ZeroDivisionError, NotExact):
+                continue
+            srows += [r for r in new_rows if any(x != 0 for x in r)]
+            if len(srows) < len(cols) - 1:
+                continue
+            vec = _field_nullspace_one(srows)
+            if vec is not None:
+                break
+        else:
+            return None
+        z = _clear_coefficients([c.as_expr() for c in vec], [basis[j] for j in cols])
+    if z == 0:
+        return None
+    if _is_first_integral(M, fields, z, oracle):
+        return z
+    return None
+
+
+def _clear_coefficients(coeffs, monomials):
+    """Σ c_i m_i with rational-function coefficients scaled to coprime polynomials."""
+    coeffs = [sympy.cancel(sympy.sympify(c)) for c in coeffs]
+    dens = [sympy.fraction(c)[1] for c in coeffs]
+    L = sympy.lcm_list(dens) if len(dens) > 1 else dens[0]
+    nums = [sympy.expand(sympy.cancel(c * L)) for c in coeffs]
+    g = sympy.gcd_list(nums) if len(nums) > 1 else nums[0]
+    if g != 0:
+        nums = [sympy.cancel(x / g) for x in nums]
+    # a positive leading coefficient
+    first = next((x for x in nums if x != 0), 1)
+    syms = sorted(sympy.sympify(first).free_symbols, key=lambda x: x.name)
+    try:
+        lc = sympy.Poly(first, *syms).LC() if syms else first
+    except sympy.PolynomialError:
+        lc = 1
+    if lc < 0:
+        nums = [-x for x in nums]
+    return sum(sympy.expand(x) * m for x, m in zip(nums, monomials))
+
+
+def _field_nullspace_one(rows):
+    """The unique (normalized) kernel vector of a matrix over Q(λ), or None if the kernel is not 1-dim."""
+    rows = [list(r) for r in rows]
+    ncols = len(rows[0])
+    pivots = []
+    r = 0
+    for c in range(ncols):
+        piv = next((i for i in range(r, len(rows)) if rows[i][c] != 0), None)
+        if piv is None:
+            continue
+        rows[r], rows[piv] = rows[piv], rows[r]
+        p = rows[r][c]
+        rows[r] = [x / p for x in rows[r]]
+        for i in range(len(rows)):
+            if i != r and rows[i][c] != 0:
+                f = rows[i][c]
+                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r])]
+        pivots.append(c)
+        r += 1
+    free = [c for c in range(ncols) if c not in pivots]
+    if len(free) != 1:
+        return None
+    f = free[0]
+    one = rows[0][0].field(1)
+    vec = [one.field(0)] * ncols
+    vec[f] = one
+    for i, p in enumerate(pivots):
+        vec[p] = -rows[i][f]
+    lead = next(x for x in vec if x != 0)
+    return [x / lead for x in vec]
+
+
+def _support(fields, oracle):
+    """Indices (over the vertical coordinates) on which the annihilator of the fields depends."""
+    support = set()
+    for exact, basis in annihilator_at_points(fields, oracle):
+        if len(basis) != 1:
+            return None
+        for i, v in enumerate(basis[0]):
+            if (v != 0) if exact else abs(v) > 1e-30:
+                support.add(i)
+    return sorted(support)
+
+
+def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[sympy.Expr]:
+    """A first integral z of the fields (besides t): z spans {I^(n-1), dt} = {dz, dt}."""
+    M = Manifold((TIME,) + tuple(R.coords), R.time_functions)
+    sup = _support(fields, oracle)
+    if not sup:
+        return None
+    coords = list(R.coords)
+    support = [coords[i] for i in sup]
+    for degree in (1, 2):
+        z = _ansatz_first_integral(fields, coords, support, R.X, unknowns, seed, oracle, M, degree)
+        if z is not None:
+            return z
+    fake = ExplicitSystem(tuple(R.coords), (), tuple(sympy.Integer(0) for _ in R.coords))
+    try:
+        return find_first_integral(M, fields, fake, oracle)
+    except (SingularPoint, ZeroDivisionError):
+        return None
+
+
+def alpha_string(z: sympy.Expr, R: Restriction, M: Manifold) -> str:
+    """α = dz - X(z) dt, the generator of I^(n-1) on N."""
+    terms = []
+    for s in R.coords:
+        c = sympy.diff(z, s)
+        if c != 0:
+            terms.append(f"({short(c)})*d{s}")
+    zdot = M.apply(R.X, z)
+    if zdot != 0:
+        terms.append(f"-({short(sympy.cancel(zdot) if size_at_most(zdot, PRINT_LIMIT) else zdot)})*dt")
+    return " + ".join(terms) if terms else "0"
+
+
+def alpha_from_flag(R: Restriction, fields) -> Optional[str]:
+    """α, the generator of I^(n-1) mod dt when no first integral z is found: the covector on
+    (t, coords) that annihilates X and V^(n-1) = span(fields) (Rathinam-Sluis Theorem 9: {α, dt}
+    is integrable, α = dz up to a factor and dt).  None when the fields are too large to show."""
+    rows = [list(R.X)] + [list(f) for f in fields]
+    if not all(size_at_most(e, PRINT_LIMIT // 4) for r in rows for e in r):
+        return None
+    ns = sympy.Matrix(rows).nullspace()
+    if len(ns) != 1:
+        return None
+    a = ns[0]
+    lead = next((c for c in a[1:] if c != 0), None)
+    if lead is None:
+        return None
+    terms = [f"({short(sympy.cancel(c / lead))})*d{s}" for s, c in zip(R.coords, a[1:]) if c != 0]
+    if a[0] != 0:
+        terms.append(f"({short(sympy.cancel(a[0] / lead))})*dt")      # dt last, as in alpha_string
+    return " + ".join(terms)

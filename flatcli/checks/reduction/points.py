@@ -1,0 +1,350 @@
+"""Values at a random coordinate point with the unknowns λ kept symbolic (Q(λ)), and in GF(p) for
+batches of values of one λ (Rathinam-Sluis 1995 §3: the conditions must vanish identically in the
+coordinates and the jets of Y, so they are read at random points).
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Dict, List, Optional, Sequence
+
+import sympy
+from sympy import QQ
+from sympy.polys.fields import field as frac_field
+
+from ...kernel.generic import PRIME, NotExact, SingularPoint, _exp_value, _unit_complex, evaluate_mod
+from ...kernel.dag_oracle import FixedPoint, IdMemo
+
+SEED_SHIFT = 7919         # coordinate points for conditions differ from the oracle's points
+
+
+class _Atoms:
+    """Irreducible denominators met while evaluating at one symbolic point (shared by its values)."""
+
+    def __init__(self, ring):
+        self.ring = ring
+        self.polys: List = []
+        self.index: Dict = {}
+        self._factors: Dict = {}
+        self._powers: Dict = {}
+
+    def atom(self, f) -> int:
+        f = f.monic()
+        i = self.index.get(f)
+        if i is None:
+            i = len(self.polys)
+            self.polys.append(f)
+            self.index[f] = i
+        return i
+
+    def power(self, i: int, e: int):
+        key = (i, e)
+        hit = self._powers.get(key)
+        if hit is None:
+            hit = self.polys[i] ** e
+            self._powers[key] = hit
+        return hit
+
+    def factor(self, n):
+        """n = c * Π atom_i^e_i."""
+        hit = self._factors.get(n)
+        if hit is None:
+            c, facs = n.factor_list()
+            d = {}
+            for f, m in facs:
+                lc = f.LC
+                c = c * lc ** m
+                i = self.atom(f)
+                d[i] = d.get(i, 0) + m
+            hit = (c, d)
+            self._factors[n] = hit
+        return hit
+
+
+class LazyFrac:
+    """n / Π atom_i^e_i with the denominator kept factored: sums take the lcm of the
+    factored denominators, so no polynomial gcd is ever computed (the gcds of
+    ``FracField`` arithmetic dominate the cost on large expression trees)."""
+    __slots__ = ("n", "d", "A")
+
+    def __init__(self, n, d, A):
+        self.n = n
+        self.d = d
+        self.A = A
+
+    def _lift(self, L):
+        n = self.n
+        for i, e in L.items():
+            k = e - self.d.get(i, 0)
+            if k:
+                n = n * self.A.power(i, k)
+        return n
+
+    def __add__(self, o):
+        if not o.n:
+            return self
+        if not self.n:
+            return o
+        if self.d == o.d:
+            n = self.n + o.n
+            return LazyFrac(n, self.d if n else {}, self.A)
+        L = dict(self.d)
+        for i, e in o.d.items():
+            if e > L.get(i, 0):
+                L[i] = e
+        n = self._lift(L) + o._lift(L)
+        return LazyFrac(n, L if n else {}, self.A)
+
+    def __neg__(self):
+        return LazyFrac(-self.n, self.d, self.A)
+
+    def __sub__(self, o):
+        return self + (-o)
+
+    def __mul__(self, o):
+        if not self.n or not o.n:
+            return LazyFrac(self.A.ring.zero, {}, self.A)
+        d = dict(self.d)
+        for i, e in o.d.items():
+            d[i] = d.get(i, 0) + e
+        return LazyFrac(self.n * o.n, d, self.A)
+
+    def inverse(self):
+        if not self.n:
+            raise SingularPoint("division by zero")
+        num = self.A.ring.one
+        for i, e in self.d.items():
+            num = num * self.A.power(i, e)
+        if self.n.is_ground:
+            return LazyFrac(num * (1 / self.n.LC), {}, self.A)
+        c, d = self.A.factor(self.n)
+        return LazyFrac(num * (1 / c), d, self.A)
+
+    def __pow__(self, k: int):
+        if k < 0:
+            return self.inverse() ** (-k)
+        return LazyFrac(self.n ** k, {i: e * k for i, e in self.d.items()}, self.A)
+
+    def __bool__(self):
+        return bool(self.n)
+
+    def __eq__(self, o):
+        if isinstance(o, int) and o == 0:
+            return not self.n
+        return NotImplemented
+
+    def __ne__(self, o):
+        if isinstance(o, int) and o == 0:
+            return bool(self.n)
+        return NotImplemented
+
+    __hash__ = None
+
+    @property
+    def numer(self):
+        """The numerator with the denominator's atoms cancelled where they divide it."""
+        return _divide_out(self.n, [self.A.polys[i] for i in self.d])
+
+    def den_poly(self):
+        out = self.A.ring.one
+        for i, e in self.d.items():
+            out = out * self.A.power(i, e)
+        return out
+
+
+class SymbolicPoint:
+    """A random point of the coordinates and Y-jets; ``unknowns`` stay symbolic.
+
+    Values are :class:`LazyFrac` over Q[unknowns] (``fe`` converts to the field Q(unknowns)).
+    """
+
+    def __init__(self, unknowns: Sequence[sympy.Symbol], seed: int, index: int,
+                 fixed: Optional[Dict[str, Fraction]] = None):
+        self.unknowns = tuple(unknowns)
+        self.point = FixedPoint(seed, index, fixed=dict(fixed or {}))
+        self.F, *gens = frac_field(list(self.unknowns), QQ)
+        self.ring = self.F.ring
+        self.gen = dict(zip(self.unknowns, self.ring.gens))
+        self.A = _Atoms(self.ring)
+        self.memo: dict = {}
+
+    def const(self, v: Fraction):
+        return LazyFrac(self.ring(QQ(v.numerator, v.denominator)), {}, self.A)
+
+    def zero(self):
+        return LazyFrac(self.ring.zero, {}, self.A)
+
+    def fe(self, e):
+        """The value of e in the field Q(unknowns)."""
+        v = self.ev(e)
+        return self.F(v.n) / self.F(v.den_poly())
+
+    def ev(self, e):
+        e = sympy.sympify(e)
+        hit = self.memo.get(id(e))         # keyed by node identity (hash-consed DAGs, see Differ)
+        if hit is not None:
+            return hit[1]
+        if e.is_Rational:
+            v = LazyFrac(self.ring(QQ(int(e.p), int(e.q))), {}, self.A)
+        elif e.is_Symbol:
+            g = self.gen.get(e)
+            v = LazyFrac(g, {}, self.A) if g is not None else self.const(self.point.value(e))
+        elif e.is_Add:
+            v = self.zero()
+            for a in e.args:
+                v = v + self.ev(a)
+        elif e.is_Mul:
+            v = LazyFrac(self.ring.one, {}, self.A)
+            for a in e.args:
+                v = v * self.ev(a)
+        elif e.is_Pow:
+            b, x = e.args
+            if not x.is_Integer:
+                if b == sympy.E and not x.has(*self.unknowns):
+                    v = self.const(_exp_value(x, self.point))
+                else:
+                    raise NotExact(f"power {e}")
+            else:
+                bv = self.ev(b)
+                if int(x) < 0 and not bv:
+                    raise SingularPoint(f"division by zero in {e}")
+                v = bv ** int(x)
+        elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
+            if e.args[0].has(*self.unknowns):
+                raise NotExact(f"unknown inside {e}")
+            c, s = _unit_complex(e.args[0], self.point)
+            if isinstance(e, sympy.sin):
+                v = self.const(s)
+            elif isinstance(e, sympy.cos):
+                v = self.const(c)
+            else:
+                if c == 0:
+                    raise SingularPoint(f"tan pole in {e}")
+                v = self.const(s / c)
+        elif isinstance(e, sympy.exp):
+            if e.args[0].has(*self.unknowns):
+                raise NotExact(f"unknown inside {e}")
+            v = self.const(_exp_value(e.args[0], self.point))
+        else:
+            raise NotExact(type(e).__name__)
+        self.memo[id(e)] = (e, v)
+        return v
+
+
+class _Mod:
+    """An element of GF(PRIME) with the interface of the field elements of
+    :class:`SymbolicPoint` (``field``, ``numer``, ``!= 0``, ``/``) so that the sampled
+    condition functions (:func:`minor_at`, :func:`residuals_at`) run unchanged at a
+    :class:`BatchPoint`."""
+    __slots__ = ("v",)
+
+    def __init__(self, v: int):
+        self.v = v % PRIME
+
+    @staticmethod
+    def field(v):
+        return _Mod(v)
+
+    @property
+    def numer(self):
+        return self
+
+    def __add__(self, o):
+        return _Mod(self.v + o.v)
+
+    def __sub__(self, o):
+        return _Mod(self.v - o.v)
+
+    def __neg__(self):
+        return _Mod(-self.v)
+
+    def __mul__(self, o):
+        return _Mod(self.v * o.v)
+
+    def __truediv__(self, o):
+        if not o.v:
+            raise ZeroDivisionError("division by zero in GF(p)")
+        return _Mod(self.v * pow(o.v, PRIME - 2, PRIME))
+
+    def __eq__(self, o):
+        return self.v == (o.v if isinstance(o, _Mod) else o % PRIME)
+
+    def __ne__(self, o):
+        return not self == o
+
+    def __bool__(self):
+        return bool(self.v)
+
+    __hash__ = None
+
+
+MAX_LAMBDA_DEGREE = 160   # bound on deg N + deg D of the rational functions of one λ reconstructed mod p
+
+
+class LambdaBatch:
+    """Values in GF(p) at one coordinate point for a batch of values of λ at once: a node that
+    depends on λ holds the list of its values over the batch, so the λ-dependent part of the
+    DAG is walked once per batch instead of once per value (nodes free of λ: one scalar, in
+    the memo shared by every batch of the point).  A division by zero marks that value bad."""
+
+    def __init__(self, base: FixedPoint, lam: sympy.Symbol, xs: Sequence[int], shared: IdMemo, differ):
+        self.base, self.lam, self.xs, self.shared, self.differ = base, lam, list(xs), shared, differ
+        self.memo = IdMemo()
+        self.bad: set = set()
+
+    def vec(self, e):
+        if self.lam not in self.differ.free(e):
+            return evaluate_mod(e, self.base, self.shared)
+        hit = self.memo.get(e)
+        if hit is not None:
+            return hit
+        p = PRIME
+        if e.is_Symbol:
+            v = [x % p for x in self.xs]
+        elif e.is_Add or e.is_Mul:
+            add = e.is_Add
+            v = [0 if add else 1] * len(self.xs)
+            for a in e.args:
+                w = self.vec(a)
+                if isinstance(w, int):
+                    v = [(t + w) % p for t in v] if add else [t * w % p for t in v]
+                else:
+                    v = [(t + u) % p for t, u in zip(v, w)] if add else [t * u % p for t, u in zip(v, w)]
+        elif e.is_Pow and e.args[1].is_Integer:
+            b, k = self.vec(e.args[0]), int(e.args[1])
+            if k < 0:
+                for j, t in enumerate(b):
+                    if not t:
+                        self.bad.add(j)
+                b, k = [pow(t, p - 2, p) for t in b], -k
+            v = [pow(t, k, p) for t in b]
+        else:
+            raise NotExact(f"{type(e).__name__} of the unknown")
+        self.memo[e] = v
+        return v
+
+
+class BatchPoint:
+    """The j-th value of λ of a :class:`LambdaBatch`, with the interface of a
+    :class:`SymbolicPoint` (``F``, ``fe``) that the sampled condition functions use."""
+
+    def __init__(self, batch: LambdaBatch, j: int):
+        self.batch, self.j = batch, j
+
+    @staticmethod
+    def F(v):
+        return _Mod(v)
+
+    def fe(self, e):
+        v = self.batch.vec(sympy.sympify(e))
+        return _Mod(v if isinstance(v, int) else v[self.j])
+
+
+def _divide_out(n, polys):
+    """n divided by each of ``polys`` as often as it divides exactly."""
+    for f in polys:
+        while n:
+            q, r = n.div(f)
+            if r:
+                break
+            n = q
+    return n

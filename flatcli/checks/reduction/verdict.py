@@ -1,0 +1,162 @@
+"""The reduction test's entry point: the families' case trees summarized into one verdict
+(Rathinam-Sluis 1995 §3; Prop. 16 for the negative findings).
+"""
+from __future__ import annotations
+
+from typing import Dict, List, Optional, Tuple
+
+import sympy
+
+from ...kernel.jets import ConversionError, model_to_explicit
+from ...kernel.restrict import prolong
+from ...model import Model
+from ...result import CheckResult, canonical, singular_set
+from ..options import CheckOptions
+from .cases import MAX_CASES, Family
+from .conditions import Solver, nonzero_symbols, positive_symbols
+from ...kernel.dag_oracle import DagOracle
+
+
+THEOREM = ("Rathinam-Sluis 1995, §3 and Proposition 11 (restriction to {h = Y(t)}), Theorem 9 on the "
+           "codimension-2 restricted system, Proposition 16 (a failed restriction is part of no flat output)")
+PROP16 = "no member of this family is part of a flat output of any order (Rathinam-Sluis Prop. 16)"
+
+CONDITION_POINTS = 4      # coordinate points at which obstructions are expanded in λ
+
+
+def _time_function_names(model: Model, count: int) -> Tuple[str, ...]:
+    used = {s.name for s in model.states + model.inputs + model.variables}
+    used |= {p.name for p in model.parameters}
+    for c in model.candidates:
+        used |= {u.name for u in c.unknowns}
+    names = []
+    for k in range(1, count + 1):
+        nm = f"Y{k}"
+        while nm in used:
+            nm = "_" + nm
+        names.append(nm)
+    return tuple(names)
+
+
+def case_leaves(root: dict) -> List[dict]:
+    out = []
+
+    def walk(nd):
+        if "verdict" in nd:
+            out.append(nd)
+        for c in nd.get("cases", []):
+            walk(c)
+
+    walk(root)
+    return out
+
+
+def _family_summary(root: dict) -> Tuple[str, List[List[str]], List[dict]]:
+    """(verdict, conditions of the flat generic leaves, special-parameter leaves).
+
+    A leaf that fixes a model parameter (a relation among the parameters) says
+    nothing about the model at generic parameter values: it is listed apart.
+    """
+    leaves = case_leaves(root)
+    generic = [lf for lf in leaves if not lf.get("fixes_parameters")]
+    special = [{"conditions": lf["conditions"], "verdict": lf["verdict"],
+                **({"flat_output": lf["flat_output"]} if lf.get("flat_output") else {})}
+               for lf in leaves if lf.get("fixes_parameters")]
+    special.sort(key=lambda d: d["conditions"])
+    flat = [lf["conditions"] for lf in generic if lf.get("verdict") == "flat"]
+    if flat:
+        return "flat", sorted(flat), special
+    if generic and all(lf.get("verdict") == "not_flat" for lf in generic):
+        return "not_flat", [], special
+    return "inconclusive", [], special
+
+
+def _undecided_cases(root: dict) -> Optional[List[str]]:
+    """Conditions of the undecided generic leaves, when every other generic leaf is not flat
+    (and there is at least one such): the family fails wherever the test decided."""
+    generic = [lf for lf in case_leaves(root) if not lf.get("fixes_parameters")]
+    failed = [lf for lf in generic if lf.get("verdict") == "not_flat"]
+    others = [lf for lf in generic if lf.get("verdict") != "not_flat"]
+    if not failed or not others or any(lf.get("verdict") == "flat" for lf in others):
+        return None
+    return sorted(" and ".join(lf["conditions"]) + f" ({lf.get('reason', '')})" for lf in others)
+
+
+def check(model: Model, options: CheckOptions) -> CheckResult:
+    if not model.candidates:
+        return CheckResult("reduction", "not_applicable",
+                           reason="the model has no candidate families (candidates:) for the reduction test")
+    oracle = DagOracle(seed=options.seed, points=options.points)
+    try:
+        original = model_to_explicit(model, oracle)
+    except ConversionError as exc:
+        return CheckResult("reduction", "inconclusive", reason=f"cannot bring the model to explicit form: {exc}")
+    if original.m < 2:
+        return CheckResult("reduction", "not_applicable",
+                           reason="single-input system: use the derived-system test (Theorem 9) directly")
+    params = tuple(model.symbolic_parameters())
+    solver_order_params = params
+    positive = frozenset(positive_symbols(model))
+    nonzero = frozenset(nonzero_symbols(model))
+    families: Dict[str, dict] = {}
+    flat_leaves: List[dict] = []
+    findings: List[str] = []
+    names = _time_function_names(model, original.m - 1)
+    for cand in model.candidates:
+        base = prolong(original, cand.prolong)
+        unknowns = tuple(cand.unknowns) + tuple(p for p in solver_order_params
+                                                 if any(f.has(p) for f in base.f) or
+                                                 any(sympy.sympify(h).has(p) for h in cand.outputs))
+        solver = Solver(unknowns, positive, nonzero, frozenset(cand.unknowns))
+        fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
+        root = fam.explore({})
+        verdict, conds, special = _family_summary(root)
+        entry = {"verdict": verdict, "conditions": conds, "cases": [root], "prolong": cand.prolong,
+                 "special_parameter_cases": special,
+                 "unknowns": [str(u) for u in cand.unknowns], "outputs": [canonical(h) for h in cand.outputs]}
+        if verdict == "not_flat":
+            # special parameter values (below the root) are listed apart: the finding is for
+            # generic values of the model's parameters when there are any
+            fam_params = sorted(str(u) for u in unknowns if u not in cand.unknowns)
+            undecided = sum(1 for c in special if c["verdict"] != "not_flat")
+            entry["finding"] = PROP16 + (
+                f", for generic values of {', '.join(fam_params)}"
+                + (f" ({undecided} case(s) of special parameter values undecided: special_parameter_cases)"
+                   if undecided else "") if fam_params and special else "")
+            findings.append(f"{cand.name}: {entry['finding']}")
+        elif verdict == "inconclusive":
+            undecided = _undecided_cases(root)
+            if undecided is not None:
+                entry["undecided_cases"] = undecided
+                entry["partial_finding"] = (f"{PROP16}, outside the {len(undecided)} undecided case(s) "
+                                            f"(Prop. 16 holds in every decided case)")
+                findings.append(f"{cand.name}: {entry['partial_finding']}")
+        families[cand.name] = entry
+        flat_leaves += fam.flat_leaves
+    evidence = {"families": families, "time_functions": list(names)}
+    assumptions = {"singular_set": singular_set(original.singular),
+                   "genericity": {"seed": options.seed, "points": options.points,
+                                  "condition_points": CONDITION_POINTS,
+                                  "skipped_points": oracle.skipped, "numeric_fallbacks": oracle.numeric_fallbacks},
+                   "search": {"max_cases_per_family": MAX_CASES,
+                              "outputs": "flat outputs of the form (h, z(t, coordinates)); "
+                                         "prolong a family for higher-order outputs"}}
+    if flat_leaves:
+        flat_leaves.sort(key=lambda f: (not f["generic"], f["family"], len(f["conditions"]), f["conditions"]))
+        evidence["flat_leaves"] = flat_leaves
+    generic_flat = [f for f in flat_leaves if f["generic"]]
+    if generic_flat:
+        best = generic_flat[0]
+        conds = " and ".join(best["conditions"]) or "all values of the unknowns"
+        return CheckResult("reduction", "flat", THEOREM,
+                           f"family {best['family']} ({conds}): the restricted system is flat and (h, z) is a "
+                           f"certified flat output", best["flat_output"], evidence, assumptions)
+    if flat_leaves:
+        findings.append("flat only for special parameter values: " +
+                        "; ".join(" and ".join(f["conditions"]) for f in flat_leaves))
+    if findings:
+        evidence["findings"] = findings
+    reason = ("no candidate family extends to a flat output" +
+              (": " + "; ".join(findings) if findings else " (some cases are undecided)") +
+              "; other flat outputs may exist")
+    return CheckResult("reduction", "inconclusive", THEOREM, reason, None, evidence, assumptions)

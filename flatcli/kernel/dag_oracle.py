@@ -1,0 +1,79 @@
+"""The generic oracle with one persistent evaluation memo per point, for hash-consed DAGs.
+
+The reduction test (Rathinam-Sluis 1995 §3) asks about growing matrices whose entries share most
+of their expression DAG (:class:`~flatcli.kernel.restrict.Differ`): keeping one memo per point
+across questions evaluates each node once per point (DESIGN §1, random-point evaluation).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Dict
+
+from .generic import PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_mod
+
+
+# ----------------------------------------------------------------------------
+# evaluation at a coordinate point with the unknowns kept symbolic
+
+
+@dataclass
+class FixedPoint(GenericPoint):
+    """A generic point where the unknowns keep the same values at every index."""
+    fixed: Dict[str, Fraction] = field(default_factory=dict)
+
+    def value(self, sym):
+        v = self.fixed.get(sym.name)
+        return v if v is not None else super().value(sym)
+
+    def value_mod(self, sym):
+        v = self.fixed.get(sym.name)
+        if v is None:
+            return super().value_mod(sym)
+        return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
+
+
+class IdMemo(dict):
+    """An evaluation memo keyed by node identity (the node is kept alive with its value): the
+    DAGs are hash-consed (:class:`Differ`), and equality of deep unevaluated trees is slow."""
+
+    def get(self, k, default=None):
+        hit = dict.get(self, id(k))
+        return default if hit is None else hit[1]
+
+    def __setitem__(self, k, v):
+        dict.__setitem__(self, id(k), (k, v))
+
+
+@dataclass
+class DagOracle(GenericOracle):
+    """The generic oracle (same seeded points, same GF(p) decisions) with one evaluation memo
+    per point that persists across questions: the derived flag asks about growing matrices
+    whose entries share most of their DAG (DESIGN §1, random-point evaluation)."""
+    _memos: Dict[int, IdMemo] = field(default_factory=dict, repr=False)
+    _points: Dict[int, GenericPoint] = field(default_factory=dict, repr=False)
+
+    def point(self, index: int) -> GenericPoint:
+        p = self._points.get(index)
+        if p is None:
+            p = self._points[index] = GenericPoint(self.seed, index)
+        return p
+
+    def _eval_matrix_at_points(self, entries, modular: bool = True):
+        if not modular:
+            return super()._eval_matrix_at_points(entries, modular)
+        out = []
+        idx = 0
+        while len(out) < self.points and idx < self.max_tries:
+            memo = self._memos.setdefault(idx, IdMemo())
+            try:
+                out.append(PointMatrix([[evaluate_mod(x, self.point(idx), memo) for x in row] for row in entries],
+                                       True, PRIME))
+            except (SingularPoint, ZeroDivisionError):
+                self.skipped += 1
+            except NotExact:
+                return super()._eval_matrix_at_points(entries, modular)
+            idx += 1
+        if not out:
+            raise SingularPoint("no regular point found: the expressions are singular everywhere sampled")
+        return out
