@@ -99,6 +99,7 @@ def _ordered_tests(entry: Mapping[str, Any]) -> List[str]:
 def _parameterization_rows(p: Mapping[str, Any]) -> List[tuple]:
     """(kind, name, formula) of a found parameterization: flat symbols, then states, then inputs."""
     rows = [("y", k, v) for k, v in sorted((p.get("flat_symbols") or {}).items())]
+    rows += [("where", k, v) for k, v in p.get("where") or []]
     rows += [("x", k, v) for k, v in (p.get("x") or {}).items()]
     rows += [("u", k, v) for k, v in (p.get("u") or {}).items()]
     return rows

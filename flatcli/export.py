@@ -62,6 +62,7 @@ class FlatMaps:
     reverse: Tuple[sympy.Expr, ...]                    # states then inputs, in the flat jets
     params: Tuple[Tuple[sympy.Symbol, float, bool], ...]  # (symbol, default, given in the model)
     singular: Tuple[Tuple[str, sympy.Expr], ...]       # ("denominator" | "radicand", expression)
+    where: Tuple[Tuple[sympy.Symbol, sympy.Expr], ...] = ()  # names used by reverse, defined in this order
 
 
 def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_order: int = 6,
@@ -80,8 +81,8 @@ def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_orde
     if not solved["found"]:
         raise ExportError(f"{model.name}: no parameterization of the flat output {', '.join(flat_output)}: "
                           f"{solved['reason']}")
-    Ys, phi = solved["flat_symbols"], solved["phi"]
-    top = max([split_jet(s)[1] for e in phi.values() for s in e.free_symbols
+    Ys, phi, where = solved["flat_symbols"], solved["phi"], tuple(solved.get("where") or ())
+    top = max([split_jet(s)[1] for e in list(phi.values()) + [w for _, w in where] for s in e.free_symbols
                if split_jet(s)[0] in {Y.name for Y in Ys}] + [0])
     length = top + 1
     forward = _forward_flag(system, outputs, length)
@@ -96,7 +97,8 @@ def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_orde
         else:
             params.append((p.symbol, 1.0, False))
     return FlatMaps(model.name, tuple(system.states), tuple(system.inputs), tuple(system.f), tuple(outputs),
-                    tuple(Ys), length, forward, reverse, tuple(params), _singular_parts(reverse))
+                    tuple(Ys), length, forward, reverse, tuple(params),
+                    _singular_parts(list(reverse) + [w for _, w in where]), where)
 
 
 TIDY_MAX_OPS = 1500     # expressions larger than this are printed as found
@@ -175,20 +177,20 @@ def _names(maps: FlatMaps) -> Dict[sympy.Symbol, str]:
     for Y in maps.flat_symbols:
         for k in range(maps.flag_length):
             names[jet_symbol(Y, k)] = _identifier(f"{Y.name}_d{k}" if k else Y.name, taken)
+    for w, _ in maps.where:
+        names[w] = _identifier(w.name, taken)
     return names
 
 
-def _body(exprs: Sequence[sympy.Expr], names: Dict[sympy.Symbol, str], indent: str = "    ") -> Tuple[List[str], List[str]]:
-    """(assignment lines of common subexpressions, printed expressions)."""
-    subs = {}
-    for e in exprs:
-        for s in sympy.sympify(e).free_symbols:
-            if s not in subs:
-                subs[s] = sympy.Symbol(names[s]) if s in names else s
+def _body(exprs: Sequence[sympy.Expr], names: Dict[sympy.Symbol, str], indent: str = "    ",
+          where: Sequence[Tuple[sympy.Symbol, sympy.Expr]] = ()) -> Tuple[List[str], List[str]]:
+    """(assignment lines: the ``where`` definitions, then common subexpressions; printed expressions)."""
+    subs = {s: sympy.Symbol(n) for s, n in names.items()}
+    printer = NumPyPrinter({"fully_qualified_modules": True})
+    lines = [f"{indent}{names[w]} = {printer.doprint(sympy.sympify(v).xreplace(subs))}" for w, v in where]
     renamed = [sympy.sympify(e).xreplace(subs) for e in exprs]
     replacements, reduced = sympy.cse(renamed, symbols=sympy.numbered_symbols("cse_"), order="none")
-    printer = NumPyPrinter({"fully_qualified_modules": True})
-    lines = [f"{indent}{sym} = {printer.doprint(val)}" for sym, val in replacements]
+    lines += [f"{indent}{sym} = {printer.doprint(val)}" for sym, val in replacements]
     return lines, [printer.doprint(e) for e in reduced]
 
 
@@ -231,12 +233,12 @@ def _reverse_lines(maps: FlatMaps, names, flat_order) -> List[str]:
     n = len(maps.states)
     L = maps.flag_length
     unpack = [f"    {names[s]} = zflag[{i // L}][{i % L}]" for i, s in enumerate(flat_order)]
-    lines, printed = _body(maps.reverse, names)
+    lines, printed = _body(maps.reverse, names, where=maps.where)
     out = ["def reverse(zflag, params=None):", '    """(x, u) from the flat flag (the parameterization)."""']
     out += _param_lines(maps, names) + unpack + lines
     out += ["    return (numpy.array([" + ", ".join(printed[:n]) + "], dtype=float),",
             "            numpy.array([" + ", ".join(printed[n:]) + "], dtype=float))", "", ""]
-    lines, printed = _body([e for _, e in maps.singular] or [sympy.Integer(1)], names)
+    lines, printed = _body([e for _, e in maps.singular] or [sympy.Integer(1)], names, where=maps.where)
     out += ["def singular_values(zflag, params=None):",
             '    """Values of SINGULAR (denominators must not vanish, radicands must be positive)."""']
     out += _param_lines(maps, names) + unpack + lines

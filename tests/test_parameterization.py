@@ -67,3 +67,49 @@ def test_attached_to_flat_results_only():
     res = CheckResult("derived", "flat", flat_output=["x1"])
     P.attach_parameterization(model, res, CheckOptions())
     assert res.evidence["parameterization"]["found"] is True
+
+
+def _trailers(n):
+    """Kinematic car with n trailers (Rouchon, Fliess, Levine, Martin 1993), unit hitch lengths."""
+    th = sp.symbols(f"th0:{n + 1}")
+    X, Yp, v, w = sp.symbols("X Yp v w")
+    speeds = [v]
+    for i in range(n):
+        speeds.append(speeds[-1] * sp.cos(th[i] - th[i + 1]))
+    f = [speeds[-1] * sp.cos(th[n]), speeds[-1] * sp.sin(th[n]), w]
+    f += [speeds[i] * sp.sin(th[i] - th[i + 1]) for i in range(n)]
+    return ExplicitSystem((X, Yp) + th, (v, w), tuple(f)), [X, Yp]
+
+
+def test_car_with_one_trailer_in_flag_order():
+    s, out = _trailers(1)
+    p = P.parameterize(s, out, 3, O)
+    assert p["found"] and "where" not in p
+    assert p["x"]["th1"] == "atan(Y2'/Y1')"               # the last trailer heads along the velocity
+    assert p["x"]["th0"].startswith("atan(Y2'/Y1') + atan(")  # the one before it: its curvature
+
+
+def test_car_with_two_trailers_reports_the_chain_of_derivatives():
+    s, out = _trailers(2)
+    p = P.parameterize(s, out, 4, O)
+    assert p["found"] and p["where"][0][0] == "W1"
+    assert p["u"]["w"].startswith("W") and "60 digits" in p["check"]
+
+
+def test_shifted_angle_through_its_tangent():
+    a, b, c, t = sp.symbols("a b c t")
+    sol = P._solve_through_tangent(a * sp.sin(t - c) - b * sp.cos(t - c), t)
+    assert sp.simplify(sol - (sp.atan(b / a) + c)) == 0
+
+
+def test_a_wrong_chain_fails_its_check():
+    s, out = _trailers(1)
+    solved = P.solve_parameterization(s, out, 3, O)
+    assert solved["found"]
+    Ys = solved["flat_symbols"]
+    flag = P._FlagJets(Ys)
+    wrong = dict(solved["phi"])
+    th0 = [x for x in s.states if x.name == "th0"][0]
+    wrong[th0] = wrong[th0] + sp.Rational(1, 1000)
+    assert not P._check_chain(s, out, Ys, wrong, flag, GenericOracle(points=3))["ok"]
+    assert P._check_chain(s, out, Ys, solved["phi"], flag, GenericOracle(points=3))["ok"]

@@ -19,17 +19,21 @@ certificate alone decides that y is flat.
 """
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from ..kernel.generic import GenericOracle, SingularPoint
+import mpmath
+
+from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
 from ..kernel.jets import ExplicitSystem, TotalDerivative
 from ..model import jet_symbol, split_jet
 from ..result import canonical
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
+ABSTRACT_MAX_OPS = 20000  # flag order: equations up to this size, solved after their known parts are held
+INLINE_MAX_OPS = 12      # placeholders this small are written out where they are used
 DISPLAY_MAX_OPS = 80     # solutions larger than this are shown unsimplified
 WORK_LIMIT = 400         # oracle decisions (+10 when numeric) + 20 per nonlinear solve: a deterministic bound on the search
 
@@ -63,11 +67,18 @@ def _flat_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr], m: int)
 
 
 def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
-               work: _Work) -> Optional[sympy.Expr]:
+               work: _Work, abstract: bool = False) -> Optional[sympy.Expr]:
     """unknown as a function of the other symbols of ``eq = 0``, or None."""
-    size = _size(eq)
-    if size > LINEAR_MAX_OPS:
+    small, back = _abstract(eq, unknown) if abstract else (eq, {})
+    if _size(small) > LINEAR_MAX_OPS:
         return None
+    sol = _solve_small(small, unknown, oracle, single, work)
+    return None if sol is None else sol.xreplace(back)
+
+
+def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
+                 work: _Work) -> Optional[sympy.Expr]:
+    """:func:`_solve_one` on an equation within the size bounds: linear, then angle, then quadratic."""
     coeff = sympy.diff(eq, unknown)
     if unknown not in coeff.free_symbols:                   # linear in the unknown
         work.spend()
@@ -77,13 +88,52 @@ def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, sin
         except SingularPoint:
             return None
         return -eq.xreplace({unknown: 0}) / coeff
-    if not single or size > SOLVE_MAX_OPS:
+    if not single or _size(eq) > SOLVE_MAX_OPS:
         return None
     work.spend(20)
-    via_tan = _solve_through_tangent(eq, unknown)
-    if via_tan is not None:
-        return via_tan
-    return _solve_quadratic(eq, unknown)
+    sol = _solve_through_tangent(eq, unknown)
+    return sol if sol is not None else _solve_quadratic(eq, unknown)
+
+
+COMPACT_MAX_OPS = 2000   # expressions of the flat jets larger than this are differentiated as they are
+
+
+def _compact(e: sympy.Expr) -> sympy.Expr:
+    """e or factor(together(e)), the smaller (tree nodes): before a derivative on the flat jets, so that
+    the back-substituted angle of one trailer does not double the size of the next equation."""
+    if _size(e, COMPACT_MAX_OPS) > COMPACT_MAX_OPS:
+        return e
+    inner = {f: f.func(_compact(f.args[0])) for f in e.atoms(sympy.atan, sympy.sin, sympy.cos) if f.args[0].args}
+    c = e.xreplace(inner) if inner else e
+    if not (c.is_Add and all(isinstance(a, (sympy.atan, sympy.Symbol)) for a in c.args)):
+        c = sympy.factor(sympy.together(c))
+    return c if _size(c) < _size(e) else e
+
+
+def _abstract(eq: sympy.Expr, unknown: sympy.Symbol):
+    """eq with its parts free of the unknown replaced by placeholders, and the map back: the terms
+    free of it summed into one, and in each other term its factors free of it multiplied into one
+    (the equation of θ0 of a car with trailers is a 500-node known part plus c·tan(θ0 − θ1))."""
+    back: Dict[sympy.Symbol, sympy.Expr] = {}
+
+    def hold(e: sympy.Expr) -> sympy.Expr:
+        if e.is_number or e.is_Symbol:
+            return e
+        d = sympy.Dummy(f"k{len(back)}")
+        back[d] = e
+        return d
+
+    free, terms = [], []
+    for term in sympy.Add.make_args(eq):
+        if unknown not in term.free_symbols:
+            free.append(term)
+            continue
+        factors = sympy.Mul.make_args(term)
+        known = [f for f in factors if unknown not in f.free_symbols]
+        other = [f for f in factors if unknown in f.free_symbols]
+        terms.append(hold(sympy.Mul(*known)) * sympy.Mul(*other))
+    small = hold(sympy.Add(*free)) + sympy.Add(*terms)
+    return small, back
 
 
 def _solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
@@ -106,8 +156,21 @@ def _solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Ex
 
 def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
     """θ = atan(T) when eq depends on θ only through sin θ, cos θ, tan θ and, with sin θ = T cos θ,
-    becomes cos θ^k · g(T) with g free of θ (e.g. a·sin θ − b·cos θ = 0 gives θ = atan(b/a))."""
+    becomes cos θ^k · g(T) with g free of θ (e.g. a·sin θ − b·cos θ = 0 gives θ = atan(b/a)).
+    The same for one shifted angle θ ± c (c free of θ, e.g. θ0 − θ1 of a trailer): θ = ±(atan(T) − c)."""
     trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    args = {f.args[0] for f in trig}
+    if len(args) == 1 and args != {unknown}:
+        arg = args.pop()
+        slope = sympy.diff(arg, unknown)
+        if slope not in (1, -1) or unknown in sympy.diff(arg, unknown).free_symbols:
+            return None
+        phi = sympy.Dummy("phi")
+        rest = arg - slope * unknown
+        inner = _solve_through_tangent(eq.xreplace({f: f.func(phi) for f in trig}), phi)
+        if inner is None or unknown in inner.free_symbols:
+            return None
+        return (inner - rest) / slope
     if not trig or any(f.args[0] != unknown for f in trig):
         return None
     T = sympy.Dummy("T")
@@ -166,7 +229,7 @@ def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.
 
 
 def _display(e: sympy.Expr) -> sympy.Expr:
-    if sympy.count_ops(e) > DISPLAY_MAX_OPS:
+    if _size(e, 2000) > 2000 or sympy.count_ops(e) > DISPLAY_MAX_OPS:
         return e
     try:
         s = sympy.simplify(e)
@@ -188,7 +251,7 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
         return solved
     Ys, phi = solved["flat_symbols"], solved["phi"]
     shown = {u: _display(e) for u, e in phi.items()}
-    return {
+    out = {
         "found": True,
         "flat_symbols": {Y.name: canonical(y) for Y, y in zip(Ys, outputs)},
         "notation": f"{Ys[0].name}'' is the second derivative of {Ys[0].name}",
@@ -197,6 +260,12 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
         "check": "x' = f(x, u) and y(x, u) = Y hold identically at the oracle's random jets of Y "
                  f"(seed {oracle.seed}, {oracle.points} points)",
     }
+    if solved.get("where"):
+        out["where"] = [[w.name, canonical(e)] for w, e in solved["where"]]
+        out["notation"] += "; the names of `where` stand for their expressions, in this order"
+        out["check"] = ("x' = f(x, u) and y(x, u) = Y hold at the oracle's random jets of Y, evaluated through "
+                        f"`where` with {NUMERIC_DIGITS} digits (seed {oracle.seed}, {oracle.points} points)")
+    return out
 
 
 def _output_equations(system: ExplicitSystem, outputs: Sequence[sympy.Expr], Ys, order: int):
@@ -223,34 +292,173 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
     Ys = _flat_symbols(system, outputs, system.m)
     eqs = _output_equations(system, outputs, Ys, order)
     if isinstance(eqs, str):
-        return {"found": False, "reason": eqs}
-    targets = list(system.states) + list(system.inputs)
-    jets = set()
-    for e in eqs:
-        for s in e.free_symbols:
-            b, kk = split_jet(s)
-            if any(split_jet(u)[0] == b and kk > split_jet(u)[1] for u in system.inputs):
-                jets.add(s)
-    unknowns = targets + sorted(jets, key=lambda s: s.name)
+        first = {"found": False, "reason": eqs}
+    else:
+        targets = list(system.states) + list(system.inputs)
+        jets = set()
+        for e in eqs:
+            for s in e.free_symbols:
+                b, kk = split_jet(s)
+                if any(split_jet(u)[0] == b and kk > split_jet(u)[1] for u in system.inputs):
+                    jets.add(s)
+        unknowns = targets + sorted(jets, key=lambda s: s.name)
+        first = _attempt(system, outputs, Ys, order, oracle,
+                         lambda: _solve_triangular(eqs, targets, jets, unknowns, oracle, work), work_limit)
+        if first["found"]:
+            return first
+    # second route (flag order): the state equations of the states already known
+    work = _Work(work_limit)
+    flag = _attempt(system, outputs, Ys, order, oracle,
+                    lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work), work_limit)
+    if flag["found"]:
+        flag["phi"], flag["where"] = _shown_chain(flag["phi"], flag.pop("flag"), system, outputs, Ys)
+        return flag
+    return {"found": False, "reason": f"{first['reason']}; in flag order: {flag['reason']}"}
+
+
+def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, solver, work_limit: int) -> Dict:
+    """Run one solver; its solution must depend on the flat jets only and pass the substitution check."""
     try:
-        final = _solve_triangular(eqs, targets, jets, unknowns, oracle, work)
+        final = solver()
     except _OutOfBudget:
         return {"found": False, "reason": f"not found within the search bound ({work_limit} oracle decisions)"}
     if isinstance(final, str):
         return {"found": False, "reason": final}
-    flat_jets = {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)}
-    allowed = flat_jets | _parameter_symbols(system)
+    final, flag = final if isinstance(final, tuple) else (final, None)
+    targets = list(system.states) + list(system.inputs)
+    allowed = _allowed(system, Ys, order) | (set(flag.values) if flag else set())
     for u in targets:
         extra = final[u].free_symbols - allowed
         if extra:
             return {"found": False, "reason": f"the solution for {u.name} still depends on "
                                               f"{', '.join(sorted(s.name for s in extra))}"}
     phi = {u: final[u] for u in targets}
-    check = _check(system, outputs, Ys, phi, order, oracle)
+    check = _check(system, outputs, Ys, phi, order, oracle) if flag is None else \
+        _check_chain(system, outputs, Ys, phi, flag, oracle)
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
                                           f"({check['failed']})"}
-    return {"found": True, "flat_symbols": Ys, "phi": phi}
+    return {"found": True, "flat_symbols": Ys, "phi": phi, "flag": flag}
+
+
+def _allowed(system: ExplicitSystem, Ys, order: int) -> set:
+    """The symbols a parameterization may contain: the flat jets up to K + 1 and the parameters."""
+    return {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)} | _parameter_symbols(system)
+
+
+def _dY(e: sympy.Expr, Ys) -> sympy.Expr:
+    """d/dt on functions of the flat jets: Σ Y_{i,k+1} ∂/∂Y_{i,k}."""
+    out = sympy.Integer(0)
+    names = {Y.name: Y for Y in Ys}
+    for s in sorted(e.free_symbols, key=lambda s: s.name):
+        b, k = split_jet(s)
+        if b in names:
+            out += sympy.diff(e, s) * jet_symbol(names[b], k + 1)
+    return out
+
+
+class _FlagJets:
+    """d/dt on the flat jets and on placeholders of known functions of them.
+
+    A placeholder P stands for a function of the flat jets (its value may hold other placeholders);
+    d/dt P is the placeholder of d/dt (value of P), made on first use.  Derivatives of long chains
+    (the angles of a car with n trailers) thus stay small expressions of placeholders; they are
+    expanded once, at the end (:meth:`expand`)."""
+
+    def __init__(self, Ys):
+        self.names = {Y.name: Y for Y in Ys}
+        self.values: Dict[sympy.Symbol, sympy.Expr] = {}
+        self.dots: Dict[sympy.Symbol, sympy.Symbol] = {}
+
+    def hold(self, value: sympy.Expr, name: str) -> sympy.Symbol:
+        p = sympy.Dummy(name)
+        self.values[p] = value
+        return p
+
+    def d(self, e: sympy.Expr) -> sympy.Expr:
+        out = sympy.Integer(0)
+        for s in sorted(e.free_symbols, key=lambda s: s.name):
+            if s in self.values:
+                if s not in self.dots:
+                    self.dots[s] = self.hold(self.d(self.values[s]), s.name + "_dot")
+                out += sympy.diff(e, s) * self.dots[s]
+            else:
+                b, k = split_jet(s)
+                if b in self.names:
+                    out += sympy.diff(e, s) * jet_symbol(self.names[b], k + 1)
+        return out
+
+    def expand(self, e: sympy.Expr) -> sympy.Expr:
+        for _ in range(len(self.values) + 1):
+            held = e.free_symbols & set(self.values)
+            if not held:
+                break
+            e = e.xreplace({p: self.values[p] for p in held})
+        return e
+
+
+def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work):
+    """Triangular solving in the order of the flag (Fliess-Levine-Martin-Rouchon 1995, §3; the
+    car with n trailers: x_n, y_n give θ_n, then θ_{n-1}, ..., θ_0, then v, w).
+
+    Equations: y(x, u) = Y and, for every state s already known as φ_s(Y, ...), its own
+    equation d/dt φ_s = f_s(x, u), with d/dt φ_s a placeholder (:class:`_FlagJets`); the output
+    derivatives of order 1, 2, ... are added one order at a time when these do not suffice
+    (while they are within the size bound).  Unknowns are solved one at a time as in
+    :func:`_solve_triangular`, the order decided by evaluation at random points
+    (:func:`_depends`); sympy builds only the solutions.
+    """
+    targets = list(system.states) + list(system.inputs)
+    eqs = [sympy.sympify(y) - Y for y, Y in zip(outputs, Ys)]
+    D = TotalDerivative(system)
+    level, later = list(outputs), []
+    for k in range(1, order + 1):
+        level = [D(e) for e in level]
+        if any(_size(e) > SOLVE_MAX_OPS for e in level):
+            break
+        later.append([e - jet_symbol(Y, k) for e, Y in zip(level, Ys)])
+    jets = {s for e in eqs + [e for lv in later for e in lv] for s in e.free_symbols
+            if any(split_jet(u)[0] == split_jet(s)[0] and split_jet(s)[1] > 0 for u in system.inputs)}
+    unknowns = targets + sorted(jets, key=lambda s: s.name)
+    flag = _FlagJets(Ys)
+    allowed = _allowed(system, Ys, order)
+    rhs = system.rhs()
+    solved: Dict[sympy.Symbol, sympy.Expr] = {}
+    eliminated: List[tuple] = []
+    propagated: set = set()
+    remaining = list(eqs)
+    while True:
+        final = _back_substitute(solved)
+        for x in system.states:
+            if x in final and x not in propagated and final[x].free_symbols <= allowed | set(flag.values):
+                propagated.add(x)
+                e = flag.d(flag.hold(final[x], "phi_" + x.name)) - sympy.sympify(rhs[x])
+                for u, sol in eliminated:
+                    e = e.xreplace({u: sol})
+                remaining.append(e)
+        needed = [u for u in targets if u not in solved]
+        needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
+                          if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
+                         key=lambda s: s.name)
+        if not needed:
+            break
+        step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work, abstract=True)
+        if step is None and later:
+            for e in later.pop(0):
+                for u, sol in eliminated:
+                    e = e.xreplace({u: sol})
+                remaining.append(e)
+            continue
+        if step is None:
+            return f"sympy could not solve the equations for {', '.join(u.name for u in needed)}"
+        i, u, sol = step
+        sol = _clean(sympy.sympify(sol), unknowns, oracle, work)
+        solved[u] = sol
+        remaining = [e for j, e in enumerate(remaining) if j != i]
+        if sol.free_symbols & (set(unknowns) - set(solved)):
+            eliminated.append((u, sol))
+            remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
+    return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
 
 
 def _solve_triangular(eqs, targets, jets, unknowns, oracle: GenericOracle, work: _Work):
@@ -308,15 +516,17 @@ def _parameter_symbols(system: ExplicitSystem) -> set:
     return out
 
 
-def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _Work):
+def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _Work,
+               abstract: bool = False):
     """(equation index, unknown, solution): single-unknown equations first, then linear ones, smallest first."""
     live_set = set(live)
     order_of = {u: i for i, u in enumerate(live)}
     ranked = []
     for i, e in enumerate(eqs):
         e = sympy.sympify(e)
-        size = _size(e)
-        if size > LINEAR_MAX_OPS:
+        bound = ABSTRACT_MAX_OPS if abstract else LINEAR_MAX_OPS
+        size = _size(e, bound)
+        if size > bound:
             continue
         us = sorted((u for u in e.free_symbols & live_set if _depends(e, u, oracle, work)),
                     key=lambda s: order_of[s])
@@ -326,10 +536,93 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
     for multi, _, i, us in ranked:
         for u in us:
             sol = _solve_one(_clean(sympy.sympify(eqs[i]), live_set - {u}, oracle, work) if not multi
-                             else sympy.sympify(eqs[i]), u, oracle, not multi, work)
+                             else sympy.sympify(eqs[i]), u, oracle, not multi, work, abstract)
             if sol is not None:
                 return i, u, sol
     return None
+
+
+def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS) -> Dict[sympy.Symbol, sympy.Expr]:
+    """Values of the flat jets (the point's rationals) and of every placeholder (creation order is
+    an order of dependence), the latter with ``digits`` digits."""
+    values: Dict[sympy.Symbol, sympy.Expr] = {}
+
+    def at(e: sympy.Expr) -> sympy.Expr:
+        subs = {}
+        for s in e.free_symbols:
+            if s not in values:
+                v = point.value(s)
+                values[s] = sympy.Rational(v.numerator, v.denominator)
+            subs[s] = values[s]
+        return e.xreplace(subs).evalf(digits)
+
+    for p, e in flag.values.items():
+        v = at(e)
+        if not v.is_number or v.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or abs(sympy.im(v)) > 1e-30:
+            raise SingularPoint(f"placeholder {p.name} is not a finite real number at the point")
+        values[p] = sympy.re(v)
+    values["at"] = at
+    return values
+
+
+def _check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], flag: "_FlagJets",
+                 oracle: GenericOracle) -> Dict:
+    """:func:`_check` for solutions in terms of placeholders (:class:`_FlagJets`): at the oracle's points,
+    each placeholder is evaluated from the ones before it with NUMERIC_DIGITS digits (the expanded
+    formulas of a car with 3 trailers are 10^5 nodes) and both sides of every identity compared,
+    relative tolerance 10^-(digits/2)."""
+    pairs = [(flag.d(phi[x]), sympy.sympify(f).xreplace(phi)) for x, f in zip(system.states, system.f)]
+    pairs += [(sympy.sympify(y).xreplace(phi), Y) for y, Y in zip(outputs, Ys)]
+    tol = mpmath.mpf(10) ** (-(NUMERIC_DIGITS // 2))
+    done, index = 0, 0
+    while done < oracle.points and index < oracle.points + 20:
+        point = oracle.point(index)
+        index += 1
+        try:
+            values = _chain_values(flag, point)
+            at = values.pop("at")
+            sides = [(at(a.xreplace(values)), at(b.xreplace(values))) for a, b in pairs]
+        except (SingularPoint, ZeroDivisionError):
+            continue
+        if any(not (a.is_number and b.is_number) for a, b in sides):
+            continue
+        for a, b in sides:
+            a, b = mpmath.mpf(str(sympy.re(a))), mpmath.mpf(str(sympy.re(b)))
+            if abs(a - b) > tol * (1 + abs(a) + abs(b)):
+                return {"ok": False, "failed": "a residual is nonzero at a random jet"}
+        done += 1
+    if done < oracle.points:
+        return {"ok": False, "failed": "no regular point"}
+    return {"ok": True, "failed": ""}
+
+
+def _shown_chain(phi, flag: "_FlagJets", system: ExplicitSystem, outputs, Ys):
+    """(φ, where): φ expanded when that stays within LINEAR_MAX_OPS nodes (``where`` empty), else φ in
+    terms of the placeholders it uses, renamed W1, W2, ... (creation order), and their definitions."""
+    expanded = {u: flag.expand(e) for u, e in phi.items()}
+    if all(_size(e) <= LINEAR_MAX_OPS for e in expanded.values()):
+        return expanded, []
+    inline: Dict[sympy.Symbol, sympy.Expr] = {}
+    for p, e in flag.values.items():                 # creation order: earlier placeholders first
+        e = e.xreplace(inline)
+        if _size(e) <= INLINE_MAX_OPS:
+            inline[p] = e
+    phi = {u: e.xreplace(inline) for u, e in phi.items()}
+    values = {p: e.xreplace(inline) for p, e in flag.values.items() if p not in inline}
+    used = set()
+    todo = [s for e in phi.values() for s in e.free_symbols if s in values]
+    while todo:
+        p = todo.pop()
+        if p not in used:
+            used.add(p)
+            todo += [s for s in values[p].free_symbols if s in values]
+    ordered = [p for p in values if p in used]
+    taken = {s.name for e in list(system.f) + list(outputs) for s in sympy.sympify(e).free_symbols}
+    taken |= {s.name for s in list(system.states) + list(system.inputs)} | {Y.name for Y in Ys}
+    prefix = next(p for p in ("W", "V", "Q", "where_") if not any(t.startswith(p) for t in taken))
+    names = {p: sympy.Symbol(f"{prefix}{i + 1}") for i, p in enumerate(ordered)}
+    where = [(names[p], values[p].xreplace(names)) for p in ordered]
+    return {u: e.xreplace(names) for u, e in phi.items()}, where
 
 
 def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], order: int,
