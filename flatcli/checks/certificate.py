@@ -18,7 +18,7 @@ ranks decided by the generic oracle.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Optional, Sequence
 
 import sympy
 
@@ -192,16 +192,31 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
         order = min(max_order, order + max(2, order // 2))     # geometric growth, small steps first
 
 
-def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], oracle: GenericOracle,
-                          max_order: int) -> Certificate:
-    """The same ranks with sympy derivatives (any expression the oracle can evaluate)."""
-    m = len(system.inputs)
+@dataclass(frozen=True)
+class DerivativeSource:
+    """Where the symbolic certificate takes its derivatives from: ``total(y)`` is dy/dt along
+    the system, ``partial(y, c)`` is ∂y/∂c.  The default differentiates with sympy; the
+    reduction test passes its memoized DAG differentiator (the total derivatives of the outputs
+    of a trailer system are large nested expressions that sympy would rebuild at every order)."""
+    total: Callable[[sympy.Expr], sympy.Expr]
+    partial: Callable[[sympy.Expr, sympy.Symbol], sympy.Expr]
+
+
+def sympy_derivatives(system: ExplicitSystem) -> DerivativeSource:
     D = TotalDerivative(system)
-    levels = [[normalize(y) for y in outputs]]
+    return DerivativeSource(lambda e: normalize(D(e)), sympy.diff)
+
+
+def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], oracle: GenericOracle,
+                          max_order: int, derivatives: Optional[DerivativeSource] = None) -> Certificate:
+    """The same ranks from symbolic derivatives (any expression the oracle can evaluate)."""
+    m = len(system.inputs)
+    src = derivatives or sympy_derivatives(system)
+    levels = [[normalize(y) for y in outputs] if derivatives is None else list(outputs)]
 
     def level(k):
         while len(levels) <= k:
-            levels.append([normalize(D(e)) for e in levels[-1]])
+            levels.append([src.total(e) for e in levels[-1]])
         return levels[k]
 
     unit_syms = list(system.states) + list(system.inputs)
@@ -209,7 +224,7 @@ def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], ora
         rows = [e for k in range(K + 1) for e in level(k)]
         L = input_order(rows + level(K + 1), system)
         coords = list(system.states) + [input_jet(u, k) for k in range(max(L, 1)) for u in system.inputs]
-        jac = [[sympy.diff(e, c) for c in coords] for e in rows]
+        jac = [[src.partial(e, c) for c in coords] for e in rows]
         try:
             r = oracle.rank(jac)
         except SingularPoint:
@@ -219,7 +234,7 @@ def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], ora
         unit = [[ONE if c == s else ZERO for c in coords] for s in unit_syms]
         if oracle.rank(jac + unit) != r:
             continue
-        r2 = oracle.rank(jac + [[sympy.diff(e, c) for c in coords] for e in level(K + 1)])
+        r2 = oracle.rank(jac + [[src.partial(e, c) for c in coords] for e in level(K + 1)])
         if r2 != m * (K + 2):
             return _next_order_fails(K, r2, m)
         return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})", {
@@ -230,7 +245,8 @@ def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], ora
 
 
 def certify_flat_output(system: ExplicitSystem, outputs: Sequence, oracle: GenericOracle,
-                        max_order: int = 6, method: str = "auto") -> Certificate:
+                        max_order: int = 6, method: str = "auto",
+                        derivatives: Optional[DerivativeSource] = None) -> Certificate:
     """Check (a) and (b) of the module docstring for K = 0, 1, ..., ``max_order``.
 
     ``method``: "series" computes the Jacobian from Taylor series along a
@@ -238,7 +254,9 @@ def certify_flat_output(system: ExplicitSystem, outputs: Sequence, oracle: Gener
     :class:`NoSeries` outside the evaluator); "symbolic" differentiates with
     sympy and asks the oracle; "auto" (default) uses the series where the
     expressions allow it (polynomial/rational functions, sin/cos/tan/exp of
-    integer combinations of coordinates) and sympy otherwise.
+    integer combinations of coordinates) and sympy otherwise.  ``derivatives`` replaces
+    sympy in the symbolic method (it then receives the system and outputs as given: no
+    renaming of the coordinates to assumption-free symbols).
     """
     outputs = [sympy.sympify(y) for y in outputs]
     m = len(system.inputs)
@@ -246,12 +264,14 @@ def certify_flat_output(system: ExplicitSystem, outputs: Sequence, oracle: Gener
         return Certificate(False, None, f"{len(outputs)} outputs for a system with {m} inputs")
     plain, rep = plain_system(system)
     rep = plain_map(outputs, system, rep)
-    outputs = [y.xreplace(rep) for y in outputs]
-    timed = any(TIME in sympy.sympify(e).free_symbols for e in list(plain.f) + outputs)
+    plain_outputs = [y.xreplace(rep) for y in outputs]
+    timed = any(TIME in sympy.sympify(e).free_symbols for e in list(plain.f) + plain_outputs)
     if method in ("auto", "series") and not timed:
         try:
-            return _series_certificate(plain, outputs, oracle, max_order)
+            return _series_certificate(plain, plain_outputs, oracle, max_order)
         except NoSeries:
             if method == "series":
                 raise
-    return _symbolic_certificate(plain, outputs, oracle, max_order)
+    if derivatives is not None:
+        return _symbolic_certificate(system, outputs, oracle, max_order, derivatives)
+    return _symbolic_certificate(plain, plain_outputs, oracle, max_order)

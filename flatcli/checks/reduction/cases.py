@@ -6,18 +6,18 @@ from __future__ import annotations
 import itertools
 import logging
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import sympy
 
 from ...kernel.distributions import Manifold
 from ...kernel.generic import GenericOracle, GenericPoint, SingularPoint
 from ...kernel.integrals import real_log_form
-from ...kernel.jets import TIME, ExplicitSystem, input_jet
+from ...kernel.jets import TIME, ExplicitSystem
 from ...kernel.restrict import Differ, RestrictionError, RestrictionSizeLimit, dag_size, restrict
 from ...model import Candidate, Model, jet_symbol, split_jet
 from ...result import canonical
-from ..certificate import Certificate, order_bound_reached
+from ..certificate import DerivativeSource, certify_flat_output
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
@@ -368,7 +368,8 @@ class Family:
         outputs = [sympy.sympify(h).xreplace(sub) for h in self.candidate.outputs] + [z_full]
         original = substitute_system(self.original, sub)
         order = max(self.options.certificate_max_order, original.n)
-        cert = certify(original, outputs, self.oracle, order, self.differ)
+        cert = certify_flat_output(original, outputs, self.oracle, order,
+                                  derivatives=differ_derivatives(original, self.differ))
         node["certificate"] = cert.to_dict()
         flat_output = [canonical(o) for o in outputs]
         if not cert.ok:
@@ -382,16 +383,9 @@ class Family:
                                  "flat_output": flat_output, "generic": "fixes_parameters" not in node})
 
 
-def certify(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, max_order: int,
-            D: Differ) -> Certificate:
-    """The flat-output certificate of :mod:`flatcli.checks.certificate` (DESIGN §2.5), same
-    conditions (a) rank m(K+1) of d(y..y^(K)), (b) dx, du in their span, same oracle; only the
-    symbolic derivatives go through the memoized :class:`Differ` (the total derivatives of the
-    outputs of a trailer system are large nested expressions)."""
-    outputs = [sympy.sympify(y) for y in outputs]
-    m = system.m
-    if len(outputs) != m:
-        return Certificate(False, None, f"{len(outputs)} outputs for a system with {m} inputs")
+def differ_derivatives(system: ExplicitSystem, D: Differ) -> DerivativeSource:
+    """The certificate's derivatives through the memoized :class:`Differ` (the total derivatives
+    of the outputs of a trailer system are large nested expressions)."""
     rhs = dict(zip(system.states, system.f))
     bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
 
@@ -403,7 +397,7 @@ def certify(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: Gener
             return jet_symbol(sympy.Symbol(b, **sym.assumptions0), k + 1)
         return None
 
-    def Dt(y):
+    def total(y):
         out = [D.diff(y, TIME)]
         for sym in sorted(D.free(y), key=lambda q: q.name):
             r = rate(sym)
@@ -411,33 +405,7 @@ def certify(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: Gener
                 out.append(D.diff(y, sym) * r)
         return sympy.Add(*out)
 
-    rows_exprs: List[sympy.Expr] = []
-    grads: List[dict] = []
-    level = list(outputs)
-    for K in range(max_order + 1):
-        rows_exprs += level
-        grads += [{c: D.diff(y, c) for c in D.free(y)} for y in level]
-        L = 0
-        for g in grads:
-            for sym in g:
-                b, k = split_jet(sym)
-                if b in bases:
-                    L = max(L, k - bases[b])
-        coords = list(system.states) + [input_jet(u, k) for k in range(L + 1) for u in system.inputs]
-        jac = [[g.get(c, sympy.Integer(0)) for c in coords] for g in grads]
-        r = oracle.rank(jac)
-        if r < m * (K + 1):
-            return Certificate(False, None, f"the derivatives of y up to order {K} are dependent "
-                                            f"(rank {r} < {m * (K + 1)}): y is not differentially independent")
-        unit = []
-        for i in range(system.n + m):
-            row = [sympy.Integer(0)] * len(coords)
-            row[i] = sympy.Integer(1)
-            unit.append(row)
-        if oracle.rank(jac + unit) == r:
-            return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})")
-        level = [Dt(y) for y in level]
-    return order_bound_reached(max_order)
+    return DerivativeSource(total, D.diff)
 
 
 def substitute_system(system: ExplicitSystem, rep) -> ExplicitSystem:
