@@ -408,3 +408,55 @@ def test_rewritten_flat_cores_keep_their_verdict(name):
     assert original["verdict"] == "flat"
     assert rewritten["verdict"] == "flat", rewritten["reason"]
     assert rewritten["evidence"]["certificate"]["ok"] is True
+
+
+# ---------------------------------------------------------------------------
+# decided on values: one input (Corollary 5) and rewritten models
+
+def _model_file(name, seed=None):
+    from flatcli.loader import load_model
+    from flatcli.rewrite import rewrite_model
+    model = load_model(os.path.join(os.path.dirname(__file__), "..", "models", f"{name}.yaml"))
+    model = model.substitute(model.default_point())
+    return model if seed is None else rewrite_model(model, seed)
+
+
+def test_rewritten_pvtol_is_flat_with_a_certified_output(monkeypatch):
+    """State map and feedback (seed 0): the Smith test still finds y (M of degree 0) and certifies it."""
+    monkeypatch.setattr(SV, "BUDGET_SECONDS", 120.0)      # a loaded machine must not turn this into a bound
+    res = S.check(_model_file("mi_pvtol", 0), OPTS)
+    assert res.verdict == "flat", res.reason
+    assert res.evidence["certificate"]["ok"] is True and len(res.flat_output) == 2
+    assert all(str(s).startswith("z") for y in res.flat_output for s in sp.sympify(y).free_symbols
+               if str(s) != "eps")
+
+
+@pytest.mark.parametrize("name, closed", [("si_cart_pole", False), ("si_ball_and_beam", False),
+                                          ("si_flexible_joint", True), ("si_isidori_exact_linearization", True)])
+def test_single_input_closedness_by_values_is_invariant(name, closed):
+    from flatcli.checks.smith.single import single_input_closedness
+    for seed in (None, 1):
+        V = S.variational_system(S.plain_model(_model_file(name, seed)), oracle())
+        form = single_input_closedness(V.F)
+        assert form is not None and form.closed is closed, (name, seed)
+
+
+def test_rewritten_single_input_not_flat_by_values():
+    res = S.check(_model_file("si_cart_pole", 0), OPTS)
+    assert res.verdict == "not_flat" and "Corollary 5" in res.theorem and "GF(p)" in res.theorem
+    assert res.evidence["omega_wedge_d_omega_zero"] is False and res.flat_output is None
+
+
+def test_single_input_closed_but_not_integrated_is_flat_without_output(monkeypatch):
+    monkeypatch.setattr(SV, "WORK_LIMIT", 10)
+    res = S.check(_model_file("si_flexible_joint", 1), OPTS)
+    assert res.verdict == "flat" and res.flat_output is None
+    assert "Corollary 5" in res.theorem and "not integrated" in res.reason and "work bound of 10" in res.reason
+
+
+def test_time_budget_reached_is_inconclusive_naming_it(monkeypatch):
+    from flatcli.rewrite import rewrite_model
+    monkeypatch.setattr(SV, "BUDGET_SECONDS", 0.0)
+    res = S.check(rewrite_model(_core("core_brunovsky_2_2"), 0), OPTS)
+    assert res.verdict == "inconclusive" and res.flat_output is None
+    assert "time budget of 0 s" in res.reason and res.assumptions["limits"]["seconds"] == 0.0

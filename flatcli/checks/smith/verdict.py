@@ -93,6 +93,8 @@ def _decompose(V: Variational, options: CheckOptions, right_prefix=()):
     V.R.max_ops = SMITH_DERIVATIVE_LIMIT
     try:
         return smith(V.P, right_prefix=right_prefix, max_ops=SMITH_SIZE_LIMIT)
+    except BudgetExhausted:          # the test's total work or time: named by the caller
+        raise
     except TooLarge as exc:
         return CheckResult(TEST, "inconclusive", "",
                            f"the Smith decomposition of P(F) was abandoned: {exc} (deterministic size "
@@ -332,14 +334,14 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     if any(TIME in sympy.sympify(e).free_symbols for e in exprs):
         return CheckResult(TEST, "not_applicable", "", "time-varying systems are not supported by this test")
     model = plain_model(model)
-    budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the work bound starts after it
-    budget.start_clock()
+    budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the bounds start after it
     try:
         V = variational_system(model, oracle, budget.simplifier())
     except ConversionError as exc:
         return CheckResult(TEST, "not_applicable", "", f"cannot build the jet space: {exc}")
     V.budget = budget
     budget.limit = WORK_LIMIT
+    budget.start_clock()
     if V.m <= 0:
         return CheckResult(TEST, "not_applicable", "", "no free variables (m = 0)")
     ranks = tangent_ranks(V.system, oracle) if V.model_kind == "explicit" else None
