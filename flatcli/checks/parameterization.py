@@ -48,6 +48,7 @@ class _Work:
     def __init__(self, limit: int):
         self.limit = limit
         self.spent = 0
+        self.last_branch: Optional[str] = None    # the branch the last nonlinear solution took
 
     def spend(self, n: int = 1) -> None:
         self.spent += n
@@ -92,7 +93,14 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
         return None
     work.spend(20)
     sol = _solve_through_tangent(eq, unknown)
-    return sol if sol is not None else _solve_quadratic(eq, unknown)
+    if sol is not None:
+        work.last_branch = (f"{unknown.name}: atan, the angle (shifted by its offset) in (-pi/2, pi/2); "
+                            f"adding pi gives the other solution")
+        return sol
+    sol = _solve_quadratic(eq, unknown)
+    if sol is not None:
+        work.last_branch = f"{unknown.name}: the root with +sqrt of the quadratic equation"
+    return sol
 
 
 COMPACT_MAX_OPS = 2000   # expressions of the flat jets larger than this are differentiated as they are
@@ -260,6 +268,8 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
         "check": "x' = f(x, u) and y(x, u) = Y hold identically at the oracle's random jets of Y "
                  f"(seed {oracle.seed}, {oracle.points} points)",
     }
+    if solved.get("branches"):
+        out["branches"] = solved["branches"]
     if solved.get("where"):
         out["where"] = [[w.name, canonical(e)] for w, e in solved["where"]]
         out["notation"] += "; the names of `where` stand for their expressions, in this order"
@@ -311,7 +321,9 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
     flag = _attempt(system, outputs, Ys, order, oracle,
                     lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work), work_limit)
     if flag["found"]:
-        flag["phi"], flag["where"] = _shown_chain(flag["phi"], flag.pop("flag"), system, outputs, Ys)
+        chain = flag.pop("flag")
+        flag["phi"], flag["where"] = _shown_chain(flag["phi"], chain, system, outputs, Ys)
+        flag["branches"] = list(chain.branches)
         return flag
     return {"found": False, "reason": f"{first['reason']}; in flag order: {flag['reason']}"}
 
@@ -368,9 +380,12 @@ class _FlagJets:
     def __init__(self, Ys):
         self.names = {Y.name: Y for Y in Ys}
         self.values: Dict[sympy.Symbol, sympy.Expr] = {}
-        self.dots: Dict[sympy.Symbol, sympy.Symbol] = {}
+        self.dots: Dict[sympy.Symbol, sympy.Expr] = {}
+        self.branches: List[str] = []
 
-    def hold(self, value: sympy.Expr, name: str) -> sympy.Symbol:
+    def hold(self, value: sympy.Expr, name: str) -> sympy.Expr:
+        if value.is_Atom:                      # a flat jet or a number stands for itself
+            return value
         p = sympy.Dummy(name)
         self.values[p] = value
         return p
@@ -442,6 +457,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
                          key=lambda s: s.name)
         if not needed:
             break
+        work.last_branch = None
         step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work, abstract=True)
         if step is None and later:
             for e in later.pop(0):
@@ -452,6 +468,8 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
         if step is None:
             return f"sympy could not solve the equations for {', '.join(u.name for u in needed)}"
         i, u, sol = step
+        if work.last_branch:
+            flag.branches.append(work.last_branch)
         sol = _clean(sympy.sympify(sol), unknowns, oracle, work)
         solved[u] = sol
         remaining = [e for j, e in enumerate(remaining) if j != i]
