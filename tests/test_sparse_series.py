@@ -51,3 +51,15 @@ def test_sparse_echelon_rank_is_the_dense_rank(seed, nrows, ncols):
     added = [ech.add(sparse_row(r)) for r in rows]
     assert ech.rank == sum(added) == rank_at(PointMatrix(rows, True, PRIME))
     assert all(ech.in_span(sparse_row(r)) for r in rows)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.lists(st.integers(-3, 3), min_size=3, max_size=3), min_size=1, max_size=4))
+def test_field_echelon_is_the_reduced_row_echelon_form(rows):
+    from fractions import Fraction
+    from flatcli.kernel.field_echelon import reduced_row_echelon
+    rref, pivots = reduced_row_echelon([[Fraction(x) for x in r] for r in rows])
+    expect, epiv = sp.Matrix(rows).rref()
+    assert list(pivots) == list(epiv)
+    assert [[sp.Rational(x.numerator, x.denominator) for x in r] for r in rref] == \
+        [list(expect.row(i)) for i in range(len(epiv))]

@@ -222,7 +222,6 @@ class Family:
                     elif self._rank_drops(flag.fields[:level + 1], comp):
                         branches.append((comp, f"V^({level}) loses rank"))
 
-        n = R.n
         if flag.kind == "stall":
             node.update(verdict="not_flat",
                         reason=f"the derived flag of the restricted system stops at dim I^({flag.level - 1}) = "

@@ -10,6 +10,7 @@ import sympy
 from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
+from ...kernel.field_echelon import reduced_row_echelon
 from ...model import Model
 from ...result import canonical
 
@@ -102,22 +103,9 @@ class Solver:
                 v.setdefault(lm, {})[pm] = c
             vecs.append({lm: Fp(Rp.from_dict(d)) for lm, d in v.items()})
         monos = sorted({m for v in vecs for m in v}, key=lambda m: (-sum(m), tuple(-x for x in m)))
-        rows = [[v.get(m, Fp.zero) for m in monos] for v in vecs]
-        r = 0
-        for c in range(len(monos)):
-            piv = next((i for i in range(r, len(rows)) if rows[i][c] != 0), None)
-            if piv is None:
-                continue
-            rows[r], rows[piv] = rows[piv], rows[r]
-            pv = rows[r][c]
-            rows[r] = [x / pv for x in rows[r]]
-            for i in range(len(rows)):
-                if i != r and rows[i][c] != 0:
-                    f = rows[i][c]
-                    rows[i] = [a - f * b for a, b in zip(rows[i], rows[r])]
-            r += 1
+        rows, _ = reduced_row_echelon([[v.get(m, Fp.zero) for m in monos] for v in vecs])
         out = []
-        for row in rows[:r]:
+        for row in rows:
             den = Rp.one
             for x in row:
                 if x != 0:

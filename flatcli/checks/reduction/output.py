@@ -9,6 +9,7 @@ from typing import Optional
 import sympy
 
 from ...kernel.dag_oracle import FixedPoint
+from ...kernel.field_echelon import reduced_row_echelon
 from ...kernel.distributions import Manifold, annihilator_at_points
 from ...kernel.generic import GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_matrix, nullspace_at
 from ...kernel.jets import TIME, ExplicitSystem
@@ -146,28 +147,13 @@ def _clear_coefficients(coeffs, monomials):
 
 def _field_nullspace_one(rows):
     """The unique (normalized) kernel vector of a matrix over Q(λ), or None if the kernel is not 1-dim."""
-    rows = [list(r) for r in rows]
     ncols = len(rows[0])
-    pivots = []
-    r = 0
-    for c in range(ncols):
-        piv = next((i for i in range(r, len(rows)) if rows[i][c] != 0), None)
-        if piv is None:
-            continue
-        rows[r], rows[piv] = rows[piv], rows[r]
-        p = rows[r][c]
-        rows[r] = [x / p for x in rows[r]]
-        for i in range(len(rows)):
-            if i != r and rows[i][c] != 0:
-                f = rows[i][c]
-                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r])]
-        pivots.append(c)
-        r += 1
+    one = rows[0][0].field(1)
+    rows, pivots = reduced_row_echelon(rows)
     free = [c for c in range(ncols) if c not in pivots]
     if len(free) != 1:
         return None
     f = free[0]
-    one = rows[0][0].field(1)
     vec = [one.field(0)] * ncols
     vec[f] = one
     for i, p in enumerate(pivots):

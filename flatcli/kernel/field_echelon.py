@@ -1,0 +1,32 @@
+"""Gauss–Jordan elimination over an exact field given by its elements (Q(λ), GF(p)(λ), …).
+
+The elements need only ``!= 0``, ``/``, ``*`` and ``-``: the reduction test (Rathinam–Sluis 1995
+§3) eliminates over the field of rational functions of the unknown constants λ, both for the
+span of its condition polynomials and for the kernel of its first-integral ansatz.
+"""
+from __future__ import annotations
+
+from typing import List, Sequence, Tuple
+
+
+def reduced_row_echelon(rows: Sequence[Sequence]) -> Tuple[List[list], List[int]]:
+    """(the reduced row echelon form, its pivot columns); rows of zeros are dropped."""
+    rows = [list(r) for r in rows]
+    if not rows:
+        return [], []
+    pivots: List[int] = []
+    r = 0
+    for c in range(len(rows[0])):
+        piv = next((i for i in range(r, len(rows)) if rows[i][c] != 0), None)
+        if piv is None:
+            continue
+        rows[r], rows[piv] = rows[piv], rows[r]
+        p = rows[r][c]
+        rows[r] = [x / p for x in rows[r]]
+        for i in range(len(rows)):
+            if i != r and rows[i][c] != 0:
+                f = rows[i][c]
+                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r])]
+        pivots.append(c)
+        r += 1
+    return rows[:r], pivots
