@@ -102,6 +102,7 @@ def _check_regular(mod, zflags, times, params) -> None:
                    or (kind == "radicand" and v < -SINGULAR_TOL * scale[j]))
             if bad:
                 what = ("changes sign" if crossed else "vanishes") if kind == "denominator" else "is negative"
+                what = what if numpy.isfinite(v) else "is not defined (a division by zero)"
                 raise PlanError(f"the plan meets the singular set of the parameterization at t = {times[i]:.6g}: "
                                 f"{expr} {what} there ({v:.3g})")
 

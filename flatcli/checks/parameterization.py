@@ -16,10 +16,16 @@ with d/dt = Σ Y_{i,k+1} ∂/∂Y_{i,k}.  The branches chosen (atan of the
 tangent, the +sqrt root) are kept only when this check passes; otherwise nothing is
 reported.  The result is evidence for the report, never a verdict: the
 certificate alone decides that y is flat.
+
+When the output equations cannot be solved (too big, or no unknown in them alone), a
+second route solves in flag order (:func:`_solve_by_flag`, Fliess-Levine-Martin-Rouchon
+1995 §3): the states found first give, through their own equations x_s' = f_s(x, u), the
+next unknowns, with derivatives kept as placeholders; it records its branches and is
+checked through the chain of placeholders (:func:`_check_chain`).
 """
 from __future__ import annotations
 
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence
 
 import sympy
 
