@@ -94,3 +94,15 @@ def test_check_table_has_a_reason_column_wrapped_at_words():
     assert "reason" in res.output
     cells = " ".join(line.split("\u2502")[-2].strip() for line in res.output.splitlines() if line.count("\u2502") > 3)
     assert "is not integrable" in cells and "(condition 2 of Theorem 9" in cells
+
+
+def test_a_chain_parameterization_shows_its_where_rows():
+    p = {"found": True, "flat_symbols": {"Y1": "x"}, "x": {"x": "Y1", "th": "atan(W1)"}, "u": {"w": "W2"},
+         "where": [["W1", "Y1''/Y1'"], ["W2", "Y1'''"]], "branches": ["th: atan"], "notation": "n", "check": "c"}
+    entry = {"name": "m", "point": {}, "verdict": "flat", "decided_by": "derived", "flat_output": ["x"],
+             "findings": [], "tests": {"derived": {"verdict": "flat", "reason": "r", "theorem": "t",
+                                                   "flat_output": ["x"], "evidence": {"parameterization": p}}}}
+    text = X.render([entry], "text")
+    assert text.index("W1 = Y1''/Y1'") < text.index("th = atan(W1)") and "branch: th: atan" in text
+    latex = X.render([entry], "latex")
+    assert "W_{1} &= \\frac{\\ddot{Y}_{1}}{\\dot{Y}_{1}}" in latex and "w &= W_{2}" in latex

@@ -79,3 +79,14 @@ def test_wrong_sizes_are_usage_errors():
     res = CliRunner().invoke(main, ["plan", CAR, "--report", GOLDEN, "--from", "0,0,0,0,0", "--to", "1",
                                     "--time", "1"])
     assert res.exit_code == 2 and "at most 4 states" in res.output
+
+
+@pytest.mark.slow
+def test_car_with_two_trailers_plan_ends_on_target(tmp_path):
+    pytest.importorskip("scipy")
+    out = tmp_path / "plan.json"
+    res = CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_car_2_trailers.yaml"), "--report", GOLDEN,
+                                    "--from", "0,0,0,0,0", "--to", "2,1,0,0,0", "--time", "5",
+                                    "--inputs-at-ends", "0.5,0,0.5,0", "-o", str(out)], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    assert json.loads(out.read_text())["end_state_error"] < 1e-6
