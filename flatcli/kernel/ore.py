@@ -64,6 +64,24 @@ def ops(expr) -> int:
 
 
 NORMALIZE_LIMIT = 250       # larger coefficients are left as they are (cancel's cost explodes)
+EXPANSION_LIMIT = 400       # ... and so are those whose expanded numerator would have more terms than this
+
+
+def expansion_terms(e: sympy.Expr, cap: int = 10 ** 6) -> int:
+    """An upper estimate of the number of terms of ``expand(e)`` (capped): Σ over sums, Π over
+    products, powers of sums by the multinomial count; other subexpressions count 1 (atoms of the
+    cancellation)."""
+    if e.is_Add:
+        return min(cap, sum(expansion_terms(a, cap) for a in e.args))
+    if e.is_Mul:
+        out = 1
+        for a in e.args:
+            out = min(cap, out * expansion_terms(a, cap))
+        return out
+    if e.is_Pow and e.exp.is_Integer:
+        t, k = expansion_terms(e.base, cap), abs(int(e.exp))
+        return min(cap, comb(t + k - 1, k)) if t > 1 else 1
+    return 1
 
 
 def normalize(expr) -> sympy.Expr:
@@ -76,7 +94,7 @@ def normalize(expr) -> sympy.Expr:
     e = sympy.sympify(expr)
     if e.is_Atom:
         return e
-    if ops(e) > NORMALIZE_LIMIT:      # cancel is pathological on large expressions
+    if ops(e) > NORMALIZE_LIMIT or expansion_terms(e) > EXPANSION_LIMIT:   # cancel is pathological there
         return e
     if e.has(sympy.tan):
         e = e.replace(sympy.tan, lambda a: sympy.sin(a) / sympy.cos(a))
