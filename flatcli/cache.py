@@ -4,8 +4,10 @@ report (``--resume REPORT``).
 Cache: one JSON file per job under ``DIR/ab/abcd....json``, named by the
 sha256 of the job's key: model content hash, grid point, test, candidate
 family, every :class:`~flatcli.checks.options.CheckOptions` field (seed
-included), and the flatcli and sympy versions.  A changed model file, option
-or version is a different key, so stale entries are never read.  Results
+included), the flatcli and sympy versions, and a fingerprint of flatcli's own
+source files (:func:`code_fingerprint`: a development checkout changes its
+code without changing its version).  A changed model file, option, version or
+code is a different key, so stale entries are never read.  Results
 that depend on the machine (``timeout``, ``error``) are not stored.  Files are
 written through a temporary file and a rename, so concurrent runs sharing a
 folder never read half a file.
@@ -19,6 +21,7 @@ schema, seed, options and flatcli version.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -27,6 +30,23 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 from . import __version__
 from .result import EXPECT_JOB
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """sha256 over the paths and contents of flatcli's .py and .json files (sorted): the code
+    that computed a cached result.  Read once per process (a few milliseconds)."""
+    root = os.path.dirname(os.path.abspath(__file__))
+    h = hashlib.sha256()
+    for folder, dirs, files in sorted(os.walk(root)):
+        dirs.sort()
+        for name in sorted(files):
+            if name.endswith((".py", ".json")):
+                path = os.path.join(folder, name)
+                h.update(os.path.relpath(path, root).replace(os.sep, "/").encode() + b"\0")
+                with open(path, "rb") as fh:
+                    h.update(fh.read())
+    return h.hexdigest()
 
 #: verdicts that are not results of the mathematics (never cached, re-run on resume)
 NOT_STORED = frozenset({"timeout", "error"})
@@ -79,7 +99,7 @@ class JobCache:
         import sympy
         data = {"model": job.model.sha256, "point": [list(p) for p in job.point_strings], "test": job.test,
                 "family": job.family, "options": dataclasses.asdict(options),
-                "flatcli": __version__, "sympy": sympy.__version__}
+                "flatcli": __version__, "sympy": sympy.__version__, "code": code_fingerprint()}
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
     def _path(self, key: str) -> str:

@@ -17,7 +17,7 @@ import keyword
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Dict, List, Mapping, Optional, Sequence, Set, Tuple, Union
 
 import sympy
@@ -794,9 +794,11 @@ class _ModelReader:
         self.check_keys(root, TOP_KEYS)
         name, description, source = self.header(root)
         kind = self.form(root)
+        reduced = None
         if kind == "mechanics":
             fields = read_mechanics(self, root)
             kind = fields.pop("kind")
+            reduced = fields.pop("reduced", None)
         elif kind == "explicit":
             fields = self.explicit(root)
         else:
@@ -809,9 +811,15 @@ class _ModelReader:
         candidates = self.candidates(root, kind, n_inputs)
         sweep = self.sweep(root, parameters)
         expect = self.expect(root, kind, n_inputs, parameters)
-        return Model(name=name, path=self.path, sha256=sha256, kind=kind,
-                     description=description, source=source, candidates=candidates,
-                     sweep=sweep, expect=expect, **fields)
+        model = Model(name=name, path=self.path, sha256=sha256, kind=kind,
+                      description=description, source=source, candidates=candidates,
+                      sweep=sweep, expect=expect, **fields)
+        if reduced is not None:
+            # the same system in the momenta form (Rouchon 1992 §3.3), for the tests that decide there;
+            # candidate families are written in the Euler-Lagrange variables, so they stay with the model
+            model = replace(model, reduced=replace(model, states=(), inputs=(), equations=(), candidates=(),
+                                                   **reduced))
+        return model
 
 
 # -- public API -----------------------------------------------------------------------

@@ -25,7 +25,7 @@ object (``expect_map``, ``expression``, ...), so every problem is a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Mapping, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import sympy
 
@@ -35,11 +35,14 @@ from flatcli.model import ModelError, jet_symbol, split_jet
 __all__ = ["MECHANICS_KEYS", "MAX_EXPLICIT_COORDINATES", "MAX_SOLVED_OPS", "VELOCITY_SUFFIX",
            "velocity_name", "Derivation", "euler_lagrange", "explicit_equations",
            "implicit_equations", "momenta_equations", "read_mechanics", "REDUCTIONS",
-           "MOMENTUM_PREFIX"]
+           "MOMENTUM_PREFIX", "EULER_LAGRANGE_FORM", "MOMENTA_FORM"]
 
 MECHANICS_KEYS = ("coordinates", "kinetic", "potential", "dissipation", "forces", "constraints",
                   "reduce")
 REDUCTIONS = ("none", "momenta")
+EULER_LAGRANGE_FORM = "Euler-Lagrange equations in (q, q') (flatcli.mechanics)"
+MOMENTA_FORM = ("momenta reduction: all coordinates q and the momenta p_q of the unactuated ones, "
+                "p - dL/dq' = 0, p' - dL/dq = 0 (Rouchon 1992 §3.3)")
 MAX_EXPLICIT_COORDINATES = 3      # symbolic solve of the mass matrix up to 3 x 3
 MAX_SOLVED_OPS = 4000             # larger solutions are kept implicit
 VELOCITY_SUFFIX = "_dot"
@@ -213,46 +216,60 @@ class _Block:
         return [result[n] for n in names]
 
     def reduction(self, names: Sequence[str], forces: Sequence[sympy.Expr],
-                  inputs: Sequence[sympy.Symbol]) -> Tuple[Tuple[int, ...], Tuple[sympy.Symbol, ...]]:
-        """``reduce: momenta``: the unactuated coordinates and their momentum variables.
+                  inputs: Sequence[sympy.Symbol]) -> Tuple[Tuple[int, ...], Tuple[sympy.Symbol, ...], str]:
+        """The unactuated coordinates, their momentum variables, and the mode: ``"momenta"``
+        (``reduce: momenta``: the reduced form is the model), ``"auto"`` (no ``reduce`` key and
+        the forces allow it: the reduced form is offered beside the Euler-Lagrange one) or
+        ``"none"``.
 
-        Needs each input to be exactly the generalized force of one coordinate (and
-        to appear in no other force), as x and y in Rouchon 1992 §3.3; ``()`` when
-        ``reduce`` is absent or ``none``.
+        The reduction needs each input to be exactly the generalized force of one coordinate
+        (and to appear in no other force), as x and y in Rouchon 1992 §3.3, and an unactuated
+        coordinate; ``reduce: momenta`` on other forces is a located error.
         """
         node = self.r.get(self.node, "reduce")
-        if node is None or self.r.expect_string(node, "mechanics.reduce") == "none":
-            return (), ()
-        if node.value not in REDUCTIONS:
+        if node is not None and self.r.expect_string(node, "mechanics.reduce") == "none":
+            return (), (), "none"
+        if node is not None and node.value not in REDUCTIONS:
             raise ModelError(f"unknown reduction {node.value!r} (reductions: "
                              f"{', '.join(REDUCTIONS)})", node.loc)
-        actuated = []
-        for u in inputs:
-            owners = [i for i, f in enumerate(forces) if u in f.free_symbols]
-            if len(owners) != 1 or forces[owners[0]] != u:
-                raise ModelError(f"reduce: momenta needs each input to be the whole generalized "
-                                 f"force of one coordinate; input '{u.name}' is not", node.loc)
-            actuated.append(owners[0])
+        actuated, why = _actuated_coordinates(forces, inputs)
         unactuated = tuple(i for i in range(len(names)) if i not in actuated)
-        if not unactuated:
-            raise ModelError("reduce: momenta needs an unactuated coordinate (all are "
-                             "driven by an input)", node.loc)
-        momenta = []
-        for i in unactuated:
-            pname = MOMENTUM_PREFIX + names[i]
-            if pname in self.r.declared:
-                kind, where = self.r.declared[pname]
-                raise ModelError(f"the momentum of '{names[i]}' is the variable '{pname}', but "
-                                 f"'{pname}' is already declared as {kind} at {where}", node.loc)
-            self.r.declared[pname] = ("a momentum", node.loc)
-            momenta.append(sympy.Symbol(pname, real=True))
-        return unactuated, tuple(momenta)
+        if why is None and not unactuated:
+            why = "reduce: momenta needs an unactuated coordinate (all are driven by an input)"
+        pnames = [MOMENTUM_PREFIX + names[i] for i in unactuated]
+        taken = [p for p in pnames if p in self.r.declared]
+        if node is None:
+            if why is not None or taken:
+                return (), (), "none"
+            return unactuated, tuple(sympy.Symbol(p, real=True) for p in pnames), "auto"
+        if why is not None:
+            raise ModelError(why, node.loc)
+        if taken:
+            kind, where = self.r.declared[taken[0]]
+            raise ModelError(f"the momentum variable is '{taken[0]}', but '{taken[0]}' is already declared "
+                             f"as {kind} at {where}", node.loc)
+        for p in pnames:
+            self.r.declared[p] = ("a momentum", node.loc)
+        return unactuated, tuple(sympy.Symbol(p, real=True) for p in pnames), "momenta"
 
     def no_constraints(self) -> None:
         node = self.r.get(self.node, "constraints")
         if node is not None and self.r.expect_list(node, "mechanics.constraints").items:
             raise ModelError("constraints are not supported yet: eliminate them by choosing "
                              "independent coordinates (constraints: [] is accepted)", node.loc)
+
+
+def _actuated_coordinates(forces: Sequence[sympy.Expr], inputs: Sequence[sympy.Symbol]):
+    """(indices of the coordinates whose whole generalized force is one input, None) when every
+    input is such a force and appears in no other, else ((), the reason)."""
+    actuated = []
+    for u in inputs:
+        owners = [i for i, f in enumerate(forces) if u in f.free_symbols]
+        if len(owners) != 1 or forces[owners[0]] != u:
+            return (), (f"reduce: momenta needs each input to be the whole generalized force of one "
+                        f"coordinate; input '{u.name}' is not")
+        actuated.append(owners[0])
+    return tuple(actuated), None
 
 
 def _check_velocities(block: _Block, kinetic: sympy.Expr, names: Sequence[str]) -> None:
@@ -309,7 +326,7 @@ def read_mechanics(reader, root) -> Dict[str, object]:
     block.no_constraints()
     _check_velocities(block, kinetic, names)
     _check_inputs(block, forces, inputs)
-    unactuated, momenta = block.reduction(names, forces, inputs)
+    unactuated, momenta, mode = block.reduction(names, forces, inputs)
     to_state = {jet: velocities[q.name] for q, jet in zip(coords, jets)}
     vel = tuple(velocities[n] for n in names)
     where = reader.get(block.node, "kinetic")
@@ -318,15 +335,18 @@ def read_mechanics(reader, root) -> Dict[str, object]:
                                     potential.xreplace(to_state), dissipation.xreplace(to_state),
                                     [f.xreplace(to_state) for f in forces])
         _check_regular(derivation, where)
-        if unactuated:
-            fields = dict(kind="implicit", variables=tuple(coords) + momenta,
-                          implicit=momenta_equations(coords, kinetic, potential, dissipation,
-                                                     forces, unactuated, momenta))
+        reduced = dict(kind="implicit", variables=tuple(coords) + momenta, form=MOMENTA_FORM,
+                       implicit=momenta_equations(coords, kinetic, potential, dissipation,
+                                                  forces, unactuated, momenta)) if unactuated else None
+        if mode == "momenta":
+            fields = reduced
         else:
-            fields = _first_order(derivation, inputs)
+            fields = dict(_first_order(derivation, inputs), form=EULER_LAGRANGE_FORM)
+            if mode == "auto":
+                fields["reduced"] = reduced
     except (ArithmeticError, ValueError, TypeError, NotImplementedError) as exc:
         raise ModelError(f"cannot form the Euler-Lagrange equations: {exc}", where.loc) from None
-    for sym in momenta if unactuated else vel:
+    for sym in momenta if mode == "momenta" else vel:
         reader.table[sym.name] = sym
     fields["parameters"] = parameters
     return fields

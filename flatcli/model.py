@@ -93,6 +93,11 @@ class Model:
     candidates: Tuple[Candidate, ...] = ()
     sweep: Tuple[Tuple[str, Tuple[sympy.Rational, ...]], ...] = ()
     expect: Expect = field(default_factory=Expect)
+    #: the form the equations were derived in ("" for written equations; see flatcli.mechanics)
+    form: str = ""
+    #: the same system in a second form that some tests decide better (the momenta reduction of
+    #: a mechanics model, Rouchon 1992 §3.3), or None
+    reduced: Optional["Model"] = None
 
     @property
     def is_explicit(self) -> bool:
@@ -124,8 +129,9 @@ class Model:
         )
         cands = tuple(Candidate(c.name, s(c.outputs), c.unknowns, c.prolong) for c in self.candidates)
         from dataclasses import replace
+        reduced = self.reduced.substitute(point) if self.reduced is not None else None
         return replace(self, equations=s(self.equations), implicit=s(self.implicit),
-                       parameters=params, candidates=cands)
+                       parameters=params, candidates=cands, reduced=reduced)
 
     def symbolic_parameters(self) -> Tuple[sympy.Symbol, ...]:
         return tuple(p.symbol for p in self.parameters if p.value is None)

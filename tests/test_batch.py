@@ -339,6 +339,17 @@ def test_cache_key_covers_model_content_point_family_and_options():
     assert JobCache.key(replace(jobs[0], index=9), o) == JobCache.key(jobs[0], o)
 
 
+def test_cache_key_covers_the_code(monkeypatch):
+    """A development checkout changes its code, not its version: the key holds a fingerprint of
+    flatcli's sources, so results computed by other code are never read back."""
+    import flatcli.cache as cache
+    jobs = runner.build_jobs([load_model(str(PVTOL))], ["reduction"], {})
+    before = cache.JobCache.key(jobs[0], CheckOptions())
+    assert len(cache.code_fingerprint()) == 64
+    monkeypatch.setattr(cache, "code_fingerprint", lambda: "0" * 64)
+    assert cache.JobCache.key(jobs[0], CheckOptions()) != before
+
+
 def test_model_that_fails_to_load_is_located_and_others_run(tmp_path):
     (tmp_path / "bad.yaml").write_text((DATA / "broken.yaml.txt").read_text())
     shutil.copy(DATA / "swept.yaml", tmp_path / "swept.yaml")

@@ -131,6 +131,26 @@ def test_ruled_test_decides_on_the_momenta_form_only():
     assert ruled_check(second.substitute(second.default_point()), CheckOptions()).verdict == "inconclusive"
 
 
+def test_forces_on_coordinates_give_the_momenta_form_automatically(tmp_path):
+    """Issue 16 item 2: with each input the whole force of one coordinate and no ``reduce`` key,
+    the model carries its momenta reduction; the ruled test runs there (and says so), the other
+    tests on the Euler-Lagrange form; ``reduce: none`` turns it off."""
+    from flatcli.checks import get_check
+    from flatcli.mechanics import EULER_LAGRANGE_FORM, MOMENTA_FORM
+    second = load_model(str(DATA / "mech_double_inverted_pendulum.yaml"))
+    reduced = load_model(str(DATA / "mech_double_inverted_pendulum_momenta.yaml"))
+    assert second.form == EULER_LAGRANGE_FORM and second.reduced is not None
+    assert second.reduced.form == MOMENTA_FORM and second.reduced.variables == reduced.variables
+    _vanish([a - b for a, b in zip(second.reduced.implicit, reduced.implicit)])
+    point = second.substitute(second.default_point())
+    assert point.reduced.implicit == reduced.substitute(reduced.default_point()).implicit
+    r = get_check("ruled")(point, CheckOptions())
+    assert r.verdict == "not_flat" and r.evidence["model_form"] == MOMENTA_FORM
+    text = (DATA / "mech_double_inverted_pendulum.yaml").read_text().replace("mechanics:\n", "mechanics:\n  reduce: none\n")
+    (tmp_path / "m.yaml").write_text(text)
+    assert load_model(str(tmp_path / "m.yaml")).reduced is None
+
+
 # -- same verdicts and flat outputs as the equations versions ----------------------------
 
 @pytest.mark.parametrize("mech, hand", [("mech_crane_2d", "mi_crane_2d"), ("mech_pvtol", "mi_pvtol"),

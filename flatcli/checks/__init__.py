@@ -5,6 +5,7 @@ parameters without value remain symbolic (generic).
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 from typing import Callable, Dict
@@ -24,10 +25,20 @@ def get_check(name: str) -> Callable:
     return functools.partial(_check_and_parameterize, name)
 
 
+#: tests that run on a model's reduced form when it has one: the ruled test decides a mechanics
+#: model driven by forces on the momenta form (Rouchon 1992 §3.3), where the Euler-Lagrange form,
+#: affine in the forces, is always ruled
+REDUCED_FORM_TESTS = frozenset({"ruled"})
+
+
 def _check_and_parameterize(name: str, model, options):
-    result = importlib.import_module(f"{__name__}.{_MODULES[name]}").check(model, options)
+    target = model.reduced if model.reduced is not None and name in REDUCED_FORM_TESTS else model
+    result = importlib.import_module(f"{__name__}.{_MODULES[name]}").check(target, options)
     from .parameterization import attach_parameterization
-    attach_parameterization(model, result, options)
+    attach_parameterization(target, result, options)
+    if target.form:
+        # the report says which form of the system each test ran on (issue 16)
+        result = dataclasses.replace(result, evidence={**result.evidence, "model_form": target.form})
     return result
 
 

@@ -11,8 +11,10 @@ description: >-
   (models/r92_double_inverted_pendulum_sweep.yaml) lack; in the second-order Euler-Lagrange
   equations below they appear as I al2'^2 sin(al1 - al2) and -I al1'^2 sin(al1 - al2). Four
   coordinates: kept implicit, second order, in (al1, al2, x, y, u, v). On this form (affine in
-  the forces u, v) the ruled test does not decide (the manifold is ruled, Rouchon 1992
-  Thm 6); with reduce: momenta it does (tests/data/mech_double_inverted_pendulum_momenta.yaml).
+  the forces u, v) the ruled test cannot decide (the manifold is ruled, Rouchon 1992 Thm 6);
+  since u and v are the whole forces on x and y, flatcli also forms the momenta reduction
+  (tests/data/mech_double_inverted_pendulum_momenta.yaml writes it with reduce: momenta) and
+  the ruled test runs there: not flat.
 source: rouchon-1992-ruled-manifold-criterion.md, section 3.3, eq. (21)-(22) and figure 3
 inputs: [u, v]
 parameters:
@@ -34,3 +36,5 @@ mechanics:
     y: "v"
 expect:
   flat: false
+  tests:
+    ruled: not_flat
