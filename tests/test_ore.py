@@ -292,3 +292,21 @@ def test_size_bound_raises_too_large():
     with pytest.raises(TooLarge):
         is_unimodular(M, max_ops=5)
     assert R.max_ops is None            # the ring's own bound is restored
+
+
+def test_display_products_stop_before_a_product_predicted_too_large(monkeypatch):
+    """right_product / right_product_inverse (report only) refuse a product whose predicted size is above
+    the bound without computing it: the rewritten PVTOL used to spend most of its time expanding U."""
+    from flatcli.kernel.ore import OrePoly, TooLarge, expansion_terms
+    big = sum(sp.sin(k * th) * x ** k for k in range(1, 12))
+    acts = [Action("add", 0, 1, R.poly([big, big])), Action("add", 1, 0, R.poly([big, 1]))]
+    calls = []
+    real = OrePoly.__mul__
+    monkeypatch.setattr(OrePoly, "__mul__", lambda a, b: calls.append(1) or real(a, b))
+    with pytest.raises(TooLarge):
+        right_product(acts, 2, R, max_ops=20)
+    with pytest.raises(TooLarge):
+        right_product_inverse(acts, 2, R, max_ops=20)
+    assert not calls
+    assert right_product(acts[:1], 2, R).rows[1][0].coeffs[0] == big
+    assert expansion_terms((x + th + 1) ** 3 * (u + v)) == 20 and expansion_terms(sp.sin(x + th)) == 1
