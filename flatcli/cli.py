@@ -533,8 +533,13 @@ def _generated_module(path: str, model_name, tests, params, timeout, report_path
                    f"(tests: {', '.join(sorted(entry['tests']))}); nothing to export", err=True)
         sys.exit(EXIT_FINDINGS)
     values = {k: float(v[0]) for k, v in overrides.items()}
+    import sympy
+    point = dict(models[0].default_point())
+    point.update({k: sympy.Rational(v) for k, v in entry["point"].items()})
+    point.update({k: v[0] for k, v in overrides.items()})
     try:
-        maps = flat_maps(models[0], entry["flat_output"], options.oracle(), options.certificate_max_order, values)
+        maps = flat_maps(models[0], entry["flat_output"], options.oracle(), options.certificate_max_order, values,
+                         point)
     except ExportError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_FINDINGS)

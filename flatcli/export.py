@@ -66,9 +66,25 @@ class FlatMaps:
 
 
 def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_order: int = 6,
-              values: Optional[Mapping[str, float]] = None) -> FlatMaps:
+              values: Optional[Mapping[str, float]] = None,
+              point: Optional[Mapping[str, sympy.Rational]] = None) -> FlatMaps:
     """The flat maps of ``model`` for the certified flat output ``flat_output`` (report strings),
-    with the model's parameters kept symbolic (defaults: ``values``, else the model's values)."""
+    with the model's parameters kept symbolic (defaults: ``values``, else the model's values).
+    A flat output found at a parameter point may hold the values of that ``point`` (the Smith
+    test's output of PVTOL at eps = 1/10): when it is no flat output of the symbolic model, the
+    maps are built at the point, whose parameters are then fixed numbers in the code."""
+    try:
+        return _flat_maps(model, flat_output, oracle, max_order, values)
+    except ExportError:
+        if not point:
+            raise
+    fixed = model.substitute(dict(point))
+    return _flat_maps(fixed, flat_output, oracle, max_order, {k: v for k, v in (values or {}).items()
+                                                             if k not in point})
+
+
+def _flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_order: int,
+               values: Optional[Mapping[str, float]]) -> FlatMaps:
     outputs = parse_outputs(model, flat_output)
     if outputs is None:
         raise ExportError(f"{model.name}: the flat output {', '.join(flat_output)} could not be read back")
@@ -88,7 +104,8 @@ def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_orde
     forward = _forward_flag(system, outputs, length)
     reverse = tuple(tidy(phi[s]) for s in list(system.states) + list(system.inputs))
     params = []
-    for p in model.parameters:
+    used = set().union(*[sympy.sympify(e).free_symbols for e in list(system.f) + list(reverse)])
+    for p in (q for q in model.parameters if q.symbol in used or q.value is None):
         given = values.get(p.name) if values else None
         if given is not None:
             params.append((p.symbol, float(given), True))
@@ -105,18 +122,22 @@ TIDY_MAX_OPS = 1500     # expressions larger than this are printed as found
 
 
 def tidy(e: sympy.Expr) -> sympy.Expr:
-    """The smallest of e and factor(together(e)) (by sympy's operation count): the solver's
+    """The smallest of e, factor_terms(e) and factor(together(e)) (sympy's operation count): the solver's
     back-substitution leaves removable 0/0 points (e.g. a spurious 1/Y2' in the car's steering rate)
     that a numeric evaluation along a plan would hit.  Display and code only: the
     parameterization was checked before."""
     size = sympy.count_ops(e)
     if size > TIDY_MAX_OPS or size == 0:
         return e
-    try:
-        cand = sympy.factor(sympy.together(e))
-    except (sympy.PolynomialError, ValueError, TypeError):  # pragma: no cover - display only
-        return e
-    return cand if sympy.count_ops(cand) < size else e
+    best, best_size = e, size
+    for make in (sympy.factor_terms, lambda x: sympy.factor(sympy.together(x))):
+        try:
+            cand = make(e)
+        except (sympy.PolynomialError, ValueError, TypeError):  # pragma: no cover - display only
+            continue
+        if sympy.count_ops(cand) < best_size:
+            best, best_size = cand, sympy.count_ops(cand)
+    return best
 
 
 def _forward_flag(system: ExplicitSystem, outputs: Sequence[sympy.Expr], length: int):
