@@ -113,3 +113,12 @@ def test_a_wrong_chain_fails_its_check():
     wrong[th0] = wrong[th0] + sp.Rational(1, 1000)
     assert not P._check_chain(s, out, Ys, wrong, flag, GenericOracle(points=3))["ok"]
     assert P._check_chain(s, out, Ys, solved["phi"], flag, GenericOracle(points=3))["ok"]
+
+
+def test_angle_known_only_through_its_sine_in_flag_order():
+    # Rouchon 1992 §2.3: a controllable driftless 4x2 system; x3 enters only through sin(x3)
+    x1, x2, x3, x4, u1, u2 = sp.symbols("x1 x2 x3 x4 u1 u2")
+    s = ExplicitSystem((x1, x2, x3, x4), (u1, u2), (u1, u2, (x2 + x4 ** 2) * u1 + x1 * u2, sp.sin(x3) * u1))
+    p = P.parameterize(s, [x1, x1 * x2 - x3], 3, O)
+    assert p["found"] and "asin(" in p["x"]["x3"]
+    assert any(b.startswith("x3: asin") for b in p["branches"])

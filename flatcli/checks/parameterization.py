@@ -79,13 +79,14 @@ def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, sin
     small, back = _abstract(eq, unknown) if abstract else (eq, {})
     if _size(small) > LINEAR_MAX_OPS:
         return None
-    sol = _solve_small(small, unknown, oracle, single, work)
+    sol = _solve_small(small, unknown, oracle, single, work, extended=abstract)
     return None if sol is None else sol.xreplace(back)
 
 
 def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
-                 work: _Work) -> Optional[sympy.Expr]:
-    """:func:`_solve_one` on an equation within the size bounds: linear, then angle, then quadratic."""
+                 work: _Work, extended: bool = False) -> Optional[sympy.Expr]:
+    """:func:`_solve_one` on an equation within the size bounds: linear, then angle (tangent; with
+    ``extended``, the flag-order route, also asin/acos), then quadratic."""
     coeff = sympy.diff(eq, unknown)
     if unknown not in coeff.free_symbols:                   # linear in the unknown
         work.spend()
@@ -103,10 +104,33 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
         work.last_branch = (f"{unknown.name}: atan, the angle (shifted by its offset) in (-pi/2, pi/2); "
                             f"adding pi gives the other solution")
         return sol
+    sol = _solve_through_sine(eq, unknown) if extended else None
+    if sol is not None:
+        work.last_branch = f"{unknown.name}: {'asin' if sol.has(sympy.asin) else 'acos'}, the principal value"
+        return sol
     sol = _solve_quadratic(eq, unknown)
     if sol is not None:
         work.last_branch = f"{unknown.name}: the root with +sqrt of the quadratic equation"
     return sol
+
+
+def _solve_through_sine(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
+    """θ = asin(S) (acos(C)) when eq depends on θ only through sin θ (cos θ) and is linear in it
+    (e.g. a − u·sin θ = 0 gives θ = asin(a/u)); the principal value is taken."""
+    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    kinds = {type(f) for f in trig}
+    if len(trig) != 1 or kinds == {sympy.tan} or next(iter(trig)).args[0] != unknown:
+        return None
+    f = next(iter(trig))
+    S = sympy.Dummy("S")
+    e = eq.xreplace({f: S})
+    if unknown in e.free_symbols:
+        return None
+    slope = sympy.diff(e, S)
+    if S in slope.free_symbols or slope == 0:
+        return None
+    inverse = sympy.asin if isinstance(f, sympy.sin) else sympy.acos
+    return inverse(-e.xreplace({S: 0}) / slope)
 
 
 COMPACT_MAX_OPS = 2000   # expressions of the flat jets larger than this are differentiated as they are
