@@ -122,3 +122,12 @@ def test_angle_known_only_through_its_sine_in_flag_order():
     p = P.parameterize(s, [x1, x1 * x2 - x3], 3, O)
     assert p["found"] and "asin(" in p["x"]["x3"]
     assert any(b.startswith("x3: asin") for b in p["branches"])
+
+
+def test_crane_load_direction_through_the_reduced_tangent():
+    # the 2D overhead crane (Levine 2009): the load's acceleration gives the rope angle
+    x, xd, R, Rd, th, thd, u1, u2, g = sp.symbols("x xd R Rd th thd u1 u2 g")
+    s = ExplicitSystem((x, xd, R, Rd, th, thd), (u1, u2),
+                       (xd, u1, Rd, u2, thd, (-2 * Rd * thd - g * sp.sin(th) - u1 * sp.cos(th)) / R))
+    p = P.parameterize(s, [R * sp.sin(th) + x, -R * sp.cos(th)], 4, O)
+    assert p["found"] and p["x"]["th"] == "-atan(Y1''/(Y2'' + g))"

@@ -104,6 +104,11 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
         work.last_branch = (f"{unknown.name}: atan, the angle (shifted by its offset) in (-pi/2, pi/2); "
                             f"adding pi gives the other solution")
         return sol
+    sol = _solve_through_tangent_reduced(eq, unknown, oracle) if extended else None
+    if sol is not None:
+        work.last_branch = (f"{unknown.name}: atan, the angle in (-pi/2, pi/2); adding pi gives the other "
+                            f"solution")
+        return sol
     sol = _solve_through_sine(eq, unknown) if extended else None
     if sol is not None:
         work.last_branch = f"{unknown.name}: {'asin' if sol.has(sympy.asin) else 'acos'}, the principal value"
@@ -112,6 +117,42 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
     if sol is not None:
         work.last_branch = f"{unknown.name}: the root with +sqrt of the quadratic equation"
     return sol
+
+
+def _solve_through_tangent_reduced(eq: sympy.Expr, unknown: sympy.Symbol,
+                                   oracle: GenericOracle) -> Optional[sympy.Expr]:
+    """θ = atan(T) for an equation polynomial in sin θ, cos θ (tan θ) whose numerator, with
+    sin θ = T·c and c² = cos²θ = 1/(1 + T²), is c^j·g(T) (the crane's load direction:
+    −ÿ2 + (−g sin θ − (ÿ1 + g sin θ cos θ) cos θ/(1 − cos²θ)) sin θ = 0); the factors of g, linear
+    or quadratic, are tried in turn, and a root is kept only if it solves the equation (decided at
+    random points: clearing denominators may add roots)."""
+    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    if not trig or any(f.args[0] != unknown for f in trig):
+        return None
+    T, c = sympy.Dummy("T"), sympy.Dummy("c")
+    e = eq.xreplace({sympy.tan(unknown): T, sympy.sin(unknown): T * c, sympy.cos(unknown): c})
+    num = sympy.numer(sympy.together(e))
+    if unknown in num.free_symbols or not num.is_polynomial(c):
+        return None
+    poly = sympy.Poly(sympy.expand(num), c)
+    even = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
+    odd = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
+    for part, other in ((even, odd), (odd, even)):
+        if other == 0 or sympy.cancel(other) == 0:
+            g = sympy.factor(sympy.numer(sympy.together(part)))
+            for factor in sorted({f.base if f.is_Pow else f for f in sympy.Mul.make_args(g)
+                                  if T in f.free_symbols}, key=sympy.default_sort_key):
+                slope = sympy.diff(factor, T)
+                root = (sympy.cancel(-factor.xreplace({T: 0}) / slope) if T not in slope.free_symbols
+                        else _solve_quadratic(factor, T))
+                if root is None:
+                    continue
+                try:                # a root of the cleared denominators (sin θ = 0 above) is no solution
+                    if oracle.is_zero(eq.xreplace({unknown: sympy.atan(root)})):
+                        return sympy.atan(root)
+                except SingularPoint:
+                    continue
+    return None
 
 
 def _solve_through_sine(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
