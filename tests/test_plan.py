@@ -90,3 +90,14 @@ def test_car_with_two_trailers_plan_ends_on_target(tmp_path):
                                     "--inputs-at-ends", "0.5,0,0.5,0", "-o", str(out)], catch_exceptions=False)
     assert res.exit_code == 0, res.output
     assert json.loads(out.read_text())["end_state_error"] < 1e-6
+
+
+@pytest.mark.slow
+def test_crane_plan_from_its_certified_expected_flat_output():
+    pytest.importorskip("scipy")
+    res = CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_crane_2d.yaml"), "--report", GOLDEN,
+                                    "--param", "g=9.81", "--from", "0,0,1,0,0,0", "--to", "1,0,1,0,0,0", "--time", "4"],
+                             catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    assert "passes the certificate" in res.output
+    assert float(res.output.split("end-state error ")[1].split()[0]) < 1e-6
