@@ -84,6 +84,16 @@ def expansion_terms(e: sympy.Expr, cap: int = 10 ** 6) -> int:
     return 1
 
 
+def normalize_light(expr) -> sympy.Expr:
+    """:func:`normalize`, except that a coefficient whose expanded numerator would exceed
+    ``EXPANSION_LIMIT`` terms is left as it is (for P(F) of a rewritten model, where ``cancel`` of
+    ∂f/∂x can take seconds per entry)."""
+    e = sympy.sympify(expr)
+    if e.is_Atom or expansion_terms(e) > EXPANSION_LIMIT:
+        return e
+    return normalize(e)
+
+
 def normalize(expr) -> sympy.Expr:
     """Cheap size reduction of a coefficient (cosmetic: never used to decide zero-ness).
 
@@ -94,7 +104,7 @@ def normalize(expr) -> sympy.Expr:
     e = sympy.sympify(expr)
     if e.is_Atom:
         return e
-    if ops(e) > NORMALIZE_LIMIT or expansion_terms(e) > EXPANSION_LIMIT:   # cancel is pathological there
+    if ops(e) > NORMALIZE_LIMIT:      # cancel is pathological on large expressions
         return e
     if e.has(sympy.tan):
         e = e.replace(sympy.tan, lambda a: sympy.sin(a) / sympy.cos(a))

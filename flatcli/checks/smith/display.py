@@ -41,7 +41,13 @@ def cap(text: str) -> str:
     return f"<expression of {len(text)} characters>"
 
 
+SHOW_OPS_LIMIT = 800     # an operator whose coefficients are larger is summarised without printing it
+
+
 def _show_poly(p: OrePoly, nice: bool = False) -> str:
+    size = sum(expr_ops(c) for c in p.coeffs)
+    if size > SHOW_OPS_LIMIT:           # printing alone would take seconds (and be capped anyway)
+        return f"<operator of degree {p.degree()} with coefficients of {size} operations>"
     if nice:
         return cap(canonical(sum((_display_expr(c, True) * DISPLAY_D ** k
                                    for k, c in enumerate(p.coeffs)), ZERO)))

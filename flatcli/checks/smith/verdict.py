@@ -9,7 +9,7 @@ import sympy
 
 from ...kernel.generic import GenericOracle
 from ...kernel.jets import TIME, ConversionError
-from ...kernel.ore import (BudgetExhausted, OreMatrix, TooLarge, WorkBudget, normalize, right_product,
+from ...kernel.ore import (BudgetExhausted, OreMatrix, TooLarge, WorkBudget, normalize, normalize_light, right_product,
                            right_product_inverse, right_product_inverse_rows)
 from ...kernel.ore import ops as expr_ops
 from ...kernel.ore_smith import SmithDecomposition, smith
@@ -114,6 +114,8 @@ def _u_evidence(V: Variational, dec: SmithDecomposition, evidence: Dict) -> None
     evidence["U_factors"] = [cap(a) for a in acts[:40]] + ([f"... {len(acts) - 40} more"] if len(acts) > 40 else [])
     evidence["ord_U_factors"] = max((a.p.degree() for a in dec.right if a.p is not None), default=0)
     try:
+        if _actions_size(dec.right) > 2 * EXPAND_LIMIT:     # display only: not worth the normalisations
+            raise TooLarge(f"the elementary actions exceed {2 * EXPAND_LIMIT} operations")
         U = right_product(dec.right, q, V.R, max_ops=EXPAND_LIMIT)
         Ui = right_product_inverse(dec.right, q, V.R, max_ops=EXPAND_LIMIT)
     except TooLarge:
@@ -248,7 +250,7 @@ WORK_LIMIT = 700000          # total sympy operations handed to the simplifier i
 
 
 WORK_LIMIT_UNCONTROLLABLE = 50000   # ... when the tangent system is already known not to be controllable
-BUDGET_SECONDS = 7.0         # wall clock of one smith test (the runner's timeout is 10 s in the invariance runs)
+BUDGET_SECONDS = 8.0         # wall clock of one smith test (the runner's timeout is 10 s in the invariance runs)
 
 
 def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget: WorkBudget) -> CheckResult:
@@ -336,9 +338,10 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     model = plain_model(model)
     budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the bounds start after it
     try:
-        V = variational_system(model, oracle, budget.simplifier())
+        V = variational_system(model, oracle, budget.simplifier(normalize_light))
     except ConversionError as exc:
         return CheckResult(TEST, "not_applicable", "", f"cannot build the jet space: {exc}")
+    V.F.simp = V.R.simplify = budget.simplifier()     # the full normalisation from here on
     V.budget = budget
     budget.limit = WORK_LIMIT
     budget.start_clock()
