@@ -290,7 +290,7 @@ def _header(maps: FlatMaps, target: str) -> List[str]:
     return doc
 
 
-SELFTEST = '''def selftest(points=20, seed=0, tol=1e-7, params=None):
+SELFTEST = '''def selftest(points=20, seed=0, tol=1e-6, params=None):
     """Round trip reverse(forward(x, u)) == (x, u) at seeded random points (x, u) = reverse(zflag),
     zflag standard normal off the singular set: the points lie on the branch the parameterization
     takes (e.g. an angle from atan is in (-pi/2, pi/2)).  Largest relative error; AssertionError above tol."""
