@@ -22,14 +22,18 @@ Pipeline (DESIGN §2.4):
    output that fails it is a bug (verdict ``error``), never ``flat``;
 6. nothing found ⇒ ``inconclusive`` with the order searched.
 
-All zero / rank / pivot decisions are taken by the generic oracle.
-from __future__ import annotations
+All zero / rank / pivot decisions are taken by the generic oracle.  Decided on values
+before any symbolic work: hyper-regularity of an explicit model (the tangent ranks,
+:mod:`flatcli.checks.tangent`) and, with one input, Corollary 5 (ω ∧ dω = 0 for ω = λ·dx,
+:mod:`.single`, exact GF(p) values and gradients); the symbolic steps then only serve to show
+the flat output.  The symbolic work is bounded by operations (``WORK_LIMIT``) and by a wall
+clock (``BUDGET_SECONDS``); a bound reached is named in an ``inconclusive`` reason.
 
 Package layout: :mod:`.forms` (exterior algebra on the jet space), :mod:`.span` (1-forms
 over K, derived flag), :mod:`.integrals` (first integrals), :mod:`.operators` (operators
 with form coefficients), :mod:`.variational` (P(F)), :mod:`.display`, :mod:`.search`
-(unimodular M, moving frame), :mod:`.verdict` (the verdict; ``check`` is the entry point
-the runner calls through :func:`flatcli.checks.get_check`).
+(unimodular M, moving frame), :mod:`.single` (one input, on values), :mod:`.verdict` (the
+verdict; ``check`` is the entry point the runner calls through :func:`flatcli.checks.get_check`).
 """
 from __future__ import annotations
 
