@@ -1,7 +1,7 @@
 """Random strict-feedback systems with elementary functions (issue 19): decided share and seconds.
 
 usage: python benchmarks/bench_tower.py [--count 20] [--seed 0] [--min-states 6] [--max-states 10]
-                                        [--timeout 60] [--jobs 1] [--out benchmarks/results/tower.json]
+                                        [--timeout 60] [--out benchmarks/results/tower.json]
 
 Single-input systems x_i' = x_(i+1) + φ_i(x_1..x_i), x_n' = u + φ_n(x), with φ_i random sums of
 terms c·x_j², c·x_j·x_k, c·sin x_j, c·cos x_j, c·exp(±x_j), c·atan x_j, c·log(1 + x_j²),
@@ -11,14 +11,15 @@ n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ 
 distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
 static feedback linearizable and, with one input, not flat (Charlet-Lévine-Marino 1989).
 
-Runs ``flatcli``'s derived test on each (``--timeout`` seconds each, ``--jobs`` workers) and
-records per system: states, expected verdict, verdict, seconds, certified flat output, and the
+Runs ``flatcli``'s derived test on each, one at a time in a child process (``--timeout`` seconds
+each; the seconds are the test's own, up to its verdict and certified flat output) and records per system: states, expected verdict, verdict, seconds, certified flat output, and the
 numeric fallbacks of the genericity block; then the decided share and the largest time.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import random
 import sys
@@ -73,21 +74,44 @@ def write_yaml(model: dict, path: str) -> None:
         fh.write("\n".join(lines) + "\n")
 
 
-def run(models, a):
-    from dataclasses import replace
-
+def _check_one(path: str, queue) -> None:
+    from flatcli.checks.derived import check
     from flatcli.checks.options import CheckOptions
     from flatcli.loader import load_model
-    from flatcli.runner import build_jobs, collect, run_jobs
+    model = load_model(path)
+    t0 = time.perf_counter()
+    result = check(model, CheckOptions())
+    queue.put((result.to_dict(), round(time.perf_counter() - t0, 3)))
+
+
+def run_one(path: str, timeout: float):
+    """(result dictionary, seconds) of the derived test on one model in a child process (the
+    test's own verdict: the parameterization the CLI attaches afterwards is not timed), or a
+    ``timeout`` result."""
+    q = multiprocessing.Queue()
+    p = multiprocessing.Process(target=_check_one, args=(path, q))
+    p.start()
+    p.join(timeout)
+    if p.is_alive():
+        p.terminate()
+        p.join()
+        return {"verdict": "timeout", "reason": f"over {timeout} s"}, timeout
+    try:
+        return q.get(timeout=5)
+    except Exception:  # the child died: recorded, never fatal
+        return {"verdict": "error", "reason": f"child exit code {p.exitcode}"}, 0.0
+
+
+def run(models, a):
+    """{name: (result dictionary, seconds)}, one model after the other."""
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        loaded = []
         for m in models:
             path = os.path.join(tmp, m["name"] + ".yaml")
             write_yaml(m, path)
-            loaded.append(load_model(path))
-        jobs = [replace(j, index=i) for i, j in enumerate(build_jobs(loaded, ["derived"]))]
-        results = run_jobs(jobs, CheckOptions(), n_jobs=a.jobs, timeout=a.timeout)
-        return {u.model.name: (u.result, round(sum(u.seconds.values()), 3)) for u in collect(jobs, results)}
+            out[m["name"]] = run_one(path, a.timeout)
+            print(f"  {m['name']}: {out[m['name']][0]['verdict']} {out[m['name']][1]} s", file=sys.stderr, flush=True)
+    return out
 
 
 def main(argv=None) -> int:
@@ -97,7 +121,6 @@ def main(argv=None) -> int:
     p.add_argument("--min-states", type=int, default=6)
     p.add_argument("--max-states", type=int, default=10)
     p.add_argument("--timeout", type=float, default=60)
-    p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--out", default=os.path.join(ROOT, "benchmarks", "results", "tower.json"))
     a = p.parse_args(argv)
     rng = random.Random(a.seed)
@@ -107,8 +130,7 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     rows = []
     for m in models:
-        r, secs = table[m["name"]]
-        d = r.to_dict() if hasattr(r, "to_dict") else r
+        d, secs = table[m["name"]]
         gen = ((d.get("assumptions") or {}).get("genericity") or {})
         want = "flat" if m["expect"]["flat"] else "not_flat"
         rows.append({"name": m["name"], "states": len(m["states"]), "equations": m["equations"],
@@ -125,7 +147,7 @@ def main(argv=None) -> int:
                "decided_6_to_8_states_within_10s": sum(1 for r in small if r in decided and r["seconds"] <= 10),
                "systems_6_to_8_states": len(small),
                "numeric_fallbacks": sum(r["numeric_fallbacks"] or 0 for r in rows),
-               "wall_seconds": round(wall, 1), "seed": a.seed, "timeout": a.timeout, "jobs": a.jobs}
+               "wall_seconds": round(wall, 1), "seed": a.seed, "timeout": a.timeout}
     out = {"summary": summary, "systems": rows}
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as fh:

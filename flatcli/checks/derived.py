@@ -37,9 +37,10 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
 
 
 def _genericity(oracle: GenericOracle, options: CheckOptions) -> dict:
+    tower = oracle.tower_atoms()        # elementary atoms evaluated exactly (kernel/tower.py, issue 19)
     return {"seed": options.seed, "points": options.points, "skipped_points": oracle.skipped,
             "numeric_fallbacks": oracle.numeric_fallbacks,
-            "numeric_unstable_points": oracle.numeric_unstable}
+            "numeric_unstable_points": oracle.numeric_unstable, **({"tower": tower} if tower else {})}
 
 
 def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions,

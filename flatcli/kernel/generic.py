@@ -29,7 +29,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import mpmath
 import sympy
 
-from .tower import PRIME, NotExact, SingularPoint, Tower, atan_mod, log_mod, power_mod
+from .tower import NON_SQUARE_TRIES, PRIME, NonSquare, NotExact, SingularPoint, Tower, atan_mod, log_mod, power_mod
 
 NUMERIC_DIGITS = 60
 PHASE_DENOMINATOR = 720720   # lcm(1..16): exp(i·a·t), exp(a·t) are exact in GF(p) when a's denominator divides it
@@ -542,6 +542,8 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
     c·log(b) are split off first: exp(c·log b) = b^c is an algebraic atom of the tower (Risch's
     structure theorem, kernel/tower.py), evaluated by :func:`flatcli.kernel.tower.power_mod`."""
     logs, rest = _split_log_terms(arg)
+    if arg.free_symbols:
+        point.tower().note("exp", sympy.exp(arg))
     v = 1
     for b, c in logs:
         v = v * power_mod(b, c, lambda f: _ev_mod(f, point, {})) % PRIME
@@ -605,6 +607,7 @@ def _ev_mod(e, point, memo):
             v = _exp_value_mod(x, point)
         elif x.is_Rational:         # a radical of the tower (kernel/tower.py)
             v = power_mod(b, x, lambda f: _ev_mod(f, point, memo))
+            point.tower().note("root", b ** sympy.Rational(1, x.q))
         else:
             raise NotExact(f"power {e}")
     elif isinstance(e, sympy.log) and len(e.args) == 1:
@@ -987,13 +990,31 @@ class GenericOracle:
     numeric_fallbacks: int = 0
     numeric_unstable: int = 0       # numeric points dropped: their rank changed with the precision
 
+    _points: Dict[int, GenericPoint] = field(default_factory=dict, repr=False, compare=False)
+
     def point(self, index: int) -> GenericPoint:
-        return GenericPoint(self.seed, index)
+        """The point of this index (one object per index: the tower's atoms met at it, and their
+        independence check, are shared by every decision of the oracle)."""
+        pt = self._points.get(index)
+        if pt is None:
+            pt = GenericPoint(self.seed, index)
+            self._points[index] = pt
+        return pt
+
+    def tower_atoms(self) -> List[Dict[str, str]]:
+        """The elementary atoms of the tower (kernel/tower.py) met at the oracle's points, with
+        their derivation rules, sorted (the genericity block of a report)."""
+        seen = set()
+        for pt in self._points.values():
+            if pt._tower is not None:
+                seen |= pt._tower.atoms
+        return [{"atom": a, "rule": r} for a, r in sorted(seen)]
 
     def _eval_matrix_at_points(self, entries, modular: bool = True):
         out = []
         idx = 0
-        while len(out) < self.points and idx < self.max_tries:
+        bound = self.max_tries
+        while len(out) < self.points and idx < bound:
             try:
                 m = evaluate_matrix(entries, self.point(idx), modular)
                 if not m.exact:
@@ -1005,6 +1026,9 @@ class GenericOracle:
                         idx += 1
                         continue
                 out.append(m)
+            except NonSquare:           # a radicand that is not a square here: the next points may do
+                self.skipped += 1
+                bound = min(bound + 1, NON_SQUARE_TRIES * self.max_tries)
             except (SingularPoint, ZeroDivisionError):
                 self.skipped += 1
             idx += 1

@@ -45,7 +45,7 @@ from sympy.polys.rings import PolyElement, ring
 
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, ReducedPoint, SingularPoint,
                       evaluate_exact, evaluate_mod, independent_in_order, phase_terms, rank_at)
-from .tower import atan_normal, log_parts, radical_parts
+from .tower import NON_SQUARE_TRIES, NonSquare, atan_normal, log_parts, radical_parts
 
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
@@ -990,9 +990,13 @@ def point_matrices(oracle: GenericOracle, rows_at: Callable[[GenericPoint], list
     counted), in GF(p) or, with ``modular=False``, exact over Q."""
     out = []
     idx = 0
-    while len(out) < oracle.points and idx < oracle.max_tries:
+    bound = oracle.max_tries
+    while len(out) < oracle.points and idx < bound:
         try:
             out.append(PointMatrix(rows_at(oracle.point(idx)), True, PRIME if modular else None))
+        except NonSquare:           # a radicand that is not a square here (kernel/tower.py)
+            oracle.skipped += 1
+            bound = min(bound + 1, NON_SQUARE_TRIES * oracle.max_tries)
         except (SingularPoint, ZeroDivisionError):
             oracle.skipped += 1
         idx += 1

@@ -69,6 +69,15 @@ class SingularPoint(ArithmeticError):
     """A denominator vanishes (or a log/sqrt argument is invalid) at this point."""
 
 
+class NonSquare(SingularPoint):
+    """An even root of a radicand whose value is not a square in GF(p) at this point (about half
+    of the points for each radicand factor): loops over points may try further ones
+    (:data:`NON_SQUARE_TRIES` times their bound)."""
+
+
+NON_SQUARE_TRIES = 4
+
+
 def seeded_residue(seed: int, index: int, key: str) -> int:
     """A random non-zero element of GF(p) that depends only on (seed, index, key)."""
     digest = hashlib.sha256(f"{seed}:{index}:{key}".encode()).digest()
@@ -97,7 +106,7 @@ def root_mod(a: int, q: int) -> int:
     check_root_order(q)
     if pow(a, SQUARES_ORDER, PRIME) != 1:
         if q % 2 == 0:
-            raise SingularPoint(f"even root of a non-square at this point")
+            raise NonSquare("even root of a non-square at this point")
         return (-root_mod(-a, q)) % PRIME
     return pow(a, pow(q, -1, SQUARES_ORDER), PRIME)
 
@@ -191,7 +200,7 @@ def power_mod(base: sympy.Expr, exponent: sympy.Rational, value: Callable[[sympy
         if r:
             try:
                 root = root_mod(a, q)
-            except SingularPoint:
+            except NonSquare:
                 if part[0] == "p":          # a constant radicand: no root at any point
                     raise NotExact(f"{q}-th root of {f} in GF(p)") from None
                 raise
@@ -331,6 +340,14 @@ class Tower:
         self.index = index
         self.primitives: List[Tuple[str, sympy.Expr]] = []
         self._values: Dict[Tuple[str, sympy.Expr], int] = {}
+        self.atoms: set = set()         # (atom, derivation rule) met at this point, for reports
+        self._noted: set = set()
+
+    def note(self, kind: str, atom: sympy.Expr) -> None:
+        """Record an atom evaluated at this point (exp, root; primitives record themselves)."""
+        if (kind, atom) not in self._noted:
+            self._noted.add((kind, atom))
+            self.atoms.add((sympy.sstr(atom), RULES[kind]))
 
     def primitive(self, kind: str, f: sympy.Expr) -> int:
         key = (kind, f)
@@ -341,6 +358,7 @@ class Tower:
         if not primitives_independent(items):
             raise NotExact(f"{kind}({f}) is algebraically dependent on {self.describe()}")
         v = seeded_residue(self.seed, self.index, f"tower:{kind}:{sympy.srepr(f)}")
+        self.note(kind, sympy.log(f) if kind == "log" else sympy.atan(f))
         self.primitives.append(key)
         self._values[key] = v
         return v
