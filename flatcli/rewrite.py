@@ -286,7 +286,8 @@ def rewrite_model(model: Model, seed: int, state_map: bool = True, feedback: boo
         model, name=model.name + suffix, path=stem + suffix + (ext or ".yaml"),
         description=(model.description + " " + note).strip(),
         states=t.new_states, inputs=t.new_inputs, equations=t.vector_field(model.equations),
-        candidates=candidates, expect=replace(model.expect, flat_output=flat_output))
+        candidates=candidates, expect=replace(model.expect, flat_output=flat_output),
+        form="", reduced=None)     # written equations now: a mechanics model's forms stay with the original
     return _as_written(new)
 
 

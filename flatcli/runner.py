@@ -52,10 +52,9 @@ from typing import Callable, Dict, Iterable, Iterator, List, Mapping, Optional, 
 import sympy
 
 from .childproc import read_child
-from .checks import available_tests, get_check
+from .checks import available_tests, run_check
 from .checks.combined import EXPECT_JOB, certify_expected, expect_applies
 from .checks.options import CheckOptions
-from .checks.parameterization import attach_parameterization
 from .model import TEST_NAMES, Model
 from .merge import Unit, collect, merge_families  # noqa: F401  (re-exported)
 from .result import CheckResult
@@ -381,14 +380,15 @@ def _check(job: Job, model: Model, options: CheckOptions, provisional, start: fl
     if job.test == EXPECT_JOB:
         return certify_expected(model, options)
     if provisional is None:
-        return get_check(job.test)(model, options)
-    result = importlib.import_module(f"flatcli.checks.{available_tests()[job.test]}").check(model, options)
-    if result.verdict == "flat" and result.flat_output and "parameterization" not in result.evidence:
-        cut = result.to_dict()
-        cut["evidence"] = {**cut["evidence"], "parameterization": {"found": False, "reason": PARAMETERIZATION_CUT}}
-        provisional({"index": job.index, "result": cut, "seconds": time.perf_counter() - start})
-    attach_parameterization(model, result, options)
-    return result
+        return run_check(job.test, model, options)
+
+    def send_provisional(result: CheckResult) -> None:
+        if result.verdict == "flat" and result.flat_output and "parameterization" not in result.evidence:
+            cut = result.to_dict()
+            cut["evidence"] = {**cut["evidence"], "parameterization": {"found": False,
+                                                                       "reason": PARAMETERIZATION_CUT}}
+            provisional({"index": job.index, "result": cut, "seconds": time.perf_counter() - start})
+    return run_check(job.test, model, options, send_provisional)
 
 
 def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem: List,

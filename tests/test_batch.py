@@ -318,7 +318,7 @@ def test_cache_second_run_does_no_symbolic_work(tmp_path, monkeypatch):
     first = run("check", *files, *args)
     assert "cache: 0 hit(s), 11 stored" in first.stderr   # 9 tests, 2 certificates of expected outputs
     calls = []
-    monkeypatch.setattr(runner, "get_check", lambda name: calls.append(name) or (lambda *a: 1 / 0))
+    monkeypatch.setattr(runner, "run_check", lambda name, *a: calls.append(name) or 1 / 0)
     second = run("check", *files, *args)
     assert calls == [] and "cache: 11 hit(s), 0 stored" in second.stderr
     assert second.stdout == first.stdout

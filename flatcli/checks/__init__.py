@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import importlib
-from typing import Callable, Dict
+from typing import Callable, Dict, Optional
 
 from ..model import TEST_NAMES
 
@@ -32,13 +32,26 @@ REDUCED_FORM_TESTS = frozenset({"ruled"})
 
 
 def _check_and_parameterize(name: str, model, options):
+    return run_check(name, model, options)
+
+
+def run_check(name: str, model, options, before_parameterization: Optional[Callable] = None):
+    """The pipeline of one test on one model point: the form it runs on (the reduced form for
+    :data:`REDUCED_FORM_TESTS` when the model has one), the check, then for a ``flat`` result
+    the parameterization of its flat output, and the form recorded in the evidence.
+
+    ``before_parameterization(result)`` is called between the check and the parameterization
+    (the runner sends a provisional result from there, so that a time limit hit while
+    parameterizing keeps the verdict)."""
     target = model.reduced if model.reduced is not None and name in REDUCED_FORM_TESTS else model
     result = importlib.import_module(f"{__name__}.{_MODULES[name]}").check(target, options)
-    from .parameterization import attach_parameterization
-    attach_parameterization(target, result, options)
     if target.form:
         # the report says which form of the system each test ran on (issue 16)
         result = dataclasses.replace(result, evidence={**result.evidence, "model_form": target.form})
+    if before_parameterization is not None:
+        before_parameterization(result)
+    from .parameterization import attach_parameterization
+    attach_parameterization(target, result, options)
     return result
 
 
