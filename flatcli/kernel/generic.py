@@ -29,7 +29,8 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import mpmath
 import sympy
 
-from .tower import NON_SQUARE_TRIES, PRIME, NonSquare, NotExact, SingularPoint, Tower, atan_mod, log_mod, power_mod
+from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, atan_mod, log_mod,  # noqa: F401
+                    power_mod, rational_reconstruction, reduce_fraction, split_log_terms)
 
 NUMERIC_DIGITS = 60
 PHASE_DENOMINATOR = 720720   # lcm(1..16): exp(i·a·t), exp(a·t) are exact in GF(p) when a's denominator divides it
@@ -169,14 +170,14 @@ class ReducedPoint(GenericPoint):
     base: Optional[GenericPoint] = None
 
     def value_mod(self, sym: sympy.Symbol) -> int:
-        return _reduce(self.base.value(sym))
+        return reduce_fraction(self.base.value(sym))
 
     def circle_mod(self, sym: sympy.Symbol) -> Tuple[int, int]:
         c, s_ = self.base.circle(sym)
-        return _reduce(c), _reduce(s_)
+        return reduce_fraction(c), reduce_fraction(s_)
 
     def exp_mod(self, sym: sympy.Symbol) -> int:
-        return _reduce(self.base.exp(sym))
+        return reduce_fraction(self.base.exp(sym))
 
     def phase_root_mod(self, key: str, coordinate: bool = False) -> Tuple[int, int]:
         if coordinate:
@@ -190,92 +191,6 @@ class ReducedPoint(GenericPoint):
 
     def tower(self) -> Tower:
         return self.base.tower()
-
-
-def _reduce(v: Fraction) -> int:
-    if v.denominator % PRIME == 0:
-        raise SingularPoint("a denominator divisible by p")
-    return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
-
-
-class ModP:
-    """An element of GF(PRIME) that reads like a Fraction: field operations with ints, Fractions and
-    other ModP (a Fraction stands for its reduction), ==, hash, and ``numerator``/``denominator``
-    of its rational reconstruction (Wang).  The exact value of a tower atom at a
-    :class:`ReducedPoint`, for callers written for rational point values.  No order (<): a
-    residue has no sign."""
-    __slots__ = ("v",)
-
-    def __init__(self, v: int):
-        self.v = v % PRIME
-
-    @staticmethod
-    def _lift(x) -> int:
-        if isinstance(x, ModP):
-            return x.v
-        if isinstance(x, int):
-            return x % PRIME
-        if isinstance(x, Fraction):
-            return _reduce(x)
-        raise TypeError(f"ModP and {type(x).__name__}")
-
-    def __add__(self, o):
-        return ModP(self.v + ModP._lift(o))
-
-    __radd__ = __add__
-
-    def __sub__(self, o):
-        return ModP(self.v - ModP._lift(o))
-
-    def __rsub__(self, o):
-        return ModP(ModP._lift(o) - self.v)
-
-    def __mul__(self, o):
-        return ModP(self.v * ModP._lift(o))
-
-    __rmul__ = __mul__
-
-    def __truediv__(self, o):
-        return ModP(self.v * _inv(ModP._lift(o)))
-
-    def __rtruediv__(self, o):
-        return ModP(ModP._lift(o) * _inv(self.v))
-
-    def __neg__(self):
-        return ModP(-self.v)
-
-    def __pos__(self):
-        return self
-
-    def __bool__(self):
-        return self.v != 0
-
-    def __eq__(self, o):
-        try:
-            return self.v == ModP._lift(o)
-        except (TypeError, SingularPoint):
-            return NotImplemented
-
-    def __hash__(self):
-        q = rational_reconstruction(self.v)
-        return hash(q) if q is not None else hash(("ModP", self.v))
-
-    def _fraction(self) -> Fraction:
-        q = rational_reconstruction(self.v)
-        if q is None:
-            raise NotExact("a residue without a small rational preimage")
-        return q
-
-    @property
-    def numerator(self) -> int:
-        return self._fraction().numerator
-
-    @property
-    def denominator(self) -> int:
-        return self._fraction().denominator
-
-    def __repr__(self):
-        return f"ModP({self.v})"
 
 
 # ----------------------------------------------------------------------------
@@ -541,7 +456,7 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
     transcendental, Lindemann-Weierstrass: the term 1 gets its own random root; no π).  Terms
     c·log(b) are split off first: exp(c·log b) = b^c is an algebraic atom of the tower (Risch's
     structure theorem, kernel/tower.py), evaluated by :func:`flatcli.kernel.tower.power_mod`."""
-    logs, rest = _split_log_terms(arg)
+    logs, rest = split_log_terms(arg)
     if arg.free_symbols:
         point.tower().note("exp", sympy.exp(arg))
     v = 1
@@ -557,21 +472,6 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
             e = point.exp_root_mod(key, sym is not None)
         v = v * (pow(e, k, PRIME) if k >= 0 else pow(_inv(e), -k, PRIME)) % PRIME
     return v
-
-
-@functools.lru_cache(maxsize=4096)
-def _split_log_terms(arg: sympy.Expr) -> Tuple[Tuple[Tuple[sympy.Expr, sympy.Rational], ...], sympy.Expr]:
-    """arg = Σ c·log(b) + rest with rational c (the log terms as ((b, c), ...), sorted)."""
-    if not arg.has(sympy.log):
-        return (), arg
-    logs, rest = [], []
-    for t in sympy.Add.make_args(sympy.expand(arg)):
-        c, f = t.as_coeff_Mul()
-        if isinstance(f, sympy.log) and c.is_Rational:
-            logs.append((f.args[0], c))
-        else:
-            rest.append(t)
-    return tuple(sorted(logs, key=lambda t: sympy.default_sort_key(t[0]))), sympy.Add(*rest)
 
 
 def evaluate_mod(expr: sympy.Expr, point: GenericPoint, _memo: Optional[dict] = None) -> int:
@@ -718,20 +618,6 @@ def _vg_mod(e, point, index, memo, values):
         raise NotExact(f"no exact derivative for {type(e).__name__}")
     memo[e] = out
     return out
-
-
-def rational_reconstruction(a: int, m: int = PRIME) -> Optional[Fraction]:
-    """The fraction n/d with |n|, d ≤ sqrt(m/2) congruent to a mod m, or None (Wang's algorithm)."""
-    a %= m
-    bound = int((m // 2) ** 0.5)
-    r0, r1, s0, s1 = m, a, 0, 1
-    while r1 > bound:
-        q = r0 // r1
-        r0, r1 = r1, r0 - q * r1
-        s0, s1 = s1, s0 - q * s1
-    if s1 == 0 or abs(s1) > bound:
-        return None
-    return Fraction(r1, s1)
 
 
 # ----------------------------------------------------------------------------

@@ -45,7 +45,7 @@ from sympy.polys.rings import PolyElement, ring
 
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, ReducedPoint, SingularPoint,
                       evaluate_exact, evaluate_mod, independent_in_order, phase_terms, rank_at)
-from .tower import NON_SQUARE_TRIES, NonSquare, atan_normal, log_parts, radical_parts
+from .tower import NON_SQUARE_TRIES, NonSquare, atom_arguments, atom_depth, generator_expr
 
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
@@ -122,44 +122,6 @@ def _general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[
     return sorted(trig, key=sympy.srepr), sorted(exps, key=sympy.srepr)
 
 
-def _tower_atoms(exprs: Iterable[sympy.Expr]):
-    """The tower atoms of kernel/tower.py in the expressions: arguments of log and atan, and
-    (base, q) of the radicals base**(n/q), sorted canonically."""
-    logs, atans, roots = set(), set(), set()
-    for e in exprs:
-        e = sympy.sympify(e)
-        for a in e.atoms(sympy.log):
-            logs.add(a.args[0])
-        for a in e.atoms(sympy.atan):
-            atans.add(a.args[0])
-        for a in e.atoms(sympy.Pow):
-            b, x = a.args
-            if x.is_Rational and not x.is_Integer and b != sympy.E:
-                roots.add((b, int(x.q)))
-    try:            # only atoms the tower evaluates exactly (their values are read at every point)
-        for a in logs:
-            log_parts(a)
-        for a in atans:
-            atan_normal(a)
-        for b, q in roots:
-            radical_parts(b, sympy.Rational(1, q))
-    except NotExact as exc:
-        raise NotInRing(str(exc)) from None
-    key = sympy.default_sort_key
-    return (sorted(logs, key=key), sorted(atans, key=key),
-            sorted(roots, key=lambda t: (key(t[0]), t[1])))
-
-
-_TOWER_ATOMS = (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)
-
-
-def _atom_depth(arg: sympy.Expr) -> int:
-    """How many atoms (sin, cos, tan, exp, log, atan, radicals) occur inside an argument: chain
-    rules are built innermost first."""
-    radicals = [a for a in arg.atoms(sympy.Pow) if not a.args[1].is_Integer]
-    return len(arg.atoms(*_TOWER_ATOMS)) + len(radicals)
-
-
 def _diff_poly(p: PolyElement, i: int) -> PolyElement:
     """∂p/∂(generator i), by the exponents (PolyElement.diff looks the generator up by equality
     over all generators, which dominates in rings of hundreds of coordinates)."""
@@ -224,41 +186,14 @@ class DiffRing:
             self._gexp_index[arg] = len(names)
             names.append(f"GE{j}")
             self.kind.append(("GE", j))
-        # the tower of kernel/tower.py: log a, atan a, radicals b^(1/q), with the inverses 1/a, 1/b and
-        # 1/(1 + a²) as generators of their own (their relations a·(1/a) = 1, ρ^q = b hold at every
-        # point where values are read, like S² + C² = 1)
-        self._tlog, self._tatan, self._troot = _tower_atoms(exprs)
-        inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
-        self._tindex: Dict[Tuple[str, object], int] = {}
-        for kind, items in (("GL", self._tlog), ("GT", self._tatan), ("GR", self._troot), ("GI", inverses),
-                            ("GJ", self._tatan)):
-            for j, item in enumerate(items):
-                self._tindex[(kind, item)] = len(names)
-                names.append(f"{kind}{j}")
-                self.kind.append((kind, j))
-        self._titems = {"GL": self._tlog, "GT": self._tatan, "GR": self._troot, "GI": inverses, "GJ": self._tatan}
+        self._tower_generators(exprs, names)
         self._index = index
         self.domain = domain
         self.R, *self.gens = ring(",".join(names), domain)
         self.K = self.R.to_field()
         self.zero = self.R.zero
         self.one = self.R.one
-        self._display = []
-        for kind, i in self.kind:
-            if kind in self._titems:
-                item = self._titems[kind][i]
-                self._display.append(_tower_display(kind, item))
-                continue
-            if kind in ("GS", "GC", "GE"):
-                arg = self._general_exp[i] if kind == "GE" else self._general_trig[i]
-                self._display.append({"GS": sympy.sin, "GC": sympy.cos, "GE": sympy.exp}[kind](arg))
-                continue
-            if kind in "SC":
-                angle = sum(k * q for q, k in self._atoms[i])
-                self._display.append(sympy.sin(angle) if kind == "S" else sympy.cos(angle))
-                continue
-            s = self.symbols[i]
-            self._display.append({"v": s, "s": sympy.sin(s), "c": sympy.cos(s), "e": sympy.exp(s)}[kind])
+        self._display = [self._generator_display(kind, i) for kind, i in self.kind]
         # ∂/∂coord_a as (generator, multiplier) pairs: P ↦ Σ mult · ∂P/∂gen
         self._chain: List[List[Tuple[int, object]]] = []
         for a, c in enumerate(self.coords):
@@ -282,6 +217,36 @@ class DiffRing:
         self._chain_memo: Dict[int, tuple] = {}
         self._general_chain_rules()
 
+    def _generator_display(self, kind: str, i: int) -> sympy.Expr:
+        """The sympy expression of generator (kind, i); its value at a point is that expression's."""
+        if kind in self._titems:
+            return generator_expr(kind, self._titems[kind][i])
+        if kind in ("GS", "GC", "GE"):
+            arg = self._general_exp[i] if kind == "GE" else self._general_trig[i]
+            return {"GS": sympy.sin, "GC": sympy.cos, "GE": sympy.exp}[kind](arg)
+        if kind in "SC":
+            angle = sum(k * q for q, k in self._atoms[i])
+            return sympy.sin(angle) if kind == "S" else sympy.cos(angle)
+        s = self.symbols[i]
+        return {"v": s, "s": sympy.sin(s), "c": sympy.cos(s), "e": sympy.exp(s)}[kind]
+
+    def _tower_generators(self, exprs, names: List[str]) -> None:
+        """Generators of the tower of kernel/tower.py: log a, atan a, radicals b^(1/q), with the
+        inverses 1/a, 1/b and 1/(1 + a²) as generators of their own (their relations a·(1/a) = 1,
+        ρ^q = b hold at every point where values are read, like S² + C² = 1)."""
+        try:
+            self._tlog, self._tatan, self._troot = atom_arguments(exprs)
+        except NotExact as exc:
+            raise NotInRing(str(exc)) from None
+        inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
+        self._tindex: Dict[Tuple[str, object], int] = {}
+        self._titems = {"GL": self._tlog, "GT": self._tatan, "GR": self._troot, "GI": inverses, "GJ": self._tatan}
+        for kind in ("GL", "GT", "GR", "GI", "GJ"):
+            for j, item in enumerate(self._titems[kind]):
+                self._tindex[(kind, item)] = len(names)
+                names.append(f"{kind}{j}")
+                self.kind.append((kind, j))
+
     def _general_chain_rules(self) -> None:
         """Chain rules of the general atoms: ∂_a sin g = cos g·∂_a g, ∂_a cos g = −sin g·∂_a g,
         ∂_a exp h = exp h·∂_a h, with ∂_a g computed in the ring.  An argument may contain other
@@ -290,7 +255,7 @@ class DiffRing:
         atoms = [(arg, "t") for arg in self._gtrig_index] + [(arg, "e") for arg in self._gexp_index]
         atoms += [(arg, "GL") for arg in self._tlog] + [(arg, "GT") for arg in self._tatan]
         atoms += [(b, "GI") for b in self._titems["GI"]] + [(bq, "GR") for bq in self._troot]
-        for arg, kind in sorted(atoms, key=lambda t: (_atom_depth(t[0] if t[1] != "GR" else t[0][0]),
+        for arg, kind in sorted(atoms, key=lambda t: (atom_depth(t[0] if t[1] != "GR" else t[0][0]),
                                                       sympy.srepr(t[0]), t[1])):
             g = self.convert(arg if kind != "GR" else arg[0])
             if not isinstance(g, PolyElement):
@@ -766,19 +731,6 @@ def point_key(point: GenericPoint) -> tuple:
     """The cache key of a point's values: (seed, index), and whether it is the reduction mod p of
     the rational point (:class:`flatcli.kernel.generic.ReducedPoint`, other values)."""
     return point.seed, point.index, isinstance(point, ReducedPoint)
-
-
-def _tower_display(kind: str, item) -> sympy.Expr:
-    """The sympy expression of a tower generator (its value at a point is that expression's value)."""
-    if kind == "GL":
-        return sympy.log(item)
-    if kind == "GT":
-        return sympy.atan(item)
-    if kind == "GR":
-        return sympy.Pow(item[0], sympy.Rational(1, item[1]))
-    if kind == "GI":
-        return sympy.Pow(item, -1)
-    return sympy.Pow(1 + item ** 2, -1)
 
 
 def try_ring(coords: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr]) -> Optional[DiffRing]:

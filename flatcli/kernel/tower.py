@@ -52,7 +52,8 @@ import functools
 import hashlib
 import random
 from math import gcd
-from typing import Callable, Dict, List, Sequence, Tuple
+from fractions import Fraction
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
@@ -326,6 +327,177 @@ def _rank_mod(rows: Sequence[Sequence[int]], ncols: int) -> int:
                 rows[i] = [(x - f * y) % PRIME for x, y in zip(rows[i], rows[rank])]
         rank += 1
     return rank
+
+
+def _inverse(v: int) -> int:
+    if v % PRIME == 0:
+        raise SingularPoint("division by zero")
+    return pow(v, PRIME - 2, PRIME)
+
+
+def rational_reconstruction(a: int, m: int = PRIME) -> Optional[Fraction]:
+    """The fraction n/d with |n|, d ≤ sqrt(m/2) congruent to a mod m, or None (Wang's algorithm)."""
+    a %= m
+    bound = int((m // 2) ** 0.5)
+    r0, r1, s0, s1 = m, a, 0, 1
+    while r1 > bound:
+        q = r0 // r1
+        r0, r1 = r1, r0 - q * r1
+        s0, s1 = s1, s0 - q * s1
+    if s1 == 0 or abs(s1) > bound:
+        return None
+    return Fraction(r1, s1)
+
+
+def reduce_fraction(v: Fraction) -> int:
+    """The residue of a rational number mod p (SingularPoint for a denominator divisible by p)."""
+    if v.denominator % PRIME == 0:
+        raise SingularPoint("a denominator divisible by p")
+    return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
+
+
+class ModP:
+    """An element of GF(PRIME) that reads like a Fraction: field operations with ints, Fractions and
+    other ModP (a Fraction stands for its reduction), ==, hash, and ``numerator``/``denominator``
+    of its rational reconstruction (Wang).  The exact value of a tower atom at a
+    :class:`ReducedPoint`, for callers written for rational point values.  No order (<): a
+    residue has no sign."""
+    __slots__ = ("v",)
+
+    def __init__(self, v: int):
+        self.v = v % PRIME
+
+    @staticmethod
+    def _lift(x) -> int:
+        if isinstance(x, ModP):
+            return x.v
+        if isinstance(x, int):
+            return x % PRIME
+        if isinstance(x, Fraction):
+            return reduce_fraction(x)
+        raise TypeError(f"ModP and {type(x).__name__}")
+
+    def __add__(self, o):
+        return ModP(self.v + ModP._lift(o))
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        return ModP(self.v - ModP._lift(o))
+
+    def __rsub__(self, o):
+        return ModP(ModP._lift(o) - self.v)
+
+    def __mul__(self, o):
+        return ModP(self.v * ModP._lift(o))
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        return ModP(self.v * _inverse(ModP._lift(o)))
+
+    def __rtruediv__(self, o):
+        return ModP(ModP._lift(o) * _inverse(self.v))
+
+    def __neg__(self):
+        return ModP(-self.v)
+
+    def __pos__(self):
+        return self
+
+    def __bool__(self):
+        return self.v != 0
+
+    def __eq__(self, o):
+        try:
+            return self.v == ModP._lift(o)
+        except (TypeError, SingularPoint):
+            return NotImplemented
+
+    def __hash__(self):
+        q = rational_reconstruction(self.v)
+        return hash(q) if q is not None else hash(("ModP", self.v))
+
+    def _fraction(self) -> Fraction:
+        q = rational_reconstruction(self.v)
+        if q is None:
+            raise NotExact("a residue without a small rational preimage")
+        return q
+
+    @property
+    def numerator(self) -> int:
+        return self._fraction().numerator
+
+    @property
+    def denominator(self) -> int:
+        return self._fraction().denominator
+
+    def __repr__(self):
+        return f"ModP({self.v})"
+
+
+@functools.lru_cache(maxsize=4096)
+def split_log_terms(arg: sympy.Expr) -> Tuple[Tuple[Tuple[sympy.Expr, sympy.Rational], ...], sympy.Expr]:
+    """arg = Σ c·log(b) + rest with rational c (the log terms as ((b, c), ...), sorted)."""
+    if not arg.has(sympy.log):
+        return (), arg
+    logs, rest = [], []
+    for t in sympy.Add.make_args(sympy.expand(arg)):
+        c, f = t.as_coeff_Mul()
+        if isinstance(f, sympy.log) and c.is_Rational:
+            logs.append((f.args[0], c))
+        else:
+            rest.append(t)
+    return tuple(sorted(logs, key=lambda t: sympy.default_sort_key(t[0]))), sympy.Add(*rest)
+
+
+def atom_arguments(exprs: Sequence[sympy.Expr]):
+    """The tower atoms of kernel/tower.py in the expressions: arguments of log and atan, and
+    (base, q) of the radicals base**(n/q), sorted canonically."""
+    logs, atans, roots = set(), set(), set()
+    for e in exprs:
+        e = sympy.sympify(e)
+        for a in e.atoms(sympy.log):
+            logs.add(a.args[0])
+        for a in e.atoms(sympy.atan):
+            atans.add(a.args[0])
+        for a in e.atoms(sympy.Pow):
+            b, x = a.args
+            if x.is_Rational and not x.is_Integer and b != sympy.E:
+                roots.add((b, int(x.q)))
+    # only atoms the tower evaluates exactly (their values are read at every point); NotExact otherwise
+    for a in logs:
+        log_parts(a)
+    for a in atans:
+        atan_normal(a)
+    for b, q in roots:
+        radical_parts(b, sympy.Rational(1, q))
+    key = sympy.default_sort_key
+    return (sorted(logs, key=key), sorted(atans, key=key),
+            sorted(roots, key=lambda t: (key(t[0]), t[1])))
+
+
+ATOM_TYPES = (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)
+
+
+def atom_depth(arg: sympy.Expr) -> int:
+    """How many atoms (sin, cos, tan, exp, log, atan, radicals) occur inside an argument: chain
+    rules are built innermost first."""
+    radicals = [a for a in arg.atoms(sympy.Pow) if not a.args[1].is_Integer]
+    return len(arg.atoms(*ATOM_TYPES)) + len(radicals)
+
+
+def generator_expr(kind: str, item) -> sympy.Expr:
+    """The sympy expression of a tower generator (its value at a point is that expression's value)."""
+    if kind == "GL":
+        return sympy.log(item)
+    if kind == "GT":
+        return sympy.atan(item)
+    if kind == "GR":
+        return sympy.Pow(item[0], sympy.Rational(1, item[1]))
+    if kind == "GI":
+        return sympy.Pow(item, -1)
+    return sympy.Pow(1 + item ** 2, -1)
 
 
 class Tower:
