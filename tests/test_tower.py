@@ -218,3 +218,5 @@ def test_strict_feedback_system_with_elementary_atoms_is_certified_exactly():
     assert r.verdict == "flat" and r.flat_output == ["x1"]
     assert r.evidence["certificate"]["ok"]
     assert o.numeric_fallbacks == 0
+    tower = {a["atom"]: a["rule"] for a in r.assumptions["genericity"]["tower"]}
+    assert tower["atan(x1)"] == "d atan(a) = da / (1 + a^2)" and "sqrt(x3**2 + 1)" in tower

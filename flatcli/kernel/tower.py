@@ -148,16 +148,18 @@ def factorization(base: sympy.Expr) -> Tuple[int, Tuple[Tuple[int, int], ...], T
 
 
 def radical_parts(base: sympy.Expr, exponent: sympy.Rational):
-    """base^exponent as [(value key, expression or prime, integer power, root order)]: the value is
-    (expression's value)^power · (its root of that order), see :func:`root_mod`.  The sign of
-    ``base`` is absorbed into the first factor of odd multiplicity (−f is then the radicand)."""
+    """base^exponent as [(kind, factor, w, q, r)] ("f" a polynomial factor, "p" a prime): the value
+    is Π value(factor)^w · root_q(value(factor))^r (:func:`root_mod`), or (None, −1, n, 1) for a
+    sign (−1)^n.  The sign of ``base`` is absorbed into the first factor of odd multiplicity (−f is
+    then the radicand).  NotExact for a root of a negative constant, or of an even power of a
+    factor (its real value is an absolute value)."""
     sign, primes, factors = factorization(base)
     out = []
     signed = list(factors)
     if sign < 0:
         odd = next((i for i, (f, k) in enumerate(signed) if k % 2), None)
         if odd is None:
-            if not (exponent * 1).q % 2:
+            if exponent.q % 2 == 0:
                 raise NotExact(f"root of a negative number in {base}**{exponent}")
             out.append((None, sympy.Integer(-1), int(exponent.p) % 2, 1))
         else:
