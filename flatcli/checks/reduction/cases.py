@@ -31,6 +31,115 @@ MAX_CASES = 80            # bound on the number of case nodes per family
 MAX_RESTRICTION_NODES = 8000   # deterministic size limits (distinct DAG nodes) of the solved coordinates
 
 
+class CaseConditions:
+    """The unknowns of one case and how their conditions are solved (Rathinam-Sluis 1995 §3).
+
+    An obstruction must vanish identically in the coordinates and the jets of Y: its conditions
+    on the unknowns are read at random points (:func:`sample_span`) and solved
+    (:class:`Solver`); below the root, first at random parameter values (λ symbolic only,
+    cheap: no solution there means none for generic parameters), and with one unknown left from
+    GF(p) samples (:func:`lambda_components`)."""
+
+    def __init__(self, family: "Family", sub: Dict[sympy.Symbol, sympy.Expr], depth: int):
+        self.family, self.depth = family, depth
+        seed = family.options.seed
+        rep = dict(sub)
+        self.system = substitute_system(family.base, rep)
+        self.outputs = [sympy.sympify(h).xreplace(rep) for h in family.candidate.outputs]
+        self.unknowns = tuple(u for u in family.unknowns if u not in rep and (
+            any(o.has(u) for o in self.outputs) or any(f.has(u) for f in self.system.f)))
+        self.pool = PointPool(self.unknowns, seed)
+        self.lam = tuple(u for u in self.unknowns if u in family.candidate.unknowns)
+        self.params_here = tuple(u for u in self.unknowns if u not in self.lam)
+        self.fixed = {u.name: GenericPoint(seed + 43, 0).value(u) for u in self.params_here}
+        self.fixed2 = {u.name: GenericPoint(seed + 47, 0).value(u) for u in self.params_here}
+        # below the root, the large obstructions are first solved at random parameter values
+        self.pool_lam = PointPool(self.lam, seed, self.fixed) if self.lam and self.params_here and depth else None
+        s = family.solver
+        self.solver_lam = Solver(self.lam, s.positive, s.nonzero, s.primary)
+        self.pruned: List[str] = []
+        self.unevaluated: List[str] = []     # conditions with no exactly evaluable point: never "no solution"
+        self.pivot_cache: Dict[sympy.Expr, list] = {}
+        self.coordinates = set(self.system.states) | set(self.system.inputs)
+        self.origin = {u: sympy.Integer(0) for u in self.lam}
+
+    def solve_sampled(self, fn, nonzero=(), what="", full=False):
+        """Components of {fn(point) = 0 at every point}.  Below the root, once every unknown of
+        the family is fixed, the only solutions left are relations among the model's
+        parameters: they are not searched (the oracle has decided the generic case; the paper's
+        cases are conditions on λ)."""
+        fam, lam = self.family, self.lam
+        if self.depth and not lam:
+            if what:
+                self.pruned.append(what)
+            return [], []
+        if self.pool_lam is not None and not full and len(lam) == 1:
+            # one unknown left: its values from GF(p) samples, without symbolic λ arithmetic
+            cs = lambda_components(fn, lam[0], self.fixed, self.fixed2, fam.options.seed, fam.differ)
+            if cs is not None:
+                if what:
+                    self.pruned.append(what)
+                comps = [{lam[0]: c} for c in cs
+                         if not any(fam.oracle.is_zero(sympy.sympify(e).xreplace({lam[0]: c})) for e in nonzero)]
+                return comps, []
+        if self.pool_lam is not None and not full:
+            polys1 = sample_span(self.pool_lam, fn)
+            if polys1 is not None:
+                rep = {u: sympy.Rational(v.numerator, v.denominator)
+                       for u, v in ((u, self.fixed[u.name]) for u in self.params_here)}
+                nz1 = [sympy.sympify(e).xreplace(rep) for e in nonzero]
+                nz1 = [e for e in nz1 if e.has(*lam)]
+                c1, u1 = self.solver_lam.components(polys1, nz1)
+                if not [c for c in c1 if c] and not u1:
+                    if what:
+                        self.pruned.append(what)
+                    return [], []
+        polys = sample_span(self.pool, fn)
+        if polys is None:
+            # no point could be evaluated exactly (e.g. sin of a non-integer multiple of a
+            # coordinate with the unknowns symbolic): the conditions are unknown, not unsolvable
+            self.unevaluated.append(what or "conditions")
+            return [], []
+        if not polys:
+            return [], []
+        return fam.solver.components(polys, nonzero)
+
+    def special(self, expr):
+        """Components of the unknowns for which expr vanishes identically in the coordinates."""
+        if not self.unknowns or not (self.family.differ.free(expr) & set(self.unknowns)):
+            return []
+        if expr in self.pivot_cache:
+            return self.pivot_cache[expr]
+        comps, _uns = self.solve_sampled(lambda sp: [sp.ev(expr).numer], what="pivots of the restriction",
+                                         full=True)
+        comps = [c for c in comps if c]
+        self.pivot_cache[expr] = comps
+        return comps
+
+    def vanishes_at_origin(self, a) -> bool:
+        try:
+            return self.family.oracle.is_zero(self.family.differ.xreplace(a, self.origin))
+        except (SingularPoint, ZeroDivisionError):
+            return True
+
+    def pivot_key(self, a):
+        """The restriction's preference among pivots (smaller first)."""
+        fa = self.family.differ.free(a)
+        if not fa:
+            return 0
+        if not (fa & set(self.unknowns)):
+            return 1
+        # a pivot that vanishes for special unknowns makes those a separate case.  Among
+        # such pivots prefer one that does not vanish where the family's unknowns are 0, so
+        # that this natural member stays in the generic chart (3D rigid body: solve for
+        # w2', w3' with pivots lam1 + k2, lam1 + k3 as the paper does, not for w1' with
+        # pivot lam2 or lam3)
+        at_origin = 1 if self.lam and self.vanishes_at_origin(a) else 0
+        if not (fa & self.coordinates):
+            return 2 + at_origin
+        return 4 if not self.special(a) else 5 + at_origin
+
+
 @dataclass
 class Family:
     model: Model
@@ -53,6 +162,43 @@ class Family:
     # -- one case ---------------------------------------------------------
     def explore(self, sub: Dict[sympy.Symbol, sympy.Expr], depth: int = 0,
                 cache: Optional[FlagCache] = None) -> dict:
+        """One case of the tree (Rathinam-Sluis 1995 §3): restrict to {h = Y(t)}, run Theorem 9
+        on the restricted system, decide the case, and explore a sub-case for every special
+        value of the unknowns where a pivot vanishes or an obstruction's conditions hold."""
+        node, key = self._open(sub)
+        if "verdict" in node:
+            return node
+        log.debug("case %s: start (depth %d)", node["conditions"], depth)
+        case = CaseConditions(self, sub, depth)
+        if case.outputs:
+            node["outputs"] = [canonical(o) for o in case.outputs]
+        R = self._restricted(case, node)
+        if R is None:
+            return node
+        branches = self._restriction_branches(case, R, sub)
+        flag, cache = self._flag(case, R, cache, node)
+        if flag is None:
+            return node
+        node["derived_flag_dims"] = flag.dims
+        node["integrable"] = flag.integrable
+        log.debug("case %s: flag %s at level %d, dims %s", node["conditions"], flag.kind, flag.level, flag.dims)
+        branches += self._flag_pivot_branches(case, flag)
+        branches += self._decide(case, node, R, flag, sub, branches)
+        if case.unevaluated and node.get("verdict") == "not_flat":
+            # a negative needs every obstruction's solutions; some could not be computed
+            node["verdict"] = "inconclusive"
+            node["reason"] += ("; but the conditions (" + ", ".join(sorted(set(case.unevaluated))) + ") could "
+                               "not be evaluated exactly at any sampled point, so sub-cases where they hold may "
+                               "be missing")
+        if case.pruned:
+            node["not_explored"] = sorted(set(
+                f"{w}: no solution at random values of the parameters; special parameter values "
+                f"were not searched" for w in case.pruned))
+        self._explore_children(node, sub, key, depth, branches, cache)
+        return node
+
+    def _open(self, sub) -> Tuple[dict, tuple]:
+        """The node of a case, counted against ``MAX_CASES`` (its verdict set when over budget)."""
         self.nodes += 1
         node: dict = {"conditions": eq_string(sub)}
         fixed = sorted(str(k) for k in sub if k not in self.candidate.unknowns)
@@ -62,125 +208,32 @@ class Family:
         self.seen[key] = node["conditions"] and " and ".join(node["conditions"]) or "generic"
         if self.nodes > MAX_CASES:
             node.update(verdict="inconclusive", reason=f"case budget of {MAX_CASES} cases exhausted: not explored")
-            return node
-        log.debug("case %s: start (depth %d)", node["conditions"], depth)
-        rep = dict(sub)
-        system = substitute_system(self.base, rep)
-        outputs = [sympy.sympify(h).xreplace(rep) for h in self.candidate.outputs]
-        unknowns = tuple(u for u in self.unknowns if u not in rep and (
-            any(o.has(u) for o in outputs) or any(f.has(u) for f in system.f)))
-        if outputs:
-            node["outputs"] = [canonical(o) for o in outputs]
-        pool = PointPool(unknowns, self.options.seed)
-        lam = tuple(u for u in unknowns if u in self.candidate.unknowns)
-        params_here = tuple(u for u in unknowns if u not in lam)
-        fixed = {u.name: GenericPoint(self.options.seed + 43, 0).value(u) for u in params_here}
-        fixed2 = {u.name: GenericPoint(self.options.seed + 47, 0).value(u) for u in params_here}
-        # below the root, the large obstructions are first solved at random parameter values
-        pool_lam = PointPool(lam, self.options.seed, fixed) if lam and params_here and depth else None
-        solver_lam = Solver(lam, self.solver.positive, self.solver.nonzero, self.solver.primary)
-        pruned = []
-        unevaluated: List[str] = []     # conditions with no exactly evaluable point: never "no solution"
+        return node, key
 
-        def solve_sampled(fn, nonzero=(), what="", full=False):
-            """Components of {fn(point) = 0 at every point}; first at random parameter values
-            (λ symbolic only, cheap): no solution there means none for generic parameters.
-            Below the root, once every unknown of the family is fixed, the only solutions left
-            are relations among the model's parameters: they are not searched (the oracle has
-            decided the generic case; the paper's cases are conditions on λ)."""
-            if depth and not lam:
-                if what:
-                    pruned.append(what)
-                return [], []
-            if pool_lam is not None and not full and len(lam) == 1:
-                # one unknown left: its values from GF(p) samples, without symbolic λ arithmetic
-                cs = lambda_components(fn, lam[0], fixed, fixed2, self.options.seed, self.differ)
-                if cs is not None:
-                    if what:
-                        pruned.append(what)
-                    comps = [{lam[0]: c} for c in cs
-                             if not any(self.oracle.is_zero(sympy.sympify(e).xreplace({lam[0]: c})) for e in nonzero)]
-                    return comps, []
-            if pool_lam is not None and not full:
-                polys1 = sample_span(pool_lam, fn)
-                if polys1 is not None:
-                    rep = {u: sympy.Rational(v.numerator, v.denominator)
-                           for u, v in ((u, fixed[u.name]) for u in params_here)}
-                    nz1 = [sympy.sympify(e).xreplace(rep) for e in nonzero]
-                    nz1 = [e for e in nz1 if e.has(*lam)]
-                    c1, u1 = solver_lam.components(polys1, nz1)
-                    if not [c for c in c1 if c] and not u1:
-                        if what:
-                            pruned.append(what)
-                        return [], []
-            polys = sample_span(pool, fn)
-            if polys is None:
-                # no point could be evaluated exactly (e.g. sin of a non-integer multiple of a
-                # coordinate with the unknowns symbolic): the conditions are unknown, not unsolvable
-                unevaluated.append(what or "conditions")
-                return [], []
-            if not polys:
-                return [], []
-            return self.solver.components(polys, nonzero)
-
-        pivot_cache: Dict[sympy.Expr, list] = {}
-
-        def special(expr):
-            """Components of the unknowns for which expr vanishes identically in the coordinates."""
-            if not unknowns or not (self.differ.free(expr) & set(unknowns)):
-                return []
-            s = expr
-            if s in pivot_cache:
-                return pivot_cache[s]
-            comps, _uns = solve_sampled(lambda sp: [sp.ev(expr).numer], what="pivots of the restriction", full=True)
-            comps = [c for c in comps if c]
-            pivot_cache[s] = comps
-            return comps
-
-        coordinates = set(system.states) | set(system.inputs)
-
-        origin = {u: sympy.Integer(0) for u in lam}
-
-        def vanishes_at_origin(a) -> bool:
-            try:
-                return self.oracle.is_zero(self.differ.xreplace(a, origin))
-            except (SingularPoint, ZeroDivisionError):
-                return True
-
-        def pivot_key(a):
-            fa = self.differ.free(a)
-            if not fa:
-                return 0
-            if not (fa & set(unknowns)):
-                return 1
-            # a pivot that vanishes for special unknowns makes those a separate case.  Among
-            # such pivots prefer one that does not vanish where the family's unknowns are 0, so
-            # that this natural member stays in the generic chart (3D rigid body: solve for
-            # w2', w3' with pivots lam1 + k2, lam1 + k3 as the paper does, not for w1' with
-            # pivot lam2 or lam3)
-            at_origin = 1 if lam and vanishes_at_origin(a) else 0
-            if not (fa & coordinates):
-                return 2 + at_origin
-            return 4 if not special(a) else 5 + at_origin
-
+    def _restricted(self, case: "CaseConditions", node: dict):
+        """The restriction of the case's system to {h = Y(t)} (Prop. 11), or None (node decided)."""
         try:
-            R = restrict(system, outputs, self.names, self.oracle, unknowns, pivot_key, differ=self.differ,
-                         max_nodes=MAX_RESTRICTION_NODES)
+            R = restrict(case.system, case.outputs, self.names, self.oracle, case.unknowns, case.pivot_key,
+                         differ=self.differ, max_nodes=MAX_RESTRICTION_NODES)
         except RestrictionSizeLimit as exc:
             node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the restriction: {exc}")
-            return node
+            return None
         except RestrictionError as exc:
             node.update(verdict="inconclusive", reason=f"degenerate restriction: {exc}")
-            return node
+            return None
         except (SingularPoint, ZeroDivisionError) as exc:
             node.update(verdict="inconclusive", reason=f"the restriction is singular at every sampled point: {exc}")
-            return node
+            return None
         log.debug("case %s: restricted to %s (%d completions, %d nodes)", node["conditions"], R.coords,
                   R.completions, dag_size(R.X + R.W))
         node["restricted_system"] = restricted_dict(R)
+        return R
+
+    def _restriction_branches(self, case: "CaseConditions", R, sub) -> List[Tuple[Dict, str]]:
+        """Sub-cases where a pivot of the restriction, or a denominator of the case's solution, vanishes."""
         branches: List[Tuple[Dict, str]] = []
         for p, role in itertools.zip_longest(R.pivots, R.pivot_roles, fillvalue="pivot"):
-            for comp in special(p):
+            for comp in case.special(p):
                 branches.append((comp, f"pivot {pivot_string(p)} of the restriction vanishes"
                                  if size_at_most(p, PRINT_LIMIT) else f"the {role} (a pivot of the restriction) vanishes"))
         # where a denominator of this case's solution vanishes, the solution does not exist
@@ -189,39 +242,49 @@ class Family:
             comps, _u = self.solver.components([den])
             for comp in comps:
                 if comp:
-                    branches.append((comp, f"denominator {canonical(nice(-den) if negative_lead(den) else den)} of the solution vanishes"))
+                    branches.append((comp, f"denominator {canonical(nice(-den) if negative_lead(den) else den)} "
+                                           f"of the solution vanishes"))
+        return branches
 
+    def _flag(self, case: "CaseConditions", R, cache, node: dict):
+        """(Theorem 9's flag of the restricted system, its cache), or (None, None) (node decided)."""
         try:
-            flag, cache = theorem9_flag(R, self.oracle, unknowns, cache, self.differ)
+            return theorem9_flag(R, self.oracle, case.unknowns, cache, self.differ)
         except BracketSizeLimit as exc:
             node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the derived flag: {exc}")
-            return node
+            return None, None
         except (SingularPoint, ZeroDivisionError):
-            try:
-                flag, cache = theorem9_flag(R, self.oracle, unknowns, None, self.differ)
-            except BracketSizeLimit as exc:
-                node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the derived flag: {exc}")
-                return node
-            except (SingularPoint, ZeroDivisionError) as exc:
-                node.update(verdict="inconclusive", reason=f"the restricted system is singular at every sampled "
-                                                           f"point: {exc}")
-                return node
-        node["derived_flag_dims"] = flag.dims
-        node["integrable"] = flag.integrable
-        log.debug("case %s: flag %s at level %d, dims %s", node["conditions"], flag.kind, flag.level, flag.dims)
-        # pivots of the flag: keep a component where the rank really drops, or that
-        # the condition computation divided by
-        if unknowns:
-            for level, rows, Q in flag.pivots:
-                comps, _ = solve_sampled(minor_at(rows, Q), what=f"pivot minor of V^({level})")
-                for comp in comps:
-                    if not comp:
-                        continue
-                    if flag.kind == "noninvolutive" and level == flag.level:
-                        branches.append((comp, f"pivot minor of V^({level}) vanishes"))
-                    elif self._rank_drops(flag.fields[:level + 1], comp):
-                        branches.append((comp, f"V^({level}) loses rank"))
+            pass
+        try:
+            return theorem9_flag(R, self.oracle, case.unknowns, None, self.differ)
+        except BracketSizeLimit as exc:
+            node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the derived flag: {exc}")
+        except (SingularPoint, ZeroDivisionError) as exc:
+            node.update(verdict="inconclusive", reason=f"the restricted system is singular at every sampled "
+                                                       f"point: {exc}")
+        return None, None
 
+    def _flag_pivot_branches(self, case: "CaseConditions", flag) -> List[Tuple[Dict, str]]:
+        """Pivots of the flag: a component where the rank really drops, or that the condition
+        computation divided by."""
+        branches: List[Tuple[Dict, str]] = []
+        if not case.unknowns:
+            return branches
+        for level, rows, Q in flag.pivots:
+            comps, _ = case.solve_sampled(minor_at(rows, Q), what=f"pivot minor of V^({level})")
+            for comp in comps:
+                if not comp:
+                    continue
+                if flag.kind == "noninvolutive" and level == flag.level:
+                    branches.append((comp, f"pivot minor of V^({level}) vanishes"))
+                elif self._rank_drops(flag.fields[:level + 1], comp):
+                    branches.append((comp, f"V^({level}) loses rank"))
+        return branches
+
+    def _decide(self, case: "CaseConditions", node: dict, R, flag, sub, branches) -> List[Tuple[Dict, str]]:
+        """The case's verdict from the flag (Theorem 9): stalled or not integrable is not flat
+        (with sub-cases where the integrability conditions hold), else the flat leaf."""
+        more: List[Tuple[Dict, str]] = []
         if flag.kind == "stall":
             node.update(verdict="not_flat",
                         reason=f"the derived flag of the restricted system stops at dim I^({flag.level - 1}) = "
@@ -229,35 +292,28 @@ class Family:
         elif flag.kind == "noninvolutive":
             excluded = [sympy.fraction(sympy.together(next(iter(c)) - next(iter(c.values()))))[0]
                         for c, _w in branches if len(c) == 1]
-            comps, uns = (solve_sampled(flag.residuals, excluded, what=f"{{I^({flag.level}), dt}} integrable")
-                          if (unknowns and flag.residuals) else ([], []))
+            comps, uns = (case.solve_sampled(flag.residuals, excluded, what=f"{{I^({flag.level}), dt}} integrable")
+                          if (case.unknowns and flag.residuals) else ([], []))
             comps = [c for c in comps if c]
             node.update(verdict="not_flat",
                         reason=f"{{I^({flag.level}), dt}} is not integrable (condition 2 of Theorem 9 fails at "
                                f"i = {flag.level})" + (" unless the conditions of a sub-case hold" if comps or uns else ""))
             for comp in comps:
-                branches.append((comp, f"{{I^({flag.level}), dt}} integrable"))
+                more.append((comp, f"{{I^({flag.level}), dt}} integrable"))
             if uns:
                 node["unsolved_conditions"] = sorted(
                     (component_string(s) + " and " if s else "") + f"{canonical(e)} = 0" for s, e in uns)
                 node["verdict"] = "inconclusive"
                 node["reason"] += "; some conditions have no rational solution and were not explored"
         else:
-            self._flat_leaf(node, R, flag, sub, unknowns)
-        if unevaluated and node.get("verdict") == "not_flat":
-            # a negative needs every obstruction's solutions; some could not be computed
-            node["verdict"] = "inconclusive"
-            node["reason"] += ("; but the conditions (" + ", ".join(sorted(set(unevaluated))) + ") could not be "
-                               "evaluated exactly at any sampled point, so sub-cases where they hold may be missing")
+            self._flat_leaf(node, R, flag, sub, case.unknowns)
+        return more
 
-        if pruned:
-            node["not_explored"] = sorted(set(
-                f"{w}: no solution at random values of the parameters; special parameter values "
-                f"were not searched" for w in pruned))
-        # sub-cases (a case contained in a larger one is explored within it)
+    def _explore_children(self, node: dict, sub, key, depth: int, branches, cache) -> None:
+        """One sub-case per component (a case contained in a larger one is explored within it;
+        the reasons of a component found several times are merged)."""
         kept = Solver._drop_contained([c for c, _w in branches])
         branches = [(c, w) for c, w in branches if any(c is k for k in kept)]
-        # one sub-case per component; the reasons of a component found several times are merged
         merged: Dict[tuple, Tuple[Dict, Dict, List[str]]] = {}
         for comp, why in branches:
             full = {}
@@ -275,35 +331,31 @@ class Family:
                 merged[k2] = (comp, full, [])
             if why not in merged[k2][2]:
                 merged[k2][2].append(why)
-        children = []
-        for k2, (comp, full, whys) in merged.items():
-            why = "; ".join(sorted(whys))
-            if k2 in self.seen:
-                children.append({"conditions": eq_string(full), "why": why, "same_as": self.seen[k2]})
-                continue
-            if depth >= len(self.unknowns) + 2:
-                children.append({"conditions": eq_string(full), "why": why, "verdict": "inconclusive",
-                                 "reason": "case depth bound reached"})
-                continue
-            new_params = sorted(str(k0) for k0 in full if k0 not in self.candidate.unknowns and k0 not in sub)
-            if depth >= 1 and new_params:
-                # search bound: relations among the model's parameters are split on at the root
-                # only (the paper's cases); below it they are listed, not explored
-                children.append({"conditions": eq_string(full), "why": why, "verdict": "inconclusive",
-                                 "fixes_parameters": sorted(str(k0) for k0 in full
-                                                            if k0 not in self.candidate.unknowns),
-                                 "reason": "a further relation among the parameters below the root cases "
-                                           "(search bound: not explored)"})
-                continue
-            reuse = cache.substituted(comp, self.differ) if all(k0 in full for k0 in sub) else None
-            child = self.explore(full, depth + 1, reuse)
-            child["why"] = why
-            children.append(child)
+        children = [self._child(sub, depth, comp, full, "; ".join(sorted(whys)), k2, cache)
+                    for k2, (comp, full, whys) in merged.items()]
         if children:
             children.sort(key=lambda c: (c["conditions"], c.get("why", "")))
             node["cases"] = children
             node["excluding"] = sorted({component_string(c) for c, _ in branches})
-        return node
+
+    def _child(self, sub, depth: int, comp, full, why: str, k2, cache) -> dict:
+        if k2 in self.seen:
+            return {"conditions": eq_string(full), "why": why, "same_as": self.seen[k2]}
+        if depth >= len(self.unknowns) + 2:
+            return {"conditions": eq_string(full), "why": why, "verdict": "inconclusive",
+                    "reason": "case depth bound reached"}
+        new_params = sorted(str(k0) for k0 in full if k0 not in self.candidate.unknowns and k0 not in sub)
+        if depth >= 1 and new_params:
+            # search bound: relations among the model's parameters are split on at the root
+            # only (the paper's cases); below it they are listed, not explored
+            return {"conditions": eq_string(full), "why": why, "verdict": "inconclusive",
+                    "fixes_parameters": sorted(str(k0) for k0 in full if k0 not in self.candidate.unknowns),
+                    "reason": "a further relation among the parameters below the root cases "
+                              "(search bound: not explored)"}
+        reuse = cache.substituted(comp, self.differ) if all(k0 in full for k0 in sub) else None
+        child = self.explore(full, depth + 1, reuse)
+        child["why"] = why
+        return child
 
     def _rank_drops(self, fields, comp) -> bool:
         memo: dict = {}
