@@ -385,8 +385,8 @@ def _admissible_factor(f: sympy.Expr) -> Optional[bool]:
     """True for a transcendental atom allowed in a phase term (sin/cos/tan/exp to the power 1:
     its own value at the point is exact and consistent, constants inside included), False for a
     power of a coordinate, None otherwise."""
-    if f.is_Symbol or (f.is_Pow and f.args[0].is_Symbol and f.args[1].is_Rational and f.args[1] > 0):
-        return False                # a (Puiseux) monomial: distinct ones are independent modulo constants
+    if f.is_Symbol or (f.is_Pow and f.args[0].is_Symbol and f.args[1].is_Rational and f.args[1] != 0):
+        return False                # a (Laurent-Puiseux) monomial: distinct ones are independent modulo constants
     if isinstance(f, (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)) and f.args[0].free_symbols:
         return True
     return None
