@@ -92,7 +92,7 @@ def test_check_table_has_a_reason_column_wrapped_at_words():
     res = CliRunner().invoke(main, ["check", os.path.join(ROOT, "models", "si_quadratic_nonflat.yaml"),
                                     "--test", "derived", "--jobs", "1", "-q"], catch_exceptions=False)
     assert "reason" in res.output
-    cells = " ".join(line.split("\u2502")[-2].strip() for line in res.output.splitlines() if line.count("\u2502") > 3)
+    cells = " ".join(line.split("\u2502")[-3].strip() for line in res.output.splitlines() if line.count("\u2502") > 3)
     assert "is not integrable" in cells and "(condition 2 of Theorem 9" in cells
 
 

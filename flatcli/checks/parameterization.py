@@ -396,6 +396,8 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
         flag["phi"], flag["where"] = _shown_chain(flag["phi"], chain, system, outputs, Ys)
         flag["branches"] = list(chain.branches)
         return flag
+    if flag["reason"] == first["reason"]:
+        return first
     return {"found": False, "reason": f"{first['reason']}; in flag order: {flag['reason']}"}
 
 

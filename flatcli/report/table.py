@@ -40,11 +40,11 @@ def report_table(report: Mapping[str, Any]) -> Table:
     table.add_column("flat output")
     for t in tests:
         table.add_column(t)
-    table.add_column("expect")
     reasons = [short_reason(m) for m in report["models"]]
     longest_word = max((len(w) for r in reasons for w in r.split()), default=0)
     # wrapped at spaces only: the column is never narrower than its longest word
     table.add_column("reason", min_width=min(max(longest_word, 6), 40), overflow="fold")
+    table.add_column("expect")
     for m, reason in zip(report["models"], reasons):
         point = ", ".join(f"{k}={v}" for k, v in sorted(m["point"].items()))
         exp = Text("ok", style="green") if m["expect_ok"] else Text("MISMATCH", style="bold red")
@@ -57,8 +57,8 @@ def report_table(report: Mapping[str, Any]) -> Table:
         row = [m["name"], point, verdict_text(m["verdict"]), m["decided_by"] or "",
                ", ".join(m["flat_output"] or [])]
         row += [verdict_text(m["tests"][t]["verdict"]) if t in m["tests"] else Text("") for t in tests]
-        row.append(exp)
         row.append(Text(reason))
+        row.append(exp)
         table.add_row(*row)
     return table
 
