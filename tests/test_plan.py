@@ -22,13 +22,14 @@ for args in (["check", "models/si_quadratic_nonflat.yaml", "--test", "derived", 
              ["validate", "models/mi_kinematic_car.yaml"],
              ["diff", "tests/golden/models.json", "tests/golden/models.json"],
              ["explain", "tests/golden/models.json", "--model", "mi_unicycle", "--format", "latex"],
-             ["explain", "models/mi_unicycle.yaml", "--test", "derived"]):
+             ["explain", "models/mi_unicycle.yaml", "--test", "derived"],
+             ["export", "models/mi_unicycle.yaml", "--report", "tests/golden/models.json", "--to", "python"]):
     assert r.invoke(main, args).exit_code == 0, args
 print(sorted({m.split(".")[0] for m in sys.modules} & {"numpy", "scipy", "matplotlib", "control"}))
 '''
 
 
-def test_check_diff_validate_explain_never_import_the_plan_extra():
+def test_check_diff_validate_explain_export_never_import_the_plan_extra():
     run = subprocess.run([sys.executable, "-c", NO_PLAN_IMPORTS], capture_output=True, text=True, cwd=ROOT)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "[]"
