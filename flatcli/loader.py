@@ -1,10 +1,8 @@
 """Read model files (format v1, ``DESIGN.md`` §3) into :class:`flatcli.model.Model`.
 
-The YAML text is *composed* (not constructed) with PyYAML's safe loader, so we
-get nodes with line and column marks; plain Python values are then built from
-the nodes here, keeping the marks for error messages.  Aliases, anchors and
-non-standard tags are refused outright: they are the usual vehicles of YAML
-bombs and object-construction exploits, and a model file never needs them.
+The located YAML values (line and column of every value; no aliases, anchors or
+non-standard tags) come from :mod:`flatcli.yaml_source`; this module validates
+them and builds the model, keeping the marks for error messages.
 
 Every problem is reported as a :class:`~flatcli.model.ModelError` whose
 location is ``path:line:col`` (1-based) -- no other exception escapes
@@ -17,27 +15,17 @@ import keyword
 import math
 import os
 import re
-from dataclasses import dataclass, replace
-from typing import Dict, List, Mapping, Optional, Sequence, Set, Tuple, Union
+from dataclasses import replace
+from typing import Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 import sympy
-import yaml
-from yaml.composer import Composer
-from yaml.constructor import SafeConstructor
-from yaml.parser import Parser
-from yaml.reader import Reader
-from yaml.resolver import Resolver
-from yaml.scanner import Scanner
-
-try:
-    from yaml.cyaml import CParser
-except ImportError:  # pragma: no cover - PyYAML built without libyaml
-    CParser = None
 
 from flatcli.mechanics import read_mechanics
 from flatcli.model import (TEST_NAMES, VERDICTS, Candidate, Expect, Location, Model,
                            ModelError, Parameter)
 from flatcli.parser import RESERVED_NAMES, is_valid_name, parse_expression
+from flatcli.yaml_source import (MAX_FILE_SIZE, MAX_YAML_DEPTH, MAX_YAML_NODES, Builder, Map, Node, Scalar, Seq,
+                                 compose, read_source, type_name)
 
 __all__ = ["MODEL_SCHEMA_PATH", "MAX_FILE_SIZE", "MAX_YAML_NODES", "MAX_YAML_DEPTH", "MAX_EXPRESSION_TEXT",
            "FORMAT_VERSION", "load_model", "discover"]
@@ -46,9 +34,6 @@ __all__ = ["MODEL_SCHEMA_PATH", "MAX_FILE_SIZE", "MAX_YAML_NODES", "MAX_YAML_DEP
 MODEL_SCHEMA_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "schema",
                                  "model-v1.schema.json")
 
-MAX_FILE_SIZE = 1_000_000          # bytes
-MAX_YAML_NODES = 10_000            # scalars, lists and mappings in one file
-MAX_YAML_DEPTH = 50                # nesting of lists and mappings
 MAX_EXPRESSION_TEXT = 20_000       # characters of all expressions of one file together
 FORMAT_VERSION = 1
 
@@ -64,274 +49,6 @@ EXPECT_KEYS = ("flat", "flat_output", "tests", "when")
 
 _MODEL_NAME = re.compile(r"[A-Za-z0-9_.-]+\Z")
 _LOOKS_NUMERIC = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\Z")
-_YAML_TAG = "tag:yaml.org,2002:"
-_SCALAR_TAGS = {_YAML_TAG + t for t in ("str", "int", "float", "bool", "null", "timestamp")}
-_SEQ_TAG = _YAML_TAG + "seq"
-_MAP_TAG = _YAML_TAG + "map"
-
-
-# -- located YAML values ---------------------------------------------------------
-
-@dataclass(frozen=True)
-class _Scalar:
-    """A YAML scalar: its Python value and where it is.
-
-    ``expr_loc`` is the location of the first character of the *value* (inside
-    the quotes); ``exact`` says whether the value appears verbatim in the file,
-    so that column offsets inside an expression are meaningful.
-    """
-    value: object
-    loc: Location
-    expr_loc: Location
-    exact: bool
-
-
-@dataclass(frozen=True)
-class _Seq:
-    items: Tuple["_Node", ...]
-    loc: Location
-
-
-@dataclass(frozen=True)
-class _Map:
-    entries: Mapping[str, Tuple[_Scalar, "_Node"]]    # key -> (key node, value node), file order
-    loc: Location
-
-
-_Node = Union[_Scalar, _Seq, _Map]
-
-
-def _type_name(node: _Node) -> str:
-    """Human name of the type of a located value, for error messages."""
-    if isinstance(node, _Seq):
-        return "a list"
-    if isinstance(node, _Map):
-        return "a mapping"
-    value = node.value
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, (int, float)):
-        return "a number"
-    return "a string"
-
-
-def _show_tag(tag: str) -> str:
-    return "!!" + tag[len(_YAML_TAG):] if tag.startswith(_YAML_TAG) else tag
-
-
-class _StrictComposer(Composer):
-    """Composer that refuses anchors and aliases and bounds the size of the tree.
-
-    Refusing anchors while composing (before any node is shared) is what makes
-    "billion laughs" documents harmless; the node and depth budgets keep any
-    1 MB document fast to compose.
-    """
-
-    def init_strict(self, path: str) -> None:
-        Composer.__init__(self)
-        self.model_path = path
-        self.node_count = 0
-        self.depth = 0
-
-    def compose_node(self, parent, index):
-        event = self.peek_event()
-        where = _mark_location(self.model_path, event.start_mark)
-        if isinstance(event, yaml.AliasEvent):
-            raise ModelError(f"YAML aliases are not allowed (found alias *{event.anchor})", where)
-        anchor = getattr(event, "anchor", None)
-        if anchor is not None:
-            raise ModelError(f"YAML aliases are not allowed (found anchor &{anchor})", where)
-        self.node_count += 1
-        if self.node_count > MAX_YAML_NODES:
-            raise ModelError(f"YAML document too large (more than {MAX_YAML_NODES} values)",
-                             where)
-        if self.depth >= MAX_YAML_DEPTH:
-            raise ModelError(f"YAML nested too deeply (limit {MAX_YAML_DEPTH})", where)
-        self.depth += 1
-        try:
-            return super().compose_node(parent, index)
-        finally:
-            self.depth -= 1
-
-
-class _StrictResolver(Resolver):
-    """The safe resolver, also reading ``1e5`` (no dot) as a float."""
-
-
-_StrictResolver.add_implicit_resolver(
-    _YAML_TAG + "float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789"))
-
-
-class _PyStrictLoader(_StrictComposer, Reader, Scanner, Parser, _StrictResolver):
-    """Pure-Python event parser (used when PyYAML has no libyaml)."""
-
-    def __init__(self, stream: str, path: str):
-        Reader.__init__(self, stream)
-        Scanner.__init__(self)
-        Parser.__init__(self)
-        _StrictResolver.__init__(self)
-        self.init_strict(path)
-
-
-if CParser is not None:
-    class _CStrictLoader(_StrictComposer, CParser, _StrictResolver):
-        """libyaml event parser (fast), with the composition done by _StrictComposer."""
-
-        def __init__(self, stream: str, path: str):
-            CParser.__init__(self, stream)
-            _StrictResolver.__init__(self)
-            self.init_strict(path)
-
-    _StrictLoader = _CStrictLoader
-else:  # pragma: no cover - depends on how PyYAML was built
-    _StrictLoader = _PyStrictLoader
-
-
-_CONSTRUCTOR = SafeConstructor()
-
-
-def _mark_location(path: str, mark) -> Location:
-    if mark is None:
-        return Location(path, 1, 1)
-    return Location(path, mark.line + 1, mark.column + 1)
-
-
-def _offset_location(path: str, text: str, index: int) -> Location:
-    """Location of character ``index`` of ``text``."""
-    index = max(0, min(index, len(text)))
-    line = text.count("\n", 0, index)
-    col = index - (text.rfind("\n", 0, index) + 1)
-    return Location(path, line + 1, col + 1)
-
-
-class _Builder:
-    """Turns composed YAML nodes into located values (_Scalar, _Seq, _Map)."""
-
-    def __init__(self, path: str, text: str):
-        self.path = path
-        self.text = text
-
-    def loc(self, node: yaml.Node) -> Location:
-        return _mark_location(self.path, node.start_mark)
-
-    def build(self, node: yaml.Node) -> _Node:
-        """Located value of ``node`` (recursion depth is that of the YAML nesting)."""
-        if isinstance(node, yaml.ScalarNode):
-            return self.scalar(node)
-        if isinstance(node, yaml.SequenceNode):
-            self.check_tag(node, _SEQ_TAG)
-            return _Seq(tuple(self.build(item) for item in node.value), self.loc(node))
-        if isinstance(node, yaml.MappingNode):
-            self.check_tag(node, _MAP_TAG)
-            return self.mapping(node)
-        raise ModelError("unsupported YAML node", self.loc(node))  # pragma: no cover
-
-    def check_tag(self, node: yaml.Node, expected: str) -> None:
-        if node.tag != expected:
-            raise ModelError(f"unsupported YAML tag '{_show_tag(node.tag)}'", self.loc(node))
-
-    def scalar(self, node: yaml.ScalarNode) -> _Scalar:
-        if node.tag not in _SCALAR_TAGS:
-            raise ModelError(f"unsupported YAML tag '{_show_tag(node.tag)}'", self.loc(node))
-        kind = node.tag[len(_YAML_TAG):]
-        if kind in ("str", "timestamp"):
-            value: object = node.value
-        else:
-            try:
-                value = getattr(_CONSTRUCTOR, "construct_yaml_" + kind)(node)
-            except (ValueError, TypeError, ArithmeticError, yaml.YAMLError):
-                raise ModelError(f"invalid {kind} value {node.value!r}", self.loc(node)) from None
-        expr_loc, exact = self.value_location(node)
-        return _Scalar(value, self.loc(node), expr_loc, exact)
-
-    def value_location(self, node: yaml.ScalarNode) -> Tuple[Location, bool]:
-        """Where the scalar's value starts, and whether it is verbatim in the file."""
-        start, end = node.start_mark, node.end_mark
-        loc = _mark_location(self.path, start)
-        style = node.style or None          # libyaml reports plain scalars as ''
-        if start.line != end.line or style not in (None, "'", '"'):
-            return loc, False
-        raw = self.text[start.index:end.index]
-        if style is None:
-            return loc, raw == node.value
-        quote = node.style
-        inner = Location(self.path, loc.line, loc.col + 1)
-        return inner, raw == quote + node.value + quote
-
-    def mapping(self, node: yaml.MappingNode) -> _Map:
-        entries: Dict[str, Tuple[_Scalar, _Node]] = {}
-        for key_node, value_node in node.value:
-            key = self.key(key_node)
-            if key.value in entries:
-                first = entries[key.value][0].loc
-                raise ModelError(f"duplicate key '{key.value}' (first at line {first.line})",
-                                 key.loc)
-            entries[key.value] = (key, self.build(value_node))
-        return _Map(entries, self.loc(node))
-
-    def key(self, node: yaml.Node) -> _Scalar:
-        if not isinstance(node, yaml.ScalarNode):
-            raise ModelError("mapping keys must be plain names", self.loc(node))
-        key = self.scalar(node)
-        if not isinstance(key.value, str):
-            raise ModelError(f"mapping key must be a string, got {_type_name(key)} "
-                             f"({node.value!r}; quote it)", key.loc)
-        return key
-
-
-# -- reading the file ------------------------------------------------------------
-
-def _read(path: str) -> Tuple[bytes, str]:
-    """Raw bytes and decoded text of ``path`` (size-limited, UTF-8)."""
-    start = Location(path, 1, 1)
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_FILE_SIZE + 1)
-    except IsADirectoryError:
-        raise ModelError("is a directory, not a model file", start) from None
-    except FileNotFoundError:
-        raise ModelError("no such file", start) from None
-    except OSError as exc:
-        raise ModelError(f"cannot read file: {exc.strerror or exc}", start) from None
-    if len(data) > MAX_FILE_SIZE:
-        raise ModelError(f"file too large (limit {MAX_FILE_SIZE} bytes)", start)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        prefix = data[:exc.start].decode("utf-8", errors="replace")
-        raise ModelError("file is not valid UTF-8 text",
-                         _offset_location(path, prefix, len(prefix))) from None
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    return data, text
-
-
-def _compose(path: str, text: str) -> Optional[yaml.Node]:
-    """Compose the single YAML document of ``text`` into a node tree."""
-    loader = None
-    try:
-        loader = _StrictLoader(text, path)
-        return loader.get_single_node()
-    except ModelError:
-        raise
-    except yaml.reader.ReaderError as exc:
-        raise ModelError(f"invalid character in YAML: {exc.reason}",
-                         _offset_location(path, text, exc.position)) from None
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        problem = ", ".join(p for p in (exc.context, exc.problem) if p) or "invalid YAML"
-        raise ModelError(f"YAML syntax error: {problem}", _mark_location(path, mark)) from None
-    except yaml.YAMLError as exc:
-        raise ModelError(f"YAML error: {exc}", Location(path, 1, 1)) from None
-    except RecursionError:
-        raise ModelError("YAML nested too deeply", Location(path, 1, 1)) from None
-    finally:
-        if loader is not None:
-            loader.dispose()
-
-
 # -- model validation --------------------------------------------------------------
 
 class _ModelReader:
@@ -345,22 +62,22 @@ class _ModelReader:
         self.expression_text = 0                               # characters parsed so far
 
     # generic helpers --------------------------------------------------------
-    def expect_map(self, node: _Node, what: str) -> _Map:
-        if not isinstance(node, _Map):
-            raise ModelError(f"{what} must be a mapping, got {_type_name(node)}", node.loc)
+    def expect_map(self, node: Node, what: str) -> Map:
+        if not isinstance(node, Map):
+            raise ModelError(f"{what} must be a mapping, got {type_name(node)}", node.loc)
         return node
 
-    def expect_list(self, node: _Node, what: str) -> _Seq:
-        if not isinstance(node, _Seq):
-            raise ModelError(f"{what} must be a list, got {_type_name(node)}", node.loc)
+    def expect_list(self, node: Node, what: str) -> Seq:
+        if not isinstance(node, Seq):
+            raise ModelError(f"{what} must be a list, got {type_name(node)}", node.loc)
         return node
 
-    def expect_string(self, node: _Node, what: str) -> str:
-        if not isinstance(node, _Scalar) or not isinstance(node.value, str):
-            raise ModelError(f"{what} must be a string, got {_type_name(node)}", node.loc)
+    def expect_string(self, node: Node, what: str) -> str:
+        if not isinstance(node, Scalar) or not isinstance(node.value, str):
+            raise ModelError(f"{what} must be a string, got {type_name(node)}", node.loc)
         return node.value
 
-    def check_keys(self, mapping: _Map, allowed: Sequence[str],
+    def check_keys(self, mapping: Map, allowed: Sequence[str],
                    required: Sequence[str] = (), what: str = "") -> None:
         for key, (key_node, _) in mapping.entries.items():
             if key not in allowed:
@@ -371,13 +88,13 @@ class _ModelReader:
                 where = f" in {what}" if what else ""
                 raise ModelError(f"missing key '{key}'{where}", mapping.loc)
 
-    def get(self, mapping: _Map, key: str) -> Optional[_Node]:
+    def get(self, mapping: Map, key: str) -> Optional[Node]:
         entry = mapping.entries.get(key)
         return None if entry is None else entry[1]
 
-    def number(self, node: _Node, what: str) -> sympy.Rational:
+    def number(self, node: Node, what: str) -> sympy.Rational:
         """An exact rational from a YAML int or float (never a bool or string)."""
-        if isinstance(node, _Scalar):
+        if isinstance(node, Scalar):
             value = node.value
             if isinstance(value, bool):
                 raise ModelError(f"{what} must be a number, got a boolean", node.loc)
@@ -390,13 +107,13 @@ class _ModelReader:
             if isinstance(value, str):
                 hint = " (numbers must not be quoted)" if _LOOKS_NUMERIC.match(value) else ""
                 raise ModelError(f"non-numeric value {value!r} for {what}{hint}", node.loc)
-        raise ModelError(f"non-numeric value for {what}: got {_type_name(node)}", node.loc)
+        raise ModelError(f"non-numeric value for {what}: got {type_name(node)}", node.loc)
 
     # names ------------------------------------------------------------------
-    def check_name(self, node: _Node, kind: str) -> str:
+    def check_name(self, node: Node, kind: str) -> str:
         """A syntactically valid, non-reserved name (not yet declared)."""
-        if not isinstance(node, _Scalar) or not isinstance(node.value, str):
-            raise ModelError(f"the name of {kind} must be a string, got {_type_name(node)}",
+        if not isinstance(node, Scalar) or not isinstance(node.value, str):
+            raise ModelError(f"the name of {kind} must be a string, got {type_name(node)}",
                              node.loc)
         name = node.value
         if not is_valid_name(name):
@@ -410,7 +127,7 @@ class _ModelReader:
                              "word", node.loc)
         return name
 
-    def declare(self, node: _Node, kind: str, scope: Optional[Dict[str, Tuple[str, Location]]]
+    def declare(self, node: Node, kind: str, scope: Optional[Dict[str, Tuple[str, Location]]]
                 = None) -> str:
         """Check and record a new global (or candidate-local) name."""
         name = self.check_name(node, kind)
@@ -422,7 +139,7 @@ class _ModelReader:
         (self.declared if scope is None else scope)[name] = (kind, node.loc)
         return name
 
-    def name_list(self, node: _Node, kind: str, what: str, minimum: int = 0) -> List[str]:
+    def name_list(self, node: Node, kind: str, what: str, minimum: int = 0) -> List[str]:
         items = self.expect_list(node, what).items
         if len(items) < minimum:
             raise ModelError(f"{what} needs at least {minimum} name"
@@ -435,11 +152,11 @@ class _ModelReader:
         return symbols
 
     # expressions --------------------------------------------------------------
-    def expression(self, node: _Node, what: str, table: Mapping[str, sympy.Symbol],
+    def expression(self, node: Node, what: str, table: Mapping[str, sympy.Symbol],
                    derivatives: bool = False, bases: Optional[Set[str]] = None) -> sympy.Expr:
         """Parse one expression (string or number) and substitute definitions."""
-        if not isinstance(node, _Scalar) or node.value is None or isinstance(node.value, bool):
-            raise ModelError(f"{what} must be an expression, got {_type_name(node)}", node.loc)
+        if not isinstance(node, Scalar) or node.value is None or isinstance(node.value, bool):
+            raise ModelError(f"{what} must be an expression, got {type_name(node)}", node.loc)
         if isinstance(node.value, (int, float)):
             return self.number(node, what)
         if not isinstance(node.value, str):
@@ -452,7 +169,7 @@ class _ModelReader:
                                 bases=bases, shift_columns=node.exact)
         return expr.xreplace(self.definitions) if self.definitions else expr
 
-    def expression_list(self, node: _Node, what: str, table: Mapping[str, sympy.Symbol],
+    def expression_list(self, node: Node, what: str, table: Mapping[str, sympy.Symbol],
                         derivatives: bool = False, bases: Optional[Set[str]] = None
                         ) -> Tuple[sympy.Expr, ...]:
         items = self.expect_list(node, what).items
@@ -460,20 +177,20 @@ class _ModelReader:
                      for i, item in enumerate(items))
 
     # sections -------------------------------------------------------------------
-    def version(self, root: _Map) -> None:
+    def version(self, root: Map) -> None:
         node = self.get(root, "flatcli")
         if node is None:
             raise ModelError(f"missing key 'flatcli' (the format version: flatcli: "
                              f"{FORMAT_VERSION})", root.loc)
-        value = node.value if isinstance(node, _Scalar) else None
+        value = node.value if isinstance(node, Scalar) else None
         if isinstance(value, bool) or not isinstance(value, int):
             raise ModelError(f"flatcli (format version) must be the integer {FORMAT_VERSION}, "
-                             f"got {_type_name(node)}", node.loc)
+                             f"got {type_name(node)}", node.loc)
         if value != FORMAT_VERSION:
             raise ModelError(f"unsupported format version {value} (this flatcli reads version "
                              f"{FORMAT_VERSION})", node.loc)
 
-    def header(self, root: _Map) -> Tuple[str, str, str]:
+    def header(self, root: Map) -> Tuple[str, str, str]:
         name_node = self.get(root, "name")
         if name_node is None:
             raise ModelError("missing key 'name'", root.loc)
@@ -487,7 +204,7 @@ class _ModelReader:
             texts.append("" if node is None else self.expect_string(node, key))
         return name, texts[0], texts[1]
 
-    def form(self, root: _Map) -> str:
+    def form(self, root: Map) -> str:
         """'explicit' or 'implicit', after checking the keys of the other form are absent."""
         explicit = [k for k in EXPLICIT_KEYS if k in root.entries]
         implicit = [k for k in IMPLICIT_KEYS if k in root.entries]
@@ -506,7 +223,7 @@ class _ModelReader:
                 raise ModelError(f"missing key '{key}'", root.loc)
         return "explicit" if explicit else "implicit"
 
-    def mechanics_form(self, root: _Map, others: Sequence[str]) -> str:
+    def mechanics_form(self, root: Map, others: Sequence[str]) -> str:
         """'mechanics' (flatcli.mechanics): needs inputs, excludes the other forms' keys."""
         clash = [k for k in others if k != "inputs"]
         if clash:
@@ -516,7 +233,7 @@ class _ModelReader:
             raise ModelError("missing key 'inputs'", root.loc)
         return "mechanics"
 
-    def parameters(self, root: _Map) -> Tuple[Parameter, ...]:
+    def parameters(self, root: Map) -> Tuple[Parameter, ...]:
         node = self.get(root, "parameters")
         if node is None:
             return ()
@@ -526,11 +243,11 @@ class _ModelReader:
             params.append(self.parameter(name, value_node))
         return tuple(params)
 
-    def parameter(self, name: str, node: _Node) -> Parameter:
+    def parameter(self, name: str, node: Node) -> Parameter:
         value: Optional[sympy.Rational] = None
         value_loc = node.loc
         assume: List[str] = []
-        if isinstance(node, _Map):
+        if isinstance(node, Map):
             self.check_keys(node, PARAMETER_KEYS)
             value_node = self.get(node, "value")
             if value_node is not None:
@@ -539,7 +256,7 @@ class _ModelReader:
             assume_node = self.get(node, "assume")
             if assume_node is not None:
                 assume = self.assumptions(assume_node, name)
-        elif not (isinstance(node, _Scalar) and node.value is None):
+        elif not (isinstance(node, Scalar) and node.value is None):
             value = self.number(node, f"parameter '{name}'")     # shorthand  g: 9.81
         if value is not None:
             self.check_value(value, tuple(assume), name, value_loc)
@@ -547,11 +264,11 @@ class _ModelReader:
         self.table[name] = symbol
         return Parameter(name, symbol, value, tuple(assume))
 
-    def assumptions(self, node: _Node, name: str) -> List[str]:
+    def assumptions(self, node: Node, name: str) -> List[str]:
         result: List[str] = []
         for item in self.expect_list(node, f"assume of parameter '{name}'").items:
-            if not isinstance(item, _Scalar) or item.value not in ASSUMPTIONS:
-                shown = item.value if isinstance(item, _Scalar) else _type_name(item)
+            if not isinstance(item, Scalar) or item.value not in ASSUMPTIONS:
+                shown = item.value if isinstance(item, Scalar) else type_name(item)
                 raise ModelError(f"unknown assumption {shown!r} (allowed: "
                                  f"{', '.join(ASSUMPTIONS)})", item.loc)
             if item.value in result:
@@ -569,7 +286,7 @@ class _ModelReader:
             raise ModelError(f"value 0 of parameter '{name}' contradicts its assumption "
                              "'nonzero'", loc)
 
-    def definitions_section(self, root: _Map, derivatives: bool, bases: Set[str]) -> None:
+    def definitions_section(self, root: Map, derivatives: bool, bases: Set[str]) -> None:
         node = self.get(root, "definitions")
         if node is None:
             return
@@ -585,7 +302,7 @@ class _ModelReader:
             self.table[name] = dummy
             self.definitions[dummy] = expr
 
-    def later_definition_hint(self, exc: ModelError, node: _Map) -> ModelError:
+    def later_definition_hint(self, exc: ModelError, node: Map) -> ModelError:
         """Explain an undeclared name that is defined further down."""
         match = re.match(r"undeclared symbol '([^']+)'", exc.message)
         if match and match.group(1) in node.entries:
@@ -593,7 +310,7 @@ class _ModelReader:
                               exc.location)
         return exc
 
-    def explicit(self, root: _Map) -> Dict[str, object]:
+    def explicit(self, root: Map) -> Dict[str, object]:
         states = self.real_symbols(self.name_list(self.get(root, "states"), "a state",
                                                   "states", minimum=1))
         inputs = self.real_symbols(self.name_list(self.get(root, "inputs"), "an input",
@@ -603,7 +320,7 @@ class _ModelReader:
         equations = self.equations(self.get(root, "equations"), states)
         return dict(states=states, inputs=inputs, equations=equations, parameters=parameters)
 
-    def equations(self, node: _Node, states: Sequence[sympy.Symbol]) -> Tuple[sympy.Expr, ...]:
+    def equations(self, node: Node, states: Sequence[sympy.Symbol]) -> Tuple[sympy.Expr, ...]:
         names = [s.name for s in states]
         mapping = self.expect_map(node, "equations")
         rhs: Dict[str, sympy.Expr] = {}
@@ -621,7 +338,7 @@ class _ModelReader:
                 raise ModelError(f"state '{name}' has no equation", mapping.loc)
         return tuple(rhs[name] for name in names)
 
-    def implicit(self, root: _Map) -> Dict[str, object]:
+    def implicit(self, root: Map) -> Dict[str, object]:
         names = self.name_list(self.get(root, "variables"), "a variable", "variables",
                                minimum=1)
         variables = self.real_symbols(names)
@@ -639,7 +356,7 @@ class _ModelReader:
         implicit = self.expression_list(node, "implicit", self.table, True, set(names))
         return dict(variables=variables, implicit=implicit, parameters=parameters)
 
-    def candidates(self, root: _Map, kind: str, n_inputs: int) -> Tuple[Candidate, ...]:
+    def candidates(self, root: Map, kind: str, n_inputs: int) -> Tuple[Candidate, ...]:
         node = self.get(root, "candidates")
         if node is None:
             return ()
@@ -654,7 +371,7 @@ class _ModelReader:
             result.append(candidate)
         return tuple(result)
 
-    def candidate(self, node: _Node, kind: str, n_inputs: int) -> Candidate:
+    def candidate(self, node: Node, kind: str, n_inputs: int) -> Candidate:
         mapping = self.expect_map(node, "a candidate")
         self.check_keys(mapping, CANDIDATE_KEYS, required=("name", "outputs"),
                         what="candidate")
@@ -683,18 +400,18 @@ class _ModelReader:
         prolong = 0
         prolong_node = self.get(mapping, "prolong")
         if prolong_node is not None:
-            value = prolong_node.value if isinstance(prolong_node, _Scalar) else None
+            value = prolong_node.value if isinstance(prolong_node, Scalar) else None
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ModelError("prolong must be an integer >= 0", prolong_node.loc)
             prolong = value
         return Candidate(name, outputs, unknowns, prolong)
 
-    def check_no_derivatives(self, exprs: Sequence[sympy.Expr], node: _Seq) -> None:
+    def check_no_derivatives(self, exprs: Sequence[sympy.Expr], node: Seq) -> None:
         for expr, item in zip(exprs, node.items):
             if any("'" in s.name for s in expr.free_symbols):
                 raise ModelError("candidate outputs must not contain derivatives", item.loc)
 
-    def sweep(self, root: _Map, parameters: Sequence[Parameter]
+    def sweep(self, root: Map, parameters: Sequence[Parameter]
               ) -> Tuple[Tuple[str, Tuple[sympy.Rational, ...]], ...]:
         node = self.get(root, "sweep")
         if node is None:
@@ -715,7 +432,7 @@ class _ModelReader:
             result.append((key, tuple(values)))
         return tuple(result)
 
-    def find_parameter(self, name: str, node: _Scalar, parameters: Sequence[Parameter]
+    def find_parameter(self, name: str, node: Scalar, parameters: Sequence[Parameter]
                        ) -> Parameter:
         for param in parameters:
             if param.name == name:
@@ -724,7 +441,7 @@ class _ModelReader:
         raise ModelError(f"'{name}' is not a declared parameter (parameters: {declared})",
                          node.loc)
 
-    def expect(self, root: _Map, kind: str, n_inputs: int,
+    def expect(self, root: Map, kind: str, n_inputs: int,
                parameters: Sequence[Parameter]) -> Expect:
         node = self.get(root, "expect")
         if node is None:
@@ -753,17 +470,17 @@ class _ModelReader:
                 when[key] = value
         return Expect(flat=flat, flat_output=flat_output, tests=tests, when=when)
 
-    def expect_flat(self, node: Optional[_Node]) -> Optional[bool]:
+    def expect_flat(self, node: Optional[Node]) -> Optional[bool]:
         if node is None:
             return None
-        if isinstance(node, _Scalar):
+        if isinstance(node, Scalar):
             if node.value is None or node.value == "unknown":
                 return None
             if isinstance(node.value, bool):
                 return node.value
         raise ModelError("expect.flat must be true, false or unknown", node.loc)
 
-    def expect_tests(self, node: Optional[_Node]) -> Dict[str, Tuple[str, ...]]:
+    def expect_tests(self, node: Optional[Node]) -> Dict[str, Tuple[str, ...]]:
         if node is None:
             return {}
         tests: Dict[str, Tuple[str, ...]] = {}
@@ -771,13 +488,13 @@ class _ModelReader:
             if key not in TEST_NAMES:
                 raise ModelError(f"unknown test '{key}' (tests: {', '.join(TEST_NAMES)})",
                                  key_node.loc)
-            items = value_node.items if isinstance(value_node, _Seq) else (value_node,)
+            items = value_node.items if isinstance(value_node, Seq) else (value_node,)
             if not items:
                 raise ModelError(f"expected verdicts of '{key}': empty list", value_node.loc)
             verdicts = []
             for item in items:
-                if not isinstance(item, _Scalar) or item.value not in VERDICTS:
-                    shown = item.value if isinstance(item, _Scalar) else _type_name(item)
+                if not isinstance(item, Scalar) or item.value not in VERDICTS:
+                    shown = item.value if isinstance(item, Scalar) else type_name(item)
                     raise ModelError(f"unknown verdict {shown!r} (verdicts: "
                                      f"{', '.join(VERDICTS)})", item.loc)
                 verdicts.append(item.value)
@@ -785,9 +502,9 @@ class _ModelReader:
         return tests
 
     # whole model ------------------------------------------------------------------
-    def read(self, root_node: _Node, sha256: str) -> Model:
-        if not isinstance(root_node, _Map):
-            raise ModelError(f"a model file must be a mapping, got {_type_name(root_node)}",
+    def read(self, root_node: Node, sha256: str) -> Model:
+        if not isinstance(root_node, Map):
+            raise ModelError(f"a model file must be a mapping, got {type_name(root_node)}",
                              root_node.loc)
         root = root_node
         self.version(root)
@@ -834,13 +551,13 @@ def load_model(path: str) -> Model:
         ``path:line:col`` location.
     """
     path = os.fspath(path)
-    data, text = _read(path)
-    node = _compose(path, text)
+    data, text = read_source(path)
+    node = compose(path, text)
     if node is None:
         raise ModelError("empty model file (expected a mapping with flatcli: 1, name, ...)",
                          Location(path, 1, 1))
     try:
-        located = _Builder(path, text).build(node)
+        located = Builder(path, text).build(node)
         return _ModelReader(path).read(located, hashlib.sha256(data).hexdigest())
     except RecursionError:
         raise ModelError("model nested too deeply", Location(path, 1, 1)) from None

@@ -13,6 +13,7 @@ import pytest
 import sympy
 
 import flatcli.loader as loader
+import flatcli.yaml_source as yaml_source
 from flatcli.loader import load_model
 from flatcli.model import Location, ModelError
 from flatcli.parser import parse_expression
@@ -227,8 +228,8 @@ def _write(path, content):
 def yaml_backend(request, monkeypatch):
     """Run file payloads with the libyaml event parser and with the pure-Python one."""
     if request.param == "python":
-        monkeypatch.setattr(loader, "_StrictLoader", loader._PyStrictLoader)
-    elif loader.CParser is None:
+        monkeypatch.setattr(yaml_source, "StrictLoader", yaml_source.PyStrictLoader)
+    elif yaml_source.CParser is None:
         pytest.skip("PyYAML without libyaml")
     return request.param
 
