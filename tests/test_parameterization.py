@@ -85,8 +85,8 @@ def test_car_with_one_trailer_in_flag_order():
     s, out = _trailers(1)
     p = P.parameterize(s, out, 3, O)
     assert p["found"] and "where" not in p
-    assert p["x"]["th1"] == "atan(Y2'/Y1')"               # the last trailer heads along the velocity
-    assert p["x"]["th0"].startswith("atan(Y2'/Y1') + atan(")  # the one before it: its curvature
+    assert p["x"]["th1"] == "atan2(Y2', Y1')"             # the last trailer heads along its velocity
+    assert p["x"]["th0"].endswith(" + atan2(Y2', Y1')")      # the one before it: plus an angle of its curvature
 
 
 def test_car_with_two_trailers_reports_the_chain_of_derivatives():

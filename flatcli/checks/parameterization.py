@@ -80,7 +80,12 @@ def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, sin
     if _size(small) > LINEAR_MAX_OPS:
         return None
     sol = _solve_small(small, unknown, oracle, single, work, extended=abstract)
-    return None if sol is None else sol.xreplace(back)
+    if sol is None:
+        return None
+    sol = sol.xreplace(back)
+    flips = {a: sympy.atan2(-a.args[0], -a.args[1]) for a in sol.atoms(sympy.atan2)
+             if a.args[1].could_extract_minus_sign()}
+    return sol.xreplace(flips) if flips else sol     # atan2(-n, -d) -> atan2(n, d): cos θ of the sign of d
 
 
 def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
@@ -99,9 +104,11 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
     if not single or _size(eq) > SOLVE_MAX_OPS:
         return None
     work.spend(20)
-    sol = _solve_through_tangent(eq, unknown)
+    sol = _solve_through_tangent(eq, unknown, two_argument=extended)
     if sol is not None:
-        work.last_branch = (f"{unknown.name}: atan, the angle (shifted by its offset) in (-pi/2, pi/2); "
+        work.last_branch = (f"{unknown.name}: atan2(n, d), cos {unknown.name} with the sign of d; adding pi gives "
+                            f"the other solution" if sol.has(sympy.atan2) else
+                            f"{unknown.name}: atan, the angle (shifted by its offset) in (-pi/2, pi/2); "
                             f"adding pi gives the other solution")
         return sol
     sol = _solve_through_tangent_reduced(eq, unknown, oracle) if extended else None
@@ -233,10 +240,12 @@ def _solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Ex
     return (-b + sympy.sqrt(b ** 2 - 4 * a * c)) / (2 * a)
 
 
-def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
+def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol, two_argument: bool = False) -> Optional[sympy.Expr]:
     """θ = atan(T) when eq depends on θ only through sin θ, cos θ, tan θ and, with sin θ = T cos θ,
     becomes cos θ^k · g(T) with g free of θ (e.g. a·sin θ − b·cos θ = 0 gives θ = atan(b/a)).
-    The same for one shifted angle θ ± c (c free of θ, e.g. θ0 − θ1 of a trailer): θ = ±(atan(T) − c)."""
+    The same for one shifted angle θ ± c (c free of θ, e.g. θ0 − θ1 of a trailer): θ = ±(atan(T) − c).
+    With ``two_argument`` a linear g gives θ = atan2(n, d) for T = n/d (the flag-order route: the
+    heading of a car from its velocity (ẋ, ẏ), defined all around the circle)."""
     trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
     args = {f.args[0] for f in trig}
     if len(args) == 1 and args != {unknown}:
@@ -262,7 +271,13 @@ def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sy
         return None
     slope = sympy.diff(rest, T)
     if T not in slope.free_symbols:
-        return sympy.atan(sympy.cancel(-rest.xreplace({T: 0}) / slope)) if slope != 0 else None
+        if slope == 0:
+            return None
+        ratio = sympy.cancel(-rest.xreplace({T: 0}) / slope)
+        if two_argument:
+            n, d = sympy.fraction(ratio)
+            return sympy.atan2(n, d)
+        return sympy.atan(ratio)
     root = _solve_quadratic(rest, T)
     return sympy.atan(root) if root is not None else None
 
