@@ -1,6 +1,6 @@
 """Seconds per model for the Smith / moving-frame test, printed as JSON.
 
-usage: PYTHONPATH=. python benchmarks/bench_smith.py [--repeat N] [--all] [--item5] [FILE ...]
+usage: PYTHONPATH=. python benchmarks/bench_smith.py [--repeat N] [--all] [--item5] [--rewrites SEEDS] [FILE ...]
 
 Targets (issue 6): car < 2 s, pendulum < 10 s, car with one trailer < 30 s.
 ``--all`` adds the car with two trailers and the remaining acceptance models.
@@ -10,7 +10,25 @@ beam, PVTOL, car with one and two trailers, the uncontrollable systems) and the
 ones that used to time out (crane, Kapitsa pendulum, 3D rigid body); FILE
 arguments add model files.  A model file is checked at every grid point of its
 sweep (name ``model@a=2``).  Each model is checked ``--repeat`` times (default
-1) in this process; the best time is reported.
+1) in this process; the best time is reported.  ``--rewrites 0,1`` adds, for every explicit
+model, its rewrites by :func:`flatcli.rewrite.rewrite_model` (state map and feedback) with those
+seeds (name ``model~rw0``): the in-process view of ``bench_invariance.py --tests smith``.
+
+Invariance of the test on rewritten models (issue 12, item 6), ``bench_invariance.py --tests
+smith --kinds both --seeds 0,1 --timeout 10 --jobs 1`` on the 59 explicit models and cores (61
+points, 122 rewrites), see ``benchmarks/results/invariance_smith.json``, measured on the
+shared 2-core machine (1-minute load 4-5 during both runs), before (6cb9265) -> after (723dee3):
+smith decided on 46 -> 50 of 61 originals; kept its verdict on 57 of 92 -> 72 of 100 decided
+(original, rewrite) pairs; timeouts 11 -> 0 on originals and 42 -> 5 on rewrites (left: the 2D crane
+x2, core_no_real_line_3_drift x1, the 12-state 3D rigid body x2); no contradiction, no wrong verdict.
+Gained (none lost): on rewrites the single-input models decided by values (cart-pole in both model
+files, ball and beam, Kapitsa pendulum: not_flat; nonlinear chain, DC motor: flat) and PVTOL seed 0
+(core, mi_, mech_, reduction_); on originals mech_cart_pole, mi_pvtol, mech_pvtol, mi_car_3_trailers
+(timeouts before).  Still lost (Smith decomposition abandoned at a
+coefficient derivative above 5000 operations, or the 8 s budget): the multi-input rewrites of the
+cars with trailers, chained 5, satellite, PVTOL seed 1.  Seconds per job (mean, original ->
+rewritten): before 4.1 -> 6.4, after 2.3 -> 4.0 (the before/after JSON: ``invariance_smith_before.json``,
+``invariance_smith.json``).
 """
 from __future__ import annotations
 
@@ -83,6 +101,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--all", action="store_true")
     ap.add_argument("--item5", action="store_true")
+    ap.add_argument("--rewrites", default="", help="comma-separated rewrite seeds (state map and feedback)")
     ap.add_argument("files", nargs="*")
     args = ap.parse_args(argv)
     models = list(builtin_models())
@@ -102,6 +121,11 @@ def main(argv=None) -> int:
             for path in sorted(glob.glob(os.path.join(ACCEPTANCE, "*.yaml"))):
                 m = load_model(path)
                 models.append((m.name, m.substitute(m.default_point())))
+    if args.rewrites:
+        from flatcli.rewrite import rewrite_model
+        seeds = [int(s) for s in args.rewrites.split(",")]
+        models += [(f"{name}~rw{s}", rewrite_model(m, s)) for name, m in list(models) if m.kind == "explicit"
+                   for s in seeds]
     out = {"test": "smith", "seconds": {}, "verdicts": {}, "reasons": {}, "targets": TARGETS, "within_target": {}}
     for name, model in models:
         best = None
