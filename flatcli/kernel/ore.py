@@ -170,7 +170,7 @@ class WorkBudget:
         self.used += amount
         if self.limit is not None and self.used > self.limit:
             raise BudgetExhausted(f"the symbolic work bound of {self.limit} operations was reached")
-        if self.out_of_time():
+        if self.limit is not None and self.out_of_time():      # counting only (limit None): never stops
             raise BudgetExhausted(f"the time budget of {self.seconds:g} s of the test was reached")
 
     def simplifier(self, simplify: Callable[[sympy.Expr], sympy.Expr] = None) -> Callable[[sympy.Expr], sympy.Expr]:

@@ -336,15 +336,18 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     if any(TIME in sympy.sympify(e).free_symbols for e in exprs):
         return CheckResult(TEST, "not_applicable", "", "time-varying systems are not supported by this test")
     model = plain_model(model)
-    budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the bounds start after it
+    budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the work bound starts after it
+    budget.start_clock()
+
+    def light(e):       # P(F): cheap normalisation, none at all once the time budget is spent
+        return sympy.sympify(e) if budget.out_of_time() else normalize_light(e)
     try:
-        V = variational_system(model, oracle, budget.simplifier(normalize_light))
+        V = variational_system(model, oracle, budget.simplifier(light))
     except ConversionError as exc:
         return CheckResult(TEST, "not_applicable", "", f"cannot build the jet space: {exc}")
     V.F.simp = V.R.simplify = budget.simplifier()     # the full normalisation from here on
     V.budget = budget
     budget.limit = WORK_LIMIT
-    budget.start_clock()
     if V.m <= 0:
         return CheckResult(TEST, "not_applicable", "", "no free variables (m = 0)")
     ranks = tangent_ranks(V.system, oracle) if V.model_kind == "explicit" else None
