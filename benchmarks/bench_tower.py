@@ -5,7 +5,8 @@ usage: python benchmarks/bench_tower.py [--count 20] [--seed 0] [--min-states 6]
 
 Single-input systems x_i' = x_(i+1) + φ_i(x_1..x_i), x_n' = u + φ_n(x), with φ_i random sums of
 terms c·x_j², c·x_j·x_k, c·sin x_j, c·cos x_j, c·exp(±x_j), c·atan x_j, c·log(1 + x_j²),
-c·sqrt(1 + x_j²), c·x_k·exp(−x_j) (j, k ≤ i): strict-feedback form, flat with flat output x1
+c·sqrt(1 + x_j²), c·x_k·exp(−x_j), c·log x_j, c·sqrt x_j, c·exp(x_j x_k), c·atan(x_j x_k),
+c·x_k·atan x_j (j, k ≤ i): strict-feedback form, flat with flat output x1
 (Krstic-Kanellakopoulos-Kokotovic 1995, Ch. 2: backstepping; the output x1 has relative degree
 n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ n − 2: the input
 distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
@@ -29,8 +30,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp"]
-ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp")
+TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod",
+         "xatan"]
+ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod", "xatan")
 
 
 def term(rng: random.Random, kind: str, i: int) -> str:
@@ -40,7 +42,8 @@ def term(rng: random.Random, kind: str, i: int) -> str:
     x, y = f"x{j}", f"x{k}"
     body = {"sq": f"{x}**2", "prod": f"{x}*{y}", "sin": f"sin({x})", "cos": f"cos({x})",
             "exp": f"exp({rng.choice(['', '-'])}{x})", "atan": f"atan({x})", "log": f"log(1 + {x}**2)",
-            "sqrt": f"sqrt(1 + {x}**2)", "xexp": f"{y}*exp(-{x})"}[kind]
+            "sqrt": f"sqrt(1 + {x}**2)", "xexp": f"{y}*exp(-{x})", "logx": f"log({x})", "sqrtx": f"sqrt({x})",
+            "expprod": f"exp({x}*{y})", "atanprod": f"atan({x}*{y})", "xatan": f"{y}*atan({x})"}[kind]
     return f"{c}*{body}"
 
 

@@ -101,7 +101,8 @@ def _scan(exprs: Iterable[sympy.Expr], angles: Optional[set] = None):
 
 def _general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[sympy.Expr]]:
     """Arguments g of sin/cos/tan (sign-normalized) and of exp that are not integer combinations of
-    coordinates (e.g. the polynomials a change of coordinates puts there), sorted canonically."""
+    coordinates (e.g. the polynomials a change of coordinates puts there), or, under exp, have a
+    negative coefficient, sorted canonically."""
     trig, exps = set(), set()
     for e in exprs:
         e = sympy.sympify(e)
@@ -112,7 +113,8 @@ def _general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[
                 trig.add(-arg if arg.could_extract_minus_sign() else arg)
         for a in e.atoms(sympy.exp):
             lin = _integer_linear(a.args[0])
-            if lin is None or lin[0] != 0:
+            # exp(−q) as a generator of its own (∂ exp(−q) = −exp(−q)): a polynomial, not 1/E_q
+            if lin is None or lin[0] != 0 or any(k < 0 for _, k in lin[1]):
                 exps.add(a.args[0])
     for arg in trig | exps:
         try:
