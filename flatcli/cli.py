@@ -166,8 +166,10 @@ def _cpu_count() -> int:
 @click.option("-q", "--quiet", is_flag=True, help="No progress, job count or summary on stderr.")
 @click.option("--max-jobs", type=click.IntRange(min=1), default=MAX_JOBS_DEFAULT, show_default=True, metavar="N",
               help="Refuse (exit 2) a run of more than N jobs; the job count is stated before running.")
+@click.option("--auto-candidates", is_flag=True,
+              help="Add body-point families (positions and angles of the model) as reduction candidates.")
 def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, backend, scheduler, cache_dir,
-          resume, smith_max_order, params, grids, timing, progress, quiet, max_jobs):
+          resume, smith_max_order, params, grids, timing, progress, quiet, max_jobs, auto_candidates):
     """Run the flatness tests on model files or folders of them."""
     from .cache import JobCache
     from .checks.options import CheckOptions
@@ -196,6 +198,9 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, b
         sys.exit(EXIT_MODEL)
     for e in errors:
         click.echo(e["message"], err=True)
+    if auto_candidates:
+        from .candidates import with_auto_candidates
+        models = [with_auto_candidates(m) for m in models]
     unknown = check_overrides(models, overrides)
     if unknown:                     # a usage error, on one line (the other options were fine)
         click.echo(f"error: --grid/--param: {unknown}", err=True)

@@ -5,7 +5,9 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flatcli.checks import reduction as rd
+from flatcli.checks.reduction.lam import lambda_components
+from flatcli.checks.reduction.points import BatchPoint, LambdaBatch
+from flatcli.kernel.dag_oracle import FixedPoint, IdMemo
 from flatcli.kernel import unipoly as U
 from flatcli.kernel.generic import evaluate_mod, rational_reconstruction
 from flatcli.kernel.restrict import Differ
@@ -59,11 +61,11 @@ def test_lambda_components_from_gf_p_samples():
     # common roots λ = 0 and λ = 3 of both entries; λ = -1/x is a root of one entry only
     e1 = (lam - 3) * lam * (x ** 2 + lam * y) / (1 + lam ** 2 * x)
     e2 = (lam - 3) * lam * (y + lam) + k * (lam - 3) ** 2 * x * lam
-    assert rd.lambda_components(fn_of(e1, e2), lam, fixed, fixed2, 0, D) == [0, 3]
+    assert lambda_components(fn_of(e1, e2), lam, fixed, fixed2, 0, D) == [0, 3]
     # no common root at all
-    assert rd.lambda_components(fn_of(e1 + 1, e2), lam, fixed, fixed2, 0, D) == []
+    assert lambda_components(fn_of(e1 + 1, e2), lam, fixed, fixed2, 0, D) == []
     # a root that moves with the parameter (λ = k2) is left to the symbolic solver
-    assert rd.lambda_components(fn_of((lam - k) * (x + lam * y)), lam, fixed, fixed2, 0, D) is None
+    assert lambda_components(fn_of((lam - k) * (x + lam * y)), lam, fixed, fixed2, 0, D) is None
 
 
 def test_batch_values_agree_with_one_value_at_a_time():
@@ -71,11 +73,11 @@ def test_batch_values_agree_with_one_value_at_a_time():
     D = Differ()
     lam, x, y = sympy.symbols("lam2 x y")
     e = (lam ** 2 * sympy.sin(x) + y) / (lam - 3) + lam * sympy.cos(y) ** 2
-    base = rd._FixedPoint(11, 0)
-    batch = rd._LambdaBatch(base, lam, range(1, 8), rd._IdMemo(), D)
+    base = FixedPoint(11, 0)
+    batch = LambdaBatch(base, lam, range(1, 8), IdMemo(), D)
     for j, xv in enumerate(batch.xs):
         if xv == 3:              # the pole: marked bad below, its value is not used
             continue
-        one = rd._FixedPoint(11, 0, fixed={"lam2": Fraction(xv)})
-        assert rd._BatchPoint(batch, j).fe(e).v == evaluate_mod(e, one)
+        one = FixedPoint(11, 0, fixed={"lam2": Fraction(xv)})
+        assert BatchPoint(batch, j).fe(e).v == evaluate_mod(e, one)
     assert batch.bad == {2}

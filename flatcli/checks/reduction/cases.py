@@ -430,8 +430,27 @@ class Family:
         node.update(verdict="flat", flat_output=flat_output, z=canonical(z_full),
                     reason="the restricted system is flat (Theorem 9) and z does not depend on Y; "
                            "(h, z) is a certified flat output")
+        shown = self._member_shown(original, outputs, sub, order, node) or flat_output
         self.flat_leaves.append({"family": self.candidate.name, "conditions": node["conditions"],
-                                 "flat_output": flat_output, "generic": "fixes_parameters" not in node})
+                                 "flat_output": shown, "generic": "fixes_parameters" not in node})
+
+    def _member_shown(self, original, outputs, sub, order, node) -> Optional[List[str]]:
+        """The member with the unknowns this case leaves free set to 0, when it is certified too:
+        every member of the case is flat (it holds for all their values), and the report's flat
+        output should be one member, not the family (e.g. the crane's load point on its rope,
+        found in an automatic family)."""
+        free = [u for u in self.candidate.unknowns if u not in sub and any(o.has(u) for o in outputs)]
+        if not free:
+            return None
+        zero = {u: sympy.Integer(0) for u in free}
+        member = [nice(sympy.sympify(o).xreplace(zero)) for o in outputs]
+        cert = certify_flat_output(original, member, self.oracle, order,
+                                   derivatives=differ_derivatives(original, self.differ))
+        if not cert.ok:
+            return None
+        node["member_shown"] = {"values": [f"{u} = 0" for u in free], "flat_output": [canonical(o) for o in member],
+                                "certificate": cert.to_dict()}
+        return [canonical(o) for o in member]
 
 
 def differ_derivatives(system: ExplicitSystem, D: Differ) -> DerivativeSource:

@@ -7,6 +7,7 @@ from typing import Dict, List, Optional, Tuple
 
 import sympy
 
+from ...candidates import AUTO_PREFIX
 from ...kernel.jets import ConversionError, model_to_explicit
 from ...kernel.restrict import prolong
 from ...model import Model
@@ -142,7 +143,9 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                               "outputs": "flat outputs of the form (h, z(t, coordinates)); "
                                          "prolong a family for higher-order outputs"}}
     if flat_leaves:
-        flat_leaves.sort(key=lambda f: (not f["generic"], f["family"], len(f["conditions"]), f["conditions"]))
+        # the model's own families before the automatic ones (--auto-candidates)
+        flat_leaves.sort(key=lambda f: (not f["generic"], f["family"].startswith(AUTO_PREFIX), f["family"],
+                                        len(f["conditions"]), f["conditions"]))
         evidence["flat_leaves"] = flat_leaves
     generic_flat = [f for f in flat_leaves if f["generic"]]
     if generic_flat:
