@@ -7,7 +7,7 @@ field) form, see :mod:`flatcli.kernel.distributions`.
 """
 from __future__ import annotations
 
-from typing import List, Optional, Sequence
+from typing import Optional, Sequence
 
 import sympy
 
@@ -17,7 +17,10 @@ from ..kernel.generic import GenericOracle
 from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
 from ..model import Model
 from ..result import CheckResult, canonical, singular_set
+from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, simplify_integral
 from .certificate import certify_flat_output
+from .common import explicit_form, genericity, system_parameters
+from .derived_multi import multi_input_check
 from .options import CheckOptions
 
 THEOREM_9 = ("Rathinam-Sluis 1995, Theorem 9: a codimension-2 system is flat iff dim I^(i) = dim I^(i-1) - 1 "
@@ -32,15 +35,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         return CheckResult("derived", "inconclusive", reason=f"cannot bring the model to explicit form: {exc}")
     if system.m == 1:
         return single_input_check(system, oracle, options)
-    from .derived_multi import multi_input_check
     return multi_input_check(system, oracle, options)
-
-
-def _genericity(oracle: GenericOracle, options: CheckOptions) -> dict:
-    tower = oracle.tower_atoms()        # elementary atoms evaluated exactly (kernel/tower.py, issue 19)
-    return {"seed": options.seed, "points": options.points, "skipped_points": oracle.skipped,
-            "numeric_fallbacks": oracle.numeric_fallbacks,
-            "numeric_unstable_points": oracle.numeric_unstable, **({"tower": tower} if tower else {})}
 
 
 def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions,
@@ -52,8 +47,8 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
     flag = derived_flag(M, X0, V, oracle)
     dims = flag.dims()
     evidence = {"derived_flag_dims": dims, "integrable": flag.involutive, "states": n,
-                "explicit_form": _explicit_form(system)}
-    assumptions = {"singular_set": singular_set(system.singular), "genericity": _genericity(oracle, options)}
+                "explicit_form": explicit_form(system)}
+    assumptions = {"singular_set": singular_set(system.singular), "genericity": genericity(oracle, options)}
     expected = list(range(n, -1, -1))
     for i, d in enumerate(dims):
         if d != expected[i]:
@@ -101,10 +96,6 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
     return CheckResult("derived", "flat", THEOREM_9,
                        "the derived flag drops by one to 0 and every {I^(i), dt} is integrable",
                        [canonical(z)], evidence, assumptions)
-
-
-def _explicit_form(system: ExplicitSystem) -> List[str]:
-    return [f"{s}' = {canonical(e)}" for s, e in zip(system.states, system.f)]
 
 
 def _alpha_string(z: sympy.Expr, system: ExplicitSystem) -> str:
@@ -178,10 +169,8 @@ def _dictionary_first_integral(M, fields, system: ExplicitSystem, support, oracl
     """A first integral among the combinations of monomials (degree ≤ 2, times parameters) of
     the states in the kernel's support, found by the linear ansatz in GF(p) (kernel/integrals.py);
     e.g. th·x2² + c·x3² for the field-controlled DC motor."""
-    from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, simplify_integral
-    from .derived_multi import _parameters
     states = [system.states[i] for i in support]
-    for basis in ansatz_bases(states, list(system.f), _parameters(system)):
+    for basis in ansatz_bases(states, list(system.f), system_parameters(system)):
         for z in ansatz_first_integrals(M.apply, fields, basis, oracle):
             if z.free_symbols & set(states) and _annihilates(M, fields, z, oracle):
                 return simplify_integral(z)

@@ -29,9 +29,10 @@ from ..kernel.distributions import (Manifold, cauchy_characteristics, derived_fl
                                     system_manifold, vector_fields)
 from ..kernel.generic import GenericOracle
 from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, independent_extension, simplify_integral
-from ..kernel.jets import TIME, ExplicitSystem, input_jet
+from ..kernel.jets import ExplicitSystem, input_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
+from .common import explicit_form, genericity, system_parameters
 from .options import CheckOptions
 
 GARDNER_SHADWICK = ("Gardner-Shadwick 1992: x' = f(x, u) is static feedback linearizable iff its derived flag "
@@ -55,18 +56,17 @@ PROLONGATION = ("a Cartan prolongation (inputs through integrators) of the syste
 
 
 def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions) -> CheckResult:
-    from .derived import _explicit_form, _genericity
     M = system_manifold(system)
     X0, V = system_distribution(system, M)
     flag = derived_flag(M, X0, V, oracle)
     dims = flag.dims()
     evidence: Dict = {"derived_flag_dims": dims, "integrable": flag.involutive, "states": system.n,
-                      "inputs": system.m, "explicit_form": _explicit_form(system)}
+                      "inputs": system.m, "explicit_form": explicit_form(system)}
     singular = list(system.singular)
 
     def result(verdict, theorem, reason, outputs=None, **more):
         evidence.update(more)
-        assumptions = {"singular_set": singular_set(singular), "genericity": _genericity(oracle, options)}
+        assumptions = {"singular_set": singular_set(singular), "genericity": genericity(oracle, options)}
         return CheckResult("derived", verdict, theorem, reason, outputs, evidence, assumptions)
 
     if dims[-1] > 0:
@@ -174,7 +174,7 @@ def static_linearizing_outputs(system: ExplicitSystem, M: Manifold, X0, flag, or
                 g = M.apply(X0, g)
         fields = flag.levels[k]
         chosen: List[sympy.Expr] = []
-        for basis in ansatz_bases(states, list(system.f), _parameters(system)):
+        for basis in ansatz_bases(states, list(system.f), system_parameters(system)):
             cands = ansatz_first_integrals(M.apply, fields, basis, oracle)
             chosen = independent_extension(known, cands, states, oracle, new)
             if len(chosen) == new:
@@ -353,7 +353,7 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
     X, _, _, _ = _affine_fields(system, oracle, cache)
     levels = _input_distribution_flag(system, oracle, cache)
     top = levels[n - 3] if n >= 3 else levels[0]
-    params = _parameters(system)
+    params = system_parameters(system)
     char = cauchy_characteristics(X, top, top, oracle) if n >= 4 else []
     evidence["cauchy_characteristic_dim"] = len(char)
     subs: Dict = {}
@@ -375,8 +375,3 @@ def goursat_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, options:
                 if _certify(system, outs, oracle, options, cache).ok:
                     return outs
     return None
-
-
-def _parameters(system: ExplicitSystem) -> List[sympy.Symbol]:
-    used = set().union(*(e.free_symbols for e in system.f)) if system.f else set()
-    return sorted(used - set(system.states) - set(system.inputs) - {TIME}, key=lambda s: s.name)
