@@ -14,22 +14,22 @@ sweep (name ``model@a=2``).  Each model is checked ``--repeat`` times (default
 model, its rewrites by :func:`flatcli.rewrite.rewrite_model` (state map and feedback) with those
 seeds (name ``model~rw0``): the in-process view of ``bench_invariance.py --tests smith``.
 
-Invariance of the test on rewritten models (issue 12, item 6), ``bench_invariance.py --tests
-smith --kinds both --seeds 0,1 --timeout 10 --jobs 1`` on the 59 explicit models and cores (61
-points, 122 rewrites), see ``benchmarks/results/invariance_smith.json``, measured on the
-shared 2-core machine (1-minute load 4-5 during both runs, so the seconds are inflated), before (6cb9265) -> after (1e31240):
-smith decided on 46 -> 50 of 61 originals; kept its verdict on 57 of 92 -> 73 of 100 decided
-(original, rewrite) pairs; timeouts 11 -> 0 on originals and 42 -> 4 on rewrites (left: the 12-state 3D rigid body x2,
-and one rewrite each of core_exp_surface_drift and core_no_real_line_3_drift, which land on either
-side of 10 s from run to run); no contradiction, no wrong verdict.
-Gained (none lost): on rewrites the single-input models decided by values (cart-pole in both model
-files, ball and beam, Kapitsa pendulum: not_flat; nonlinear chain, DC motor: flat) and PVTOL seed 0
-(core, mi_, mech_, reduction_), the extended unicycle seed 1; on originals mech_cart_pole, mi_pvtol, mech_pvtol, mi_car_3_trailers
-(timeouts before).  Still lost (Smith decomposition abandoned at a
-coefficient derivative above 5000 operations, or the 8 s budget): the multi-input rewrites of the
-cars with trailers, chained 5, satellite, PVTOL seed 1.  Seconds per job (mean, original ->
-rewritten): before 4.1 -> 6.4, after 2.2 -> 3.9 (the before/after JSON: ``invariance_smith_before.json``,
-``invariance_smith.json``).
+Invariance of the test on rewritten models (issue 12, item 6), ``bench_invariance.py --tests smith
+--kinds both --seeds 0,1 --timeout 10 --jobs 1`` on the 59 explicit models and cores (61 points, 122
+rewrites), see ``benchmarks/results/invariance_smith.json``, measured on the shared 2-core machine
+(1-minute load 4-5 during both runs, so the seconds are inflated), before (6cb9265) -> after
+(1e31240): smith decided on 46 -> 50 of 61 originals; kept its verdict on 57 of 92 -> 73 of 100
+decided (original, rewrite) pairs; timeouts 11 -> 0 on originals and 42 -> 4 on rewrites (left: the
+12-state 3D rigid body x2, and one rewrite each of core_exp_surface_drift and
+core_no_real_line_3_drift, which land on either side of 10 s from run to run); no contradiction, no
+wrong verdict. Gained (none lost): on rewrites the single-input models decided by values (cart-pole
+in both model files, ball and beam, Kapitsa pendulum: not_flat; nonlinear chain, DC motor: flat) and
+PVTOL seed 0 (core, mi_, mech_, reduction_), the extended unicycle seed 1; on originals
+mech_cart_pole, mi_pvtol, mech_pvtol, mi_car_3_trailers (timeouts before). Still lost (Smith
+decomposition abandoned at a coefficient derivative above 5000 operations, or the 8 s budget): the
+multi-input rewrites of the cars with trailers, chained 5, satellite, PVTOL seed 1. Seconds per job
+(mean, original -> rewritten): before 4.1 -> 6.4, after 2.2 -> 3.9 (the before/after JSON:
+``invariance_smith_before.json``, ``invariance_smith.json``).
 """
 from __future__ import annotations
 
