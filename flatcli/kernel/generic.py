@@ -9,8 +9,12 @@ coordinate ``q``, ``cos q``, ``sin q`` and ``exp q`` the only algebraic relation
 is ``cos² + sin² = 1``; so a generic point may give ``q`` one random rational
 value and ``(cos q, sin q)`` an *independent* random rational point of the unit
 circle ``((1-s²)/(1+s²), 2s/(1+s²))``.  Integer combinations of coordinates are
-expanded exactly (angle addition; ``exp(2q) = exp(q)²``).  Anything else
-(``sqrt`` of a non-square, ``sin(q²)``, ``pi`` in an argument) makes the whole
+expanded exactly (angle addition; ``exp(2q) = exp(q)²``).  In GF(p) the
+elementary atoms log, atan and radicals are generators of the differential-field
+tower of :mod:`flatcli.kernel.tower` (issue 19), exact as well; over Q, where they
+have no value, a matrix is read at the reduction mod p of the same rational point
+(:class:`ReducedPoint`, values :class:`ModP`).  Anything else (``sin(q²)``, ``pi``
+in an argument, a dependent set of primitives, cube roots) makes the whole
 evaluation fall back to 60-digit floating point at a consistent real point,
 where "zero" means below 1e-40 relative to the inputs' scale.
 
@@ -98,10 +102,15 @@ class GenericPoint:
     # --- the same point in GF(P): used for every rank / zero decision (no coefficient growth)
 
     def value_mod(self, sym: sympy.Symbol) -> int:
+        """±r² for a random r, the sign + at even point indices and − at odd ones: a radicand that
+        is a monomial (√x, √(J/m), kernel/tower.py) is then a square at every even point (√(−x) at
+        every odd one), the point is chosen so that the root exists.  Schwartz-Zippel still holds:
+        g(±r²) is a non-zero polynomial in r, of twice the degree, when g is non-zero."""
         key = "m:" + sym.name
         v = self._values.get(key)
         if v is None:
-            v = _rng(self.seed, self.index, key).randrange(1, PRIME)
+            r = _rng(self.seed, self.index, key).randrange(1, PRIME)
+            v = r * r % PRIME if self.index % 2 == 0 else -r * r % PRIME
             self._values[key] = v
         return v
 
