@@ -107,7 +107,8 @@ def speedup_warm(files, tests, timeout, trivial_jobs):
     already started (worker start-up excluded: the scaling of the engine itself)."""
     from flatcli.checks.options import CheckOptions
     from flatcli.loader import load_model
-    from flatcli.runner import build_jobs, collect, run_jobs
+    from flatcli.merge import collect
+    from flatcli.runner import build_jobs, run_jobs
     models = [load_model(f) for f in files]
     jobs = build_jobs(models, tests)
     opts = CheckOptions()

@@ -77,7 +77,7 @@ def variant_name(seed: int, kind: str) -> str:
 
 def point_label(point) -> str:
     """A grid point as the runner writes it (``k=0.01``), "" for the file values."""
-    from flatcli.runner import point_value
+    from flatcli.result import point_value
     return ",".join(f"{k}={point_value(v)}" for k, v in point)
 
 
@@ -119,7 +119,8 @@ def build_variants(models, seeds, kinds):
 def run(variants, tests, a):
     """{(model name, point label): {test: (verdict, seconds, has flat output)}} over all models."""
     from flatcli.checks.options import CheckOptions
-    from flatcli.runner import build_jobs, collect, run_jobs
+    from flatcli.merge import collect
+    from flatcli.runner import build_jobs, run_jobs
     models = [m for orig, rws in variants for m in [orig] + [r for _, r, _ in rws if r is not None]]
     jobs = [j for j in build_jobs(models, tests) if j.test in tests]
     jobs = [replace(j, index=i) for i, j in enumerate(jobs)]

@@ -70,7 +70,8 @@ def _streaming(models, n_tests):
 def _listed(models, n_tests):
     from flatcli.checks.options import CheckOptions
     from flatcli.report import build_report, render_json
-    from flatcli.runner import build_jobs, collect, run_jobs
+    from flatcli.merge import collect
+    from flatcli.runner import build_jobs, run_jobs
     jobs = build_jobs(models, ["derived", "ruled"][:n_tests])
     units = collect(jobs, run_jobs(jobs, CheckOptions(), 1, func=_trivial))
     with open(os.devnull, "w") as fh:

@@ -29,6 +29,7 @@ import tempfile
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 from . import __version__
+from .merge import Unit
 from .result import EXPECT_JOB
 
 
@@ -136,7 +137,6 @@ def resumed_units(path: str, report: Mapping[str, Any], jobs: Sequence, options,
     ``report`` was read by :func:`flatcli.diff.load_report` (schema checked);
     ``recorded_options`` is what this run would write under ``options``.
     """
-    from .runner import Unit
     mine = {"seed": options.seed, "options": dict(recorded_options), "version": __version__}
     theirs = {"seed": report.get("seed"), "options": report.get("options"),
               "version": (report.get("tool") or {}).get("version")}

@@ -8,7 +8,8 @@ the producer or here, expressions are canonical strings (:func:`canonical`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from decimal import Decimal
+from typing import Any, Dict, List, Optional, Sequence
 
 import sympy
 
@@ -66,3 +67,17 @@ def singular_set(exprs: Sequence[str]) -> List[str]:
             pass
         out.add(e)
     return sorted(out)
+
+
+def point_value(v: sympy.Rational) -> str:
+    """A parameter value as a canonical string: decimal when exact ("1.5"), else "p/q"."""
+    v = sympy.Rational(v)
+    if v.q == 1:
+        return str(v.p)
+    q = v.q
+    for f in (2, 5):
+        while q % f == 0:
+            q //= f
+    if q == 1:
+        return str(Decimal(int(v.p)) / Decimal(int(v.q)))
+    return f"{v.p}/{v.q}"

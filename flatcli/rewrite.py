@@ -301,7 +301,22 @@ def _as_written(model: Model) -> Model:
 
     def parse(exprs, extra=()):
         names = dict(table, **{u.name: u for u in extra})
-        return tuple(parse_expression(_expr(e), names, where, shift_columns=False) for e in exprs)
+
+        def once(e):
+            return parse_expression(_expr(e), names, where, shift_columns=False)
+
+        out = []
+        for e in exprs:
+            # printing and parsing again can regroup a product's sign (-(a + b)*c -> (-a - b)*c):
+            # iterate to the printed form's fixed point, which is what a reader gets back
+            a = once(e)
+            for _ in range(4):
+                b = once(a)
+                if b == a:
+                    break
+                a = b
+            out.append(a)
+        return tuple(out)
 
     candidates = tuple(replace(c, outputs=parse(c.outputs, c.unknowns)) for c in model.candidates)
     expect = model.expect

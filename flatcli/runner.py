@@ -56,8 +56,7 @@ from .checks import available_tests, run_check
 from .checks.combined import EXPECT_JOB, certify_expected, expect_applies
 from .checks.options import CheckOptions
 from .model import TEST_NAMES, Model
-from .merge import Unit, collect, merge_families  # noqa: F401  (re-exported)
-from .result import CheckResult
+from .result import CheckResult, point_value
 
 Point = Tuple[Tuple[str, sympy.Rational], ...]
 BACKENDS = ("loky", "dask")
@@ -123,21 +122,6 @@ class Job:
         if self.family:
             model = replace(model, candidates=tuple(c for c in model.candidates if c.name == self.family))
         return model.substitute(point_values(self.model, self.point))
-
-
-def point_value(v: sympy.Rational) -> str:
-    """A parameter value as a canonical string: decimal when exact ("1.5"), else "p/q"."""
-    v = sympy.Rational(v)
-    if v.q == 1:
-        return str(v.p)
-    q = v.q
-    for f in (2, 5):
-        while q % f == 0:
-            q //= f
-    if q == 1:
-        from decimal import Decimal
-        return str(Decimal(int(v.p)) / Decimal(int(v.q)))
-    return f"{v.p}/{v.q}"
 
 
 def point_key(point: Point) -> Tuple:

@@ -9,6 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 import flatcli.cli as cli
+import flatcli.merge as merge
 import flatcli.runner as runner
 from flatcli.checks.options import CheckOptions
 from flatcli.cli import main
@@ -55,7 +56,7 @@ def test_family_jobs_merge_to_the_single_run_result():
     m = load_model(str(PVTOL))
     opts = CheckOptions()
     jobs = runner.build_jobs([m], ["reduction"])
-    units = [u for u in runner.collect(jobs, runner.run_jobs(jobs, opts, 1)) if u.test == "reduction"]
+    units = [u for u in merge.collect(jobs, runner.run_jobs(jobs, opts, 1)) if u.test == "reduction"]
     assert len(units) == 1
     merged = units[0].result
     assert merged == get_check("reduction")(m, opts).to_dict()
@@ -69,7 +70,7 @@ def test_family_jobs_merge_to_the_single_run_result_when_no_family_is_flat():
     opts = CheckOptions()
     jobs = runner.build_jobs([m], ["reduction"])
     assert [j.family for j in jobs] == ["heading_square", "radius"]
-    merged = runner.collect(jobs, runner.run_jobs(jobs, opts, 1))[0].result
+    merged = merge.collect(jobs, runner.run_jobs(jobs, opts, 1))[0].result
     assert merged == get_check("reduction")(m, opts).to_dict()
     assert merged["verdict"] == "inconclusive"
 
@@ -79,7 +80,7 @@ def test_merge_keeps_a_failed_family_visible():
           "evidence": {"families": {"a": {"verdict": "inconclusive"}}, "findings": ["a: none"]},
           "assumptions": {"singular_set": ["x"], "genericity": {"skipped_points": 1, "seed": 0}}}
     bad = runner.timeout_result("reduction", 2.0).to_dict()
-    out = runner.merge_families("reduction", [("a", ok), ("b", bad)])
+    out = merge.merge_families("reduction", [("a", ok), ("b", bad)])
     assert out["verdict"] == "timeout" and out["assumptions"]["limit"] == {"timeout_seconds": 2.0}
     assert out["evidence"]["families"]["b"]["verdict"] == "timeout"
     assert out["evidence"]["families"]["a"] == {"verdict": "inconclusive"}

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 import sympy
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from flatcli.checks.combined import combine
@@ -32,7 +32,8 @@ from flatcli.checks.options import CheckOptions
 from flatcli.loader import load_model
 from flatcli.model import Parameter
 from flatcli.rewrite import explicit_model, make_transformation, rewrite_model, write_model
-from flatcli.runner import Limits, build_jobs, collect, run_job
+from flatcli.merge import collect
+from flatcli.runner import Limits, build_jobs, run_job
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from invariance_cores import CORES  # noqa: E402  (tests/ is not a package)
@@ -164,6 +165,7 @@ def test_flat_outputs_and_candidates_are_the_same_functions(name, seed, data):
 
 @settings(max_examples=30, deadline=None)
 @given(names, seeds, kinds)
+@example("mi_two_link_arm", 374276, "both")     # printing regrouped a product's sign (once)
 def test_model_file_reads_back_as_the_same_model(name, seed, kind):
     r = rewritten(name, seed, kind)
     with tempfile.TemporaryDirectory() as folder:

@@ -13,11 +13,10 @@ from fractions import Fraction
 from ..checks.combined import EXPECT_JOB, combine, expectation_findings, failing
 from ..checks.options import CheckOptions
 from ..model import Expect
-from ..result import SCHEMA_VERSION, canonical
+from ..result import SCHEMA_VERSION, canonical, point_value
 
 
 def _expect_dict(e: Expect) -> Dict[str, Any]:
-    from ..runner import point_value
     return {
         "flat": e.flat,
         "flat_output": None if e.flat_output is None else [canonical(x) for x in e.flat_output],
@@ -97,7 +96,7 @@ def build_report(units, load_errors: Sequence[Mapping[str, str]], options: Check
                  complete: bool = True, timing: bool = False, total_seconds: float = 0.0,
                  interrupted: Optional[str] = None) -> Dict[str, Any]:
     """Assemble the report from per-(model, point, test) results
-    (:class:`flatcli.runner.Unit`, already merged over candidate families).
+    (:class:`flatcli.merge.Unit`, already merged over candidate families).
 
     The certificate of an expected flat output (job ``expect``) is recorded
     under ``expect_certificate``, next to ``expect``.
