@@ -166,3 +166,24 @@ def test_bracket_values_at_points_agree_with_symbolic_brackets():
         assert got == symbolic
         if expected is not None:
             assert got == expected
+
+
+def test_phases_with_odd_denominators_are_exact_and_consistent():
+    """A rewritten model's (2z/3 + 3)**2 inside a sine brings z/27: on the circle group (order
+    2^61) odd roots are unique, so sin(z/27) is exact and consistent with sin(z/9) and sin(z)
+    (triple-angle formula); exp(z/27) needs a root of order 3 in GF(p)* and stays NotExact."""
+    import sympy as sp
+    from flatcli.kernel.generic import PRIME, GenericPoint, NotExact, evaluate_mod
+    z, w = sp.symbols("z w")
+    for idx in range(3):
+        pt = GenericPoint(5, idx)
+        c27, c9 = evaluate_mod(sp.cos(z / 27), pt), evaluate_mod(sp.cos(z / 9), pt)
+        assert (4 * c27 ** 3 - 3 * c27 - c9) % PRIME == 0
+        assert evaluate_mod(sp.sin(4 * z / 27 + w) ** 2 + sp.cos(4 * z / 27 + w) ** 2 - 1, pt) == 0
+        assert evaluate_mod(sp.exp(z / 7) ** 7 - sp.exp(z), pt) == 0
+        try:
+            evaluate_mod(sp.exp(z / 27), pt)
+        except NotExact:
+            pass
+        else:
+            raise AssertionError("exp(z/27) has no unique value in GF(p)")

@@ -24,6 +24,7 @@ on evaluation order, worker count or hash seed.
 from __future__ import annotations
 
 import functools
+import math
 import hashlib
 import random
 from dataclasses import dataclass, field
@@ -432,18 +433,51 @@ def phase_terms(arg: sympy.Expr) -> Tuple[int, Tuple[Tuple[str, Optional[sympy.S
             continue
         if term.is_number and term != 1:
             raise NotExact(f"phase constant {term} in {arg}")
-        k = coeff * PHASE_DENOMINATOR
-        if not k.is_Integer:
-            raise NotExact(f"phase coefficient {coeff} in {arg}")
+        k = _phase_exponent(coeff * PHASE_DENOMINATOR, arg)
         if term == 1:
-            out.append(("1", None, int(k)))
+            out.append(("1", None, k))
             continue
         kinds = [_admissible_factor(f) for f in sympy.Mul.make_args(term)]
         if None in kinds or sum(kinds) > 1:
             raise NotExact(f"phase term {term} in {arg}")
-        out.append((sympy.srepr(term) if not term.is_Symbol else term.name, term if term.is_Symbol else None,
-                    int(k)))
+        out.append((sympy.srepr(term) if not term.is_Symbol else term.name, term if term.is_Symbol else None, k))
     return quarter, tuple(sorted(out, key=lambda t: t[0]))
+
+
+#: order of the circle group {c² + s² = 1} over GF(p): p + 1 = 2^61, as p ≡ 3 (mod 4) (−1 is not a
+#: square, so the circle is the norm-one subgroup of GF(p²)*, cyclic of order p + 1)
+CIRCLE_ORDER = PRIME + 1
+
+
+def _phase_exponent(k: sympy.Rational, arg) -> object:
+    """k as the exponent of a phase root: an int, or a Fraction with an odd denominator.
+
+    Rational multiples t/b of a term with b odd beyond the powers of two in PHASE_DENOMINATOR
+    (a rewritten model's (2z/3 + 3)² brings 1/27) are exact too: on the circle group, of order
+    2^61, raising to an odd power b is a bijection, so w^(a/b) = w^(a·b⁻¹ mod 2^61) is the unique
+    b-th root of w^a, and every such value is a power of the same root w (the relations among
+    the phases are kept).  exp needs gcd(b, p − 1) = 1 instead (:func:`_exp_power`)."""
+    if k.is_Integer:
+        return int(k)
+    if int(k.q) % 2 == 0:
+        raise NotExact(f"phase coefficient {k / PHASE_DENOMINATOR} in {arg}")
+    return Fraction(int(k.p), int(k.q))
+
+
+def _circle_power(k) -> int:
+    """The exponent of :func:`_phase_exponent` as an integer on the circle group."""
+    if isinstance(k, Fraction):
+        return k.numerator * pow(k.denominator, -1, CIRCLE_ORDER) % CIRCLE_ORDER
+    return k
+
+
+def _exp_power(k, what) -> int:
+    """The exponent on GF(p)* (order p − 1): a denominator prime to p − 1 is invertible there."""
+    if isinstance(k, Fraction):
+        if math.gcd(k.denominator, PRIME - 1) != 1:
+            raise NotExact(f"exp({what}): a root of order {k.denominator} is not unique in GF(p)")
+        return k.numerator * pow(k.denominator, -1, PRIME - 1) % (PRIME - 1)
+    return k
 
 
 def _unit_complex_mod(arg, point: GenericPoint):
@@ -456,7 +490,7 @@ def _unit_complex_mod(arg, point: GenericPoint):
             base, k = point.circle_mod(sym), k // PHASE_DENOMINATOR
         else:
             base = point.phase_root_mod(key, sym is not None)
-        z = _cmul_mod(z, _cpow_mod(base, k))
+        z = _cmul_mod(z, _cpow_mod(base, _circle_power(k)))
     return z
 
 
@@ -479,6 +513,7 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
             e, k = point.exp_mod(sym), k // PHASE_DENOMINATOR
         else:
             e = point.exp_root_mod(key, sym is not None)
+        k = _exp_power(k, arg)
         v = v * (pow(e, k, PRIME) if k >= 0 else pow(_inv(e), -k, PRIME)) % PRIME
     return v
 
