@@ -43,9 +43,7 @@ MODELS = ROOT / "models"
 KINDS = {"both": (True, True), "state": (True, False), "feedback": (False, True)}
 
 #: models of the property tests: every explicit bundled model and every core
-PROPERTY_MODELS = sorted(p.stem for p in MODELS.glob("*.yaml")
-                         if p.stem not in ("r92_double_inverted_pendulum_sweep", "si_second_order_example")) \
-    + sorted(CORES)
+PROPERTY_MODELS = sorted(p.stem for p in MODELS.glob("*.yaml") if load_model(str(p)).is_explicit) + sorted(CORES)
 
 
 @lru_cache(maxsize=None)

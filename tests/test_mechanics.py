@@ -75,7 +75,7 @@ def test_crane_equations_satisfy_the_hand_derived_euler_lagrange_equations():
 
 
 def test_double_pendulum_equations_and_the_terms_missing_from_the_printed_ones():
-    m = load_model(str(DATA / "mech_double_inverted_pendulum.yaml"))
+    m = load_model(str(MODELS / "mech_double_inverted_pendulum.yaml"))
     assert m.kind == "implicit"
     assert [v.name for v in m.variables] == ["al1", "al2", "x", "y", "u", "v"]
     s = _symbols(m)
@@ -125,7 +125,7 @@ def test_reduced_to_momenta_differs_from_the_printed_22_by_the_missing_terms():
 
 def test_ruled_test_decides_on_the_momenta_form_only():
     reduced = load_model(str(DATA / "mech_double_inverted_pendulum_momenta.yaml"))
-    second = load_model(str(DATA / "mech_double_inverted_pendulum.yaml"))
+    second = load_model(str(MODELS / "mech_double_inverted_pendulum.yaml"))
     r = ruled_check(reduced.substitute(reduced.default_point()), CheckOptions())
     assert r.verdict == "not_flat" and "Thm 5" in r.theorem, r.reason
     assert ruled_check(second.substitute(second.default_point()), CheckOptions()).verdict == "inconclusive"
@@ -137,7 +137,7 @@ def test_forces_on_coordinates_give_the_momenta_form_automatically(tmp_path):
     tests on the Euler-Lagrange form; ``reduce: none`` turns it off."""
     from flatcli.checks import get_check
     from flatcli.mechanics import EULER_LAGRANGE_FORM, MOMENTA_FORM
-    second = load_model(str(DATA / "mech_double_inverted_pendulum.yaml"))
+    second = load_model(str(MODELS / "mech_double_inverted_pendulum.yaml"))
     reduced = load_model(str(DATA / "mech_double_inverted_pendulum_momenta.yaml"))
     assert second.form == EULER_LAGRANGE_FORM and second.reduced is not None
     assert second.reduced.form == MOMENTA_FORM and second.reduced.variables == reduced.variables
@@ -146,7 +146,7 @@ def test_forces_on_coordinates_give_the_momenta_form_automatically(tmp_path):
     assert point.reduced.implicit == reduced.substitute(reduced.default_point()).implicit
     r = get_check("ruled")(point, CheckOptions())
     assert r.verdict == "not_flat" and r.evidence["model_form"] == MOMENTA_FORM
-    text = (DATA / "mech_double_inverted_pendulum.yaml").read_text().replace("mechanics:\n", "mechanics:\n  reduce: none\n")
+    text = (MODELS / "mech_double_inverted_pendulum.yaml").read_text().replace("mechanics:\n", "mechanics:\n  reduce: none\n")
     (tmp_path / "m.yaml").write_text(text)
     assert load_model(str(tmp_path / "m.yaml")).reduced is None
 
@@ -189,7 +189,8 @@ def test_dissipation_and_large_systems_kept_implicit(tmp_path):
 @pytest.mark.parametrize("name", ["mech_double_inverted_pendulum", "mech_double_inverted_pendulum_momenta"])
 def test_data_model_validates_against_the_schema(name):
     schema = json.loads(Path(MODEL_SCHEMA_PATH).read_text())
-    jsonschema.validate(yaml.safe_load((DATA / f"{name}.yaml").read_text()), schema)
+    folder = MODELS if (MODELS / f"{name}.yaml").exists() else DATA
+    jsonschema.validate(yaml.safe_load((folder / f"{name}.yaml").read_text()), schema)
 
 
 # -- every bad block is a located one-line error -----------------------------------------
