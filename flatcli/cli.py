@@ -648,8 +648,11 @@ def _pairs(names, values) -> str:
 
 @main.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
-def validate(paths):
-    """Check model files against format v1 only (no analysis)."""
+@click.option("--equations", is_flag=True, help="Show every model's equations (mechanics models always show theirs).")
+def validate(paths, equations):
+    """Check model files against format v1 only (no analysis).  The equations a `mechanics:`
+    block derives are shown (and its momenta form, when it has one); --equations shows every
+    model's."""
     try:
         models, errors = _load_all(paths)
     except InputError as exc:
@@ -659,6 +662,12 @@ def validate(paths):
         click.echo(e["message"], err=True)
     for m in models:
         click.echo(f"{m.path}: ok ({m.name}, {m.kind})")
+        for form in [m] + ([m.reduced] if m.reduced is not None else []):
+            if equations or form.form:
+                if form.form:
+                    click.echo(f"  {form.form}:")
+                for line in form.equation_lines():
+                    click.echo(f"    {line}")
     sys.exit(EXIT_MODEL if errors else EXIT_OK)
 
 

@@ -88,7 +88,11 @@ def _facts(result: Mapping[str, Any]) -> Dict[str, Any]:
             "reason": result.get("reason") or "", "singular_set": list(assumptions.get("singular_set") or []),
             "flat_output": result.get("flat_output"), "limit": limit,
             "certificate": cert.get("statement") if cert and cert.get("ok") else None,
-            "parameterization": evidence.get("parameterization")}
+            "parameterization": evidence.get("parameterization"),
+            # a mechanics model: the form the test ran on and its derived equations (issue 16)
+            "model_form": evidence.get("model_form"),
+            "equations": (evidence.get("explicit_form") or evidence.get("equations") or None)
+            if evidence.get("model_form") else None}
 
 
 def _ordered_tests(entry: Mapping[str, Any]) -> List[str]:
@@ -130,6 +134,9 @@ def _text_test(name: str, f: Mapping[str, Any]) -> List[str]:
         out.append(f"    reason: {f['reason']}")
     if f["theorem"]:
         out.append(f"    theorem: {f['theorem']}")
+    if f["model_form"]:
+        out.append(f"    ran on: {f['model_form']}")
+        out += [f"      {e}" if "=" in e else f"      {e} = 0" for e in f["equations"] or []]
     if f["limit"]:
         out.append("    limit: " + ", ".join(f"{k} = {v}" for k, v in sorted(f["limit"].items())))
     if f["singular_set"]:

@@ -133,6 +133,12 @@ class Model:
         return replace(self, equations=s(self.equations), implicit=s(self.implicit),
                        parameters=params, candidates=cands, reduced=reduced)
 
+    def equation_lines(self) -> Tuple[str, ...]:
+        """The equations as text: ``x' = f`` for an explicit model, ``F = 0`` for an implicit one."""
+        if self.is_explicit:
+            return tuple(f"{s}' = {sympy.sstr(e)}" for s, e in zip(self.states, self.equations))
+        return tuple(f"{sympy.sstr(e)} = 0" for e in self.implicit)
+
     def symbolic_parameters(self) -> Tuple[sympy.Symbol, ...]:
         return tuple(p.symbol for p in self.parameters if p.value is None)
 

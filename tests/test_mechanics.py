@@ -248,3 +248,18 @@ def test_bad_block_is_a_located_one_line_error(tmp_path, name):
     assert "\n" not in out and "Traceback" not in out, out
     assert LOCATED.match(out) and message in out, out
     assert out.startswith(f"{path}:{line}:"), out
+
+
+def test_validate_and_explain_show_the_derived_equations():
+    """Issue 16 item 3: validate prints the equations a mechanics block derives (and its momenta
+    form); explain says which form each test ran on, with its equations."""
+    from click.testing import CliRunner
+    from flatcli.cli import main
+    r = CliRunner().invoke(main, ["validate", str(MODELS / "mech_double_inverted_pendulum.yaml")])
+    assert r.exit_code == 0
+    assert "Euler-Lagrange equations" in r.output and "momenta reduction" in r.output
+    assert "p_al1' = 0" in r.output and "I*al1'*al2'*sin(al1 - al2)" in r.output
+    plain = CliRunner().invoke(main, ["validate", str(MODELS / "si_cart_pole.yaml")])
+    assert plain.output.count("\n") == 1          # written equations: not repeated unless --equations
+    r = CliRunner().invoke(main, ["explain", str(MODELS / "mech_cart_pole.yaml"), "--test", "derived"])
+    assert r.exit_code == 0 and "ran on: Euler-Lagrange equations" in r.output and "x' = x_dot" in r.output
