@@ -8,6 +8,15 @@ with seeds the default suite does not use::
         --no-models --seeds 7,8 --kinds both --timeout 60 --out benchmarks/results/invariance_heldout.json
 
 Each builder returns an explicit model with ``expect.flat`` known from the literature cited.
+
+Measured (``benchmarks/results/invariance_heldout.json``, commit 4b09dfc, seeds 7 and 8, kind
+both, all four tests, ``--timeout 60 --jobs 1``, 2 cores shared with other work, 166 s): every
+original decided (13/13: 7 flat, 6 not flat); combined verdict kept on 24 of 26 rewrites, no
+contradiction, no wrong verdict, no timeout (slowest job 8.8 s, smith).  Every rewritten non-flat
+system is ``not_flat``; the two lost are the rewrites of the PVTOL (eps = 1/3), where the Smith
+test stops at its symbolic work bound and the derived test has no linearizing prolongation of
+the given inputs.  Before the odd-denominator phases (4b09dfc) the rewritten kinematic car and
+unicycle with height (a 4/27 inside a cosine) also timed out at 60 s in the derived test.
 """
 from __future__ import annotations
 
