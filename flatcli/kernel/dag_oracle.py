@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Dict
 
+from sympy import sympify
+
 from .generic import PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_mod
 
 
@@ -31,6 +33,37 @@ class FixedPoint(GenericPoint):
         if v is None:
             return super().value_mod(sym)
         return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
+
+
+def evaluate_dag_mod(e, point: GenericPoint, memo: "IdMemo") -> int:
+    """:func:`~flatcli.kernel.generic.evaluate_mod` for DAG nodes, with the same values and
+    the same memo: sums, products and integer powers are evaluated here (the memo read as the
+    plain dict it is), every other node by ``evaluate_mod`` (DESIGN §1, random-point evaluation)."""
+    hit = dict.get(memo, id(e))
+    if hit is not None:
+        return hit[1]
+    p = PRIME
+    if e.is_Add:
+        v = 0
+        for a in e.args:
+            v += evaluate_dag_mod(a, point, memo)
+        v %= p
+    elif e.is_Mul:
+        v = 1
+        for a in e.args:
+            v = v * evaluate_dag_mod(a, point, memo) % p
+    elif e.is_Pow and e.args[1].is_Integer:
+        bv = evaluate_dag_mod(e.args[0], point, memo)
+        k = int(e.args[1])
+        if k < 0:
+            if not bv:
+                raise SingularPoint("division by zero")
+            bv, k = pow(bv, -1, p), -k
+        v = pow(bv, k, p)
+    else:
+        return evaluate_mod(e, point, memo)
+    dict.__setitem__(memo, id(e), (e, v))
+    return v
 
 
 class IdMemo(dict):
@@ -67,7 +100,8 @@ class DagOracle(GenericOracle):
         while len(out) < self.points and idx < self.max_tries:
             memo = self._memos.setdefault(idx, IdMemo())
             try:
-                out.append(PointMatrix([[evaluate_mod(x, self.point(idx), memo) for x in row] for row in entries],
+                out.append(PointMatrix([[evaluate_dag_mod(sympify(x), self.point(idx), memo) for x in row]
+                                        for row in entries],
                                        True, PRIME))
             except (SingularPoint, ZeroDivisionError):
                 self.skipped += 1

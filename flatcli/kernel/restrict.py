@@ -40,6 +40,9 @@ from .generic import GenericOracle
 from .jets import TIME, ExplicitSystem, input_jet
 
 
+_ZERO, _ONE = sympy.S.Zero, sympy.S.One
+
+
 def _split_numbers(items) -> Tuple[list, list]:
     nums, rest = [], []
     for t in items:
@@ -76,7 +79,9 @@ class Differ:
         key = (func, tuple(map(id, args)))
         hit = self._nodes.get(key)
         if hit is None:
-            hit = func(*args, evaluate=False)
+            # sums and products straight from their (sympified) arguments: the same node as
+            # ``func(*args, evaluate=False)`` without sympy's constructor cache and argument checks
+            hit = func._from_args(args) if func is sympy.Add or func is sympy.Mul else func(*args, evaluate=False)
             self._nodes[key] = hit
         return hit
 
@@ -90,20 +95,22 @@ class Differ:
     def add(self, terms) -> sympy.Expr:
         """Sum without sympy's flattening and sorting (zero terms dropped, numbers folded)."""
         nums, rest = _split_numbers(terms)
-        num = sympy.Add(*nums)
-        if num != 0:
-            rest.append(num)
-        return self._node(sympy.Add, rest, sympy.Integer(0))
+        if nums:
+            num = nums[0] if len(nums) == 1 else sympy.Add(*nums)
+            if num is not _ZERO and num != 0:
+                rest.append(num)
+        return self._node(sympy.Add, rest, _ZERO)
 
     def mul(self, factors) -> sympy.Expr:
         """Product built unevaluated (see :meth:`add`): zero if a factor is zero, ones dropped."""
         nums, rest = _split_numbers(factors)
-        num = sympy.Mul(*nums)
-        if num == 0:
-            return sympy.Integer(0)
-        if num != 1:
-            rest.insert(0, num)
-        return self._node(sympy.Mul, rest, sympy.Integer(1))
+        if nums:
+            num = nums[0] if len(nums) == 1 else sympy.Mul(*nums)
+            if num is _ZERO or num == 0:
+                return _ZERO
+            if num is not _ONE and num != 1:
+                rest.insert(0, num)
+        return self._node(sympy.Mul, rest, _ONE)
 
     def pow(self, b, k) -> sympy.Expr:
         """b**k (k a number), unevaluated unless b is a number or k is 0 or 1."""
@@ -180,7 +187,7 @@ class Differ:
             terms = []
             for i, a in enumerate(args):
                 da = self._diff(a, s)
-                if da != 0:
+                if da is not _ZERO and (not da.is_Number or da != 0):
                     terms.append(self.mul(args[:i] + (da,) + args[i + 1:]))
             out = self.add(terms)
         elif e.is_Pow:

@@ -11,8 +11,8 @@ import sympy
 from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
-from ...kernel.generic import PRIME, NotExact, SingularPoint, _exp_value, _unit_complex, evaluate_mod
-from ...kernel.dag_oracle import FixedPoint, IdMemo
+from ...kernel.generic import PRIME, NotExact, SingularPoint, _exp_value, _unit_complex
+from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 
 SEED_SHIFT = 7919         # coordinate points for conditions differ from the oracle's points
 
@@ -179,55 +179,81 @@ class SymbolicPoint:
         return self.F(v.n) / self.F(v.den_poly())
 
     def ev(self, e):
-        e = sympy.sympify(e)
+        """The value of e as a :class:`LazyFrac`."""
+        v = self._ev(sympy.sympify(e))
+        return v if isinstance(v, LazyFrac) else self.const(v)
+
+    def _lazy(self, v):
+        return v if isinstance(v, LazyFrac) else self.const(v)
+
+    def _ev(self, e):
+        """The value of e: a ``Fraction`` where e is free of the unknowns (plain rational
+        arithmetic), else a :class:`LazyFrac` built by the same operations, in the same order,
+        as if every constant were a ground polynomial (the factored denominators, and so the
+        numerators read off them, do not depend on the fast path)."""
         hit = self.memo.get(id(e))         # keyed by node identity (hash-consed DAGs, see Differ)
         if hit is not None:
             return hit[1]
         if e.is_Rational:
-            v = LazyFrac(self.ring(QQ(int(e.p), int(e.q))), {}, self.A)
+            v = Fraction(int(e.p), int(e.q))
         elif e.is_Symbol:
             g = self.gen.get(e)
-            v = LazyFrac(g, {}, self.A) if g is not None else self.const(self.point.value(e))
-        elif e.is_Add:
-            v = self.zero()
-            for a in e.args:
-                v = v + self.ev(a)
-        elif e.is_Mul:
-            v = LazyFrac(self.ring.one, {}, self.A)
-            for a in e.args:
-                v = v * self.ev(a)
+            v = LazyFrac(g, {}, self.A) if g is not None else self.point.value(e)
+        elif e.is_Add or e.is_Mul:
+            v = self._ev_assoc(e)
         elif e.is_Pow:
-            b, x = e.args
-            if not x.is_Integer:
-                if b == sympy.E and not x.has(*self.unknowns):
-                    v = self.const(_exp_value(x, self.point))
-                else:
-                    raise NotExact(f"power {e}")
-            else:
-                bv = self.ev(b)
-                if int(x) < 0 and not bv:
-                    raise SingularPoint(f"division by zero in {e}")
-                v = bv ** int(x)
-        elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
+            v = self._ev_pow(e)
+        else:
+            v = self._ev_function(e)
+        self.memo[id(e)] = (e, v)
+        return v
+
+    def _ev_assoc(self, e):
+        vals = []
+        for a in e.args:
+            vals.append(self._ev(a))
+        add = e.is_Add
+        if not any(isinstance(w, LazyFrac) for w in vals):
+            out = Fraction(0) if add else Fraction(1)
+            for w in vals:
+                out = out + w if add else out * w
+            return out
+        v = self.zero() if add else LazyFrac(self.ring.one, {}, self.A)
+        for w in vals:
+            v = v + self._lazy(w) if add else v * self._lazy(w)
+        return v
+
+    def _ev_pow(self, e):
+        b, x = e.args
+        if not x.is_Integer:
+            if b == sympy.E and not x.has(*self.unknowns):
+                return _exp_value(x, self.point)
+            raise NotExact(f"power {e}")
+        bv = self._ev(b)
+        k = int(x)
+        if k < 0 and not bv:
+            raise SingularPoint(f"division by zero in {e}")
+        if isinstance(bv, LazyFrac):
+            return bv ** k
+        return bv ** k if k >= 0 else (1 / bv) ** (-k)
+
+    def _ev_function(self, e):
+        if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
             c, s = _unit_complex(e.args[0], self.point)
             if isinstance(e, sympy.sin):
-                v = self.const(s)
-            elif isinstance(e, sympy.cos):
-                v = self.const(c)
-            else:
-                if c == 0:
-                    raise SingularPoint(f"tan pole in {e}")
-                v = self.const(s / c)
-        elif isinstance(e, sympy.exp):
+                return s
+            if isinstance(e, sympy.cos):
+                return c
+            if c == 0:
+                raise SingularPoint(f"tan pole in {e}")
+            return s / c
+        if isinstance(e, sympy.exp):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            v = self.const(_exp_value(e.args[0], self.point))
-        else:
-            raise NotExact(type(e).__name__)
-        self.memo[id(e)] = (e, v)
-        return v
+            return _exp_value(e.args[0], self.point)
+        raise NotExact(type(e).__name__)
 
 
 class _Mod:
@@ -263,7 +289,7 @@ class _Mod:
     def __truediv__(self, o):
         if not o.v:
             raise ZeroDivisionError("division by zero in GF(p)")
-        return _Mod(self.v * pow(o.v, PRIME - 2, PRIME))
+        return _Mod(self.v * pow(o.v, -1, PRIME))
 
     def __eq__(self, o):
         return self.v == (o.v if isinstance(o, _Mod) else o % PRIME)
@@ -293,34 +319,63 @@ class LambdaBatch:
 
     def vec(self, e):
         if self.lam not in self.differ.free(e):
-            return evaluate_mod(e, self.base, self.shared)
+            return evaluate_dag_mod(e, self.base, self.shared)
         hit = self.memo.get(e)
         if hit is not None:
             return hit
         p = PRIME
         if e.is_Symbol:
             v = [x % p for x in self.xs]
-        elif e.is_Add or e.is_Mul:
-            add = e.is_Add
-            v = [0 if add else 1] * len(self.xs)
+        elif e.is_Add:
+            s, vecs = 0, []
             for a in e.args:
                 w = self.vec(a)
                 if isinstance(w, int):
-                    v = [(t + w) % p for t in v] if add else [t * w % p for t in v]
+                    s += w
                 else:
-                    v = [(t + u) % p for t, u in zip(v, w)] if add else [t * u % p for t, u in zip(v, w)]
+                    vecs.append(w)
+            v = [(s + sum(col)) % p for col in zip(*vecs)] if len(vecs) > 1 else [(s + t) % p for t in vecs[0]]
+        elif e.is_Mul:
+            s, v = 1, None
+            for a in e.args:
+                w = self.vec(a)
+                if isinstance(w, int):
+                    s = s * w % p
+                else:
+                    v = w if v is None else [t * u % p for t, u in zip(v, w)]
+            if s != 1:
+                v = [t * s % p for t in v]
         elif e.is_Pow and e.args[1].is_Integer:
             b, k = self.vec(e.args[0]), int(e.args[1])
             if k < 0:
-                for j, t in enumerate(b):
-                    if not t:
-                        self.bad.add(j)
-                b, k = [pow(t, p - 2, p) for t in b], -k
-            v = [pow(t, k, p) for t in b]
+                b, k = self._inverses(b), -k
+            v = b if k == 1 else [t * t % p for t in b] if k == 2 else [pow(t, k, p) for t in b]
         else:
             raise NotExact(f"{type(e).__name__} of the unknown")
         self.memo[e] = v
         return v
+
+    def _inverses(self, b: List[int]) -> List[int]:
+        """1/t for every entry (0 where t = 0, that value of λ marked bad), by one inversion
+        and three products per entry (Montgomery's batch inversion)."""
+        p = PRIME
+        nz = []
+        for j, t in enumerate(b):
+            if t:
+                nz.append(j)
+            else:
+                self.bad.add(j)
+        pre, acc = [], 1
+        for j in nz:
+            pre.append(acc)
+            acc = acc * b[j] % p
+        inv = pow(acc, -1, p) if nz else 1
+        out = [0] * len(b)
+        for i in range(len(nz) - 1, -1, -1):
+            j = nz[i]
+            out[j] = inv * pre[i] % p
+            inv = inv * b[j] % p
+        return out
 
 
 class BatchPoint:
