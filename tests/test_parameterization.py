@@ -62,11 +62,11 @@ def test_attached_to_flat_results_only():
     here = os.path.join(os.path.dirname(__file__), "data", "chain3.yaml")
     model = load_model(here)
     res = CheckResult("derived", "inconclusive")
-    P.attach_parameterization(model, res, CheckOptions())
-    assert "parameterization" not in res.evidence
+    assert P.with_parameterization(model, res, CheckOptions()) is res
     res = CheckResult("derived", "flat", flat_output=["x1"])
-    P.attach_parameterization(model, res, CheckOptions())
-    assert res.evidence["parameterization"]["found"] is True
+    out = P.with_parameterization(model, res, CheckOptions())
+    assert out.evidence["parameterization"]["found"] is True
+    assert "parameterization" not in res.evidence          # a new result: the check's own is unchanged
 
 
 def _trailers(n):

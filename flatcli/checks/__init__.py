@@ -11,6 +11,7 @@ import importlib
 from typing import Callable, Dict, Optional
 
 from ..model import TEST_NAMES
+from .parameterization import with_parameterization
 
 _MODULES = {"derived": "derived", "reduction": "reduction", "ruled": "ruled", "smith": "smith"}
 
@@ -50,9 +51,7 @@ def run_check(name: str, model, options, before_parameterization: Optional[Calla
         result = dataclasses.replace(result, evidence={**result.evidence, "model_form": target.form})
     if before_parameterization is not None:
         before_parameterization(result)
-    from .parameterization import attach_parameterization
-    attach_parameterization(target, result, options)
-    return result
+    return with_parameterization(target, result, options)
 
 
 def available_tests() -> Dict[str, str]:

@@ -25,16 +25,19 @@ checked through the chain of placeholders (:func:`_check_chain`).
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Dict, List, Optional, Sequence
 
+import mpmath
 import sympy
 
-import mpmath
-
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
-from ..kernel.jets import ExplicitSystem, TotalDerivative
-from ..model import jet_symbol, split_jet
-from ..result import canonical
+from ..kernel.jets import ConversionError, ExplicitSystem, TotalDerivative, model_to_explicit
+from ..kernel.series import NoSeries
+from ..model import Location, jet_symbol, split_jet
+from ..parser import parse_expression
+from ..result import CheckResult, canonical
+from .certificate import Certificate, certify_flat_output
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
@@ -755,8 +758,6 @@ def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Ex
 
 def parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
     """The canonical flat-output strings of a result, read back with the safe parser."""
-    from ..model import Location
-    from ..parser import parse_expression
     table = {s.name: s for s in list(model.states) + list(model.inputs) + list(model.variables)}
     table.update({p.name: p.symbol for p in model.parameters})
     for c in model.candidates:
@@ -768,23 +769,19 @@ def parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
         return None
 
 
-def attach_parameterization(model, result, options) -> None:
-    """Add ``evidence["parameterization"]`` to a ``flat`` result (in place; never changes the verdict)."""
-    from ..kernel.jets import ConversionError, model_to_explicit
-    from ..kernel.series import NoSeries
-    from .certificate import Certificate, certify_flat_output
+def with_parameterization(model, result: CheckResult, options) -> CheckResult:
+    """``result`` with ``evidence["parameterization"]`` when it is ``flat`` with an output (a new
+    result; the verdict never changes; issue 14: results stay frozen through the pipeline)."""
     if result.verdict != "flat" or not result.flat_output or "parameterization" in result.evidence:
-        return
+        return result
     oracle = options.oracle()
     outputs = parse_outputs(model, result.flat_output)
     if outputs is None:
-        result.evidence["parameterization"] = {"found": False, "reason": "the flat output could not be read back"}
-        return
+        return _with(result, {"found": False, "reason": "the flat output could not be read back"})
     try:
         system = model_to_explicit(model, oracle)
     except ConversionError as exc:
-        result.evidence["parameterization"] = {"found": False, "reason": f"no explicit form: {exc}"}
-        return
+        return _with(result, {"found": False, "reason": f"no explicit form: {exc}"})
     try:
         # the order K: from the test's own certificate, else the fast series certificate only
         # (the sympy fallback of the certificate can take minutes on log or artanh outputs)
@@ -808,4 +805,8 @@ def attach_parameterization(model, result, options) -> None:
         if type(exc).__name__ != "JobTimeout":
             raise
         found = {"found": False, "reason": "interrupted by the job's time limit (--timeout)"}
-    result.evidence["parameterization"] = found
+    return _with(result, found)
+
+
+def _with(result: CheckResult, found: dict) -> CheckResult:
+    return dataclasses.replace(result, evidence={**result.evidence, "parameterization": found})
