@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import _thread
 import contextlib
+import dataclasses
 import importlib
 import itertools
 import os
@@ -397,8 +398,8 @@ def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem
         if mem[0] is not None and _at_memory_limit(mem[0]):
             # a MemoryError swallowed by sympy/mpmath, or a failed allocation in C, came back as another error
             result = memory_result(job.test, limits.memory_mb)
-            result.reason += f"; the computation then failed with {what} ({where})"
-            return result
+            return dataclasses.replace(result, reason=result.reason + f"; the computation then failed with {what} "
+                                                                      f"({where})")
         return CheckResult(job.test, "error", reason=f"internal error {what} ({where})")
 
 
