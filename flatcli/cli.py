@@ -79,6 +79,19 @@ def _load_all(paths: Sequence[str]) -> Tuple[list, List[Dict[str, str]]]:
     return models, errors
 
 
+def _load_reporting(paths):
+    """(models, errors) of :func:`_load_all`, each load error printed on its own line; a path that
+    does not exist ends the command (exit 3)."""
+    try:
+        models, errors = _load_all(paths)
+    except InputError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_MODEL)
+    for e in errors:
+        click.echo(e["message"], err=True)
+    return models, errors
+
+
 def _parse_assignments(values: Sequence[str], what: str) -> Dict[str, list]:
     """``NAME=V1,V2`` options as {name: sorted distinct exact values}; a repeated
     NAME merges its values."""
@@ -191,13 +204,7 @@ def check(paths, tests, fmt, output, seed, points, n_jobs, timeout, memory_mb, b
     selected = list(TEST_NAMES) if "all" in tests else [t for t in TEST_NAMES if t in tests]
     options = CheckOptions(seed=seed, points=points, smith_max_order=smith_max_order)
     start = time.perf_counter()
-    try:
-        models, errors = _load_all(paths)
-    except InputError as exc:
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(EXIT_MODEL)
-    for e in errors:
-        click.echo(e["message"], err=True)
+    models, errors = _load_reporting(paths)
     if auto_candidates:
         from .candidates import with_auto_candidates
         models = [with_auto_candidates(m) for m in models]
@@ -436,13 +443,7 @@ def _report_of_models(paths: Sequence[str], selected: Sequence[str], overrides, 
     from .report import report_header
     from .report.spool import EntryCollector, ReportSpool
     from .runner import iter_jobs, job_families, stream_jobs
-    try:
-        models, errors = _load_all(paths)
-    except InputError as exc:
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(EXIT_MODEL)
-    for e in errors:
-        click.echo(e["message"], err=True)
+    models, errors = _load_reporting(paths)
     if errors:
         sys.exit(EXIT_MODEL)
     spool = ReportSpool()
@@ -653,13 +654,7 @@ def validate(paths, equations):
     """Check model files against format v1 only (no analysis).  The equations a `mechanics:`
     block derives are shown (and its momenta form, when it has one); --equations shows every
     model's."""
-    try:
-        models, errors = _load_all(paths)
-    except InputError as exc:
-        click.echo(f"error: {exc}", err=True)
-        sys.exit(EXIT_MODEL)
-    for e in errors:
-        click.echo(e["message"], err=True)
+    models, errors = _load_reporting(paths)
     for m in models:
         click.echo(f"{m.path}: ok ({m.name}, {m.kind})")
         for form in [m] + ([m.reduced] if m.reduced is not None else []):
