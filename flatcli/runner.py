@@ -559,6 +559,32 @@ def _interruption(exc: BaseException, seen: Dict[str, object]) -> str:
     return f"batch aborted: {type(exc).__name__}: {exc}".splitlines()[0]
 
 
+#: relative cost of a job by test (the reduction's case trees are the long ones: the 3D rigid
+#: body's takes minutes), times the square of the model's size
+TEST_COST = {"reduction": 20, "smith": 5, "derived": 2, "ruled": 1}
+LONGEST_FIRST_WINDOW = 256
+
+
+def job_cost(job: Job) -> int:
+    m = job.model
+    size = len(m.states) + len(m.inputs) if m.is_explicit else len(m.variables)
+    return TEST_COST.get(job.test, 1) * (1 + size) ** 2
+
+
+def longest_first(jobs: Iterable[Job], window: int = LONGEST_FIRST_WINDOW) -> Iterator[Job]:
+    """The jobs, each window of ``window`` of them reordered by decreasing :func:`job_cost` (ties
+    in their order): with several workers the long jobs start first, so that no single job is
+    left as the critical path at the end (issue 15).  Results are placed by job index, so the
+    report does not depend on the order; the window keeps the memory bounded on huge sweeps."""
+    buf: List[Job] = []
+    for job in jobs:
+        buf.append(job)
+        if len(buf) >= window:
+            yield from sorted(buf, key=lambda j: -job_cost(j))
+            buf = []
+    yield from sorted(buf, key=lambda j: -job_cost(j))
+
+
 def stream_jobs(jobs: Iterable[Job], options: CheckOptions, on_result: Callable[[Job, Dict], None],
                 n_jobs: int = 1, timeout: Optional[float] = None, *, memory_mb: Optional[int] = None,
                 backend: str = "loky", scheduler: Optional[str] = None, cache=None,
@@ -598,6 +624,8 @@ def stream_jobs(jobs: Iterable[Job], options: CheckOptions, on_result: Callable[
             yield job
 
     seen: Dict[str, object] = {}
+    if n_jobs > 1:
+        jobs = longest_first(jobs)
     try:
         with _sigterm_raises(seen):
             _dispatch(pending(), func, options, limits, n_jobs, backend, scheduler,

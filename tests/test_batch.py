@@ -520,3 +520,17 @@ def test_results_are_collected_as_they_arrive(tmp_path):
     pieces = []
     spool.write_json(header, pieces.append)
     assert "".join(pieces) == render_json(spool.report(header))
+
+
+def test_long_jobs_are_dispatched_first_within_a_window():
+    """Issue 15: with several workers the reduction jobs of big models start first (the report
+    places results by index, so it does not depend on the order)."""
+    models = [load_model(str(DATA / "chain3.yaml")), load_model(str(PVTOL))]
+    jobs = runner.build_jobs(models, ["derived", "reduction", "ruled"], {})
+    order = list(runner.longest_first(jobs))
+    assert sorted(j.index for j in order) == [j.index for j in jobs]
+    assert order[0].test == "reduction" and order[0].model.name == "reduction_pvtol"
+    costs = [runner.job_cost(j) for j in order]
+    assert costs == sorted(costs, reverse=True)
+    small = list(runner.longest_first(jobs, window=1))
+    assert [j.index for j in small] == [j.index for j in jobs]
