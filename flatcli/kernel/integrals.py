@@ -18,8 +18,8 @@ from typing import List, Sequence
 import sympy
 
 from .ring import NotInRing, all_ring_fields, applied_all_zero, applied_rows, gradient
-from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_mod, rational_reconstruction,
-                      reduced_echelon_mod)
+from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_mod, evaluate_numeric,
+                      rational_reconstruction, reduced_echelon_mod)
 
 # indices far from the oracle's decision points, so the ansatz points are independent of them
 _ANSATZ_POINT_OFFSET = 10_000
@@ -143,7 +143,6 @@ def real_log_form(h: sympy.Expr, oracle: GenericOracle) -> sympy.Expr:
     log(−a): the two differ by the constant iπ, so the differential (all a flat output's
     certificate looks at) is the same, and the shown function is real (e.g. sympy's
     ∫ sec gives log(sin θ − 1), read here as log(1 − sin θ))."""
-    from .generic import evaluate_numeric
     rep = {}
     for term in sorted(h.atoms(sympy.log), key=sympy.default_sort_key):
         a = term.args[0]
