@@ -364,3 +364,37 @@ def test_conditions_that_cannot_be_evaluated_are_never_read_as_no_solution():
     res = check(rewritten.substitute(rewritten.default_point()), CheckOptions())
     assert res.verdict != "not_flat"
     assert "no member of this family" not in res.reason
+
+
+def test_fast_evaluators_agree_with_the_generic_ones():
+    """The DAG evaluators of the reduction (GF(p) on the id memo, λ batches with batch
+    inversion, Q(λ) points with rational constants) give the values of the plain ones."""
+    from fractions import Fraction
+
+    from flatcli.checks.reduction.points import LambdaBatch, SymbolicPoint
+    from flatcli.kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
+    from flatcli.kernel.generic import PRIME, GenericPoint, evaluate_mod
+
+    x, y, lam = sp.symbols("x y lam")
+    D = Differ()
+    e = D.add([D.mul([x, D.inv(D.add([lam, -2]))]), D.mul([3, D.pow(D.add([x, y, lam]), 2)]),
+               D.inv(D.add([x, 1])), sp.Rational(1, 3)])
+    pt = GenericPoint(0, 0)
+    assert evaluate_dag_mod(e, pt, IdMemo()) == evaluate_mod(e, pt, {})
+    base = FixedPoint(0, 1)
+    batch = LambdaBatch(base, lam, range(0, 6), IdMemo(), D)
+    vals = batch.vec(e)
+    assert batch.bad == {2}                     # lam = 2: the pole
+    for j, lv in enumerate(range(0, 6)):
+        if j not in batch.bad:
+            assert vals[j] == evaluate_mod(e.xreplace({lam: lv}), base, {})
+    spt = SymbolicPoint((lam,), 0, 2)
+    v = spt.fe(e)
+    want = sp.together(e.xreplace({x: sp.Rational(*_frac(spt.point.value(x))),
+                                   y: sp.Rational(*_frac(spt.point.value(y)))}))
+    assert sp.simplify(v.as_expr() - want.subs(lam, spt.unknowns[0])) == 0
+    assert isinstance(spt.point.value(x), Fraction) and PRIME > 2 ** 60
+
+
+def _frac(v):
+    return v.numerator, v.denominator

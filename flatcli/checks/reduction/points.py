@@ -166,6 +166,7 @@ class SymbolicPoint:
         self.gen = dict(zip(self.unknowns, self.ring.gens))
         self.A = _Atoms(self.ring)
         self.memo: dict = {}
+        self.lazy_memo: dict = {}
 
     def const(self, v: Fraction):
         return LazyFrac(self.ring(QQ(v.numerator, v.denominator)), {}, self.A)
@@ -180,11 +181,17 @@ class SymbolicPoint:
 
     def ev(self, e):
         """The value of e as a :class:`LazyFrac`."""
-        v = self._ev(sympy.sympify(e))
-        return v if isinstance(v, LazyFrac) else self.const(v)
+        e = sympy.sympify(e)
+        return self._lazy_of(e, self._ev(e))
 
-    def _lazy(self, v):
-        return v if isinstance(v, LazyFrac) else self.const(v)
+    def _lazy_of(self, e, v):
+        """v (the value of the node e) as a :class:`LazyFrac`, converted once per node."""
+        if isinstance(v, LazyFrac):
+            return v
+        hit = self.lazy_memo.get(id(e))
+        if hit is None:
+            hit = self.lazy_memo[id(e)] = self.const(v)
+        return hit
 
     def _ev(self, e):
         """The value of e: a ``Fraction`` where e is free of the unknowns (plain rational
@@ -209,18 +216,31 @@ class SymbolicPoint:
         return v
 
     def _ev_assoc(self, e):
-        vals = []
-        for a in e.args:
-            vals.append(self._ev(a))
-        add = e.is_Add
-        if not any(isinstance(w, LazyFrac) for w in vals):
-            out = Fraction(0) if add else Fraction(1)
+        vals = [self._ev(a) for a in e.args]
+        lazies = [w for w in vals if isinstance(w, LazyFrac)]
+        if e.is_Mul:
+            # a product's polynomial and its factored denominator do not depend on the order
+            # of its factors: the rational ones are multiplied first, as one ground factor
+            c = Fraction(1)
             for w in vals:
-                out = out + w if add else out * w
+                if not isinstance(w, LazyFrac):
+                    c = c * w
+            if not lazies:
+                return c
+            v = LazyFrac(self.ring.one, {}, self.A)
+            for w in lazies:
+                v = v * w
+            if not c or not v.n:
+                return self.zero()
+            return v if c == 1 else LazyFrac(v.n.mul_ground(QQ(c.numerator, c.denominator)), v.d, self.A)
+        if not lazies:
+            out = Fraction(0)
+            for w in vals:
+                out = out + w
             return out
-        v = self.zero() if add else LazyFrac(self.ring.one, {}, self.A)
-        for w in vals:
-            v = v + self._lazy(w) if add else v * self._lazy(w)
+        v = self.zero()           # a sum, term by term in order (a zero partial sum resets the denominator)
+        for a, w in zip(e.args, vals):
+            v = v + self._lazy_of(a, w)
         return v
 
     def _ev_pow(self, e):
@@ -320,9 +340,9 @@ class LambdaBatch:
     def vec(self, e):
         if self.lam not in self.differ.free(e):
             return evaluate_dag_mod(e, self.base, self.shared)
-        hit = self.memo.get(e)
+        hit = dict.get(self.memo, id(e))        # the IdMemo read as the plain dict it is
         if hit is not None:
-            return hit
+            return hit[1]
         p = PRIME
         if e.is_Symbol:
             v = [x % p for x in self.xs]
