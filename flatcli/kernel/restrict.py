@@ -62,7 +62,7 @@ class Differ:
     """
 
     def __init__(self):
-        self._free: Dict[sympy.Basic, frozenset] = {}
+        self._free: Dict[int, Tuple[sympy.Basic, frozenset]] = {}
         self._d: Dict[Tuple[sympy.Basic, sympy.Symbol], sympy.Expr] = {}
         self._nodes: Dict[tuple, sympy.Basic] = {}
 
@@ -124,16 +124,16 @@ class Differ:
         return self.pow(e, -1)
 
     def free(self, e) -> frozenset:
-        hit = self._free.get(e)
+        hit = self._free.get(id(e))        # by identity (the node kept alive with its set): no deep hashing
         if hit is not None:
-            return hit
+            return hit[1]
         if e.is_Symbol:
             out = frozenset((e,))
         elif not e.args:
             out = frozenset()
         else:
             out = frozenset().union(*(self.free(a) for a in e.args))
-        self._free[e] = out
+        self._free[id(e)] = (e, out)
         return out
 
     def has(self, e, s) -> bool:

@@ -26,6 +26,7 @@ class _Atoms:
         self.index: Dict = {}
         self._factors: Dict = {}
         self._powers: Dict = {}
+        self._products: Dict = {}
 
     def atom(self, f) -> int:
         f = f.monic()
@@ -42,6 +43,17 @@ class _Atoms:
         if hit is None:
             hit = self.polys[i] ** e
             self._powers[key] = hit
+        return hit
+
+    def product(self, key):
+        """Π atom_i^k_i for key = ((i, k_i), ...) (cached: a sum lifts its terms by few distinct
+        factors, and one product of small atoms before one multiplication of the large numerator)."""
+        hit = self._products.get(key)
+        if hit is None:
+            hit = self.ring.one
+            for i, k in key:
+                hit = hit * self.power(i, k)
+            self._products[key] = hit
         return hit
 
     def factor(self, n):
@@ -72,12 +84,8 @@ class LazyFrac:
         self.A = A
 
     def _lift(self, L):
-        n = self.n
-        for i, e in L.items():
-            k = e - self.d.get(i, 0)
-            if k:
-                n = n * self.A.power(i, k)
-        return n
+        key = tuple(sorted((i, e - self.d.get(i, 0)) for i, e in L.items() if e - self.d.get(i, 0)))
+        return self.n * self.A.product(key) if key else self.n
 
     def __add__(self, o):
         if not o.n:
