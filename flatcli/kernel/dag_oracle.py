@@ -43,15 +43,18 @@ def evaluate_dag_mod(e, point: GenericPoint, memo: "IdMemo") -> int:
     if hit is not None:
         return hit[1]
     p = PRIME
+    get = dict.get
     if e.is_Add:
         v = 0
         for a in e.args:
-            v += evaluate_dag_mod(a, point, memo)
+            h = get(memo, id(a))             # most arguments are shared nodes met before
+            v += h[1] if h is not None else evaluate_dag_mod(a, point, memo)
         v %= p
     elif e.is_Mul:
         v = 1
         for a in e.args:
-            v = v * evaluate_dag_mod(a, point, memo) % p
+            h = get(memo, id(a))
+            v = v * (h[1] if h is not None else evaluate_dag_mod(a, point, memo)) % p
     elif e.is_Pow and e.args[1].is_Integer:
         bv = evaluate_dag_mod(e.args[0], point, memo)
         k = int(e.args[1])

@@ -224,7 +224,11 @@ class SymbolicPoint:
         return v
 
     def _ev_assoc(self, e):
-        vals = [self._ev(a) for a in e.args]
+        memo = self.memo
+        vals = []
+        for a in e.args:
+            h = memo.get(id(a))             # most arguments are shared nodes met before
+            vals.append(h[1] if h is not None else self._ev(a))
         lazies = [w for w in vals if isinstance(w, LazyFrac)]
         if e.is_Mul:
             # a product's polynomial and its factored denominator do not depend on the order
