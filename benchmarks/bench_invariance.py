@@ -29,7 +29,16 @@ Writes ``benchmarks/results/invariance.json`` (sorted keys; everything but ``tim
 deterministic for a given machine speed: a job near its timeout can land on either side)
 and prints a short summary.  Exit 1 if a contradiction or a wrong verdict was found.
 
-Measured (``benchmarks/results/invariance.json``): commit e289fc8 exported with ``git archive``
+Measured again (``benchmarks/results/invariance.json``) at 4b09dfc+ (session 5: odd-denominator
+phases, the exact tower, smith on values for one input), ``--seeds 0,1 --timeout 20 --jobs 2``,
+1-minute load 2-4, 1393 s: combined verdict kept on 330 of 348 decided pairs (94.8 %; both
+93.1 %, state map 92.2 %, feedback 99.1 %), 18 lost (PVTOL x4 models: 9, reduction_crane: 5,
+satellite: 4), no contradiction, no wrong verdict, no timeout of a combined verdict.  Per test,
+kept among decided: derived 276/276, smith 243/300 (was 223/294), ruled 48/54 (the 6 lost are
+mech_cart_pole's rewrites: its momenta form, on which the ruled test decides, belongs to the
+mechanics block, and a rewritten model is written equations), reduction 4/18.
+
+Measured before (session 4): commit e289fc8 exported with ``git archive``
 (the shared checkout's uncommitted edits had broken an earlier run), ``--seeds 0,1 --timeout 20
 --jobs 2`` on the shared 2-core machine (1-minute load 2-3), 59 models (39 explicit bundled +
 20 cores), 354 rewrites, 1722 jobs, 1021 s.  Combined verdict: decided on 58 of 61 original
