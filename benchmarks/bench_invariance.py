@@ -29,7 +29,7 @@ Writes ``benchmarks/results/invariance.json`` (sorted keys; everything but ``tim
 deterministic for a given machine speed: a job near its timeout can land on either side)
 and prints a short summary.  Exit 1 if a contradiction or a wrong verdict was found.
 
-Measured again (``benchmarks/results/invariance.json``) at 4b09dfc+ (session 5: odd-denominator
+Measured again (``benchmarks/results/invariance.json``) at 9c5c697 (session 5: odd-denominator
 phases, the exact tower, smith on values for one input), ``--seeds 0,1 --timeout 20 --jobs 2``,
 1-minute load 2-4, 1393 s: combined verdict kept on 330 of 348 decided pairs (94.8 %; both
 93.1 %, state map 92.2 %, feedback 99.1 %), 18 lost (PVTOL x4 models: 9, reduction_crane: 5,
