@@ -22,19 +22,20 @@ pendulum family 0.06 s; coupled rigid bodies 1.3 s; PVTOL 0.13 s; crane 0.20 s; 
 two trailers 1.7 s; 3D rigid body 111 s (every case with generic inertia
 decided, Prop. 16 for generic k1, k2, k3; `--skip-slow` leaves it out).
 
-Issue 15 item 1, 2026-12-17 (seed 0, same machine, 1-minute load 3, other sessions running):
-3D rigid body before (c18501f) 108.0 s, after 82.1 s (load 3.0), the same 46 cases; the JSON of
-``flatcli check MODEL --test reduction --format json --jobs 1`` identical apart from ``seconds``
-on the four models/reduction_*.yaml and the three rs95_*.yaml of the acceptance suite.  What
-changed (the case tree, the DAGs and every value are the same): λ batches invert by
-Montgomery's trick (a Fermat power per entry cost 19 µs), GF(p) sums/products/powers of the
+Issue 15 item 1, 2026-12-17 (seed 0, same machine, other sessions running): 3D rigid body
+before (c18501f) 108.0 s at 1-minute load 3.2 and 96.9 s at load 1.3, after 82.1 s at load 3.0
+and 82.0 s at load 2.1 (``benchmarks/results/reduction.json``), the same 46 cases; the JSON of
+``flatcli check MODEL --test reduction --format json --jobs 1`` is identical apart from
+``seconds`` on the four models/reduction_*.yaml and the three rs95_*.yaml of the acceptance
+suite.  What changed (the case tree, the DAGs and every value are the same): λ batches invert
+by Montgomery's trick (a Fermat power per entry cost 19 µs), GF(p) sums/products/powers of the
 DAGs read the id memo directly, DAG sums and products are built without sympy's constructor
-cache, Differ.free is keyed by identity, Q(λ) points compute coordinate-only subtrees as
-plain rationals and lift a sum's terms by one cached product of atoms.  cProfile (under load):
-341 s -> 245 s after the first three; what is left is the Q(λ) evaluation of the
-non-integrable brackets at the case's points (half of the time, the polynomial arithmetic of
-:class:`~flatcli.checks.reduction.points.LazyFrac`), the GF(p) λ samples (17 %) and the
-DAGs of the brackets (15 %): the 20 s target of the issue is not reached.
+cache, Differ.free is keyed by identity, Q(λ) points compute coordinate-only subtrees as plain
+rationals and lift a sum's terms by one cached product of atoms.  cProfile of the check (under
+load): 341 s before, 179 s after; what is left is the Q(λ) evaluation of the non-integrable
+brackets at the case's points (46 %, the polynomial arithmetic of
+:class:`~flatcli.checks.reduction.points.LazyFrac`), the GF(p) λ samples (16 %) and the DAGs of
+the brackets (16 %): the issue's 20 s target is not reached.
 """
 from __future__ import annotations
 
