@@ -237,7 +237,7 @@ def _integer_linear(arg: sympy.Expr) -> Optional[List[Tuple[sympy.Symbol, int]]]
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 
 
-def _unit_complex(arg: sympy.Expr, point: GenericPoint):
+def unit_complex_q(arg: sympy.Expr, point: GenericPoint):
     """exp(i·arg) exactly, for arg = integer-linear combination + multiple of pi/2."""
     const, rest = arg.as_independent(*arg.free_symbols, as_Add=True) if arg.free_symbols else (arg, sympy.Integer(0))
     terms = _integer_linear(rest) if rest != 0 else []
@@ -255,7 +255,7 @@ def _unit_complex(arg: sympy.Expr, point: GenericPoint):
     return z
 
 
-def _exp_value(arg: sympy.Expr, point: GenericPoint) -> Fraction:
+def exp_value_q(arg: sympy.Expr, point: GenericPoint) -> Fraction:
     terms = _integer_linear(arg)
     if terms is None:
         raise NotExact(f"exp({arg})")
@@ -320,11 +320,11 @@ def _ev(e, point, memo):
                 raise SingularPoint(f"division by zero in {e}")
             v = _root(bv, int(x.q)) ** int(x.p)
         elif b == sympy.E:
-            v = _exp_value(x, point)
+            v = exp_value_q(x, point)
         else:
             raise NotExact(f"power {e}")
     elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
-        c, s = _unit_complex(e.args[0], point)
+        c, s = unit_complex_q(e.args[0], point)
         if isinstance(e, sympy.sin):
             v = s
         elif isinstance(e, sympy.cos):
@@ -334,9 +334,9 @@ def _ev(e, point, memo):
                 raise SingularPoint(f"tan pole in {e}")
             v = s / c
     elif isinstance(e, sympy.exp):
-        v = _exp_value(e.args[0], point)
+        v = exp_value_q(e.args[0], point)
     elif isinstance(e, (sympy.sinh, sympy.cosh, sympy.tanh)):
-        ep = _exp_value(e.args[0], point)
+        ep = exp_value_q(e.args[0], point)
         em = 1 / ep
         if isinstance(e, sympy.sinh):
             v = (ep - em) / 2

@@ -11,7 +11,7 @@ import sympy
 from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
-from ...kernel.generic import PRIME, NotExact, SingularPoint, _exp_value, _unit_complex
+from ...kernel.generic import PRIME, NotExact, SingularPoint, exp_value_q, unit_complex_q
 from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 
 SEED_SHIFT = 7919         # coordinate points for conditions differ from the oracle's points
@@ -259,7 +259,7 @@ class SymbolicPoint:
         b, x = e.args
         if not x.is_Integer:
             if b == sympy.E and not x.has(*self.unknowns):
-                return _exp_value(x, self.point)
+                return exp_value_q(x, self.point)
             raise NotExact(f"power {e}")
         bv = self._ev(b)
         k = int(x)
@@ -273,7 +273,7 @@ class SymbolicPoint:
         if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            c, s = _unit_complex(e.args[0], self.point)
+            c, s = unit_complex_q(e.args[0], self.point)
             if isinstance(e, sympy.sin):
                 return s
             if isinstance(e, sympy.cos):
@@ -284,7 +284,7 @@ class SymbolicPoint:
         if isinstance(e, sympy.exp):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            return _exp_value(e.args[0], self.point)
+            return exp_value_q(e.args[0], self.point)
         raise NotExact(type(e).__name__)
 
 
