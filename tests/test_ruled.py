@@ -503,8 +503,10 @@ def _bundled_ruled_expectations():
 @pytest.mark.parametrize("model,want", _bundled_ruled_expectations())
 def test_bundled_ruled_expectations(model, want):
     """Every `ruled` expectation of models/ (second-order example, Kapitsa, Lévine's quadratic,
-    double pendulum, Hilbert/Monge, averaged systems) holds."""
-    r = ruled.check(model, OPTS)
+    double pendulum, Hilbert/Monge, averaged systems) holds, through the pipeline a report uses
+    (a mechanics model's ruled test runs on its momenta form)."""
+    from flatcli.checks import run_check
+    r = run_check("ruled", model, OPTS)
     assert r.verdict in want, (r.verdict, r.reason)
     if r.verdict == "not_flat":
         assert r.theorem in (ruled.THEOREM_5, ruled.THEOREM_6) and r.evidence["regular_points"] >= 3
