@@ -237,6 +237,18 @@ def _integer_linear(arg: sympy.Expr) -> Optional[List[Tuple[sympy.Symbol, int]]]
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 
 
+def trig_from_unit(e: sympy.Expr, c, s):
+    """sin, cos or tan (the function of ``e``) of an argument whose (cos, sin) are (c, s), in any
+    exact field; a tan pole is a singular point."""
+    if isinstance(e, sympy.sin):
+        return s
+    if isinstance(e, sympy.cos):
+        return c
+    if c == 0:
+        raise SingularPoint(f"tan pole in {e}")
+    return s / c
+
+
 def unit_complex_q(arg: sympy.Expr, point: GenericPoint):
     """exp(i·arg) exactly, for arg = integer-linear combination + multiple of pi/2."""
     const, rest = arg.as_independent(*arg.free_symbols, as_Add=True) if arg.free_symbols else (arg, sympy.Integer(0))
@@ -324,15 +336,7 @@ def _ev(e, point, memo):
         else:
             raise NotExact(f"power {e}")
     elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
-        c, s = unit_complex_q(e.args[0], point)
-        if isinstance(e, sympy.sin):
-            v = s
-        elif isinstance(e, sympy.cos):
-            v = c
-        else:
-            if c == 0:
-                raise SingularPoint(f"tan pole in {e}")
-            v = s / c
+        v = trig_from_unit(e, *unit_complex_q(e.args[0], point))
     elif isinstance(e, sympy.exp):
         v = exp_value_q(e.args[0], point)
     elif isinstance(e, (sympy.sinh, sympy.cosh, sympy.tanh)):

@@ -55,7 +55,7 @@ import mpmath
 import sympy
 from mpmath import iv
 
-from .generic import GenericPoint, NotExact, SingularPoint
+from .generic import GenericPoint, NotExact, SingularPoint, trig_from_unit
 
 PRECISION = 192          # bits of the interval evaluation (a second try uses 4x)
 RANDOM_COMBINATIONS = 8  # seeded random integer combinations tried after the single forms
@@ -289,14 +289,7 @@ class RealPoint:
                 raise SingularPoint(f"division by zero in {e}")
             return b ** k
         if isinstance(e, _TRIG):
-            c, s = self._unit(e.args[0])
-            if isinstance(e, sympy.sin):
-                return s
-            if isinstance(e, sympy.cos):
-                return c
-            if c == 0:
-                raise SingularPoint(f"tan pole in {e}")
-            return s / c
+            return trig_from_unit(e, *self._unit(e.args[0]))
         if isinstance(e, _HYPERBOLIC):
             ep = self._exp(e.args[0])
             if isinstance(e, sympy.exp):

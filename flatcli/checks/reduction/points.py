@@ -11,7 +11,7 @@ import sympy
 from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
-from ...kernel.generic import PRIME, NotExact, SingularPoint, exp_value_q, unit_complex_q
+from ...kernel.generic import PRIME, NotExact, SingularPoint, exp_value_q, trig_from_unit, unit_complex_q
 from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 
 SEED_SHIFT = 7919         # coordinate points for conditions differ from the oracle's points
@@ -273,14 +273,7 @@ class SymbolicPoint:
         if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            c, s = unit_complex_q(e.args[0], self.point)
-            if isinstance(e, sympy.sin):
-                return s
-            if isinstance(e, sympy.cos):
-                return c
-            if c == 0:
-                raise SingularPoint(f"tan pole in {e}")
-            return s / c
+            return trig_from_unit(e, *unit_complex_q(e.args[0], self.point))
         if isinstance(e, sympy.exp):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
