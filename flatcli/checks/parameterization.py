@@ -542,10 +542,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
                 for u, sol in eliminated:
                     e = e.xreplace({u: sol})
                 remaining.append(e)
-        needed = [u for u in targets if u not in solved]
-        needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
-                          if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
-                         key=lambda s: s.name)
+        needed = _still_needed(targets, final, solved, jets, oracle, work)
         if not needed:
             break
         work.last_branch = None
@@ -570,6 +567,15 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
 
 
+def _still_needed(targets, final, solved, jets, oracle: GenericOracle, work: "_Work") -> List[sympy.Symbol]:
+    """The targets not solved yet, then the unsolved jets their solutions still depend on."""
+    needed = [u for u in targets if u not in solved]
+    needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
+                      if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
+                     key=lambda s: s.name)
+    return needed
+
+
 def _solve_triangular(eqs, targets, jets, unknowns, oracle: GenericOracle, work: _Work):
     """Solve the output equations one unknown at a time (:func:`_next_step`); the solutions in
     terms of the flat output (dict), or the reason string when an unknown cannot be solved."""
@@ -577,10 +583,7 @@ def _solve_triangular(eqs, targets, jets, unknowns, oracle: GenericOracle, work:
     remaining = list(eqs)
     while True:
         final = _back_substitute(solved)
-        needed = [u for u in targets if u not in solved]
-        needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
-                          if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
-                         key=lambda s: s.name)
+        needed = _still_needed(targets, final, solved, jets, oracle, work)
         if not needed:
             break
         step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work)
