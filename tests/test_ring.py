@@ -5,7 +5,8 @@ from flatcli.kernel.distributions import Manifold, derived_flag, distribution_fl
     system_manifold
 from flatcli.kernel.generic import GenericOracle, GenericPoint, evaluate_exact, evaluate_mod
 from flatcli.kernel.jets import ExplicitSystem
-from flatcli.kernel.ring import RingField, gradient, lazy_bracket, try_ring
+from flatcli.kernel.ring import gradient, try_ring
+from flatcli.kernel.ring_fields import RingField, lazy_bracket
 
 x, y, a, b, u = sp.symbols("x y a b u", real=True)
 k = sp.Symbol("k", positive=True)
@@ -99,7 +100,7 @@ def test_distribution_flag_of_the_car_with_one_trailer():
 
 
 def test_lazy_combination_values_and_jacobian_equal_the_multiplied_out_field():
-    from flatcli.kernel.ring import lazy_combination
+    from flatcli.kernel.ring_fields import lazy_combination
     R = try_ring((x, y, a), [sp.cos(a), sp.sin(a) * x, y ** 2])
     F = RingField(R, [R.convert(sp.cos(a)), R.convert(sp.sin(a) * x), R.zero])
     G = RingField(R, [R.zero, R.convert(y ** 2), R.one])
@@ -178,7 +179,7 @@ def test_involutivity_and_kernel_of_a_differential_agree_with_the_sympy_path():
 
 
 def test_applied_rows_product_rule_and_logs_agree_with_sympy_derivatives():
-    from flatcli.kernel.ring import applied_rows
+    from flatcli.kernel.ring_fields import applied_rows
     X = Manifold((x, y, a))
     comps = [(sp.cos(a - b) * x, sp.sin(a), y), (0, x ** 2, 1)]
     R = try_ring(X.coords, [e for c in comps for e in c])

@@ -20,7 +20,7 @@ jets Y, Y', ... are not coordinates, ∂t acts on them as Σ Y^(k+1) ∂/∂Y^(k
 Fast path: when the system lies in the differential ring of
 :mod:`flatcli.kernel.ring` (polynomial/rational in the coordinates, sin, cos
 and exp of coordinates; no free functions of time), the fields are
-:class:`~flatcli.kernel.ring.RingField` objects: brackets are lazy, ranks are
+:class:`~flatcli.kernel.ring_fields.RingField` objects: brackets are lazy, ranks are
 read from their values at the oracle's points (JY·X − JX·Y needs only values
 of first derivatives), and only the brackets kept in a level are multiplied
 out.  The decisions are the oracle's (same points, same values).
@@ -36,9 +36,9 @@ from ..model import jet_symbol, split_jet
 from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at, value_gradient_mod
 from .jets import TIME, ExplicitSystem
 from .sparse_series import SparseEchelon, sparse_row
-from .ring import (NotInRing, RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient,
-                   element_is_zero, fields_independent, fields_rank, fields_values_q, gradient, lazy_bracket,
-                   lazy_combination, try_ring)
+from .ring import NotInRing, gradient, try_ring
+from .ring_fields import (RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient, element_is_zero,
+                          fields_independent, fields_rank, fields_values_q, lazy_bracket, lazy_combination)
 
 VectorField = Tuple[sympy.Expr, ...]   # components over Manifold.coords
 
@@ -288,7 +288,7 @@ class _LevelSpans:
 
     The decisions are the oracle's rules: the rank is the maximum over the points, and the
     independent subset is read at the first point of maximal rank, the current level first
-    (as :func:`~flatcli.kernel.ring.fields_independent`).  A point where a new field cannot be
+    (as :func:`~flatcli.kernel.ring_fields.fields_independent`).  A point where a new field cannot be
     evaluated ends this fast path (``None``): the caller then asks the oracle as before."""
 
     def __init__(self, oracle: GenericOracle, fields: Sequence[VectorField]):

@@ -17,7 +17,8 @@ from typing import List, Sequence
 
 import sympy
 
-from .ring import NotInRing, all_ring_fields, applied_all_zero, applied_rows, gradient
+from .ring import NotInRing, gradient
+from .ring_fields import all_ring_fields, applied_all_zero, applied_rows
 from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_mod, evaluate_numeric,
                       rational_reconstruction, reduced_echelon_mod)
 

@@ -1,0 +1,351 @@
+"""Vector fields with components in the differential ring of :mod:`flatcli.kernel.ring`.
+
+:class:`RingField` is a vector field whose components live in the ring.  It
+reads like a tuple of sympy expressions (converted lazily, for display and
+for code that needs sympy), caches its Jacobian, and its values (and the
+values of its Jacobian) at the oracle's points.  A bracket is *lazy*: its
+values at a point are JY·X − JX·Y from the values of its parents, and its
+components are multiplied out only when something needs them (a further
+bracket, a symbolic kernel).  Rank questions about fields are answered by
+:func:`fields_rank` / :func:`fields_independent` with exactly the oracle's
+point-selection rules (``GenericOracle._eval_matrix_at_points``); the brackets
+serve the derived flags of Rathinam-Sluis 1995 (Def. 8).
+"""
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import sympy
+from sympy.polys.rings import PolyElement
+
+from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, SingularPoint,
+                      independent_in_order, rank_at)
+from .ring import DiffRing, NotInRing, gradient, point_key
+from .tower import NON_SQUARE_TRIES, NonSquare
+
+
+class RingField:
+    """A vector field over ``ring.coords`` with components in the ring.
+
+    Reads like a tuple of sympy expressions (``len``, indexing, iteration,
+    slicing convert lazily).  ``parents`` = (X, Y) marks a lazy bracket [X, Y].
+    """
+
+    __slots__ = ("ring", "_elems", "parents", "_jac", "_vals", "_jvals", "_sym")
+
+    def __init__(self, ring_: DiffRing, elems=None, parents=None):
+        self.ring = ring_
+        self._elems = tuple(elems) if elems is not None else None
+        self.parents = parents
+        self._jac: Optional[list] = None
+        self._vals: Dict[Tuple[int, int], tuple] = {}
+        self._jvals: Dict[Tuple[int, int], list] = {}
+        self._sym: Optional[tuple] = None
+
+    @property
+    def elems(self) -> tuple:
+        if self._elems is None and self.parents[0] == "comb":
+            R = self.ring
+            out = [R.zero] * len(R.coords)
+            for coef, F in self.parents[1]:
+                out = [o + coef * e if e else o for o, e in zip(out, F.elems)]
+            self._elems = tuple(R.reduce_circle(o) for o in out)
+        if self._elems is None:
+            X, Y = self.parents
+            R = self.ring
+            xe, ye = X.elems, Y.elems
+            out = []
+            for c in range(len(xe)):
+                acc = R.zero
+                for a in range(len(xe)):
+                    if xe[a] and ye[c]:
+                        d = Y.partial(c, a)
+                        if d:
+                            acc = acc + xe[a] * d
+                    if ye[a] and xe[c]:
+                        d = X.partial(c, a)
+                        if d:
+                            acc = acc - ye[a] * d
+                out.append(R.reduce_circle(acc))
+            self._elems = tuple(out)
+        return self._elems
+
+    def partial(self, c: int, a: int):
+        """∂X^c/∂coords[a] (cached)."""
+        if self._jac is None:
+            self._jac = {}
+        d = self._jac.get((c, a))
+        if d is None:
+            e = self.elems[c]
+            d = self.ring.partial(e, a) if e else self.ring.zero
+            self._jac[(c, a)] = d
+        return d
+
+    # --- values at points (mod p) -------------------------------------------------
+
+    def values_mod(self, point: GenericPoint) -> tuple:
+        key = point_key(point)
+        v = self._vals.get(key)
+        if v is None:
+            if self._elems is None and self.parents[0] == "comb":
+                R = self.ring
+                acc = [0] * len(R.coords)
+                for coef, F in self.parents[1]:
+                    cv = R.value_mod(coef, point)
+                    acc = [a + cv * b for a, b in zip(acc, F.values_mod(point))]
+                v = tuple(a % PRIME for a in acc)
+            elif self._elems is None:
+                X, Y = self.parents
+                xv, yv = X.values_mod(point), Y.values_mod(point)
+                N = len(xv)
+                acc = [0] * N
+                # JY·X − JX·Y by the columns of the nonzero components only: fields of large
+                # sparse systems (chains, coordinate fields) have few, and constant fields none
+                for vec, J, sign in ((xv, Y.jacobian_mod(point), 1), (yv, X.jacobian_mod(point), -1)):
+                    for a in [a for a in range(N) if vec[a]]:
+                        w = sign * vec[a]
+                        for c in range(N):
+                            if J[c][a]:
+                                acc[c] += w * J[c][a]
+                v = tuple(x % PRIME for x in acc)
+            else:
+                v = tuple(self.ring.value_mod(e, point) if e else 0 for e in self._elems)
+            self._vals[key] = v
+        return v
+
+    def jacobian_mod(self, point: GenericPoint) -> list:
+        key = point_key(point)
+        v = self._jvals.get(key)
+        if v is None and self._elems is None and self.parents[0] == "comb":
+            # J(Σ c F) = Σ c JF + F ⊗ ∇c, from values only
+            R = self.ring
+            N = len(R.coords)
+            acc = [[0] * N for _ in range(N)]
+            for coef, F in self.parents[1]:
+                cv, cg = R.value_and_partials_mod(coef, point)
+                fv, JF = F.values_mod(point), F.jacobian_mod(point)
+                for c in range(N):
+                    row, jrow, f = acc[c], JF[c], fv[c]
+                    acc[c] = [r + cv * j + f * g for r, j, g in zip(row, jrow, cg)]
+            v = [[x % PRIME for x in row] for row in acc]
+            self._jvals[key] = v
+            return v
+        if v is None:
+            R = self.ring
+            N = len(R.coords)
+            v = []
+            vals = []
+            for e in self.elems:
+                if e:
+                    val, row = R.value_and_partials_mod(e, point)
+                else:
+                    val, row = 0, [0] * N
+                v.append(row)
+                vals.append(val)
+            self._jvals[key] = v
+            self._vals.setdefault(key, tuple(vals))
+        return v
+
+    def values_q(self, point: GenericPoint) -> tuple:
+        """Exact values at the rational point; where a tower atom (log, atan, a radical) has no
+        rational value, the values at its reduction mod p (:class:`flatcli.kernel.generic.ModP`,
+        equal to the reductions of the rational values where those exist)."""
+        try:
+            return tuple(self.ring.value_q(e, point) if e else Fraction(0) for e in self.elems)
+        except NotExact:
+            return tuple(ModP(v) for v in self.values_mod(point.reduced()))
+
+    # --- tuple-like view of sympy components --------------------------------------
+
+    def exprs(self) -> tuple:
+        if self._sym is None:
+            self._sym = tuple(self.ring.to_expr(e) if e else sympy.Integer(0) for e in self.elems)
+        return self._sym
+
+    def __len__(self):
+        return len(self.ring.coords)
+
+    def __iter__(self):
+        return iter(self.exprs())
+
+    def __getitem__(self, i):
+        return self.exprs()[i]
+
+
+def lazy_combination(terms: Sequence[Tuple[object, RingField]]) -> RingField:
+    """Σ coef · F for ring elements coef, multiplied out only on demand."""
+    return RingField(terms[0][1].ring, parents=("comb", tuple(terms)))
+
+
+def lazy_bracket(X: RingField, Y: RingField) -> RingField:
+    """[X, Y]^c = X(Y^c) − Y(X^c), multiplied out only on demand."""
+    return RingField(X.ring, parents=(X, Y))
+
+
+def apply_element(X: RingField, el):
+    """X(el) for an element of X's ring."""
+    R = X.ring
+    out = R.zero
+    for a, xa in enumerate(X.elems):
+        if xa:
+            d = R.partial(el, a)
+            if d:
+                out = out + xa * d
+    return out
+
+
+def all_ring_fields(fields) -> Optional[DiffRing]:
+    """The common ring when every field is a RingField of one ring, else None."""
+    R = None
+    for f in fields:
+        if not isinstance(f, RingField):
+            return None
+        if R is None:
+            R = f.ring
+        elif f.ring is not R:
+            return None
+    return R
+
+
+# ----------------------------------------------------------------------------
+# oracle decisions from values at points (the rules of GenericOracle)
+
+
+def point_matrices(oracle: GenericOracle, rows_at: Callable[[GenericPoint], list],
+                   modular: bool = True) -> List[PointMatrix]:
+    """The matrices at the oracle's first ``points`` regular points (singular ones skipped and
+    counted), in GF(p) or, with ``modular=False``, exact over Q."""
+    out = []
+    idx = 0
+    bound = oracle.max_tries
+    while len(out) < oracle.points and idx < bound:
+        try:
+            out.append(PointMatrix(rows_at(oracle.point(idx)), True, PRIME if modular else None))
+        except NonSquare:           # a radicand that is not a square here (kernel/tower.py)
+            oracle.skipped += 1
+            bound = min(bound + 1, NON_SQUARE_TRIES * oracle.max_tries)
+        except (SingularPoint, ZeroDivisionError):
+            oracle.skipped += 1
+        idx += 1
+    if not out:
+        raise SingularPoint("no regular point found: the expressions are singular everywhere sampled")
+    return out
+
+
+def _field_rows(fields: Sequence[RingField], start: int):
+    return lambda pt: [list(f.values_mod(pt)[start:]) for f in fields]
+
+
+def fields_rank(oracle: GenericOracle, fields: Sequence[RingField], start: int = 0) -> int:
+    """Generic rank of the fields (components from index ``start``), as ``oracle.rank`` decides it."""
+    if not fields or start >= len(fields[0]):
+        return 0
+    return max(rank_at(m) for m in point_matrices(oracle, _field_rows(fields, start)))
+
+
+def fields_independent(oracle: GenericOracle, fields: Sequence[RingField], keep: Sequence[int] = (),
+                       start: int = 0) -> List[int]:
+    """``oracle.independent_rows`` for fields: a maximal independent subset, ``keep`` first."""
+    if not fields:
+        return []
+    mats = point_matrices(oracle, _field_rows(fields, start))
+    best = max(mats, key=rank_at)
+    keepset = set(keep)
+    order = list(keep) + [i for i in range(len(fields)) if i not in keepset]
+    return independent_in_order(best.rows, order, PRIME)
+
+
+def fields_values_q(oracle: GenericOracle, fields: Sequence[RingField], start: int = 0) -> List[PointMatrix]:
+    """``oracle.values`` for fields: the exact rational matrices at the regular points."""
+    return point_matrices(oracle, lambda pt: [list(f.values_q(pt)[start:]) for f in fields], modular=False)
+
+
+# ----------------------------------------------------------------------------
+# derivatives X(g) of sympy functions along ring fields, read at points
+
+
+def applied_rows(fields: Sequence[RingField], funcs: Sequence[sympy.Expr]):
+    """rows_at(point) = [[X(g)(point) for g in funcs] for X in fields] in GF(p), from values only.
+
+    Value and gradient of each function at the point: a product of two functions by the product
+    rule from its factors (the degree-2 terms of the ansatz dictionary); a function inside the
+    ring in one pass over its terms (:meth:`DiffRing.value_and_partials_mod`); others (logs)
+    through their gradient elements.  Raises NotInRing when a gradient is outside the ring."""
+    R = fields[0].ring
+    N = len(R.coords)
+    recipes: list = []
+    where: Dict[sympy.Expr, int] = {}
+
+    def source(g) -> int:
+        g = sympy.sympify(g)
+        hit = where.get(g)
+        if hit is not None:
+            return hit
+        recipe = None
+        factors = None
+        if g.is_Mul and len(g.args) == 2 and not any(a.is_number for a in g.args):
+            factors = (source(g.args[0]), source(g.args[1]))
+        elif g.is_Pow and g.args[1] == 2:
+            factors = (source(g.args[0]),) * 2
+        if factors is not None and all(recipes[i][0] != "grad" for i in factors):
+            recipe = ("prod",) + factors       # both factors have values: product rule
+        if recipe is None:
+            try:
+                recipe = ("el", R.convert(g))
+            except NotInRing:
+                recipe = ("grad", gradient(R, g))
+        recipes.append(recipe)
+        where[g] = len(recipes) - 1
+        return where[g]
+
+    index = [source(g) for g in funcs]
+
+    def rows_at(pt: GenericPoint) -> List[List[int]]:
+        vg: list = []
+        for recipe in recipes:
+            if recipe[0] == "prod":
+                (v1, g1), (v2, g2) = vg[recipe[1]], vg[recipe[2]]
+                vg.append((v1 * v2 % PRIME, [(v1 * b + v2 * a) % PRIME for a, b in zip(g1, g2)]))
+            elif recipe[0] == "el":
+                el = recipe[1]
+                vg.append(R.value_and_partials_mod(el, pt) if el else (0, [0] * N))
+            else:
+                vg.append((None, [R.value_mod(d, pt) if d else 0 for d in recipe[1]]))
+        gv = [vg[i][1] for i in index]
+        out = []
+        for X in fields:
+            xv = X.values_mod(pt)
+            out.append([sum(x * d for x, d in zip(xv, g) if x and d) % PRIME for g in gv])
+        return out
+    return rows_at
+
+
+def apply_gradient(X: RingField, grad: list):
+    """X(g) as a ring element, from the gradient of g."""
+    R = X.ring
+    out = R.zero
+    for xa, d in zip(X.elems, grad):
+        if xa and d:
+            out = out + xa * d
+    return out
+
+
+def applied_all_zero(oracle: GenericOracle, fields: Sequence[RingField], g: sympy.Expr) -> bool:
+    """``oracle.all_zero([X(g) for X in fields])`` decided from values (raises NotInRing)."""
+    if not fields:
+        return True
+    grad = gradient(fields[0].ring, g)
+    if not any(grad):
+        return True
+    rows_at = applied_rows(fields, [g])
+    return max(rank_at(m) for m in point_matrices(oracle, lambda pt: [[r[0] for r in rows_at(pt)]])) == 0
+
+
+def element_is_zero(oracle: GenericOracle, R: DiffRing, el) -> bool:
+    """``oracle.is_zero`` for a ring element."""
+    if not el:
+        return True
+    if isinstance(el, PolyElement) and el.is_ground:
+        return False
+    return max(rank_at(m) for m in point_matrices(oracle, lambda pt: [[R.value_mod(el, pt)]])) == 0
