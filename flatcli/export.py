@@ -14,6 +14,8 @@ the generated module holds
 * ``updfcn(t, x, u, params)``: x' = f(x, u), to simulate;
 * ``singular_values(zflag, params)``: the denominators (and radicands) of A and B, whose zeros
   (negative values) form the singular set of the parameterization;
+* ``DRIFTLESS``: whether x' = f(x, u) is driftless (time-invariant, control-affine, f(x, 0) = 0;
+  :func:`is_driftless`), for ``flatcli plan``'s path + time scaling;
 * ``selftest()``: the round trip at seeded random points of the branch the parameterization
   takes (``python module.py --selftest``);
 * with ``--to python-control``: ``flat_system(params)``, a ``control.flatsys.FlatSystem``.
@@ -63,6 +65,7 @@ class FlatMaps:
     params: Tuple[Tuple[sympy.Symbol, float, bool], ...]  # (symbol, default, given in the model)
     singular: Tuple[Tuple[str, sympy.Expr], ...]       # ("denominator" | "radicand", expression)
     where: Tuple[Tuple[sympy.Symbol, sympy.Expr], ...] = ()  # names used by reverse, defined in this order
+    driftless: bool = False                            # :func:`is_driftless`
 
 
 def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_order: int = 6,
@@ -115,7 +118,24 @@ def _flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_ord
             params.append((p.symbol, 1.0, False))
     return FlatMaps(model.name, tuple(system.states), tuple(system.inputs), tuple(system.f), tuple(outputs),
                     tuple(Ys), length, forward, reverse, tuple(params),
-                    _singular_parts(list(reverse) + [w for _, w in where]), where)
+                    _singular_parts(list(reverse) + [w for _, w in where]), where, is_driftless(system, oracle))
+
+
+def is_driftless(system: ExplicitSystem, oracle: GenericOracle) -> bool:
+    """Whether x' = f(x, u) is driftless, x' = sum_i g_i(x) u_i: no explicit time, every
+    d^2 f / du_i du_j zero and f(x, 0) zero, each decided by exact evaluation at the oracle's
+    seeded random points.  Such a system is invariant under time reparameterization: with
+    (x(s), u(s)) a trajectory, x(sigma(t)), sigma'(t) u(sigma(t)) is one too (a time scaling,
+    Levine 2011, footnote 2; used for the car with n trailers by Rouchon-Fliess-Levine-Martin
+    1993, ECC'93), which ``flatcli plan`` uses to plan rest to rest where the parameterization of
+    the flat output is singular at rest."""
+    if not system.is_time_invariant():
+        return False
+    second = [sympy.diff(e, a, b) for e in system.f for a in system.inputs for b in system.inputs]
+    if not oracle.all_zero(second):
+        return False
+    zero = {u: 0 for u in system.inputs}
+    return oracle.all_zero([sympy.sympify(e).xreplace(zero) for e in system.f])
 
 
 TIDY_MAX_OPS = 1500     # expressions larger than this are printed as found
@@ -282,6 +302,7 @@ def _header(maps: FlatMaps, target: str) -> List[str]:
             f"INPUTS = {tuple(s.name for s in maps.inputs)!r}",
             f"FLAT_OUTPUT = {tuple(sympy.sstr(y, order='lex') for y in maps.flat_output)!r}",
             f"FLAG_LENGTH = {maps.flag_length}",
+            f"DRIFTLESS = {maps.driftless!r}",
             f"MODEL = {maps.name!r}",
             "PARAMS = {" + ", ".join(f"{sym.name!r}: {v!r}" for sym, v, _ in maps.params) + "}",
             "SINGULAR = (" + "".join(f"({k!r}, {sympy.sstr(e, order='lex')!r}), " for k, e in maps.singular) + ")",

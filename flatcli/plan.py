@@ -12,6 +12,13 @@ The planned input u(t) = B(y(t), ...) is then applied open loop to the model's e
 set of the parameterization (a denominator vanishes, a radicand is negative, a value is not
 finite) is refused with the time and the expression.
 
+Rest to rest, a flat output's parameterization is often singular (the kinematic car's heading
+atan2(y', x') is 0/0 when the car stands still).  A driftless model (``DRIFTLESS`` of the
+generated module, decided at random points by :func:`flatcli.export.is_driftless`) is then
+planned as a **path + time scaling** (:func:`path_plan`): a geometric path of the flat output
+between the end states moving at unit input speed, followed with a time law that starts and
+ends at rest.  Models with drift, and plans with nonzero end inputs, keep the polynomials.
+
 Needs the ``[plan]`` extra (numpy, scipy, matplotlib); nothing else in flatcli imports it.
 """
 from __future__ import annotations
@@ -19,11 +26,14 @@ from __future__ import annotations
 import math
 import types
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy
 from scipy.integrate import solve_ivp
 
+#: The two methods (the ``method`` of the JSON).
+POLYNOMIAL = "polynomials in the flat output"
+PATH = "path + time scaling (driftless)"
 #: Samples of the plan (report, singular-set check, figure).
 SAMPLES = 201
 #: |denominator| below this (relative to the largest sample) counts as hitting the singular set.
@@ -45,6 +55,8 @@ class Plan:
     xf: List[float]
     u0: List[float]
     uf: List[float]
+    method: str = POLYNOMIAL
+    path: Optional[Dict] = None   # path + time scaling: the unit inputs at the ends of the path, the time law
 
 
 def load_generated(text: str, name: str = "flatcli_generated") -> types.ModuleType:
@@ -84,15 +96,17 @@ def flag_at(tables: Sequence[Sequence[numpy.ndarray]], T: float, t: float) -> Li
     return [numpy.array([P.polyval(s, d) for d in row]) for row in tables]
 
 
-def _check_regular(mod, zflags, times, params) -> None:
-    """PlanError naming the first sample where the parameterization is singular."""
+def first_singular(mod, zflags, params) -> Optional[Tuple[int, str]]:
+    """(index, what) of the first flag in ``zflags`` (in order) where the parameterization is singular:
+    a value of ``SINGULAR`` not finite, a denominator that vanishes (relative to its largest value
+    along the list) or changes sign from the previous flag, a negative radicand; None if regular."""
     values = []
     for z in zflags:
         with numpy.errstate(all="ignore"):
             values.append(mod.singular_values(z, params))
     values = numpy.array(values)
     if values.size == 0:
-        return
+        return None
     scale = numpy.maximum(numpy.nanmax(numpy.abs(values), axis=0), 1.0)
     for i, row in enumerate(values):
         for j, (kind, expr) in enumerate(mod.SINGULAR):
@@ -103,41 +117,165 @@ def _check_regular(mod, zflags, times, params) -> None:
             if bad:
                 what = ("changes sign" if crossed else "vanishes") if kind == "denominator" else "is negative"
                 what = what if numpy.isfinite(v) else "is not defined (a division by zero)"
-                raise PlanError(f"the plan meets the singular set of the parameterization at t = {times[i]:.6g}: "
-                                f"{expr} {what} there ({v:.3g})")
+                return i, f"{expr} {what} there ({v:.3g})"
+    return None
+
+
+def _check_regular(mod, zflags, labels: Sequence[str], params) -> None:
+    """PlanError naming (by ``labels[i]``) the first sample where the parameterization is singular."""
+    hit = first_singular(mod, zflags, params)
+    if hit is not None:
+        raise PlanError(f"the plan meets the singular set of the parameterization at {labels[hit[0]]}: {hit[1]}")
 
 
 def make_plan(mod, x0: Sequence[float], xf: Sequence[float], T: float, u0: Sequence[float],
               uf: Sequence[float], params: Optional[Dict[str, float]] = None, samples: int = SAMPLES) -> Plan:
-    """Plan from (x0, u0) to (xf, uf) in time T with the generated module ``mod``, then simulate."""
-    n, m, L = len(mod.STATES), len(mod.INPUTS), mod.FLAG_LENGTH
+    """Plan from (x0, u0) to (xf, uf) in time T with the generated module ``mod``, then simulate.
+    A driftless model (``mod.DRIFTLESS``) planned rest to rest takes a path and a time scaling
+    (:func:`path_plan`); every other plan is polynomial in the flat output."""
+    n, m = len(mod.STATES), len(mod.INPUTS)
     if len(x0) != n or len(xf) != n or len(u0) != m or len(uf) != m:
         raise PlanError(f"{n} state and {m} input values expected at each end")
+    if getattr(mod, "DRIFTLESS", False) and not any(u0) and not any(uf):
+        return path_plan(mod, x0, xf, T, params, samples)
+    return polynomial_plan(mod, x0, xf, T, u0, uf, params, samples)
+
+
+def polynomial_plan(mod, x0: Sequence[float], xf: Sequence[float], T: float, u0: Sequence[float],
+                    uf: Sequence[float], params: Optional[Dict[str, float]] = None, samples: int = SAMPLES) -> Plan:
+    """Each flat output the Hermite polynomial between the flags of (x0, u0) and (xf, uf) (module docstring)."""
+    m, L = len(mod.INPUTS), mod.FLAG_LENGTH
     with numpy.errstate(all="ignore"):
         z0 = mod.forward(numpy.array(x0, float), numpy.array(u0, float), params)
         zf = mod.forward(numpy.array(xf, float), numpy.array(uf, float), params)
     tables = derivative_tables([hermite_coefficients(z0[i], zf[i], T) for i in range(m)], L, T)
     t = numpy.linspace(0.0, T, samples)
     zflags = [flag_at(tables, T, ti) for ti in t]
-    _check_regular(mod, zflags, t, params)
+    _check_regular(mod, zflags, [f"t = {v:.6g}" for v in t], params)
     xs, us = zip(*(mod.reverse(z, params) for z in zflags))
     x, u = numpy.array(xs).T, numpy.array(us).T
-    start_error = numpy.max(numpy.abs(x[:, 0] - numpy.array(x0)) / (1.0 + numpy.abs(x0)))
-    if start_error > 1e-6:
+    check_start(x[:, 0], x0)
+
+    def control(ti):
+        return mod.reverse(flag_at(tables, T, ti), params)[1]
+
+    x_sim, end_error = simulate(mod, control, x0, xf, t, params)
+    return Plan(t, x, u, x_sim, end_error, list(map(float, x0)), list(map(float, xf)),
+                list(map(float, u0)), list(map(float, uf)))
+
+
+def unit_directions(m: int) -> List[numpy.ndarray]:
+    """The unit inputs a path may start or end with, in the order tried: e_1, -e_1, e_2, -e_2, ..."""
+    eye = numpy.eye(m)
+    return [sign * eye[i] + 0.0 for i in range(m) for sign in (1.0, -1.0)]  # + 0.0: no -0.0
+
+
+def regular_flag(mod, x: Sequence[float], direction: numpy.ndarray, params) -> Optional[List[numpy.ndarray]]:
+    """The flag of the state x moving with the unit input ``direction`` (``forward``), if the
+    parameterization is regular there (every value of SINGULAR finite, denominators away from 0,
+    radicands >= 0) and gives back (x, direction) (x is on its branch); else None."""
+    with numpy.errstate(all="ignore"):
+        z = mod.forward(numpy.array(x, float), direction, params)
+        values = numpy.asarray(mod.singular_values(z, params), float)
+        if not numpy.all(numpy.isfinite(values)):
+            return None
+        for (kind, _), v in zip(mod.SINGULAR, values):
+            if (kind == "denominator" and abs(v) <= SINGULAR_TOL) or (kind == "radicand" and v < -SINGULAR_TOL):
+                return None
+        xr, ur = mod.reverse(z, params)
+    back = numpy.concatenate([xr, ur]) - numpy.concatenate([numpy.array(x, float), direction])
+    scale = 1.0 + numpy.abs(numpy.concatenate([numpy.array(x, float), direction]))
+    return z if numpy.all(numpy.isfinite(back)) and numpy.max(numpy.abs(back) / scale) <= 1e-9 else None
+
+
+def time_law(T: float, L: int):
+    """The function t -> (sigma(t), sigma'(t)) of the time law: sigma' = c (t/T)^(L-1) (1 - t/T)^(L-1),
+    sigma(0) = 0, sigma(T) = 1 (the polynomial of degree 2L-1 with sigma^(k) = 0 at both ends for
+    1 <= k < L).  sigma increases, and the flat output gamma(sigma(t)) is at rest at both ends to the
+    order the flag of a rest state has; sigma' is evaluated in this product form, so the inputs
+    sigma' u are exactly 0 at t = 0 and t = T."""
+    P = numpy.polynomial.polynomial
+    bump = P.polymul(P.polypow([0.0, 1.0], L - 1), P.polypow([1.0, -1.0], L - 1))
+    total = float(P.polyval(1.0, P.polyint(bump)))
+    integral = P.polyint(bump) / total
+
+    def law(t: float) -> Tuple[float, float]:
+        tau = min(max(t / T, 0.0), 1.0)
+        sigma = 1.0 if tau == 1.0 else float(P.polyval(tau, integral))
+        return sigma, tau ** (L - 1) * (1.0 - tau) ** (L - 1) / (total * T)
+    return law
+
+
+def path_plan(mod, x0: Sequence[float], xf: Sequence[float], T: float,
+              params: Optional[Dict[str, float]] = None, samples: int = SAMPLES) -> Plan:
+    """Rest to rest for a driftless system (Rouchon-Fliess-Levine-Martin 1993, the car with n trailers:
+    a path of the flat output, then a time law).  A driftless system is invariant under time
+    reparameterization (:func:`flatcli.export.is_driftless`): for a trajectory (x(s), u(s)) of the
+    path, x(sigma(t)), sigma'(t) u(sigma(t)) is a trajectory.  The path gamma(s), s in [0, 1], is
+    the Hermite polynomial between the flags of the end states moving at unit input speed (regular
+    where the state is: the car's heading gives gamma'(0) = (cos th0, sin th0)); the pairs of unit
+    end inputs are tried in the order of :func:`unit_directions`, the first whose path is regular
+    is taken.  sigma is :func:`time_law`; at rest at both ends, the flat output's own
+    parameterization (e.g. the heading atan2(y', x')) is never evaluated at 0/0."""
+    m, L = len(mod.INPUTS), mod.FLAG_LENGTH
+    starts = [(d, z) for d in unit_directions(m) for z in [regular_flag(mod, x0, d, params)] if z is not None]
+    ends = [(d, z) for d in unit_directions(m) for z in [regular_flag(mod, xf, d, params)] if z is not None]
+    for which, found, x in (("start", starts, x0), ("end", ends, xf)):
+        if not found:
+            raise PlanError(f"the {which} state {list(map(float, x))} is on the singular set of the "
+                            f"parameterization for every unit input (+-e_i) it could move with")
+    law = time_law(T, L)
+    t = numpy.linspace(0.0, T, samples)
+    s = numpy.array([law(ti)[0] for ti in t])
+    s_check = numpy.unique(numpy.concatenate([s, numpy.linspace(0.0, 1.0, samples)]))
+    labels = [f"t = {numpy.interp(v, s, t):.6g} (path s = {v:.6g})" for v in s_check]
+    first = None
+    for (d0, z0), (d1, z1) in ((a, b) for a in starts for b in ends):
+        path = derivative_tables([hermite_coefficients(z0[i], z1[i], 1.0) for i in range(m)], L, 1.0)
+        hit = first_singular(mod, [flag_at(path, 1.0, v) for v in s_check], params)
+        if hit is None:
+            break
+        if first is None:
+            first = PlanError(f"the path meets the singular set of the parameterization at {labels[hit[0]]}: "
+                              f"{hit[1]} (so does every other pair of unit inputs at the ends)")
+    else:
+        raise first
+
+    def state_input(ti):
+        sigma, speed = law(ti)
+        x, u = mod.reverse(flag_at(path, 1.0, sigma), params)
+        return x, speed * u
+
+    xs, us = zip(*(state_input(ti) for ti in t))
+    x, u = numpy.array(xs).T, numpy.array(us).T
+    check_start(x[:, 0], x0)
+    x_sim, end_error = simulate(mod, lambda ti: state_input(ti)[1], x0, xf, t, params)
+    zero = [0.0] * m
+    info = {"inputs_at_path_ends": [list(map(float, d0)), list(map(float, d1))], "time_law_degree": 2 * L - 1}
+    return Plan(t, x, u, x_sim, end_error, list(map(float, x0)), list(map(float, xf)), zero, zero, PATH, info)
+
+
+def check_start(x_start, x0: Sequence[float]) -> None:
+    """PlanError when the planned start state is not x0 (x0 is on another branch of the parameterization)."""
+    start_error = numpy.max(numpy.abs(x_start - numpy.array(x0)) / (1.0 + numpy.abs(x0)))
+    if not start_error <= 1e-6:
         raise PlanError(f"the start state is not on the branch of the parameterization (the flat output gives "
-                        f"x(0) = {[round(float(v), 6) for v in x[:, 0]]}, not {list(x0)})")
+                        f"x(0) = {[round(float(v), 6) for v in x_start]}, not {list(x0)})")
 
+
+def simulate(mod, control, x0: Sequence[float], xf: Sequence[float], t: numpy.ndarray, params):
+    """(states at the times ``t``, relative end-state error) of x' = f(x, control(t)) from x0 (solve_ivp,
+    DOP853, rtol 1e-11, atol 1e-12): the open-loop check of a plan."""
     def rhs(ti, xi):
-        _, ui = mod.reverse(flag_at(tables, T, ti), params)
-        return mod.updfcn(ti, xi, ui, params)
+        return mod.updfcn(ti, xi, control(ti), params)
 
-    sim = solve_ivp(rhs, (0.0, T), numpy.array(x0, float), t_eval=t, rtol=1e-11, atol=1e-12, method="DOP853")
+    sim = solve_ivp(rhs, (0.0, float(t[-1])), numpy.array(x0, float), t_eval=t, rtol=1e-11, atol=1e-12,
+                    method="DOP853")
     if not sim.success:
         raise PlanError(f"the simulation failed: {sim.message}")
     xf_arr = numpy.array(xf, float)
     end_error = float(numpy.max(numpy.abs(sim.y[:, -1] - xf_arr)) / max(1.0, float(numpy.max(numpy.abs(xf_arr)))))
-    return Plan(t, x, u, sim.y, end_error, list(map(float, x0)), list(map(float, xf)),
-                list(map(float, u0)), list(map(float, uf)))
+    return sim.y, end_error
 
 
 def _r(v: float) -> float:
@@ -146,8 +284,8 @@ def _r(v: float) -> float:
 
 def plan_json(mod, plan: Plan, T: float) -> Dict:
     """The plan as JSON-ready samples (12 significant digits: same inputs, same bytes)."""
-    return {
-        "model": mod.MODEL, "flat_output": list(mod.FLAT_OUTPUT), "time": _r(T),
+    out = {
+        "model": mod.MODEL, "flat_output": list(mod.FLAT_OUTPUT), "time": _r(T), "method": plan.method,
         "from": {"x": dict(zip(mod.STATES, map(_r, plan.x0))), "u": dict(zip(mod.INPUTS, map(_r, plan.u0)))},
         "to": {"x": dict(zip(mod.STATES, map(_r, plan.xf))), "u": dict(zip(mod.INPUTS, map(_r, plan.uf)))},
         "simulated_end_state": dict(zip(mod.STATES, map(_r, plan.x_sim[:, -1]))),
@@ -158,6 +296,18 @@ def plan_json(mod, plan: Plan, T: float) -> Dict:
                     "x": {s: [_r(v) for v in plan.x[i]] for i, s in enumerate(mod.STATES)},
                     "u": {s: [_r(v) for v in plan.u[i]] for i, s in enumerate(mod.INPUTS)}},
     }
+    if plan.path is not None:
+        d0, d1 = plan.path["inputs_at_path_ends"]
+        L = mod.FLAG_LENGTH
+        out["path"] = {
+            "inputs_at_path_ends": {"from": dict(zip(mod.INPUTS, map(_r, d0))), "to": dict(zip(mod.INPUTS, map(_r, d1)))},
+            "path": "gamma(s), s in [0, 1]: per flat output the polynomial of degree "
+                    f"{2 * L - 1} matching the flags (forward) of the end states under these unit inputs",
+            "time_law": f"s = sigma(t): degree {plan.path['time_law_degree']}, sigma(0) = 0, sigma(T) = 1, "
+                        f"sigma^(k) = 0 at both ends for 1 <= k <= {L - 1}",
+            "trajectory": "x(t) = x_path(sigma(t)), u(t) = sigma'(t) u_path(sigma(t)) (a driftless system is "
+                          "invariant under time reparameterization)"}
+    return out
 
 
 def plot_plan(mod, plan: Plan, path: str) -> None:
@@ -176,7 +326,8 @@ def plot_plan(mod, plan: Plan, path: str) -> None:
     ax_u.set_ylabel("inputs")
     ax_u.set_xlabel("t")
     ax_u.legend(loc="best", fontsize="small")
-    fig.suptitle(f"{mod.MODEL}: flat output {', '.join(mod.FLAT_OUTPUT)}; end error {plan.end_error:.2g}")
+    fig.suptitle(f"{mod.MODEL}: flat output {', '.join(mod.FLAT_OUTPUT)}; {plan.method}; "
+                 f"end error {plan.end_error:.2g}", fontsize="medium")
     fig.tight_layout()
     fig.savefig(path, dpi=80, metadata={"Software": None})
     pyplot.close(fig)

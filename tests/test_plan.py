@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import sympy
 from click.testing import CliRunner
 
 from flatcli.cli import main
@@ -53,11 +54,77 @@ def test_kinematic_car_plan_ends_on_target(tmp_path):
     assert fig.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_rest_to_rest_car_meets_the_singular_set_and_says_where():
+def test_rest_to_rest_car_is_a_path_with_a_time_scaling(tmp_path):
     pytest.importorskip("scipy")
-    res = _plan()
-    assert res.exit_code == 1
-    assert "singular set" in res.output and "t = 0" in res.output and res.output.count("\n") == 1
+    out = tmp_path / "plan.json"
+    res = _plan("-o", str(out))
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert data["method"] == "path + time scaling (driftless)"
+    assert data["end_state_error"] < 1e-6
+    assert data["path"]["inputs_at_path_ends"] == {"from": {"v": 1.0, "w": 0.0}, "to": {"v": 1.0, "w": 0.0}}
+    u, x = data["samples"]["u"], data["samples"]["x"]
+    assert u["v"][0] == u["v"][-1] == u["w"][0] == u["w"][-1] == 0
+    assert min(u["v"]) >= 0 < max(u["v"])                     # forward all the way, at rest at both ends
+    assert abs(x["x"][-1] - 2) < 1e-9 and abs(x["y"][-1] - 1) < 1e-9 and abs(x["th"][-1]) < 1e-9
+    assert _plan("-o", str(tmp_path / "again.json")).exit_code == 0
+    assert (tmp_path / "again.json").read_bytes() == out.read_bytes()
+
+
+def test_rest_to_rest_target_behind_the_car_backs_up(tmp_path):
+    pytest.importorskip("scipy")
+    out = tmp_path / "plan.json"
+    res = CliRunner().invoke(main, ["plan", CAR, "--report", GOLDEN, "--from", "0,0,0", "--to", "-2,1,0",
+                                    "--time", "5", "-o", str(out)], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert data["path"]["inputs_at_path_ends"]["from"] == {"v": -1.0, "w": 0.0}
+    assert max(data["samples"]["u"]["v"]) <= 0 and data["end_state_error"] < 1e-6
+
+
+def test_rest_to_rest_sideways_needs_a_cusp_and_is_refused():
+    pytest.importorskip("scipy")
+    res = CliRunner().invoke(main, ["plan", CAR, "--report", GOLDEN, "--from", "0,0,0", "--to", "0,1,0",
+                                    "--time", "5"])
+    assert res.exit_code == 1 and res.output.count("\n") == 1
+    assert "the path meets the singular set" in res.output and "Y1' changes sign" in res.output
+    assert "(path s = " in res.output
+
+
+def test_rest_state_on_the_singular_set_is_refused():
+    pytest.importorskip("scipy")
+    res = CliRunner().invoke(main, ["plan", CAR, "--report", GOLDEN, "--from", "0,0,0", "--to",
+                                    "0,0,1.5707963267948966", "--time", "5"])
+    assert res.exit_code == 1 and res.output.count("\n") == 1
+    assert "the end state" in res.output and "for every unit input" in res.output
+
+
+def test_time_law_is_monotone_and_at_rest_at_both_ends():
+    numpy = pytest.importorskip("numpy")
+    from flatcli.plan import time_law
+    law = time_law(3.0, 4)
+    t = numpy.linspace(0.0, 3.0, 61)
+    values = numpy.array([law(v) for v in t])
+    assert tuple(values[0]) == (0.0, 0.0) and tuple(values[-1]) == (1.0, 0.0)
+    assert numpy.all(values[1:-1, 1] > 0) and numpy.all(numpy.diff(values[:, 0]) > 0)
+    assert numpy.allclose(numpy.gradient(values[:, 0], t), values[:, 1], atol=2e-3)
+    assert abs(values[30, 0] - 0.5) < 1e-12                   # symmetric about T/2
+    early = [law(v)[1] for v in (1e-2, 2e-2)]
+    assert 7.5 < early[1] / early[0] < 8.5                    # sigma' ~ t^3 near 0: derivatives 1..3 vanish
+
+
+def test_driftless_is_decided_at_random_points():
+    from flatcli.export import is_driftless
+    from flatcli.kernel.generic import GenericOracle
+    from flatcli.kernel.jets import ExplicitSystem
+    x1, x2, u1, u2, a = sympy.symbols("x1 x2 u1 u2 a")
+    oracle = GenericOracle()
+    hidden_zero = sympy.sin(x1) ** 2 + sympy.cos(x1) ** 2 - 1       # zero, though not written as 0
+    assert is_driftless(ExplicitSystem((x1, x2), (u1, u2), (u1 * sympy.cos(x2) + hidden_zero, u2)), oracle)
+    assert not is_driftless(ExplicitSystem((x1, x2), (u1, u2), (x2, u2)), oracle)               # drift
+    assert not is_driftless(ExplicitSystem((x1, x2), (u1, u2), (u1 * u2, a * u2)), oracle)      # not affine
+    t = sympy.Symbol("t", real=True)
+    assert not is_driftless(ExplicitSystem((x1, x2), (u1, u2), (t * u1, u2)), oracle)           # time-varying
 
 
 def test_turning_back_crosses_the_singular_set():
@@ -82,15 +149,30 @@ def test_wrong_sizes_are_usage_errors():
     assert res.exit_code == 2 and "at most 4 states" in res.output
 
 
-@pytest.mark.slow
-def test_car_with_two_trailers_plan_ends_on_target(tmp_path):
+def _trailers(out, *args):
+    return CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_car_2_trailers.yaml"), "--report", GOLDEN,
+                                     "--from", "0,0,0,0,0", "--to", "2,1,0,0,0", "--time", "5", "-o", str(out), *args],
+                              catch_exceptions=False)
+
+
+def test_car_with_two_trailers_rest_to_rest(tmp_path):
     pytest.importorskip("scipy")
     out = tmp_path / "plan.json"
-    res = CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_car_2_trailers.yaml"), "--report", GOLDEN,
-                                    "--from", "0,0,0,0,0", "--to", "2,1,0,0,0", "--time", "5",
-                                    "--inputs-at-ends", "0.5,0,0.5,0", "-o", str(out)], catch_exceptions=False)
+    res = _trailers(out)
     assert res.exit_code == 0, res.output
-    assert json.loads(out.read_text())["end_state_error"] < 1e-6
+    data = json.loads(out.read_text())
+    assert data["method"] == "path + time scaling (driftless)" and data["end_state_error"] < 1e-6
+    assert data["samples"]["u"]["v"][0] == data["samples"]["u"]["v"][-1] == 0
+
+
+@pytest.mark.slow
+def test_car_with_two_trailers_plan_with_speed_at_the_ends(tmp_path):
+    pytest.importorskip("scipy")
+    out = tmp_path / "plan.json"
+    res = _trailers(out, "--inputs-at-ends", "0.5,0,0.5,0")
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert data["method"] == "polynomials in the flat output" and data["end_state_error"] < 1e-6
 
 
 @pytest.mark.slow
