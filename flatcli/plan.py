@@ -215,8 +215,9 @@ def path_plan(mod, x0: Sequence[float], xf: Sequence[float], T: float,
     the Hermite polynomial between the flags of the end states moving at unit input speed (regular
     where the state is: the car's heading gives gamma'(0) = (cos th0, sin th0)); the pairs of unit
     end inputs are tried in the order of :func:`unit_directions`, the first whose path is regular
-    is taken.  sigma is :func:`time_law`; at rest at both ends, the flat output's own
-    parameterization (e.g. the heading atan2(y', x')) is never evaluated at 0/0."""
+    is taken.  sigma is :func:`time_law`; the parameterization is evaluated on the path only, never
+    at rest, where it is singular whenever n > m: at rest the flag of a driftless system is
+    (y, 0, ..., 0), which cannot determine n > m states (the car's heading atan(y'/x') is 0/0)."""
     m, L = len(mod.INPUTS), mod.FLAG_LENGTH
     starts = [(d, z) for d in unit_directions(m) for z in [regular_flag(mod, x0, d, params)] if z is not None]
     ends = [(d, z) for d in unit_directions(m) for z in [regular_flag(mod, xf, d, params)] if z is not None]

@@ -184,3 +184,15 @@ def test_crane_plan_from_its_certified_expected_flat_output():
     assert res.exit_code == 0, res.output
     assert "passes the certificate" in res.output
     assert float(res.output.split("end-state error ")[1].split()[0]) < 1e-6
+
+
+def test_pvtol_hover_to_hover_has_drift_and_keeps_the_polynomials(tmp_path):
+    pytest.importorskip("scipy")
+    out = tmp_path / "plan.json"
+    res = CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_pvtol.yaml"), "--report", GOLDEN,
+                                    "--param", "eps=0.1", "--from", "0,0,0,0,0,0", "--to", "1,0,1,0,0,0", "--time", "4",
+                                    "--inputs-at-ends", "1,0,1,0", "-o", str(out)], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert data["method"] == "polynomials in the flat output" and "path" not in data
+    assert data["end_state_error"] < 1e-6
