@@ -18,6 +18,14 @@ first-order system analysed by the checks has the states (q, q_dot):
 
 A mass matrix whose determinant vanishes identically (decided at seeded random
 points by :class:`flatcli.kernel.generic.GenericOracle`) is a located error.
+
+With ``constraints`` (holonomic phi(q) = 0, Pfaffian a(q) q' = 0) the equations are
+the Lagrange--d'Alembert equations with multipliers (Bloch 2003, §1.3 and §5.2;
+Murray, Li, Sastry 1994, §6.3), the multipliers eliminated exactly
+(:mod:`flatcli.constraints`, :func:`constrained`): holonomic constraints are solved
+for dependent coordinates and the Lagrangian restricted to them; Pfaffian ones give
+q' = S(q) eta on a kernel basis S of the constraints and the reduced equations
+(S^T M S) eta' + S^T (M S' eta + b) = 0 (:func:`reduced_dynamics`), states (q, eta).
 The located YAML values are read through the methods of the loader's reader
 object (``expect_map``, ``expression``, ...), so every problem is a
 :class:`~flatcli.model.ModelError` with a ``path:line:col`` location.
@@ -29,13 +37,16 @@ from typing import Dict, List, Sequence, Tuple
 
 import sympy
 
+from flatcli.constraints import CONSTRAINT_KEYS, Constraint, classify, kernel_basis, restrict
 from flatcli.kernel.generic import GenericOracle
 from flatcli.model import ModelError, jet_symbol, split_jet
+from flatcli.yaml_source import Map
 
 __all__ = ["MECHANICS_KEYS", "MAX_EXPLICIT_COORDINATES", "MAX_SOLVED_OPS", "VELOCITY_SUFFIX",
            "velocity_name", "Derivation", "euler_lagrange", "explicit_equations",
            "implicit_equations", "momenta_equations", "read_mechanics", "REDUCTIONS",
-           "MOMENTUM_PREFIX", "EULER_LAGRANGE_FORM", "MOMENTA_FORM"]
+           "MOMENTUM_PREFIX", "EULER_LAGRANGE_FORM", "MOMENTA_FORM", "CONSTRAINED_FORM", "ETA_PREFIX",
+           "solved_accelerations", "reduced_dynamics", "constrained"]
 
 MECHANICS_KEYS = ("coordinates", "kinetic", "potential", "dissipation", "forces", "constraints",
                   "reduce")
@@ -43,6 +54,9 @@ REDUCTIONS = ("none", "momenta")
 EULER_LAGRANGE_FORM = "Euler-Lagrange equations in (q, q') (flatcli.mechanics)"
 MOMENTA_FORM = ("momenta reduction: all coordinates q and the momenta p_q of the unactuated ones, "
                 "p - dL/dq' = 0, p' - dL/dq = 0 (Rouchon 1992 §3.3)")
+CONSTRAINED_FORM = ("Lagrange-d'Alembert equations in (q, eta) with the constraints eliminated "
+                    "(flatcli.mechanics, flatcli.constraints)")
+ETA_PREFIX = "eta"
 MAX_EXPLICIT_COORDINATES = 3      # symbolic solve of the mass matrix up to 3 x 3
 MAX_SOLVED_OPS = 4000             # larger solutions are kept implicit
 VELOCITY_SUFFIX = "_dot"
@@ -97,21 +111,19 @@ def _tidy(expr: sympy.Expr) -> sympy.Expr:
     return sympy.expand(sympy.trigsimp(sympy.expand(expr)))
 
 
-def explicit_equations(derivation: Derivation) -> Tuple[sympy.Expr, ...]:
-    """Right-hand sides of q' = v, v' = -M^-1 b, interleaved (q1, v1, q2, v2, ...).
+def solved_accelerations(mass: sympy.Matrix, remainder: Sequence[sympy.Expr]) -> Tuple[sympy.Expr, ...]:
+    """v' = -M^-1 b of M v' + b = 0, by the adjugate, -adj(M) b / det M (Cramer's rule), with
+    the determinant computed division-free (Berkowitz) and each component cancelled."""
+    det = sympy.factor(_tidy(mass.det(method="berkowitz")))
+    numerators = -(mass.adjugate(method="berkowitz") * sympy.Matrix(remainder))
+    return tuple(sympy.cancel(_tidy(numerators[i]) / det) for i in range(mass.shape[0]))
 
-    Solved by the adjugate, v' = -adj(M) b / det M (Cramer's rule), with the
-    determinant computed division-free (Berkowitz) and each component cancelled.
-    """
-    det = sympy.factor(_tidy(derivation.mass_determinant))
-    adj = derivation.mass.adjugate(method="berkowitz")
-    b = sympy.Matrix(derivation.remainder)
-    numerators = -(adj * b)
-    rhs: List[sympy.Expr] = []
-    for i, v in enumerate(derivation.velocities):
-        rhs.append(v)
-        rhs.append(sympy.cancel(_tidy(numerators[i]) / det))
-    return tuple(rhs)
+
+def explicit_equations(derivation: Derivation) -> Tuple[sympy.Expr, ...]:
+    """Right-hand sides of q' = v, v' = -M^-1 b (:func:`solved_accelerations`), interleaved
+    (q1, v1, q2, v2, ...)."""
+    accelerations = solved_accelerations(derivation.mass, derivation.remainder)
+    return tuple(e for pair in zip(derivation.velocities, accelerations) for e in pair)
 
 
 def implicit_equations(derivation: Derivation) -> Tuple[sympy.Expr, ...]:
@@ -252,11 +264,61 @@ class _Block:
             self.r.declared[p] = ("a momentum", node.loc)
         return unactuated, tuple(sympy.Symbol(p, real=True) for p in pnames), "momenta"
 
-    def no_constraints(self) -> None:
+    def constraints(self, names: Sequence[str], coords: Sequence[sympy.Symbol]) -> List[Constraint]:
+        """The ``constraints:`` list (flatcli.constraints): each item an expression phi(q) or
+        a(q).q', or the mapping {constraint: phi, solve: {q: h}} naming the branch q = h."""
         node = self.r.get(self.node, "constraints")
-        if node is not None and self.r.expect_list(node, "mechanics.constraints").items:
-            raise ModelError("constraints are not supported yet: eliminate them by choosing "
-                             "independent coordinates (constraints: [] is accepted)", node.loc)
+        if node is None:
+            return []
+        allowed = list(coords) + [jet_symbol(q, 1) for q in coords]
+        out = []
+        for i, item in enumerate(self.r.expect_list(node, "mechanics.constraints").items):
+            what = f"mechanics.constraints[{i}]"
+            branch = None
+            if isinstance(item, Map):
+                self.r.check_keys(item, CONSTRAINT_KEYS, required=("constraint",), what=what)
+                branch = self.branch(self.r.get(item, "solve"), names, coords, what)
+                item = self.r.get(item, "constraint")
+            out.append(classify(self.parsed(item, what, names, allowed, True), coords, item.loc, branch))
+        return out
+
+    def branch(self, node, names: Sequence[str], coords: Sequence[sympy.Symbol], what: str):
+        """The (coordinate, solution) of a ``solve: {q: h}`` mapping, h in the coordinates."""
+        if node is None:
+            return None
+        entries = self.r.expect_map(node, f"{what}.solve").entries
+        if len(entries) != 1:
+            raise ModelError(f"{what}.solve names one coordinate and its solution, got "
+                             f"{len(entries)} entries", node.loc)
+        ((key, (key_node, value_node)),) = entries.items()
+        if key not in names:
+            raise ModelError(f"solve: unknown coordinate '{key}' (coordinates: {', '.join(names)})",
+                             key_node.loc)
+        return self.r.table[key], self.parsed(value_node, f"solution for '{key}'", names, list(coords), True)
+
+    def reduced_velocities(self, count: int, where) -> Tuple[sympy.Symbol, ...]:
+        """The new velocity states eta1..eta<count> of q' = S(q) eta, declared here."""
+        names = [f"{ETA_PREFIX}{i + 1}" for i in range(count)]
+        for name in names:
+            if name in self.r.declared:
+                kind, at = self.r.declared[name]
+                raise ModelError(f"the reduced velocity state is '{name}', but '{name}' is already "
+                                 f"declared as {kind} at {at}", where.loc)
+            self.r.declared[name] = ("a reduced velocity", where.loc)
+        return tuple(sympy.Symbol(name, real=True) for name in names)
+
+    def no_momenta(self) -> None:
+        """``reduce: momenta`` needs independent velocities: refused with Pfaffian constraints."""
+        node = self.r.get(self.node, "reduce")
+        if node is None:
+            return
+        value = self.r.expect_string(node, "mechanics.reduce")
+        if value not in REDUCTIONS:
+            raise ModelError(f"unknown reduction {value!r} (reductions: {', '.join(REDUCTIONS)})",
+                             node.loc)
+        if value == "momenta":
+            raise ModelError("reduce: momenta is not available with Pfaffian constraints (the "
+                             "velocities are not independent)", node.loc)
 
 
 def _actuated_coordinates(forces: Sequence[sympy.Expr], inputs: Sequence[sympy.Symbol]):
@@ -280,27 +342,50 @@ def _check_velocities(block: _Block, kinetic: sympy.Expr, names: Sequence[str]) 
                              f"{name}' in it): its mass matrix row would be zero", node.loc)
 
 
-def _check_inputs(block: _Block, forces: Sequence[sympy.Expr], inputs: Sequence[sympy.Symbol]
-                  ) -> None:
+def _check_inputs(block: _Block, forces: Sequence[sympy.Expr], inputs: Sequence[sympy.Symbol],
+                  where: str = "mechanics.forces") -> None:
     used = set().union(*(f.free_symbols for f in forces)) if forces else set()
     for u in inputs:
         if u not in used:
-            raise ModelError(f"input '{u.name}' appears in no generalized force "
-                             "(mechanics.forces)", block.r.get(block.root, "inputs").loc)
+            raise ModelError(f"input '{u.name}' appears in no generalized force ({where})",
+                             block.r.get(block.root, "inputs").loc)
 
 
-def _check_regular(derivation: Derivation, node) -> sympy.Expr:
-    det = derivation.mass_determinant
+def _check_regular(det: sympy.Expr, node, message: str) -> None:
+    """A located error with ``message`` when ``det`` vanishes at the seeded random points."""
     oracle = GenericOracle(seed=0)
     try:
         singular = oracle.is_zero(det)
     except ArithmeticError:          # SingularPoint: no regular point at all
         singular = True
     if singular:
-        raise ModelError("singular mass matrix: det(d^2 T / dq' dq') vanishes identically "
-                         "(the coordinates are not independent, or a kinetic term is missing)",
-                         node.loc)
-    return det
+        raise ModelError(message, node.loc)
+
+
+SINGULAR_MASS = ("singular mass matrix: det(d^2 T / dq' dq') vanishes identically (the coordinates "
+                 "are not independent, or a kinetic term is missing)")
+SINGULAR_REDUCED_MASS = ("singular reduced mass matrix: det(S^T M S) vanishes identically on the "
+                         "constraints (a kinetic term is missing)")
+
+
+@dataclass(frozen=True)
+class _System:
+    """A mechanics block as parsed: velocities as jet symbols ``q'`` in the energies and forces,
+    ``velocities`` the state symbols ``q_dot``."""
+    names: Tuple[str, ...]
+    coordinates: Tuple[sympy.Symbol, ...]
+    velocities: Tuple[sympy.Symbol, ...]
+    kinetic: sympy.Expr
+    potential: sympy.Expr
+    dissipation: sympy.Expr
+    forces: Tuple[sympy.Expr, ...]
+    inputs: Tuple[sympy.Symbol, ...]
+
+    def derivation(self) -> Derivation:
+        to_state = {jet_symbol(q, 1): v for q, v in zip(self.coordinates, self.velocities)}
+        return euler_lagrange(self.coordinates, self.velocities, self.kinetic.xreplace(to_state),
+                              self.potential.xreplace(to_state), self.dissipation.xreplace(to_state),
+                              [f.xreplace(to_state) for f in self.forces])
 
 
 def read_mechanics(reader, root) -> Dict[str, object]:
@@ -309,7 +394,8 @@ def read_mechanics(reader, root) -> Dict[str, object]:
     ``reader`` is the loader's model reader, ``root`` the located top mapping.
     Returns the keyword arguments of ``Model`` (``kind`` included): explicit in
     (q, q_dot) when small, implicit in (q, u) otherwise (see the module doc), or
-    with ``reduce: momenta`` the reduced implicit system of :func:`momenta_equations`.
+    with ``reduce: momenta`` the reduced implicit system of :func:`momenta_equations`;
+    with ``constraints`` the Lagrange--d'Alembert system of :func:`constrained`.
     """
     node = reader.get(root, "mechanics")
     block = _Block(reader, root, node)
@@ -323,32 +409,40 @@ def read_mechanics(reader, root) -> Dict[str, object]:
     potential = block.expression("potential", names, list(coords), True)
     dissipation = block.expression("dissipation", names, list(coords) + jets, True)
     forces = block.forces(names, list(coords) + jets + list(inputs))
-    block.no_constraints()
-    _check_velocities(block, kinetic, names)
+    constraints = block.constraints(names, coords)
     _check_inputs(block, forces, inputs)
-    unactuated, momenta, mode = block.reduction(names, forces, inputs)
-    to_state = {jet: velocities[q.name] for q, jet in zip(coords, jets)}
-    vel = tuple(velocities[n] for n in names)
-    where = reader.get(block.node, "kinetic")
+    system = _System(tuple(names), coords, tuple(velocities[n] for n in names), kinetic, potential,
+                     dissipation, tuple(forces), inputs)
+    if constraints:
+        fields = constrained(block, system, constraints)
+    else:
+        _check_velocities(block, kinetic, names)
+        fields = _lagrangian(block, system, "", SINGULAR_MASS)
+    fields["parameters"] = parameters
+    return fields
+
+
+def _lagrangian(block: _Block, system: _System, note: str, singular: str) -> Dict[str, object]:
+    """The Euler--Lagrange system of ``system`` (and its momenta reduction, module doc)."""
+    unactuated, momenta, mode = block.reduction(list(system.names), system.forces, system.inputs)
+    where = block.r.get(block.node, "kinetic")
     try:
-        derivation = euler_lagrange(coords, vel, kinetic.xreplace(to_state),
-                                    potential.xreplace(to_state), dissipation.xreplace(to_state),
-                                    [f.xreplace(to_state) for f in forces])
-        _check_regular(derivation, where)
-        reduced = dict(kind="implicit", variables=tuple(coords) + momenta, form=MOMENTA_FORM,
-                       implicit=momenta_equations(coords, kinetic, potential, dissipation,
-                                                  forces, unactuated, momenta)) if unactuated else None
+        derivation = system.derivation()
+        _check_regular(derivation.mass_determinant, where, singular)
+        reduced = dict(kind="implicit", variables=system.coordinates + momenta, form=MOMENTA_FORM + note,
+                       implicit=momenta_equations(system.coordinates, system.kinetic, system.potential,
+                                                  system.dissipation, system.forces, unactuated,
+                                                  momenta)) if unactuated else None
         if mode == "momenta":
             fields = reduced
         else:
-            fields = dict(_first_order(derivation, inputs), form=EULER_LAGRANGE_FORM)
+            fields = dict(_first_order(derivation, system.inputs), form=EULER_LAGRANGE_FORM + note)
             if mode == "auto":
                 fields["reduced"] = reduced
     except (ArithmeticError, ValueError, TypeError, NotImplementedError) as exc:
         raise ModelError(f"cannot form the Euler-Lagrange equations: {exc}", where.loc) from None
-    for sym in momenta if mode == "momenta" else vel:
-        reader.table[sym.name] = sym
-    fields["parameters"] = parameters
+    for sym in momenta if mode == "momenta" else system.velocities:
+        block.r.table[sym.name] = sym
     return fields
 
 
@@ -365,3 +459,108 @@ def _first_order(derivation: Derivation, inputs: Sequence[sympy.Symbol]) -> Dict
     fields.update(kind="implicit", variables=tuple(coords) + tuple(inputs),
                   implicit=implicit_equations(derivation))
     return fields
+
+
+# -- constraints (flatcli.constraints) ---------------------------------------------------
+
+def constrained(block: _Block, system: _System, constraints: Sequence[Constraint]) -> Dict[str, object]:
+    """Model fields of a block with constraints: the Lagrange--d'Alembert equations with the
+    multipliers eliminated (Bloch 2003 §1.3, §5.2; Murray, Li, Sastry 1994 §6.3).
+
+    Holonomic constraints are solved and the mechanics restricted to them
+    (:func:`flatcli.constraints.restrict`: dependent coordinates q_d = h(q_ind), forces J^T Q);
+    without Pfaffian constraints the result is the Euler--Lagrange system of the restricted
+    Lagrangian (with its momenta reduction, as for any block), else :func:`_nonholonomic`.
+    The dependent coordinates and velocities become definitions of the model file, so
+    ``expect`` and ``candidates`` may use them.
+    """
+    where = block.r.get(block.node, "constraints")
+    r = restrict(constraints, system.coordinates, system.kinetic, system.potential,
+                 system.dissipation, system.forces)
+    index = {q: i for i, q in enumerate(system.coordinates)}
+    kept = [index[q] for q in r.coordinates]
+    reduced = _System(tuple(system.names[i] for i in kept), r.coordinates,
+                      tuple(system.velocities[i] for i in kept), r.kinetic, r.potential,
+                      r.dissipation, r.forces, system.inputs)
+    _check_inputs(block, reduced.forces, system.inputs, "its virtual work J^T Q on the holonomic "
+                  "constraints vanishes")
+    note = ""
+    if r.solution:
+        note = "; holonomic constraints solved: " + ", ".join(
+            f"{q.name} = {sympy.sstr(h)}" for q, h in r.solution.items())
+    if r.rows:
+        fields, speeds = _nonholonomic(block, reduced, r.rows, note, where)
+    else:
+        fields = _lagrangian(block, reduced, note, SINGULAR_MASS.replace("mass matrix", "mass matrix on "
+                                                                        "the holonomic constraints", 1))
+        speeds = {v: v for v in reduced.velocities}
+    _define_dependent(block.r, system, r.solution, speeds)
+    return fields
+
+
+def _define_dependent(reader, system: _System, solution: Dict[sympy.Symbol, sympy.Expr],
+                      speeds: Dict[sympy.Symbol, sympy.Expr]) -> None:
+    """Definitions q_d = h(q_ind), q_d_dot = (dh/dq_ind) q_ind_dot, and q_dot = S eta (``speeds``,
+    independent velocity -> its expression in the states) for the later sections."""
+    vel = dict(zip(system.coordinates, system.velocities))
+    for q, h in solution.items():
+        reader.definitions[q] = h
+        reader.definitions[vel[q]] = sympy.expand(sum(
+            (sympy.diff(h, p) * speeds[vel[p]] for p in h.free_symbols if p in vel), sympy.Integer(0)))
+        reader.table[vel[q].name] = vel[q]
+    for v, e in speeds.items():
+        if e != v:
+            reader.definitions[v] = e
+            reader.table[v.name] = v
+
+
+def reduced_dynamics(derivation: Derivation, basis: sympy.Matrix, etas: Sequence[sympy.Symbol]
+                     ) -> Tuple[sympy.Matrix, Tuple[sympy.Expr, ...]]:
+    """The Lagrange--d'Alembert equations on q' = S(q) eta (Bloch 2003 §5.2; Murray, Li, Sastry
+    1994 §6.3): S^T (M (S eta)' + b) = 0, i.e. (S^T M S) eta' + S^T (M S' eta + b) = 0 with
+    S' = sum_j dS/dq_j (S eta)_j.  Returns (S^T M S, S^T (M S' eta + b)), in (q, eta, u)."""
+    eta = sympy.Matrix(etas)
+    speeds = basis * eta
+    to = {v: speeds[i] for i, v in enumerate(derivation.velocities)}
+    mass = derivation.mass.xreplace(to)
+    b = sympy.Matrix(derivation.remainder).xreplace(to)
+    rate = sympy.zeros(*basis.shape)
+    for j, q in enumerate(derivation.coordinates):
+        rate += basis.diff(q) * speeds[j]
+    reduced_mass = (basis.T * mass * basis).applyfunc(_tidy)
+    rest = (basis.T * (mass * rate * eta + b)).applyfunc(_tidy)
+    return reduced_mass, tuple(rest)
+
+
+def _nonholonomic(block: _Block, system: _System, rows, note: str, where):
+    """Model fields of the Pfaffian case, states (q, eta): q' = S(q) eta and eta' solved from
+    :func:`reduced_dynamics` when small (as :func:`_first_order`), else implicit in (q, eta, u);
+    and the map q_dot -> (S eta) of the velocities."""
+    block.no_momenta()
+    basis = kernel_basis(rows, system.coordinates, where.loc)
+    etas = block.reduced_velocities(basis.shape[1], where)
+    speeds = basis * sympy.Matrix(etas)
+    try:
+        mass, rest = reduced_dynamics(system.derivation(), basis, etas)
+        _check_regular(mass.det(method="berkowitz"), where, SINGULAR_REDUCED_MASS)
+        fields = _reduced_first_order(system, etas, speeds, mass, rest)
+    except (ArithmeticError, ValueError, TypeError, NotImplementedError) as exc:
+        raise ModelError(f"cannot form the Lagrange-d'Alembert equations: {exc}", where.loc) from None
+    fields["form"] = CONSTRAINED_FORM + note + "; q' = S(q) eta: " + ", ".join(
+        f"{q.name}' = {sympy.sstr(e)}" for q, e in zip(system.coordinates, speeds))
+    for eta in etas:
+        block.r.table[eta.name] = eta
+    return fields, {v: speeds[i] for i, v in enumerate(system.velocities)}
+
+
+def _reduced_first_order(system: _System, etas, speeds, mass, rest) -> Dict[str, object]:
+    coords, inputs = system.coordinates, system.inputs
+    if len(etas) <= MAX_EXPLICIT_COORDINATES:
+        rhs = tuple(sympy.expand(e) for e in speeds) + solved_accelerations(mass, rest)
+        if sum(sympy.count_ops(e) for e in rhs) <= MAX_SOLVED_OPS:
+            return dict(kind="explicit", states=tuple(coords) + tuple(etas), inputs=inputs, equations=rhs)
+    implicit = [jet_symbol(q, 1) - e for q, e in zip(coords, speeds)]
+    implicit += [sympy.expand(sum((mass[i, j] * jet_symbol(eta, 1) for j, eta in enumerate(etas)),
+                                  sympy.Integer(0)) + rest[i]) for i in range(len(etas))]
+    return dict(kind="implicit", variables=tuple(coords) + tuple(etas) + tuple(inputs),
+                implicit=tuple(implicit))

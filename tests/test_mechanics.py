@@ -219,7 +219,7 @@ BAD = {
     "unused_input": (_model("coordinates: [x]", "kinetic: \"x'**2/2\"", "forces: {x: u}", inputs="[u, w]"),
                      "input 'w' appears in no generalized force", 3),
     "constraints": (_model("coordinates: [x]", "kinetic: \"x'**2/2\"", "forces: {x: u}",
-                           "constraints: [\"x\"]"), "constraints are not supported yet", 8),
+                           "constraints: [\"x\"]"), "the holonomic constraints leave no independent coordinate", 8),
     "unknown_key": (_model("coordinates: [x]", "kinetic: \"x'**2/2\"", "lagrangian: x"), "unknown key 'lagrangian'", 7),
     "missing_kinetic": (_model("coordinates: [x]", "forces: {x: u}"), "missing key 'kinetic' in mechanics", 5),
     "mixed_forms": (_model("coordinates: [x]", "kinetic: \"x'**2/2\"", "forces: {x: u}", extra="states: [x]\n"),
