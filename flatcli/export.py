@@ -37,7 +37,7 @@ from sympy.printing.numpy import NumPyPrinter
 from . import __version__
 from .checks.certificate import certify_flat_output
 from .checks.parameterization import parse_outputs, solve_parameterization
-from .kernel.generic import GenericOracle
+from .kernel.generic import GenericOracle, SingularPoint
 from .kernel.jets import ExplicitSystem, TotalDerivative, model_to_explicit
 from .model import jet_symbol, split_jet
 
@@ -132,10 +132,11 @@ def is_driftless(system: ExplicitSystem, oracle: GenericOracle) -> bool:
     if not system.is_time_invariant():
         return False
     second = [sympy.diff(e, a, b) for e in system.f for a in system.inputs for b in system.inputs]
-    if not oracle.all_zero(second):
-        return False
     zero = {u: 0 for u in system.inputs}
-    return oracle.all_zero([sympy.sympify(e).xreplace(zero) for e in system.f])
+    try:
+        return oracle.all_zero(second) and oracle.all_zero([sympy.sympify(e).xreplace(zero) for e in system.f])
+    except SingularPoint:           # no regular point found: not decided, so not used as driftless
+        return False
 
 
 TIDY_MAX_OPS = 1500     # expressions larger than this are printed as found
