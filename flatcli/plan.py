@@ -327,8 +327,8 @@ def plot_plan(mod, plan: Plan, path: str) -> None:
     ax_u.set_ylabel("inputs")
     ax_u.set_xlabel("t")
     ax_u.legend(loc="best", fontsize="small")
-    fig.suptitle(f"{mod.MODEL}: flat output {', '.join(mod.FLAT_OUTPUT)}; {plan.method}; "
-                 f"end error {plan.end_error:.2g}", fontsize="medium")
+    fig.suptitle(f"{mod.MODEL}: flat output {', '.join(mod.FLAT_OUTPUT)}\n{plan.method}; "
+                 f"simulated end error {plan.end_error:.2g}", fontsize="medium")
     fig.tight_layout()
     fig.savefig(path, dpi=80, metadata={"Software": None})
     pyplot.close(fig)
