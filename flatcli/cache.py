@@ -8,14 +8,15 @@ included), the flatcli and sympy versions, and a fingerprint of flatcli's own
 source files (:func:`code_fingerprint`: a development checkout changes its
 code without changing its version).  A changed model file, option, version or
 code is a different key, so stale entries are never read.  Results
-that depend on the machine (``timeout``, ``error``) are not stored.  Files are
+that depend on the machine (``timeout``, ``error``, an ``inconclusive`` stopped by
+the job's time budget) are not stored.  Files are
 written through a temporary file and a rename, so concurrent runs sharing a
 folder never read half a file.
 
 Resume: the tests of an earlier report whose model (name and content hash),
 point and test match a job are taken over as they are (the certificate of
 an expected flat output, ``expect_certificate``, too); ``timeout`` and
-``error`` results are run again.  The earlier report must be of the same
+``error`` results (and those stopped by the time budget) are run again.  The earlier report must be of the same
 schema, seed, options and flatcli version.
 """
 from __future__ import annotations
@@ -29,6 +30,7 @@ import tempfile
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 from . import __version__
+from .checks.deadline import stopped_by_time_budget
 from .merge import Unit
 from .result import EXPECT_JOB
 
@@ -51,6 +53,12 @@ def code_fingerprint() -> str:
 
 #: verdicts that are not results of the mathematics (never cached, re-run on resume)
 NOT_STORED = frozenset({"timeout", "error"})
+
+
+def machine_dependent(result: Mapping[str, Any]) -> bool:
+    """A result that depends on the machine rather than on the mathematics: verdict ``timeout`` or
+    ``error``, or an ``inconclusive`` stopped by the job's time budget."""
+    return result.get("verdict") in NOT_STORED or stopped_by_time_budget(result)
 
 
 def umask_mode() -> int:
@@ -118,7 +126,7 @@ class JobCache:
         return {"index": job.index, "result": result, "seconds": seconds}
 
     def put(self, job, options, r: Mapping[str, Any]) -> None:
-        if r["result"].get("verdict") in NOT_STORED:
+        if machine_dependent(r["result"]):
             return
         path = self._path(self.key(job, options))
         os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -153,7 +161,7 @@ def resumed_units(path: str, report: Mapping[str, Any], jobs: Sequence, options,
         if isinstance(m.get("expect_certificate"), dict):
             results[EXPECT_JOB] = m["expect_certificate"]
         for test, res in results.items():
-            if isinstance(res, dict) and res.get("verdict") not in NOT_STORED:
+            if isinstance(res, dict) and not machine_dependent(res):
                 held[(m.get("name"), m.get("sha256"), point, test)] = res
     units, skip = [], set()
     seen: Set[tuple] = set()

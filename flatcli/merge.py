@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
+from .checks.deadline import stopped_by_time_budget
 from .model import Model
 
 
@@ -33,8 +34,9 @@ def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
     the test is ``flat`` if some family has a certified flat leaf (Prop. 15),
     the flat family whose name sorts first supplies verdict, reason and flat
     output, as in the single-run check.  A family that ended in ``error`` or
-    ``timeout`` stays visible under ``evidence.families``; without a flat
-    family the test takes that verdict (error before timeout).  Otherwise the
+    ``timeout``, or was stopped by its job's time budget, stays visible under
+    ``evidence.families``; without a flat family the test takes that verdict
+    (error before timeout before the budget's ``inconclusive``).  Otherwise the
     families' findings (Prop. 16) are joined into one ``inconclusive``.
     """
     if len(parts) == 1:
@@ -48,7 +50,7 @@ def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
     base: Dict = {}
     for name, r in parts:
         ev = r.get("evidence") or {}
-        if r["verdict"] in ("timeout", "error"):
+        if r["verdict"] in ("timeout", "error") or stopped_by_time_budget(r):
             families[name] = {"verdict": r["verdict"], "reason": r["reason"], "assumptions": r["assumptions"]}
             continue
         families.update(ev.get("families") or {})
@@ -61,8 +63,9 @@ def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
         base = base or r
     flat = sorted(n for n, r in parts if r["verdict"] == "flat")
     failed = [v for v in ("error", "timeout") if any(r["verdict"] == v for _, r in parts)]
-    if not base:  # every family failed
-        first = next(r for _, r in parts if r["verdict"] == failed[0])
+    stopped = [n for n, r in parts if stopped_by_time_budget(r)]
+    if not base:  # every family failed or was stopped
+        first = (next(r for _, r in parts if r["verdict"] == failed[0]) if failed else results[stopped[0]])
         return {**first, "reason": f"families {', '.join(sorted(results))}: {first['reason']}",
                 "evidence": {"families": families}}
     if all(r["verdict"] == "not_applicable" for _, r in parts):
@@ -90,6 +93,11 @@ def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
                 "flat_output": None, "evidence": evidence,
                 "assumptions": {**assumptions, **({"limit": first["assumptions"]["limit"]}
                                                   if "limit" in first.get("assumptions", {}) else {})}}
+    if stopped:
+        first = results[stopped[0]]["assumptions"]
+        return {**base, "verdict": "inconclusive", "flat_output": None, "evidence": evidence,
+                "reason": f"families {', '.join(stopped)}: {results[stopped[0]]['reason']}",
+                "assumptions": {**assumptions, "limit": first["limit"], "time_budget": first["time_budget"]}}
     reason = ("no candidate family extends to a flat output" +
               (": " + "; ".join(findings) if findings else " (some cases are undecided)") +
               "; other flat outputs may exist")

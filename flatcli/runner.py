@@ -12,12 +12,16 @@ or scheduled.
 Limits a runaway symbolic computation cannot escape:
 
 * ``timeout``: a job with a timeout runs in a forked child process, which its
-  parent kills once the timeout has passed (a thread cannot stop sympy).  No
-  exception is ever raised asynchronously inside the computation (no SIGALRM):
-  an exception raised by a signal handler can land in a weakref callback or a
-  finalizer, where Python cannot propagate it.  A ``flat`` verdict reached in
-  time is sent to the parent before its parameterization is attempted, so a
-  job killed during that evidence-only step keeps its verdict.
+  parent kills once the timeout has passed (a thread cannot stop sympy).  A little
+  before that, at the soft deadline (:func:`flatcli.checks.deadline.soft_deadline`),
+  the child's ``SIGALRM`` raises :class:`~flatcli.checks.deadline.TimeBudgetReached`
+  in the computation, and the job ends ``inconclusive`` naming the bound and the
+  phase the test had reached, instead of a bare ``timeout``.  Such an exception can
+  land in a weakref callback or a finalizer, where Python ignores it: the alarm then
+  fires again every :data:`REALARM_SECONDS`, and the kill at the timeout remains the
+  last resort.  A ``flat`` verdict reached in time is sent to the parent before its
+  parameterization is attempted, so a job stopped during that evidence-only step
+  keeps its verdict.
 * ``memory_mb``: ``RLIMIT_AS`` of that child is set to its size at job start
   plus ``memory_mb`` MiB; the ``MemoryError`` becomes verdict ``error`` whose
   reason and ``assumptions.limit`` name the limit.  The limit never applies to
@@ -43,6 +47,7 @@ import itertools
 import os
 import pickle
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -55,6 +60,7 @@ import sympy
 from .childproc import read_child
 from .checks import available_tests, run_check
 from .checks.combined import EXPECT_JOB, certify_expected, expect_applies
+from .checks.deadline import TimeBudgetReached, current_phase, reset_phases, soft_deadline
 from .checks.options import CheckOptions
 from .model import TEST_NAMES, Model
 from .result import CheckResult, point_value
@@ -337,6 +343,17 @@ def timeout_result(test: str, timeout: float) -> CheckResult:
                        assumptions={"limit": {"timeout_seconds": timeout}})
 
 
+def budget_result(test: str, timeout: float, phase: str) -> CheckResult:
+    """``inconclusive``: the soft deadline of a job with ``--timeout`` passed before the test decided."""
+    soft = round(soft_deadline(timeout), 3)
+    where = f" in {phase}" if phase else ""
+    return CheckResult(test, "inconclusive",
+                       reason=f"stopped by the job's time budget{where}: {soft:g} s of the --timeout of "
+                              f"{timeout:g} s had passed and no verdict was reached",
+                       assumptions={"limit": {"timeout_seconds": timeout},
+                                    "time_budget": {"soft_deadline_seconds": soft, "phase": phase}})
+
+
 def memory_result(test: str, memory_mb: int) -> CheckResult:
     return CheckResult(test, "error", reason=f"memory limit of {memory_mb} MiB reached (--memory)",
                        assumptions={"limit": {"memory_mb": memory_mb}})
@@ -366,14 +383,20 @@ def _check(job: Job, model: Model, options: CheckOptions, provisional, start: fl
         return certify_expected(model, options)
     if provisional is None:
         return run_check(job.test, model, options)
+    sent: List[CheckResult] = []
 
     def send_provisional(result: CheckResult) -> None:
         if result.verdict == "flat" and result.flat_output and "parameterization" not in result.evidence:
-            cut = result.to_dict()
-            cut["evidence"] = {**cut["evidence"], "parameterization": {"found": False,
-                                                                       "reason": PARAMETERIZATION_CUT}}
-            provisional({"index": job.index, "result": cut, "seconds": time.perf_counter() - start})
-    return run_check(job.test, model, options, send_provisional)
+            cut = replace(result, evidence={**result.evidence, "parameterization": {
+                "found": False, "reason": PARAMETERIZATION_CUT}})
+            sent.append(cut)
+            provisional({"index": job.index, "result": cut.to_dict(), "seconds": time.perf_counter() - start})
+    try:
+        return run_check(job.test, model, options, send_provisional)
+    except TimeBudgetReached:
+        if sent:                 # the verdict was reached in time; only its evidence is cut short
+            return sent[-1]
+        raise
 
 
 def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem: List,
@@ -384,6 +407,9 @@ def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem
         model = job.job_model()
         mem[0] = _limit_memory(limits.memory_mb)
         return _check(job, model, options, provisional, start)
+    except TimeBudgetReached as exc:
+        _disarm_soft_deadline()
+        return budget_result(job.test, limits.timeout, exc.phase)
     except MemoryError:
         _restore_memory(mem[0])
         mem[0] = None
@@ -416,6 +442,46 @@ def _send(fh, message) -> None:
     fh.flush()
 
 
+#: after a soft deadline whose exception a finalizer swallowed, the alarm fires again this often
+REALARM_SECONDS = 0.1
+
+
+def _on_alarm(signum, frame) -> None:
+    signal.setitimer(signal.ITIMER_REAL, REALARM_SECONDS)
+    raise TimeBudgetReached(current_phase())
+
+
+def _quiet_unraisable(unraisable) -> None:
+    """A soft deadline ignored in a finalizer is not worth a message (the alarm fires again)."""
+    if not isinstance(unraisable.exc_value, TimeBudgetReached):
+        sys.__unraisablehook__(unraisable)
+
+
+def _arm_soft_deadline(timeout: Optional[float]) -> None:
+    """In the job's child process: raise TimeBudgetReached at the soft deadline of ``timeout``."""
+    reset_phases()
+    if not timeout:
+        return
+    sys.unraisablehook = _quiet_unraisable
+    signal.signal(signal.SIGALRM, _on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, soft_deadline(timeout))
+
+
+def _disarm_soft_deadline() -> None:
+    if threading.current_thread() is threading.main_thread():
+        signal.setitimer(signal.ITIMER_REAL, 0)
+
+
+@contextlib.contextmanager
+def _alarm_blocked():
+    """No soft deadline while a message is written: a message cut in half would corrupt the pipe."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
+
+
 def _child(job: Job, options: CheckOptions, limits: Limits, wfd: int) -> None:
     """Body of the forked job process: never returns."""
     code = 0
@@ -424,10 +490,15 @@ def _child(job: Job, options: CheckOptions, limits: Limits, wfd: int) -> None:
         with os.fdopen(wfd, "wb") as fh:
             def provisional(r):
                 try:
-                    _send(fh, ("provisional", r))
+                    with _alarm_blocked():
+                        _send(fh, ("provisional", r))
                 except (MemoryError, OSError):
                     pass
-            _send(fh, ("final", _run_here(job, options, limits, provisional)))
+            _arm_soft_deadline(limits.timeout)
+            final = _run_here(job, options, limits, provisional)
+            _disarm_soft_deadline()
+            with _alarm_blocked():
+                _send(fh, ("final", final))
     except BaseException:
         code = 1
     finally:

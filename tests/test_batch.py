@@ -162,17 +162,20 @@ def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs):
     # second, so it is left out: the other three still need far longer than the timeout
     slow = ("derived", "reduction", "smith")
     out = tmp_path / "r.json"
-    r = run("check", EXPLODING, DATA / "chain3.yaml", "--timeout", "1", "--jobs", jobs,
+    r = run("check", EXPLODING, DATA / "chain3.yaml", "--timeout", "2", "--jobs", jobs,
             *[a for t in slow for a in ("--test", t)], "--format", "json", "-o", out)
     assert r.exit_code == 0, r.output
     assert "limit reached by 3 test(s) (--timeout)" in r.stderr
     rep = report_of(out)
     by = {m["name"]: m for m in rep["models"]}
     for t in slow:
+        # the soft deadline (0.5 s before the timeout of 2 s) stops the test, which names the bound and its phase
         res = by["exploding_multi"]["tests"][t]
-        assert res["verdict"] == "timeout", (t, res["reason"])
-        assert res["assumptions"]["limit"] == {"timeout_seconds": 1.0}
-        assert "--timeout" in res["reason"]
+        assert res["verdict"] == "inconclusive", (t, res["reason"])
+        assert res["assumptions"]["limit"] == {"timeout_seconds": 2.0}
+        budget = res["assumptions"]["time_budget"]
+        assert budget["soft_deadline_seconds"] == 1.5 and budget["phase"].startswith(f"the {t} test")
+        assert "time budget" in res["reason"] and "--timeout" in res["reason"]
     assert set(by["exploding_multi"]["tests"]["reduction"]["evidence"]["families"]) == {"mixed", "plain"}
     assert by["chain3"]["verdict"] == "flat"
     assert rep["complete"] is True
@@ -196,7 +199,8 @@ def test_memory_limit_gives_error_naming_the_limit(tmp_path, jobs):
 
 
 def test_limits_in_a_thread_use_a_child_process():
-    """Dask runs tasks in threads, where SIGALRM cannot be used: run_job forks."""
+    """Dask runs tasks in threads, where SIGALRM cannot be used: run_job forks, and the child's
+    alarm fires in the child's only thread."""
     import threading
     m = load_model(str(EXPLODING))
     job = runner.build_jobs([m], ["derived"])[0]
@@ -204,7 +208,9 @@ def test_limits_in_a_thread_use_a_child_process():
     t = threading.Thread(target=lambda: out.update(runner.run_job(job, CheckOptions(), runner.Limits(1.0))))
     t.start()
     t.join(60)
-    assert out["result"]["verdict"] == "timeout" and out["index"] == 0
+    # the forked child's own main thread arms the soft deadline: a named inconclusive, not a kill
+    res = out["result"]
+    assert res["verdict"] == "inconclusive" and "time_budget" in res["assumptions"] and out["index"] == 0
 
 
 # ---------------------------------------------------------------- nothing lost
@@ -392,8 +398,9 @@ def test_dask_workers_enforce_the_timeout(cluster):
     rep = json.loads(r.stdout)
     by = {m["name"]: m for m in rep["models"]}
     for t in ("derived", "smith"):
-        assert by["exploding_multi"]["tests"][t]["verdict"] == "timeout"
-        assert by["exploding_multi"]["tests"][t]["assumptions"]["limit"] == {"timeout_seconds": 1.0}
+        res = by["exploding_multi"]["tests"][t]
+        assert res["verdict"] == "inconclusive" and "time_budget" in res["assumptions"]
+        assert res["assumptions"]["limit"] == {"timeout_seconds": 1.0}
     assert by["chain3"]["verdict"] == "flat"
 
 

@@ -11,6 +11,7 @@ import importlib
 from typing import Callable, Dict, Optional
 
 from ..model import TEST_NAMES
+from .deadline import phase
 from .parameterization import with_parameterization
 
 _MODULES = {"derived": "derived", "reduction": "reduction", "ruled": "ruled", "smith": "smith"}
@@ -45,13 +46,15 @@ def run_check(name: str, model, options, before_parameterization: Optional[Calla
     (the runner sends a provisional result from there, so that a time limit hit while
     parameterizing keeps the verdict)."""
     target = model.reduced if model.reduced is not None and name in REDUCED_FORM_TESTS else model
-    result = importlib.import_module(f"{__name__}.{_MODULES[name]}").check(target, options)
+    with phase(f"the {name} test"):
+        result = importlib.import_module(f"{__name__}.{_MODULES[name]}").check(target, options)
     if target.form:
         # the report says which form of the system each test ran on (issue 16)
         result = dataclasses.replace(result, evidence={**result.evidence, "model_form": target.form})
     if before_parameterization is not None:
         before_parameterization(result)
-    return with_parameterization(target, result, options)
+    with phase("the parameterization of the flat output"):
+        return with_parameterization(target, result, options)
 
 
 def available_tests() -> Dict[str, str]:

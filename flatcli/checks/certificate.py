@@ -28,6 +28,7 @@ from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
 from ..kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
 from ..model import split_jet
+from .deadline import phase
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
@@ -247,6 +248,13 @@ def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], ora
 def certify_flat_output(system: ExplicitSystem, outputs: Sequence, oracle: GenericOracle,
                         max_order: int = 6, method: str = "auto",
                         derivatives: Optional[DerivativeSource] = None) -> Certificate:
+    """Check (a) and (b) of the module docstring for K = 0, 1, ..., ``max_order`` (see :func:`_certify`)."""
+    with phase("the certificate of a flat output (Def. 1)"):
+        return _certify(system, outputs, oracle, max_order, method, derivatives)
+
+
+def _certify(system: ExplicitSystem, outputs: Sequence, oracle: GenericOracle, max_order: int, method: str,
+             derivatives: Optional[DerivativeSource]) -> Certificate:
     """Check (a) and (b) of the module docstring for K = 0, 1, ..., ``max_order``.
 
     ``method``: "series" computes the Jacobian from Taylor series along a

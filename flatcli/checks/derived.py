@@ -20,6 +20,7 @@ from ..result import CheckResult, canonical, singular_set
 from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, simplify_integral
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
+from .deadline import phase
 from .derived_multi import multi_input_check
 from .options import CheckOptions
 
@@ -44,7 +45,8 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
     n = system.n
     M = system_manifold(system, time_functions)
     X0, V = system_distribution(system, M)
-    flag = derived_flag(M, X0, V, oracle)
+    with phase("the derived flag (Theorem 9)"):
+        flag = derived_flag(M, X0, V, oracle)
     dims = flag.dims()
     evidence = {"derived_flag_dims": dims, "integrable": flag.involutive, "states": n,
                 "explicit_form": explicit_form(system)}
@@ -68,7 +70,8 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
             return CheckResult("derived", "not_flat", THEOREM_9, why, None, evidence, assumptions)
     # flat: z is a first integral of V^(n-1) = D^(n-1) ∩ ker dt, besides t
     bottom = flag.levels[n - 1]
-    z = find_first_integral(M, bottom, system, oracle)
+    with phase("the first integral z of I^(n-1)"):
+        z = find_first_integral(M, bottom, system, oracle)
     if z is None:
         # Theorem 9 is a complete criterion: its conditions are a proof of flatness (DESIGN §2.5)
         evidence["flat_output_form"] = "not integrated in closed form; z exists by Frobenius (Theorem 9)"

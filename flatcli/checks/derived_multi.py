@@ -33,6 +33,7 @@ from ..kernel.jets import ExplicitSystem, input_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
+from .deadline import phase
 from .options import CheckOptions
 
 GARDNER_SHADWICK = ("Gardner-Shadwick 1992: x' = f(x, u) is static feedback linearizable iff its derived flag "
@@ -58,7 +59,8 @@ PROLONGATION = ("a Cartan prolongation (inputs through integrators) of the syste
 def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions) -> CheckResult:
     M = system_manifold(system)
     X0, V = system_distribution(system, M)
-    flag = derived_flag(M, X0, V, oracle)
+    with phase("the derived flag"):
+        flag = derived_flag(M, X0, V, oracle)
     dims = flag.dims()
     evidence: Dict = {"derived_flag_dims": dims, "integrable": flag.involutive, "states": system.n,
                       "inputs": system.m, "explicit_form": explicit_form(system)}
@@ -76,7 +78,8 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
     if all(flag.involutive):
         indices = brunovsky_indices(dims)
         evidence["brunovsky_indices"] = indices
-        outputs = static_linearizing_outputs(system, M, X0, flag, oracle)
+        with phase("the first integrals of the flag (static linearizing outputs)"):
+            outputs = static_linearizing_outputs(system, M, X0, flag, oracle)
         return _flat_or_error(result, system, outputs, oracle, options, GARDNER_SHADWICK,
                               f"static feedback linearizable with Brunovsky indices {indices}")
     first_bad = next(k for k, ok in enumerate(flag.involutive) if not ok)
@@ -84,10 +87,12 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         f"no: {{I^({first_bad}), dt}} is not integrable (this alone does not exclude dynamic feedback)")
 
     cache: Dict = {}
-    decided = decided_class(system, oracle, evidence, cache)
+    with phase("the feedback-invariant classes"):
+        decided = decided_class(system, oracle, evidence, cache)
     found = None
     if decided is not None and decided[1] in (GOURSAT, ENGEL):
-        outputs = goursat_flat_outputs(system, oracle, options, evidence, cache)
+        with phase("the Goursat flat outputs"):
+            outputs = goursat_flat_outputs(system, oracle, options, evidence, cache)
         if outputs is not None:
             return _flat_or_error(result, system, outputs, oracle, options, decided[1], decided[2], cache)
     # flat outputs through prolongations (also for the other decided classes)
@@ -311,6 +316,10 @@ def prolong(system: ExplicitSystem, counts: Sequence[int]) -> ExplicitSystem:
     return ExplicitSystem(tuple(states), tuple(inputs), tuple(f), system.singular, system.origin)
 
 
+def _counts_text(system: ExplicitSystem, counts: Sequence[int]) -> str:
+    return ", ".join(f"{u} x{a}" for u, a in zip(system.inputs, counts))
+
+
 def prolongation_search(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict,
                         max_trials: int = 12):
     """First prolongation (by total number of integrators, then lexicographic) that is linearizable."""
@@ -325,12 +334,14 @@ def prolongation_search(system: ExplicitSystem, oracle: GenericOracle, options: 
             ext = prolong(system, counts)
             M = system_manifold(ext)
             X0, V = system_distribution(ext, M)
-            flag = derived_flag(M, X0, V, oracle, stop_at_non_involutive=True)
+            with phase(f"prolongation search, trial {trials} ({_counts_text(system, counts)})"):
+                flag = derived_flag(M, X0, V, oracle, stop_at_non_involutive=True)
             if flag.complete and flag.dims()[-1] == 0 and all(flag.involutive):
                 evidence["prolongations_tried"] = trials
                 evidence["prolongation"] = {str(u): a for u, a in zip(system.inputs, counts)}
                 evidence["prolonged_brunovsky_indices"] = brunovsky_indices(flag.dims())
-                outputs = static_linearizing_outputs(ext, M, X0, flag, oracle)
+                with phase(f"the linearizing outputs of prolongation {_counts_text(system, counts)}"):
+                    outputs = static_linearizing_outputs(ext, M, X0, flag, oracle)
                 if outputs is None:
                     continue
                 return outputs, {str(u): a for u, a in zip(system.inputs, counts)}

@@ -38,6 +38,7 @@ from ..model import Location, jet_symbol, split_jet
 from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
+from .deadline import TimeBudgetReached
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
@@ -802,11 +803,8 @@ def with_parameterization(model, result: CheckResult, options) -> CheckResult:
                                                f"({cert.reason})"}
         else:
             found = parameterize(system, outputs, cert.order, oracle)
-    except BaseException as exc:  # noqa: BLE001
-        # The job's wall-clock limit (runner.JobTimeout, matched by name: the checks never import the
-        # runner) may fire here; the verdict was reached within the limit, only the evidence is cut short.
-        if type(exc).__name__ != "JobTimeout":
-            raise
+    except TimeBudgetReached:
+        # the job's soft deadline: the verdict was reached within the limit, only the evidence is cut short
         found = {"found": False, "reason": "interrupted by the job's time limit (--timeout)"}
     return _with(result, found)
 

@@ -18,6 +18,7 @@ from ...kernel.restrict import Differ, RestrictionError, RestrictionSizeLimit, d
 from ...model import Candidate, Model, jet_symbol, split_jet
 from ...result import canonical
 from ..certificate import DerivativeSource, certify_flat_output
+from ..deadline import phase
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
@@ -162,6 +163,13 @@ class Family:
     # -- one case ---------------------------------------------------------
     def explore(self, sub: Dict[sympy.Symbol, sympy.Expr], depth: int = 0,
                 cache: Optional[FlagCache] = None) -> dict:
+        """:meth:`explore_case`, inside the phase that names the case (for the job's time budget)."""
+        label = ", ".join(f"{k} = {v}" for k, v in self.key(sub)) or "generic"
+        with phase(f"case {label}"):
+            return self.explore_case(sub, depth, cache)
+
+    def explore_case(self, sub: Dict[sympy.Symbol, sympy.Expr], depth: int = 0,
+                     cache: Optional[FlagCache] = None) -> dict:
         """One case of the tree (Rathinam-Sluis 1995 §3): restrict to {h = Y(t)}, run Theorem 9
         on the restricted system, decide the case, and explore a sub-case for every special
         value of the unknowns where a pivot vanishes or an obstruction's conditions hold."""

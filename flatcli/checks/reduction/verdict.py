@@ -12,6 +12,7 @@ from ...kernel.jets import ConversionError, model_to_explicit
 from ...kernel.restrict import prolong
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
+from ..deadline import phase
 from ..options import CheckOptions
 from .cases import MAX_CASES, Family
 from .conditions import Solver, nonzero_symbols, positive_symbols
@@ -110,7 +111,8 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                                                  any(sympy.sympify(h).has(p) for h in cand.outputs))
         solver = Solver(unknowns, positive, nonzero, frozenset(cand.unknowns))
         fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
-        root = fam.explore({})
+        with phase(f"family {cand.name}"):
+            root = fam.explore({})
         verdict, conds, special = _family_summary(root)
         entry = {"verdict": verdict, "conditions": conds, "cases": [root], "prolong": cand.prolong,
                  "special_parameter_cases": special,

@@ -17,6 +17,7 @@ from ...kernel.series import plain_symbol
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
 from ..certificate import Certificate, certify_flat_output
+from ..deadline import phase
 from ..options import CheckOptions
 from ..tangent import THEOREM as TANGENT_THEOREM
 from ..tangent import TangentRanks, tangent_ranks
@@ -177,7 +178,8 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
     Theorems 3-4 (the search of M)."""
     p, q = V.P.shape
     if dec is None:
-        dec = _decompose(V, options, right_prefix)
+        with phase("the Smith decomposition of P(F)"):
+            dec = _decompose(V, options, right_prefix)
         if isinstance(dec, CheckResult):
             return dec
     evidence: Dict = {"P": show_matrix(V.P), "variables": [v.name for v in V.variables],
@@ -210,8 +212,9 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
                                "one input and ω ∧ dω ≠ 0: the ideal Ω is not closed, so no integrating factor "
                                "(a 1×1 unimodular M is a function) exists",
                                None, evidence, assumptions)
-    found = search_unimodular(V, omega, 0 if V.m == 1 else options.smith_max_order, log,
-                              options.certificate_max_order)
+    with phase("the search of a unimodular M with d(Mω) = 0 (Theorems 3-4)"):
+        found = search_unimodular(V, omega, 0 if V.m == 1 else options.smith_max_order, log,
+                                  options.certificate_max_order)
     evidence["search"] = log
     assumptions["search_bound"] = {"max_degree_M": options.smith_max_order,
                                    "certificate_max_order": options.certificate_max_order,
