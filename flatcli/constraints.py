@@ -177,7 +177,7 @@ def _unique_solution(c: Constraint, phi: sympy.Expr, candidates: Sequence[sympy.
     for q in candidates:
         try:
             found = [s for s in sympy.solve(phi, q) if q not in s.free_symbols]
-        except (NotImplementedError, ValueError, TypeError):
+        except (NotImplementedError, ValueError, TypeError, sympy.PolynomialError):
             found = []
         if len(found) == 1:
             return q, found[0]

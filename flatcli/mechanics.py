@@ -22,7 +22,7 @@ points by :class:`flatcli.kernel.generic.GenericOracle`) is a located error.
 With ``constraints`` (holonomic phi(q) = 0, Pfaffian a(q) q' = 0) the equations are
 the Lagrange--d'Alembert equations with multipliers (Bloch 2003, §1.3 and §5.2;
 Murray, Li, Sastry 1994, §6.3), the multipliers eliminated exactly
-(:mod:`flatcli.constraints`, :func:`constrained`): holonomic constraints are solved
+(:mod:`flatcli.constraints`, :func:`_constrained`): holonomic constraints are solved
 for dependent coordinates and the Lagrangian restricted to them; Pfaffian ones give
 q' = S(q) eta on a kernel basis S of the constraints and the reduced equations
 (S^T M S) eta' + S^T (M S' eta + b) = 0 (:func:`reduced_dynamics`), states (q, eta).
@@ -46,7 +46,7 @@ __all__ = ["MECHANICS_KEYS", "MAX_EXPLICIT_COORDINATES", "MAX_SOLVED_OPS", "VELO
            "velocity_name", "Derivation", "euler_lagrange", "explicit_equations",
            "implicit_equations", "momenta_equations", "read_mechanics", "REDUCTIONS",
            "MOMENTUM_PREFIX", "EULER_LAGRANGE_FORM", "MOMENTA_FORM", "CONSTRAINED_FORM", "ETA_PREFIX",
-           "solved_accelerations", "reduced_dynamics", "constrained"]
+           "solved_accelerations", "reduced_dynamics"]
 
 MECHANICS_KEYS = ("coordinates", "kinetic", "potential", "dissipation", "forces", "constraints",
                   "reduce")
@@ -395,7 +395,7 @@ def read_mechanics(reader, root) -> Dict[str, object]:
     Returns the keyword arguments of ``Model`` (``kind`` included): explicit in
     (q, q_dot) when small, implicit in (q, u) otherwise (see the module doc), or
     with ``reduce: momenta`` the reduced implicit system of :func:`momenta_equations`;
-    with ``constraints`` the Lagrange--d'Alembert system of :func:`constrained`.
+    with ``constraints`` the Lagrange--d'Alembert system of :func:`_constrained`.
     """
     node = reader.get(root, "mechanics")
     block = _Block(reader, root, node)
@@ -414,7 +414,7 @@ def read_mechanics(reader, root) -> Dict[str, object]:
     system = _System(tuple(names), coords, tuple(velocities[n] for n in names), kinetic, potential,
                      dissipation, tuple(forces), inputs)
     if constraints:
-        fields = constrained(block, system, constraints)
+        fields = _constrained(block, system, constraints)
     else:
         _check_velocities(block, kinetic, names)
         fields = _lagrangian(block, system, "", SINGULAR_MASS)
@@ -463,7 +463,7 @@ def _first_order(derivation: Derivation, inputs: Sequence[sympy.Symbol]) -> Dict
 
 # -- constraints (flatcli.constraints) ---------------------------------------------------
 
-def constrained(block: _Block, system: _System, constraints: Sequence[Constraint]) -> Dict[str, object]:
+def _constrained(block: _Block, system: _System, constraints: Sequence[Constraint]) -> Dict[str, object]:
     """Model fields of a block with constraints: the Lagrange--d'Alembert equations with the
     multipliers eliminated (Bloch 2003 §1.3, §5.2; Murray, Li, Sastry 1994 §6.3).
 
@@ -475,8 +475,12 @@ def constrained(block: _Block, system: _System, constraints: Sequence[Constraint
     ``expect`` and ``candidates`` may use them.
     """
     where = block.r.get(block.node, "constraints")
-    r = restrict(constraints, system.coordinates, system.kinetic, system.potential,
-                 system.dissipation, system.forces)
+    try:
+        r = restrict(constraints, system.coordinates, system.kinetic, system.potential,
+                     system.dissipation, system.forces)
+    except (ArithmeticError, ValueError, TypeError, NotImplementedError) as exc:
+        raise ModelError(f"cannot restrict the mechanics to the holonomic constraints: {exc}",
+                         where.loc) from None
     index = {q: i for i, q in enumerate(system.coordinates)}
     kept = [index[q] for q in r.coordinates]
     reduced = _System(tuple(system.names[i] for i in kept), r.coordinates,
@@ -537,7 +541,10 @@ def _nonholonomic(block: _Block, system: _System, rows, note: str, where):
     :func:`reduced_dynamics` when small (as :func:`_first_order`), else implicit in (q, eta, u);
     and the map q_dot -> (S eta) of the velocities."""
     block.no_momenta()
-    basis = kernel_basis(rows, system.coordinates, where.loc)
+    try:
+        basis = kernel_basis(rows, system.coordinates, where.loc)
+    except (ArithmeticError, ValueError, TypeError, NotImplementedError) as exc:
+        raise ModelError(f"cannot eliminate the Pfaffian constraints: {exc}", where.loc) from None
     etas = block.reduced_velocities(basis.shape[1], where)
     speeds = basis * sympy.Matrix(etas)
     try:
