@@ -1,8 +1,10 @@
 """The job's time budget seen from inside a test (flatcli.checks.deadline) and what the runner,
 the merge and the cache make of a result it stopped."""
 from flatcli.cache import machine_dependent
+from flatcli.checks.combined import expectation_findings
 from flatcli.checks.deadline import current_phase, phase, soft_deadline, stopped_by_time_budget
 from flatcli.merge import merge_families
+from flatcli.model import Expect
 from flatcli.runner import budget_result
 
 
@@ -48,3 +50,10 @@ def test_merge_keeps_a_flat_family_and_names_a_stopped_one():
     assert stopped_by_time_budget(undecided) and undecided["assumptions"]["limit"] == {"timeout_seconds": 10.0}
     alone = merge_families("reduction", [("b", stopped), ("c", stopped)])
     assert alone["verdict"] == "inconclusive" and stopped_by_time_budget(alone)
+
+
+def test_an_expected_verdict_missed_at_the_time_budget_is_a_limit_not_a_mismatch():
+    stopped = budget_result("reduction", 10.0, "the reduction test").to_dict()
+    expect = Expect(flat=True, tests={"reduction": ("flat",)})
+    out = expectation_findings(expect, "inconclusive", {"reduction": stopped}, {})
+    assert [f["kind"] for f in out if f["test"] == "reduction"] == ["limit"]

@@ -17,6 +17,7 @@ from ..kernel.jets import ConversionError, model_to_explicit
 from ..model import TEST_NAMES, Expect, Model
 from ..result import EXPECT_JOB, CheckResult, canonical
 from .certificate import POINT_BOUND, certify_flat_output
+from .deadline import stopped_by_time_budget
 from .options import CheckOptions
 
 CERTIFICATE = ("Fliess-Levine-Martin-Rouchon 1995, Def. 1 (Levine 2011, Def. 2.1): y is a flat output iff "
@@ -120,12 +121,15 @@ def expectation_findings(expect: Expect, verdict: str, tests: Mapping[str, Mappi
         got = tests[test]["verdict"]
         limited = bool((tests[test].get("assumptions") or {}).get("limit"))
         if got not in allowed:
-            kind = "limit" if got == "timeout" or (got == "error" and limited) else "mismatch"
+            # the user's --timeout/--memory, also when the test stopped itself at its time budget
+            stopped = got == "timeout" or (got == "error" and limited) or stopped_by_time_budget(tests[test])
+            kind = "limit" if stopped else "mismatch"
             out.append({"kind": kind, "test": test, "message": f"{test} gave {got}, expected {' or '.join(allowed)}"})
     if certificate is not None and certificate.get("verdict") != "flat" and expect.flat_output:
         shown = "[" + ", ".join(canonical(y) for y in expect.flat_output) + "]"
         got = certificate.get("verdict")
-        kind = "limit" if got == "timeout" or (certificate.get("assumptions") or {}).get("limit") else "mismatch"
+        kind = ("limit" if got == "timeout" or (certificate.get("assumptions") or {}).get("limit")
+                or stopped_by_time_budget(certificate) else "mismatch")
         out.append({"kind": kind, "test": EXPECT_JOB, "message": f"expected flat output {shown} fails the "
                                                                  f"certificate: {certificate.get('reason', '')}"})
     return out
