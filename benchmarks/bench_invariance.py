@@ -153,7 +153,10 @@ def run(variants, tests, a):
 def verdicts(entry, tests):
     """Per-test verdicts and the combined verdict of one (model, point)."""
     from flatcli.checks.combined import combine
-    got = {t: entry[t][0]["verdict"] for t in tests if t in entry}
+    from flatcli.checks.deadline import stopped_by_time_budget
+    # a test stopped by the job's time budget (just before --timeout) counts as a timeout here
+    got = {t: "timeout" if stopped_by_time_budget(entry[t][0]) else entry[t][0]["verdict"]
+           for t in tests if t in entry}
     got["combined"] = combine({t: entry[t][0] for t in tests if t in entry})[0]
     families = ((entry.get("reduction") or ({},))[0].get("evidence") or {}).get("families") or {}
     if families:   # Rathinam-Sluis §3: flat = a member completes, not_flat = Prop. 16, no member does
