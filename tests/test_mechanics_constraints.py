@@ -1,7 +1,10 @@
 """Constraints of a ``mechanics:`` block (flatcli/constraints.py, flatcli/mechanics.py): holonomic
 phi(q) = 0 solved for dependent coordinates, Pfaffian a(q).q' = 0 eliminated on q' = S(q) eta."""
 import json
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import jsonschema
@@ -183,6 +186,20 @@ def test_kernel_basis_is_exact_and_deterministic():
     assert c.kind == "pfaffian" and c.row == (sympy.sin(th), -sympy.cos(th), 0)
     with pytest.raises(ModelError, match="dependent constraints"):
         kernel_basis([[1, 1, 0], [2, 2, 0]], (x, y, th), HERE)
+
+
+def test_same_equations_under_every_hash_seed(tmp_path):
+    """The kernel basis, the solved branch and the derived equations do not depend on set order."""
+    pendulum = tmp_path / "pendulum.yaml"
+    pendulum.write_text(_model(*PENDULUM, params=POSITIVE))
+    outputs = set()
+    for seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        run = subprocess.run([sys.executable, "-m", "flatcli", "validate", str(pendulum),
+                              str(MODELS / "mech_rolling_disk.yaml")], env=env, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        outputs.add(run.stdout)
+    assert len(outputs) == 1 and "eta1' = u1/(J + R**2*m)" in outputs.pop()
 
 
 # -- every bad block is a located one-line error -------------------------------------------
