@@ -56,6 +56,14 @@ POSITIVE = "parameters: {m: {assume: [positive]}, g: {assume: [positive]}, l: {a
 
 # -- holonomic: the pendulum in Cartesian coordinates -------------------------------------
 
+def _on_branch(expr, th, sin, cos, rate, rate_value):
+    """``expr`` in (th, th_dot) written in the Cartesian coordinates: sin(th), cos(th) and th_dot
+    replaced by the given expressions (the same radical as the model's branch)."""
+    out = sympy.expand_trig(expr).xreplace({sympy.sin(th): sin, sympy.cos(th): cos, rate: rate_value})
+    assert th not in out.free_symbols
+    return out
+
+
 def test_cartesian_pendulum_has_the_dynamics_of_the_angle_form(tmp_path):
     """x^2 + y^2 = l^2 on the branch y = -sqrt(l^2 - x^2), horizontal force u on the bob: after
     the map x = l sin(th) (cos(th) = sqrt(l^2 - x^2)/l there) x'' is that of the angle form
@@ -69,15 +77,38 @@ def test_cartesian_pendulum_has_the_dynamics_of_the_angle_form(tmp_path):
     s, a = _symbols(cart), _symbols(angle)
     x, xd, l = s["x"], s["x_dot"], s["l"]
     th, thd = a["th"], a["th_dot"]
-    cos = sympy.sqrt(l ** 2 - x ** 2) / l
     thdd = angle.equations[1]
     assert ORACLE.is_zero(thdd - (-a["g"] * sympy.sin(th) / a["l"] + a["u"] * sympy.cos(th) / (a["m"] * a["l"])))
-    to_cart = {th: sympy.asin(x / l), thd: xd / (l * cos)}
-    to_cart.update({a[n]: s[n] for n in ("m", "g", "l", "u")})
-    xdd = (l * sympy.cos(th) * thdd - l * sympy.sin(th) * thd ** 2).xreplace(to_cart)
-    xdd = xdd.replace(sympy.cos, lambda e: sympy.sqrt(1 - sympy.sin(e) ** 2))
-    assert ORACLE.is_zero(sympy.expand(cart.equations[1] - xdd))
-    assert not ORACLE.is_zero(sympy.expand(cart.equations[1] - xdd - xd))
+    cos = sympy.sqrt(l ** 2 - x ** 2) / l
+    same = {a[n]: s[n] for n in ("m", "g", "l", "u")}
+    xdd = _on_branch((l * sympy.cos(th) * thdd - l * sympy.sin(th) * thd ** 2).xreplace(same),
+                     th, x / l, cos, thd, xd / (l * cos))
+    assert ORACLE.is_zero(cart.equations[1] - xdd)
+    assert not ORACLE.is_zero(cart.equations[1] - xdd - xd)
+
+
+def test_cartesian_cart_pole_is_mech_cart_pole(tmp_path):
+    """The cart-pole with its bob in Cartesian coordinates, (xb - x)^2 + yb^2 = l^2 on the upright
+    branch: the dynamics of mech_cart_pole after xb = x + l sin(th), and its derived verdict."""
+    text = (MODELS / "mech_cart_pole.yaml").read_text().split("mechanics:")[0] + "\n".join([
+        "mechanics:", "  coordinates: [x, xb, yb]", "  kinetic: \"M*x'**2/2 + m*(xb'**2 + yb'**2)/2\"",
+        "  potential: \"m*g*yb\"", "  forces: {x: F}", "  constraints:",
+        "    - {constraint: \"(xb - x)**2 + yb**2 - l**2\", solve: {yb: \"sqrt(l**2 - (xb - x)**2)\"}}", ""])
+    cart = _load(tmp_path, text.replace("name: mech_cart_pole", "name: cartesian"))
+    hand = load_model(str(MODELS / "mech_cart_pole.yaml"))
+    assert [v.name for v in cart.states] == ["x", "x_dot", "xb", "xb_dot"]
+    s, h = _symbols(cart), _symbols(hand)
+    x, xd, xb, xbd, l = s["x"], s["x_dot"], s["xb"], s["xb_dot"], s["l"]
+    th, thd = h["th"], h["th_dot"]
+    cos = sympy.sqrt(l ** 2 - (xb - x) ** 2) / l
+    same = {h[n]: s[n] for n in ("M", "m", "g", "l", "F", "x", "x_dot")}
+    rhs = dict(zip(hand.states, hand.equations))
+    xdd, thdd = rhs[h["x_dot"]], rhs[thd]
+    xbdd = xdd + l * sympy.cos(th) * thdd - l * sympy.sin(th) * thd ** 2
+    mapped = [_on_branch(e.xreplace(same), th, (xb - x) / l, cos, thd, (xbd - xd) / (l * cos)) for e in (xdd, xbdd)]
+    assert ORACLE.all_zero([cart.equations[1] - mapped[0], cart.equations[3] - mapped[1]])
+    ours, theirs = derived_check(cart, CheckOptions()), derived_check(hand, CheckOptions())
+    assert ours.verdict == theirs.verdict == "not_flat" and ours.theorem == theirs.theorem
 
 
 def test_dependent_coordinates_are_definitions_of_the_later_sections(tmp_path):
