@@ -112,8 +112,8 @@ def classify(expr: sympy.Expr, coordinates: Sequence[sympy.Symbol], location: Lo
     row = [sympy.diff(expr, v) for v in jets]
     for v in jets:
         if not _zero(oracle, [sympy.diff(a, v) for a in row], location, shown):
-            raise ModelError(f"{shown} is not linear in the velocities ({v.name} occurs nonlinearly):"
-                             " a Pfaffian constraint reads a(q).q' = 0", location)
+            raise ModelError(f"{shown} is not linear in the velocities (its velocity coefficients "
+                             f"depend on {v.name}): a Pfaffian constraint reads a(q).q' = 0", location)
     rest = expr - sum((a * v for a, v in zip(row, jets)), sympy.Integer(0))
     if not _zero(oracle, rest, location, shown):
         raise ModelError(f"{shown} has a term without velocities: a Pfaffian constraint reads "
