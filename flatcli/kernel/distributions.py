@@ -35,10 +35,11 @@ import sympy
 from ..model import jet_symbol, split_jet
 from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at, value_gradient_mod
 from .jets import TIME, ExplicitSystem
-from .sparse_series import SparseEchelon, sparse_row
+from .sparse_series import SparseEchelon, sparse_nullspace_q, sparse_row
 from .ring import NotInRing, gradient, try_ring
-from .ring_fields import (RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient, element_is_zero,
-                          fields_independent, fields_rank, fields_values_q, lazy_bracket, lazy_combination)
+from .ring_fields import (RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient,
+                          coordinate_field, element_is_zero, fields_independent, fields_rank,
+                          fields_sparse_values_q, fields_values_q, lazy_bracket, lazy_combination)
 
 VectorField = Tuple[sympy.Expr, ...]   # components over Manifold.coords
 
@@ -351,6 +352,10 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
     With ``stop_at_non_involutive`` the computation ends at the first level
     that is not involutive (``complete`` is then False): enough to know that
     the system is not static feedback linearizable.
+
+    Levels that are coordinate distributions (chains, Brunovsky and strict-feedback forms) are
+    computed by :func:`_coordinate_levels` without pair brackets and without multiplying out
+    the brackets of earlier levels.
     """
     # Incremental: brackets among fields of earlier levels were computed there
     # ([X0, old] is already in the current level; [old, old] lies in it when the
@@ -362,7 +367,12 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
     new = list(range(len(V)))
     pending: List[VectorField] = []
     full = len(manifold.coords) - 1     # dim ker dt: a level of this size is everything (involutive)
-    spans = _spans_or_none(oracle, [X0] + list(V), V)
+    cols = _coordinate_columns(X0, V)
+    if cols is not None:
+        new = _coordinate_levels(manifold, X0, oracle, levels, invol, cols, check_involutive)
+        if new is None:
+            return DerivedFlag(manifold, X0, levels, invol)
+    spans = _spans_or_none(oracle, [X0] + levels[-1], levels[-1])
     while True:
         cur = levels[-1]
         if len(cur) == full:
@@ -395,6 +405,90 @@ def derived_flag(manifold: Manifold, X0: VectorField, V: List[VectorField], orac
         rows = cur + pair_brackets
         invol.append(_level_rank(oracle, spans, cur, pair_brackets) == len(cur) if rows else True)
     return DerivedFlag(manifold, X0, levels, invol)
+
+
+def _coordinate_columns(X0: VectorField, V: Sequence[VectorField]) -> Optional[List[int]]:
+    """The coordinates j with span V = span{∂_j} when every field of V (ring fields, components at
+    hand) has one nonzero component and these are at distinct coordinates, else None."""
+    if all_ring_fields([X0] + list(V)) is None or not all(f.has_elems() for f in V):
+        return None
+    supports = [f.support() for f in V]
+    cols = sorted({c for sup in supports for c in sup})
+    if any(len(sup) != 1 for sup in supports) or len(cols) != len(V):
+        return None
+    return cols
+
+
+def _coordinate_levels(manifold: Manifold, X0: RingField, oracle: GenericOracle, levels: List[List[VectorField]],
+                       invol: List[bool], cols: List[int], check_involutive: bool) -> Optional[List[int]]:
+    """The derived flag while its levels are coordinate distributions span{∂_j : j ∈ cols}.
+
+    Such a level is involutive (coordinate fields commute), and by Rathinam-Sluis 1995 Def. 8
+    the next one is span{∂_j} + span{[X0, ∂_j]}: the brackets of functions times the ∂_j lie in
+    that span, and [X0, ∂_j] for the j of the level before lies in this level already, so only
+    the new coordinates are bracketed, each [X0, ∂_j] = −∂X0/∂x_j a lazy bracket (its values are
+    a column of X0's sparse Jacobian at the points; nothing is multiplied out).  The next level is
+    again a coordinate distribution when its kept brackets lie in the span of exactly as many new
+    coordinates as there are (a distribution inside span{∂_j : j ∈ T} of generic rank |T| is
+    that span); the coordinates a bracket may involve are read from the monomials of X0
+    (:meth:`~flatcli.kernel.ring_fields.RingField.structural_columns`, a superset: a cancellation
+    only makes the test fail, and the general loop goes on).  Ranks are read at the oracle's
+    points as :class:`_LevelSpans` reads them.
+
+    Appends to ``levels`` and ``invol``; returns None when the flag is complete, else the
+    indices of the new fields of its last level, which is not a coordinate distribution (the
+    caller goes on from there)."""
+    R = X0.ring
+    full = len(manifold.coords) - 1
+    fields: dict = {}
+
+    def coord(j: int) -> RingField:
+        if j not in fields:
+            fields[j] = coordinate_field(R, j)
+        return fields[j]
+
+    structure = X0.structural_columns()     # [X0, ∂_j] is supported on structure[j]
+    new_cols = list(cols)
+    while True:
+        if check_involutive:
+            invol.append(True)
+        if len(cols) == full:
+            return None
+        cand = [lazy_bracket(X0, coord(j)) for j in new_cols]
+        kept = _coordinate_keep(oracle, cols, cand, levels[-1])
+        if not kept:
+            return None                     # the flag has stabilized
+        support = set(cols).union(*(structure.get(new_cols[k], ()) for k in kept))
+        if len(support) == len(cols) + len(kept):
+            new_cols = sorted(support - set(cols))
+            cols = sorted(support)
+            levels.append([coord(j) for j in cols])
+            continue
+        nxt = [coord(j) for j in cols] + [cand[k] for k in kept]
+        levels.append(nxt)
+        return list(range(len(cols), len(nxt)))
+
+
+def _coordinate_keep(oracle: GenericOracle, cols: Sequence[int], cand: Sequence[RingField],
+                     cur: Sequence[VectorField]) -> List[int]:
+    """The candidates (in order) independent of span{∂_j : j ∈ cols} and of those before them, at
+    the first of the oracle's points where their rank is largest (the oracle's rule; the
+    coordinate fields are independent everywhere).  Their values off ``cols`` go into a
+    :class:`SparseEchelon` per point.  A point where a candidate cannot be evaluated hands the
+    decision to the oracle (which skips such points)."""
+    colset = set(cols)
+    try:
+        best: Optional[Tuple[int, List[bool]]] = None
+        for idx in range(oracle.points):
+            pt = oracle.point(idx)
+            ech = SparseEchelon()
+            flags = [ech.add({c: v for c, v in enumerate(f.values_mod(pt)) if v and c not in colset}) for f in cand]
+            if best is None or ech.rank > best[0]:
+                best = (ech.rank, flags)
+        return [k for k, ok in enumerate(best[1]) if ok] if best else []
+    except (SingularPoint, ZeroDivisionError, NotExact):
+        keep = _independent(oracle, list(cur) + list(cand), keep=range(len(cur)), start=1)
+        return sorted(i - len(cur) for i in keep if i >= len(cur))
 
 
 def _spans_or_none(oracle: GenericOracle, probe: Sequence[VectorField], fields: Sequence[VectorField]):
@@ -440,6 +534,12 @@ def annihilator_at_points(V: List[VectorField], oracle: GenericOracle):
     These are the (x, u)-parts of the forms of ann(V) modulo dt.
     """
     if all_ring_fields(V) is not None:
+        ncols = len(V[0]) - 1 if V else 0
+        skipped = oracle.skipped
+        try:        # sparse rows (hundreds of coordinate fields): the same kernels, without dense elimination
+            return [(True, sparse_nullspace_q(rows, ncols)) for rows in fields_sparse_values_q(oracle, V, 1)]
+        except NotExact:
+            oracle.skipped = skipped        # the points are visited again below
         try:
             return [(m.exact, nullspace_at(m)) for m in fields_values_q(oracle, V, 1)]
         except NotExact:

@@ -36,85 +36,12 @@ from sympy import QQ, ZZ
 from sympy.polys.fields import FracElement
 from sympy.polys.rings import PolyElement, ring
 
-from .generic import (PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact, evaluate_mod,
-                      phase_terms)
+from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact, evaluate_mod
+from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
 from .tower import atom_arguments, atom_depth, generator_expr
 
 _HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
-
-
-class NotInRing(Exception):
-    """The expression is not in the differential ring (use sympy)."""
-
-
-def _integer_linear(arg: sympy.Expr):
-    """(constant, [(symbol, k)]) for arg = constant + Σ k q with integer k, else None."""
-    const = sympy.Integer(0)
-    terms = []
-    for term, coeff in arg.as_coefficients_dict().items():
-        if term == 1:
-            const = coeff
-        elif isinstance(term, sympy.Symbol) and coeff.is_Integer:
-            terms.append((term, int(coeff)))
-        elif term.is_number and not term.free_symbols:
-            const = const + coeff * term
-        else:
-            return None
-    return const, terms
-
-
-def _angle_key(terms) -> Tuple[tuple, int]:
-    """(normalized Σ k q as a sorted tuple with first k > 0, sign) for a multi-term angle."""
-    key = tuple(sorted(terms, key=lambda t: t[0].name))
-    if key and key[0][1] < 0:
-        return tuple((q, -k) for q, k in key), -1
-    return key, 1
-
-
-def _scan(exprs: Iterable[sympy.Expr], angles: Optional[set] = None):
-    """Symbols, the coordinates under sin/cos/tan and under exp (and, into ``angles``, the
-    normalized integer combinations of several coordinates under sin/cos)."""
-    symbols, trig, exps = set(), set(), set()
-    for e in exprs:
-        e = sympy.sympify(e)
-        symbols |= e.free_symbols
-        for a in e.atoms(sympy.sin, sympy.cos, sympy.tan):
-            trig |= a.args[0].free_symbols
-            lin = _integer_linear(a.args[0]) if angles is not None else None
-            if lin is not None and (len(lin[1]) > 1 or (len(lin[1]) == 1 and abs(lin[1][0][1]) != 1)):
-                angles.add(_angle_key(lin[1])[0])
-        for a in e.atoms(sympy.exp):
-            exps |= a.args[0].free_symbols
-        for a in e.atoms(sympy.Pow):
-            if a.args[0] == sympy.E:
-                exps |= a.args[1].free_symbols
-    return symbols, trig, exps
-
-
-def _general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[sympy.Expr]]:
-    """Arguments g of sin/cos/tan (sign-normalized) and of exp that are not integer combinations of
-    coordinates (e.g. the polynomials a change of coordinates puts there), or, under exp, have a
-    negative coefficient, sorted canonically."""
-    trig, exps = set(), set()
-    for e in exprs:
-        e = sympy.sympify(e)
-        for a in e.atoms(sympy.sin, sympy.cos, sympy.tan):
-            arg = a.args[0]
-            lin = _integer_linear(arg)
-            if lin is None or not (lin[0] / (sympy.pi / 2)).is_Integer:
-                trig.add(-arg if arg.could_extract_minus_sign() else arg)
-        for a in e.atoms(sympy.exp):
-            lin = _integer_linear(a.args[0])
-            # exp(−q) as a generator of its own (∂ exp(−q) = −exp(−q)): a polynomial, not 1/E_q
-            if lin is None or lin[0] != 0 or any(k < 0 for _, k in lin[1]):
-                exps.add(a.args[0])
-    for arg in trig | exps:
-        try:
-            phase_terms(arg)        # their values come from the exact phase evaluator
-        except NotExact as exc:
-            raise NotInRing(str(exc)) from None
-    return sorted(trig, key=sympy.srepr), sorted(exps, key=sympy.srepr)
 
 
 def _diff_poly(p: PolyElement, i: int) -> PolyElement:
@@ -136,7 +63,7 @@ class DiffRing:
     def __init__(self, coords: Sequence[sympy.Symbol], exprs: Iterable[sympy.Expr], domain=QQ):
         exprs = list(exprs)
         angle_set: set = set()
-        symbols, trig, exps = _scan(exprs, angle_set)
+        symbols, trig, exps = scan_generators(exprs, angle_set)
         self.coords = tuple(coords)
         coord_set = set(self.coords)
         params = sorted(symbols - coord_set, key=lambda s: s.name)
@@ -170,7 +97,7 @@ class DiffRing:
             names += [f"S{j}", f"C{j}"]
             self.kind += [("S", j), ("C", j)]
         # sin/cos/exp of other arguments (polynomials in the generators above): generators of their own
-        self._general_trig, self._general_exp = _general_atoms(exprs)
+        self._general_trig, self._general_exp = general_atoms(exprs)
         self._gtrig_index: Dict[sympy.Expr, Tuple[int, int]] = {}
         self._gexp_index: Dict[sympy.Expr, int] = {}
         for j, arg in enumerate(self._general_trig):
@@ -210,6 +137,7 @@ class DiffRing:
         self._compiled: Dict[int, tuple] = {}
         self._pow_tables: Dict[int, tuple] = {}
         self._chain_memo: Dict[int, tuple] = {}
+        self._gen_coords: Optional[List[List[int]]] = None
         self._general_chain_rules()
 
     def _generator_display(self, kind: str, i: int) -> sympy.Expr:
@@ -366,7 +294,7 @@ class DiffRing:
         atom = self._gtrig_index.get(key)
         if atom is not None:
             return self.gens[atom[1]], sign * self.gens[atom[0]]
-        lin = _integer_linear(arg)
+        lin = integer_linear(arg)
         if lin is None:
             raise NotInRing(f"trigonometric argument {arg}")
         const, terms = lin
@@ -378,7 +306,7 @@ class DiffRing:
             r = _HALF_PI_ROT[int(q) % 4]
             z = (self.R(r[0]), self.R(r[1]))
         if terms:
-            key, sign = _angle_key(terms)
+            key, sign = angle_key(terms)
             atom = self._atom_index.get(key)
             if atom is not None:
                 w = (self.gens[atom[1]], sign * self.gens[atom[0]])
@@ -397,7 +325,7 @@ class DiffRing:
         atom = self._gexp_index.get(arg)
         if atom is not None:
             return self.gens[atom]
-        lin = _integer_linear(arg)
+        lin = integer_linear(arg)
         if lin is None or lin[0] != 0:
             raise NotInRing(f"exp({arg})")
         out = self.one
@@ -457,6 +385,26 @@ class DiffRing:
         return red if len(red) < len(el) else el
 
     # ------------------------------------------------------------------ derivations
+
+    def coordinates_of(self, el) -> List[int]:
+        """The coordinates a whose derivation ∂/∂coords[a] may not vanish on el (those whose chain
+        rule involves a generator occurring in el), sorted: a superset of the support of d el, read
+        from the monomials without differentiating."""
+        if self._gen_coords is None:
+            inv: List[set] = [set() for _ in self.kind]
+            for a, rule in enumerate(self._chain):
+                for g, _ in rule:
+                    inv[g].add(a)
+            self._gen_coords = [sorted(x) for x in inv]
+        present = set()
+        for p in ((el.numer, el.denom) if isinstance(el, FracElement) else (el,)):
+            terms, maxe = self._compile(p)
+            if maxe < _STRIDE:              # the compiled terms name their generators
+                present.update(j // _STRIDE for _, idx in terms for j in idx)
+            else:
+                for m in p.keys():
+                    present.update(g for g, e in enumerate(m) if e)
+        return sorted({a for g in present for a in self._gen_coords[g]})
 
     def partial(self, el, a: int):
         """∂el/∂coords[a] (chain rule through S, C, E of that coordinate)."""
@@ -595,6 +543,9 @@ class DiffRing:
         """Exact value: integer arithmetic over the common denominator Π den_g^(max degree)."""
         if not p:
             return Fraction(0)
+        if p.is_ground:             # a constant (coordinate fields): no pass over the generators
+            c = p.LC
+            return Fraction(int(c.numerator), int(c.denominator))
         maxdeg = [max(d) for d in zip(*p.keys())]
         nums = [v.numerator for v in vals]
         dens = [v.denominator for v in vals]
@@ -694,6 +645,23 @@ class DiffRing:
             out.append(acc % PRIME)
         return v, out
 
+    def value_and_sparse_partials_mod(self, el, point: GenericPoint) -> Tuple[int, Dict[int, int]]:
+        """(el, {a: ∂el/∂coords[a]} without the zeros) at the point in GF(p): the chain rule only
+        along the coordinates el involves (:meth:`coordinates_of`), so a component with a few
+        variables costs no pass over hundreds of coordinates."""
+        if isinstance(el, FracElement):
+            v, dense = self.value_and_partials_mod(el, point)
+            return v, {a: x for a, x in enumerate(dense) if x}
+        vals = self._gen_values(point, True)
+        v, grad = self._poly_grad_mod(el, vals)
+        rules = self._chain_values(vals)
+        out = {}
+        for a in self.coordinates_of(el):
+            acc = sum(grad[g] * mv for g, mv in rules[a] if grad[g]) % PRIME
+            if acc:
+                out[a] = acc
+        return v, out
+
     def _chain_values(self, vals) -> list:
         """The chain rule of every coordinate with its multipliers (1, C, −S, E) evaluated at the point."""
         hit = self._chain_memo.get(id(vals))
@@ -754,8 +722,11 @@ def gradient(R: DiffRing, g: sympy.Expr) -> list:
         return hit
     try:
         el = R.convert(g)
-        grad = [R.partial(el, a) for a in range(len(R.coords))]
+        grad = [R.K.zero if isinstance(el, FracElement) else R.zero] * len(R.coords)
+        for a in R.coordinates_of(el):          # the others vanish: no derivation along them
+            grad[a] = R.partial(el, a)
     except NotInRing:
-        grad = [R.convert(sympy.diff(g, c)) if c in g.free_symbols else R.zero for c in R.coords]
+        symbols = g.free_symbols
+        grad = [R.convert(sympy.diff(g, c)) if c in symbols else R.zero for c in R.coords]
     R._convert_memo[key] = grad
     return grad

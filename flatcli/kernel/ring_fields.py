@@ -32,16 +32,17 @@ class RingField:
     slicing convert lazily).  ``parents`` = (X, Y) marks a lazy bracket [X, Y].
     """
 
-    __slots__ = ("ring", "_elems", "parents", "_jac", "_vals", "_jvals", "_sym")
+    __slots__ = ("ring", "_elems", "parents", "_jac", "_vals", "_jvals", "_sym", "_jcols")
 
     def __init__(self, ring_: DiffRing, elems=None, parents=None):
         self.ring = ring_
         self._elems = tuple(elems) if elems is not None else None
         self.parents = parents
         self._jac: Optional[list] = None
-        self._vals: Dict[Tuple[int, int], tuple] = {}
-        self._jvals: Dict[Tuple[int, int], list] = {}
+        self._vals: Dict[tuple, object] = {}     # per point: the values, and their nonzero entries
+        self._jvals: Dict[tuple, Dict[int, Dict[int, int]]] = {}
         self._sym: Optional[tuple] = None
+        self._jcols: Optional[Dict[int, List[int]]] = None
 
     @property
     def elems(self) -> tuple:
@@ -82,6 +83,28 @@ class RingField:
             self._jac[(c, a)] = d
         return d
 
+    def has_elems(self) -> bool:
+        """Whether the components are at hand (not a lazy bracket or combination still to multiply out)."""
+        return self._elems is not None
+
+    def support(self) -> List[int]:
+        """The indices of the nonzero components (multiplies a lazy field out)."""
+        return [c for c, e in enumerate(self.elems) if e]
+
+    def structural_columns(self) -> Dict[int, List[int]]:
+        """{a: [c, ...]}: the components c whose derivative along coords[a] may not vanish
+        (:meth:`~flatcli.kernel.ring.DiffRing.coordinates_of`, read from the monomials, nothing
+        differentiated); cached.  The support of the bracket [X, ∂_a] = −∂X/∂coords[a] lies in
+        the list of a."""
+        if self._jcols is None:
+            cols: Dict[int, List[int]] = {}
+            for c, e in enumerate(self.elems):
+                if e:
+                    for a in self.ring.coordinates_of(e):
+                        cols.setdefault(a, []).append(c)
+            self._jcols = cols
+        return self._jcols
+
     # --- values at points (mod p) -------------------------------------------------
 
     def values_mod(self, point: GenericPoint) -> tuple:
@@ -100,49 +123,71 @@ class RingField:
                 xv, yv = X.values_mod(point), Y.values_mod(point)
                 N = len(xv)
                 acc = [0] * N
-                # JY·X − JX·Y by the columns of the nonzero components only: fields of large
-                # sparse systems (chains, coordinate fields) have few, and constant fields none
+                # JY·X − JX·Y by the columns of the nonzero components only, each column sparse:
+                # fields of large sparse systems (chains, coordinate fields) have few, and
+                # constant fields none
                 for vec, J, sign in ((xv, Y.jacobian_mod(point), 1), (yv, X.jacobian_mod(point), -1)):
+                    if not J:
+                        continue
                     for a in [a for a in range(N) if vec[a]]:
-                        w = sign * vec[a]
-                        for c in range(N):
-                            if J[c][a]:
-                                acc[c] += w * J[c][a]
+                        col = J.get(a)
+                        if col:
+                            w = sign * vec[a]
+                            for c, x in col.items():
+                                acc[c] += w * x
                 v = tuple(x % PRIME for x in acc)
             else:
                 v = tuple(self.ring.value_mod(e, point) if e else 0 for e in self._elems)
             self._vals[key] = v
         return v
 
-    def jacobian_mod(self, point: GenericPoint) -> list:
+    def nonzero_values_mod(self, point: GenericPoint) -> List[Tuple[int, int]]:
+        """[(coordinate, value)] of the nonzero values at the point (cached with the values)."""
+        key = point_key(point) + ("nz",)
+        hit = self._vals.get(key)
+        if hit is None:
+            hit = [(a, x) for a, x in enumerate(self.values_mod(point)) if x]
+            self._vals[key] = hit
+        return hit
+
+    def jacobian_mod(self, point: GenericPoint) -> Dict[int, Dict[int, int]]:
+        """The Jacobian at the point in GF(p) by columns, nonzero entries only:
+        {a: {c: ∂X^c/∂coords[a]}} (a coordinate field: empty; a sparse field: its few entries)."""
         key = point_key(point)
         v = self._jvals.get(key)
         if v is None and self._elems is None and self.parents[0] == "comb":
             # J(Σ c F) = Σ c JF + F ⊗ ∇c, from values only
             R = self.ring
-            N = len(R.coords)
-            acc = [[0] * N for _ in range(N)]
+            acc: Dict[int, Dict[int, int]] = {}
             for coef, F in self.parents[1]:
                 cv, cg = R.value_and_partials_mod(coef, point)
                 fv, JF = F.values_mod(point), F.jacobian_mod(point)
-                for c in range(N):
-                    row, jrow, f = acc[c], JF[c], fv[c]
-                    acc[c] = [r + cv * j + f * g for r, j, g in zip(row, jrow, cg)]
-            v = [[x % PRIME for x in row] for row in acc]
+                if cv:
+                    for a, col in JF.items():
+                        out = acc.setdefault(a, {})
+                        for c, x in col.items():
+                            out[c] = out.get(c, 0) + cv * x
+                support = [(c, f) for c, f in enumerate(fv) if f]
+                for a, g in enumerate(cg):
+                    if g and support:
+                        out = acc.setdefault(a, {})
+                        for c, f in support:
+                            out[c] = out.get(c, 0) + f * g
+            v = _reduced_columns(acc)
             self._jvals[key] = v
             return v
         if v is None:
             R = self.ring
-            N = len(R.coords)
-            v = []
+            acc = {}
             vals = []
-            for e in self.elems:
+            for c, e in enumerate(self.elems):
+                val = 0
                 if e:
-                    val, row = R.value_and_partials_mod(e, point)
-                else:
-                    val, row = 0, [0] * N
-                v.append(row)
+                    val, row = R.value_and_sparse_partials_mod(e, point)
+                    for a, x in row.items():
+                        acc.setdefault(a, {})[c] = x
                 vals.append(val)
+            v = acc
             self._jvals[key] = v
             self._vals.setdefault(key, tuple(vals))
         return v
@@ -173,6 +218,16 @@ class RingField:
         return self.exprs()[i]
 
 
+def _reduced_columns(acc: Dict[int, Dict[int, int]]) -> Dict[int, Dict[int, int]]:
+    """Sparse columns reduced mod p, zero entries and empty columns dropped."""
+    out = {}
+    for a, col in acc.items():
+        red = {c: r for c, r in ((c, x % PRIME) for c, x in col.items()) if r}
+        if red:
+            out[a] = red
+    return out
+
+
 def lazy_combination(terms: Sequence[Tuple[object, RingField]]) -> RingField:
     """Σ coef · F for ring elements coef, multiplied out only on demand."""
     return RingField(terms[0][1].ring, parents=("comb", tuple(terms)))
@@ -181,6 +236,11 @@ def lazy_combination(terms: Sequence[Tuple[object, RingField]]) -> RingField:
 def lazy_bracket(X: RingField, Y: RingField) -> RingField:
     """[X, Y]^c = X(Y^c) − Y(X^c), multiplied out only on demand."""
     return RingField(X.ring, parents=(X, Y))
+
+
+def coordinate_field(R: DiffRing, j: int) -> RingField:
+    """The coordinate vector field ∂/∂coords[j]."""
+    return RingField(R, [R.one if c == j else R.zero for c in range(len(R.coords))])
 
 
 def apply_element(X: RingField, el):
@@ -261,6 +321,25 @@ def fields_values_q(oracle: GenericOracle, fields: Sequence[RingField], start: i
     return point_matrices(oracle, lambda pt: [list(f.values_q(pt)[start:]) for f in fields], modular=False)
 
 
+def fields_sparse_values_q(oracle: GenericOracle, fields: Sequence[RingField], start: int = 0) -> List[list]:
+    """The rows of :func:`fields_values_q` as {column − start: nonzero value} dicts, at the same points
+    (the oracle's point rules), evaluating the nonzero components only; raises NotExact where a
+    value is not rational (the caller then takes :func:`fields_values_q`)."""
+    def rows_at(pt: GenericPoint) -> list:
+        out = []
+        for f in fields:
+            R = f.ring
+            row = {}
+            for c in f.support():
+                if c >= start:
+                    v = R.value_q(f.elems[c], pt)
+                    if v:
+                        row[c - start] = v
+            out.append(row)
+        return out
+    return [m.rows for m in point_matrices(oracle, rows_at, modular=False)]
+
+
 # ----------------------------------------------------------------------------
 # derivatives X(g) of sympy functions along ring fields, read at points
 
@@ -270,10 +349,10 @@ def applied_rows(fields: Sequence[RingField], funcs: Sequence[sympy.Expr]):
 
     Value and gradient of each function at the point: a product of two functions by the product
     rule from its factors (the degree-2 terms of the ansatz dictionary); a function inside the
-    ring in one pass over its terms (:meth:`DiffRing.value_and_partials_mod`); others (logs)
-    through their gradient elements.  Raises NotInRing when a gradient is outside the ring."""
+    ring in one pass over its terms (:meth:`DiffRing.value_and_sparse_partials_mod`); others (logs)
+    through their gradient elements.  Gradients are sparse, and a row is summed over the field's
+    nonzero values and the functions depending on each such coordinate only.  Raises NotInRing when a gradient is outside the ring."""
     R = fields[0].ring
-    N = len(R.coords)
     recipes: list = []
     where: Dict[sympy.Expr, int] = {}
 
@@ -302,21 +381,32 @@ def applied_rows(fields: Sequence[RingField], funcs: Sequence[sympy.Expr]):
     index = [source(g) for g in funcs]
 
     def rows_at(pt: GenericPoint) -> List[List[int]]:
-        vg: list = []
+        vg: list = []           # (value, sparse gradient {coordinate: nonzero entry})
         for recipe in recipes:
             if recipe[0] == "prod":
                 (v1, g1), (v2, g2) = vg[recipe[1]], vg[recipe[2]]
-                vg.append((v1 * v2 % PRIME, [(v1 * b + v2 * a) % PRIME for a, b in zip(g1, g2)]))
+                grad = {a: r for a, r in ((a, (v1 * g2.get(a, 0) + v2 * g1.get(a, 0)) % PRIME)
+                                          for a in sorted(g1.keys() | g2.keys())) if r}
+                vg.append((v1 * v2 % PRIME, grad))
             elif recipe[0] == "el":
                 el = recipe[1]
-                vg.append(R.value_and_partials_mod(el, pt) if el else (0, [0] * N))
+                vg.append(R.value_and_sparse_partials_mod(el, pt) if el else (0, {}))
             else:
-                vg.append((None, [R.value_mod(d, pt) if d else 0 for d in recipe[1]]))
-        gv = [vg[i][1] for i in index]
+                grad = {a: r for a, r in ((a, R.value_mod(d, pt)) for a, d in enumerate(recipe[1]) if d) if r}
+                vg.append((None, grad))
+        # by coordinate: which functions have a nonzero partial along it (a sparse system: few)
+        by_coord: Dict[int, List[Tuple[int, int]]] = {}
+        for gi, i in enumerate(index):
+            for a, d in vg[i][1].items():
+                by_coord.setdefault(a, []).append((gi, d))
+        G = len(index)
         out = []
         for X in fields:
-            xv = X.values_mod(pt)
-            out.append([sum(x * d for x, d in zip(xv, g) if x and d) % PRIME for g in gv])
+            row = [0] * G
+            for a, x in X.nonzero_values_mod(pt):         # a coordinate field: one
+                for gi, d in by_coord.get(a, ()):
+                    row[gi] += x * d
+            out.append([r % PRIME for r in row])
         return out
     return rows_at
 

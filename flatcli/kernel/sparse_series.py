@@ -17,10 +17,12 @@ polynomial and rational expressions with rational coefficients are handled (othe
 
 :class:`SparseEchelon` keeps an echelon basis of sparse rows mod p, so that the ranks of the
 growing Jacobians J_0 ⊂ J_1 ⊂ … of the certificate are found incrementally (each row reduced
-once) instead of one full elimination per order.
+once) instead of one full elimination per order; :func:`sparse_nullspace_q` is the exact kernel
+over Q of sparse rows (the annihilator of a flag level of hundreds of coordinate fields).
 """
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
@@ -70,16 +72,44 @@ def _dmul(a: Dual, b: Dual) -> Dual:
     return _dadd(_dscale(a[0], b), (0, _dscale(b[0], (0, a[1]))[1]))
 
 
+def _accumulate(acc: Dict[int, int], c: int, grad: Dict[int, int]) -> None:
+    """acc += c·grad in place, without reduction mod p (done once by :func:`_reduced`)."""
+    for j, x in grad.items():
+        acc[j] = acc.get(j, 0) + c * x
+
+
+def _reduced(val: int, acc: Dict[int, int]) -> Dual:
+    return val % PRIME, {j: r for j, r in ((j, x % PRIME) for j, x in acc.items()) if r}
+
+
+def _convolution(a: Sequence[Dual], b: Sequence[Dual], lo: int, k: int) -> Dual:
+    """Σ_{j=lo..k} a_j·b_(k−j) of dual numbers (Cauchy product of Taylor coefficients), summed in
+    one accumulator: each term costs its gradients' sizes (no copy of the partial sum)."""
+    val, acc = 0, {}
+    na, nb = len(a), len(b)
+    for j in range(lo, min(k, na - 1) + 1):
+        if k - j >= nb:
+            continue
+        (x0, xg), (y0, yg) = a[j], b[k - j]
+        if x0:
+            val += x0 * y0
+            _accumulate(acc, x0, yg)
+        if y0:
+            _accumulate(acc, y0, xg)
+    return _reduced(val, acc)
+
+
 def _is_zero(a: Dual) -> bool:
     return not a[0] and not a[1]
 
 
 class _Node:
-    __slots__ = ("kind", "args", "data", "coefs", "const")
+    __slots__ = ("kind", "args", "data", "coefs", "const", "need")
 
     def __init__(self, kind: str, args=(), data=None, const: bool = False):
         self.kind, self.args, self.data, self.const = kind, tuple(args), data, const
         self.coefs: List[Dual] = []
+        self.need = -1          # the highest Taylor coefficient the outputs need (-1: none)
 
 
 class SparseTaylor:
@@ -173,22 +203,19 @@ class SparseTaylor:
         if kind == "input":
             return self._input_coef(node.data, k)
         if kind == "add":
-            out = ZERO_DUAL
+            val, acc = 0, {}
             for a in node.args:
-                out = _dadd(out, self._coef(a, k))
-            return out
+                x = self._coef(a, k)
+                val += x[0]
+                _accumulate(acc, 1, x[1])
+            return _reduced(val, acc)
         if kind == "mul":
             a, b = node.args
             if a.const:
                 return _dscale(self._coef(a, 0)[0], self._coef(b, k))
             if b.const:
                 return _dscale(self._coef(b, 0)[0], self._coef(a, k))
-            out = ZERO_DUAL
-            for j in range(k + 1):
-                x, y = self._coef(a, j), self._coef(b, k - j)
-                if not _is_zero(x) and not _is_zero(y):
-                    out = _dadd(out, _dmul(x, y))
-            return out
+            return _convolution(a.coefs, b.coefs, 0, k)
         if kind == "inv":
             (a,) = node.args
             a0 = self._coef(a, 0)
@@ -196,12 +223,7 @@ class SparseTaylor:
             inv0 = (r0[0], _dscale(-r0[0] * r0[0], (0, a0[1]))[1])       # 1/(v + gε) = 1/v - g/v² ε
             if k == 0:
                 return inv0
-            acc = ZERO_DUAL
-            for j in range(1, k + 1):
-                x, y = self._coef(a, j), self._coef(node, k - j)
-                if not _is_zero(x) and not _is_zero(y):
-                    acc = _dadd(acc, _dmul(x, y))
-            return _dscale(-1, _dmul(acc, inv0))
+            return _dscale(-1, _dmul(_convolution(a.coefs, node.coefs, 1, k), inv0))
         raise NoSeries(kind)
 
     def _const_value(self, node: _Node) -> Dual:
@@ -229,19 +251,65 @@ class SparseTaylor:
 
     def _advance(self, nodes: Sequence[_Node], k: int) -> None:
         for node in nodes:
-            if len(node.coefs) == k:
+            if node.need >= k and len(node.coefs) == k:
                 node.coefs.append(self._next(node, k))
 
+    def _states_in(self, root: _Node) -> set:
+        """The indices of the states occurring in a node's DAG."""
+        out, seen, stack = set(), set(), [root]
+        while stack:
+            node = stack.pop()
+            if id(node) in seen:
+                continue
+            seen.add(id(node))
+            if node.kind == "state":
+                out.add(node.data)
+            stack.extend(node.args)
+        return out
+
+    def _set_needs(self, ys: Sequence[_Node]) -> None:
+        """How far each node's series is needed for y, ..., y^(T-1): coefficient k of state i needs
+        coefficient k − 1 of f_i, and an operation needs its arguments as far as itself.  A state
+        at distance d from the outputs in the graph i → (states of f_i) is needed to T − 1 − d
+        (a chain's x_i to T − i instead of T: half the work; the values are unchanged)."""
+        top = self.T - 1
+        dist: Dict[int, int] = {i: 0 for y in ys for i in self._states_in(y)}
+        frontier = sorted(dist)
+        while frontier:
+            nxt = []
+            for i in frontier:
+                for j in sorted(self._states_in(self._f[i])):
+                    if j not in dist:
+                        dist[j] = dist[i] + 1
+                        nxt.append(j)
+            frontier = nxt
+        for i, s in enumerate(self._states):
+            s.need = top - dist[i] if i in dist else -1
+        for y in ys:
+            y.need = top if y.kind != "state" else y.need
+        for i, f in enumerate(self._f):
+            if f.kind != "state":
+                f.need = max(f.need, self._states[i].need - 1)
+        for node in reversed(self._order):
+            for a in node.args:
+                if a.kind != "state" and a.need < node.need:
+                    a.need = node.need
+
     def jet_rows(self, outputs: Sequence[sympy.Expr]) -> List[List[Dict[int, int]]]:
-        """rows[k][i] = gradient of y_i^(k) at the point (k = 0 .. order), sparse."""
+        """rows[k][i] = gradient of y_i^(k) at the point (k = 0 .. order), sparse.  Each node's
+        series is computed only as far as the outputs need it (:meth:`_set_needs`)."""
         ys = [self._compile(sympy.sympify(y)) for y in outputs]
         order = self._order
+        self._set_needs(ys)
         for k in range(self.T):
+            ik = _inv(k) if k else 0           # one inverse per order, shared by the states
             for i, s in enumerate(self._states):
+                if s.need < k:
+                    continue
                 if k == 0:
                     s.coefs.append((self.pt.value_mod(self.system.states[i]) % PRIME, {i: 1}))
                 else:
-                    s.coefs.append(_dscale(_inv(k), self._coef(self._f[i], k - 1)))
+                    s.coefs.append(_dscale(ik, self._coef(self._f[i], k - 1)))
             self._advance(order, k)
         rows, fact = [], 1
         for k in range(self.T):
@@ -300,3 +368,54 @@ class SparseEchelon:
 
 def sparse_row(dense: Sequence[int]) -> Dict[int, int]:
     return {c: x % PRIME for c, x in enumerate(dense) if x % PRIME}
+
+
+def sparse_nullspace_q(rows: Sequence[Dict[int, Fraction]], ncols: int) -> List[List[Fraction]]:
+    """The right kernel of exact rational sparse rows ({column: nonzero value}), as
+    :func:`~flatcli.kernel.generic.nullspace_at` returns it: one vector per free column f of the
+    reduced row echelon form R (ascending), with v_f = 1, v_p = −R[p][f] at the pivot columns and
+    0 elsewhere.  The reduced echelon form is unique, so the vectors are those of the dense
+    Gauss-Jordan; here each row is reduced once against an echelon basis keyed by pivot (the
+    smallest column), then the basis is back-substituted from the last pivot: work proportional to
+    the nonzero entries (a level of coordinate fields: linear), not ncols³."""
+    basis: Dict[int, Dict[int, Fraction]] = {}
+    for row in rows:
+        r = {c: x for c, x in row.items() if x}
+        while r:
+            c = min(r)
+            b = basis.get(c)
+            if b is None:
+                f = r[c]
+                basis[c] = {j: x / f for j, x in r.items()}
+                break
+            f = r[c]
+            for j, y in b.items():
+                z = r.get(j, 0) - f * y
+                if z:
+                    r[j] = z
+                else:
+                    r.pop(j, None)
+    pivots = sorted(basis)
+    for p in reversed(pivots):          # rows of larger pivots are reduced already
+        b = basis[p]
+        for q in sorted(c for c in b if c != p and c in basis):
+            f = b.get(q)
+            if not f:
+                continue
+            for j, y in basis[q].items():
+                z = b.get(j, 0) - f * y
+                if z:
+                    b[j] = z
+                else:
+                    b.pop(j, None)
+    pivset = set(pivots)
+    out = []
+    for f in (c for c in range(ncols) if c not in pivset):
+        v = [Fraction(0)] * ncols
+        v[f] = Fraction(1)
+        for p in pivots:
+            x = basis[p].get(f)
+            if x:
+                v[p] = -x
+        out.append(v)
+    return out
