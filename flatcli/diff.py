@@ -1,6 +1,8 @@
 """Compare two flatcli reports (``flatcli diff OLD.json NEW.json``).
 
-Pure functions, no I/O besides :func:`load_report`: the CLI prints and exits.
+Pure functions, no I/O besides :func:`load_report`: the CLI prints and exits.  The
+result is written by the ``diff`` renderers of :mod:`flatcli.report` (table, json,
+markdown), from :func:`table_rows` or :meth:`DiffResult.to_dict`.
 
 Both reports are indexed by the key ``(model, point, test, family)``:
 
@@ -44,14 +46,13 @@ order of models, tests or errors in either report.
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 #: The only report schema this module reads (= flatcli.result.SCHEMA_VERSION;
 #: not imported from there to keep ``diff`` free of sympy).
 SUPPORTED_SCHEMA = "flatcli-report/1"
-#: Schema name of the JSON written by :func:`render_json`.
+#: Schema name of :meth:`DiffResult.to_dict` (the JSON of ``flatcli diff --format json``).
 DIFF_SCHEMA = "flatcli-diff/1"
 
 KINDS = ("regression", "change", "improvement", "input")
@@ -440,7 +441,7 @@ def exit_code(result: DiffResult, fail_on: str = "regression") -> int:
 
 
 # --------------------------------------------------------------------------
-# rendering
+# the rows of the table and markdown renderers
 
 TABLE_COLUMNS: Tuple[str, ...] = ("kind", "model", "point", "test", "family", "what", "old", "new")
 
@@ -463,44 +464,3 @@ def table_rows(result: DiffResult) -> List[Tuple[str, ...]]:
          c.what, _fmt(c.old), _fmt(c.new))
         for c in result.changes
     ]
-
-
-def render_json(result: DiffResult) -> str:
-    """``result.to_dict()`` as JSON: sorted keys, indent 2, trailing newline."""
-    return json.dumps(result.to_dict(), sort_keys=True, indent=2) + "\n"
-
-
-def _md_cell(text: str) -> str:
-    """Table cell: pipes escaped; text with markdown syntax in a code span
-    (intraword underscores, as in ``not_flat``, are plain text in GFM)."""
-    text = text.replace("|", "\\|").replace("\n", " ").replace("`", "'")
-    markup = any(ch in text for ch in "*[]<>\\~") or re.search(r"(^|\W)_|_(\W|$)", text)
-    return f"`{text}`" if markup else text
-
-
-def _md_table(rows: List[Tuple[str, ...]]) -> List[str]:
-    lines = ["| " + " | ".join(TABLE_COLUMNS) + " |", "|" + "---|" * len(TABLE_COLUMNS)]
-    lines += ["| " + " | ".join(_md_cell(x) for x in row) + " |" for row in rows]
-    return lines
-
-
-def render_markdown(result: DiffResult) -> str:
-    """A pull-request comment: heading with counts, a table of regressions,
-    a table of the other changes (changes and improvements), a table of the
-    inputs that changed."""
-    n = result.counts()
-    lines = [f"## flatcli diff: {n['regression']} regression(s), {n['change']} change(s), "
-             f"{n['improvement']} improvement(s), {n['input']} input(s) changed", ""]
-    if not result.has_changes:
-        return "\n".join(lines + ["No changes.", ""])
-    rows = table_rows(result)
-    regress = [r for r in rows if r[0] == "regression"]
-    other = [r for r in rows if r[0] in ("change", "improvement")]
-    inputs = [r for r in rows if r[0] == "input"]
-    if regress:
-        lines += ["### Regressions", ""] + _md_table(regress) + [""]
-    if other:
-        lines += ["### Other changes", ""] + _md_table(other) + [""]
-    if inputs:
-        lines += ["### Inputs changed", ""] + _md_table(inputs) + [""]
-    return "\n".join(lines)

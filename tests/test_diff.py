@@ -7,6 +7,7 @@ import pytest
 
 from flatcli import diff
 from flatcli.diff import ReportError, diff_reports, exit_code, load_report
+from flatcli.report import renderer
 
 
 def make_report(seconds=1.0):
@@ -65,8 +66,8 @@ def test_identical_reports_even_with_other_timing_have_no_changes():
     assert result.changes == ()
     assert not result.has_changes
     assert exit_code(result, "change") == 0
-    assert "No changes." in diff.render_markdown(result)
-    assert json.loads(diff.render_json(result))["changes"] == []
+    assert "No changes." in renderer("diff", "markdown").text(result)
+    assert json.loads(renderer("diff", "json").text(result))["changes"] == []
     assert diff.table_rows(result) == []
 
 
@@ -185,7 +186,7 @@ def test_sorting_is_deterministic_under_shuffled_input():
     find(new["models"], "pendulum")["tests"]["derived"]["verdict"] = "not_flat"
     new["models"].append(dict(find(old["models"], "pendulum"), name="aaa"))
     new["errors"].append({"path": "models/zz.yaml", "message": "m"})
-    expected = diff.render_json(diff_reports(old, new))
+    expected = renderer("diff", "json").text(diff_reports(old, new))
     kinds = [c["kind"] for c in json.loads(expected)["changes"]]
     assert kinds == sorted(kinds, key=diff.KINDS.index)
     assert kinds[0] == "regression" and kinds[-1] == "improvement"
@@ -198,13 +199,13 @@ def test_sorting_is_deterministic_under_shuffled_input():
             for m in rep["models"]:
                 m["tests"] = dict(rng.sample(list(m["tests"].items()), len(m["tests"])))
                 m["point"] = dict(reversed(list(m["point"].items())))
-        assert diff.render_json(diff_reports(o, n)) == expected
+        assert renderer("diff", "json").text(diff_reports(o, n)) == expected
 
 
 def test_render_json_format():
     new = make_report()
     find(new["models"], "pendulum")["verdict"] = "error"
-    text = diff.render_json(diff_reports(make_report(), new))
+    text = renderer("diff", "json").text(diff_reports(make_report(), new))
     assert text.endswith("}\n")
     data = json.loads(text)
     assert data["schema"] == "flatcli-diff/1"
@@ -217,7 +218,7 @@ def test_markdown_contains_tables():
     old, new = make_report(), make_report()
     find(new["models"], "al08_car", "1")["verdict"] = "not_flat"
     find(new["models"], "pendulum")["tests"]["derived"]["verdict"] = "flat"
-    md = diff.render_markdown(diff_reports(old, new))
+    md = renderer("diff", "markdown").text(diff_reports(old, new))
     assert md.startswith("## flatcli diff: 1 regression(s), 0 change(s), 1 improvement(s)")
     assert "### Regressions" in md and "### Other changes" in md
     header = "| " + " | ".join(diff.TABLE_COLUMNS) + " |"
@@ -230,7 +231,7 @@ def test_markdown_contains_tables():
 def test_markdown_escapes_pipes():
     new = make_report()
     new["errors"] = [{"path": "models/a|b.yaml", "message": "x"}]
-    md = diff.render_markdown(diff_reports(make_report(), new))
+    md = renderer("diff", "markdown").text(diff_reports(make_report(), new))
     assert "a\\|b.yaml" in md
 
 

@@ -7,6 +7,8 @@ from click.testing import CliRunner
 
 from flatcli import explain as X
 from flatcli.cli import main
+from flatcli.report import renderer
+from flatcli.report.latex import latex_of
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GOLDEN = os.path.join(ROOT, "tests", "golden", "models.json")
@@ -84,8 +86,8 @@ def test_short_reason_is_cut_between_words():
 
 
 def test_latex_of_an_unreadable_string_is_verbatim():
-    assert X.latex_of("__import__('os')") .startswith("\\texttt{")
-    assert X.latex_of("Y1''/Y1'") == "\\frac{\\ddot{Y}_{1}}{\\dot{Y}_{1}}"
+    assert latex_of("__import__('os')") .startswith("\\texttt{")
+    assert latex_of("Y1''/Y1'") == "\\frac{\\ddot{Y}_{1}}{\\dot{Y}_{1}}"
 
 
 def test_check_table_has_a_reason_column_wrapped_at_words():
@@ -102,7 +104,7 @@ def test_a_chain_parameterization_shows_its_where_rows():
     entry = {"name": "m", "point": {}, "verdict": "flat", "decided_by": "derived", "flat_output": ["x"],
              "findings": [], "tests": {"derived": {"verdict": "flat", "reason": "r", "theorem": "t",
                                                    "flat_output": ["x"], "evidence": {"parameterization": p}}}}
-    text = X.render([entry], "text")
+    text = renderer("explain", "text").text([entry])
     assert text.index("W1 = Y1''/Y1'") < text.index("th = atan(W1)") and "branch: th: atan" in text
-    latex = X.render([entry], "latex")
+    latex = renderer("explain", "latex").text([entry])
     assert "W_{1} &= \\frac{\\ddot{Y}_{1}}{\\dot{Y}_{1}}" in latex and "w &= W_{2}" in latex

@@ -1,133 +1,87 @@
-"""Report assembly (JSON report v1) and renderers."""
+"""Reports and their formats: one module per output format, chosen through one registry.
+
+Three kinds of document are written (DESIGN §4):
+
+* ``report``: a check report (:class:`flatcli.report.spool.SpooledReport`; assembled by
+  :mod:`flatcli.report.assemble`), written by ``flatcli check``;
+* ``diff``: a :class:`flatcli.diff.DiffResult`, written by ``flatcli diff``;
+* ``explain``: the report entries :func:`flatcli.explain.select_entries` picks, written by
+  ``flatcli explain``.
+
+A format is a module of this package (``json``, ``table``, ``junit``, ``markdown``,
+``text``, ``latex``) with one function per kind it supports: ``render_report``,
+``render_diff``, ``render_explanation``.  :func:`renderer` finds it; a renderer returns the
+text in pieces (an iterator of strings, so that a big report streams), except a *terminal*
+format (``table``), which returns a rich renderable that the CLI prints.  Format modules are
+imported when chosen, so that rich is loaded only for a table.
+"""
 from __future__ import annotations
 
-import json
-import platform
-from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
+import importlib
+from dataclasses import dataclass
+from typing import Any, Dict, Optional, Tuple
 
-import sympy
+from .assemble import build_report, entry_of_units, model_entry, point_order, report_header, report_options
+from .json import render_json
 
-from .. import __version__
-from fractions import Fraction
+__all__ = ["KINDS", "Renderer", "UnknownFormat", "build_report", "entry_of_units", "formats", "model_entry",
+           "point_order", "render_json", "renderer", "report_header", "report_options"]
 
-from ..checks.combined import EXPECT_JOB, combine, expectation_findings, failing
-from ..checks.options import CheckOptions
-from ..model import Expect
-from ..result import SCHEMA_VERSION, canonical, point_value
-
-
-def _expect_dict(e: Expect) -> Dict[str, Any]:
-    return {
-        "flat": e.flat,
-        "flat_output": None if e.flat_output is None else [canonical(x) for x in e.flat_output],
-        "tests": {k: list(v) for k, v in sorted(e.tests.items())},
-        "when": {k: point_value(v) for k, v in sorted(e.when.items())},
-    }
+#: The kinds of document, and the function of a format module that renders each.
+KINDS: Dict[str, str] = {"report": "render_report", "diff": "render_diff", "explain": "render_explanation"}
 
 
-def _number(v: str) -> Fraction:
-    try:
-        return Fraction(v)
-    except (ValueError, ZeroDivisionError):
-        return Fraction(0)
+@dataclass(frozen=True)
+class Renderer:
+    """One format of one kind of document.
+
+    ``width``: for a terminal format (a rich renderable, not text), the columns used when
+    stdout is not a terminal (CI logs); None for a text format."""
+    kind: str
+    fmt: str
+    width: Optional[int] = None
+
+    @property
+    def terminal(self) -> bool:
+        """True when :meth:`render` gives a rich renderable for a terminal (not text)."""
+        return self.width is not None
+
+    def render(self, document) -> Any:
+        """The document in this format: an iterator of text pieces, or a rich renderable
+        (:attr:`terminal`)."""
+        module = importlib.import_module(f"{__name__}.{self.fmt}")
+        return getattr(module, KINDS[self.kind])(document)
+
+    def text(self, document) -> str:
+        """The whole text of a text format."""
+        if self.terminal:
+            raise TypeError(f"format {self.fmt!r} of {self.kind!r} gives a renderable for a terminal, not text")
+        return "".join(self.render(document))
 
 
-def point_order(point: Mapping[str, str]) -> tuple:
-    """Sort key of a report point: names, then values as exact rationals (a=-4 before a=-1)."""
-    return tuple((k, _number(v), v) for k, v in sorted(point.items()))
+#: Every (kind, format), the default format of each kind first (the order of ``--format``'s choices).
+_REGISTRY: Tuple[Renderer, ...] = (
+    Renderer("report", "table", width=160), Renderer("report", "json"), Renderer("report", "junit"),
+    Renderer("diff", "table", width=200), Renderer("diff", "json"), Renderer("diff", "markdown"),
+    Renderer("explain", "text"), Renderer("explain", "markdown"), Renderer("explain", "latex"),
+)
 
 
-def model_entry(model, point: Mapping[str, str], tests: Mapping[str, Dict],
-                expect_certificate: Optional[Dict] = None) -> Dict[str, Any]:
-    """The report entry of one model at one point from its test results (and the
-    certificate of its expected flat output): combined verdict and findings."""
-    entry: Dict[str, Any] = {"name": model.name, "path": model.path, "sha256": model.sha256, "point": dict(point),
-                             "kind": model.kind, "tests": dict(tests), "expect": _expect_dict(model.expect)}
-    if expect_certificate is not None:
-        entry["expect_certificate"] = expect_certificate
-    verdict, decided_by, flat_output = combine(entry["tests"])
-    findings = expectation_findings(model.expect, verdict, entry["tests"], entry["point"], expect_certificate)
-    entry.update(verdict=verdict, decided_by=decided_by, flat_output=flat_output,
-                 findings=findings, expect_ok=not failing(findings))
-    return entry
+class UnknownFormat(ValueError):
+    """A kind of document, or a format of one, that the registry does not hold."""
 
 
-def entry_of_units(units) -> Tuple[Dict[str, Any], Dict[str, float]]:
-    """(report entry, timing rows) of the units of one model and point."""
-    tests: Dict[str, Dict] = {}
-    certificate = None
-    seconds: Dict[str, float] = {}
-    for unit in units:
-        if unit.test == EXPECT_JOB:
-            certificate = unit.result
-        else:
-            tests[unit.test] = unit.result
-        point = dict(unit.point)
-        for family, s in sorted(unit.seconds.items()):
-            name = unit.test + (f"/{family}" if family else "")
-            seconds["|".join([unit.model.name, json.dumps(point, sort_keys=True), name])] = round(s, 4)
-    first = units[0]
-    return model_entry(first.model, dict(first.point), tests, certificate), seconds
+def formats(kind: str) -> Tuple[str, ...]:
+    """The formats of documents of ``kind``, the default first."""
+    if kind not in KINDS:
+        raise UnknownFormat(f"no document kind {kind!r} (kinds: {', '.join(KINDS)})")
+    return tuple(r.fmt for r in _REGISTRY if r.kind == kind)
 
 
-def report_header(load_errors: Sequence[Mapping[str, str]], options: CheckOptions, complete: bool = True,
-                  timing: bool = False, total_seconds: float = 0.0,
-                  interrupted: Optional[str] = None) -> Dict[str, Any]:
-    """Everything of a report but its ``models`` (empty here) and ``timing.jobs``
-    (empty): see :func:`build_report`."""
-    report: Dict[str, Any] = {
-        "schema": SCHEMA_VERSION,
-        "tool": {"name": "flatcli", "version": __version__, "sympy": sympy.__version__,
-                 "python": platform.python_version()},
-        "seed": options.seed,
-        "complete": complete,
-        "options": report_options(options),
-        "models": [],
-        "errors": sorted(load_errors, key=lambda e: (e["path"], e["message"])),
-    }
-    if not complete:
-        report["interrupted"] = interrupted or "interrupted"
-    if timing:
-        report["timing"] = {"total_seconds": round(total_seconds, 3), "jobs": {}}
-    return report
-
-
-def build_report(units, load_errors: Sequence[Mapping[str, str]], options: CheckOptions,
-                 complete: bool = True, timing: bool = False, total_seconds: float = 0.0,
-                 interrupted: Optional[str] = None) -> Dict[str, Any]:
-    """Assemble the report from per-(model, point, test) results
-    (:class:`flatcli.merge.Unit`, already merged over candidate families).
-
-    The certificate of an expected flat output (job ``expect``) is recorded
-    under ``expect_certificate``, next to ``expect``.
-    ``complete`` is true for a run that finished every job; an interrupted run
-    has ``complete: false``, the finished tests only, and ``interrupted`` says
-    why: ``SIGINT`` (Ctrl-C), ``SIGTERM``, or a one-line reason (a worker
-    died, the Dask scheduler went away).  ``flatcli check`` streams the same
-    report through :mod:`flatcli.report.spool`.
-    """
-    groups: Dict[tuple, list] = {}
-    for unit in units:
-        groups.setdefault((unit.model.path, unit.model.name, point_order(dict(unit.point))), []).append(unit)
-    report = report_header(load_errors, options, complete, timing, total_seconds, interrupted)
-    for key in sorted(groups):
-        entry, seconds = entry_of_units(groups[key])
-        report["models"].append(entry)
-        if timing:
-            report["timing"]["jobs"].update(seconds)
-    return report
-
-
-def report_options(options: CheckOptions) -> Dict[str, Any]:
-    """The options a report records (a resumed run must use the same)."""
-    return {"points": options.points, "smith_max_order": options.smith_max_order,
-            "certificate_max_order": options.certificate_max_order}
-
-
-def render_json(report: Mapping[str, Any]) -> str:
-    return json.dumps(report, sort_keys=True, indent=2, ensure_ascii=False) + "\n"
-
-
-def report_failed(report: Mapping[str, Any]) -> bool:
-    """True when some model misses its expectation or is inconsistent (exit code 1)."""
-    return any(not m["expect_ok"] or m["verdict"] == "inconsistent" for m in report["models"])
+def renderer(kind: str, fmt: str) -> Renderer:
+    """The renderer of ``kind`` documents in format ``fmt``; :class:`UnknownFormat` names the
+    formats ``kind`` supports."""
+    for r in _REGISTRY:
+        if r.kind == kind and r.fmt == fmt:
+            return r
+    raise UnknownFormat(f"no format {fmt!r} for a {kind} (formats: {', '.join(formats(kind))})")

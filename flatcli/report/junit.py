@@ -14,7 +14,7 @@ Deterministic: report order, no timestamps.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from typing import Any, Dict, List, Mapping
+from typing import Any, Dict, Iterator, List, Mapping
 
 from ..checks.combined import EXPECT_JOB
 from ..model import TEST_NAMES
@@ -63,6 +63,11 @@ def _model_cases(suite: ET.Element, m: Mapping[str, Any], counts: Dict[str, int]
     if isinstance(cert, dict):
         _case(suite, m["name"], "expect.flat_output" + suffix, cert.get("verdict", ""), cert.get("reason", ""),
               about(EXPECT_JOB), counts)
+
+
+def render_report(document) -> Iterator[str]:
+    """The JUnit XML of a check report (a :class:`flatcli.report.spool.SpooledReport`)."""
+    yield render_junit(document.report())
 
 
 def render_junit(report: Mapping[str, Any]) -> str:

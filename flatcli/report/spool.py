@@ -5,10 +5,11 @@ item 3).  :class:`EntryCollector` receives job results as they arrive (in
 completion order), holds only the (model, point) entries that still wait for
 a job, and hands each finished entry, merged over candidate families
 (:func:`flatcli.merge.merge_families`) and combined
-(:func:`flatcli.report.model_entry`), to a :class:`ReportSpool`: a temporary
+(:func:`flatcli.report.assemble.model_entry`), to a :class:`ReportSpool`: a temporary
 on-disk SQLite table keyed by the entry's number in report order.  The JSON
 report is then written from the spool entry by entry, byte-identical to
-:func:`flatcli.report.render_json` of the whole report (:meth:`ReportSpool.write_json`).
+:func:`flatcli.report.json.render_json` of the whole report (:class:`SpooledReport`, the
+document that the ``report`` renderers of :mod:`flatcli.report` take).
 """
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Tuple
 
 from ..checks.combined import EXPECT_JOB
 from ..merge import Unit, merge_families
-from . import entry_of_units, render_json
+from .assemble import entry_of_units
+from .json import render_report
 
 #: Mismatch messages kept for the summary on stderr (the report has them all).
 MAX_SUMMARY_MESSAGES = 50
@@ -67,7 +69,8 @@ class ReportSpool:
         for (body,) in self.db.execute("SELECT body FROM entry ORDER BY seq"):
             yield body
 
-    def _timing(self) -> Iterator[Tuple[str, float]]:
+    def timing(self) -> Iterator[Tuple[str, float]]:
+        """The stored job times, sorted by key."""
         # SQLite compares TEXT as UTF-8 bytes: the order of code points, as json's sort_keys
         yield from self.db.execute("SELECT key, seconds FROM timing ORDER BY key")
 
@@ -76,39 +79,37 @@ class ReportSpool:
         report = json.loads(json.dumps(header))
         report["models"] = [json.loads(body) for body in self.entries()]
         if "timing" in report:
-            report["timing"]["jobs"] = dict(self._timing())
+            report["timing"]["jobs"] = dict(self.timing())
         return report
 
     def write_json(self, header: Mapping[str, Any], write: Callable[[str], Any]) -> None:
-        """Write the report as :func:`flatcli.report.render_json` would, piece by piece.
-
-        ``header`` is :func:`flatcli.report.report_header` (empty ``models`` and
-        ``timing.jobs``); the empty containers of its rendering are replaced by
-        the spooled entries.  A key of a JSON object cannot contain the text
-        ``"models": []`` unescaped, so the split is unambiguous."""
-        text = render_json(header)
-        head, sep, tail = text.partition('\n  "models": []')
-        assert sep, "report header without models"
-        write(head + '\n  "models": ')
-        first = True
-        for body in self.entries():
-            write(("[\n" if first else ",\n") + "\n".join("    " + line for line in body.split("\n")))
-            first = False
-        write("[]" if first else "\n  ]")
-        head, sep, rest = tail.partition('\n    "jobs": {}')
-        if not sep:
-            write(tail)
-            return
-        write(head + '\n    "jobs": ')
-        first = True
-        for key, seconds in self._timing():
-            write(("{\n" if first else ",\n") + f"      {json.dumps(key, ensure_ascii=False)}: {json.dumps(seconds)}")
-            first = False
-        write("{}" if first else "\n    }")
-        write(rest)
+        """Write the report as :func:`flatcli.report.json.render_json` would, piece by piece."""
+        for piece in render_report(SpooledReport(self, header)):
+            write(piece)
 
     def close(self) -> None:
         self.db.close()
+
+
+class SpooledReport:
+    """A check report as its renderers take it: the ``header``
+    (:func:`flatcli.report.assemble.report_header`) and the entries of a spool, streamed
+    (:meth:`entries`, :meth:`timing`: the JSON renderer) or whole (:meth:`report`)."""
+
+    def __init__(self, spool: ReportSpool, header: Mapping[str, Any]) -> None:
+        self.spool, self.header = spool, header
+
+    def entries(self) -> Iterator[str]:
+        """The entries' JSON text, in report order."""
+        return self.spool.entries()
+
+    def timing(self) -> Iterator[Tuple[str, float]]:
+        """The job times, sorted by key."""
+        return self.spool.timing()
+
+    def report(self) -> Dict[str, Any]:
+        """The whole report as a dictionary."""
+        return self.spool.report(self.header)
 
 
 class EntryCollector:

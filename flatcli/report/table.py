@@ -1,12 +1,17 @@
-"""Terminal table of a report (rich).  Builds renderables; the CLI prints them."""
+"""The table format (rich): ``flatcli check`` and ``flatcli diff`` on a terminal.
+
+Its renderers build rich renderables, not text; the CLI prints them at the terminal's
+width (the registry's ``width`` when stdout is not a terminal).  Only this module imports rich.
+"""
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import Any, Mapping
+from typing import Any, Mapping, Union
 
 from rich.table import Table
 from rich.text import Text
 
+from .. import diff
 from ..explain import short_reason
 from ..model import TEST_NAMES
 
@@ -15,6 +20,7 @@ STYLE = {"flat": "bold green", "not_flat": "bold red", "inconclusive": "yellow",
 
 
 def verdict_text(v: str) -> Text:
+    """A verdict as styled text (``not flat``, ``n/a``)."""
     return Text(v.replace("_", " ") if v != "not_applicable" else "n/a", style=STYLE.get(v, ""))
 
 
@@ -30,7 +36,13 @@ def expects_something(expect: Mapping[str, Any], point: Mapping[str, str]) -> bo
         return True
 
 
+def render_report(document) -> Table:
+    """The table of a check report (a :class:`flatcli.report.spool.SpooledReport`)."""
+    return report_table(document.report())
+
+
 def report_table(report: Mapping[str, Any]) -> Table:
+    """One row per model point: verdict, deciding test, flat output, each test's verdict, reason, expectation."""
     tests = [t for t in TEST_NAMES if any(t in m["tests"] for m in report["models"])]
     table = Table(title="flatcli", show_lines=False)
     table.add_column("model", no_wrap=True)
@@ -63,12 +75,14 @@ def report_table(report: Mapping[str, Any]) -> Table:
     return table
 
 
-def diff_table(columns, rows) -> Table:
-    """Table of ``flatcli diff``: cells are plain text (``[y, x]`` is no markup) and
-    fold instead of being cut."""
+def render_diff(result) -> Union[Table, Text]:
+    """The table of ``flatcli diff`` (a :class:`flatcli.diff.DiffResult`), or ``No changes.``.
+    Cells are plain text (``[y, x]`` is no markup) and fold instead of being cut."""
+    if not result.has_changes:
+        return Text("No changes.")
     table = Table(title="flatcli diff")
-    for c in columns:
+    for c in diff.TABLE_COLUMNS:
         table.add_column(c, overflow="fold")
-    for row in rows:
+    for row in diff.table_rows(result):
         table.add_row(*(Text(str(x)) for x in row))
     return table
