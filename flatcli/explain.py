@@ -13,7 +13,7 @@ which take the entries :func:`select_entries` picks.
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import Any, Dict, List, Mapping, Optional
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
 
 from .model import TEST_NAMES
 
@@ -101,3 +101,22 @@ def parameterization_rows(p: Mapping[str, Any]) -> List[tuple]:
     rows += [("x", k, v) for k, v in (p.get("x") or {}).items()]
     rows += [("u", k, v) for k, v in (p.get("u") or {}).items()]
     return rows
+
+
+def explanation(entries: Sequence[Mapping[str, Any]], head: Callable[[Mapping[str, Any]], List[str]],
+                test: Callable[[str, Dict[str, Any]], List[str]],
+                finding: Callable[[Mapping[str, str]], List[str]] = lambda f: [],
+                tail: Callable[[Mapping[str, Any]], List[str]] = lambda entry: []) -> str:
+    """The lines of an explanation in one format, one block per entry: ``head(entry)``,
+    ``finding(f)`` of each finding, ``test(name, facts(result))`` of each test
+    (:func:`ordered_tests`), ``tail(entry)``, then an empty line."""
+    lines: List[str] = []
+    for entry in entries:
+        lines += head(entry)
+        for f in entry.get("findings") or []:
+            lines += finding(f)
+        for t in ordered_tests(entry):
+            lines += test(t, facts(entry["tests"][t]))
+        lines += tail(entry)
+        lines.append("")
+    return "\n".join(lines)

@@ -12,7 +12,7 @@ from typing import Any, Iterator, List, Mapping, Sequence
 
 import sympy
 
-from ..explain import facts, ordered_tests, parameterization_rows, point_text
+from ..explain import explanation, parameterization_rows, point_text
 from ..model import Location, ModelError
 from ..parser import parse_expression
 
@@ -68,19 +68,15 @@ def math_rows(p: Mapping[str, Any]) -> List[str]:
 def render_explanation(entries: Sequence[Mapping[str, Any]]) -> Iterator[str]:
     """``flatcli explain`` as a LaTeX fragment (needs ``amsmath``): a subsection per model point,
     formulas by sympy's printer."""
-    lines: List[str] = []
-    for entry in entries:
-        point = point_text(entry.get("point", {}))
-        lines.append(r"\subsection*{%s}" % latex_escape(str(entry.get("name")) + (f" ({point})" if point else "")))
-        lines.append(r"Verdict: \textbf{%s}" % latex_escape(str(entry.get("verdict")))
-                     + (r", decided by \texttt{%s}." % latex_escape(entry["decided_by"])
-                        if entry.get("decided_by") else "."))
-        lines.append(r"\begin{itemize}")
-        for t in ordered_tests(entry):
-            lines += _latex_test(t, facts(entry["tests"][t]))
-        lines.append(r"\end{itemize}")
-        lines.append("")
-    yield "\n".join(lines)
+    yield explanation(entries, _latex_head, _latex_test, tail=lambda entry: [r"\end{itemize}"])
+
+
+def _latex_head(entry: Mapping[str, Any]) -> List[str]:
+    point = point_text(entry.get("point", {}))
+    return [r"\subsection*{%s}" % latex_escape(str(entry.get("name")) + (f" ({point})" if point else "")),
+            r"Verdict: \textbf{%s}" % latex_escape(str(entry.get("verdict")))
+            + (r", decided by \texttt{%s}." % latex_escape(entry["decided_by"]) if entry.get("decided_by") else "."),
+            r"\begin{itemize}"]
 
 
 def _latex_test(name: str, f: Mapping[str, Any]) -> List[str]:

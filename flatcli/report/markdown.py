@@ -6,7 +6,7 @@ import re
 from typing import Any, Iterator, List, Mapping, Sequence, Tuple
 
 from .. import diff
-from ..explain import facts, ordered_tests, point_text
+from ..explain import explanation, point_text
 from .latex import latex_of, math_rows
 
 
@@ -56,26 +56,18 @@ def _md_escape(text: str) -> str:
     return re.sub(r"([\\`*_|<>\[\]])", r"\\\1", str(text))
 
 
-
 def render_explanation(entries: Sequence[Mapping[str, Any]]) -> Iterator[str]:
     """``flatcli explain`` as markdown for pull-request comments; formulas as ``$$ ... $$`` math blocks."""
-    lines: List[str] = []
-    for entry in entries:
-        point = point_text(entry.get("point", {}))
-        lines.append(f"### {_md_escape(entry.get('name'))}" + (f" ({_md_escape(point)})" if point else ""))
-        lines.append("")
-        head = f"**{entry.get('verdict')}**" + (f", decided by `{entry['decided_by']}`"
-                                                if entry.get("decided_by") else "")
-        if entry.get("flat_output"):
-            head += ", flat output " + ", ".join(f"${latex_of(y)}$" for y in entry["flat_output"])
-        lines.append(head)
-        lines.append("")
-        for f in entry.get("findings") or []:
-            lines.append(f"- finding ({f.get('kind')}): {_md_escape(f.get('message'))}")
-        for t in ordered_tests(entry):
-            lines += _markdown_test(t, facts(entry["tests"][t]))
-        lines.append("")
-    yield "\n".join(lines)
+    yield explanation(entries, _markdown_head, _markdown_test,
+                      lambda f: [f"- finding ({f.get('kind')}): {_md_escape(f.get('message'))}"])
+
+
+def _markdown_head(entry: Mapping[str, Any]) -> List[str]:
+    point = point_text(entry.get("point", {}))
+    head = f"**{entry.get('verdict')}**" + (f", decided by `{entry['decided_by']}`" if entry.get("decided_by") else "")
+    if entry.get("flat_output"):
+        head += ", flat output " + ", ".join(f"${latex_of(y)}$" for y in entry["flat_output"])
+    return [f"### {_md_escape(entry.get('name'))}" + (f" ({_md_escape(point)})" if point else ""), "", head, ""]
 
 
 def _markdown_test(name: str, f: Mapping[str, Any]) -> List[str]:

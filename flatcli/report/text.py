@@ -3,33 +3,28 @@ from __future__ import annotations
 
 from typing import Any, Iterator, List, Mapping, Sequence
 
-from ..explain import facts, ordered_tests, parameterization_rows, point_text
+from ..explain import explanation, parameterization_rows, point_text
 
 
 def render_explanation(entries: Sequence[Mapping[str, Any]]) -> Iterator[str]:
     """``flatcli explain`` as plain text, one block per model point (the entries of
     :func:`flatcli.explain.select_entries`)."""
-    lines: List[str] = []
-    for entry in entries:
-        point = point_text(entry.get("point", {}))
-        lines.append(f"{entry.get('name')}" + (f" ({point})" if point else "") + f": {entry.get('verdict')}"
-                     + (f", decided by {entry['decided_by']}" if entry.get("decided_by") else ""))
-        if entry.get("flat_output"):
-            lines.append(f"  flat output: {', '.join(entry['flat_output'])}")
-        for f in entry.get("findings") or []:
-            lines.append(f"  finding ({f.get('kind')}): {f.get('message')}")
-        for t in ordered_tests(entry):
-            lines += _text_test(t, facts(entry["tests"][t]))
-        lines.append("")
-    yield "\n".join(lines)
+    yield explanation(entries, _text_head, _text_test,
+                      lambda f: [f"  finding ({f.get('kind')}): {f.get('message')}"])
+
+
+def _text_head(entry: Mapping[str, Any]) -> List[str]:
+    point = point_text(entry.get("point", {}))
+    lines = [f"{entry.get('name')}" + (f" ({point})" if point else "") + f": {entry.get('verdict')}"
+             + (f", decided by {entry['decided_by']}" if entry.get("decided_by") else "")]
+    if entry.get("flat_output"):
+        lines.append(f"  flat output: {', '.join(entry['flat_output'])}")
+    return lines
 
 
 def _text_test(name: str, f: Mapping[str, Any]) -> List[str]:
     out = [f"  [{name}] {f['verdict']}"]
-    if f["reason"]:
-        out.append(f"    reason: {f['reason']}")
-    if f["theorem"]:
-        out.append(f"    theorem: {f['theorem']}")
+    out += [f"    {key}: {f[key]}" for key in ("reason", "theorem") if f[key]]
     if f["model_form"]:
         out.append(f"    ran on: {f['model_form']}")
         out += [f"      {e}" if "=" in e else f"      {e} = 0" for e in f["equations"] or []]
