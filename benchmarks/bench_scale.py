@@ -1,6 +1,6 @@
 """Scale benchmark (issue 18 item 2): the derived test on sparse systems of hundreds of states.
 
-usage: PYTHONPATH=. python benchmarks/bench_scale.py [--sizes 10,15,...,300] [--case-timeout 120]
+usage: PYTHONPATH=. python benchmarks/bench_scale.py [--sizes 10,15,...,1000] [--case-timeout 120]
                                                      [--quick] [--out benchmarks/results/scale.json]
 
 Generated families (no files), each flat with a known flat output, decided by the full derived
@@ -9,11 +9,22 @@ memory (``ru_maxrss``):
 
 * ``chain``: x_i' = x_{i+1}, x_n' = u (flat output x_1);
 * ``brunovsky``: four chains of n/4 integrators (flat output the heads; Gardner–Shadwick);
-* ``triangular``: strict feedback form x_i' = x_{i+1} + x_{i-1} x_i / 2, x_n' = u (flat output x_1).
+* ``triangular``: strict feedback form x_i' = x_{i+1} + x_{i-1} x_i / 2, x_n' = u (flat output x_1);
+* ``blocks``: four such strict-feedback blocks of n/4 states (block triangular; flat output the heads).
 
 The growth exponent of each family is the least-squares slope of log(seconds) over log(n) for
 the sizes that finished above 0.2 s.  Targets (issue 18): 200 states under 10 s, 1000 under
-60 s and 4 GB, exponent ≤ 2.5 for sparse systems.
+60 s and 4 GB, exponent ≤ 2.5 for sparse systems.  Each case records the 1-minute load when it
+started (the machine is shared).
+
+Measured (results/scale.json, at 2024ef4 with this benchmark, 2 cores, load 2.6-4.2): chain 200
+states 0.37 s, 1000 states 5.4 s / 308 MB, exponent 1.55; four Brunovsky chains 200 states 0.32 s,
+1000 states 5.0 s / 368 MB, exponent 1.56; four strict-feedback blocks 200 states 4.3 s, 500
+states 78 s, 1000 over 120 s, exponent 2.45; the single strict-feedback chain 100 states 6.9 s,
+150 states 41 s, 200 over 120 s, exponent 3.7 (its certificate: the gradient of the k-th Taylor
+coefficient of x_i has about 2k entries, and each product convolves k of them).  Before (at
+0a962cb, load about 5): chain 200 states 20 s, Brunovsky 300 states 56.5 s / 0.8 GB, the
+strict-feedback chain over 120 s at 20 states.
 """
 from __future__ import annotations
 
@@ -64,7 +75,20 @@ def triangular(n: int):
     return explicit_model(f"triangular_{n}", x, (u,), eqs, flat=True, flat_output=(x[0],))
 
 
-FAMILIES = {"chain": chain, "brunovsky": brunovsky, "triangular": triangular}
+def blocks(n: int, m: int = 4):
+    """m strict-feedback blocks c_i' = c_(i+1) + c_(i-1) c_i / 2 of n/m states (block triangular)."""
+    us = sp.symbols(f"u1:{m + 1}", real=True)
+    states, eqs, heads = [], [], []
+    for j in range(m):
+        k = n // m + (1 if j < n % m else 0)
+        c = sp.symbols(f"b{j + 1}_1:{k + 1}", real=True)
+        states += c
+        eqs += [c[i + 1] + (c[i - 1] * c[i] / 2 if i else 0) for i in range(k - 1)] + [us[j]]
+        heads.append(c[0])
+    return explicit_model(f"blocks_{n}", states, us, eqs, flat=True, flat_output=heads)
+
+
+FAMILIES = {"chain": chain, "brunovsky": brunovsky, "triangular": triangular, "blocks": blocks}
 
 
 def _run(kind: str, n: int, queue) -> None:
@@ -78,6 +102,9 @@ def _run(kind: str, n: int, queue) -> None:
 
 
 def case(kind: str, n: int, limit: float):
+    """The result of one size (with the 1-minute load average when it started: the machine is
+    shared), or "timeout" / "error"."""
+    load = round(os.getloadavg()[0], 2)
     q = multiprocessing.Queue()
     p = multiprocessing.Process(target=_run, args=(kind, n, q))
     p.start()
@@ -86,7 +113,9 @@ def case(kind: str, n: int, limit: float):
         p.kill()
         p.join()
         return "timeout"
-    return q.get() if not q.empty() else "error"
+    if q.empty():
+        return "error"
+    return dict(q.get(), load_1min=load)
 
 
 def growth_exponent(rows):
@@ -102,7 +131,7 @@ def growth_exponent(rows):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", default="10,15,20,25,50,100,150,200,300")
+    ap.add_argument("--sizes", default="10,15,20,25,50,100,150,200,300,500,1000")
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--case-timeout", type=float, default=120.0)
     ap.add_argument("--quick", action="store_true", help="sizes 25 and 50 only (smoke test)")
