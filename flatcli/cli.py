@@ -21,14 +21,12 @@ import sympy
 
 from . import __version__
 from .cache import write_atomic, write_atomic_stream
-from .commands import EXIT_FINDINGS, EXIT_MODEL, EXIT_OK, EXIT_USAGE, CommandError, OptionError
+from .commands import (EXIT_FINDINGS, EXIT_MODEL, EXIT_OK, EXIT_USAGE, MAX_JOBS_DEFAULT, CommandError,
+                       OptionError)
 from .model import TEST_NAMES
 from .report import formats
 
 __all__ = ["EXIT_FINDINGS", "EXIT_MODEL", "EXIT_OK", "EXIT_USAGE", "main"]
-
-#: Default of ``check --max-jobs``: a bigger sweep is refused unless asked for (issue 18).
-MAX_JOBS_DEFAULT = 10_000
 
 
 def _parse_assignments(values: Sequence[str], what: str) -> Dict[str, list]:
@@ -144,7 +142,8 @@ def _cpu_count() -> int:
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option("--test", "tests", multiple=True, type=click.Choice(list(TEST_NAMES) + ["all"]), default=("all",),
               show_default=True, help="Tests to run (repeatable).")
-@click.option("--format", "fmt", type=click.Choice(formats("report")), default="table", show_default=True,
+@click.option("--format", "fmt", type=click.Choice(formats("report")), default=formats("report")[0],
+              show_default=True,
               help="table: a table on stdout (with -o, the JSON report goes to the file); json: the JSON report; "
                    "junit: JUnit XML (one testcase per model, point and test).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
@@ -299,7 +298,7 @@ class _Plain:
 @click.option("--model", "model_name", default=None, metavar="NAME", help="Only the model of this name.")
 @click.option("--point", "points_", multiple=True, metavar="K=V",
               help="Only this parameter point (repeatable; with a model file the tests run there).")
-@click.option("--format", "fmt", type=click.Choice(formats("explain")), default="text",
+@click.option("--format", "fmt", type=click.Choice(formats("explain")), default=formats("explain")[0],
               show_default=True, help="text, markdown (pull-request comments, $$ math), or a LaTeX fragment.")
 @click.option("--test", "tests", multiple=True, type=click.Choice(list(TEST_NAMES) + ["all"]), default=("all",),
               show_default=True, help="Tests to run when PATH is a model file (repeatable).")
@@ -395,7 +394,8 @@ def validate(paths, equations):
 @main.command()
 @click.argument("old", type=click.Path())
 @click.argument("new", type=click.Path())
-@click.option("--format", "fmt", type=click.Choice(formats("diff")), default="table", show_default=True,
+@click.option("--format", "fmt", type=click.Choice(formats("diff")), default=formats("diff")[0],
+              show_default=True,
               help="table (full width, folded; 200 columns when stdout is not a terminal), json, or markdown "
                    "(a pull-request comment).")
 @click.option("--fail-on", type=click.Choice(["regression", "change", "never"]), default="regression",

@@ -13,6 +13,8 @@ from __future__ import annotations
 from typing import Any, Dict, Optional, Protocol
 
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE, EXIT_MODEL = 0, 1, 2, 3
+#: Default of ``check --max-jobs``: a bigger sweep is refused unless asked for (issue 18).
+MAX_JOBS_DEFAULT = 10_000
 
 
 class CommandError(Exception):

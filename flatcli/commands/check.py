@@ -16,7 +16,7 @@ from ..report.assemble import report_header, report_options
 from ..report.spool import EntryCollector, ReportSpool, SpooledReport
 from .. import runner
 from ..runner import BackendError, BatchInterrupted, check_overrides, iter_jobs, job_families, model_job_count
-from . import EXIT_FINDINGS, EXIT_MODEL, EXIT_OK, EXIT_USAGE, CommandError, Ui
+from . import EXIT_FINDINGS, EXIT_MODEL, EXIT_OK, EXIT_USAGE, MAX_JOBS_DEFAULT, CommandError, Ui
 from .inputs import load_reporting
 
 
@@ -38,7 +38,7 @@ class CheckRun:
     resume: Optional[str] = None
     timing: bool = False
     quiet: bool = False
-    max_jobs: int = 10_000
+    max_jobs: int = MAX_JOBS_DEFAULT
     auto_candidates: bool = False
 
 
