@@ -39,7 +39,7 @@ def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
     (error before timeout before the budget's ``inconclusive``).  Otherwise the
     families' findings (Prop. 16) are joined into one ``inconclusive``.
     """
-    if len(parts) == 1:
+    if len(parts) == 1 and not stopped_by_time_budget(parts[0][1]):
         return parts[0][1]
     results = dict(parts)
     families: Dict[str, Dict] = {}

@@ -186,6 +186,24 @@ def test_completion_detects_dependent_outputs():
         restrict(s, (x1, x2), ("Y1", "Y2"), OPT.oracle())
 
 
+def test_3d_crane_load_restriction_solves_the_rope_azimuth_and_reads_off_removable_singularities():
+    """The 3D crane with the horizontal load position as h (issue 20): the completion gives
+    Y1'' tan(ph) = Y2'' (the rope points along the load's horizontal acceleration), solved as
+    ph = atan(Y2''/Y1'') with sin/cos written algebraically; a coefficient with R·(...)/R is
+    read off where it is defined (R = 0 is a removable singularity)."""
+    model = load("mi_crane_3d")
+    x, y, R, th, ph = (next(s for s in model.states if s.name == n) for n in ("x", "y", "R", "th", "ph"))
+    system = model_to_explicit(model, OPT.oracle())
+    h = (x + R * sp.sin(th) * sp.cos(ph), y + R * sp.sin(th) * sp.sin(ph))
+    r = restrict(system, h, ("Y1", "Y2"), OPT.oracle(), differ=Differ())
+    assert sorted(str(c) for c in r.coords) == ["R", "Rd", "th", "thd", "u2"]
+    assert str(dict(r.solved)[ph]) == "atan(Y2''/Y1'')"
+    fixed = replace(model, candidates=(Candidate("load", h),))
+    res = check(fixed, OPT)
+    assert res.verdict == "flat"
+    assert res.flat_output[:2] == ["R*sin(th)*cos(ph) + x", "R*sin(ph)*sin(th) + y"]
+
+
 # ---------------------------------------------------------------------------
 # models of issue 4
 

@@ -36,11 +36,12 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..model import jet_symbol, split_jet
-from .generic import GenericOracle
+from .generic import GenericOracle, SingularPoint
 from .jets import TIME, ExplicitSystem, input_jet
 
 
 _ZERO, _ONE = sympy.S.Zero, sympy.S.One
+_UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
 
 
 def _split_numbers(items) -> Tuple[list, list]:
@@ -300,6 +301,46 @@ def time_derivative(expr: sympy.Expr, time_functions: Sequence[str]) -> sympy.Ex
     return out
 
 
+def _undefined(e: sympy.Expr) -> bool:
+    """Whether zoo, nan or ±oo occurs in ``e`` (a DAG: shared nodes are visited once)."""
+    seen = set()
+    stack = [e]
+    while stack:
+        x = stack.pop()
+        if id(x) in seen:
+            continue
+        seen.add(id(x))
+        if x in _UNDEFINED:
+            return True
+        stack.extend(x.args)
+    return False
+
+
+def _angle_solution(e: sympy.Expr, c: sympy.Symbol):
+    """(A, B) when the numerator of ``e``, reduced modulo sin²c + cos²c = 1, is A sin c +
+    B cos c with A, B free of c and A ≠ 0 (structurally), else None."""
+    S, C = sympy.Dummy("S"), sympy.Dummy("C")
+    e = e.replace(sympy.tan, lambda a: sympy.sin(a) / sympy.cos(a)) if e.has(sympy.tan) else e
+    try:
+        num = sympy.fraction(sympy.cancel(sympy.together(e)))[0]
+    except (sympy.PolynomialError, TypeError, ValueError):
+        return None
+    num = num.xreplace({sympy.sin(c): S, sympy.cos(c): C})
+    if num.has(c):
+        return None
+    try:
+        _, rem = sympy.reduced(sympy.expand(num), [S ** 2 + C ** 2 - 1], S, C)
+        poly = sympy.Poly(rem, S, C)
+    except (sympy.PolynomialError, sympy.polys.polyerrors.ComputationFailed):
+        return None
+    if poly.is_zero or any(sum(mon) != 1 for mon in poly.monoms()):
+        return None
+    A, B = poly.coeff_monomial(S), poly.coeff_monomial(C)
+    if A == 0:
+        return None
+    return A, B
+
+
 def _default_pivot_key(coeff: sympy.Expr, unknowns: Sequence[sympy.Symbol]) -> int:
     if coeff.is_number:
         return 0
@@ -322,12 +363,64 @@ class _State:
     constraints: List[sympy.Expr] = field(default_factory=list)
     pivots: List[sympy.Expr] = field(default_factory=list)
     roles: List[str] = field(default_factory=list)      # what each pivot is
+    # sin, cos, tan of an angle solved as atan(r), written algebraically (exact in the tower)
+    angle_rules: Dict[sympy.Expr, sympy.Expr] = field(default_factory=dict)
 
     def sub(self, e: sympy.Expr) -> sympy.Expr:
-        return self.differ.xreplace(sympy.sympify(e), self.solved) if self.solved else sympy.sympify(e)
+        if not self.solved:
+            return sympy.sympify(e)
+        return self.differ.xreplace(sympy.sympify(e), {**self.solved, **self.angle_rules})
 
     def remaining(self) -> List[sympy.Symbol]:
         return [s for s in self.system.states + self.system.inputs if s not in self.solved]
+
+    def _free_of(self, a: sympy.Expr, c: sympy.Symbol):
+        """(c0, a at c = c0) for the first c0 of 0, 1, -1, 2, ... where a (which does not depend on c at
+        generic points) is defined and nonzero at the oracle's points, or None."""
+        for c0 in (0, 1, -1, 2, -2, 3):
+            value = self.differ.xreplace(a, {c: sympy.Integer(c0)})
+            if value == 0 or _undefined(value):     # c0 is a (removable) singularity of a
+                continue
+            try:
+                if not self.oracle.is_zero(value):
+                    return sympy.Integer(c0), value
+            except SingularPoint:
+                continue
+        return None
+
+    def _solve_nonlinear(self, g: sympy.Expr, cands: Sequence[sympy.Symbol], what: str):
+        """(c, φ_c) for a constraint g = 0 that is linear in none of its coordinates: an angle c in
+        A sin c + B cos c = 0 (A, B free of c) is c = atan(-B/A), the branch of the principal value
+        (the other one is c + π; the test is local, at generic points of either branch), with
+        sin c = -B/ρ, cos c = A/ρ, ρ = √(A² + B²) (algebraic, hence exact in the tower); else
+        sympy's solver, where it gives one solution.  Only coordinates on which g depends at generic
+        points are tried (a syntactic occurrence can cancel: sympy would then "solve" 0 = b)."""
+        D = self.differ
+        n = 0
+        for _ in sympy.preorder_traversal(g):
+            n += 1
+            if n > 300:          # sympy.solve on a large nonlinear expression does not return
+                raise RestrictionError(f"cannot solve {what} {sympy.sstr(g)} = 0 for a coordinate")
+        real = [c for c in cands if not self.oracle.is_zero(D.diff(g, c))]
+        e = evaluated(g)
+        for c in real:
+            angle = _angle_solution(e, c)
+            if angle is not None:
+                A, B = angle
+                rho = sympy.sqrt(A ** 2 + B ** 2)
+                self.pivots.append(A)
+                self.roles.append(f"coefficient of sin({c}) in {what} (solved as {c} = atan(...), principal branch)")
+                return c, sympy.atan(-B / A), {sympy.sin(c): -B / rho, sympy.cos(c): A / rho, sympy.tan(c): -B / A}
+        for c in real:
+            try:
+                sols = sympy.solve(e, c, dict=False)
+            except Exception:  # sympy's solver may fail in many ways: try the next coordinate
+                continue
+            if len(sols) == 1 and not _undefined(sympy.sympify(sols[0])):
+                self.pivots.append(D.diff(g, c))
+                self.roles.append(f"derivative by {c} of {what}")
+                return c, sols[0], {}
+        raise RestrictionError(f"cannot solve {what} {sympy.sstr(g)} = 0 for a coordinate")
 
     def solve(self, g: sympy.Expr, what: str) -> None:
         """Solve the constraint g = 0 for one remaining coordinate and record it."""
@@ -367,12 +460,16 @@ class _State:
                 nonlinear.append((idx, c, a))
             elif not self.oracle.is_zero(a):
                 options.append(option(idx, c, a))
+        at: Dict[sympy.Symbol, sympy.Integer] = {}     # where a coefficient free of c was read off
         if not options:
-            # the DAGs are not simplified: g is linear in c iff da/dc vanishes at generic points
+            # the DAGs are not simplified: g is linear in c iff da/dc vanishes at generic points; the
+            # coefficient a is then read off at a value of c where it is defined (c = 0 can be a
+            # removable singularity, e.g. R·(...)/R)
             for idx, c, a in nonlinear:
                 if self.oracle.is_zero(D.diff(a, c)):
-                    a = D.xreplace(a, {c: sympy.Integer(0)})
-                    if not self.oracle.is_zero(a):
+                    read = self._free_of(a, c)
+                    if read is not None:
+                        at[c], a = read
                         options.append(option(idx, c, a))
         best = None
         if options:
@@ -383,34 +480,21 @@ class _State:
                 o[2] = self.pivot_key(o[6]) if o[0] >= 2 else 0
             o = min(group, key=lambda o: tuple(o[:5]))
             best = (None, o[5], o[6])
+        rules: Dict[sympy.Expr, sympy.Expr] = {}
         if best is not None:
             _, c, a = best
-            b = D.xreplace(g, {c: sympy.Integer(0)})
+            c0 = at.get(c, sympy.Integer(0))
+            b = D.xreplace(g, {c: c0})                  # g = a·c + b with a, b free of c
+            if c0 != 0:
+                b = D.add([b, D.mul([-1, c0, a])])
             value = D.mul([-1, b, D.inv(a)])
             self.pivots.append(a)
             self.roles.append(f"coefficient of {c} in {what}")
         else:
-            value = None
-            n = 0
-            for _ in sympy.preorder_traversal(g):
-                n += 1
-                if n > 300:          # sympy.solve on a large nonlinear expression does not return
-                    cands = []
-                    break
-            for c in cands:
-                try:
-                    sols = sympy.solve(g, c, dict=False)
-                except Exception:  # sympy's solver may fail in many ways: try the next coordinate
-                    continue
-                if len(sols) == 1:
-                    value = sols[0]
-                    self.pivots.append(D.diff(g, c))
-                    self.roles.append(f"derivative by {c} of {what}")
-                    break
-            if value is None:
-                raise RestrictionError(f"cannot solve {what} {sympy.sstr(g)} = 0 for a coordinate")
+            c, value, rules = self._solve_nonlinear(g, cands, what)
         self.constraints.append(g)
-        rep = {c: value}
+        rep = {c: value, **rules}
+        self.angle_rules.update(rules)
         memo: dict = {}
         for s in list(self.solved):
             self.solved[s] = self.differ.xreplace(self.solved[s], rep, memo)
