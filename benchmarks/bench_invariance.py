@@ -153,7 +153,7 @@ def run(variants, tests, a):
 def verdicts(entry, tests):
     """Per-test verdicts and the combined verdict of one (model, point)."""
     from flatcli.checks.combined import combine
-    from flatcli.checks.deadline import stopped_by_time_budget
+    from flatcli.kernel.deadline import stopped_by_time_budget
     # a test stopped by the job's time budget (just before --timeout) counts as a timeout here
     got = {t: "timeout" if stopped_by_time_budget(entry[t][0]) else entry[t][0]["verdict"]
            for t in tests if t in entry}

@@ -30,7 +30,7 @@ import tempfile
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 from . import __version__
-from .checks.deadline import stopped_by_time_budget
+from .kernel.deadline import stopped_by_time_budget
 from .merge import Unit
 from .result import EXPECT_JOB
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
-from .checks.deadline import stopped_by_time_budget
+from .kernel.deadline import stopped_by_time_budget
 from .model import Model
 
 
@@ -39,8 +39,8 @@ def merge_families(test: str, parts: Sequence[Tuple[str, Dict]]) -> Dict:
     (error before timeout before the budget's ``inconclusive``).  Otherwise the
     families' findings (Prop. 16) are joined into one ``inconclusive``.
     """
-    if len(parts) == 1 and not stopped_by_time_budget(parts[0][1]):
-        return parts[0][1]
+    if len(parts) == 1 and (parts[0][0] == "" or not stopped_by_time_budget(parts[0][1])):
+        return parts[0][1]      # one test result, or one family that finished
     results = dict(parts)
     families: Dict[str, Dict] = {}
     flat_leaves: List[Dict] = []

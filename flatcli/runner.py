@@ -13,14 +13,13 @@ Limits a runaway symbolic computation cannot escape:
 
 * ``timeout``: a job with a timeout runs in a forked child process, which its
   parent kills once the timeout has passed (a thread cannot stop sympy).  A little
-  before that, at the soft deadline (:func:`flatcli.checks.deadline.soft_deadline`),
-  the child's ``SIGALRM`` raises :class:`~flatcli.checks.deadline.TimeBudgetReached`
-  in the computation, and the job ends ``inconclusive`` naming the bound and the
-  phase the test had reached, instead of a bare ``timeout``.  Such an exception can
-  land in a weakref callback or a finalizer, where Python ignores it: the alarm then
-  fires again every :data:`REALARM_SECONDS`, and the kill at the timeout remains the
-  last resort.  A ``flat`` verdict reached in time is sent to the parent before its
-  parameterization is attempted, so a job stopped during that evidence-only step
+  before that, at the soft deadline (:func:`flatcli.kernel.deadline.soft_deadline`),
+  the kernel's next safe point raises :class:`~flatcli.kernel.deadline.TimeBudgetReached`
+  (no signal, no asynchronous exception: a flag compared with the clock where the
+  kernel's loops call :func:`flatcli.kernel.deadline.check`), and the job ends
+  ``inconclusive`` naming the bound and the phase the test had reached instead of a
+  bare ``timeout``.  A ``flat`` verdict reached in time is sent to the parent before
+  its parameterization is attempted, so a job stopped during that evidence-only step
   keeps its verdict.
 * ``memory_mb``: ``RLIMIT_AS`` of that child is set to its size at job start
   plus ``memory_mb`` MiB; the ``MemoryError`` becomes verdict ``error`` whose
@@ -47,7 +46,6 @@ import itertools
 import os
 import pickle
 import signal
-import sys
 import threading
 import time
 import traceback
@@ -60,7 +58,8 @@ import sympy
 from .childproc import read_child
 from .checks import available_tests, run_check
 from .checks.combined import EXPECT_JOB, certify_expected, expect_applies
-from .checks.deadline import TimeBudgetReached, current_phase, reset_phases, soft_deadline
+from .kernel import deadline
+from .kernel.deadline import TimeBudgetReached, soft_deadline
 from .checks.options import CheckOptions
 from .model import TEST_NAMES, Model
 from .result import CheckResult, point_value
@@ -408,7 +407,7 @@ def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem
         mem[0] = _limit_memory(limits.memory_mb)
         return _check(job, model, options, provisional, start)
     except TimeBudgetReached as exc:
-        _disarm_soft_deadline()
+        deadline.disarm()
         return budget_result(job.test, limits.timeout, exc.phase)
     except MemoryError:
         _restore_memory(mem[0])
@@ -442,46 +441,6 @@ def _send(fh, message) -> None:
     fh.flush()
 
 
-#: after a soft deadline whose exception a finalizer swallowed, the alarm fires again this often
-REALARM_SECONDS = 0.1
-
-
-def _on_alarm(signum, frame) -> None:
-    signal.setitimer(signal.ITIMER_REAL, REALARM_SECONDS)
-    raise TimeBudgetReached(current_phase())
-
-
-def _quiet_unraisable(unraisable) -> None:
-    """A soft deadline ignored in a finalizer is not worth a message (the alarm fires again)."""
-    if not isinstance(unraisable.exc_value, TimeBudgetReached):
-        sys.__unraisablehook__(unraisable)
-
-
-def _arm_soft_deadline(timeout: Optional[float]) -> None:
-    """In the job's child process: raise TimeBudgetReached at the soft deadline of ``timeout``."""
-    reset_phases()
-    if not timeout:
-        return
-    sys.unraisablehook = _quiet_unraisable
-    signal.signal(signal.SIGALRM, _on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, soft_deadline(timeout))
-
-
-def _disarm_soft_deadline() -> None:
-    if threading.current_thread() is threading.main_thread():
-        signal.setitimer(signal.ITIMER_REAL, 0)
-
-
-@contextlib.contextmanager
-def _alarm_blocked():
-    """No soft deadline while a message is written: a message cut in half would corrupt the pipe."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
-
-
 def _child(job: Job, options: CheckOptions, limits: Limits, wfd: int) -> None:
     """Body of the forked job process: never returns."""
     code = 0
@@ -490,15 +449,13 @@ def _child(job: Job, options: CheckOptions, limits: Limits, wfd: int) -> None:
         with os.fdopen(wfd, "wb") as fh:
             def provisional(r):
                 try:
-                    with _alarm_blocked():
-                        _send(fh, ("provisional", r))
+                    _send(fh, ("provisional", r))
                 except (MemoryError, OSError):
                     pass
-            _arm_soft_deadline(limits.timeout)
+            deadline.arm(soft_deadline(limits.timeout) if limits.timeout else None)
             final = _run_here(job, options, limits, provisional)
-            _disarm_soft_deadline()
-            with _alarm_blocked():
-                _send(fh, ("final", final))
+            deadline.disarm()
+            _send(fh, ("final", final))
     except BaseException:
         code = 1
     finally:

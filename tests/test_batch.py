@@ -157,7 +157,7 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal_or_quiet(monkeypatch):
 # ---------------------------------------------------------------- limits
 
 @pytest.mark.parametrize("jobs", ["1", "2"])
-def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs):
+def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs, stopped_by_the_limit):
     # the ruled test decides this fixture (not_flat by a definite quadratic form) in about a
     # second, so it is left out: the other three still need far longer than the timeout
     slow = ("derived", "reduction", "smith")
@@ -169,16 +169,30 @@ def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs):
     rep = report_of(out)
     by = {m["name"]: m for m in rep["models"]}
     for t in slow:
-        # the soft deadline (0.5 s before the timeout of 2 s) stops the test, which names the bound and its phase
         res = by["exploding_multi"]["tests"][t]
-        assert res["verdict"] == "inconclusive", (t, res["reason"])
-        assert res["assumptions"]["limit"] == {"timeout_seconds": 2.0}
-        budget = res["assumptions"]["time_budget"]
-        assert budget["soft_deadline_seconds"] == 1.5 and budget["phase"].startswith(f"the {t} test")
-        assert "time budget" in res["reason"] and "--timeout" in res["reason"]
+        assert stopped_by_the_limit(res, 2), (t, res["reason"])
+        if res["verdict"] == "inconclusive":     # stopped at a safe point: it says where
+            assert res["assumptions"]["time_budget"]["phase"].startswith(f"the {t} test")
     assert set(by["exploding_multi"]["tests"]["reduction"]["evidence"]["families"]) == {"mixed", "plain"}
     assert by["chain3"]["verdict"] == "flat"
     assert rep["complete"] is True
+
+
+def test_a_job_past_its_soft_deadline_stops_at_a_safe_point_and_names_its_phase(tmp_path):
+    # the 3D rigid body's reduction takes minutes, in many small steps (derivatives, generic
+    # evaluations): the soft deadline (1 s before the timeout) meets a safe point
+    out = tmp_path / "r.json"
+    r = run("check", ROOT / "models" / "reduction_rigid_body_3d.yaml", "--test", "reduction", "--timeout", "5",
+            "--jobs", "1", "--format", "json", "-o", out, "-q")
+    assert r.exit_code == 0, r.output
+    res = report_of(out)["models"][0]["tests"]["reduction"]
+    assert res["verdict"] == "inconclusive", res["reason"]
+    assert res["assumptions"]["limit"] == {"timeout_seconds": 5.0}
+    budget = res["assumptions"]["time_budget"]
+    assert budget["soft_deadline_seconds"] == 4
+    assert budget["phase"].startswith("the reduction test › family body_fixed_point › case generic")
+    assert "time budget" in res["reason"] and budget["phase"] in res["reason"]
+    assert set(res["evidence"]["families"]) == {"body_fixed_point"}
 
 
 @pytest.mark.parametrize("jobs", ["1", "2"])
@@ -198,9 +212,8 @@ def test_memory_limit_gives_error_naming_the_limit(tmp_path, jobs):
     assert {m["name"] for m in rep["models"]} == {"exploding_multi", "quadratic"}
 
 
-def test_limits_in_a_thread_use_a_child_process():
-    """Dask runs tasks in threads, where SIGALRM cannot be used: run_job forks, and the child's
-    alarm fires in the child's only thread."""
+def test_limits_in_a_thread_use_a_child_process(stopped_by_the_limit):
+    """Dask runs tasks in threads, where SIGALRM cannot be used: run_job forks."""
     import threading
     m = load_model(str(EXPLODING))
     job = runner.build_jobs([m], ["derived"])[0]
@@ -208,9 +221,7 @@ def test_limits_in_a_thread_use_a_child_process():
     t = threading.Thread(target=lambda: out.update(runner.run_job(job, CheckOptions(), runner.Limits(1.0))))
     t.start()
     t.join(60)
-    # the forked child's own main thread arms the soft deadline: a named inconclusive, not a kill
-    res = out["result"]
-    assert res["verdict"] == "inconclusive" and "time_budget" in res["assumptions"] and out["index"] == 0
+    assert stopped_by_the_limit(out["result"], 1) and out["index"] == 0
 
 
 # ---------------------------------------------------------------- nothing lost
@@ -392,15 +403,13 @@ def test_dask_cluster_gives_the_loky_report(cluster, tmp_path):
     assert len(json.loads(dask.stdout)["models"]) == 9
 
 
-def test_dask_workers_enforce_the_timeout(cluster):
+def test_dask_workers_enforce_the_timeout(cluster, stopped_by_the_limit):
     r = run("check", EXPLODING, DATA / "chain3.yaml", "--test", "derived", "--test", "smith", "--timeout", "1",
             "--backend", "dask", "--scheduler", cluster.scheduler_address, "--format", "json", "-q")
     rep = json.loads(r.stdout)
     by = {m["name"]: m for m in rep["models"]}
     for t in ("derived", "smith"):
-        res = by["exploding_multi"]["tests"][t]
-        assert res["verdict"] == "inconclusive" and "time_budget" in res["assumptions"]
-        assert res["assumptions"]["limit"] == {"timeout_seconds": 1.0}
+        assert stopped_by_the_limit(by["exploding_multi"]["tests"][t], 1)
     assert by["chain3"]["verdict"] == "flat"
 
 

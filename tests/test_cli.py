@@ -86,25 +86,23 @@ def test_missing_path_is_a_model_error():
     assert r.exit_code == 3
 
 
-def test_timeout_stops_the_job_by_name_and_the_batch_goes_on(tmp_path):
+def test_timeout_stops_the_job_by_name_and_the_batch_goes_on(tmp_path, stopped_by_the_limit):
     out = tmp_path / "r.json"
     r = run("check", DATA / "exploding.yaml", DATA / "chain3.yaml", "--test", "derived", "--timeout", "1",
             "--jobs", "1", "--format", "json", "-o", out, "-q")
     rep = json.loads(out.read_text())
     by = {m["name"]: m for m in rep["models"]}
-    stopped = by["exploding"]["tests"]["derived"]      # by the soft deadline, before the timeout
-    assert stopped["verdict"] == "inconclusive" and "time_budget" in stopped["assumptions"]
+    assert stopped_by_the_limit(by["exploding"]["tests"]["derived"], 1)
     assert by["chain3"]["verdict"] == "flat"
     assert r.exit_code == 0
 
 
-def test_timeout_in_worker_processes(tmp_path):
+def test_timeout_in_worker_processes(tmp_path, stopped_by_the_limit):
     out = tmp_path / "r.json"
     run("check", DATA / "exploding.yaml", DATA / "chain3.yaml", "--test", "derived", "--timeout", "1",
         "--jobs", "2", "--format", "json", "-o", out, "-q")
     by = {m["name"]: m for m in json.loads(out.read_text())["models"]}
-    stopped = by["exploding"]["tests"]["derived"]
-    assert stopped["verdict"] == "inconclusive" and "time_budget" in stopped["assumptions"]
+    assert stopped_by_the_limit(by["exploding"]["tests"]["derived"], 1)
     assert by["chain3"]["verdict"] == "flat"
 
 

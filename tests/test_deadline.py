@@ -1,8 +1,11 @@
-"""The job's time budget seen from inside a test (flatcli.checks.deadline) and what the runner,
+"""The job's time budget seen from inside a test (flatcli.kernel.deadline) and what the runner,
 the merge and the cache make of a result it stopped."""
 from flatcli.cache import machine_dependent
 from flatcli.checks.combined import expectation_findings
-from flatcli.checks.deadline import current_phase, phase, soft_deadline, stopped_by_time_budget
+import pytest
+
+from flatcli.kernel import deadline
+from flatcli.kernel.deadline import TimeBudgetReached, current_phase, phase, soft_deadline, stopped_by_time_budget
 from flatcli.merge import merge_families
 from flatcli.model import Expect
 from flatcli.runner import budget_result
@@ -10,7 +13,7 @@ from flatcli.runner import budget_result
 
 def test_soft_deadline_leaves_a_margin_before_the_timeout():
     assert soft_deadline(1) == 0.5
-    assert soft_deadline(4) == 3.5
+    assert soft_deadline(4) == 3
     assert soft_deadline(20) == 18
     assert soft_deadline(60) == 58
     assert all(t / 2 <= soft_deadline(t) < t for t in (0.1, 0.7, 3, 17, 1000))
@@ -57,3 +60,23 @@ def test_an_expected_verdict_missed_at_the_time_budget_is_a_limit_not_a_mismatch
     expect = Expect(flat=True, tests={"reduction": ("flat",)})
     out = expectation_findings(expect, "inconclusive", {"reduction": stopped}, {})
     assert [f["kind"] for f in out if f["test"] == "reduction"] == ["limit"]
+
+
+def test_safe_points_raise_only_once_armed_and_past_the_deadline(monkeypatch):
+    deadline.check()                         # not armed: nothing happens
+    deadline.arm(60)
+    deadline.check()                         # armed, not yet passed
+    with phase("the smith test"):
+        later = deadline.time.monotonic() + 61
+        monkeypatch.setattr(deadline.time, "monotonic", lambda: later)
+        with pytest.raises(TimeBudgetReached) as info:
+            deadline.check()
+    assert info.value.phase == "the smith test"
+    with pytest.raises(TimeBudgetReached):   # still passed: a swallowed one is raised again
+        deadline.check()
+    with pytest.raises(TimeBudgetReached):   # entering a phase is a safe point too
+        with phase("x"):
+            pass
+    deadline.disarm()
+    deadline.check()
+    assert current_phase() == ""

@@ -209,8 +209,9 @@ def test_the_prolong_hint_is_not_given_where_a_larger_prolong_changes_nothing(tm
 # ---------------------------------------------------------------- item 6: timeouts
 
 
-def test_timeouts_never_raise_inside_the_computation(tmp_path, monkeypatch):
-    """No SIGALRM handler, no unraisable exception: the child process is killed instead."""
+def test_timeouts_never_raise_inside_the_computation(tmp_path, monkeypatch, stopped_by_the_limit):
+    """No SIGALRM handler, no unraisable exception: the kernel stops at its safe points
+    (flatcli.kernel.deadline.check), or the child process is killed."""
     import signal
     unraisable, handlers = [], []
     monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
@@ -221,7 +222,7 @@ def test_timeouts_never_raise_inside_the_computation(tmp_path, monkeypatch):
             "--jobs", "1", "--format", "json", "-o", out, "-q")
     assert r.exit_code == 0
     by = {m["name"]: m for m in json.loads(out.read_text())["models"]}
-    assert by["exploding"]["tests"]["derived"]["verdict"] == "timeout"
+    assert stopped_by_the_limit(by["exploding"]["tests"]["derived"], 1)
     assert by["chain3"]["verdict"] == "flat"
     assert unraisable == [] and signal.SIGALRM not in handlers
 

@@ -11,7 +11,7 @@ import importlib
 from typing import Callable, Dict, Optional
 
 from ..model import TEST_NAMES
-from .deadline import phase
+from ..kernel.deadline import phase
 from .parameterization import with_parameterization
 
 _MODULES = {"derived": "derived", "reduction": "reduction", "ruled": "ruled", "smith": "smith"}

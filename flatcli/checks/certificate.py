@@ -28,7 +28,7 @@ from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
 from ..kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
 from ..model import split_jet
-from .deadline import phase
+from ..kernel.deadline import check as check_deadline, phase
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
@@ -169,6 +169,7 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
                     ech.add(r)
             echelons.append(ech)
         for K in range(start, order + 1):
+            check_deadline()
             rJ = max(e.rank for e in echelons)
             rJE = max(_rank_with(e, units) for e in echelons)
             for ech, (_, rows) in zip(echelons, per_point):
@@ -222,6 +223,7 @@ def _symbolic_certificate(system: ExplicitSystem, outputs: List[sympy.Expr], ora
 
     unit_syms = list(system.states) + list(system.inputs)
     for K in range(_lower_order(system), max_order + 1):
+        check_deadline()
         rows = [e for k in range(K + 1) for e in level(k)]
         L = input_order(rows + level(K + 1), system)
         coords = list(system.states) + [input_jet(u, k) for k in range(max(L, 1)) for u in system.inputs]

@@ -17,7 +17,7 @@ from ..kernel.jets import ConversionError, model_to_explicit
 from ..model import TEST_NAMES, Expect, Model
 from ..result import EXPECT_JOB, CheckResult, canonical
 from .certificate import POINT_BOUND, certify_flat_output
-from .deadline import stopped_by_time_budget
+from ..kernel.deadline import stopped_by_time_budget
 from .options import CheckOptions
 
 CERTIFICATE = ("Fliess-Levine-Martin-Rouchon 1995, Def. 1 (Levine 2011, Def. 2.1): y is a flat output iff "

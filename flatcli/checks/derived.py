@@ -20,7 +20,7 @@ from ..result import CheckResult, canonical, singular_set
 from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, simplify_integral
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
-from .deadline import phase
+from ..kernel.deadline import phase
 from .derived_multi import multi_input_check
 from .options import CheckOptions
 

@@ -33,7 +33,7 @@ from ..kernel.jets import ExplicitSystem, input_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
-from .deadline import phase
+from ..kernel.deadline import phase
 from .options import CheckOptions
 
 GARDNER_SHADWICK = ("Gardner-Shadwick 1992: x' = f(x, u) is static feedback linearizable iff its derived flag "

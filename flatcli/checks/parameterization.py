@@ -38,7 +38,7 @@ from ..model import Location, jet_symbol, split_jet
 from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
-from .deadline import TimeBudgetReached
+from ..kernel.deadline import TimeBudgetReached
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)

@@ -12,6 +12,7 @@ from typing import Dict
 
 from sympy import sympify
 
+from . import deadline
 from .generic import PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_mod
 
 
@@ -101,6 +102,7 @@ class DagOracle(GenericOracle):
         out = []
         idx = 0
         while len(out) < self.points and idx < self.max_tries:
+            deadline.check()        # a safe point of the job's time budget
             memo = self._memos.setdefault(idx, IdMemo())
             try:
                 out.append(PointMatrix([[evaluate_dag_mod(sympify(x), self.point(idx), memo) for x in row]

@@ -34,6 +34,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import mpmath
 import sympy
 
+from . import deadline
 from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, atan_mod, log_mod,  # noqa: F401
                     power_mod, rational_reconstruction, reduce_fraction, split_log_terms)
 
@@ -674,6 +675,7 @@ def _vg_mod(e, point, index, memo, values):
 
 def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERIC_DIGITS) -> mpmath.mpf:
     """Value of ``expr`` at the real point where every symbol has its rational value."""
+    deadline.check()        # numeric values of large expressions are slow: one safe point per entry
     expr = sympy.sympify(expr)
     subs = {s: sympy.Rational(point.value(s).numerator, point.value(s).denominator)
             for s in expr.free_symbols}
@@ -949,6 +951,7 @@ class GenericOracle:
         idx = 0
         bound = self.max_tries
         while len(out) < self.points and idx < bound:
+            deadline.check()        # a safe point of the job's time budget (every generic evaluation)
             try:
                 m = evaluate_matrix(entries, self.point(idx), modular)
                 if not m.exact:

@@ -27,6 +27,7 @@ from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import sympy
 
+from . import deadline
 from .generic import GenericOracle
 
 ZERO = sympy.Integer(0)
@@ -167,6 +168,7 @@ class WorkBudget:
         return self.deadline is not None and time.monotonic() > self.deadline
 
     def charge(self, amount: int) -> None:
+        deadline.check()            # a safe point of the job's time budget (every charged simplification)
         self.used += amount
         if self.limit is not None and self.used > self.limit:
             raise BudgetExhausted(f"the symbolic work bound of {self.limit} operations was reached")
@@ -219,6 +221,7 @@ class OreAlgebra:
         key = (a, k)
         hit = self._der.get(key)
         if hit is None:
+            deadline.check()
             hit = self.simplify(self.derivation(self.derivative(a, k - 1)))
             if self.max_ops is not None and ops(hit) > self.max_ops:
                 raise TooLarge(f"a coefficient derivative exceeds {self.max_ops} operations")

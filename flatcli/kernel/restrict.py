@@ -36,6 +36,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..model import jet_symbol, split_jet
+from . import deadline
 from .generic import GenericOracle, SingularPoint
 from .jets import TIME, ExplicitSystem, input_jet
 
@@ -179,6 +180,7 @@ class Differ:
         hit = self._d.get(key)
         if hit is not None:
             return hit
+        deadline.check()            # a safe point of the job's time budget (every new derivative)
         if e.is_Symbol:
             out = sympy.Integer(1)
         elif e.is_Add:
@@ -235,6 +237,8 @@ def dag_size(exprs, limit: Optional[int] = None) -> int:
         seen.add(id(e))
         if limit is not None and len(seen) > limit:
             break
+        if not len(seen) & 0xFFF:
+            deadline.check()
         stack.extend(e.args)
     return len(seen)
 
@@ -424,6 +428,7 @@ class _State:
 
     def solve(self, g: sympy.Expr, what: str) -> None:
         """Solve the constraint g = 0 for one remaining coordinate and record it."""
+        deadline.check()
         g = self.sub(g)
         D = self.differ
         if self.max_nodes is not None and dag_size([g], self.max_nodes) > self.max_nodes:

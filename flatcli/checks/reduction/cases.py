@@ -18,7 +18,7 @@ from ...kernel.restrict import Differ, RestrictionError, RestrictionSizeLimit, d
 from ...model import Candidate, Model, jet_symbol, split_jet
 from ...result import canonical
 from ..certificate import DerivativeSource, certify_flat_output
-from ..deadline import phase
+from ...kernel.deadline import phase
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag

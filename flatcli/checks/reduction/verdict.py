@@ -12,7 +12,7 @@ from ...kernel.jets import ConversionError, model_to_explicit
 from ...kernel.restrict import prolong
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
-from ..deadline import phase
+from ...kernel.deadline import phase
 from ..options import CheckOptions
 from .cases import MAX_CASES, Family
 from .conditions import Solver, nonzero_symbols, positive_symbols

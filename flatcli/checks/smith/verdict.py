@@ -17,7 +17,7 @@ from ...kernel.series import plain_symbol
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
 from ..certificate import Certificate, certify_flat_output
-from ..deadline import phase
+from ...kernel.deadline import phase
 from ..options import CheckOptions
 from ..tangent import THEOREM as TANGENT_THEOREM
 from ..tangent import TangentRanks, tangent_ranks
