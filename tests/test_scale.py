@@ -5,9 +5,11 @@ import random
 import time
 from fractions import Fraction
 
+import pytest
 import sympy as sp
 
 from flatcli.checks.derived import single_input_check
+from flatcli.checks.derived_multi import multi_input_check
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.distributions import (derived_flag, fields_rank_generic, system_distribution,
                                           system_manifold)
@@ -126,4 +128,31 @@ def test_a_40_state_strict_feedback_system_is_flat_in_seconds():
     res = single_input_check(system, OPT.oracle(), OPT)
     assert res.verdict == "flat" and res.flat_output == ["x1"]
     assert res.evidence["certificate"]["ok"]
+    assert time.perf_counter() - t < 60
+
+
+def _brunovsky(n: int, m: int = 4) -> ExplicitSystem:
+    us = sp.symbols(f"u1:{m + 1}", real=True)
+    states, eqs = [], []
+    for j in range(m):
+        c = sp.symbols(f"c{j + 1}_1:{n // m + 1}", real=True)
+        states += c
+        eqs += list(c[1:]) + [us[j]]
+    return ExplicitSystem(tuple(states), us, tuple(eqs))
+
+
+def test_four_brunovsky_chains_of_300_states_are_flat_with_their_heads():
+    # 56.5 s before the coordinate levels and the sparse ansatz rows; about 1 s now
+    res = multi_input_check(_brunovsky(300), OPT.oracle(), OPT)
+    assert res.verdict == "flat" and res.flat_output == ["c1_1", "c2_1", "c3_1", "c4_1"]
+    assert res.evidence["brunovsky_indices"] == [75, 75, 75, 75] and res.evidence["certificate"]["ok"]
+
+
+@pytest.mark.slow
+def test_a_1000_state_chain_is_flat_within_the_issue_bound():
+    n = 1000
+    xs = sp.symbols(f"c0:{n}", real=True)
+    t = time.perf_counter()
+    res = single_input_check(ExplicitSystem(tuple(xs), (u,), tuple(xs[1:]) + (u,)), OPT.oracle(), OPT)
+    assert res.verdict == "flat" and res.flat_output == ["c0"] and res.evidence["certificate"]["ok"]
     assert time.perf_counter() - t < 60
