@@ -2,6 +2,7 @@
 import sympy as sp
 
 from flatcli.checks import parameterization as P
+from flatcli.checks import param_solvers as S
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem
@@ -98,7 +99,7 @@ def test_car_with_two_trailers_reports_the_chain_of_derivatives():
 
 def test_shifted_angle_through_its_tangent():
     a, b, c, t = sp.symbols("a b c t")
-    sol = P._solve_through_tangent(a * sp.sin(t - c) - b * sp.cos(t - c), t)
+    sol = S.solve_through_tangent(a * sp.sin(t - c) - b * sp.cos(t - c), t)
     assert sp.simplify(sol - (sp.atan(b / a) + c)) == 0
 
 

@@ -39,6 +39,8 @@ from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
+from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
+                            solve_through_tangent_reduced, tree_size)
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
@@ -81,7 +83,7 @@ def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, sin
                work: _Work, abstract: bool = False) -> Optional[sympy.Expr]:
     """unknown as a function of the other symbols of ``eq = 0``, or None."""
     small, back = _abstract(eq, unknown) if abstract else (eq, {})
-    if _size(small) > LINEAR_MAX_OPS:
+    if tree_size(small) > LINEAR_MAX_OPS:
         return None
     sol = _solve_small(small, unknown, oracle, single, work, extended=abstract)
     if sol is None:
@@ -105,84 +107,29 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
         except SingularPoint:
             return None
         return -eq.xreplace({unknown: 0}) / coeff
-    if not single or _size(eq) > SOLVE_MAX_OPS:
+    if not single or tree_size(eq) > SOLVE_MAX_OPS:
         return None
     work.spend(20)
-    sol = _solve_through_tangent(eq, unknown, two_argument=extended)
+    sol = solve_through_tangent(eq, unknown, two_argument=extended)
     if sol is not None:
         work.last_branch = (f"{unknown.name}: atan2(n, d), cos {unknown.name} with the sign of d; adding pi gives "
                             f"the other solution" if sol.has(sympy.atan2) else
                             f"{unknown.name}: atan, the angle (shifted by its offset) in (-pi/2, pi/2); "
                             f"adding pi gives the other solution")
         return sol
-    sol = _solve_through_tangent_reduced(eq, unknown, oracle) if extended else None
+    sol = solve_through_tangent_reduced(eq, unknown, oracle) if extended else None
     if sol is not None:
         work.last_branch = (f"{unknown.name}: atan, the angle in (-pi/2, pi/2); adding pi gives the other "
                             f"solution")
         return sol
-    sol = _solve_through_sine(eq, unknown) if extended else None
+    sol = solve_through_sine(eq, unknown) if extended else None
     if sol is not None:
         work.last_branch = f"{unknown.name}: {'asin' if sol.has(sympy.asin) else 'acos'}, the principal value"
         return sol
-    sol = _solve_quadratic(eq, unknown)
+    sol = solve_quadratic(eq, unknown)
     if sol is not None:
         work.last_branch = f"{unknown.name}: the root with +sqrt of the quadratic equation"
     return sol
-
-
-def _solve_through_tangent_reduced(eq: sympy.Expr, unknown: sympy.Symbol,
-                                   oracle: GenericOracle) -> Optional[sympy.Expr]:
-    """θ = atan(T) for an equation polynomial in sin θ, cos θ (tan θ) whose numerator, with
-    sin θ = T·c and c² = cos²θ = 1/(1 + T²), is c^j·g(T) (the crane's load direction:
-    −ÿ2 + (−g sin θ − (ÿ1 + g sin θ cos θ) cos θ/(1 − cos²θ)) sin θ = 0); the factors of g, linear
-    or quadratic, are tried in turn, and a root is kept only if it solves the equation (decided at
-    random points: clearing denominators may add roots)."""
-    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
-    if not trig or any(f.args[0] != unknown for f in trig):
-        return None
-    T, c = sympy.Dummy("T"), sympy.Dummy("c")
-    e = eq.xreplace({sympy.tan(unknown): T, sympy.sin(unknown): T * c, sympy.cos(unknown): c})
-    num = sympy.numer(sympy.together(e))
-    if unknown in num.free_symbols or not num.is_polynomial(c):
-        return None
-    poly = sympy.Poly(sympy.expand(num), c)
-    even = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
-    odd = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
-    for part, other in ((even, odd), (odd, even)):
-        if other == 0 or sympy.cancel(other) == 0:
-            g = sympy.factor(sympy.numer(sympy.together(part)))
-            for factor in sorted({f.base if f.is_Pow else f for f in sympy.Mul.make_args(g)
-                                  if T in f.free_symbols}, key=sympy.default_sort_key):
-                slope = sympy.diff(factor, T)
-                root = (sympy.cancel(-factor.xreplace({T: 0}) / slope) if T not in slope.free_symbols
-                        else _solve_quadratic(factor, T))
-                if root is None:
-                    continue
-                try:                # a root of the cleared denominators (sin θ = 0 above) is no solution
-                    if oracle.is_zero(eq.xreplace({unknown: sympy.atan(root)})):
-                        return sympy.atan(root)
-                except SingularPoint:
-                    continue
-    return None
-
-
-def _solve_through_sine(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
-    """θ = asin(S) (acos(C)) when eq depends on θ only through sin θ (cos θ) and is linear in it
-    (e.g. a − u·sin θ = 0 gives θ = asin(a/u)); the principal value is taken."""
-    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
-    kinds = {type(f) for f in trig}
-    if len(trig) != 1 or kinds == {sympy.tan} or next(iter(trig)).args[0] != unknown:
-        return None
-    f = next(iter(trig))
-    S = sympy.Dummy("S")
-    e = eq.xreplace({f: S})
-    if unknown in e.free_symbols:
-        return None
-    slope = sympy.diff(e, S)
-    if S in slope.free_symbols or slope == 0:
-        return None
-    inverse = sympy.asin if isinstance(f, sympy.sin) else sympy.acos
-    return inverse(-e.xreplace({S: 0}) / slope)
 
 
 COMPACT_MAX_OPS = 2000   # expressions of the flat jets larger than this are differentiated as they are
@@ -191,13 +138,13 @@ COMPACT_MAX_OPS = 2000   # expressions of the flat jets larger than this are dif
 def _compact(e: sympy.Expr) -> sympy.Expr:
     """e or factor(together(e)), the smaller (tree nodes): before a derivative on the flat jets, so that
     the back-substituted angle of one trailer does not double the size of the next equation."""
-    if _size(e, COMPACT_MAX_OPS) > COMPACT_MAX_OPS:
+    if tree_size(e, COMPACT_MAX_OPS) > COMPACT_MAX_OPS:
         return e
     inner = {f: f.func(_compact(f.args[0])) for f in e.atoms(sympy.atan, sympy.sin, sympy.cos) if f.args[0].args}
     c = e.xreplace(inner) if inner else e
     if not (c.is_Add and all(isinstance(a, (sympy.atan, sympy.Symbol)) for a in c.args)):
         c = sympy.factor(sympy.together(c))
-    return c if _size(c) < _size(e) else e
+    return c if tree_size(c) < tree_size(e) else e
 
 
 def _abstract(eq: sympy.Expr, unknown: sympy.Symbol):
@@ -224,77 +171,6 @@ def _abstract(eq: sympy.Expr, unknown: sympy.Symbol):
         terms.append(hold(sympy.Mul(*known)) * sympy.Mul(*other))
     small = hold(sympy.Add(*free)) + sympy.Add(*terms)
     return small, back
-
-
-def _solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
-    """A root of eq = 0 when its numerator is a polynomial of degree 2 in the unknown.
-
-    General ``sympy.solve`` is not used: on some 100-node equations it ran for minutes.  The
-    root with +sqrt is taken; the substitution check decides whether this branch is right.
-    """
-    num = sympy.numer(sympy.together(eq))
-    if not num.is_polynomial(unknown):
-        return None
-    P = sympy.Poly(num, unknown)
-    if P.degree() != 2:
-        return None
-    a, b, c = P.all_coeffs()
-    if any(unknown in k.free_symbols for k in (a, b, c)):
-        return None
-    return (-b + sympy.sqrt(b ** 2 - 4 * a * c)) / (2 * a)
-
-
-def _solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol, two_argument: bool = False) -> Optional[sympy.Expr]:
-    """θ = atan(T) when eq depends on θ only through sin θ, cos θ, tan θ and, with sin θ = T cos θ,
-    becomes cos θ^k · g(T) with g free of θ (e.g. a·sin θ − b·cos θ = 0 gives θ = atan(b/a)).
-    The same for one shifted angle θ ± c (c free of θ, e.g. θ0 − θ1 of a trailer): θ = ±(atan(T) − c).
-    With ``two_argument`` a linear g gives θ = atan2(n, d) for T = n/d (the flag-order route: the
-    heading of a car from its velocity (ẋ, ẏ), defined all around the circle)."""
-    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
-    args = {f.args[0] for f in trig}
-    if len(args) == 1 and args != {unknown}:
-        arg = args.pop()
-        slope = sympy.diff(arg, unknown)
-        if slope not in (1, -1) or unknown in sympy.diff(arg, unknown).free_symbols:
-            return None
-        phi = sympy.Dummy("phi")
-        rest = arg - slope * unknown
-        inner = _solve_through_tangent(eq.xreplace({f: f.func(phi) for f in trig}), phi)
-        if inner is None or unknown in inner.free_symbols:
-            return None
-        return (inner - rest) / slope
-    if not trig or any(f.args[0] != unknown for f in trig):
-        return None
-    T = sympy.Dummy("T")
-    c = sympy.cos(unknown)
-    e = sympy.together(eq.xreplace({sympy.tan(unknown): T, sympy.sin(unknown): T * c}))
-    num = sympy.factor(sympy.numer(e))
-    factors = sympy.Mul.make_args(num)
-    rest = sympy.Mul(*[f for f in factors if not (f == c or (f.is_Pow and f.base == c))])
-    if unknown in rest.free_symbols or T not in rest.free_symbols:
-        return None
-    slope = sympy.diff(rest, T)
-    if T not in slope.free_symbols:
-        if slope == 0:
-            return None
-        ratio = sympy.cancel(-rest.xreplace({T: 0}) / slope)
-        if two_argument:
-            n, d = sympy.fraction(ratio)
-            return sympy.atan2(n, d)
-        return sympy.atan(ratio)
-    root = _solve_quadratic(rest, T)
-    return sympy.atan(root) if root is not None else None
-
-
-def _size(e: sympy.Expr, limit: int = LINEAR_MAX_OPS) -> int:
-    """Number of nodes of the expression tree, counted up to ``limit + 1`` (deterministic, and
-    cheap even on the huge trees of high derivatives)."""
-    n = 0
-    for _ in sympy.preorder_traversal(e):
-        n += 1
-        if n > limit:
-            break
-    return n
 
 
 def _depends(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, work: _Work) -> bool:
@@ -327,7 +203,7 @@ def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.
 
 
 def _display(e: sympy.Expr) -> sympy.Expr:
-    if _size(e, 2000) > 2000 or sympy.count_ops(e) > DISPLAY_MAX_OPS:
+    if tree_size(e, 2000) > 2000 or sympy.count_ops(e) > DISPLAY_MAX_OPS:
         return e
     try:
         s = sympy.simplify(e)
@@ -374,7 +250,7 @@ def _output_equations(system: ExplicitSystem, outputs: Sequence[sympy.Expr], Ys,
     eqs: List[sympy.Expr] = []
     level = list(outputs)
     for k in range(order + 1):
-        if any(_size(e) > LINEAR_MAX_OPS for e in level):
+        if any(tree_size(e) > LINEAR_MAX_OPS for e in level):
             return (f"size bound reached: the derivatives of order {k} of the flat "
                     f"output exceed LINEAR_MAX_OPS = {LINEAR_MAX_OPS} nodes: not solved")
         eqs += [sympy.expand(e - jet_symbol(Y, k)) if e.is_polynomial() else e - jet_symbol(Y, k)
@@ -521,7 +397,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     level, later = list(outputs), []
     for k in range(1, order + 1):
         level = [D(e) for e in level]
-        if any(_size(e) > SOLVE_MAX_OPS for e in level):
+        if any(tree_size(e) > SOLVE_MAX_OPS for e in level):
             break
         later.append([e - jet_symbol(Y, k) for e, Y in zip(level, Ys)])
     jets = {s for e in eqs + [e for lv in later for e in lv] for s in e.free_symbols
@@ -638,7 +514,7 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
     for i, e in enumerate(eqs):
         e = sympy.sympify(e)
         bound = ABSTRACT_MAX_OPS if abstract else LINEAR_MAX_OPS
-        size = _size(e, bound)
+        size = tree_size(e, bound)
         if size > bound:
             continue
         us = sorted((u for u in e.free_symbols & live_set if _depends(e, u, oracle, work)),
@@ -713,12 +589,12 @@ def _shown_chain(phi, flag: "_FlagJets", system: ExplicitSystem, outputs, Ys):
     """(φ, where): φ expanded when that stays within LINEAR_MAX_OPS nodes (``where`` empty), else φ in
     terms of the placeholders it uses, renamed W1, W2, ... (creation order), and their definitions."""
     expanded = {u: flag.expand(e) for u, e in phi.items()}
-    if all(_size(e) <= LINEAR_MAX_OPS for e in expanded.values()):
+    if all(tree_size(e) <= LINEAR_MAX_OPS for e in expanded.values()):
         return expanded, []
     inline: Dict[sympy.Symbol, sympy.Expr] = {}
     for p, e in flag.values.items():                 # creation order: earlier placeholders first
         e = e.xreplace(inline)
-        if _size(e) <= INLINE_MAX_OPS:
+        if tree_size(e) <= INLINE_MAX_OPS:
             inline[p] = e
     phi = {u: e.xreplace(inline) for u, e in phi.items()}
     values = {p: e.xreplace(inline) for p, e in flag.values.items() if p not in inline}

@@ -1,0 +1,141 @@
+"""One unknown from one equation, for the parameterization (:mod:`flatcli.checks.parameterization`).
+
+Closed-form solvers used one unknown at a time (Fliess, Levine, Martin, Rouchon 1995, §3: the
+flag is solved triangularly): the root of a quadratic, an angle through its tangent (atan or
+atan2), through its sine or cosine, and through the homogeneous linear factors in (cos θ, sin θ)
+of the numerator of an equation polynomial in them.  Every root found here is only a candidate:
+the caller checks the whole parameterization by substitution at random jets.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import sympy
+
+from ..kernel.generic import GenericOracle, SingularPoint
+
+
+def tree_size(e: sympy.Expr, limit: int = 1200) -> int:
+    """Number of nodes of the expression tree, counted up to ``limit + 1`` (deterministic, and
+    cheap even on the huge trees of high derivatives)."""
+    n = 0
+    for _ in sympy.preorder_traversal(e):
+        n += 1
+        if n > limit:
+            break
+    return n
+
+
+def solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
+    """A root of eq = 0 when its numerator is a polynomial of degree 2 in the unknown.
+
+    General ``sympy.solve`` is not used: on some 100-node equations it ran for minutes.  The
+    root with +sqrt is taken; the substitution check decides whether this branch is right.
+    """
+    num = sympy.numer(sympy.together(eq))
+    if not num.is_polynomial(unknown):
+        return None
+    P = sympy.Poly(num, unknown)
+    if P.degree() != 2:
+        return None
+    a, b, c = P.all_coeffs()
+    if any(unknown in k.free_symbols for k in (a, b, c)):
+        return None
+    return (-b + sympy.sqrt(b ** 2 - 4 * a * c)) / (2 * a)
+
+
+def solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol, two_argument: bool = False) -> Optional[sympy.Expr]:
+    """θ = atan(T) when eq depends on θ only through sin θ, cos θ, tan θ and, with sin θ = T cos θ,
+    becomes cos θ^k · g(T) with g free of θ (e.g. a·sin θ − b·cos θ = 0 gives θ = atan(b/a)).
+    The same for one shifted angle θ ± c (c free of θ, e.g. θ0 − θ1 of a trailer): θ = ±(atan(T) − c).
+    With ``two_argument`` a linear g gives θ = atan2(n, d) for T = n/d (the flag-order route: the
+    heading of a car from its velocity (ẋ, ẏ), defined all around the circle)."""
+    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    args = {f.args[0] for f in trig}
+    if len(args) == 1 and args != {unknown}:
+        arg = args.pop()
+        slope = sympy.diff(arg, unknown)
+        if slope not in (1, -1) or unknown in sympy.diff(arg, unknown).free_symbols:
+            return None
+        phi = sympy.Dummy("phi")
+        rest = arg - slope * unknown
+        inner = solve_through_tangent(eq.xreplace({f: f.func(phi) for f in trig}), phi)
+        if inner is None or unknown in inner.free_symbols:
+            return None
+        return (inner - rest) / slope
+    if not trig or any(f.args[0] != unknown for f in trig):
+        return None
+    T = sympy.Dummy("T")
+    c = sympy.cos(unknown)
+    e = sympy.together(eq.xreplace({sympy.tan(unknown): T, sympy.sin(unknown): T * c}))
+    num = sympy.factor(sympy.numer(e))
+    factors = sympy.Mul.make_args(num)
+    rest = sympy.Mul(*[f for f in factors if not (f == c or (f.is_Pow and f.base == c))])
+    if unknown in rest.free_symbols or T not in rest.free_symbols:
+        return None
+    slope = sympy.diff(rest, T)
+    if T not in slope.free_symbols:
+        if slope == 0:
+            return None
+        ratio = sympy.cancel(-rest.xreplace({T: 0}) / slope)
+        if two_argument:
+            n, d = sympy.fraction(ratio)
+            return sympy.atan2(n, d)
+        return sympy.atan(ratio)
+    root = solve_quadratic(rest, T)
+    return sympy.atan(root) if root is not None else None
+
+
+def solve_through_tangent_reduced(eq: sympy.Expr, unknown: sympy.Symbol,
+                                   oracle: GenericOracle) -> Optional[sympy.Expr]:
+    """θ = atan(T) for an equation polynomial in sin θ, cos θ (tan θ) whose numerator, with
+    sin θ = T·c and c² = cos²θ = 1/(1 + T²), is c^j·g(T) (the crane's load direction:
+    −ÿ2 + (−g sin θ − (ÿ1 + g sin θ cos θ) cos θ/(1 − cos²θ)) sin θ = 0); the factors of g, linear
+    or quadratic, are tried in turn, and a root is kept only if it solves the equation (decided at
+    random points: clearing denominators may add roots)."""
+    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    if not trig or any(f.args[0] != unknown for f in trig):
+        return None
+    T, c = sympy.Dummy("T"), sympy.Dummy("c")
+    e = eq.xreplace({sympy.tan(unknown): T, sympy.sin(unknown): T * c, sympy.cos(unknown): c})
+    num = sympy.numer(sympy.together(e))
+    if unknown in num.free_symbols or not num.is_polynomial(c):
+        return None
+    poly = sympy.Poly(sympy.expand(num), c)
+    even = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
+    odd = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
+    for part, other in ((even, odd), (odd, even)):
+        if other == 0 or sympy.cancel(other) == 0:
+            g = sympy.factor(sympy.numer(sympy.together(part)))
+            for factor in sorted({f.base if f.is_Pow else f for f in sympy.Mul.make_args(g)
+                                  if T in f.free_symbols}, key=sympy.default_sort_key):
+                slope = sympy.diff(factor, T)
+                root = (sympy.cancel(-factor.xreplace({T: 0}) / slope) if T not in slope.free_symbols
+                        else solve_quadratic(factor, T))
+                if root is None:
+                    continue
+                try:                # a root of the cleared denominators (sin θ = 0 above) is no solution
+                    if oracle.is_zero(eq.xreplace({unknown: sympy.atan(root)})):
+                        return sympy.atan(root)
+                except SingularPoint:
+                    continue
+    return None
+
+
+def solve_through_sine(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
+    """θ = asin(S) (acos(C)) when eq depends on θ only through sin θ (cos θ) and is linear in it
+    (e.g. a − u·sin θ = 0 gives θ = asin(a/u)); the principal value is taken."""
+    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    kinds = {type(f) for f in trig}
+    if len(trig) != 1 or kinds == {sympy.tan} or next(iter(trig)).args[0] != unknown:
+        return None
+    f = next(iter(trig))
+    S = sympy.Dummy("S")
+    e = eq.xreplace({f: S})
+    if unknown in e.free_symbols:
+        return None
+    slope = sympy.diff(e, S)
+    if S in slope.free_symbols or slope == 0:
+        return None
+    inverse = sympy.asin if isinstance(f, sympy.sin) else sympy.acos
+    return inverse(-e.xreplace({S: 0}) / slope)
