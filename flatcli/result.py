@@ -24,9 +24,10 @@ def canonical(expr) -> str:
     return sympy.sstr(sympy.sympify(expr), order="lex")
 
 
-@dataclass
+@dataclass(frozen=True)
 class CheckResult:
-    """The outcome of one test on one model at one parameter point.
+    """The outcome of one test on one model at one parameter point (frozen: a step of the pipeline
+    that adds to a result makes a new one with ``dataclasses.replace``).
 
     verdict: flat | not_flat | inconclusive | not_applicable | timeout | error.
     theorem: the result that justifies the verdict (paper and statement).

@@ -16,6 +16,7 @@ not finish is named in the reason.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import List, Optional, Sequence, Tuple
 
 from ...kernel.eliminate import EliminationError, eliminate_inputs
@@ -270,9 +271,7 @@ def _settled(res: CheckResult, options: CheckOptions) -> bool:
 
 
 def _with_attempts(res: CheckResult, attempts: List[dict]) -> CheckResult:
-    if attempts:
-        res.evidence["attempts"] = attempts
-    return res
+    return replace(res, evidence={**res.evidence, "attempts": attempts}) if attempts else res
 
 
 def _attempt_line(a: dict) -> str:

@@ -327,7 +327,7 @@ def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[Tang
         return CheckResult(TEST, "error", "", "internal error: a flat output was certified but the tangent system "
                            "is not controllable at the random points", None, res.evidence, res.assumptions)
     if ranks is not None:
-        res.evidence["tangent_controllability_ranks"] = list(ranks.ranks)
+        res = replace(res, evidence={**res.evidence, "tangent_controllability_ranks": list(ranks.ranks)})
     return res
 
 
@@ -359,7 +359,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         form = single_input_closedness(V.F)
         if form is not None and not form.closed:
             res = _single_input_result(V, options, ranks, form)
-            res.seconds = time.perf_counter() - t0
+            res = replace(res, seconds=time.perf_counter() - t0)
             return res
     res = _analyse_bounded(V, options, ranks)
     if form is not None and res.verdict == "not_flat":
@@ -367,5 +367,4 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                           f"test says not flat ({res.reason})", None, res.evidence, res.assumptions)
     elif form is not None and res.verdict == "inconclusive":
         res = _proved_by_values(res, V, ranks, form)
-    res.seconds = time.perf_counter() - t0
-    return res
+    return replace(res, seconds=time.perf_counter() - t0)
