@@ -19,6 +19,7 @@ from ...model import Candidate, Model, jet_symbol, split_jet
 from ...result import canonical
 from ..certificate import DerivativeSource, certify_flat_output
 from ...kernel.deadline import phase
+from ...kernel.seeds import purpose_seed
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
@@ -52,8 +53,10 @@ class CaseConditions:
         self.pool = PointPool(self.unknowns, seed)
         self.lam = tuple(u for u in self.unknowns if u in family.candidate.unknowns)
         self.params_here = tuple(u for u in self.unknowns if u not in self.lam)
-        self.fixed = {u.name: GenericPoint(seed + 43, 0).value(u) for u in self.params_here}
-        self.fixed2 = {u.name: GenericPoint(seed + 47, 0).value(u) for u in self.params_here}
+        first = GenericPoint(purpose_seed(seed, "reduction.case.parameters"), 0)
+        again = GenericPoint(purpose_seed(seed, "reduction.case.parameters_again"), 0)
+        self.fixed = {u.name: first.value(u) for u in self.params_here}
+        self.fixed2 = {u.name: again.value(u) for u in self.params_here}
         # below the root, the large obstructions are first solved at random parameter values
         self.pool_lam = PointPool(self.lam, seed, self.fixed) if self.lam and self.params_here and depth else None
         s = family.solver

@@ -11,8 +11,9 @@ from sympy import QQ
 
 from ...kernel.generic import PRIME, NotExact, SingularPoint, rational_reconstruction
 from ...kernel import unipoly
-from .points import MAX_LAMBDA_DEGREE, SEED_SHIFT, BatchPoint, LambdaBatch, SymbolicPoint
+from .points import MAX_LAMBDA_DEGREE, BatchPoint, LambdaBatch, SymbolicPoint
 from ...kernel.dag_oracle import FixedPoint, IdMemo
+from ...kernel.seeds import purpose_seed
 
 
 def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
@@ -28,7 +29,7 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
     superset (equal with high probability) of those for which it vanishes identically."""
     g: list = []
     for index in range(coordinate_points):
-        base = FixedPoint(seed + SEED_SHIFT, 1000 + index, fixed=dict(fixed))
+        base = FixedPoint(purpose_seed(seed, "reduction.conditions"), 1000 + index, fixed=dict(fixed))
         shared = IdMemo()
         xs: List[int] = []
         cols: Optional[List[List[int]]] = None
@@ -108,7 +109,8 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
             return None
         # c must make fn vanish at random values of everything (the other unknowns too)
         for index in range(2):
-            batch = LambdaBatch(FixedPoint(seed + SEED_SHIFT, 2000 + index), lam, [r], IdMemo(), differ)
+            point = FixedPoint(purpose_seed(seed, "reduction.conditions"), 2000 + index)
+            batch = LambdaBatch(point, lam, [r], IdMemo(), differ)
             try:
                 vals = [v.v for v in fn(BatchPoint(batch, 0))]
             except (SingularPoint, ZeroDivisionError, NotExact):
@@ -131,7 +133,7 @@ class PointPool:
     def get(self, i: int) -> SymbolicPoint:
         sp = self._points.get(i)
         if sp is None:
-            sp = SymbolicPoint(self.unknowns, self.seed + SEED_SHIFT, i, self.fixed)
+            sp = SymbolicPoint(self.unknowns, purpose_seed(self.seed, "reduction.conditions"), i, self.fixed)
             self._points[i] = sp
         return sp
 

@@ -14,6 +14,7 @@ from ...kernel.distributions import Manifold, annihilator_at_points
 from ...kernel.generic import GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_matrix, nullspace_at
 from ...kernel.jets import TIME, ExplicitSystem
 from ...kernel.restrict import Restriction
+from ...kernel.seeds import purpose_seed
 from ..derived import find_first_integral
 from .points import SymbolicPoint
 from .show import PRINT_LIMIT, short, size_at_most
@@ -77,10 +78,11 @@ def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M
     rows = []
     exact = True
     i = 0
-    fixed = {u.name: GenericPoint(seed + 31, 0).value(u) for u in unknowns}
+    at = GenericPoint(purpose_seed(seed, "reduction.last_output.unknowns"), 0)
+    fixed = {u.name: at.value(u) for u in unknowns}
     while len(rows) < len(basis) + 3 and i < 4 * len(basis) + 12:
         try:
-            m = evaluate_matrix(entries, FixedPoint(seed + 37, i, fixed=fixed))
+            m = evaluate_matrix(entries, FixedPoint(purpose_seed(seed, "reduction.last_output.points"), i, fixed=fixed))
         except (SingularPoint, ZeroDivisionError):
             i += 1
             continue
@@ -103,7 +105,7 @@ def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M
         sub = [[entries[r][j] for j in cols] for r in range(len(entries))]
         srows = []
         for k in range(12):
-            sp = SymbolicPoint(unknowns, seed + 29, k)
+            sp = SymbolicPoint(unknowns, purpose_seed(seed, "reduction.last_output.symbolic"), k)
             try:
                 new_rows = [[sp.fe(x) for x in r] for r in sub]
             except (SingularPoint, ZeroDivisionError, NotExact):

@@ -14,8 +14,6 @@ from sympy.polys.fields import field as frac_field
 from ...kernel.generic import PRIME, NotExact, SingularPoint, exp_value_q, trig_from_unit, unit_complex_q
 from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 
-SEED_SHIFT = 7919         # coordinate points for conditions differ from the oracle's points
-
 
 class _Atoms:
     """Irreducible denominators met while evaluating at one symbolic point (shared by its values)."""

@@ -7,6 +7,7 @@ import sympy
 
 from ...kernel.generic import GenericOracle, NotExact, SingularPoint
 from ...kernel.quadratic import consistent_uses
+from ...kernel.seeds import purpose_seed
 from ...model import Model
 from ...result import CheckResult, canonical
 from ..options import CheckOptions
@@ -87,7 +88,7 @@ def run_points(problem: ImplicitProblem, sampler, options: CheckOptions, real_po
             gp = sampler(idx)
             pc = line_conditions(problem, gp, sampler.forced, options.ruled_max_order)
             direction = nonzero_direction(pc.conditions, pc.a, pc.extra, real_point=real_point,
-                                          seed=options.seed * 1000003 + idx)
+                                          seed=purpose_seed(options.seed, "ruled.direction", idx))
             second = None
             if direction is not None and direction.get("real") != REAL_PROVED and real_point:
                 second = definite_at_point(pc)

@@ -37,6 +37,7 @@ from ...kernel.generic import GenericPoint, NotExact, SingularPoint
 from ...kernel.jets import ExplicitSystem
 from ...kernel.quadratic import (PRECISION, RankDeficient, RealPoint, Uncertain, definite_combination,
                                  format_value, kernel_forms, normal_forms, precision)
+from ...kernel.seeds import purpose_seed
 from .common import MAX_TRIES, Skip
 from .manifold import PointConditions
 
@@ -131,7 +132,8 @@ def _at_point(gp: GenericPoint, exprs, n: int, m: int, seed: int, coordinates: S
             except Uncertain as exc:
                 last = exc
                 continue
-            done = (rp, rows, forms, definite_combination(forms, seed=seed * 1000003 + gp.index))
+            combo = definite_combination(forms, seed=purpose_seed(seed, "ruled.definite_combination", gp.index))
+            done = (rp, rows, forms, combo)
         if done[3] is not None or rp.exact:
             break
     if done is None:
