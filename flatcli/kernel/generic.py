@@ -29,7 +29,7 @@ import hashlib
 import random
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import mpmath
 import sympy
@@ -911,6 +911,10 @@ def nullspace_at(m: PointMatrix) -> List[list]:
 # the generic oracle used by every test
 
 
+class NumericUnstable(ArithmeticError):
+    """A numeric value whose rank changes when the working precision is doubled (its point is dropped)."""
+
+
 @dataclass
 class GenericOracle:
     """Seeded source of generic points; answers rank / zero questions.
@@ -946,23 +950,21 @@ class GenericOracle:
                 seen |= pt._tower.atoms
         return [{"atom": a, "rule": r} for a, r in sorted(seen)]
 
-    def _eval_matrix_at_points(self, entries, modular: bool = True):
+    def at_regular_points(self, value_at: Callable[[GenericPoint], object]) -> list:
+        """``value_at(point)`` at the first ``points`` regular points of the seeded sequence: a point
+        where it raises SingularPoint (or divides by zero) is skipped and counted, a radicand that is
+        not a square there extends the search (kernel/tower.py), a numeric value that does not survive
+        doubling the precision (NumericUnstable) is dropped and counted.  Each point is a safe point
+        of the job's time budget."""
         out = []
         idx = 0
         bound = self.max_tries
         while len(out) < self.points and idx < bound:
-            deadline.check()        # a safe point of the job's time budget (every generic evaluation)
+            deadline.check()
             try:
-                m = evaluate_matrix(entries, self.point(idx), modular)
-                if not m.exact:
-                    self.numeric_fallbacks += 1
-                    # a numeric rank counts only if it survives doubling the working precision
-                    if rank_at(m) != rank_at(evaluate_matrix_numeric(entries, self.point(idx),
-                                                                     2 * NUMERIC_DIGITS)):
-                        self.numeric_unstable += 1
-                        idx += 1
-                        continue
-                out.append(m)
+                out.append(value_at(self.point(idx)))
+            except NumericUnstable:
+                self.numeric_unstable += 1
             except NonSquare:           # a radicand that is not a square here: the next points may do
                 self.skipped += 1
                 bound = min(bound + 1, NON_SQUARE_TRIES * self.max_tries)
@@ -972,6 +974,17 @@ class GenericOracle:
         if not out:
             raise SingularPoint("no regular point found: the expressions are singular everywhere sampled")
         return out
+
+    def _eval_matrix_at_points(self, entries, modular: bool = True):
+        def at(point: GenericPoint) -> PointMatrix:
+            m = evaluate_matrix(entries, point, modular)
+            if not m.exact:
+                self.numeric_fallbacks += 1
+                # a numeric rank counts only if it survives doubling the working precision
+                if rank_at(m) != rank_at(evaluate_matrix_numeric(entries, point, 2 * NUMERIC_DIGITS)):
+                    raise NumericUnstable()
+            return m
+        return self.at_regular_points(at)
 
     def rank(self, entries: Sequence[Sequence[sympy.Expr]]) -> int:
         if not entries or not entries[0]:

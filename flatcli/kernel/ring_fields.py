@@ -22,7 +22,6 @@ from sympy.polys.rings import PolyElement
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, SingularPoint,
                       independent_in_order, rank_at)
 from .ring import DiffRing, NotInRing, gradient, point_key
-from .tower import NON_SQUARE_TRIES, NonSquare
 
 
 class RingField:
@@ -276,21 +275,7 @@ def point_matrices(oracle: GenericOracle, rows_at: Callable[[GenericPoint], list
                    modular: bool = True) -> List[PointMatrix]:
     """The matrices at the oracle's first ``points`` regular points (singular ones skipped and
     counted), in GF(p) or, with ``modular=False``, exact over Q."""
-    out = []
-    idx = 0
-    bound = oracle.max_tries
-    while len(out) < oracle.points and idx < bound:
-        try:
-            out.append(PointMatrix(rows_at(oracle.point(idx)), True, PRIME if modular else None))
-        except NonSquare:           # a radicand that is not a square here (kernel/tower.py)
-            oracle.skipped += 1
-            bound = min(bound + 1, NON_SQUARE_TRIES * oracle.max_tries)
-        except (SingularPoint, ZeroDivisionError):
-            oracle.skipped += 1
-        idx += 1
-    if not out:
-        raise SingularPoint("no regular point found: the expressions are singular everywhere sampled")
-    return out
+    return oracle.at_regular_points(lambda point: PointMatrix(rows_at(point), True, PRIME if modular else None))
 
 
 def _field_rows(fields: Sequence[RingField], start: int):
