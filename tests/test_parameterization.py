@@ -1,4 +1,5 @@
 """x = φ(y, ...), u = ψ(y, ...) of certified flat outputs (issue 3 item 3), checked by substitution."""
+import pytest
 import sympy as sp
 
 from flatcli.checks import parameterization as P
@@ -132,3 +133,34 @@ def test_crane_load_direction_through_the_reduced_tangent():
                        (xd, u1, Rd, u2, thd, (-2 * Rd * thd - g * sp.sin(th) - u1 * sp.cos(th)) / R))
     p = P.parameterize(s, [R * sp.sin(th) + x, -R * sp.cos(th)], 4, O)
     assert p["found"] and p["x"]["th"] == "-atan(Y1''/(Y2'' + g))"
+
+
+def test_angle_from_a_factor_linear_in_its_cosine_and_sine():
+    # (b sin t + a cos t)(sin t + 2)/cos t = 0 on the circle: (cos t, sin t) ∝ (b, -a)
+    a, b, t = sp.symbols("a b t")
+    eq = (b * sp.sin(t) + a * sp.cos(t)) * (sp.sin(t) + 2) / sp.cos(t)
+    root = S.solve_through_trig_factors(eq, t, O)
+    assert root == sp.atan2(-a, b)
+    assert S.solve_through_trig_factors(sp.sin(t) ** 2 + sp.cos(t) ** 2 - 2, t, O) is None
+
+
+def test_vanishing_on_the_circle_is_decided_exactly():
+    # at (S, C) = (-b, a)/sqrt(a^2 + b^2): a S + b C = 0, while S - 3 C and S^2 + C^2 = 1 do not vanish
+    a, b, Sd, Cd = sp.symbols("a b S C")
+    assert S.on_circle_zero(a * Sd + b * Cd, Sd, Cd, a, b, O)
+    assert S.on_circle_zero((a * Sd + b * Cd) * (Sd - 3), Sd, Cd, a, b, O)
+    assert not S.on_circle_zero(Sd - 3 * Cd, Sd, Cd, a, b, O)
+    assert not S.on_circle_zero(Sd ** 2 + Cd ** 2, Sd, Cd, a, b, O)
+
+
+@pytest.mark.slow
+def test_satellite_euler_angle_from_the_rotated_accelerations():
+    # Byrnes-Isidori satellite, a = 1 (Rouchon 1992 §2.1): (ph, ps) flat; th from a factor in (cos th, sin th)
+    w1, w2, w3, ph, th, ps, u1, u2 = sp.symbols("w1 w2 w3 ph th ps u1 u2")
+    s = ExplicitSystem((w1, w2, w3, ph, th, ps), (u1, u2),
+                       (u1, u2, w1 * w2, w1 * sp.cos(th) + w3 * sp.sin(th),
+                        w2 + (w1 * sp.sin(th) - w3 * sp.cos(th)) * sp.sin(ph) / sp.cos(ph),
+                        -(w1 * sp.sin(th) - w3 * sp.cos(th)) / sp.cos(ph)))
+    p = P.parameterize(s, [ph, ps], 4, O)
+    assert p["found"] and p["x"]["th"].startswith("atan2(")
+    assert any("a*sin(th) + b*cos(th)" in b for b in p["branches"])

@@ -139,3 +139,61 @@ def solve_through_sine(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.
         return None
     inverse = sympy.asin if isinstance(f, sympy.sin) else sympy.acos
     return inverse(-e.xreplace({S: 0}) / slope)
+
+
+TRIG_MAX_OPS = 3000      # equations up to this size (tree nodes) are searched for factors in (cos θ, sin θ)
+
+
+def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle) -> Optional[sympy.Expr]:
+    """θ = atan2(−b, a) for a factor a·sin θ + b·cos θ (a, b free of θ) of the numerator of eq.
+
+    eq must depend on θ only through sin θ, cos θ, tan θ; with S = sin θ, C = cos θ independent
+    symbols its numerator N(S, C) is factored, and every factor homogeneous of degree 1 in (S, C)
+    gives (cos θ, sin θ) ∝ (a, −b), the angle of a vector (Fliess-Levine-Martin-Rouchon 1995 §3:
+    the satellite's Euler angle θ from the rotated angular accelerations).  Factors are tried in
+    sympy's canonical order; a root is kept only if the numerator vanishes there and the
+    denominator does not, decided exactly (:func:`on_circle_zero`; clearing denominators may add
+    roots, and S² + C² = 1 is not used by the factoring).
+    Nonzero multiples of S² + C² are not factors of interest.  The branch: cos θ has the sign of a.
+    """
+    if tree_size(eq, TRIG_MAX_OPS) > TRIG_MAX_OPS:
+        return None
+    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
+    if not trig or any(f.args[0] != unknown for f in trig):
+        return None
+    S, C = sympy.Dummy("S"), sympy.Dummy("C")
+    e = eq.xreplace({sympy.sin(unknown): S, sympy.cos(unknown): C, sympy.tan(unknown): S / C})
+    if unknown in e.free_symbols:
+        return None
+    num, den = sympy.fraction(sympy.together(e))
+    if not (num.is_polynomial(S, C) and den.is_polynomial(S, C)):
+        return None
+    _, factors = sympy.factor_list(num)
+    for factor, _ in sorted(factors, key=lambda fm: sympy.default_sort_key(fm[0])):
+        if not ({S, C} & factor.free_symbols) or not factor.is_polynomial(S, C):
+            continue
+        poly = sympy.Poly(factor, S, C)
+        if poly.total_degree() != 1 or not poly.is_homogeneous:
+            continue
+        a, b = poly.coeff_monomial(S), poly.coeff_monomial(C)
+        if a == 0:
+            continue                           # cos θ = 0: a constant angle, not a function of the jets
+        try:
+            if on_circle_zero(num, S, C, a, b, oracle) and not on_circle_zero(den, S, C, a, b, oracle):
+                return sympy.atan2(-b, a)
+        except SingularPoint:
+            continue
+    return None
+
+
+def on_circle_zero(p: sympy.Expr, S: sympy.Symbol, C: sympy.Symbol, a: sympy.Expr, b: sympy.Expr,
+                   oracle: GenericOracle) -> bool:
+    """Whether the polynomial p(S, C) vanishes at (S, C) = (−b, a)/√(a² + b²), decided exactly: with
+    S = −b·t, C = a·t, p is A(t²) + t·B(t²); t² = 1/(a² + b²) makes A and B rational in the jets, and
+    t is not (generically), so p vanishes there iff A ≡ 0 and B ≡ 0 (at the oracle's random points)."""
+    t = sympy.Dummy("t")
+    q = 1 / (a ** 2 + b ** 2)
+    poly = sympy.Poly(sympy.expand(p.xreplace({S: -b * t, C: a * t})), t)
+    even = sum((k * q ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
+    odd = sum((k * q ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
+    return oracle.is_zero(even) and oracle.is_zero(odd)

@@ -40,7 +40,7 @@ from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
-                            solve_through_tangent_reduced, tree_size)
+                            solve_through_tangent_reduced, solve_through_trig_factors, tree_size)
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
@@ -80,8 +80,11 @@ def _flat_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr], m: int)
 
 
 def _solve_one(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
-               work: _Work, abstract: bool = False) -> Optional[sympy.Expr]:
-    """unknown as a function of the other symbols of ``eq = 0``, or None."""
+               work: _Work, abstract: bool = False, factors: bool = False) -> Optional[sympy.Expr]:
+    """unknown as a function of the other symbols of ``eq = 0``, or None (with ``factors``: only
+    through :func:`_solve_by_factors`)."""
+    if factors:
+        return _solve_by_factors(eq, unknown, oracle, single, work)
     small, back = _abstract(eq, unknown) if abstract else (eq, {})
     if tree_size(small) > LINEAR_MAX_OPS:
         return None
@@ -129,6 +132,21 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
     sol = solve_quadratic(eq, unknown)
     if sol is not None:
         work.last_branch = f"{unknown.name}: the root with +sqrt of the quadratic equation"
+    return sol
+
+
+def _solve_by_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, single: bool,
+                      work: _Work) -> Optional[sympy.Expr]:
+    """An angle from a factor a sin θ + b cos θ of the whole equation's numerator
+    (:func:`solve_through_trig_factors`), the last resort of the flag order."""
+    if not single:
+        return None
+    work.spend(20)
+    sol = solve_through_trig_factors(eq, unknown, oracle)
+    if sol is not None:
+        work.last_branch = (f"{unknown.name}: atan2(-b, a) for a factor a*sin({unknown.name}) + b*cos({unknown.name}) "
+                            f"of its equation, cos {unknown.name} with the sign of a; adding pi gives the other "
+                            f"solution")
     return sol
 
 
@@ -430,6 +448,9 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
                     e = e.xreplace({u: sol})
                 remaining.append(e)
             continue
+        if step is None:            # last resort: angles from the factors of whole equations
+            step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work, abstract=True,
+                              factors=True)
         if step is None:
             return f"sympy could not solve the equations for {', '.join(u.name for u in needed)}"
         i, u, sol = step
@@ -506,7 +527,7 @@ def _parameter_symbols(system: ExplicitSystem) -> set:
 
 
 def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _Work,
-               abstract: bool = False):
+               abstract: bool = False, factors: bool = False):
     """(equation index, unknown, solution): single-unknown equations first, then linear ones, smallest first."""
     live_set = set(live)
     order_of = {u: i for i, u in enumerate(live)}
@@ -525,7 +546,7 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
     for multi, _, i, us in ranked:
         for u in us:
             sol = _solve_one(_clean(sympy.sympify(eqs[i]), live_set - {u}, oracle, work) if not multi
-                             else sympy.sympify(eqs[i]), u, oracle, not multi, work, abstract)
+                             else sympy.sympify(eqs[i]), u, oracle, not multi, work, abstract, factors)
             if sol is not None:
                 return i, u, sol
     return None
@@ -533,7 +554,8 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
 
 def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS) -> Dict[sympy.Symbol, sympy.Expr]:
     """Values of the flat jets (the point's rationals) and of every placeholder (creation order is
-    an order of dependence), the latter with ``digits`` digits."""
+    an order of dependence), all as floats of ``digits`` digits (exact rational arithmetic on the
+    satellite's placeholders took minutes)."""
     values: Dict[sympy.Symbol, sympy.Expr] = {}
 
     def at(e: sympy.Expr) -> sympy.Expr:
@@ -541,7 +563,7 @@ def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS) -> Dic
         for s in e.free_symbols:
             if s not in values:
                 v = point.value(s)
-                values[s] = sympy.Rational(v.numerator, v.denominator)
+                values[s] = sympy.Float(sympy.Rational(v.numerator, v.denominator), digits)
             subs[s] = values[s]
         return e.xreplace(subs).evalf(digits)
 
