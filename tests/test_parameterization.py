@@ -164,3 +164,21 @@ def test_satellite_euler_angle_from_the_rotated_accelerations():
     p = P.parameterize(s, [ph, ps], 4, O)
     assert p["found"] and p["x"]["th"].startswith("atan2(")
     assert any("a*sin(th) + b*cos(th)" in b for b in p["branches"])
+
+
+def test_pendulum_angle_through_the_form_on_the_circle():
+    # Levine 2011 §5.3, the pendulum driven at its end (implicit model, explicit form with inputs x'', z''):
+    # the Huygens centre (x + a sin th, z + a cos th) gives tan th = y1'' / (y2'' + 1)
+    x, x1, z, z1, t, t1, x2, z2, a = sp.symbols("x x' z z' theta theta' x'' z'' a")
+    s = ExplicitSystem((x, x1, z, z1, t, t1), (x2, z2),
+                       (x1, x2, z1, z2, t1, (-x2 * sp.cos(t) + (z2 + 1) * sp.sin(t)) / a))
+    p = P.parameterize(s, [a * sp.sin(t) + x, a * sp.cos(t) + z], 4, O)
+    assert p["found"] and p["x"]["theta"] == "atan2(-Y1'', -Y2'' - 1)"
+
+
+def test_the_form_on_the_circle_drops_a_part_that_vanishes_there():
+    a, b, Sd, Cd = sp.symbols("a b S C")
+    p = Cd * b * (Cd ** 2 + Sd ** 2 - 1) + a * Sd ** 2 * (Cd ** 2 - 1)       # = -a S^4 on the circle
+    assert sp.expand(S.on_circle_form(p, Sd, Cd, O) + a * Sd ** 4) == 0
+    q = Sd + 1                                                            # both parities: unchanged
+    assert S.on_circle_form(q, Sd, Cd, O) == q

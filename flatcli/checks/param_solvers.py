@@ -168,7 +168,7 @@ def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: Ge
     num, den = sympy.fraction(sympy.together(e))
     if not (num.is_polynomial(S, C) and den.is_polynomial(S, C)):
         return None
-    _, factors = sympy.factor_list(num)
+    _, factors = sympy.factor_list(on_circle_form(num, S, C, oracle))
     for factor, _ in sorted(factors, key=lambda fm: sympy.default_sort_key(fm[0])):
         if not ({S, C} & factor.free_symbols) or not factor.is_polynomial(S, C):
             continue
@@ -197,3 +197,28 @@ def on_circle_zero(p: sympy.Expr, S: sympy.Symbol, C: sympy.Symbol, a: sympy.Exp
     even = sum((k * q ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
     odd = sum((k * q ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
     return oracle.is_zero(even) and oracle.is_zero(odd)
+
+
+def on_circle_form(p: sympy.Expr, S: sympy.Symbol, C: sympy.Symbol, oracle: GenericOracle) -> sympy.Expr:
+    """A homogeneous polynomial equal to p(S, C) on the circle S² + C² = 1, when there is one:
+    each monomial of degree k is multiplied by (S² + C²)^((D − k)/2), D the largest degree of its
+    parity; when the part of one parity vanishes identically (decided at the oracle's random
+    points), the other is the form (the pendulum's a·S³·(C·ÿ1 − S·(ÿ2 + 1)) is hidden in
+    C·ẏ2²·(C² + S² − 1) + ...).  Otherwise p itself."""
+    poly = sympy.Poly(sympy.expand(p), S, C)
+    parts = {}
+    for parity in (0, 1):
+        terms = [(i, j, k) for (i, j), k in poly.terms() if (i + j) % 2 == parity]
+        if terms:
+            top = max(i + j for i, j, _ in terms)
+            parts[parity] = sympy.Add(*[k * S ** i * C ** j * (S ** 2 + C ** 2) ** ((top - i - j) // 2)
+                                        for i, j, k in terms])
+    if len(parts) == 1:
+        return next(iter(parts.values()))
+    for parity in (0, 1):
+        try:
+            if oracle.is_zero(parts[1 - parity]):
+                return parts[parity]
+        except SingularPoint:
+            continue
+    return p
