@@ -17,6 +17,12 @@ system is ``not_flat``; the two lost are the rewrites of the PVTOL (eps = 1/3), 
 test stops at its symbolic work bound and the derived test has no linearizing prolongation of
 the given inputs.  Before the odd-denominator phases (4b09dfc) the rewritten kinematic car and
 unicycle with height (a 4/27 inside a cosine) also timed out at 60 s in the derived test.
+
+Measured again with other seeds (``benchmarks/results/invariance_heldout_seeds_11_12.json``, commit
+0d9e9cf, ``--seeds 11,12 --kinds both,state --timeout 60 --jobs 1``, 290 s, load about 3): every
+original decided (13/13); combined verdict kept on 48 of 52 rewrites (both 24/26, state map 24/26), no
+contradiction, no wrong verdict, no timeout; the 4 lost are again the PVTOL's rewrites (smith: expression
+swell in the Smith decomposition; derived: no linearizing prolongation of the given inputs).
 """
 from __future__ import annotations
 

@@ -124,7 +124,8 @@ def test_polynomial_identities(p, q):
 
 
 def test_modular_and_rational_evaluation_agree():
-    from flatcli.kernel.generic import PRIME, evaluate_mod, rational_reconstruction
+    from flatcli.kernel.generic import PRIME, rational_reconstruction
+    from flatcli.kernel.modular import evaluate_mod
     e = (x ** 2 + sp.Rational(3, 7) * y) / (1 + x * y) + sp.cos(th) ** 2 + sp.sin(th) ** 2
     p = GenericPoint(1, 1)
     v = evaluate_mod(e, p)
@@ -173,7 +174,8 @@ def test_phases_with_odd_denominators_are_exact_and_consistent():
     2^61) odd roots are unique, so sin(z/27) is exact and consistent with sin(z/9) and sin(z)
     (triple-angle formula); exp(z/27) needs a root of order 3 in GF(p)* and stays NotExact."""
     import sympy as sp
-    from flatcli.kernel.generic import PRIME, GenericPoint, NotExact, evaluate_mod
+    from flatcli.kernel.generic import PRIME, GenericPoint, NotExact
+    from flatcli.kernel.modular import evaluate_mod
     z, w = sp.symbols("z w")
     for idx in range(3):
         pt = GenericPoint(5, idx)

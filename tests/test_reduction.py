@@ -391,7 +391,8 @@ def test_fast_evaluators_agree_with_the_generic_ones():
 
     from flatcli.checks.reduction.points import LambdaBatch, SymbolicPoint
     from flatcli.kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
-    from flatcli.kernel.generic import PRIME, GenericPoint, evaluate_mod
+    from flatcli.kernel.generic import PRIME, GenericPoint
+    from flatcli.kernel.modular import evaluate_mod
 
     x, y, lam = sp.symbols("x y lam")
     D = Differ()

@@ -3,7 +3,8 @@ import sympy as sp
 
 from flatcli.kernel.distributions import Manifold, derived_flag, distribution_flag, system_distribution, \
     system_manifold
-from flatcli.kernel.generic import GenericOracle, GenericPoint, evaluate_exact, evaluate_mod
+from flatcli.kernel.generic import GenericOracle, GenericPoint, evaluate_exact
+from flatcli.kernel.modular import evaluate_mod
 from flatcli.kernel.jets import ExplicitSystem
 from flatcli.kernel.ring import gradient, try_ring
 from flatcli.kernel.ring_fields import RingField, lazy_bracket
@@ -205,7 +206,8 @@ def test_real_log_form_flips_arguments_negative_everywhere():
 
 def test_sin_cos_exp_of_polynomial_arguments_are_generators_with_their_chain_rule():
     # what a change of coordinates produces: sin(3y/2), cos(x**2 - y + cos(3y/2)/3), exp(x*y)
-    from flatcli.kernel.generic import GenericOracle, GenericPoint, evaluate_mod
+    from flatcli.kernel.generic import GenericOracle, GenericPoint
+    from flatcli.kernel.modular import evaluate_mod
     e = sp.sin(3 * y / 2) * sp.cos(x ** 2 - y + sp.cos(3 * y / 2) / 3) + sp.exp(x * y) * x
     R = try_ring((x, y), [e])
     assert R is not None

@@ -160,7 +160,8 @@ def test_closedness_from_gf_p_gradients_matches_sympy(monkeypatch):
 
 
 def test_point_gradients_are_the_exact_partial_derivatives():
-    from flatcli.kernel.generic import PRIME, evaluate_mod
+    from flatcli.kernel.generic import PRIME
+    from flatcli.kernel.modular import evaluate_mod
     V = S.variational_system(S.plain_model(CAR), oracle())
     X, TH, U = (sp.Symbol(n) for n in ("x", "theta", "u"))
     e = X ** 2 * sp.sin(TH) / (1 + U ** 2)

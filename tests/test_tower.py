@@ -9,8 +9,8 @@ from hypothesis import given, settings, strategies as st
 from flatcli.checks.derived import single_input_check
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.distributions import Manifold, vector_fields
-from flatcli.kernel.generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, SingularPoint, evaluate_matrix,
-                                    evaluate_mod, value_gradient_mod)
+from flatcli.kernel.generic import PRIME, GenericOracle, GenericPoint, ModP, NotExact, SingularPoint, evaluate_matrix
+from flatcli.kernel.modular import evaluate_mod, value_gradient_mod
 from flatcli.kernel.integrals import ansatz_first_integrals, dictionary
 from flatcli.kernel.jets import TIME, ExplicitSystem
 from flatcli.kernel.ring import try_ring

@@ -9,7 +9,8 @@ from flatcli.checks.reduction.lam import lambda_components
 from flatcli.checks.reduction.points import BatchPoint, LambdaBatch
 from flatcli.kernel.dag_oracle import FixedPoint, IdMemo
 from flatcli.kernel import unipoly as U
-from flatcli.kernel.generic import evaluate_mod, rational_reconstruction
+from flatcli.kernel.generic import rational_reconstruction
+from flatcli.kernel.modular import evaluate_mod
 from flatcli.kernel.restrict import Differ
 
 P = U.PRIME

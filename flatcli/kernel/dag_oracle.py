@@ -13,7 +13,8 @@ from typing import Dict
 from sympy import sympify
 
 from . import deadline
-from .generic import PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_mod
+from .generic import PRIME, GenericOracle, GenericPoint, NotExact, PointMatrix, SingularPoint
+from .modular import evaluate_mod
 
 
 # ----------------------------------------------------------------------------
@@ -37,7 +38,7 @@ class FixedPoint(GenericPoint):
 
 
 def evaluate_dag_mod(e, point: GenericPoint, memo: "IdMemo") -> int:
-    """:func:`~flatcli.kernel.generic.evaluate_mod` for DAG nodes, with the same values and
+    """:func:`~flatcli.kernel.modular.evaluate_mod` for DAG nodes, with the same values and
     the same memo: sums, products and integer powers are evaluated here (the memo read as the
     plain dict it is), every other node by ``evaluate_mod`` (DESIGN §1, random-point evaluation)."""
     hit = dict.get(memo, id(e))

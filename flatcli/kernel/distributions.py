@@ -33,7 +33,8 @@ from typing import List, Optional, Sequence, Tuple
 import sympy
 
 from ..model import jet_symbol, split_jet
-from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at, value_gradient_mod
+from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at
+from .modular import value_gradient_mod
 from .jets import TIME, ExplicitSystem
 from .sparse_series import SparseEchelon, sparse_nullspace_q, sparse_row
 from .ring import NotInRing, gradient, try_ring
@@ -165,7 +166,7 @@ def bracket_ranks_at_points(manifold: Manifold, fields: Sequence[VectorField], o
     or None when the components are outside the exact evaluator.
 
     At each of the oracle's regular points the values and Jacobians of the components are
-    evaluated in GF(p) (:func:`~flatcli.kernel.generic.value_gradient_mod`) and
+    evaluated in GF(p) (:func:`~flatcli.kernel.modular.value_gradient_mod`) and
     [Y_i, Y_j](p) = JY_j(p)·Y_i(p) − JY_i(p)·Y_j(p); the ranks are the maxima over the points
     (the oracle's rule).  No symbolic bracket is built."""
     coords = list(manifold.coords)

@@ -19,8 +19,9 @@ import sympy
 
 from .ring import NotInRing, gradient
 from .ring_fields import all_ring_fields, applied_all_zero, applied_rows
-from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_mod, evaluate_numeric,
-                      rational_reconstruction, reduced_echelon_mod)
+from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_numeric, rational_reconstruction,
+                      reduced_echelon_mod)
+from .modular import evaluate_mod
 
 # indices far from the oracle's decision points, so the ansatz points are independent of them
 _ANSATZ_POINT_OFFSET = 10_000

@@ -36,11 +36,11 @@ from sympy import QQ, ZZ
 from sympy.polys.fields import FracElement
 from sympy.polys.rings import PolyElement, ring
 
-from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact, evaluate_mod
+from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact
+from .modular import HALF_PI_ROTATION, evaluate_mod
 from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
 from .tower import atom_arguments, atom_depth, generator_expr
 
-_HALF_PI_ROT = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
 
@@ -303,7 +303,7 @@ class DiffRing:
             q = const / (sympy.pi / 2)
             if not q.is_Integer:
                 raise NotInRing(f"trigonometric constant {const}")
-            r = _HALF_PI_ROT[int(q) % 4]
+            r = HALF_PI_ROTATION[int(q) % 4]
             z = (self.R(r[0]), self.R(r[1]))
         if terms:
             key, sign = angle_key(terms)

@@ -10,7 +10,8 @@ from typing import Iterable, List, Optional, Tuple
 
 import sympy
 
-from .generic import NotExact, phase_terms
+from .generic import NotExact
+from .modular import phase_terms
 
 
 class NotInRing(Exception):

@@ -17,7 +17,8 @@ import sympy
 ZERO = sympy.Integer(0)
 
 from ..model import split_jet
-from .generic import PRIME, NotExact, SingularPoint, evaluate_mod
+from .generic import PRIME, NotExact, SingularPoint
+from .modular import evaluate_mod
 from .jets import ExplicitSystem, input_jet
 
 def plain_symbol(s: sympy.Symbol) -> sympy.Symbol:

@@ -21,7 +21,7 @@ with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ e
   at several auxiliary random points (:func:`primitives_independent`).  A dependent set (e.g.
   atan x and atan(1/x), whose sum is ±π/2) is never given independent values: the evaluation
   raises :class:`NotExact` (the numeric fallback, counted as today).
-* **exponentials** exp(t/D) of the phase terms of :func:`flatcli.kernel.generic.phase_terms`
+* **exponentials** exp(t/D) of the phase terms of :func:`flatcli.kernel.modular.phase_terms`
   (monomials times at most one atom; a term c·log f is an algebraic atom f^c and is split off
   first, Risch's structure theorem 1979: exp(g) is algebraic over the tower iff g is a rational
   combination of its logarithms and exponents plus a constant).  Over K1, Kolchin-Ostrowski again:
