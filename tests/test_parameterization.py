@@ -182,3 +182,21 @@ def test_the_form_on_the_circle_drops_a_part_that_vanishes_there():
     assert sp.expand(S.on_circle_form(p, Sd, Cd, O) + a * Sd ** 4) == 0
     q = Sd + 1                                                            # both parities: unchanged
     assert S.on_circle_form(q, Sd, Cd, O) == q
+
+
+def test_shifted_angles_in_the_factor_route():
+    # sin(t - c), cos(t - c) by the addition formulas: a sin(t - c) - b cos(t - c) = 0 gives t = c + atan(b/a)
+    a, b, c, t = sp.symbols("a b c t")
+    eq = (a * sp.sin(t - c) - b * sp.cos(t - c)) / sp.cos(t)
+    root = S.solve_through_trig_factors(eq, t, O)
+    assert root is not None and root.has(sp.atan2)
+    assert O.is_zero(eq.xreplace({t: root}))
+    assert S.shifted_trig_rules(sp.sin(2 * t), t, *sp.symbols("S C")) is None
+
+
+def test_constants_of_the_flat_output_may_stay_in_the_parameterization():
+    # lam is a constant of the output (a point on a trailer's axis), not of the system: allowed in phi
+    lam, x1, x2, u1, u2 = sp.symbols("lam x1 x2 u1 u2")
+    s = ExplicitSystem((x1, x2), (u1, u2), (u1, u2 * sp.cos(x1)))
+    p = P.parameterize(s, [x1 + lam * x2, x2], 1, O)
+    assert p["found"] and p["x"]["x1"] == "Y1 - Y2*lam"

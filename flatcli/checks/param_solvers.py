@@ -147,7 +147,8 @@ TRIG_MAX_OPS = 3000      # equations up to this size (tree nodes) are searched f
 def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle) -> Optional[sympy.Expr]:
     """θ = atan2(−b, a) for a factor a·sin θ + b·cos θ (a, b free of θ) of the numerator of eq.
 
-    eq must depend on θ only through sin θ, cos θ, tan θ; with S = sin θ, C = cos θ independent
+    eq must depend on θ only through sin, cos, tan of ±θ + c (:func:`shifted_trig_rules`); with
+    S = sin θ, C = cos θ independent
     symbols its numerator N(S, C) is factored, and every factor homogeneous of degree 1 in (S, C)
     gives (cos θ, sin θ) ∝ (a, −b), the angle of a vector (Fliess-Levine-Martin-Rouchon 1995 §3:
     the satellite's Euler angle θ from the rotated angular accelerations).  Factors are tried in
@@ -158,11 +159,11 @@ def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: Ge
     """
     if tree_size(eq, TRIG_MAX_OPS) > TRIG_MAX_OPS:
         return None
-    trig = {f for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan) if unknown in f.free_symbols}
-    if not trig or any(f.args[0] != unknown for f in trig):
-        return None
     S, C = sympy.Dummy("S"), sympy.Dummy("C")
-    e = eq.xreplace({sympy.sin(unknown): S, sympy.cos(unknown): C, sympy.tan(unknown): S / C})
+    rules = shifted_trig_rules(eq, unknown, S, C)
+    if rules is None:
+        return None
+    e = eq.xreplace(rules)
     if unknown in e.free_symbols:
         return None
     num, den = sympy.fraction(sympy.together(e))
@@ -184,6 +185,25 @@ def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: Ge
         except SingularPoint:
             continue
     return None
+
+
+def shifted_trig_rules(eq: sympy.Expr, unknown: sympy.Symbol, S: sympy.Symbol, C: sympy.Symbol):
+    """sin, cos, tan of ±θ + c (c free of θ, e.g. θ1 − θ2 of a trailer) in terms of S = sin θ,
+    C = cos θ by the addition formulas; None when θ enters a trigonometric function otherwise."""
+    rules = {}
+    for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan):
+        if unknown not in f.free_symbols:
+            continue
+        arg = f.args[0]
+        sign = sympy.diff(arg, unknown)
+        if sign not in (1, -1):
+            return None
+        c = arg - sign * unknown
+        if unknown in c.free_symbols:
+            return None
+        sin, cos = sign * S * sympy.cos(c) + C * sympy.sin(c), C * sympy.cos(c) - sign * S * sympy.sin(c)
+        rules[f] = {sympy.sin: sin, sympy.cos: cos, sympy.tan: sin / cos}[f.func]
+    return rules or None
 
 
 def on_circle_zero(p: sympy.Expr, S: sympy.Symbol, C: sympy.Symbol, a: sympy.Expr, b: sympy.Expr,

@@ -324,7 +324,7 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
         return {"found": False, "reason": final}
     final, flag = final if isinstance(final, tuple) else (final, None)
     targets = list(system.states) + list(system.inputs)
-    allowed = _allowed(system, Ys, order) | (set(flag.values) if flag else set())
+    allowed = _allowed(system, Ys, order, outputs) | (set(flag.values) if flag else set())
     for u in targets:
         extra = final[u].free_symbols - allowed
         if extra:
@@ -339,9 +339,11 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
     return {"found": True, "flat_symbols": Ys, "phi": phi, "flag": flag}
 
 
-def _allowed(system: ExplicitSystem, Ys, order: int) -> set:
-    """The symbols a parameterization may contain: the flat jets up to K + 1 and the parameters."""
-    return {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)} | _parameter_symbols(system)
+def _allowed(system: ExplicitSystem, Ys, order: int, outputs: Sequence[sympy.Expr] = ()) -> set:
+    """The symbols a parameterization may contain: the flat jets up to K + 1 and the parameters
+    (of the system, and the constants of the flat output, e.g. the distance lam of a point on a
+    trailer's axis)."""
+    return {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)} | _parameter_symbols(system, outputs)
 
 
 def _dY(e: sympy.Expr, Ys) -> sympy.Expr:
@@ -422,7 +424,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
             if any(split_jet(u)[0] == split_jet(s)[0] and split_jet(s)[1] > 0 for u in system.inputs)}
     unknowns = targets + sorted(jets, key=lambda s: s.name)
     flag = _FlagJets(Ys)
-    allowed = _allowed(system, Ys, order)
+    allowed = _allowed(system, Ys, order, outputs)
     rhs = system.rhs()
     solved: Dict[sympy.Symbol, sympy.Expr] = {}
     eliminated: List[tuple] = []
@@ -515,10 +517,10 @@ def _back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbo
     return final
 
 
-def _parameter_symbols(system: ExplicitSystem) -> set:
+def _parameter_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr] = ()) -> set:
     coords = set(system.states) | set(system.inputs)
     out = set()
-    for e in system.f:
+    for e in list(system.f) + list(outputs):
         for s in sympy.sympify(e).free_symbols:
             b, _ = split_jet(s)
             if s not in coords and not any(split_jet(u)[0] == b for u in system.inputs):
