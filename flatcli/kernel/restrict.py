@@ -441,12 +441,31 @@ class _State:
             raise RestrictionError(f"{what} {sympy.sstr(g)} = 0 involves no coordinate: "
                                    "the candidate outputs are not differentially independent "
                                    "(the restricted system is empty for generic Y)")
+        linear = self._linear_pivot(g, cands)
+        rules: Dict[sympy.Expr, sympy.Expr] = {}
+        if linear is not None:
+            c, a, c0 = linear
+            b = D.xreplace(g, {c: c0})                  # g = a·c + b with a, b free of c
+            if c0 != 0:
+                b = D.add([b, D.mul([-1, c0, a])])
+            value = D.mul([-1, b, D.inv(a)])
+            self.pivots.append(a)
+            self.roles.append(f"coefficient of {c} in {what}")
+        else:
+            c, value, rules = self._solve_nonlinear(g, cands, what)
+        self._record(g, c, value, rules, what)
+
+    def _linear_pivot(self, g: sympy.Expr, cands: Sequence[sympy.Symbol]):
+        """(c, a, c0): the coordinate g is solved for, linearly, g = a·c + b with a (read off at c = c0)
+        and b free of c; or None when g is linear in none of its coordinates."""
+        D = self.differ
         states = set(self.system.states)
         U = set(self.unknowns)
         coords = set(self.system.states) | set(self.system.inputs)
         # a constraint that involves the inputs is solved for an input when the pivots tie:
         # the states stay coordinates of N, so that a flat output of zero order is free of Y
         inputs_in_g = any(c not in states for c in cands)
+
         def option(idx, c, a):
             fa = D.free(a)
             cheap = 0 if not fa else (1 if not (fa & U) else (2 if not (fa & coords) else 3))
@@ -476,27 +495,18 @@ class _State:
                     if read is not None:
                         at[c], a = read
                         options.append(option(idx, c, a))
-        best = None
-        if options:
-            # pivot_key (it may sample) only within the best (cheap, prefer) group
-            top = min(tuple(o[:2]) for o in options)
-            group = [o for o in options if tuple(o[:2]) == top]
-            for o in group:
-                o[2] = self.pivot_key(o[6]) if o[0] >= 2 else 0
-            o = min(group, key=lambda o: tuple(o[:5]))
-            best = (None, o[5], o[6])
-        rules: Dict[sympy.Expr, sympy.Expr] = {}
-        if best is not None:
-            _, c, a = best
-            c0 = at.get(c, sympy.Integer(0))
-            b = D.xreplace(g, {c: c0})                  # g = a·c + b with a, b free of c
-            if c0 != 0:
-                b = D.add([b, D.mul([-1, c0, a])])
-            value = D.mul([-1, b, D.inv(a)])
-            self.pivots.append(a)
-            self.roles.append(f"coefficient of {c} in {what}")
-        else:
-            c, value, rules = self._solve_nonlinear(g, cands, what)
+        if not options:
+            return None
+        # pivot_key (it may sample) only within the best (cheap, prefer) group
+        top = min(tuple(o[:2]) for o in options)
+        group = [o for o in options if tuple(o[:2]) == top]
+        for o in group:
+            o[2] = self.pivot_key(o[6]) if o[0] >= 2 else 0
+        o = min(group, key=lambda o: tuple(o[:5]))
+        return o[5], o[6], at.get(o[5], sympy.Integer(0))
+
+    def _record(self, g: sympy.Expr, c: sympy.Symbol, value: sympy.Expr, rules: Dict, what: str) -> None:
+        """Record c = value (and the angle rules of an angle solved as atan) in every solved coordinate."""
         self.constraints.append(g)
         rep = {c: value, **rules}
         self.angle_rules.update(rules)
@@ -513,23 +523,10 @@ class _State:
                     f"distinct expression nodes (deterministic size limit)")
 
 
-def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functions: Sequence[str],
-             oracle: GenericOracle, unknowns: Sequence[sympy.Symbol] = (),
-             pivot_key: Optional[Callable[[sympy.Expr], int]] = None,
-             max_completions: Optional[int] = None, differ: Optional[Differ] = None,
-             max_nodes: Optional[int] = None) -> Restriction:
-    """Restrict ``system`` to {outputs_k = Y_k(t)} (Y_k named ``time_functions[k]``) and complete it.
-
-    ``max_nodes`` bounds the DAG size of the solved coordinates (:class:`RestrictionSizeLimit`)."""
-    tf = tuple(time_functions)
-    if pivot_key is None:
-        pivot_key = lambda a: _default_pivot_key(a, tuple(unknowns))  # noqa: E731
-    differ = differ or Differ()
-    st = _State(system, tf, oracle, tuple(unknowns), pivot_key, differ, max_nodes)
-    for h, name in zip(outputs, tf):
-        st.solve(sympy.sympify(h) - sympy.Symbol(name), "the output constraint")
-    rhs = dict(zip(system.states, system.f))
-    limit = max_completions if max_completions is not None else system.n + system.m + 2
+def _complete(st: "_State", rhs: Dict, limit: int):
+    """Completion (DESIGN §2.2): while A d = r is not solvable, solve an obstruction c = 0 for one more
+    coordinate; (A, r, rank A, number of completions) of the solvable system."""
+    system, differ, oracle, tf = st.system, st.differ, st.oracle, st.time_functions
     completions = 0
     while True:
         xR = [s for s in system.states if s not in st.solved]
@@ -549,7 +546,7 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
         rho = oracle.rank(A) if SS and uR else 0
         rho_aug = oracle.rank([A[i] + [r[i]] for i in range(len(SS))]) if SS else 0
         if rho_aug == rho:
-            break
+            return A, r, rho, completions
         completions += 1
         if completions > limit:
             raise RestrictionError(f"completion bound reached: more than {limit} completion steps "
@@ -559,6 +556,41 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
             st.pivots.append(piv)
             st.roles.append("determinant of the minor that gave the completion constraint")
         st.solve(c, "the completion constraint")
+
+
+def _input_direction(A, uR: Sequence[sympy.Symbol], rows: int, rho: int, oracle: GenericOracle) -> int:
+    """The input v of the restricted system (its index in ``uR``): one whose column can be left out of
+    A without losing rank, preferably a column that vanishes (then W = ∂v)."""
+    colsets = []
+    for j, u in enumerate(uR):
+        others = [i for i in range(len(uR)) if i != j]
+        if rho and oracle.rank([[A[i][c] for c in others] for i in range(rows)]) < rho:
+            continue
+        zero_col = (not rows) or oracle.all_zero([A[i][j] for i in range(rows)])
+        colsets.append((0 if zero_col else 1, j))
+    if not colsets:
+        raise RestrictionError("no input direction of the restricted system found")
+    return min(colsets)[1]
+
+
+def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functions: Sequence[str],
+             oracle: GenericOracle, unknowns: Sequence[sympy.Symbol] = (),
+             pivot_key: Optional[Callable[[sympy.Expr], int]] = None,
+             max_completions: Optional[int] = None, differ: Optional[Differ] = None,
+             max_nodes: Optional[int] = None) -> Restriction:
+    """Restrict ``system`` to {outputs_k = Y_k(t)} (Y_k named ``time_functions[k]``) and complete it.
+
+    ``max_nodes`` bounds the DAG size of the solved coordinates (:class:`RestrictionSizeLimit`)."""
+    tf = tuple(time_functions)
+    if pivot_key is None:
+        pivot_key = lambda a: _default_pivot_key(a, tuple(unknowns))  # noqa: E731
+    differ = differ or Differ()
+    st = _State(system, tf, oracle, tuple(unknowns), pivot_key, differ, max_nodes)
+    for h, name in zip(outputs, tf):
+        st.solve(sympy.sympify(h) - sympy.Symbol(name), "the output constraint")
+    rhs = dict(zip(system.states, system.f))
+    limit = max_completions if max_completions is not None else system.n + system.m + 2
+    A, r, rho, completions = _complete(st, rhs, limit)
     xR = [s for s in system.states if s not in st.solved]
     uR = [u for u in system.inputs if u not in st.solved]
     SS = [s for s in system.states if s in st.solved]
@@ -568,17 +600,7 @@ def restrict(system: ExplicitSystem, outputs: Sequence[sympy.Expr], time_functio
             f"the restricted system has codimension {1 + len(uR) - rho}, not 2 "
             + ("(the outputs determine every solution)" if len(uR) == rho else
                "(the candidate outputs do not reduce the number of inputs to one)"))
-    # choose the input direction v: a column of A that vanishes (then W = ∂v) if possible
-    colsets = []
-    for j, u in enumerate(uR):
-        others = [i for i in range(len(uR)) if i != j]
-        if rho and oracle.rank([[A[i][c] for c in others] for i in range(len(SS))]) < rho:
-            continue
-        zero_col = (not SS) or oracle.all_zero([A[i][j] for i in range(len(SS))])
-        colsets.append((0 if zero_col else 1, j))
-    if not colsets:
-        raise RestrictionError("no input direction of the restricted system found")
-    _, jv = min(colsets)
+    jv = _input_direction(A, uR, len(SS), rho, oracle)
     v = uR[jv]
     Q = [i for i in range(len(uR)) if i != jv]
     d = {}
