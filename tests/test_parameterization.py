@@ -200,3 +200,11 @@ def test_constants_of_the_flat_output_may_stay_in_the_parameterization():
     s = ExplicitSystem((x1, x2), (u1, u2), (u1, u2 * sp.cos(x1)))
     p = P.parameterize(s, [x1 + lam * x2, x2], 1, O)
     assert p["found"] and p["x"]["x1"] == "Y1 - Y2*lam"
+
+
+def test_an_incommensurate_angle_is_named_as_the_obstruction():
+    a, k, t = sp.symbols("a k t")
+    why = S.trig_obstruction(sp.sin(t) + a * sp.cos(k * t + 1), t)
+    assert "transcendental in t" in why and "{k}" in why
+    assert "multiple angles" in S.trig_obstruction(sp.sin(2 * t) + a, t)
+    assert S.trig_obstruction(sp.sin(t - a) + a, t) is None

@@ -242,3 +242,27 @@ def on_circle_form(p: sympy.Expr, S: sympy.Symbol, C: sympy.Symbol, oracle: Gene
         except SingularPoint:
             continue
     return p
+
+
+def trig_obstruction(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[str]:
+    """Why eq = 0 is not polynomial in sin θ, cos θ, when θ enters sin, cos, tan of k·θ + c with
+    some slope k ≠ ±1: a rational k (a multiple angle) is outside the solver's rules; a k that is
+    not a rational number (e.g. the ratio of inertias of the coupled rigid bodies, Rathinam-Sluis
+    1995 §4.1, with th1 = (Y3 − β·th2)/α) makes the equation transcendental in θ for symbolic
+    parameters, with no closed form by atan, asin or roots."""
+    slopes = set()
+    for f in eq.atoms(sympy.sin, sympy.cos, sympy.tan):
+        if unknown in f.free_symbols:
+            slopes.add(sympy.diff(f.args[0], unknown))
+    odd = sorted((k for k in slopes if k not in (1, -1)), key=sympy.default_sort_key)
+    if not odd:
+        return None
+    shown = ", ".join(sympy.sstr(k) for k in odd)
+    name = unknown.name
+    if all(k.is_Rational for k in odd):
+        return (f"{name} enters its equation through multiple angles (slopes {shown}), which the solver "
+                f"does not expand")
+    return (f"the equation reached for {name} holds trigonometric functions of k*{name} + c with k in "
+            f"{{{shown}}}, not rational numbers, besides those of {name}: it is transcendental in {name} for "
+            f"symbolic parameters, with no closed form by atan, asin or roots ({name} is a function of the "
+            f"flat jets by the implicit function theorem only)")

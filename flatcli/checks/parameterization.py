@@ -40,7 +40,8 @@ from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
-                            solve_through_tangent_reduced, solve_through_trig_factors, tree_size)
+                            solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
+                            trig_obstruction)
 
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
@@ -61,6 +62,7 @@ class _Work:
         self.limit = limit
         self.spent = 0
         self.last_branch: Optional[str] = None    # the branch the last nonlinear solution took
+        self.obstruction: Optional[str] = None    # why the last equation tried by factors has no closed form
 
     def spend(self, n: int = 1) -> None:
         self.spent += n
@@ -142,6 +144,7 @@ def _solve_by_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOrac
     if not single:
         return None
     work.spend(20)
+    work.obstruction = trig_obstruction(eq, unknown) or work.obstruction
     sol = solve_through_trig_factors(eq, unknown, oracle)
     if sol is not None:
         work.last_branch = (f"{unknown.name}: atan2(-b, a) for a factor a*sin({unknown.name}) + b*cos({unknown.name}) "
@@ -309,6 +312,8 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
         flag["phi"], flag["where"] = _shown_chain(flag["phi"], chain, system, outputs, Ys)
         flag["branches"] = list(chain.branches)
         return flag
+    if work.obstruction:
+        flag["reason"] += f" ({work.obstruction})"
     if flag["reason"] == first["reason"]:
         return first
     return {"found": False, "reason": f"{first['reason']}; in flag order: {flag['reason']}"}
@@ -413,15 +418,8 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     """
     targets = list(system.states) + list(system.inputs)
     eqs = [sympy.sympify(y) - Y for y, Y in zip(outputs, Ys)]
-    D = TotalDerivative(system)
-    level, later = list(outputs), []
-    for k in range(1, order + 1):
-        level = [D(e) for e in level]
-        if any(tree_size(e) > SOLVE_MAX_OPS for e in level):
-            break
-        later.append([e - jet_symbol(Y, k) for e, Y in zip(level, Ys)])
-    jets = {s for e in eqs + [e for lv in later for e in lv] for s in e.free_symbols
-            if any(split_jet(u)[0] == split_jet(s)[0] and split_jet(s)[1] > 0 for u in system.inputs)}
+    later, extra = _flag_levels(system, outputs, Ys, order)
+    jets = _input_jets(system, eqs + [e for lv in later for e in lv])
     unknowns = targets + sorted(jets, key=lambda s: s.name)
     flag = _FlagJets(Ys)
     allowed = _allowed(system, Ys, order, outputs)
@@ -453,6 +451,12 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
         if step is None:            # last resort: angles from the factors of whole equations
             step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work, abstract=True,
                               factors=True)
+        if step is None and extra:  # then the larger derivatives of the output, one order at a time
+            later.append(extra.pop(0))
+            new = _input_jets(system, later[-1]) - jets
+            jets |= new
+            unknowns += sorted(new, key=lambda s: s.name)
+            continue
         if step is None:
             return f"sympy could not solve the equations for {', '.join(u.name for u in needed)}"
         i, u, sol = step
@@ -465,6 +469,28 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
             eliminated.append((u, sol))
             remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
+
+
+def _flag_levels(system: ExplicitSystem, outputs, Ys, order: int):
+    """The equations y^(k) = Y^(k), k = 1..K, of the flag order: ``later``, the orders whose
+    derivatives stay within SOLVE_MAX_OPS nodes, and ``extra``, the next ones within LINEAR_MAX_OPS
+    (used only once everything else failed: the coupled rigid bodies need their accelerations)."""
+    D = TotalDerivative(system)
+    level, later, extra = list(outputs), [], []
+    for k in range(1, order + 1):
+        level = [D(e) for e in level]
+        size = max(tree_size(e) for e in level)
+        if size > LINEAR_MAX_OPS:
+            break
+        (later if size <= SOLVE_MAX_OPS and not extra else extra).append(
+            [e - jet_symbol(Y, k) for e, Y in zip(level, Ys)])
+    return later, extra
+
+
+def _input_jets(system: ExplicitSystem, eqs) -> set:
+    """The derivatives of the inputs in ``eqs`` (unknowns of the flag order)."""
+    return {s for e in eqs for s in e.free_symbols
+            if any(split_jet(u)[0] == split_jet(s)[0] and split_jet(s)[1] > 0 for u in system.inputs)}
 
 
 def _still_needed(targets, final, solved, jets, oracle: GenericOracle, work: "_Work") -> List[sympy.Symbol]:
