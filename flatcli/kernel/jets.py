@@ -198,6 +198,12 @@ def implicit_to_explicit(variables: Sequence[sympy.Symbol], equations: Sequence[
                                   f"{', '.join(map(str, solved))}; write the model in explicit form")
         sol = sols[0]
 
+    return _first_order(variables, order, sol, singular)
+
+
+def _first_order(variables: Sequence[sympy.Symbol], order: Dict, sol: Dict, singular: List[str]) -> ExplicitSystem:
+    """The first-order system of the jets q, ..., q^(r-1) of each variable, with the solved highest
+    derivatives ``sol``; a highest derivative not solved for is an input."""
     states: List[sympy.Symbol] = []
     f: List[sympy.Expr] = []
     inputs: List[sympy.Symbol] = []

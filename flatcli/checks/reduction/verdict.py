@@ -84,6 +84,32 @@ def _undecided_cases(root: dict) -> Optional[List[str]]:
     return sorted(" and ".join(lf["conditions"]) + f" ({lf.get('reason', '')})" for lf in others)
 
 
+def _family_entry(cand, root: dict, unknowns) -> Tuple[dict, Optional[str]]:
+    """The report entry of one family's case tree, and its finding (Prop. 16, whole or partial) or None."""
+    verdict, conds, special = _family_summary(root)
+    entry = {"verdict": verdict, "conditions": conds, "cases": [root], "prolong": cand.prolong,
+             "special_parameter_cases": special,
+             "unknowns": [str(u) for u in cand.unknowns], "outputs": [canonical(h) for h in cand.outputs]}
+    if verdict == "not_flat":
+        # special parameter values (below the root) are listed apart: the finding is for
+        # generic values of the model's parameters when there are any
+        fam_params = sorted(str(u) for u in unknowns if u not in cand.unknowns)
+        undecided = sum(1 for c in special if c["verdict"] != "not_flat")
+        entry["finding"] = PROP16 + (
+            f", for generic values of {', '.join(fam_params)}"
+            + (f" ({undecided} case(s) of special parameter values undecided: special_parameter_cases)"
+               if undecided else "") if fam_params and special else "")
+        return entry, entry["finding"]
+    if verdict == "inconclusive":
+        undecided = _undecided_cases(root)
+        if undecided is not None:
+            entry["undecided_cases"] = undecided
+            entry["partial_finding"] = (f"{PROP16}, outside the {len(undecided)} undecided case(s) "
+                                        f"(Prop. 16 holds in every decided case)")
+            return entry, entry["partial_finding"]
+    return entry, None
+
+
 def check(model: Model, options: CheckOptions) -> CheckResult:
     if not model.candidates:
         return CheckResult("reduction", "not_applicable",
@@ -113,27 +139,9 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
         with phase(f"family {cand.name}"):
             root = fam.explore({})
-        verdict, conds, special = _family_summary(root)
-        entry = {"verdict": verdict, "conditions": conds, "cases": [root], "prolong": cand.prolong,
-                 "special_parameter_cases": special,
-                 "unknowns": [str(u) for u in cand.unknowns], "outputs": [canonical(h) for h in cand.outputs]}
-        if verdict == "not_flat":
-            # special parameter values (below the root) are listed apart: the finding is for
-            # generic values of the model's parameters when there are any
-            fam_params = sorted(str(u) for u in unknowns if u not in cand.unknowns)
-            undecided = sum(1 for c in special if c["verdict"] != "not_flat")
-            entry["finding"] = PROP16 + (
-                f", for generic values of {', '.join(fam_params)}"
-                + (f" ({undecided} case(s) of special parameter values undecided: special_parameter_cases)"
-                   if undecided else "") if fam_params and special else "")
-            findings.append(f"{cand.name}: {entry['finding']}")
-        elif verdict == "inconclusive":
-            undecided = _undecided_cases(root)
-            if undecided is not None:
-                entry["undecided_cases"] = undecided
-                entry["partial_finding"] = (f"{PROP16}, outside the {len(undecided)} undecided case(s) "
-                                            f"(Prop. 16 holds in every decided case)")
-                findings.append(f"{cand.name}: {entry['partial_finding']}")
+        entry, finding = _family_entry(cand, root, unknowns)
+        if finding:
+            findings.append(f"{cand.name}: {finding}")
         families[cand.name] = entry
         flat_leaves += fam.flat_leaves
     evidence = {"families": families, "time_functions": list(names)}
