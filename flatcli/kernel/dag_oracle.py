@@ -27,10 +27,12 @@ class FixedPoint(GenericPoint):
     fixed: Dict[str, Fraction] = field(default_factory=dict)
 
     def value(self, sym):
+        """The fixed value of ``sym`` if it has one, else the point's seeded random rational value."""
         v = self.fixed.get(sym.name)
         return v if v is not None else super().value(sym)
 
     def value_mod(self, sym):
+        """The fixed value of ``sym`` reduced mod PRIME if it has one, else the point's own GF(p) value."""
         v = self.fixed.get(sym.name)
         if v is None:
             return super().value_mod(sym)
@@ -76,6 +78,7 @@ class IdMemo(dict):
     DAGs are hash-consed (:class:`Differ`), and equality of deep unevaluated trees is slow."""
 
     def get(self, k, default=None):
+        """The memoized value of the node ``k`` (looked up by identity), or ``default``."""
         hit = dict.get(self, id(k))
         return default if hit is None else hit[1]
 
@@ -92,6 +95,7 @@ class DagOracle(GenericOracle):
     _points: Dict[int, GenericPoint] = field(default_factory=dict, repr=False)
 
     def point(self, index: int) -> GenericPoint:
+        """The generic point of ``index`` (created once from the seed, then reused with its memo)."""
         p = self._points.get(index)
         if p is None:
             p = self._points[index] = GenericPoint(self.seed, index)

@@ -56,6 +56,7 @@ def arm(seconds: Optional[float]) -> None:
 
 
 def disarm() -> None:
+    """Remove the armed deadline: later safe points (:func:`check`) never raise."""
     _DEADLINE[0] = None
 
 

@@ -85,6 +85,7 @@ class Manifold:
 
 
 def system_manifold(system: ExplicitSystem, time_functions: Sequence[str] = ()) -> Manifold:
+    """The manifold with coordinates (t, x, u) of ``system``, with the given time functions."""
     return Manifold((TIME,) + tuple(system.states) + tuple(system.inputs), tuple(time_functions))
 
 
@@ -323,6 +324,7 @@ class _LevelSpans:
         return out
 
     def rank_with(self, extra: Sequence[VectorField]) -> int:
+        """The generic rank of the current level together with the fields ``extra`` (maximum over the points)."""
         return max(e.rank for e, _ in self._extend(extra))
 
     def next_level(self, n_cur: int, extra: Sequence[VectorField]) -> Tuple[List[int], bool]:

@@ -23,6 +23,7 @@ TwoForm = Dict[Tuple[int, int], sympy.Expr]
 
 
 def one_form(manifold: Manifold, coefficients: Dict[sympy.Symbol, sympy.Expr]) -> OneForm:
+    """The 1-form Σ c dx_c on ``manifold`` from its nonzero coefficients (missing coordinates: 0)."""
     idx = {c: i for i, c in enumerate(manifold.coords)}
     out = [sympy.Integer(0)] * len(manifold.coords)
     for c, v in coefficients.items():
@@ -46,6 +47,7 @@ def exterior_derivative(manifold: Manifold, w: OneForm) -> TwoForm:
 
 
 def wedge(a: OneForm, b: OneForm) -> TwoForm:
+    """The 2-form a ∧ b as its nonzero components {(i, k): a_i b_k − a_k b_i} for i < k."""
     N = len(a)
     out: TwoForm = {}
     for i in range(N):

@@ -80,6 +80,9 @@ class GenericPoint:
         return red
 
     def value(self, sym: sympy.Symbol) -> Fraction:
+        """The seeded random rational value of the coordinate ``sym`` at this point (positive when the
+        symbol is declared positive or nonnegative); drawn once, then cached.
+        """
         v = self._values.get(sym.name)
         if v is None:
             positive = bool(sym.is_positive) or bool(sym.is_nonnegative)
@@ -161,6 +164,7 @@ class GenericPoint:
         return e
 
     def exp(self, sym: sympy.Symbol) -> Fraction:
+        """The seeded random positive rational value of exp(sym) at this point (drawn once, then cached)."""
         e = self._exp.get(sym.name)
         if e is None:
             e = _random_rational(_rng(self.seed, self.index, "e:" + sym.name), True)
@@ -179,26 +183,32 @@ class ReducedPoint(GenericPoint):
     base: Optional[GenericPoint] = None
 
     def value_mod(self, sym: sympy.Symbol) -> int:
+        """The rational value of ``sym`` at the base point, reduced mod PRIME."""
         return reduce_fraction(self.base.value(sym))
 
     def circle_mod(self, sym: sympy.Symbol) -> Tuple[int, int]:
+        """(cos q, sin q) of the base point's rational circle point, reduced mod PRIME."""
         c, s_ = self.base.circle(sym)
         return reduce_fraction(c), reduce_fraction(s_)
 
     def exp_mod(self, sym: sympy.Symbol) -> int:
+        """The rational value of exp(sym) at the base point, reduced mod PRIME."""
         return reduce_fraction(self.base.exp(sym))
 
     def phase_root_mod(self, key: str, coordinate: bool = False) -> Tuple[int, int]:
+        """As :meth:`GenericPoint.phase_root_mod`, but NotExact for a root of a coordinate's own circle point."""
         if coordinate:
             raise NotExact(f"a root of the circle point of {key} over Q")
         return GenericPoint.phase_root_mod(self, key)
 
     def exp_root_mod(self, key: str, coordinate: bool = False) -> int:
+        """As :meth:`GenericPoint.exp_root_mod`, but NotExact for a root of a coordinate's own exponential."""
         if coordinate:
             raise NotExact(f"a root of exp({key}) over Q")
         return GenericPoint.exp_root_mod(self, key)
 
     def tower(self) -> Tower:
+        """The differential-field tower of the base point (shared, so atoms get the same values)."""
         return self.base.tower()
 
 
@@ -266,6 +276,9 @@ def unit_complex_q(arg: sympy.Expr, point: GenericPoint):
 
 
 def exp_value_q(arg: sympy.Expr, point: GenericPoint) -> Fraction:
+    """The rational value of exp(arg) at ``point`` for ``arg`` an integer combination of symbols
+    (product of their exp values); NotExact otherwise.
+    """
     terms = _integer_linear(arg)
     if terms is None:
         raise NotExact(f"exp({arg})")
@@ -383,6 +396,7 @@ def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERI
 
 def evaluate_matrix_numeric(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint,
                             digits: int = NUMERIC_DIGITS) -> PointMatrix:
+    """The matrix of ``entries`` evaluated numerically (``digits`` decimal digits) at ``point``."""
     with mpmath.workdps(digits):
         return PointMatrix([[evaluate_numeric(x, point, digits) for x in row] for row in entries], False)
 
@@ -573,6 +587,7 @@ def _equilibrated(m: PointMatrix) -> PointMatrix:
 
 
 def rank_at(m: PointMatrix) -> int:
+    """The rank of a matrix evaluated at one point (numeric matrices are equilibrated first)."""
     if not m.exact and m.rows and m.rows[0]:
         m = _equilibrated(m)
     return len(row_echelon(m)[1])
@@ -677,17 +692,20 @@ class GenericOracle:
         return self.at_regular_points(at)
 
     def rank(self, entries: Sequence[Sequence[sympy.Expr]]) -> int:
+        """The generic rank of the matrix ``entries``: the maximum of its ranks at the oracle's points."""
         if not entries or not entries[0]:
             return 0
         return max(rank_at(m) for m in self._eval_matrix_at_points(entries))
 
     def is_zero(self, expr: sympy.Expr) -> bool:
+        """Whether ``expr`` vanishes identically, decided at the oracle's random points (exact numbers directly)."""
         expr = sympy.sympify(expr)
         if expr.is_number and expr.is_zero is not None:
             return bool(expr.is_zero)
         return self.rank([[expr]]) == 0
 
     def all_zero(self, exprs: Iterable[sympy.Expr]) -> bool:
+        """Whether every expression of ``exprs`` vanishes identically (one rank question at the points)."""
         exprs = [sympy.sympify(e) for e in exprs]
         exprs = [e for e in exprs if not (e.is_number and e.is_zero)]
         if not exprs:

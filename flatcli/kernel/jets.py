@@ -46,22 +46,28 @@ class ExplicitSystem:
 
     @property
     def n(self) -> int:
+        """The number of states."""
         return len(self.states)
 
     @property
     def m(self) -> int:
+        """The number of inputs."""
         return len(self.inputs)
 
     def rhs(self) -> Dict[sympy.Symbol, sympy.Expr]:
+        """The right-hand side as {state: f_state}."""
         return dict(zip(self.states, self.f))
 
     def is_time_invariant(self) -> bool:
+        """Whether no right-hand side depends explicitly on the time t."""
         return not any(TIME in e.free_symbols for e in self.f)
 
     def is_control_affine(self) -> bool:
+        """Whether f is affine in the inputs (every second derivative in the inputs is zero)."""
         return all(sympy.diff(e, a, b) == 0 for e in self.f for a in self.inputs for b in self.inputs)
 
     def is_driftless(self) -> bool:
+        """Whether f is control-affine with zero drift: f(x, 0) = 0."""
         zero = {u: 0 for u in self.inputs}
         return self.is_control_affine() and all(sympy.expand(e.xreplace(zero)) == 0 for e in self.f)
 

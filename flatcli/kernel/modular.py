@@ -44,6 +44,9 @@ def _cmul_mod(a, b):
 
 
 def cpow_mod(z, k):
+    """z**k for z = (re, im) in GF(p)[i] by square-and-multiply (k < 0: powers of the conjugate,
+    the inverse of a point of the unit circle).
+    """
     if k < 0:
         z = (z[0], -z[1] % PRIME)
         k = -k

@@ -161,13 +161,18 @@ class WorkBudget:
         self.deadline: Optional[float] = None
 
     def start_clock(self) -> None:
+        """Start the wall-clock budget: the deadline is now + ``seconds`` (nothing when ``seconds`` is None)."""
         if self.seconds is not None:
             self.deadline = time.monotonic() + self.seconds
 
     def out_of_time(self) -> bool:
+        """Whether the wall-clock deadline (if any) has passed."""
         return self.deadline is not None and time.monotonic() > self.deadline
 
     def charge(self, amount: int) -> None:
+        """Charge ``amount`` operations; BudgetExhausted past ``limit`` or past the wall-clock deadline
+        (a safe point of the job's time budget as well).
+        """
         deadline.check()            # a safe point of the job's time budget (every charged simplification)
         self.used += amount
         if self.limit is not None and self.used > self.limit:
@@ -229,6 +234,7 @@ class OreAlgebra:
         return hit
 
     def coeff_is_zero(self, a) -> bool:
+        """Whether the coefficient ``a`` of K is zero: exact for numbers, else the oracle's generic test (memoized)."""
         a = sympy.sympify(a)
         if a.is_number:
             return bool(a == 0) if a.is_zero is None else bool(a.is_zero)
@@ -252,14 +258,17 @@ class OreAlgebra:
         return OrePoly(self, cs)
 
     def const(self, a) -> "OrePoly":
+        """The constant polynomial ``a`` (degree 0 in d/dt)."""
         return self.poly([a])
 
     @property
     def zero(self) -> "OrePoly":
+        """The zero polynomial."""
         return OrePoly(self, [])
 
     @property
     def one(self) -> "OrePoly":
+        """The polynomial 1."""
         return OrePoly(self, [ONE])
 
     @property
@@ -268,9 +277,11 @@ class OreAlgebra:
         return OrePoly(self, [ZERO, ONE])
 
     def monomial(self, a, k: int) -> "OrePoly":
+        """The monomial a·D^k."""
         return self.poly([ZERO] * k + [a])
 
     def lift(self, x) -> "OrePoly":
+        """``x`` itself if it is an Ore polynomial, else the constant polynomial ``x``."""
         return x if isinstance(x, OrePoly) else self.const(x)
 
     # -- arithmetic (raw coefficient lists) ---------------------------------
@@ -351,12 +362,15 @@ class OreAlgebra:
 
     # -- matrices -----------------------------------------------------------
     def matrix(self, rows: Sequence[Sequence]) -> "OreMatrix":
+        """The Ore matrix of ``rows`` (entries lifted to polynomials)."""
         return OreMatrix(self, [[self.lift(x) for x in row] for row in rows])
 
     def identity(self, n: int) -> "OreMatrix":
+        """The n×n identity matrix over K[d/dt]."""
         return OreMatrix(self, [[self.one if i == j else self.zero for j in range(n)] for i in range(n)])
 
     def zeros(self, p: int, q: int) -> "OreMatrix":
+        """The p×q zero matrix over K[d/dt]."""
         return OreMatrix(self, [[self.zero for _ in range(q)] for _ in range(p)])
 
 
@@ -371,6 +385,7 @@ class OrePoly:
 
     # -- structure ----------------------------------------------------------
     def is_zero(self) -> bool:
+        """Whether this is the zero polynomial (no coefficients)."""
         return not self.coeffs
 
     def degree(self) -> int:
@@ -378,11 +393,13 @@ class OrePoly:
         return len(self.coeffs) - 1
 
     def lc(self) -> sympy.Expr:
+        """The leading coefficient (OreError for the zero polynomial)."""
         if not self.coeffs:
             raise OreError("the zero polynomial has no leading coefficient")
         return self.coeffs[-1]
 
     def coeff(self, k: int) -> sympy.Expr:
+        """The coefficient of D^k (0 outside the degree range)."""
         return self.coeffs[k] if 0 <= k < len(self.coeffs) else ZERO
 
     def is_unit(self) -> bool:
@@ -428,6 +445,7 @@ class OrePoly:
         return (self - other).is_zero()
 
     def map_coeffs(self, fn) -> "OrePoly":
+        """The polynomial with ``fn`` applied to every coefficient."""
         return self.ring.poly([fn(c) for c in self.coeffs])
 
     def as_expr(self, D: sympy.Symbol = _DISPLAY_D) -> sympy.Expr:
@@ -453,6 +471,7 @@ class OreMatrix:
 
     @property
     def shape(self) -> Tuple[int, int]:
+        """(rows, columns)."""
         return (len(self.rows), len(self.rows[0]) if self.rows else 0)
 
     def __getitem__(self, ij):
@@ -460,6 +479,7 @@ class OreMatrix:
         return self.rows[i][j]
 
     def copy(self) -> "OreMatrix":
+        """A copy with new row lists (the entries, immutable, are shared)."""
         return OreMatrix(self.ring, [list(r) for r in self.rows])
 
     def __mul__(self, other: "OreMatrix") -> "OreMatrix":
@@ -489,6 +509,7 @@ class OreMatrix:
         return OreMatrix(self.ring, [[a - b for a, b in zip(r1, r2)] for r1, r2 in zip(self.rows, other.rows)])
 
     def submatrix(self, rows: Sequence[int], cols: Sequence[int]) -> "OreMatrix":
+        """The submatrix of the given row and column indices (in that order)."""
         return OreMatrix(self.ring, [[self.rows[i][j] for j in cols] for i in rows])
 
     def degree(self) -> int:
@@ -496,6 +517,7 @@ class OreMatrix:
         return max((x.degree() for r in self.rows for x in r), default=-1)
 
     def is_zero(self) -> bool:
+        """Whether every entry is the zero polynomial."""
         return all(x.is_zero() for r in self.rows for x in r)
 
     def equals(self, other: "OreMatrix") -> bool:
@@ -505,6 +527,7 @@ class OreMatrix:
         return (self - other).is_zero()
 
     def is_identity(self) -> bool:
+        """Whether the matrix is square and equal to the identity."""
         p, q = self.shape
         return p == q and self.equals(self.ring.identity(p))
 
@@ -515,6 +538,7 @@ class OreMatrix:
                 for i in range(len(self.rows))]
 
     def as_sympy(self, D: sympy.Symbol = _DISPLAY_D) -> sympy.Matrix:
+        """The matrix as a sympy Matrix of polynomials in the display symbol ``D`` (for the report)."""
         return sympy.Matrix([[x.as_expr(D) for x in r] for r in self.rows])
 
     def __repr__(self) -> str:
@@ -540,6 +564,7 @@ class Action:
     p: Optional[OrePoly] = None      # "add": the polynomial; "scale": the constant as OrePoly
 
     def inverse(self) -> "Action":
+        """The inverse elementary action (swap: itself; add: −p; scale: 1/a) (Lévine 2011, Appendix A)."""
         if self.kind == "swap":
             return self
         if self.kind == "add":
@@ -601,6 +626,9 @@ def apply_right(A: OreMatrix, act: Action) -> None:
 
 
 def check_size(polys, max_ops: Optional[int], what: str = "an entry") -> None:
+    """TooLarge if one of ``polys`` has coefficients of more than ``max_ops`` operations in total
+    (no bound when ``max_ops`` is None).
+    """
     if max_ops is None:
         return
     for x in polys:

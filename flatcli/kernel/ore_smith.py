@@ -47,6 +47,7 @@ class SmithDecomposition:
 
     @property
     def ring(self) -> OreAlgebra:
+        """The Ore algebra K[d/dt] of the decomposed matrix."""
         return self.A.ring
 
     def _get(self, key, build):
@@ -55,15 +56,19 @@ class SmithDecomposition:
         return self._cache[key]
 
     def V(self) -> OreMatrix:
+        """The left unimodular matrix V of V·A·U = (Δ, 0), the product of the left actions (computed once)."""
         return self._get("V", lambda: left_product(self.left, self.A.shape[0], self.ring))
 
     def V_inv(self) -> OreMatrix:
+        """The inverse of V, the product of the inverse left actions (computed once)."""
         return self._get("Vi", lambda: left_product_inverse(self.left, self.A.shape[0], self.ring))
 
     def U(self) -> OreMatrix:
+        """The right unimodular matrix U of V·A·U = (Δ, 0), the product of the right actions (computed once)."""
         return self._get("U", lambda: right_product(self.right, self.A.shape[1], self.ring))
 
     def U_inv(self) -> OreMatrix:
+        """The inverse of U, the product of the inverse right actions (computed once)."""
         return self._get("Ui", lambda: right_product_inverse(self.right, self.A.shape[1], self.ring))
 
     @property
@@ -108,16 +113,19 @@ class _Reduction:
             self.pref = {j: column_preference[j] for j in range(q)}
 
     def do_right(self, act: Action) -> None:
+        """Apply the right action ``act`` to the working matrix and record it (a swap also swaps the column ids)."""
         apply_right(self.W, act)
         self.right.append(act)
         if act.kind == "swap":
             self.colid[act.i], self.colid[act.j] = self.colid[act.j], self.colid[act.i]
 
     def do_left(self, act: Action) -> None:
+        """Apply the left action ``act`` to the working matrix and record it."""
         apply_left(self.W, act)
         self.left.append(act)
 
     def note_pivot(self, piv: OrePoly) -> None:
+        """Record the leading coefficient of the pivot ``piv`` as assumed nonzero (once; for the singular set)."""
         if piv.lc() not in self.pivots:
             self.pivots.append(piv.lc())
 

@@ -78,6 +78,7 @@ class RankDeficient(ArithmeticError):
 
 
 def is_exact(v: Value) -> bool:
+    """Whether ``v`` is an exact rational value (Fraction or int), not an interval."""
     return isinstance(v, (Fraction, int))
 
 
@@ -113,6 +114,7 @@ def _endpoint(v, which: int) -> "mpmath.mpf":
 
 
 def to_interval(v: Value):
+    """``v`` as an mpmath interval (exact rationals enclosed exactly; intervals unchanged)."""
     if is_exact(v):
         v = Fraction(v)
         return iv.mpf(v.numerator) / iv.mpf(v.denominator)
@@ -128,6 +130,7 @@ def lift(mat: Sequence[Sequence[Value]], interval: bool) -> Matrix:
 
 
 def any_interval(*mats: Sequence[Sequence[Value]]) -> bool:
+    """Whether some entry of the matrices is an interval (not exact)."""
     return any(not is_exact(x) for M in mats for r in M for x in r)
 
 
@@ -658,6 +661,7 @@ class Combination:
     found_by: str
 
     def to_dict(self) -> Dict[str, object]:
+        """The combination for the report: coefficients, which definiteness, the form and its LDLᵀ pivots."""
         return {"coefficients": [str(c) for c in self.coefficients],
                 "definite": "positive" if self.sign > 0 else "negative",
                 "form": [[format_value(x) for x in row] for row in self.form],

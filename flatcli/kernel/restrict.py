@@ -126,6 +126,7 @@ class Differ:
         return self.pow(e, -1)
 
     def free(self, e) -> frozenset:
+        """The free symbols of ``e``, memoized by node identity."""
         hit = self._free.get(id(e))        # by identity (the node kept alive with its set): no deep hashing
         if hit is not None:
             return hit[1]
@@ -139,6 +140,7 @@ class Differ:
         return out
 
     def has(self, e, s) -> bool:
+        """Whether ``e`` depends on the symbol ``s`` (memoized free symbols)."""
         return s in self.free(sympy.sympify(e))
 
     def xreplace(self, e, rep: Dict[sympy.Basic, sympy.Basic], memo: Optional[dict] = None):
@@ -170,6 +172,7 @@ class Differ:
         return go(sympy.sympify(e))
 
     def diff(self, e, s):
+        """∂e/∂s as a memoized, hash-consed DAG."""
         e = sympy.sympify(e)
         return self._diff(e, s)
 
@@ -371,11 +374,13 @@ class _State:
     angle_rules: Dict[sympy.Expr, sympy.Expr] = field(default_factory=dict)
 
     def sub(self, e: sympy.Expr) -> sympy.Expr:
+        """``e`` with the solved coordinates and the angle rules substituted (DAG-aware xreplace)."""
         if not self.solved:
             return sympy.sympify(e)
         return self.differ.xreplace(sympy.sympify(e), {**self.solved, **self.angle_rules})
 
     def remaining(self) -> List[sympy.Symbol]:
+        """The states and inputs not yet solved for, in system order."""
         return [s for s in self.system.states + self.system.inputs if s not in self.solved]
 
     def _free_of(self, a: sympy.Expr, c: sympy.Symbol):

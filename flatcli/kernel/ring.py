@@ -672,6 +672,7 @@ class DiffRing:
         return hit[1]
 
     def value_mod(self, el, point: GenericPoint) -> int:
+        """The value of the ring element ``el`` at ``point`` in GF(p) (SingularPoint if a denominator vanishes)."""
         vals = self._gen_values(point, True)
         if isinstance(el, FracElement):
             d = self._poly_mod(el.denom, vals)
@@ -681,6 +682,7 @@ class DiffRing:
         return self._poly_mod(el, vals)
 
     def value_q(self, el, point: GenericPoint) -> Fraction:
+        """The exact rational value of the ring element ``el`` at ``point`` (SingularPoint if a denominator vanishes)."""
         vals = self._gen_values(point, False)
         if isinstance(el, FracElement):
             d = self._poly_q(el.denom, vals)

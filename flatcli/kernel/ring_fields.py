@@ -45,6 +45,7 @@ class RingField:
 
     @property
     def elems(self) -> tuple:
+        """The components as ring elements, computed on first use for a lazy bracket [X, Y] or combination."""
         if self._elems is None and self.parents[0] == "comb":
             R = self.ring
             out = [R.zero] * len(R.coords)
@@ -107,6 +108,9 @@ class RingField:
     # --- values at points (mod p) -------------------------------------------------
 
     def values_mod(self, point: GenericPoint) -> tuple:
+        """The components' values in GF(p) at ``point`` (cached per point; lazy brackets and combinations
+        evaluated from their parents' values and Jacobians without building their elements).
+        """
         key = point_key(point)
         v = self._vals.get(key)
         if v is None:
@@ -203,6 +207,7 @@ class RingField:
     # --- tuple-like view of sympy components --------------------------------------
 
     def exprs(self) -> tuple:
+        """The components as sympy expressions (converted once)."""
         if self._sym is None:
             self._sym = tuple(self.ring.to_expr(e) if e else sympy.Integer(0) for e in self.elems)
         return self._sym

@@ -22,6 +22,7 @@ from .modular import evaluate_mod
 from .jets import ExplicitSystem, input_jet
 
 def plain_symbol(s: sympy.Symbol) -> sympy.Symbol:
+    """The symbol of the same name without assumptions."""
     return sympy.Symbol(s.name)
 
 
@@ -104,11 +105,13 @@ class SeriesEval:
         return [0] * (self.N + 1)
 
     def const(self, v: int):
+        """The series of the constant ``v`` (zero gradient, zero higher Taylor coefficients)."""
         s = [self._zero() for _ in range(self.T)]
         s[0][0] = v % self.p
         return s
 
     def inv_int(self, v: int) -> int:
+        """The inverse of ``v`` in GF(p) (SingularPoint for 0)."""
         v %= self.p
         if v == 0:
             raise SingularPoint("division by zero")
@@ -123,12 +126,14 @@ class SeriesEval:
         return [[v] + a[0][1:]] + a[1:]
 
     def add(self, a, b, sign=1):
+        """a + sign·b, coefficientwise in GF(p) (an unknown constant stays unknown)."""
         p = self.p
         if self._unknown(a) or self._unknown(b):      # an unknown constant stays unknown
             return self._with_value(self.add(self._with_value(a, 0), self._with_value(b, 0), sign), None)
         return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
 
     def scal(self, c: int, a):
+        """c·a for an integer c (an unknown constant stays unknown)."""
         p = self.p
         if self._unknown(a):
             return self._with_value(self.scal(c, self._with_value(a, 0)), None)
@@ -148,6 +153,9 @@ class SeriesEval:
         return out
 
     def mul(self, a, b):
+        """The product a·b of truncated series of dual numbers (Cauchy product; an unknown constant may
+        only be scaled by a known constant, else NoSeries).
+        """
         p, T = self.p, self.T
         if self._unknown(a) or self._unknown(b):
             a, b = (a, b) if self._unknown(a) else (b, a)
@@ -168,6 +176,7 @@ class SeriesEval:
         return out
 
     def inv(self, a):
+        """The series 1/a (SingularPoint when a(0) = 0)."""
         p, T = self.p, self.T
         a0 = a[0]
         iv = self.inv_int(a0[0])
@@ -183,6 +192,7 @@ class SeriesEval:
         return b
 
     def powi(self, a, k: int):
+        """a**k for an integer k by square-and-multiply (k < 0: powers of 1/a)."""
         if k < 0:
             return self.powi(self.inv(a), -k)
         out = self.const(1)
@@ -242,6 +252,7 @@ class SeriesEval:
         return S, C
 
     def expo(self, g, arg: sympy.Expr):
+        """The series of exp(arg), given the series ``g`` of arg."""
         return self._exp_series(g, self._exp0(arg))
 
     def _exp_series(self, g, e0v: int):
@@ -290,6 +301,9 @@ class SeriesEval:
 
     # -- coordinates ----------------------------------------------------------
     def input_series(self, sym):
+        """The Taylor series of the input jet ``sym`` along the trajectory, from the evaluated higher
+        jets of its input (NoSeries beyond the evaluated depth).
+        """
         b, k = split_jet(sym)
         u, k0 = self._bases[b]
         r = k - k0
@@ -307,6 +321,7 @@ class SeriesEval:
         return s_
 
     def is_input_jet(self, sym) -> bool:
+        """Whether ``sym`` is a jet of an input at or above its base order."""
         b, k = split_jet(sym)
         hit = self._bases.get(b)
         return hit is not None and k >= hit[1]
@@ -330,6 +345,7 @@ class SeriesEval:
         return v
 
     def evaluate(self, e: sympy.Expr, env: Dict, memo: Dict):
+        """The series of ``e`` along the trajectory (values in ``env`` for symbols, memoized in ``memo``)."""
         hit = memo.get(e)
         if hit is not None:
             return hit

@@ -329,6 +329,7 @@ class SparseEchelon:
 
     @property
     def rank(self) -> int:
+        """The number of basis rows."""
         return len(self.basis)
 
     def _reduce(self, row: Dict[int, int]) -> Optional[Tuple[int, Dict[int, int]]]:
@@ -358,15 +359,18 @@ class SparseEchelon:
         return True
 
     def in_span(self, row: Dict[int, int]) -> bool:
+        """Whether the sparse row lies in the span of the basis."""
         return self._reduce(row) is None
 
     def copy(self) -> "SparseEchelon":
+        """A copy that can be extended independently (basis rows are shared, never mutated)."""
         out = SparseEchelon()
         out.basis = dict(self.basis)            # rows are never mutated once inserted
         return out
 
 
 def sparse_row(dense: Sequence[int]) -> Dict[int, int]:
+    """The dense row as {column: nonzero value mod PRIME}."""
     return {c: x % PRIME for c, x in enumerate(dense) if x % PRIME}
 
 

@@ -428,10 +428,12 @@ class ModP:
 
     @property
     def numerator(self) -> int:
+        """The numerator of the rational reconstruction of this residue."""
         return self._fraction().numerator
 
     @property
     def denominator(self) -> int:
+        """The denominator of the rational reconstruction of this residue."""
         return self._fraction().denominator
 
     def __repr__(self):
@@ -524,6 +526,9 @@ class Tower:
             self.atoms.add((sympy.sstr(atom), RULES[kind]))
 
     def primitive(self, kind: str, f: sympy.Expr) -> int:
+        """The GF(p) value of the primitive log|f| or atan f (``kind`` "log" or "atan"): seeded by
+        (seed, index, generator) once NotExact has ruled out an algebraic dependence on the primitives met.
+        """
         key = (kind, f)
         v = self._values.get(key)
         if v is not None:
@@ -538,9 +543,11 @@ class Tower:
         return v
 
     def log_prime(self, p: int) -> int:
+        """The seeded GF(p) value of log p for a prime ``p`` (independent of every other primitive)."""
         return seeded_residue(self.seed, self.index, f"tower:logprime:{p}")
 
     def describe(self) -> List[str]:
+        """The primitives met at this point, as sorted strings "log(f)" / "atan(f)"."""
         return sorted(f"{'log' if k == 'log' else 'atan'}({sympy.sstr(f)})" for k, f in self.primitives)
 
 
@@ -559,6 +566,7 @@ def log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -
 
 
 def atan_mod(arg: sympy.Expr, tower: Tower) -> int:
+    """The GF(p) value of atan(arg) at the tower's point (atan odd: the sign of :func:`atan_normal`)."""
     sign, a = atan_normal(arg)
     return sign * tower.primitive("atan", a) % PRIME
 

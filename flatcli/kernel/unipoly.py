@@ -22,6 +22,7 @@ def _inv(a: int) -> int:
 
 
 def trim(a: Sequence[int]) -> Poly:
+    """The coefficients mod PRIME without trailing zeros."""
     a = [x % PRIME for x in a]
     while a and not a[-1]:
         a.pop()
@@ -29,10 +30,12 @@ def trim(a: Sequence[int]) -> Poly:
 
 
 def degree(a: Poly) -> int:
+    """The degree (−1 for the zero polynomial)."""
     return len(a) - 1          # -1 for the zero polynomial
 
 
 def evaluate(a: Poly, x: int) -> int:
+    """a(x) in GF(p) by Horner's rule."""
     v = 0
     for c in reversed(a):
         v = (v * x + c) % PRIME
@@ -40,11 +43,13 @@ def evaluate(a: Poly, x: int) -> int:
 
 
 def sub(a: Poly, b: Poly) -> Poly:
+    """a − b."""
     n = max(len(a), len(b))
     return trim([(a[i] if i < len(a) else 0) - (b[i] if i < len(b) else 0) for i in range(n)])
 
 
 def mul(a: Poly, b: Poly) -> Poly:
+    """a·b (schoolbook product)."""
     if not a or not b:
         return []
     out = [0] * (len(a) + len(b) - 1)
@@ -56,6 +61,7 @@ def mul(a: Poly, b: Poly) -> Poly:
 
 
 def divmod_poly(a: Poly, b: Poly) -> Tuple[Poly, Poly]:
+    """(q, r) with a = q·b + r and deg r < deg b (ZeroDivisionError for b = 0)."""
     if not b:
         raise ZeroDivisionError("division by the zero polynomial")
     r = list(a)
