@@ -58,4 +58,5 @@ def run_check(name: str, model, options, before_parameterization: Optional[Calla
 
 
 def available_tests() -> Dict[str, str]:
+    """The tests by name, {test: module}, in the order of TEST_NAMES."""
     return {t: _MODULES[t] for t in TEST_NAMES}

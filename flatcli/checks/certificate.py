@@ -36,6 +36,9 @@ ONE = sympy.Integer(1)
 
 @dataclass(frozen=True)
 class Certificate:
+    """The outcome of the flat-output certificate: conditions (a)-(b) at order K with the K+1 margin
+    (Fliess–Lévine–Martin–Rouchon 1995, Def. 1; Lévine 2011 Def. 2.1; DESIGN §2.5).
+    """
     ok: bool
     order: Optional[int]        # the K of (a)-(b) when ok
     reason: str
@@ -44,6 +47,7 @@ class Certificate:
     bound: Optional[str] = None  # the bound that stopped the certificate (undecided, not a rejection)
 
     def to_dict(self) -> Dict:
+        """The certificate for the report: ok, order, reason, the bound if one stopped it, and the details."""
         out = {"ok": self.ok, "order": self.order, "reason": self.reason}
         if self.bound:
             out["bound"] = self.bound
@@ -205,6 +209,7 @@ class DerivativeSource:
 
 
 def sympy_derivatives(system: ExplicitSystem) -> DerivativeSource:
+    """The default derivative source: total derivatives along ``system`` (normalized) and sympy partials."""
     D = TotalDerivative(system)
     return DerivativeSource(lambda e: normalize(D(e)), sympy.diff)
 

@@ -136,4 +136,5 @@ def expectation_findings(expect: Expect, verdict: str, tests: Mapping[str, Mappi
 
 
 def failing(findings: List[Dict[str, str]]) -> bool:
+    """Whether a comparison with the model's ``expect`` block found a contradiction or a mismatch."""
     return any(f["kind"] in ("contradiction", "mismatch") for f in findings)

@@ -22,6 +22,7 @@ def genericity(oracle: GenericOracle, options: CheckOptions) -> dict:
 
 
 def explicit_form(system: ExplicitSystem) -> List[str]:
+    """The explicit system as report lines "x' = f" (canonical strings, in state order)."""
     return [f"{s}' = {canonical(e)}" for s, e in zip(system.states, system.f)]
 
 

@@ -29,6 +29,9 @@ THEOREM_9 = ("Rathinam-Sluis 1995, Theorem 9: a codimension-2 system is flat iff
 
 
 def check(model: Model, options: CheckOptions) -> CheckResult:
+    """The derived-system test of a model: Rathinam–Sluis 1995, Theorem 9 for one input, the
+    decisions of :func:`multi_input_check` for several (inconclusive if no explicit form).
+    """
     oracle = options.oracle()
     try:
         system = model_to_explicit(model, oracle)

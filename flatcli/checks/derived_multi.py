@@ -57,6 +57,10 @@ PROLONGATION = ("a Cartan prolongation (inputs through integrators) of the syste
 
 
 def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions) -> CheckResult:
+    """The derived-system test on x' = f(t, x, u) with several inputs: an autonomous element
+    (not_flat), Gardner–Shadwick 1992 static feedback linearization, Rouchon 1992 Thm 2, the
+    Goursat flag (Murray 1994; Rouchon 1992 Thm 3), then prolongations (module docstring).
+    """
     M = system_manifold(system)
     X0, V = system_distribution(system, M)
     with phase("the derived flag"):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class CheckOptions:
+    """The options of one job shared by every check: the seed, points per decision and the order bounds."""
     seed: int = 0
     points: int = 3                 # independent generic points per decision
     smith_max_order: int = 2        # degree bound of the unimodular M (Smith test)
@@ -13,5 +14,6 @@ class CheckOptions:
     ruled_max_order: int = 4        # truncation of λ-expansions for non-polynomial p-dependence
 
     def oracle(self):
+        """A new generic oracle with this seed and number of points."""
         from ..kernel.generic import GenericOracle
         return GenericOracle(seed=self.seed, points=self.points)

@@ -44,10 +44,12 @@ class TangentRanks:
 
     @property
     def n(self) -> int:
+        """The number of states n (one rank per k = 0 .. n−1)."""
         return len(self.ranks)
 
     @property
     def controllable(self) -> bool:
+        """Whether rank_K (B_0, …, B_{n−1}) = n: the tangent system is torsion-free (Lévine 2011, Prop. 3)."""
         return bool(self.ranks) and self.ranks[-1] == self.n
 
 
@@ -122,4 +124,5 @@ def input_rank(system: ExplicitSystem, oracle: GenericOracle) -> int:
 
 
 def describe(ranks: Sequence[int]) -> str:
+    """The ranks as a comma-separated string."""
     return ", ".join(str(r) for r in ranks)

@@ -121,6 +121,7 @@ class CaseConditions:
         return comps
 
     def vanishes_at_origin(self, a) -> bool:
+        """Whether ``a`` vanishes at the case's origin point (a singular evaluation counts as vanishing)."""
         try:
             return self.family.oracle.is_zero(self.family.differ.xreplace(a, self.origin))
         except (SingularPoint, ZeroDivisionError):
@@ -146,6 +147,10 @@ class CaseConditions:
 
 @dataclass
 class Family:
+    """One candidate family (h, unknowns λ) of the reduction test and its case tree: restrict to
+    {h = Y(t)}, Theorem 9 on the restricted system, split on the obstructions' conditions
+    (Rathinam–Sluis 1995 §3, Prop. 11 and 16).
+    """
     model: Model
     candidate: Candidate
     base: ExplicitSystem          # explicit (prolonged) system, parameters symbolic
@@ -161,6 +166,7 @@ class Family:
     differ: Differ = field(default_factory=Differ)
 
     def key(self, sub):
+        """The canonical key of a substitution of the unknowns (sorted canonical strings), for the seen cases."""
         return tuple(sorted((str(k), canonical(v)) for k, v in sub.items()))
 
     # -- one case ---------------------------------------------------------
@@ -490,6 +496,7 @@ def differ_derivatives(system: ExplicitSystem, D: Differ) -> DerivativeSource:
 
 
 def substitute_system(system: ExplicitSystem, rep) -> ExplicitSystem:
+    """``system`` with the substitution ``rep`` applied to its right-hand sides (itself when empty)."""
     if not rep:
         return system
     return ExplicitSystem(system.states, system.inputs, tuple(sympy.sympify(e).xreplace(rep) for e in system.f),

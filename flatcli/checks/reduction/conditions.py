@@ -37,6 +37,7 @@ def nice(expr) -> sympy.Expr:
 
 
 def negative_lead(e) -> bool:
+    """Whether ``e`` is a polynomial with a negative leading coefficient (in the sorted free symbols)."""
     syms = sorted(sympy.sympify(e).free_symbols, key=lambda x: x.name)
     try:
         return bool(syms) and sympy.Poly(e, *syms).LC() < 0
@@ -45,10 +46,12 @@ def negative_lead(e) -> bool:
 
 
 def positive_symbols(model: Model) -> set:
+    """The symbols of the model's parameters assumed positive."""
     return {p.symbol for p in model.parameters if "positive" in p.assume}
 
 
 def nonzero_symbols(model: Model) -> set:
+    """The symbols of the model's parameters assumed positive or nonzero."""
     return {p.symbol for p in model.parameters if "positive" in p.assume or "nonzero" in p.assume}
 
 

@@ -24,6 +24,9 @@ MAX_BRACKET_NODES = 60000      # ... and of one bracket of the derived flag
 
 @dataclass
 class FlagOutcome:
+    """The outcome of Theorem 9 on the restricted system (Rathinam–Sluis 1995): flat, a stalled flag or
+    a non-involutive level, with the dimensions, fields and pivots computed so far.
+    """
     kind: str                          # flat | stall | noninvolutive
     level: int                         # the failing level (stall / noninvolutive)
     dims: List[int]                    # dim I^(k) computed so far
@@ -34,6 +37,7 @@ class FlagOutcome:
 
 
 def flag_rows(fields):
+    """The fields' components without the t-component, as matrix rows."""
     return [list(f[1:]) for f in fields]
 
 
@@ -110,6 +114,7 @@ class _LazyList(list):
         return self._done[i]
 
     def append(self, v):
+        """Append ``v`` as already substituted."""
         self._done[len(self._base)] = v
         self._base.append(v)
 
@@ -121,6 +126,7 @@ class _LazyBrackets(dict):
         self._subst = subst
 
     def get(self, k, default=None):
+        """The bracket of key ``k``, substituted on first access, or ``default``."""
         if dict.__contains__(self, k):
             return dict.__getitem__(self, k)
         if k in self._base:
@@ -130,6 +136,7 @@ class _LazyBrackets(dict):
         return default
 
     def items(self):
+        """Every (key, bracket) pair, substituting the ones not yet read."""
         return [(k, self.get(k)) for k in set(self._base) | set(dict.keys(self))]
 
 

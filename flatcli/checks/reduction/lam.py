@@ -131,6 +131,7 @@ class PointPool:
         self._points: Dict[int, SymbolicPoint] = {}
 
     def get(self, i: int) -> SymbolicPoint:
+        """The symbolic point of index ``i`` (seeded for the reduction's conditions; created once)."""
         sp = self._points.get(i)
         if sp is None:
             sp = SymbolicPoint(self.unknowns, purpose_seed(self.seed, "reduction.conditions"), i, self.fixed)
@@ -155,6 +156,7 @@ class RowSpace:
         return (sum(m), m)
 
     def add(self, p) -> bool:
+        """Reduce the polynomial ``p`` against the basis and add it if it is new; whether it was independent."""
         v = {mon: c for mon, c in p.items() if c}
         for lead in sorted(self.rows, key=self._key, reverse=True):
             c = v.get(lead)
@@ -183,6 +185,7 @@ class RowSpace:
         return True
 
     def polys(self) -> List[sympy.Poly]:
+        """The basis as sympy polynomials over Q, lowest leading monomial first."""
         out = []
         for lead in sorted(self.rows, key=self._key):
             row = self.rows[lead]

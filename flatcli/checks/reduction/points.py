@@ -27,6 +27,7 @@ class _Atoms:
         self._products: Dict = {}
 
     def atom(self, f) -> int:
+        """The index of the irreducible denominator ``f`` (made monic; registered on first sight)."""
         f = f.monic()
         i = self.index.get(f)
         if i is None:
@@ -36,6 +37,7 @@ class _Atoms:
         return i
 
     def power(self, i: int, e: int):
+        """atom_i ** e (memoized)."""
         key = (i, e)
         hit = self._powers.get(key)
         if hit is None:
@@ -115,6 +117,7 @@ class LazyFrac:
         return LazyFrac(self.n * o.n, d, self.A)
 
     def inverse(self):
+        """1 / self, with the numerator factored into atoms (SingularPoint for zero)."""
         if not self.n:
             raise SingularPoint("division by zero")
         num = self.A.ring.one
@@ -151,6 +154,7 @@ class LazyFrac:
         return _divide_out(self.n, [self.A.polys[i] for i in self.d])
 
     def den_poly(self):
+        """The denominator Π atom_i^e_i as one polynomial."""
         out = self.A.ring.one
         for i, e in self.d.items():
             out = out * self.A.power(i, e)
@@ -175,9 +179,11 @@ class SymbolicPoint:
         self.lazy_memo: dict = {}
 
     def const(self, v: Fraction):
+        """The rational constant ``v`` as a value at this point."""
         return LazyFrac(self.ring(QQ(v.numerator, v.denominator)), {}, self.A)
 
     def zero(self):
+        """The value 0 at this point."""
         return LazyFrac(self.ring.zero, {}, self.A)
 
     def fe(self, e):
@@ -291,10 +297,12 @@ class _Mod:
 
     @staticmethod
     def field(v):
+        """``v`` as a GF(p) element (the field conversion of :class:`SymbolicPoint` values)."""
         return _Mod(v)
 
     @property
     def numer(self):
+        """The numerator: the element itself (a field element of GF(p))."""
         return self
 
     def __add__(self, o):
@@ -341,6 +349,7 @@ class LambdaBatch:
         self.bad: set = set()
 
     def vec(self, e):
+        """The value of ``e`` over the batch: a list (one GF(p) value per λ) if it depends on λ, else one scalar."""
         if self.lam not in self.differ.free(e):
             return evaluate_dag_mod(e, self.base, self.shared)
         hit = dict.get(self.memo, id(e))        # the IdMemo read as the plain dict it is
@@ -410,9 +419,11 @@ class BatchPoint:
 
     @staticmethod
     def F(v):
+        """``v`` as a GF(p) element (the ``F`` of a :class:`SymbolicPoint`)."""
         return _Mod(v)
 
     def fe(self, e):
+        """The GF(p) value of ``e`` at this batch's j-th value of λ."""
         v = self.batch.vec(sympy.sympify(e))
         return _Mod(v if isinstance(v, int) else v[self.j])
 

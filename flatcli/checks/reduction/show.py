@@ -15,10 +15,12 @@ from ...result import canonical
 
 
 def eq_string(sub: Dict[sympy.Symbol, sympy.Expr]) -> List[str]:
+    """The substitution as sorted report strings "k = v"."""
     return sorted(f"{k} = {canonical(v)}" for k, v in sub.items())
 
 
 def component_string(sub) -> str:
+    """The substitution as one condition "a = b and ..." ("true" when empty)."""
     eqs = eq_string(sub)
     return " and ".join(eqs) if eqs else "true"
 
@@ -27,6 +29,7 @@ PRINT_LIMIT = 600     # expressions with more tree nodes are summarized in the r
 
 
 def size_at_most(e, limit: int) -> bool:
+    """Whether ``e`` has at most ``limit`` nodes (stops counting past the limit)."""
     n = 0
     for _ in sympy.preorder_traversal(e):
         n += 1
@@ -36,6 +39,7 @@ def size_at_most(e, limit: int) -> bool:
 
 
 def pivot_string(p) -> str:
+    """A pivot for the report: factored if it is small, else summarized."""
     return canonical(sympy.factor(p)) if size_at_most(p, 80) else short(p)
 
 
@@ -48,6 +52,9 @@ def short(e) -> str:
 
 
 def restricted_dict(R: Restriction) -> dict:
+    """The restricted system for the report: coordinates, solved coordinates, completions, time
+    functions, and its explicit form or its fields (large expressions summarized).
+    """
     out = {
         "coordinates": [str(c) for c in R.coords],
         "solved": [f"{s} = {short(e)}" for s, e in R.solved],

@@ -41,6 +41,7 @@ def _time_function_names(model: Model, count: int) -> Tuple[str, ...]:
 
 
 def case_leaves(root: dict) -> List[dict]:
+    """The leaves (nodes with a verdict) of a case tree, depth first."""
     out = []
 
     def walk(nd):
@@ -111,6 +112,9 @@ def _family_entry(cand, root: dict, unknowns) -> Tuple[dict, Optional[str]]:
 
 
 def check(model: Model, options: CheckOptions) -> CheckResult:
+    """The reduction test of a model (Rathinam–Sluis 1995 §3, Prop. 11, Theorem 9): flat when a candidate
+    family has a generic flat leaf with a certified flat output (h, z), else inconclusive with the findings.
+    """
     if not model.candidates:
         return CheckResult("reduction", "not_applicable",
                            reason="the model has no candidate families (candidates:) for the reduction test")

@@ -31,10 +31,14 @@ class Unsupported(Exception):
 
 
 def needed_points(options: CheckOptions) -> int:
+    """The number of regular points the ruled test requires (at least MIN_POINTS)."""
     return max(MIN_POINTS, options.points)
 
 
 def assumptions(options: CheckOptions, model: Model, singular: Sequence[str] = (), extra: Optional[dict] = None):
+    """The assumptions block of a ruled-test result: genericity rule and seed, singular set and symbolic
+    parameters (with ``extra`` added).
+    """
     out = {
         "genericity": {"seed": options.seed, "points_required": needed_points(options),
                        "rule": "verdict confirmed at every regular random exact point; a direction set is "
@@ -53,6 +57,9 @@ def assumptions(options: CheckOptions, model: Model, singular: Sequence[str] = (
 
 @dataclass
 class PointResult:
+    """The record of one regular point of {F = 0}: its values, the λ-conditions on the direction, and the
+    ruling direction found (or the definite second-order form that excluded every real one).
+    """
     index: int
     coordinates: Dict[str, str]
     circle: Dict[str, List[str]]
@@ -64,6 +71,7 @@ class PointResult:
 
 @dataclass
 class Outcome:
+    """The points of the ruled test (regular and skipped), the order r of the model, whether parametric."""
     points: List[PointResult] = field(default_factory=list)
     skipped: List[str] = field(default_factory=list)
     order: int = 1
@@ -71,6 +79,7 @@ class Outcome:
 
 
 def point_record(gp: GenericPoint) -> Tuple[Dict[str, str], Dict[str, List[str]]]:
+    """The point's coordinate values and circle points as report strings (sorted by name)."""
     coords = {k: str(v) for k, v in sorted(gp._values.items())}
     circ = {k: [str(c), str(s)] for k, (c, s) in sorted(gp._circle.items())}
     return coords, circ

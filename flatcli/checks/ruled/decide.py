@@ -80,6 +80,9 @@ def _all_real(outcome: Outcome) -> bool:
 
 
 def run_points(problem: ImplicitProblem, sampler, options: CheckOptions, real_point: bool) -> Outcome:
+    """Rouchon 1992 Thm 5 / 6 at random points of {F = 0}: the line conditions and a ruling direction at
+    each point, until the required number of regular points (or MAX_TRIES samples) is reached.
+    """
     need = needed_points(options)
     out = Outcome(order=problem.r)
     idx = 0

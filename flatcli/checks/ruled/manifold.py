@@ -64,16 +64,19 @@ def partial(expr: sympy.Expr, point: GenericPoint, keep: frozenset, memo: dict) 
 
 @dataclass
 class ImplicitProblem:
+    """An implicit model F(x, x', ..., x^(r)) = 0: its variables, equations, order r and each variable's order."""
     variables: Tuple[sympy.Symbol, ...]
     equations: Tuple[sympy.Expr, ...]
     r: int
     order: Dict[sympy.Symbol, int]
 
     def jets(self, i: int) -> List[sympy.Symbol]:
+        """The i-th derivatives of the variables."""
         return [jet_symbol(v, i) for v in self.variables]
 
     @property
     def perturbed(self) -> frozenset:
+        """The jets of orders 1..r (the coordinates moved along the line p + λa)."""
         return frozenset(j for i in range(1, self.r + 1) for j in self.jets(i))
 
 
@@ -150,10 +153,12 @@ class ImplicitSampler:
 
 
 def lambda_symbol(i: int) -> sympy.Symbol:
+    """The symbol lambda_i of the line parameters."""
     return sympy.Symbol(f"lambda_{i}")
 
 
 def direction_symbol(v: sympy.Symbol) -> sympy.Symbol:
+    """The symbol a_v of the direction's component for the variable v."""
     return sympy.Symbol(f"a_{v.name}")
 
 
@@ -164,6 +169,7 @@ def correction_monomials(i: int) -> List[Tuple[int, ...]]:
 
 
 def monomial_str(e: Sequence[int], prefix: str = "lambda_") -> str:
+    """The monomial of exponents ``e`` in prefix1, prefix2, ... as a string ("1" for the constant)."""
     parts = []
     for k, d in enumerate(e, start=1):
         if d == 1:
@@ -270,10 +276,14 @@ def line_conditions(problem: ImplicitProblem, gp: GenericPoint, forced: frozense
 
 
 def is_rational_in(e: sympy.Expr, syms) -> bool:
+    """Whether ``e`` is a rational function of the symbols of ``syms`` it contains."""
     return bool(e.is_rational_function(*sorted(syms & e.free_symbols, key=lambda s: s.name)))
 
 
 def value_at(expr: sympy.Expr, gp: GenericPoint, p0r, keep) -> Fraction:
+    """The exact rational value of ``expr`` at the point (substituting ``p0r`` when rational in ``keep``;
+    Skip when not finite there).
+    """
     if is_rational_in(expr, keep):
         v = sympy.together(expr.xreplace(p0r))
         if not v.is_Rational:
@@ -283,6 +293,9 @@ def value_at(expr: sympy.Expr, gp: GenericPoint, p0r, keep) -> Fraction:
 
 
 def split_by_lambda(P: sympy.Poly, nl: int, unknowns) -> List[sympy.Poly]:
+    """The coefficients of ``P`` in the λ-monomials (first ``nl`` generators), as polynomials in the
+    unknowns: the conditions of F(x, p + λa) ≡ 0 (Rouchon 1992 Thm 5).
+    """
     groups: Dict[Tuple[int, ...], Dict[Tuple[int, ...], object]] = {}
     for mon, c in P.terms():
         groups.setdefault(mon[:nl], {})[mon[nl:]] = c

@@ -46,12 +46,14 @@ METHOD = "second-order test: a definite combination of the quadratic forms ν·f
 
 @dataclass
 class SecondOrderOutcome:
+    """The points of the second-order test: certified (a definite form), undecided, skipped, and why it stopped."""
     certified: List[dict] = field(default_factory=list)
     undecided: List[dict] = field(default_factory=list)
     skipped: List[str] = field(default_factory=list)
     stopped: Optional[str] = None        # why the method did not run to its end (None: it did)
 
     def summary(self) -> Dict[str, object]:
+        """The summary for the report: method, certified and undecided point indices, skipped count."""
         return {"method": METHOD, "certified_points": sorted(p["index"] for p in self.certified),
                 "undecided_points": sorted(p["index"] for p in self.undecided),
                 "skipped_points": len(self.skipped), **({"stopped": self.stopped} if self.stopped else {})}
@@ -65,6 +67,7 @@ class InputDerivatives:
 
     @staticmethod
     def of(system: ExplicitSystem) -> "InputDerivatives":
+        """f_u and the symmetric f_uu of ``system`` (zero entries without differentiating)."""
         ins = list(system.inputs)
         m = len(ins)
         fu, fuu = [], []
@@ -80,6 +83,7 @@ class InputDerivatives:
         return InputDerivatives(fu, fuu)
 
     def flat(self) -> List[sympy.Expr]:
+        """Every entry of f_u and f_uu in one list (for the oracle's evaluation)."""
         return [x for row in self.fu for x in row] + [x for H in self.fuu for row in H for x in row]
 
 
@@ -177,4 +181,5 @@ def definite_at_point(pc: PointConditions) -> Optional[dict]:
 
 
 def state_names(system: ExplicitSystem, rows: Sequence[int]) -> List[str]:
+    """The names of the states of the given rows."""
     return [system.states[i].name for i in rows]

@@ -55,10 +55,12 @@ def _show_poly(p: OrePoly, nice: bool = False) -> str:
 
 
 def show_matrix(M: OreMatrix, nice: bool = False) -> List[List[str]]:
+    """An Ore matrix for the report, entry by entry (simplified when ``nice``)."""
     return [[_show_poly(x, nice) for x in row] for row in M.rows]
 
 
 def show_form(F: JetForms, a: Form, nice: bool = False) -> str:
+    """A form for the report as Σ (coefficient)*dc1^dc2..., terms sorted by their coordinates."""
     items = sorted(a.items(), key=lambda kv: [c.name for c in kv[0]])
     if not items:
         return "0"
@@ -66,6 +68,7 @@ def show_form(F: JetForms, a: Form, nice: bool = False) -> str:
 
 
 def show_formop(F: JetForms, op: FormOp) -> str:
+    """An operator Σ μ_k ∧ D^k with form coefficients for the report ("0" when empty)."""
     parts = []
     for k, c in enumerate(op):
         if c:

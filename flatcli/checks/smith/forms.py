@@ -59,6 +59,7 @@ class JetForms:
 
     # -- coordinates --------------------------------------------------------
     def is_coord(self, s: sympy.Symbol) -> bool:
+        """Whether ``s`` is a jet coordinate: a state or an input jet at or above its base order."""
         if s in self._states:
             return True
         base, k = split_jet(s)
@@ -75,10 +76,12 @@ class JetForms:
         return split_jet(s)[1]
 
     def coords(self, expr) -> List[sympy.Symbol]:
+        """The jet coordinates ``expr`` depends on, sorted by name."""
         return sorted((s for s in sympy.sympify(expr).free_symbols if isinstance(s, sympy.Symbol)
                        and self.is_coord(s)), key=lambda s: s.name)
 
     def dt(self, expr) -> sympy.Expr:
+        """The total time derivative of ``expr`` along the system (simplified, memoized)."""
         expr = sympy.sympify(expr)
         if expr.is_number:
             return ZERO
@@ -89,6 +92,7 @@ class JetForms:
         return hit
 
     def dt_k(self, expr, k: int) -> sympy.Expr:
+        """The k-th total time derivative of ``expr``."""
         for _ in range(k):
             expr = self.dt(expr)
         return sympy.sympify(expr)
@@ -106,9 +110,11 @@ class JetForms:
 
     @staticmethod
     def one_form(coeffs: Dict[sympy.Symbol, sympy.Expr]) -> Form:
+        """The 1-form Σ a_c dc from its coefficients (zeros dropped)."""
         return {(c,): a for c, a in coeffs.items() if a != 0}
 
     def add(self, *forms: Form, coeffs: Optional[Sequence] = None) -> Form:
+        """Σ c_i·form_i (coefficients 1 by default), simplified, zeros dropped."""
         out: Dict[Tuple, sympy.Expr] = {}
         for i, f in enumerate(forms):
             c = ONE if coeffs is None else sympy.sympify(coeffs[i])
@@ -119,12 +125,14 @@ class JetForms:
         return {k: self.simp(v) for k, v in out.items() if v != 0}
 
     def scale(self, c, f: Form) -> Form:
+        """c·f, simplified."""
         c = sympy.sympify(c)
         if c == 0:
             return {}
         return {k: self.simp(c * v) for k, v in f.items()}
 
     def wedge(self, a: Form, b: Form) -> Form:
+        """a ∧ b (indices sorted with their sign, repeated indices dropped), simplified."""
         out: Dict[Tuple, sympy.Expr] = {}
         for I, x in a.items():
             for J, y in b.items():
@@ -169,14 +177,17 @@ class JetForms:
         return self.add(*terms)
 
     def lie_k(self, a: Form, k: int) -> Form:
+        """The k-th Lie derivative of ``a`` along d/dt."""
         for _ in range(k):
             a = self.lie(a)
         return a
 
     def is_zero(self, a: Form) -> bool:
+        """Whether every coefficient of ``a`` vanishes (generic oracle)."""
         return self.oracle.all_zero(list(a.values()))
 
     def clean(self, a: Form) -> Form:
+        """``a`` without the coefficients that vanish (generic oracle)."""
         return {k: v for k, v in a.items() if not (v == 0 or self.oracle.is_zero(v))}
 
     def support(self, forms: Sequence[Form]) -> List[sympy.Symbol]:

@@ -19,6 +19,7 @@ class FormOps:
         self.R = R
 
     def lift_poly(self, p: OrePoly) -> FormOp:
+        """The Ore polynomial Σ a_k D^k as an operator with 0-form coefficients."""
         return [{(): c} if c != 0 else {} for c in p.coeffs]
 
     def frak_d_poly(self, p: OrePoly) -> FormOp:
@@ -26,6 +27,7 @@ class FormOps:
         return [self.F.d(c) for c in p.coeffs]
 
     def frak_d(self, mu: FormOp) -> FormOp:
+        """𝔡 of an operator: d applied to every coefficient (Lévine 2011 §4.5)."""
         return [self.F.dform(c) for c in mu]
 
     def mul(self, a: FormOp, b: FormOp) -> FormOp:
@@ -46,11 +48,13 @@ class FormOps:
         return [F.add(*terms) if terms else {} for terms in out]
 
     def add(self, a: FormOp, b: FormOp, sign: int = 1) -> FormOp:
+        """a + sign·b, degree by degree."""
         n = max(len(a), len(b))
         return [self.F.add(a[k] if k < len(a) else {}, b[k] if k < len(b) else {}, coeffs=[1, sign])
                 for k in range(n)]
 
     def matmul(self, A: List[List[FormOp]], B: List[List[FormOp]]) -> List[List[FormOp]]:
+        """The product of two matrices of operators."""
         out = []
         for i in range(len(A)):
             row = []
@@ -76,5 +80,6 @@ class FormOps:
         return out
 
     def is_zero(self, A: List[List[FormOp]]) -> bool:
+        """Whether every coefficient of every entry vanishes (generic oracle)."""
         vals = [v for row in A for op in row for c in op for v in c.values()]
         return self.F.oracle.all_zero(vals)

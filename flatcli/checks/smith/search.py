@@ -22,6 +22,9 @@ from .variational import Variational
 
 @dataclass
 class Found:
+    """A flat output found by the search: y, the unimodular M with d(Mω) = 0, the order k of W_k and M's
+    Smith decomposition (Lévine 2011, Theorems 3-4 and Remark 8).
+    """
     y: List[sympy.Expr]
     M: OreMatrix
     order: int                    # the k of W_k

@@ -93,6 +93,7 @@ def _matrix(F: JetForms, forms: Sequence[Form], coords: Sequence[sympy.Symbol]) 
 
 
 def span_rank(F: JetForms, forms: Sequence[Form]) -> int:
+    """The rank over K of the 1-forms (generic oracle on their coefficient matrix)."""
     coords = F.support(forms)
     if not forms or not coords:
         return 0

@@ -29,6 +29,7 @@ class Variational:
         return self.F.dt_k(self.variables[j], k)
 
     def dz(self, j: int, k: int) -> Form:
+        """d z_j^(k): the differential of the k-th derivative of the variable z_j."""
         return self.F.d(self.jet(j, k))
 
     def forms_of(self, Q: OreMatrix) -> List[Form]:
