@@ -105,6 +105,9 @@ class JobCache:
 
     @staticmethod
     def key(job, options) -> str:
+        """The content key of a job: sha256 of the model's hash, the point, test, family, the options and
+        the versions of flatcli, sympy and the code.
+        """
         import sympy
         data = {"model": job.model.sha256, "point": [list(p) for p in job.point_strings], "test": job.test,
                 "family": job.family, "options": dataclasses.asdict(options),
@@ -126,6 +129,7 @@ class JobCache:
         return {"index": job.index, "result": result, "seconds": seconds}
 
     def put(self, job, options, r: Mapping[str, Any]) -> None:
+        """Store a job's result and seconds under its key (atomic write); machine-dependent results are not stored."""
         if machine_dependent(r["result"]):
             return
         path = self._path(self.key(job, options))

@@ -216,4 +216,5 @@ def with_auto_candidates(model: Model) -> Model:
 
 
 def auto_candidate_names(models: Sequence[Model]) -> List[str]:
+    """The names of the automatic candidate families of the models, sorted."""
     return sorted(c.name for m in models for c in body_point_families(m))

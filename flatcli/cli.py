@@ -69,12 +69,17 @@ class _ClickUi:
         self.mode = progress
 
     def note(self, line: str) -> None:
+        """Write a note line to stderr."""
         click.echo(line, err=True)
 
     def out(self, line: str) -> None:
+        """Write a line to stdout."""
         click.echo(line)
 
     def write(self, renderer, document, output: Optional[str] = None) -> None:
+        """Render ``document``: printed by rich on a terminal renderer, else streamed to ``output``
+        (atomic) or to stdout.
+        """
         rendered = renderer.render(document)
         if renderer.terminal:
             from rich.console import Console
@@ -89,12 +94,14 @@ class _ClickUi:
                 click.echo(piece, nl=False)
 
     def write_text(self, text: str, output: Optional[str] = None) -> None:
+        """Write ``text`` to ``output`` (atomic) or to stdout as it is."""
         if output:
             write_atomic(output, text)
         else:
             click.echo(text, nl=False)
 
     def progress(self, total: int, per_model: Dict[tuple, int]):
+        """The progress display of a batch of ``total`` jobs, in this UI's mode."""
         return _progress(total, per_model, self.mode)
 
 
@@ -231,9 +238,11 @@ def _progress(total: int, per_model: Dict[tuple, int], mode: str):
 
 class _Silent:
     def update(self, job, result):
+        """Nothing (no progress shown)."""
         pass
 
     def close(self):
+        """Nothing (no progress shown)."""
         pass
 
 
@@ -248,10 +257,12 @@ class _Bar:
         self.task = self.bar.add_task("checking", total=total)
 
     def update(self, job, result):
+        """Advance the bar by one job and show its model and test."""
         what = f"{job.test}/{job.family}" if job.family else job.test
         self.bar.update(self.task, advance=1, description=f"{job.model.name} {what}")
 
     def close(self):
+        """Stop the bar."""
         self.bar.stop()
 
 
@@ -281,6 +292,7 @@ class _Plain:
                 click.echo(f"{self._status()} running", err=True)
 
     def update(self, job, result):
+        """Count a finished job; a line on stderr when the last job of its model is done."""
         with self.lock:
             self.done += 1
             key = (job.model.path, job.model.name)
@@ -289,6 +301,7 @@ class _Plain:
                 click.echo(f"{self._status()} {job.model.name}: done", err=True)
 
     def close(self):
+        """Stop the heartbeat thread and wait for it."""
         self.stop.set()
         self.thread.join()
 

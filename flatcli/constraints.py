@@ -61,6 +61,7 @@ class Constraint:
 
     @property
     def shown(self) -> str:
+        """The constraint for display: "constraint c = 0"."""
         return f"constraint {sympy.sstr(self.expression)} = 0"
 
 

@@ -151,12 +151,15 @@ class Change:
 
     @property
     def key(self) -> Key:
+        """The key (model, point, test, family) of the result that changed."""
         return (self.model, self.point, self.test, self.family)
 
     def sort_key(self):
+        """The deterministic order of changes: kind (as in KINDS), key, what, old and new values."""
         return (KINDS.index(self.kind), self.key, self.what, _dump(self.old), _dump(self.new))
 
     def to_dict(self) -> Dict[str, Any]:
+        """The change for the JSON diff."""
         return {
             "kind": self.kind,
             "model": self.model,
@@ -176,18 +179,22 @@ class DiffResult:
     changes: Tuple[Change, ...] = ()
 
     def of_kind(self, kind: str) -> Tuple[Change, ...]:
+        """The changes of one kind, in order."""
         return tuple(c for c in self.changes if c.kind == kind)
 
     @property
     def regressions(self) -> Tuple[Change, ...]:
+        """The changes of kind "regression"."""
         return self.of_kind("regression")
 
     @property
     def improvements(self) -> Tuple[Change, ...]:
+        """The changes of kind "improvement"."""
         return self.of_kind("improvement")
 
     @property
     def has_changes(self) -> bool:
+        """Whether the reports differ at all."""
         return bool(self.changes)
 
     def counts(self) -> Dict[str, int]:
@@ -195,6 +202,7 @@ class DiffResult:
         return {k: len(self.of_kind(k)) for k in KINDS}
 
     def to_dict(self) -> Dict[str, Any]:
+        """The diff for the JSON format (``flatcli-diff/1``): schema, counts and the changes."""
         return {
             "schema": DIFF_SCHEMA,
             "counts": self.counts(),

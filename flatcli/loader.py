@@ -63,22 +63,26 @@ class _ModelReader:
 
     # generic helpers --------------------------------------------------------
     def expect_map(self, node: Node, what: str) -> Map:
+        """``node`` if it is a mapping, else ModelError naming ``what``."""
         if not isinstance(node, Map):
             raise ModelError(f"{what} must be a mapping, got {type_name(node)}", node.loc)
         return node
 
     def expect_list(self, node: Node, what: str) -> Seq:
+        """``node`` if it is a list, else ModelError naming ``what``."""
         if not isinstance(node, Seq):
             raise ModelError(f"{what} must be a list, got {type_name(node)}", node.loc)
         return node
 
     def expect_string(self, node: Node, what: str) -> str:
+        """The string value of ``node``, else ModelError naming ``what``."""
         if not isinstance(node, Scalar) or not isinstance(node.value, str):
             raise ModelError(f"{what} must be a string, got {type_name(node)}", node.loc)
         return node.value
 
     def check_keys(self, mapping: Map, allowed: Sequence[str],
                    required: Sequence[str] = (), what: str = "") -> None:
+        """ModelError for a key of ``mapping`` outside ``allowed`` or a missing ``required`` key."""
         for key, (key_node, _) in mapping.entries.items():
             if key not in allowed:
                 raise ModelError(f"unknown key '{key}' (allowed: {', '.join(allowed)})",
@@ -89,6 +93,7 @@ class _ModelReader:
                 raise ModelError(f"missing key '{key}'{where}", mapping.loc)
 
     def get(self, mapping: Map, key: str) -> Optional[Node]:
+        """The value node of ``key`` in ``mapping``, or None."""
         entry = mapping.entries.get(key)
         return None if entry is None else entry[1]
 
@@ -140,6 +145,7 @@ class _ModelReader:
         return name
 
     def name_list(self, node: Node, kind: str, what: str, minimum: int = 0) -> List[str]:
+        """The names of a list of declarations of ``kind`` (each declared; at least ``minimum``)."""
         items = self.expect_list(node, what).items
         if len(items) < minimum:
             raise ModelError(f"{what} needs at least {minimum} name"
@@ -147,6 +153,7 @@ class _ModelReader:
         return [self.declare(item, kind) for item in items]
 
     def real_symbols(self, names: Sequence[str]) -> Tuple[sympy.Symbol, ...]:
+        """Real symbols for ``names``, entered in the symbol table."""
         symbols = tuple(sympy.Symbol(name, real=True) for name in names)
         self.table.update(zip(names, symbols))
         return symbols
@@ -172,12 +179,14 @@ class _ModelReader:
     def expression_list(self, node: Node, what: str, table: Mapping[str, sympy.Symbol],
                         derivatives: bool = False, bases: Optional[Set[str]] = None
                         ) -> Tuple[sympy.Expr, ...]:
+        """The parsed expressions of a list node (items named ``what[i]`` in errors)."""
         items = self.expect_list(node, what).items
         return tuple(self.expression(item, f"{what}[{i}]", table, derivatives, bases)
                      for i, item in enumerate(items))
 
     # sections -------------------------------------------------------------------
     def version(self, root: Map) -> None:
+        """ModelError unless the file declares ``flatcli: FORMAT_VERSION``."""
         node = self.get(root, "flatcli")
         if node is None:
             raise ModelError(f"missing key 'flatcli' (the format version: flatcli: "
@@ -191,6 +200,7 @@ class _ModelReader:
                              f"{FORMAT_VERSION})", node.loc)
 
     def header(self, root: Map) -> Tuple[str, str, str]:
+        """The model's (name, description, source); the name must be a valid model name."""
         name_node = self.get(root, "name")
         if name_node is None:
             raise ModelError("missing key 'name'", root.loc)
@@ -234,6 +244,7 @@ class _ModelReader:
         return "mechanics"
 
     def parameters(self, root: Map) -> Tuple[Parameter, ...]:
+        """The declared parameters, in file order (() without a ``parameters:`` block)."""
         node = self.get(root, "parameters")
         if node is None:
             return ()
@@ -244,6 +255,9 @@ class _ModelReader:
         return tuple(params)
 
     def parameter(self, name: str, node: Node) -> Parameter:
+        """One parameter from its node: a value (shorthand ``g: 9.81``) or a mapping with ``value`` and
+        ``assume``; the value checked against the assumptions, the symbol carrying them.
+        """
         value: Optional[sympy.Rational] = None
         value_loc = node.loc
         assume: List[str] = []
@@ -265,6 +279,7 @@ class _ModelReader:
         return Parameter(name, symbol, value, tuple(assume))
 
     def assumptions(self, node: Node, name: str) -> List[str]:
+        """The assumptions of a parameter (each one of ASSUMPTIONS, no duplicates)."""
         result: List[str] = []
         for item in self.expect_list(node, f"assume of parameter '{name}'").items:
             if not isinstance(item, Scalar) or item.value not in ASSUMPTIONS:
@@ -287,6 +302,7 @@ class _ModelReader:
                              "'nonzero'", loc)
 
     def definitions_section(self, root: Map, derivatives: bool, bases: Set[str]) -> None:
+        """Read ``definitions:``: each name is parsed and stands for its expression (a dummy in the table)."""
         node = self.get(root, "definitions")
         if node is None:
             return
@@ -311,6 +327,7 @@ class _ModelReader:
         return exc
 
     def explicit(self, root: Map) -> Dict[str, object]:
+        """The fields of an explicit model: states, inputs, parameters and one equation per state."""
         states = self.real_symbols(self.name_list(self.get(root, "states"), "a state",
                                                   "states", minimum=1))
         inputs = self.real_symbols(self.name_list(self.get(root, "inputs"), "an input",
@@ -321,6 +338,7 @@ class _ModelReader:
         return dict(states=states, inputs=inputs, equations=equations, parameters=parameters)
 
     def equations(self, node: Node, states: Sequence[sympy.Symbol]) -> Tuple[sympy.Expr, ...]:
+        """The right-hand sides in state order (ModelError for an unknown or missing state)."""
         names = [s.name for s in states]
         mapping = self.expect_map(node, "equations")
         rhs: Dict[str, sympy.Expr] = {}
@@ -339,6 +357,7 @@ class _ModelReader:
         return tuple(rhs[name] for name in names)
 
     def implicit(self, root: Map) -> Dict[str, object]:
+        """The fields of an implicit model: variables, parameters and fewer equations than variables."""
         names = self.name_list(self.get(root, "variables"), "a variable", "variables",
                                minimum=1)
         variables = self.real_symbols(names)
@@ -357,6 +376,7 @@ class _ModelReader:
         return dict(variables=variables, implicit=implicit, parameters=parameters)
 
     def candidates(self, root: Map, kind: str, n_inputs: int) -> Tuple[Candidate, ...]:
+        """The candidate families of the reduction test (unique names, file order)."""
         node = self.get(root, "candidates")
         if node is None:
             return ()
@@ -372,6 +392,7 @@ class _ModelReader:
         return tuple(result)
 
     def candidate(self, node: Node, kind: str, n_inputs: int) -> Candidate:
+        """One candidate family: name, p−1 outputs without derivatives, its unknowns and prolongation order."""
         mapping = self.expect_map(node, "a candidate")
         self.check_keys(mapping, CANDIDATE_KEYS, required=("name", "outputs"),
                         what="candidate")
@@ -407,12 +428,14 @@ class _ModelReader:
         return Candidate(name, outputs, unknowns, prolong)
 
     def check_no_derivatives(self, exprs: Sequence[sympy.Expr], node: Seq) -> None:
+        """ModelError if a candidate output contains a derivative."""
         for expr, item in zip(exprs, node.items):
             if any("'" in s.name for s in expr.free_symbols):
                 raise ModelError("candidate outputs must not contain derivatives", item.loc)
 
     def sweep(self, root: Map, parameters: Sequence[Parameter]
               ) -> Tuple[Tuple[str, Tuple[sympy.Rational, ...]], ...]:
+        """The swept parameter values, (name, values) in file order (checked, no duplicates)."""
         node = self.get(root, "sweep")
         if node is None:
             return ()
@@ -434,6 +457,7 @@ class _ModelReader:
 
     def find_parameter(self, name: str, node: Scalar, parameters: Sequence[Parameter]
                        ) -> Parameter:
+        """The declared parameter ``name``, else ModelError listing the parameters."""
         for param in parameters:
             if param.name == name:
                 return param
@@ -443,6 +467,7 @@ class _ModelReader:
 
     def expect(self, root: Map, kind: str, n_inputs: int,
                parameters: Sequence[Parameter]) -> Expect:
+        """The ``expect:`` block: flat, a flat output of m components, the tests' verdicts and ``when`` values."""
         node = self.get(root, "expect")
         if node is None:
             return Expect()
@@ -471,6 +496,7 @@ class _ModelReader:
         return Expect(flat=flat, flat_output=flat_output, tests=tests, when=when)
 
     def expect_flat(self, node: Optional[Node]) -> Optional[bool]:
+        """expect.flat: True, False or None (unknown)."""
         if node is None:
             return None
         if isinstance(node, Scalar):
@@ -481,6 +507,7 @@ class _ModelReader:
         raise ModelError("expect.flat must be true, false or unknown", node.loc)
 
     def expect_tests(self, node: Optional[Node]) -> Dict[str, Tuple[str, ...]]:
+        """expect.tests: {test: expected verdicts} (known tests and verdicts only)."""
         if node is None:
             return {}
         tests: Dict[str, Tuple[str, ...]] = {}
@@ -503,6 +530,9 @@ class _ModelReader:
 
     # whole model ------------------------------------------------------------------
     def read(self, root_node: Node, sha256: str) -> Model:
+        """The model of a located document: version, header, form (explicit, implicit or mechanics), then
+        candidates, sweep and expect; a mechanics model keeps its momenta form as ``reduced``.
+        """
         if not isinstance(root_node, Map):
             raise ModelError(f"a model file must be a mapping, got {type_name(root_node)}",
                              root_node.loc)

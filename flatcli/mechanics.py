@@ -82,6 +82,7 @@ class Derivation:
 
     @property
     def mass_determinant(self) -> sympy.Expr:
+        """det M(q) of the mass matrix (Berkowitz: no division)."""
         return self.mass.det(method="berkowitz")
 
 
@@ -177,6 +178,7 @@ class _Block:
                           what="mechanics")
 
     def coordinates(self) -> Tuple[List[str], Tuple[sympy.Symbol, ...], Dict[str, sympy.Symbol]]:
+        """The coordinates' names and symbols, and their velocity states q' (declared here)."""
         node = self.r.get(self.node, "coordinates")
         names = self.r.name_list(node, "a coordinate", "mechanics.coordinates", minimum=1)
         symbols = self.r.real_symbols(names)
@@ -202,6 +204,7 @@ class _Block:
 
     def parsed(self, node, what: str, names: Sequence[str], allowed: Sequence[sympy.Symbol],
                derivatives: bool) -> sympy.Expr:
+        """A parsed expression of the block, allowed only the given symbols, parameters and first derivatives."""
         expr = self.r.expression(node, what, self.r.table, derivatives, set(names))
         for sym in sorted(expr.free_symbols, key=lambda s: s.name):
             if sym not in allowed and split_jet(sym)[1] > 1 and split_jet(sym)[0] in names:
@@ -212,10 +215,12 @@ class _Block:
         return expr
 
     def is_parameter(self, sym: sympy.Symbol) -> bool:
+        """Whether ``sym`` is a declared parameter."""
         kind = self.r.declared.get(sym.name, ("",))[0]
         return kind == "a parameter" and self.r.table.get(sym.name) == sym
 
     def forces(self, names: Sequence[str], allowed: Sequence[sympy.Symbol]) -> List[sympy.Expr]:
+        """The generalized force on each coordinate (0 where none is given), in coordinate order."""
         node = self.r.get(self.node, "forces")
         result = {name: sympy.Integer(0) for name in names}
         if node is None:
@@ -382,6 +387,7 @@ class _System:
     inputs: Tuple[sympy.Symbol, ...]
 
     def derivation(self) -> Derivation:
+        """The Euler–Lagrange equations of the system with the velocities as states."""
         to_state = {jet_symbol(q, 1): v for q, v in zip(self.coordinates, self.velocities)}
         return euler_lagrange(self.coordinates, self.velocities, self.kinetic.xreplace(to_state),
                               self.potential.xreplace(to_state), self.dissipation.xreplace(to_state),

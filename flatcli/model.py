@@ -46,6 +46,7 @@ class Location:
 
 @dataclass(frozen=True)
 class Parameter:
+    """A model parameter: a value, or None when it stays symbolic (generic), and its assumptions."""
     name: str
     symbol: sympy.Symbol
     value: Optional[sympy.Rational] = None       # None: stays symbolic (generic)
@@ -63,6 +64,9 @@ class Candidate:
 
 @dataclass(frozen=True)
 class Expect:
+    """The expected results of a model (``expect:``): flat or not, a flat output, the tests' verdicts,
+    and the parameter values they hold at (``when``).
+    """
     flat: Optional[bool] = None                  # None: unknown
     flat_output: Optional[Tuple[sympy.Expr, ...]] = None
     tests: Mapping[str, Tuple[str, ...]] = field(default_factory=dict)
@@ -101,9 +105,11 @@ class Model:
 
     @property
     def is_explicit(self) -> bool:
+        """Whether the model is explicit (x' = f(x, u))."""
         return self.kind == "explicit"
 
     def parameter(self, name: str) -> Parameter:
+        """The parameter ``name`` (KeyError if undeclared)."""
         for p in self.parameters:
             if p.name == name:
                 return p
@@ -140,6 +146,7 @@ class Model:
         return tuple(f"{sympy.sstr(e)} = 0" for e in self.implicit)
 
     def symbolic_parameters(self) -> Tuple[sympy.Symbol, ...]:
+        """The symbols of the parameters without a value (symbolic), in declaration order."""
         return tuple(p.symbol for p in self.parameters if p.value is None)
 
 

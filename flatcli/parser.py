@@ -170,6 +170,7 @@ class _Source:
         return self.at_raw(self.offsets[index])
 
     def error(self, message: str, node: Optional[ast.AST] = None) -> ModelError:
+        """A ModelError at ``node`` (or at the source's location)."""
         return ModelError(message, self.at_node(node) if node is not None else self.location)
 
 
@@ -200,6 +201,7 @@ class _Parser:
 
     # -- leaves ------------------------------------------------------------
     def constant(self, node: ast.Constant) -> sympy.Expr:
+        """A numeric literal as an exact sympy number (floats by their decimal string); other literals refused."""
         value = node.value
         if isinstance(value, bool) or value is None or value is Ellipsis:
             raise self.source.error(f"unsupported syntax: constant {value!r}", node)
@@ -217,6 +219,7 @@ class _Parser:
             f"unsupported syntax: constant of type {type(value).__name__}", node)
 
     def name(self, node: ast.Name) -> sympy.Expr:
+        """The symbol, jet placeholder or constant a name stands for (ModelError for functions and undeclared names)."""
         ident = node.id
         if ident in self.placeholders:
             base, order = self.placeholders[ident]
@@ -230,6 +233,7 @@ class _Parser:
         raise self.source.error(f"undeclared symbol '{ident}' ({self.declared()})", node)
 
     def declared(self) -> str:
+        """The declared names for an error message."""
         names = sorted(self.symbols)
         if not names:
             return "nothing is declared"
@@ -237,6 +241,7 @@ class _Parser:
 
     # -- operators ---------------------------------------------------------
     def binop(self, node: ast.BinOp) -> sympy.Expr:
+        """A binary operation: sums and products as chains with bounded numbers, else a power."""
         op = type(node.op)
         if op not in _BINOPS:
             raise self.source.error(f"unsupported operator {_OP_NAMES.get(op, op.__name__)}", node)
@@ -299,6 +304,7 @@ class _Parser:
         return self.checked_pow(value, sympy.Integer(-1), node)
 
     def power(self, node: ast.BinOp) -> sympy.Expr:
+        """base ** exponent (bounded by :meth:`checked_pow`)."""
         base = self.convert(node.left)
         exponent = self.convert(node.right)
         return self.checked_pow(base, exponent, node)
@@ -329,6 +335,7 @@ class _Parser:
         return result
 
     def unaryop(self, node: ast.UnaryOp) -> sympy.Expr:
+        """Unary minus or plus (other unary operators refused)."""
         if isinstance(node.op, ast.USub):
             return -self.convert(node.operand)
         if isinstance(node.op, ast.UAdd):
@@ -338,6 +345,7 @@ class _Parser:
 
     # -- calls -------------------------------------------------------------
     def call(self, node: ast.Call) -> sympy.Expr:
+        """A call of an allowed function with its number of positional arguments (numeric exp arguments bounded)."""
         func = node.func
         if not isinstance(func, ast.Name):
             what = _SYNTAX_NAMES.get(type(func), "call of an expression")

@@ -46,6 +46,9 @@ class PlanError(Exception):
 
 @dataclass
 class Plan:
+    """A planned motion: sample times, states and inputs from the flat maps, the simulated states and the
+    relative end-state error, the end points, and the method (polynomials, or path + time scaling).
+    """
     t: numpy.ndarray
     x: numpy.ndarray          # states x samples (n x N)
     u: numpy.ndarray          # inputs (m x N)

@@ -47,6 +47,7 @@ class CheckResult:
     seconds: float = 0.0
 
     def to_dict(self) -> Dict[str, Any]:
+        """The result as plain data: verdict, theorem, reason, flat output, evidence and assumptions."""
         return {
             "verdict": self.verdict,
             "theorem": self.theorem,

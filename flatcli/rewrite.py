@@ -364,6 +364,7 @@ class _Dumper(yaml.SafeDumper):
     """No anchors or aliases (the loader refuses them)."""
 
     def ignore_aliases(self, data):
+        """Always True: every node is written out in full."""
         return True
 
 

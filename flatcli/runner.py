@@ -92,6 +92,7 @@ class Limits:
 
     @property
     def active(self) -> bool:
+        """Whether a timeout or a memory limit is set."""
         return bool(self.timeout) or bool(self.memory_mb)
 
 
@@ -111,10 +112,12 @@ class Job:
 
     @property
     def point_strings(self) -> Tuple[Tuple[str, str], ...]:
+        """The grid point as (parameter, value string) pairs."""
         return tuple((k, point_value(v)) for k, v in self.point)
 
     @property
     def key(self) -> Tuple[str, str, Tuple[Tuple[str, str], ...], str, str]:
+        """The key of the job: (model path, model name, point, test, family)."""
         return (self.model.path, self.model.name, self.point_strings, self.test, self.family)
 
     @property
@@ -338,6 +341,7 @@ def _restore_memory(mem: Optional[_MemoryLimit]) -> None:
 
 
 def timeout_result(test: str, timeout: float) -> CheckResult:
+    """The result of a job stopped by the wall-clock limit (verdict ``timeout``, the limit named)."""
     return CheckResult(test, "timeout", reason=f"wall-clock limit of {timeout:g} s reached (--timeout)",
                        assumptions={"limit": {"timeout_seconds": timeout}})
 
@@ -354,6 +358,7 @@ def budget_result(test: str, timeout: float, phase: str) -> CheckResult:
 
 
 def memory_result(test: str, memory_mb: int) -> CheckResult:
+    """The result of a job stopped by the memory limit (verdict ``error``, the limit named)."""
     return CheckResult(test, "error", reason=f"memory limit of {memory_mb} MiB reached (--memory)",
                        assumptions={"limit": {"memory_mb": memory_mb}})
 
@@ -521,6 +526,7 @@ def run_job(job: Job, options: CheckOptions, limits: Optional[Limits] = None) ->
 
 
 def have_joblib() -> bool:
+    """Whether joblib can be imported (parallel jobs)."""
     import importlib.util
     return importlib.util.find_spec("joblib") is not None
 
@@ -594,6 +600,7 @@ LONGEST_FIRST_WINDOW = 256
 
 
 def job_cost(job: Job) -> int:
+    """The estimated cost of a job: the test's weight times (1 + model size)², for scheduling."""
     m = job.model
     size = len(m.states) + len(m.inputs) if m.is_explicit else len(m.variables)
     return TEST_COST.get(job.test, 1) * (1 + size) ** 2

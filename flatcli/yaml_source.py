@@ -53,12 +53,14 @@ class Scalar:
 
 @dataclass(frozen=True)
 class Seq:
+    """A located YAML sequence."""
     items: Tuple["Node", ...]
     loc: Location
 
 
 @dataclass(frozen=True)
 class Map:
+    """A located YAML mapping: key -> (key node, value node) in file order."""
     entries: Mapping[str, Tuple[Scalar, "Node"]]    # key -> (key node, value node), file order
     loc: Location
 
@@ -95,12 +97,16 @@ class _StrictComposer(Composer):
     """
 
     def init_strict(self, path: str) -> None:
+        """Initialize the composer for the file ``path`` with the node and depth counters at zero."""
         Composer.__init__(self)
         self.model_path = path
         self.node_count = 0
         self.depth = 0
 
     def compose_node(self, parent, index):
+        """Compose a node, refusing aliases and anchors, more than MAX_YAML_NODES values and nesting past
+        MAX_YAML_DEPTH.
+        """
         event = self.peek_event()
         where = mark_location(self.model_path, event.start_mark)
         if isinstance(event, yaml.AliasEvent):
@@ -158,6 +164,7 @@ _CONSTRUCTOR = SafeConstructor()
 
 
 def mark_location(path: str, mark) -> Location:
+    """The 1-based Location of a YAML mark (line 1, column 1 without one)."""
     if mark is None:
         return Location(path, 1, 1)
     return Location(path, mark.line + 1, mark.column + 1)
@@ -179,6 +186,7 @@ class Builder:
         self.text = text
 
     def loc(self, node: yaml.Node) -> Location:
+        """The location of ``node``'s start."""
         return mark_location(self.path, node.start_mark)
 
     def build(self, node: yaml.Node) -> Node:
@@ -194,10 +202,14 @@ class Builder:
         raise ModelError("unsupported YAML node", self.loc(node))  # pragma: no cover
 
     def check_tag(self, node: yaml.Node, expected: str) -> None:
+        """ModelError unless ``node`` has the tag ``expected``."""
         if node.tag != expected:
             raise ModelError(f"unsupported YAML tag '{_show_tag(node.tag)}'", self.loc(node))
 
     def scalar(self, node: yaml.ScalarNode) -> Scalar:
+        """A located scalar of a supported tag, its value constructed safely, with the location of its
+        expression text.
+        """
         if node.tag not in _SCALAR_TAGS:
             raise ModelError(f"unsupported YAML tag '{_show_tag(node.tag)}'", self.loc(node))
         kind = node.tag[len(_YAML_TAG):]
@@ -226,6 +238,7 @@ class Builder:
         return inner, raw == quote + node.value + quote
 
     def mapping(self, node: yaml.MappingNode) -> Map:
+        """A located mapping (keys plain strings, no duplicates)."""
         entries: Dict[str, Tuple[Scalar, Node]] = {}
         for key_node, value_node in node.value:
             key = self.key(key_node)
@@ -237,6 +250,7 @@ class Builder:
         return Map(entries, self.loc(node))
 
     def key(self, node: yaml.Node) -> Scalar:
+        """A mapping key: a plain string scalar."""
         if not isinstance(node, yaml.ScalarNode):
             raise ModelError("mapping keys must be plain names", self.loc(node))
         key = self.scalar(node)
