@@ -38,9 +38,11 @@ class OptionError(Exception):
 class Progress(Protocol):
     """The progress of a batch: told of every finished job, closed at the end."""
 
-    def update(self, job, result) -> None: ...
+    def update(self, job, result) -> None:
+        """Called once per finished job with its result."""
 
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Called once after the last job."""
 
 
 class Ui(Protocol):
