@@ -88,6 +88,7 @@ class ReportSpool:
             write(piece)
 
     def close(self) -> None:
+        """Close (and so delete) the temporary database."""
         self.db.close()
 
 
