@@ -29,6 +29,8 @@ import os
 import tempfile
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
+import sympy
+
 from . import __version__
 from .kernel.deadline import stopped_by_time_budget
 from .merge import Unit
@@ -108,7 +110,6 @@ class JobCache:
         """The content key of a job: sha256 of the model's hash, the point, test, family, the options and
         the versions of flatcli, sympy and the code.
         """
-        import sympy
         data = {"model": job.model.sha256, "point": [list(p) for p in job.point_strings], "test": job.test,
                 "family": job.family, "options": dataclasses.asdict(options),
                 "flatcli": __version__, "sympy": sympy.__version__, "code": code_fingerprint()}

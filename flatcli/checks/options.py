@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..kernel.generic import GenericOracle
+
 
 @dataclass(frozen=True)
 class CheckOptions:
@@ -15,5 +17,4 @@ class CheckOptions:
 
     def oracle(self):
         """A new generic oracle with this seed and number of points."""
-        from ..kernel.generic import GenericOracle
         return GenericOracle(seed=self.seed, points=self.points)
