@@ -208,3 +208,22 @@ def test_an_incommensurate_angle_is_named_as_the_obstruction():
     assert "transcendental in t" in why and "{k}" in why
     assert "multiple angles" in S.trig_obstruction(sp.sin(2 * t) + a, t)
     assert S.trig_obstruction(sp.sin(t - a) + a, t) is None
+
+
+def test_a_radicand_negative_at_every_exact_point_is_checked_with_complex_roots():
+    # the averaged ball and beam (Rouchon 1992): u2 = sqrt(2 (r'' + B g sin th - B r th'^2) / (B r)), a radicand
+    # the exact points miss; the identities are checked with the principal complex roots
+    r, rd, th, z, u2, u1, w2, B, g = sp.symbols("r rd th z u2 u1 w2 B g", positive=True)
+    s = ExplicitSystem((r, rd, th, z, u2), (u1, w2),
+                       (rd, -B * g * sp.sin(th) + B * r * (z ** 2 + u2 ** 2 / 2), z, u1, w2))
+    p = P.parameterize(s, [r, th], 4, O)
+    assert p["found"] and "principal complex roots" in p["check"]
+    Y1, Y2 = sp.symbols("Y1 Y2")
+    d = lambda k: jet_symbol(Y1, k)  # noqa: E731
+    phi = {r: Y1, rd: d(1), th: Y2, z: jet_symbol(Y2, 1), u1: jet_symbol(Y2, 2)}
+    root = sp.sqrt(2 * (d(2) + B * g * sp.sin(Y2) - B * Y1 * jet_symbol(Y2, 1) ** 2) / (B * Y1))
+    right = {**phi, u2: root, w2: P._dY(root, [Y1, Y2])}
+    wrong = {**right, w2: right[w2] + 1}
+    flag = P._FlagJets([Y1, Y2])
+    assert P._check_chain(s, [r, th], [Y1, Y2], right, flag, O, complex_values=True)["ok"]
+    assert not P._check_chain(s, [r, th], [Y1, Y2], wrong, flag, O, complex_values=True)["ok"]

@@ -257,6 +257,10 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
     }
     if solved.get("branches"):
         out["branches"] = solved["branches"]
+    if solved.get("numeric_check"):
+        out["check"] = ("x' = f(x, u) and y(x, u) = Y hold at the oracle's random jets of Y, evaluated with "
+                        f"{NUMERIC_DIGITS} digits and the principal complex roots (a radicand is negative at "
+                        f"these points; seed {oracle.seed}, {oracle.points} points)")
     if solved.get("where"):
         out["where"] = [[w.name, canonical(e)] for w, e in solved["where"]]
         out["notation"] += "; the names of `where` stand for their expressions, in this order"
@@ -338,10 +342,17 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
     phi = {u: final[u] for u in targets}
     check = _check(system, outputs, Ys, phi, order, oracle) if flag is None else \
         _check_chain(system, outputs, Ys, phi, flag, oracle)
+    numeric = False
+    if flag is None and check["failed"] == "no regular point":
+        # a radicand of phi negative at every exact point (the ball and beam's sqrt): the identities are
+        # checked numerically at the same points with the principal complex roots; an identity of the
+        # algebraic functions phi holds for every choice of the roots, a nonzero residual vanishes nowhere
+        # generically
+        check, numeric = _check_chain(system, outputs, Ys, phi, _FlagJets(Ys), oracle, complex_values=True), True
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
                                           f"({check['failed']})"}
-    return {"found": True, "flat_symbols": Ys, "phi": phi, "flag": flag}
+    return {"found": True, "flat_symbols": Ys, "phi": phi, "flag": flag, "numeric_check": numeric}
 
 
 def _allowed(system: ExplicitSystem, Ys, order: int, outputs: Sequence[sympy.Expr] = ()) -> set:
@@ -605,7 +616,7 @@ def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS) -> Dic
 
 
 def _check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], flag: "_FlagJets",
-                 oracle: GenericOracle) -> Dict:
+                 oracle: GenericOracle, complex_values: bool = False) -> Dict:
     """:func:`_check` for solutions in terms of placeholders (:class:`_FlagJets`): at the oracle's points,
     each placeholder is evaluated from the ones before it with NUMERIC_DIGITS digits (the expanded
     formulas of a car with 3 trailers are 10^5 nodes) and both sides of every identity compared,
@@ -626,7 +637,8 @@ def _check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sy
         if any(not (a.is_number and b.is_number) for a, b in sides):
             continue
         for a, b in sides:
-            a, b = mpmath.mpf(str(sympy.re(a))), mpmath.mpf(str(sympy.re(b)))
+            a, b = (mpmath.mpc(complex(a)), mpmath.mpc(complex(b))) if complex_values else \
+                (mpmath.mpf(str(sympy.re(a))), mpmath.mpf(str(sympy.re(b))))
             if abs(a - b) > tol * (1 + abs(a) + abs(b)):
                 return {"ok": False, "failed": "a residual is nonzero at a random jet"}
         done += 1
