@@ -21,7 +21,13 @@ When the output equations cannot be solved (too big, or no unknown in them alone
 second route solves in flag order (:func:`_solve_by_flag`, Fliess-Levine-Martin-Rouchon
 1995 §3): the states found first give, through their own equations x_s' = f_s(x, u), the
 next unknowns, with derivatives kept as placeholders; it records its branches and is
-checked through the chain of placeholders (:func:`_check_chain`).
+checked through the chain of placeholders (:func:`_check_chain`).  When nothing else solves, an
+angle is taken from a factor a·sin θ + b·cos θ of its equation's numerator, written on the circle
+as a homogeneous polynomial (:func:`flatcli.checks.param_solvers.solve_through_trig_factors`: the
+satellite's θ, the pendulum of Lévine 2011 §5.3, a trailer's shifted angles), then the larger
+output derivatives are added; an equation transcendental in its angle is named in the reason.  A
+solution whose radicand is negative at every exact point is checked numerically with the principal
+complex roots (an identity of algebraic functions holds for every choice of the roots).
 """
 from __future__ import annotations
 
@@ -555,6 +561,7 @@ def _back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbo
 
 
 def _parameter_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr] = ()) -> set:
+    """The symbols of f and of the flat output that are neither states, inputs nor input jets."""
     coords = set(system.states) | set(system.inputs)
     out = set()
     for e in list(system.f) + list(outputs):
