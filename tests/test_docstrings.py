@@ -10,7 +10,7 @@ import pathlib
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent / "flatcli"
-SKIPPED = {"checks/parameterization.py", "checks/param_solvers.py"}
+SKIPPED: set = set()        # files exempt from the rule (none)
 
 
 def missing_docstrings(source: str):

@@ -71,6 +71,7 @@ class _Work:
         self.obstruction: Optional[str] = None    # why the last equation tried by factors has no closed form
 
     def spend(self, n: int = 1) -> None:
+        """Count ``n`` expensive steps; past the limit the search stops (a named bound, never a verdict)."""
         self.spent += n
         if self.spent > self.limit:
             raise _OutOfBudget()
@@ -394,6 +395,7 @@ class _FlagJets:
         self.branches: List[str] = []
 
     def hold(self, value: sympy.Expr, name: str) -> sympy.Expr:
+        """A placeholder standing for ``value`` (an atom stands for itself)."""
         if value.is_Atom:                      # a flat jet or a number stands for itself
             return value
         p = sympy.Dummy(name)
@@ -401,6 +403,7 @@ class _FlagJets:
         return p
 
     def d(self, e: sympy.Expr) -> sympy.Expr:
+        """d/dt of ``e`` along the flat jets: Y^(k) -> Y^(k+1), a placeholder -> its derivative's placeholder."""
         out = sympy.Integer(0)
         for s in sorted(e.free_symbols, key=lambda s: s.name):
             if s in self.values:
@@ -414,6 +417,7 @@ class _FlagJets:
         return out
 
     def expand(self, e: sympy.Expr) -> sympy.Expr:
+        """``e`` with every placeholder replaced by its value (repeatedly: values may hold placeholders)."""
         for _ in range(len(self.values) + 1):
             held = e.free_symbols & set(self.values)
             if not held:
