@@ -46,7 +46,20 @@ def test_markdown_has_math_blocks_for_every_found_parameterization(golden):
     assert res.exit_code == 0
     assert res.output.count("\\begin{aligned}") == len(_found(golden)) > 0
     assert res.output.count("### ") == len(golden["models"])
-    assert "parameterization not found: " in res.output          # the failures say why
+    missed = [r["evidence"]["parameterization"] for m in golden["models"] for r in m["tests"].values()
+              if "parameterization" in (r.get("evidence") or {}) and not r["evidence"]["parameterization"]["found"]]
+    # a parameterization that was not found says why (none is missing in the golden report today)
+    assert res.output.count("parameterization not found: ") == len(missed)
+
+
+def test_markdown_says_why_a_parameterization_was_not_found(tmp_path, golden):
+    one = json.loads(json.dumps(golden))
+    model = next(m for m in one["models"] if m["tests"].get("derived", {}).get("evidence", {}).get("parameterization"))
+    model["tests"]["derived"]["evidence"]["parameterization"] = {"found": False, "reason": "sympy gave up"}
+    path = tmp_path / "one.json"
+    path.write_text(json.dumps(one))
+    res = _run(str(path), "--format", "markdown")
+    assert res.exit_code == 0 and "parameterization not found: sympy gave up" in res.output
 
 
 def test_latex_uses_sympys_printer_and_dots_for_derivatives(golden):
