@@ -35,3 +35,23 @@ def _stopped_by_the_limit(res, timeout) -> bool:
 @pytest.fixture
 def stopped_by_the_limit():
     return _stopped_by_the_limit
+
+
+def _validate_gives_located_error(tmp_path, name: str, text: str, message: str, line: int) -> None:
+    """``flatcli validate`` on the model ``text`` exits 3 with one located line naming ``message``."""
+    import re
+    from click.testing import CliRunner
+    from flatcli.cli import main
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    result = CliRunner().invoke(main, ["validate", str(path)])
+    assert result.exit_code == 3, result.output
+    out = result.output.strip()
+    assert "\n" not in out and "Traceback" not in out, out
+    assert re.match(r"^\S+\.yaml:\d+:\d+: \S.*$", out) and message in out, out
+    assert out.startswith(f"{path}:{line}:"), out
+
+
+@pytest.fixture
+def validate_gives_located_error():
+    return _validate_gives_located_error

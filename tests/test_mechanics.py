@@ -1,6 +1,5 @@
 """Mechanical models from their Lagrangian (``mechanics:`` block, flatcli/mechanics.py)."""
 import json
-import re
 from pathlib import Path
 
 import jsonschema
@@ -22,7 +21,6 @@ ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
 DATA = ROOT / "tests" / "data"
 ORACLE = GenericOracle(seed=3, points=3)
-LOCATED = re.compile(r"^\S+\.yaml:\d+:\d+: \S.*$")
 
 
 def _symbols(model):
@@ -238,23 +236,13 @@ BAD = {
 
 
 @pytest.mark.parametrize("name", sorted(BAD))
-def test_bad_block_is_a_located_one_line_error(tmp_path, name):
-    text, message, line = BAD[name]
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(text)
-    result = CliRunner().invoke(main, ["validate", str(path)])
-    assert result.exit_code == 3, result.output
-    out = result.output.strip()
-    assert "\n" not in out and "Traceback" not in out, out
-    assert LOCATED.match(out) and message in out, out
-    assert out.startswith(f"{path}:{line}:"), out
+def test_bad_block_is_a_located_one_line_error(tmp_path, name, validate_gives_located_error):
+    validate_gives_located_error(tmp_path, name, *BAD[name])
 
 
 def test_validate_and_explain_show_the_derived_equations():
     """Issue 16 item 3: validate prints the equations a mechanics block derives (and its momenta
     form); explain says which form each test ran on, with its equations."""
-    from click.testing import CliRunner
-    from flatcli.cli import main
     r = CliRunner().invoke(main, ["validate", str(MODELS / "mech_double_inverted_pendulum.yaml")])
     assert r.exit_code == 0
     assert "Euler-Lagrange equations" in r.output and "momenta reduction" in r.output

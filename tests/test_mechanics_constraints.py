@@ -2,7 +2,6 @@
 phi(q) = 0 solved for dependent coordinates, Pfaffian a(q).q' = 0 eliminated on q' = S(q) eta."""
 import json
 import os
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -26,7 +25,6 @@ from flatcli.model import Location, ModelError, jet_symbol
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
 ORACLE = GenericOracle(seed=5, points=3)
-LOCATED = re.compile(r"^\S+\.yaml:\d+:\d+: \S.*$")
 HERE = Location("t.yaml", 1, 1)
 
 
@@ -277,13 +275,5 @@ BAD = {
 
 
 @pytest.mark.parametrize("name", sorted(BAD))
-def test_bad_constraint_is_a_located_one_line_error(tmp_path, name):
-    text, message, line = BAD[name]
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(text)
-    result = CliRunner().invoke(main, ["validate", str(path)])
-    assert result.exit_code == 3, result.output
-    out = result.output.strip()
-    assert "\n" not in out and "Traceback" not in out, out
-    assert LOCATED.match(out) and message in out, out
-    assert out.startswith(f"{path}:{line}:"), out
+def test_bad_constraint_is_a_located_one_line_error(tmp_path, name, validate_gives_located_error):
+    validate_gives_located_error(tmp_path, name, *BAD[name])
