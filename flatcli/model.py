@@ -150,10 +150,18 @@ class Model:
         return tuple(p.symbol for p in self.parameters if p.value is None)
 
 
+def one_line(text: str) -> str:
+    """``text`` with its control characters written as escapes (a name taken from a model file may hold a
+    newline: an error message quoting it must stay one line)."""
+    return "".join(c if c.isprintable() or c == " " else c.encode("unicode_escape").decode("ascii") for c in text)
+
+
 class ModelError(Exception):
-    """A model file that cannot be used; ``str()`` is ``path:line:col: message``."""
+    """A model file that cannot be used; ``str()`` is ``path:line:col: message``, always one line (the
+    message's control characters, e.g. in a quoted key, are escaped)."""
 
     def __init__(self, message: str, location: Optional[Location] = None):
+        message = one_line(message)
         super().__init__(message)
         self.message = message
         self.location = location
@@ -161,4 +169,4 @@ class ModelError(Exception):
     def __str__(self) -> str:
         if self.location is None:
             return self.message
-        return f"{self.location}: {self.message}"
+        return one_line(f"{self.location}: {self.message}")

@@ -338,3 +338,16 @@ def test_fuzz_files_raise_only_model_errors(data):
         except ModelError as error:
             assert_located(error, path)
         assert time.perf_counter() - start < TIME_LIMIT
+
+
+@pytest.mark.parametrize("key", ["\n", "a\rb", "x\ty", "\x00"])
+def test_a_name_with_control_characters_stays_on_one_line(tmp_path, key):
+    # found by the property test: a key or name quoted in the message used to break it over lines
+    path = tmp_path / "m.yaml"
+    path.write_text("flatcli: 1\nname: m\nstates: [x]\ninputs: [u]\nequations:\n  x: u\nexpect:\n  flat: true\n"
+                    f"  {json.dumps(key)}: 1\n")
+    with pytest.raises(ModelError) as info:
+        load_model(str(path))
+    text = str(info.value)
+    assert "\n" not in text and "\r" not in text and "\x00" not in text, repr(text)
+    assert text.startswith(f"{path}:9:") and "unknown key" in text
