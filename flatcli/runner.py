@@ -61,15 +61,12 @@ from .checks.combined import EXPECT_JOB, certify_expected, expect_applies
 from .kernel import deadline
 from .kernel.deadline import TimeBudgetReached, soft_deadline
 from .checks.options import CheckOptions
+from .checks.parameterization import PARAMETERIZATION_CUT
 from .model import TEST_NAMES, Model
 from .result import CheckResult, point_value
 
 Point = Tuple[Tuple[str, sympy.Rational], ...]
 BACKENDS = ("loky", "dask")
-#: Reason of the parameterization of a flat verdict whose job was killed by its timeout.
-PARAMETERIZATION_CUT = "interrupted by the job's time limit (--timeout)"
-
-
 class BatchInterrupted(Exception):
     """The batch stopped early (Ctrl-C, a worker process that died, a lost
     cluster).  ``results`` holds the finished jobs (``None`` for the others)."""

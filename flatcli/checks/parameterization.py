@@ -49,6 +49,9 @@ from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_t
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
                             trig_obstruction)
 
+#: the reason of a parameterization stopped by its job's time limit (the verdict stands)
+PARAMETERIZATION_CUT = "interrupted by the job's time limit (--timeout)"
+
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
 ABSTRACT_MAX_OPS = 20000  # flag order: equations up to this size, solved after their known parts are held
@@ -754,7 +757,7 @@ def with_parameterization(model, result: CheckResult, options) -> CheckResult:
             found = parameterize(system, outputs, cert.order, oracle)
     except TimeBudgetReached:
         # the job's soft deadline: the verdict was reached within the limit, only the evidence is cut short
-        found = {"found": False, "reason": "interrupted by the job's time limit (--timeout)"}
+        found = {"found": False, "reason": PARAMETERIZATION_CUT}
     return _with(result, found)
 
 

@@ -6,7 +6,18 @@ span of its condition polynomials and for the kernel of its first-integral ansat
 """
 from __future__ import annotations
 
-from typing import List, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple
+
+
+def subtract_scaled(row: Dict, f, other: Dict) -> None:
+    """row -= f·other for sparse rows (dicts of their nonzero entries), in place; entries that become
+    zero are removed."""
+    for j, y in other.items():
+        z = row.get(j, 0) - f * y
+        if z:
+            row[j] = z
+        else:
+            row.pop(j, None)
 
 
 def reduced_row_echelon(rows: Sequence[Sequence]) -> Tuple[List[list], List[int]]:

@@ -28,6 +28,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..model import split_jet
+from .field_echelon import subtract_scaled
 from .generic import PRIME, SingularPoint
 from .jets import ExplicitSystem, input_jet
 from .series import NoSeries
@@ -392,26 +393,14 @@ def sparse_nullspace_q(rows: Sequence[Dict[int, Fraction]], ncols: int) -> List[
                 f = r[c]
                 basis[c] = {j: x / f for j, x in r.items()}
                 break
-            f = r[c]
-            for j, y in b.items():
-                z = r.get(j, 0) - f * y
-                if z:
-                    r[j] = z
-                else:
-                    r.pop(j, None)
+            subtract_scaled(r, r[c], b)
     pivots = sorted(basis)
     for p in reversed(pivots):          # rows of larger pivots are reduced already
         b = basis[p]
         for q in sorted(c for c in b if c != p and c in basis):
             f = b.get(q)
-            if not f:
-                continue
-            for j, y in basis[q].items():
-                z = b.get(j, 0) - f * y
-                if z:
-                    b[j] = z
-                else:
-                    b.pop(j, None)
+            if f:
+                subtract_scaled(b, f, basis[q])
     pivset = set(pivots)
     out = []
     for f in (c for c in range(ncols) if c not in pivset):

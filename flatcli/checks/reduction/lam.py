@@ -13,6 +13,7 @@ from ...kernel.generic import PRIME, NotExact, SingularPoint, rational_reconstru
 from ...kernel import unipoly
 from .points import MAX_LAMBDA_DEGREE, BatchPoint, LambdaBatch, SymbolicPoint
 from ...kernel.dag_oracle import FixedPoint, IdMemo
+from ...kernel.field_echelon import subtract_scaled
 from ...kernel.seeds import purpose_seed
 
 
@@ -175,12 +176,7 @@ class RowSpace:
         for other, row in self.rows.items():
             c = row.get(lead)
             if c:
-                for mon, vc in v.items():
-                    nv = row.get(mon, 0) - c * vc
-                    if nv:
-                        row[mon] = nv
-                    else:
-                        row.pop(mon, None)
+                subtract_scaled(row, c, v)
         self.rows[lead] = v
         return True
 
