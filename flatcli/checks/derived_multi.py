@@ -13,7 +13,10 @@ Order of the decisions, each with its theorem:
    (chained form, Murray 1994; n = 4 is Rouchon 1992 Thm 3 / Engel);
 5. otherwise a bounded search: prolong inputs by pure integrators (a Cartan
    prolongation keeps flat outputs) and retest 2; ``flat`` if some prolongation
-   is static feedback linearizable, else ``inconclusive``.
+   is static feedback linearizable;
+6. two inputs: x-flat outputs whose second derivative sees one input direction
+   (:mod:`.derived_xflat`: the crane's load, PVTOL's Huygens point), certified;
+   else ``inconclusive``.
 
 Flat outputs always pass :func:`certify_flat_output` on the original system.
 """
@@ -33,6 +36,7 @@ from ..kernel.jets import ExplicitSystem, input_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
+from .derived_xflat import XFLAT_SEARCH, rank_one_xflat_outputs
 from ..kernel.deadline import phase
 from .options import CheckOptions
 
@@ -105,6 +109,16 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         if found is not None:
             return result("error", decided[1], f"BUG: {decided[2]}, yet a prolongation is linearizable")
         return result("not_flat", decided[1], decided[2])
+    if found is None and (decided is None or decided[0] == "flat"):
+        with phase("the x-flat output search (one input direction in y'')"):
+            outputs = rank_one_xflat_outputs(system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,
+                                             lambda ys: _certify(system, ys, oracle, options, cache))
+        if outputs is not None:
+            theorem = decided[1] if decided else XFLAT_SEARCH
+            reason = (decided[2] + "; " if decided else "") + \
+                "x-flat output found as first integrals of span{g_1, g_2, ad_f g_c}, g_c an isotropic direction " \
+                "of [g, ad_f g] mod G + ad_f G, and certified"
+            return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
     if found is not None:
         outputs, prolongation = found
         theorem = decided[1] if decided else PROLONGATION

@@ -14,6 +14,7 @@ OFFSETS = {
     "reduction.last_output.points": 37,    # its coordinate points
     "reduction.case.parameters": 43,       # random parameter values below the root of a case tree
     "reduction.case.parameters_again": 47, # a second, independent set of them
+    "derived.xflat.nearby": 53,            # the cluster of nearby points of the x-flat search (derived_xflat.py)
 }
 
 #: purposes with one seed per sample index: seed · INDEX_STRIDE + index

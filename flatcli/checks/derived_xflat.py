@@ -1,0 +1,359 @@
+"""x-flat outputs of two-input systems whose second derivative sees one input direction.
+
+The overhead crane's load, PVTOL's Huygens point and the satellite's two angles share one
+structure: y = h(x) with ẏ free of u and ∂ÿ/∂u of rank one.  On the affine form
+x' = f + g_1 v_1 + g_2 v_2 (G = span{g_1, g_2}) that reads: dy annihilates G, and since
+L_g L_f y = −L_{ad_f g} y for g ∈ G, dy also annihilates ad_f g_c for the kernel direction g_c ∈ G of
+∂ÿ/∂u.  The outputs are then first integrals of span{g_1, g_2, ad_f g_c} (Frobenius: of its
+involutive closure), found by the linear ansatz of :mod:`flatcli.kernel.integrals`.
+
+Which direction: in all these systems g_c is *isotropic* for the quadratic map
+Q(g) = [g, ad_f g] mod G_1, G_1 = G + ad_f G (PVTOL: Q(a g_1 + b g_2) ∝ ab, the thrust and torque
+directions; 2D crane: Q ∝ a(a sin θ + b), the direction g_1 − sin θ g_2 that the rope tension does
+not see).  Q is tensorial (terms with derivatives of the coefficients fall in G_1) and invariant
+under static feedback when G is involutive, so its isotropic directions are found pointwise, by
+exact linear algebra at rational points, whatever the coordinates and the input basis.  This is a
+way to *find* candidates, not a theorem: a direction is kept only through its outputs, and those
+reach a verdict only through the certificate (Fliess–Lévine–Martin–Rouchon 1995, Def. 1).
+
+The isotropic directions are roots of binary quadratic forms, two at a generic point; which root
+at one point belongs to which root at another (the branch) is decided by continuity: the points
+are a cluster of rational points near one seeded base point, and each root there is matched to
+the nearest root at the base.  The linear algebra itself is exact (GF(p), rational reconstruction),
+so a cluster of nearby points is as good for the ansatz as points far apart.
+
+Scope (hypotheses; outside them the search returns nothing and the test stays inconclusive):
+two inputs, at least 6 states (with fewer, Q has no room: G_1 is the whole tangent space), an
+affine form with rank G_1 = 4, isotropic directions rational at rational points (a square
+discriminant) and a model without tower atoms (log, atan, radicals), whose values are not local.
+"""
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import sympy
+
+from ..kernel import deadline
+from ..kernel.distributions import fields_rank_generic
+from ..kernel.generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact,
+                              reduced_echelon_mod)
+from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, simplify_integral,
+                                subexpression_dictionary)
+from ..kernel.jets import ExplicitSystem
+from ..kernel.ring import NotInRing
+from ..kernel.ring_fields import all_ring_fields, applied_rows
+from ..kernel.seeds import purpose_seed
+from ..kernel.tower import PRIME, rational_reconstruction, reduce_fraction
+from .common import system_parameters
+
+XFLAT_SEARCH = ("x-flat output search (flatcli): first integrals of span{g_1, g_2, ad_f g_c} for the directions "
+                "g_c of G = span{g_1, g_2} with [g_c, ad_f g_c] in G + ad_f G; a shown output is certified "
+                "(Fliess-Levine-Martin-Rouchon 1995, Def. 1)")
+
+NEARBY_INDEX = 500_000         # point indices of the cluster: far from the oracle's and the ansatz's
+NEARBY_STEP = Fraction(1, 10 ** 9)   # the cluster's relative offsets are at most 1000 steps
+EXTRA_POINTS = 6               # points beyond the ansatz's need, for the roots that cannot be matched
+
+
+@dataclass
+class NearbyPoint(GenericPoint):
+    """A rational point at a small seeded offset from ``base``: every coordinate, circle point
+    (through its tangent of the half angle) and exponential value moved by a few NEARBY_STEP."""
+    base: Optional[GenericPoint] = None
+
+    def _offset(self, key: str) -> Fraction:
+        rng = random.Random(f"{self.seed}:{self.index}:{key}")
+        return rng.randint(-1000, 1000) * NEARBY_STEP
+
+    def value(self, sym: sympy.Symbol) -> Fraction:
+        """The base point's value of ``sym`` plus a small offset (kept on the same side of 0)."""
+        v = self._values.get(sym.name)
+        if v is None:
+            b = self.base.value(sym)
+            v = b + self._offset("v:" + sym.name) * max(1, abs(b))
+            if (b > 0) != (v > 0):
+                v = b
+            self._values[sym.name] = v
+        return v
+
+    def circle(self, sym: sympy.Symbol) -> Tuple[Fraction, Fraction]:
+        """(cos q, sin q) at a half-angle tangent near the base point's."""
+        cs = self._circle.get(sym.name)
+        if cs is None:
+            c0, s0 = self.base.circle(sym)
+            if c0 == -1:
+                cs = (c0, s0)
+            else:
+                t = s0 / (1 + c0)
+                t = t + self._offset("c:" + sym.name) * max(1, abs(t))
+                cs = ((1 - t * t) / (1 + t * t), 2 * t / (1 + t * t))
+            self._circle[sym.name] = cs
+        return cs
+
+    def exp(self, sym: sympy.Symbol) -> Fraction:
+        """The base point's exp(sym) times (1 + a small offset)."""
+        e = self._exp.get(sym.name)
+        if e is None:
+            e = self.base.exp(sym) * (1 + self._offset("e:" + sym.name))
+            self._exp[sym.name] = e
+        return e
+
+
+def _nullspace_q(rows: List[List[Fraction]], n: int) -> List[List[Fraction]]:
+    """A basis of {ν : rows·ν = 0} over Q (exact Gaussian elimination)."""
+    m = [list(r) for r in rows]
+    pivots: List[int] = []
+    r = 0
+    for c in range(n):
+        p = next((i for i in range(r, len(m)) if m[i][c] != 0), None)
+        if p is None:
+            continue
+        m[r], m[p] = m[p], m[r]
+        inv = 1 / m[r][c]
+        m[r] = [x * inv for x in m[r]]
+        for i in range(len(m)):
+            if i != r and m[i][c] != 0:
+                f = m[i][c]
+                m[i] = [a - f * b for a, b in zip(m[i], m[r])]
+        pivots.append(c)
+        r += 1
+    out = []
+    for free in (c for c in range(n) if c not in pivots):
+        v = [Fraction(0)] * n
+        v[free] = Fraction(1)
+        for i, c in enumerate(pivots):
+            v[c] = -m[i][free]
+        out.append(v)
+    return out
+
+
+def _dot(a, b) -> Fraction:
+    return sum((x * y for x, y in zip(a, b)), Fraction(0))
+
+
+_A, _B = sympy.symbols("a b")
+
+
+def isotropic_directions(values: Dict[str, tuple]) -> Optional[List[Tuple[Fraction, Fraction]]]:
+    """The rational roots (a : b) of Q(a g_1 + b g_2) = [g, ad_f g] mod G_1 at one point, from the
+    exact values of g_1, g_2, w_j = ad_f g_j and the brackets [g_i, w_j] (keys "g1" ... "b22").
+    None where rank G_1 < 4, Q vanishes identically or has a root that is not rational."""
+    n = len(values["g1"])
+    ann = _nullspace_q([list(values[k]) for k in ("g1", "g2", "w1", "w2")], n)
+    if len(ann) != n - 4 or not ann:
+        return None
+    forms = []
+    for nu in ann:
+        a2 = _dot(nu, values["b11"])
+        ab = _dot(nu, values["b12"]) + _dot(nu, values["b21"])
+        b2 = _dot(nu, values["b22"])
+        forms.append(sympy.Poly(sympy.Rational(a2.numerator, a2.denominator) * _A ** 2
+                                + sympy.Rational(ab.numerator, ab.denominator) * _A * _B
+                                + sympy.Rational(b2.numerator, b2.denominator) * _B ** 2, _A, _B, domain="QQ"))
+    common = None
+    for q in forms:
+        if q.is_zero:
+            continue
+        common = q if common is None else sympy.gcd(common, q)
+    if common is None:
+        return None                       # every direction is isotropic: no candidate singled out
+    roots = []
+    for factor, _mult in sympy.factor_list(common.as_expr(), _A, _B)[1]:
+        p = sympy.Poly(factor, _A, _B)
+        if p.total_degree() != 1:
+            return None                   # an irrational pair of roots: not handled
+        ca, cb = p.coeff_monomial(_A), p.coeff_monomial(_B)     # ca·a + cb·b = 0
+        roots.append((Fraction(int(-cb.p), int(cb.q)), Fraction(int(ca.p), int(ca.q))))
+    return roots
+
+
+def _angle2(r, s) -> Fraction:
+    """The squared sine of the angle between the directions r and s (exact; 0 for equal ones)."""
+    cross = r[0] * s[1] - r[1] * s[0]
+    return cross * cross / ((r[0] ** 2 + r[1] ** 2) * (s[0] ** 2 + s[1] ** 2))
+
+
+def _match(base_roots, roots):
+    """roots reordered to follow base_roots (each the nearest by angle), or None when a matching is not
+    clear: the nearest root must be 16 times closer (in sin²) than the next one."""
+    if roots is None or len(roots) != len(base_roots):
+        return None
+    out = []
+    for br in base_roots:
+        dists = sorted((_angle2(br, r), i) for i, r in enumerate(roots))
+        if len(dists) > 1 and dists[1][0] <= 16 * dists[0][0]:
+            return None
+        out.append(roots[dists[0][1]])
+    return out
+
+
+def _bases(system: ExplicitSystem):
+    """The ansatz dictionaries of the first-integral searches, and one more: degree 2 with the model's
+    own subexpressions, their parameter multiples and the coordinates times their sines and cosines (a
+    rewritten PVTOL's ε sin(2 z_2 − z_6/3) + z_1²/4 …, a rewritten crane's z_1 sin(2 z_2 − z_6/3))."""
+    states, f, params = list(system.states), list(system.f), system_parameters(system)
+    yield from ansatz_bases(states, f, params)
+    subs = subexpression_dictionary(states, f)
+    if subs:
+        trig = [t for t in subs if isinstance(t, (sympy.sin, sympy.cos))]
+        yield (dictionary(states, f, 2, params) + subs + [p * t for p in params for t in subs]
+               + [v * t for v in states for t in trig])
+
+
+def _has_tower_atoms(system: ExplicitSystem) -> bool:
+    for e in system.f:
+        for a in sympy.sympify(e).atoms(sympy.log, sympy.atan, sympy.Pow):
+            if not a.is_Pow or (a.args[1].is_Rational and not a.args[1].is_Integer):
+                return True
+    return False
+
+
+def integer_angles(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.Symbol, sympy.Expr]]:
+    """The system in the coordinates q̂ = q / D_q, D_q the least common denominator of the coefficients
+    of q in the arguments of sin, cos and tan (a rewritten crane's sin(z_5/2)), and the substitution
+    {q̂: q / D_q} that brings a function of q̂ back.  With integer multiples only, the circle points of
+    the coordinates give exact rational values of every trigonometric atom."""
+    den: Dict[sympy.Symbol, int] = {}
+    for e in system.f:
+        for t in sympy.sympify(e).atoms(sympy.sin, sympy.cos, sympy.tan):
+            for q in t.args[0].free_symbols & set(system.states):
+                c = sympy.Poly(t.args[0], q).coeff_monomial(q) if t.args[0].is_polynomial(q) else None
+                if c is not None and c.is_Rational:
+                    den[q] = int(sympy.ilcm(den.get(q, 1), c.q))
+    scale = {q: d for q, d in den.items() if d > 1}
+    if not scale:
+        return system, {}
+    forward = {q: d * q for q, d in scale.items()}
+    f = tuple(sympy.sympify(e).xreplace(forward) / scale.get(q, 1) for q, e in zip(system.states, system.f))
+    back = {q: q / d for q, d in scale.items()}
+    return ExplicitSystem(system.states, system.inputs, f, system.singular, system.origin), back
+
+
+def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine_of, evidence: Dict,
+                           certify) -> Optional[List[sympy.Expr]]:
+    """Certified x-flat outputs (y_1, y_2) found as in the module docstring, or None.
+
+    ``affine_of(system)``: (manifold, f, [g_1, g_2], form) as by
+    :func:`flatcli.checks.derived_multi._affine_fields`, or None; ``certify(outputs)``: the check's
+    certificate on ``system`` (its ``ok`` decides).  The search runs in the coordinates of
+    :func:`integer_angles`; what it found is recorded in ``evidence["xflat_search"]``."""
+    if system.m != 2 or system.n < 6 or not system.is_time_invariant() or _has_tower_atoms(system):
+        return None
+    scaled, back = integer_angles(system)
+    affine = affine_of(scaled)
+    if affine is None:
+        return None
+    X, f0, G, _how = affine
+    W = [X.bracket(f0, g) for g in G]
+    if all_ring_fields(list(G) + W) is None or fields_rank_generic(oracle, list(G) + W) != 4:
+        return None
+    exact = _bracket_expressions(X.coords, f0, G)
+    named = {"g1": G[0], "g2": G[1], "w1": W[0], "w2": W[1]}
+    base = GenericPoint(purpose_seed(oracle.seed, "derived.xflat.nearby"), NEARBY_INDEX)
+    record: Dict = {"directions": 0, "certified": False}
+    evidence["xflat_search"] = record
+    try:
+        base_roots = isotropic_directions(_exact_values(exact, base))
+    except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
+        base_roots = None
+    if not base_roots:
+        record["reason"] = "no rational isotropic direction of [g, ad_f g] mod G + ad_f G at the base point"
+        return None
+    record["directions"] = len(base_roots)
+
+    def certified(ys):
+        ys = [simplify_integral(sympy.sympify(y).xreplace(back)) for y in ys]
+        return ys if certify(ys).ok else None
+    for basis in _bases(scaled):
+        outs = _outputs_for_basis(scaled, oracle, named, exact, base, base_roots, basis, certified)
+        if outs is not None:
+            record["certified"] = True
+            return outs
+    return None
+
+
+def _bracket_expressions(coords, f0, G) -> Dict[str, tuple]:
+    """g_i, w_j = ad_f g_j = [f, g_j] and b_ij = [g_i, w_j] as sympy expressions, differentiated
+    without simplification (their values at points are all that is used: no cancellation of
+    rational functions, which is what costs on a large model)."""
+    def comps(F):
+        return tuple(F.exprs()) if hasattr(F, "exprs") else tuple(sympy.sympify(c) for c in F)
+
+    def bracket(A, B):
+        return tuple(sum((a * sympy.diff(bc, x) - b * sympy.diff(ac, x) for x, a, b in zip(coords, A, B)
+                          if a != 0 or b != 0), sympy.Integer(0)) for ac, bc in zip(A, B))
+    f, g1, g2 = comps(f0), comps(G[0]), comps(G[1])
+    out = {"g1": g1, "g2": g2, "w1": bracket(f, g1), "w2": bracket(f, g2)}
+    for i, g in ((1, g1), (2, g2)):
+        for j in (1, 2):
+            out[f"b{i}{j}"] = bracket(g, out[f"w{j}"])
+    return out
+
+
+def _exact_values(exact: Dict[str, tuple], pt) -> Dict[str, tuple]:
+    """The exact rational values of the fields at ``pt`` (one memo for all of them)."""
+    memo: dict = {}
+    return {k: tuple(evaluate_exact(c, pt, memo) for c in comps) for k, comps in exact.items()}
+
+
+def _cluster_rows(named, exact, base, base_roots, basis, need: int):
+    """Rows [g_1(b), g_2(b), (a w_1 + b w_2)(b)] (GF(p)) of each branch at nearby points."""
+    rows_at = applied_rows([named["g1"], named["g2"], named["w1"], named["w2"]], basis)
+    per_branch: List[List[List[int]]] = [[] for _ in base_roots]
+    k = 0
+    while len(per_branch[0]) < need and k < need + 3 * EXTRA_POINTS:
+        deadline.check()
+        k += 1
+        pt = NearbyPoint(base.seed, NEARBY_INDEX + k, base=base)
+        try:
+            roots = _match(base_roots, isotropic_directions(_exact_values(exact, pt)))
+            if roots is None:
+                continue
+            r1, r2, s1, s2 = rows_at(pt.reduced())
+        except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
+            continue
+        for rows, (a, b) in zip(per_branch, roots):
+            am, bm = reduce_fraction(a), reduce_fraction(b)
+            combo = [(am * x + bm * y) % PRIME for x, y in zip(s1, s2)]
+            rows += [r for r in (r1, r2, combo) if any(r)]
+    return per_branch
+
+
+def _kernel_functions(rows, basis) -> List[sympy.Expr]:
+    """The functions in span(basis) whose coefficient vectors solve rows·c = 0 (small rationals)."""
+    rref, pivots = reduced_echelon_mod(rows, len(basis))
+    out = []
+    for free in (c for c in range(len(basis)) if c not in pivots):
+        coeffs = {free: Fraction(1)}
+        for i, p in enumerate(pivots):
+            if rref[i][free] != 0:
+                c = rational_reconstruction(-rref[i][free])
+                if c is None:
+                    coeffs = None
+                    break
+                coeffs[p] = c
+        if coeffs is not None:
+            out.append(sum(sympy.Rational(v.numerator, v.denominator) * basis[j] for j, v in sorted(coeffs.items())))
+    out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
+    return out
+
+
+def _outputs_for_basis(system, oracle, named, exact, base, base_roots, basis, certify):
+    need = len(basis) + 4
+    try:
+        per_branch = _cluster_rows(named, exact, base, base_roots, basis, need)
+    except NotInRing:
+        return None
+    for rows in per_branch:
+        if len(rows) < need:
+            continue
+        cands = [h for h in _kernel_functions(rows, basis) if h.free_symbols & set(system.states)]
+        chosen = independent_extension([], cands, list(system.states), oracle, 2)
+        if len(chosen) == 2:
+            outs = certify(chosen)
+            if outs is not None:
+                return outs
+    return None

@@ -1,0 +1,116 @@
+"""The derived test's x-flat output search (flatcli/checks/derived_xflat.py): the isotropic
+directions of [g, ad_f g] mod G + ad_f G, the cluster of nearby points, and the outputs it finds,
+in the textbook coordinates and after a random change of coordinates and feedback."""
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+from flatcli.checks.derived import check
+from flatcli.checks.derived_xflat import NearbyPoint, integer_angles, isotropic_directions, _bracket_expressions, \
+    _exact_values
+from flatcli.checks.options import CheckOptions
+from flatcli.kernel.generic import GenericPoint
+from flatcli.kernel.jets import ExplicitSystem
+from flatcli.loader import load_model
+from flatcli.rewrite import rewrite_model
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+x, xd, z, zd, th, thd, eps = sp.symbols("x xd z zd th thd eps", real=True)
+
+
+def derived(model):
+    return check(model.substitute(model.default_point()), CheckOptions())
+
+
+def pvtol_fields():
+    f = (xd, 0, zd, -1, thd, 0)
+    g1 = (0, -sp.sin(th), 0, sp.cos(th), 0, 0)
+    g2 = (0, eps * sp.cos(th), 0, eps * sp.sin(th), 0, 1)
+    return (x, xd, z, zd, th, thd), f, (g1, g2)
+
+
+def test_pvtol_isotropic_directions_are_thrust_and_torque():
+    # Q(a g1 + b g2) = [g, ad_f g] mod G1 is proportional to a*b: the roots are g1 and g2
+    coords, f, G = pvtol_fields()
+    values = _exact_values(_bracket_expressions(coords, f, G), GenericPoint(5, 3))
+    roots = isotropic_directions(values)
+    assert sorted((a == 0, b == 0) for a, b in roots) == [(False, True), (True, False)]
+
+
+def test_crane_isotropic_direction_is_the_one_the_rope_does_not_see():
+    R, Rd, g = sp.symbols("R Rd g", positive=True)
+    coords = (x, xd, R, Rd, th, thd)
+    f = (xd, 0, Rd, 0, thd, -(2 * Rd * thd + g * sp.sin(th)) / R)
+    G = ((0, 1, 0, 0, 0, -sp.cos(th) / R), (0, 0, 0, 1, 0, 0))
+    pt = GenericPoint(2, 7)
+    roots = isotropic_directions(_exact_values(_bracket_expressions(coords, f, G), pt))
+    sin_th = pt.circle(th)[1]
+    # Q ∝ a (a sin θ + b): the roots g2 and g1 − sin θ g2
+    ratios = sorted(b / a for a, b in roots if a != 0)
+    assert ratios == [-sin_th]
+    assert any(a == 0 for a, _b in roots)
+
+
+def test_nearby_points_are_close_deterministic_and_on_the_circle():
+    base = GenericPoint(11, 500000)
+    a, b = NearbyPoint(11, 500001, base=base), NearbyPoint(11, 500001, base=base)
+    assert a.value(x) == b.value(x) and a.value(x) != base.value(x)
+    assert abs(a.value(x) - base.value(x)) <= Fraction(1, 1000) * max(1, abs(base.value(x)))
+    c, s = a.circle(th)
+    assert c * c + s * s == 1
+    c0, s0 = base.circle(th)
+    assert abs(c - c0) < Fraction(1, 100) and abs(s - s0) < Fraction(1, 100)
+
+
+def test_integer_angles_rescales_fractional_multiples_and_maps_back():
+    q1, q2 = sp.symbols("q1 q2", real=True)
+    u1, u2 = sp.symbols("u1 u2", real=True)
+    system = ExplicitSystem((q1, q2), (u1, u2), (sp.sin(q1 / 2 - q2 / 3) + u1, q1 + u2))
+    scaled, back = integer_angles(system)
+    assert back == {q1: q1 / 2, q2: q2 / 3}
+    # q1 = 2 q̂1, q2 = 3 q̂2: q̂1' = f1 / 2, and the trigonometric argument has integer coefficients
+    assert sp.simplify(scaled.f[0] - (sp.sin(q1 - q2) + u1) / 2) == 0
+    assert sp.simplify(scaled.f[1] - (2 * q1 + u2) / 3) == 0
+    assert integer_angles(scaled)[1] == {}
+
+
+@pytest.mark.parametrize("name, output", [
+    ("mi_pvtol", {"eps*cos(th) + z", "eps*sin(th) - x"}),
+    ("mi_crane_2d", {"R*cos(th)", "R*sin(th) + x"}),
+    ("mi_satellite", {"ph", "ps"}),
+])
+def test_textbook_x_flat_outputs_are_found_and_certified(name, output):
+    r = derived(load_model(str(MODELS / f"{name}.yaml")))
+    assert r.verdict == "flat"
+    assert set(r.flat_output) == output
+    assert r.evidence["certificate"]["ok"]
+    assert r.evidence["xflat_search"] == {"certified": True, "directions": 2}
+
+
+@pytest.mark.parametrize("name, seed, kind", [
+    ("mi_pvtol", 1, (True, True)),          # the torque direction mixed into both new inputs by the feedback
+    ("mi_pvtol", 1, (True, False)),
+    ("reduction_crane", 0, (True, True)),   # sin(z5/2): the search runs in integer-angle coordinates
+])
+def test_rewritten_models_keep_their_x_flat_output(name, seed, kind):
+    model = rewrite_model(load_model(str(MODELS / f"{name}.yaml")), seed, *kind)
+    r = derived(model)
+    assert r.verdict == "flat" and r.flat_output
+    assert r.evidence["certificate"]["ok"]
+
+
+def test_outside_the_scope_nothing_is_searched():
+    # 4 states: G + ad_f G is the whole tangent space, Q has no room; the test keeps its own verdict
+    r = check(load_model(str(MODELS / "mi_chained_4.yaml")), CheckOptions())
+    assert "xflat_search" not in r.evidence
+
+
+@pytest.mark.slow
+def test_no_rational_direction_is_named_and_stays_inconclusive():
+    # the double inverted pendulum (acceleration inputs): no rational isotropic direction at the base point
+    r = derived(load_model(str(MODELS / "mech_double_inverted_pendulum.yaml")))
+    assert r.verdict == "inconclusive"
+    assert r.evidence["xflat_search"]["directions"] == 0
+    assert "no rational isotropic direction" in r.evidence["xflat_search"]["reason"]
