@@ -8,8 +8,8 @@ import pytest
 import sympy as sp
 
 from flatcli.checks.derived import check
-from flatcli.checks.derived_xflat import NearbyPoint, integer_angles, isotropic_directions, _bracket_expressions, \
-    _exact_values
+from flatcli.checks.derived_xflat import NearbyPoint, hyperplane_basis, integer_angles, isotropic_hyperplanes, \
+    _bracket_expressions, _exact_values
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericPoint
 from flatcli.kernel.jets import ExplicitSystem
@@ -35,8 +35,9 @@ def test_pvtol_isotropic_directions_are_thrust_and_torque():
     # Q(a g1 + b g2) = [g, ad_f g] mod G1 is proportional to a*b: the roots are g1 and g2
     coords, f, G = pvtol_fields()
     values = _exact_values(_bracket_expressions(coords, f, G), GenericPoint(5, 3))
-    roots = isotropic_directions(values)
-    assert sorted((a == 0, b == 0) for a, b in roots) == [(False, True), (True, False)]
+    factors = isotropic_hyperplanes(values, 2)      # the linear factors a and b of Q
+    assert sorted((a == 0, b == 0) for a, b in factors) == [(False, True), (True, False)]
+    assert sorted(hyperplane_basis(l)[0] for l in factors) == [(0, 1), (1, 0)]
 
 
 def test_crane_isotropic_direction_is_the_one_the_rope_does_not_see():
@@ -45,12 +46,13 @@ def test_crane_isotropic_direction_is_the_one_the_rope_does_not_see():
     f = (xd, 0, Rd, 0, thd, -(2 * Rd * thd + g * sp.sin(th)) / R)
     G = ((0, 1, 0, 0, 0, -sp.cos(th) / R), (0, 0, 0, 1, 0, 0))
     pt = GenericPoint(2, 7)
-    roots = isotropic_directions(_exact_values(_bracket_expressions(coords, f, G), pt))
+    factors = isotropic_hyperplanes(_exact_values(_bracket_expressions(coords, f, G), pt), 2)
     sin_th = pt.circle(th)[1]
-    # Q ∝ a (a sin θ + b): the roots g2 and g1 − sin θ g2
-    ratios = sorted(b / a for a, b in roots if a != 0)
-    assert ratios == [-sin_th]
-    assert any(a == 0 for a, _b in roots)
+    # Q ∝ a (a sin θ + b): the factors a and a sin θ + b, i.e. the directions g2 and g1 − sin θ g2
+    assert sorted(a / b for a, b in factors if b != 0) == [sin_th]
+    assert any(b == 0 for _a, b in factors)
+    directions = [hyperplane_basis(l)[0] for l in factors]
+    assert any(a != 0 and b / a == -sin_th for a, b in directions)
 
 
 def test_nearby_points_are_close_deterministic_and_on_the_circle():
@@ -76,17 +78,19 @@ def test_integer_angles_rescales_fractional_multiples_and_maps_back():
     assert integer_angles(scaled)[1] == {}
 
 
-@pytest.mark.parametrize("name, output", [
-    ("mi_pvtol", {"eps*cos(th) + z", "eps*sin(th) - x"}),
-    ("mi_crane_2d", {"R*cos(th)", "R*sin(th) + x"}),
-    ("mi_satellite", {"ph", "ps"}),
+@pytest.mark.parametrize("name, output, hyperplanes", [
+    ("mi_pvtol", {"eps*cos(th) + z", "eps*sin(th) - x"}, 2),
+    ("mi_crane_2d", {"R*cos(th)", "R*sin(th) + x"}, 2),
+    ("mi_satellite", {"ph", "ps"}, 2),
+    # three inputs: Q factors into a linear form times another; its kernel plane is K
+    ("mi_crane_3d", {"R*cos(th)", "R*sin(ph)*sin(th) + y", "R*sin(th)*cos(ph) + x"}, 1),
 ])
-def test_textbook_x_flat_outputs_are_found_and_certified(name, output):
+def test_textbook_x_flat_outputs_are_found_and_certified(name, output, hyperplanes):
     r = derived(load_model(str(MODELS / f"{name}.yaml")))
     assert r.verdict == "flat"
     assert set(r.flat_output) == output
     assert r.evidence["certificate"]["ok"]
-    assert r.evidence["xflat_search"] == {"certified": True, "directions": 2}
+    assert r.evidence["xflat_search"] == {"certified": True, "directions": hyperplanes}
 
 
 @pytest.mark.parametrize("name, seed, kind", [

@@ -14,7 +14,7 @@ Order of the decisions, each with its theorem:
 5. otherwise a bounded search: prolong inputs by pure integrators (a Cartan
    prolongation keeps flat outputs) and retest 2; ``flat`` if some prolongation
    is static feedback linearizable;
-6. two inputs: x-flat outputs whose second derivative sees one input direction
+6. two or three inputs: x-flat outputs whose second derivative sees one input direction
    (:mod:`.derived_xflat`: the crane's load, PVTOL's Huygens point), certified;
    else ``inconclusive``.
 
@@ -116,8 +116,8 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         if outputs is not None:
             theorem = decided[1] if decided else XFLAT_SEARCH
             reason = (decided[2] + "; " if decided else "") + \
-                "x-flat output found as first integrals of span{g_1, g_2, ad_f g_c}, g_c an isotropic direction " \
-                "of [g, ad_f g] mod G + ad_f G, and certified"
+                "x-flat output found as first integrals of G + ad_f K, K = ker l for a rational linear factor l " \
+                "of [g, ad_f g] mod G + ad_f G on G = span{g_i} (the input directions y'' does not see), and certified"
             return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
     if found is not None:
         outputs, prolongation = found

@@ -22,10 +22,16 @@ are a cluster of rational points near one seeded base point, and each root there
 the nearest root at the base.  The linear algebra itself is exact (GF(p), rational reconstruction),
 so a cluster of nearby points is as good for the ansatz as points far apart.
 
+With m = 3 inputs (the 3D crane) the same holds with ∂ÿ/∂u of rank one and a kernel K of rank 2:
+dy annihilates G + ad_f K, and K is an isotropic plane of Q, the kernel ker l of a linear factor l of
+Q (a reducible Q, as the crane's).  In general the candidates are the hyperplanes ker l of G for
+the rational linear factors l of Q.
+
 Scope (hypotheses; outside them the search returns nothing and the test stays inconclusive):
-two inputs, at least 6 states (with fewer, Q has no room: G_1 is the whole tangent space), an
-affine form with rank G_1 = 4, isotropic directions rational at rational points (a square
-discriminant) and a model without tower atoms (log, atan, radicals), whose values are not local.
+m = 2 or 3 inputs, at least 2m + 2 states (with fewer, Q has no room), an affine form with
+rank G_1 = 2m, linear factors rational at rational points, and a model whose atoms are functions
+of the coordinates' values (no log, atan, radicals, no sine of a non-linear argument: those get
+independent values at each point, so nearby points would not be near in them).
 """
 from __future__ import annotations
 
@@ -49,9 +55,9 @@ from ..kernel.seeds import purpose_seed
 from ..kernel.tower import PRIME, rational_reconstruction, reduce_fraction
 from .common import system_parameters
 
-XFLAT_SEARCH = ("x-flat output search (flatcli): first integrals of span{g_1, g_2, ad_f g_c} for the directions "
-                "g_c of G = span{g_1, g_2} with [g_c, ad_f g_c] in G + ad_f G; a shown output is certified "
-                "(Fliess-Levine-Martin-Rouchon 1995, Def. 1)")
+XFLAT_SEARCH = ("x-flat output search (flatcli, derived_xflat): first integrals of G + ad_f K for the hyperplanes "
+                "K = ker l of G = span{g_i}, l a linear factor of [g, ad_f g] mod G + ad_f G; a shown output is "
+                "certified (Fliess-Levine-Martin-Rouchon 1995, Def. 1)")
 
 NEARBY_INDEX = 500_000         # point indices of the cluster: far from the oracle's and the ansatz's
 NEARBY_STEP = Fraction(1, 10 ** 9)   # the cluster's relative offsets are at most 1000 steps
@@ -134,46 +140,59 @@ def _dot(a, b) -> Fraction:
     return sum((x * y for x, y in zip(a, b)), Fraction(0))
 
 
-_A, _B = sympy.symbols("a b")
+_COEFFS = sympy.symbols("a1:4")
 
 
-def isotropic_directions(values: Dict[str, tuple]) -> Optional[List[Tuple[Fraction, Fraction]]]:
-    """The rational roots (a : b) of Q(a g_1 + b g_2) = [g, ad_f g] mod G_1 at one point, from the
-    exact values of g_1, g_2, w_j = ad_f g_j and the brackets [g_i, w_j] (keys "g1" ... "b22").
-    None where rank G_1 < 4, Q vanishes identically or has a root that is not rational."""
+def _q(v: Fraction) -> sympy.Rational:
+    return sympy.Rational(v.numerator, v.denominator)
+
+
+def isotropic_hyperplanes(values: Dict[str, tuple], m: int) -> Optional[List[Tuple[Fraction, ...]]]:
+    """The rational linear factors l of Q(Σ a_i g_i) = [g, ad_f g] mod G_1 at one point (each gives the
+    isotropic hyperplane K = ker l of G; with two inputs, the direction of the root), from the exact
+    values of g_i, w_j = ad_f g_j and b_ij = [g_i, w_j] (keys "g1", "w1", "b12", …).  None where
+    rank G_1 < 2m, Q vanishes identically or has a factor that is not a rational linear form."""
     n = len(values["g1"])
-    ann = _nullspace_q([list(values[k]) for k in ("g1", "g2", "w1", "w2")], n)
-    if len(ann) != n - 4 or not ann:
+    rows = [list(values[f"{k}{i}"]) for k in "gw" for i in range(1, m + 1)]
+    ann = _nullspace_q(rows, n)
+    if len(ann) != n - 2 * m or not ann:
         return None
-    forms = []
-    for nu in ann:
-        a2 = _dot(nu, values["b11"])
-        ab = _dot(nu, values["b12"]) + _dot(nu, values["b21"])
-        b2 = _dot(nu, values["b22"])
-        forms.append(sympy.Poly(sympy.Rational(a2.numerator, a2.denominator) * _A ** 2
-                                + sympy.Rational(ab.numerator, ab.denominator) * _A * _B
-                                + sympy.Rational(b2.numerator, b2.denominator) * _B ** 2, _A, _B, domain="QQ"))
+    a = _COEFFS[:m]
     common = None
-    for q in forms:
-        if q.is_zero:
-            continue
-        common = q if common is None else sympy.gcd(common, q)
+    for nu in ann:
+        form = sum((_q(_dot(nu, values[f"b{i + 1}{j + 1}"])) * a[i] * a[j] for i in range(m) for j in range(m)),
+                   sympy.Integer(0))
+        q = sympy.Poly(form, *a, domain="QQ")
+        if not q.is_zero:
+            common = q if common is None else sympy.gcd(common, q)
     if common is None:
         return None                       # every direction is isotropic: no candidate singled out
-    roots = []
-    for factor, _mult in sympy.factor_list(common.as_expr(), _A, _B)[1]:
-        p = sympy.Poly(factor, _A, _B)
+    factors = []
+    for factor, _mult in sympy.factor_list(common.as_expr(), *a)[1]:
+        p = sympy.Poly(factor, *a)
         if p.total_degree() != 1:
-            return None                   # an irrational pair of roots: not handled
-        ca, cb = p.coeff_monomial(_A), p.coeff_monomial(_B)     # ca·a + cb·b = 0
-        roots.append((Fraction(int(-cb.p), int(cb.q)), Fraction(int(ca.p), int(ca.q))))
-    return roots
+            return None                   # an irreducible quadric (irrational roots): not handled
+        factors.append(tuple(Fraction(int(c.p), int(c.q)) for c in (p.coeff_monomial(x) for x in a)))
+    return factors
+
+
+def hyperplane_basis(l: Sequence[Fraction]) -> List[Tuple[Fraction, ...]]:
+    """A basis of ker l (coefficient vectors of fields of G)."""
+    piv = next(i for i, c in enumerate(l) if c != 0)
+    out = []
+    for j in range(len(l)):
+        if j != piv:
+            v = [Fraction(0)] * len(l)
+            v[j] = Fraction(1)
+            v[piv] = -l[j] / l[piv]
+            out.append(tuple(v))
+    return out
 
 
 def _angle2(r, s) -> Fraction:
-    """The squared sine of the angle between the directions r and s (exact; 0 for equal ones)."""
-    cross = r[0] * s[1] - r[1] * s[0]
-    return cross * cross / ((r[0] ** 2 + r[1] ** 2) * (s[0] ** 2 + s[1] ** 2))
+    """The squared sine of the angle between the vectors r and s (exact; 0 for parallel ones)."""
+    rs = _dot(r, s)
+    return 1 - rs * rs / (_dot(r, r) * _dot(s, s))
 
 
 def _match(base_roots, roots):
@@ -193,7 +212,8 @@ def _match(base_roots, roots):
 def _bases(system: ExplicitSystem):
     """The ansatz dictionaries of the first-integral searches, and one more: degree 2 with the model's
     own subexpressions, their parameter multiples and the coordinates times their sines and cosines (a
-    rewritten PVTOL's ε sin(2 z_2 − z_6/3) + z_1²/4 …, a rewritten crane's z_1 sin(2 z_2 − z_6/3))."""
+    rewritten PVTOL's ε sin(2 z_2 − z_6/3) + z_1²/4 …, a rewritten crane's z_1 sin(2 z_2 − z_6/3)); and
+    degree 2 with the coordinates times products of two sines and cosines."""
     states, f, params = list(system.states), list(system.f), system_parameters(system)
     yield from ansatz_bases(states, f, params)
     subs = subexpression_dictionary(states, f)
@@ -201,12 +221,27 @@ def _bases(system: ExplicitSystem):
         trig = [t for t in subs if isinstance(t, (sympy.sin, sympy.cos))]
         yield (dictionary(states, f, 2, params) + subs + [p * t for p in params for t in subs]
                + [v * t for v in states for t in trig])
+    # a point of a body turned by two angles: R sin θ cos φ (the 3D crane's load)
+    circle = [t for t in dictionary(states, f, 1) if isinstance(t, (sympy.sin, sympy.cos))]
+    pairs = [a * b for i, a in enumerate(circle) for b in circle[i:]]
+    if circle:
+        yield dictionary(states, f, 2, params) + [v * t for v in states for t in pairs]
 
 
-def _has_tower_atoms(system: ExplicitSystem) -> bool:
+def _nonlocal_atoms(system: ExplicitSystem) -> bool:
+    """Whether f has atoms whose values at the points are not functions of the coordinates' values:
+    tower atoms (log, atan, radicals) and sines or cosines of non-linear arguments (a rewritten 3D
+    crane's sin(4 z_5 − z_9 + cos(2 z_5)/3)); both get independent values per point, so a cluster
+    of nearby points would not be near in them."""
+    states = set(system.states)
     for e in system.f:
-        for a in sympy.sympify(e).atoms(sympy.log, sympy.atan, sympy.Pow):
+        e = sympy.sympify(e)
+        for a in e.atoms(sympy.log, sympy.atan, sympy.Pow):
             if not a.is_Pow or (a.args[1].is_Rational and not a.args[1].is_Integer):
+                return True
+        for t in e.atoms(sympy.sin, sympy.cos, sympy.tan):
+            arg = t.args[0]
+            if not arg.is_polynomial(*states) or sympy.Poly(arg, *states).total_degree() > 1:
                 return True
     return False
 
@@ -234,13 +269,14 @@ def integer_angles(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.S
 
 def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine_of, evidence: Dict,
                            certify) -> Optional[List[sympy.Expr]]:
-    """Certified x-flat outputs (y_1, y_2) found as in the module docstring, or None.
+    """Certified x-flat outputs (y_1, …, y_m) found as in the module docstring, or None.
 
     ``affine_of(system)``: (manifold, f, [g_1, g_2], form) as by
     :func:`flatcli.checks.derived_multi._affine_fields`, or None; ``certify(outputs)``: the check's
     certificate on ``system`` (its ``ok`` decides).  The search runs in the coordinates of
     :func:`integer_angles`; what it found is recorded in ``evidence["xflat_search"]``."""
-    if system.m != 2 or system.n < 6 or not system.is_time_invariant() or _has_tower_atoms(system):
+    m = system.m
+    if m not in (2, 3) or system.n < 2 * m + 2 or not system.is_time_invariant() or _nonlocal_atoms(system):
         return None
     scaled, back = integer_angles(system)
     affine = affine_of(scaled)
@@ -248,15 +284,15 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
         return None
     X, f0, G, _how = affine
     W = [X.bracket(f0, g) for g in G]
-    if all_ring_fields(list(G) + W) is None or fields_rank_generic(oracle, list(G) + W) != 4:
+    if all_ring_fields(list(G) + W) is None or fields_rank_generic(oracle, list(G) + W) != 2 * m:
         return None
     exact = _bracket_expressions(X.coords, f0, G)
-    named = {"g1": G[0], "g2": G[1], "w1": W[0], "w2": W[1]}
+    named = list(G) + W
     base = GenericPoint(purpose_seed(oracle.seed, "derived.xflat.nearby"), NEARBY_INDEX)
     record: Dict = {"directions": 0, "certified": False}
     evidence["xflat_search"] = record
     try:
-        base_roots = isotropic_directions(_exact_values(exact, base))
+        base_roots = isotropic_hyperplanes(_exact_values(exact, base), m)
     except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
         base_roots = None
     if not base_roots:
@@ -285,11 +321,14 @@ def _bracket_expressions(coords, f0, G) -> Dict[str, tuple]:
     def bracket(A, B):
         return tuple(sum((a * sympy.diff(bc, x) - b * sympy.diff(ac, x) for x, a, b in zip(coords, A, B)
                           if a != 0 or b != 0), sympy.Integer(0)) for ac, bc in zip(A, B))
-    f, g1, g2 = comps(f0), comps(G[0]), comps(G[1])
-    out = {"g1": g1, "g2": g2, "w1": bracket(f, g1), "w2": bracket(f, g2)}
-    for i, g in ((1, g1), (2, g2)):
-        for j in (1, 2):
-            out[f"b{i}{j}"] = bracket(g, out[f"w{j}"])
+    f = comps(f0)
+    out = {}
+    for i, g in enumerate(G, 1):
+        out[f"g{i}"] = comps(g)
+        out[f"w{i}"] = bracket(f, out[f"g{i}"])
+    for i in range(1, len(G) + 1):
+        for j in range(1, len(G) + 1):
+            out[f"b{i}{j}"] = bracket(out[f"g{i}"], out[f"w{j}"])
     return out
 
 
@@ -300,8 +339,10 @@ def _exact_values(exact: Dict[str, tuple], pt) -> Dict[str, tuple]:
 
 
 def _cluster_rows(named, exact, base, base_roots, basis, need: int):
-    """Rows [g_1(b), g_2(b), (a w_1 + b w_2)(b)] (GF(p)) of each branch at nearby points."""
-    rows_at = applied_rows([named["g1"], named["g2"], named["w1"], named["w2"]], basis)
+    """Rows g_i(b) and (Σ_j k_j w_j)(b), k over a basis of the branch's hyperplane (GF(p)), of each
+    branch at nearby points (``named``: the fields g_1..g_m, w_1..w_m)."""
+    m = len(named) // 2
+    rows_at = applied_rows(named, basis)
     per_branch: List[List[List[int]]] = [[] for _ in base_roots]
     k = 0
     while len(per_branch[0]) < need and k < need + 3 * EXTRA_POINTS:
@@ -309,16 +350,19 @@ def _cluster_rows(named, exact, base, base_roots, basis, need: int):
         k += 1
         pt = NearbyPoint(base.seed, NEARBY_INDEX + k, base=base)
         try:
-            roots = _match(base_roots, isotropic_directions(_exact_values(exact, pt)))
+            roots = _match(base_roots, isotropic_hyperplanes(_exact_values(exact, pt), m))
             if roots is None:
                 continue
-            r1, r2, s1, s2 = rows_at(pt.reduced())
+            block = rows_at(pt.reduced())
         except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
             continue
-        for rows, (a, b) in zip(per_branch, roots):
-            am, bm = reduce_fraction(a), reduce_fraction(b)
-            combo = [(am * x + bm * y) % PRIME for x, y in zip(s1, s2)]
-            rows += [r for r in (r1, r2, combo) if any(r)]
+        g_rows, w_rows = block[:m], block[m:]
+        for rows, l in zip(per_branch, roots):
+            combos = []
+            for kvec in hyperplane_basis(l):
+                ks = [reduce_fraction(c) for c in kvec]
+                combos.append([sum(c * r[i] for c, r in zip(ks, w_rows)) % PRIME for i in range(len(basis))])
+            rows += [r for r in g_rows + combos if any(r)]
     return per_branch
 
 
@@ -351,8 +395,8 @@ def _outputs_for_basis(system, oracle, named, exact, base, base_roots, basis, ce
         if len(rows) < need:
             continue
         cands = [h for h in _kernel_functions(rows, basis) if h.free_symbols & set(system.states)]
-        chosen = independent_extension([], cands, list(system.states), oracle, 2)
-        if len(chosen) == 2:
+        chosen = independent_extension([], cands, list(system.states), oracle, system.m)
+        if len(chosen) == system.m:
             outs = certify(chosen)
             if outs is not None:
                 return outs
