@@ -44,15 +44,15 @@ import sympy
 
 from ..kernel import deadline
 from ..kernel.distributions import fields_rank_generic
-from ..kernel.generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact,
-                              reduced_echelon_mod)
-from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, simplify_integral,
-                                subexpression_dictionary)
+from ..kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact
+from ..kernel.field_echelon import reduced_row_echelon
+from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, kernel_functions,
+                                simplify_integral, subexpression_dictionary)
 from ..kernel.jets import ExplicitSystem
 from ..kernel.ring import NotInRing
 from ..kernel.ring_fields import all_ring_fields, applied_rows
 from ..kernel.seeds import purpose_seed
-from ..kernel.tower import PRIME, rational_reconstruction, reduce_fraction
+from ..kernel.tower import PRIME, reduce_fraction
 from .common import system_parameters
 
 XFLAT_SEARCH = ("x-flat output search (flatcli, derived_xflat): first integrals of G + ad_f K for the hyperplanes "
@@ -109,23 +109,8 @@ class NearbyPoint(GenericPoint):
 
 
 def _nullspace_q(rows: List[List[Fraction]], n: int) -> List[List[Fraction]]:
-    """A basis of {ν : rows·ν = 0} over Q (exact Gaussian elimination)."""
-    m = [list(r) for r in rows]
-    pivots: List[int] = []
-    r = 0
-    for c in range(n):
-        p = next((i for i in range(r, len(m)) if m[i][c] != 0), None)
-        if p is None:
-            continue
-        m[r], m[p] = m[p], m[r]
-        inv = 1 / m[r][c]
-        m[r] = [x * inv for x in m[r]]
-        for i in range(len(m)):
-            if i != r and m[i][c] != 0:
-                f = m[i][c]
-                m[i] = [a - f * b for a, b in zip(m[i], m[r])]
-        pivots.append(c)
-        r += 1
+    """A basis of {ν : rows·ν = 0} over Q (exact Gauss–Jordan elimination)."""
+    m, pivots = reduced_row_echelon(rows)
     out = []
     for free in (c for c in range(n) if c not in pivots):
         v = [Fraction(0)] * n
@@ -366,25 +351,6 @@ def _cluster_rows(named, exact, base, base_roots, basis, need: int):
     return per_branch
 
 
-def _kernel_functions(rows, basis) -> List[sympy.Expr]:
-    """The functions in span(basis) whose coefficient vectors solve rows·c = 0 (small rationals)."""
-    rref, pivots = reduced_echelon_mod(rows, len(basis))
-    out = []
-    for free in (c for c in range(len(basis)) if c not in pivots):
-        coeffs = {free: Fraction(1)}
-        for i, p in enumerate(pivots):
-            if rref[i][free] != 0:
-                c = rational_reconstruction(-rref[i][free])
-                if c is None:
-                    coeffs = None
-                    break
-                coeffs[p] = c
-        if coeffs is not None:
-            out.append(sum(sympy.Rational(v.numerator, v.denominator) * basis[j] for j, v in sorted(coeffs.items())))
-    out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
-    return out
-
-
 def _outputs_for_basis(system, oracle, named, exact, base, base_roots, basis, certify):
     need = len(basis) + 4
     try:
@@ -394,7 +360,7 @@ def _outputs_for_basis(system, oracle, named, exact, base, base_roots, basis, ce
     for rows in per_branch:
         if len(rows) < need:
             continue
-        cands = [h for h in _kernel_functions(rows, basis) if h.free_symbols & set(system.states)]
+        cands = [h for h in kernel_functions(rows, basis) if h.free_symbols & set(system.states)]
         chosen = independent_extension([], cands, list(system.states), oracle, system.m)
         if len(chosen) == system.m:
             outs = certify(chosen)

@@ -208,26 +208,29 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
     if not rows:
         rows = [[0] * len(basis)]    # the fields kill every basis function: all of them are integrals
     # (fewer than ``need`` rows only widen the kernel; every candidate is verified below)
-    # kernel of rows · c = 0 over GF(p), as reduced echelon basis vectors; the
-    # coefficients of a genuine first integral are small rationals: reconstruct them
+    out = [h for h in kernel_functions(rows, basis) if verified(h)]
+    out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
+    return out
+
+
+def kernel_functions(rows: Sequence[Sequence[int]], basis: Sequence[sympy.Expr]) -> List[sympy.Expr]:
+    """The functions Σ c_k b_k whose coefficient vectors span the kernel of rows·c = 0 over GF(p), one
+    per free column of the reduced echelon form, with the coefficients recovered by rational
+    reconstruction (those of a genuine first integral are small rationals; a column whose
+    coefficients do not reconstruct is dropped).  Not verified: the caller decides."""
     rref, pivots = reduced_echelon_mod(rows, len(basis))
-    free = [c for c in range(len(basis)) if c not in pivots]
     out = []
-    for f in free:
+    for f in (c for c in range(len(basis)) if c not in pivots):
         coeffs = {f: Fraction(1)}
-        ok = True
         for i, p in enumerate(pivots):
             if rref[i][f] != 0:
                 c = rational_reconstruction(-rref[i][f])
                 if c is None:
-                    ok = False
+                    coeffs = None
                     break
                 coeffs[p] = c
-        if not ok:
-            continue
-        h = sum(sympy.Rational(v.numerator, v.denominator) * basis[k] for k, v in sorted(coeffs.items()))
-        if verified(h):
-            out.append(h)
+        if coeffs is not None:
+            out.append(sum(sympy.Rational(v.numerator, v.denominator) * basis[k] for k, v in sorted(coeffs.items())))
     out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
     return out
 
