@@ -191,7 +191,7 @@ def test_derived_certificate_bound_proves_flat_without_showing_an_output(monkeyp
 def test_derived_prolongation_search_bound_is_named(monkeypatch):
     import flatcli.checks.derived_multi as derived_multi
     monkeypatch.setattr(derived_multi, "_prolongation_bound", lambda system: 1)
-    res = _checked("mi_crane_3d")   # 3 inputs: outside the x-flat search too
+    res = _checked("reduction_rigid_body_3d")   # 4 inputs: outside the x-flat search too
     assert res.verdict not in DECIDED and "search bound (total 1)" in res.reason
 
 

@@ -112,7 +112,7 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
     if found is None and (decided is None or decided[0] == "flat"):
         with phase("the x-flat output search (one input direction in y'')"):
             outputs = rank_one_xflat_outputs(system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,
-                                             lambda ys: _certify(system, ys, oracle, options, cache))
+                                             lambda ys: _certify(system, ys, oracle, options, cache, system.n))
         if outputs is not None:
             theorem = decided[1] if decided else XFLAT_SEARCH
             reason = (decided[2] + "; " if decided else "") + \
@@ -134,12 +134,14 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
                   f"search bound (total {_prolongation_bound(system)}) is linearizable")
 
 
-def _certify(system, outputs, oracle, options, cache: Optional[Dict] = None):
-    """The certificate of the outputs (each distinct list certified once per check)."""
-    key = ("certificate", tuple(outputs))
+def _certify(system, outputs, oracle, options, cache: Optional[Dict] = None, max_order: Optional[int] = None):
+    """The certificate of the outputs (each distinct list certified once per check and order bound;
+    ``max_order`` defaults to max(certificate_max_order, 2n))."""
+    order = max(options.certificate_max_order, 2 * system.n) if max_order is None else max_order
+    key = ("certificate", tuple(outputs), order)
     if cache is not None and key in cache:
         return cache[key]
-    cert = certify_flat_output(system, outputs, oracle, max(options.certificate_max_order, 2 * system.n))
+    cert = certify_flat_output(system, outputs, oracle, order)
     if cache is not None:
         cache[key] = cert
     return cert

@@ -285,11 +285,24 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
         return None
     record["directions"] = len(base_roots)
 
+    matched: Dict[int, object] = {}
+
+    def roots_at(k: int):
+        """The factors at the k-th nearby point, matched to the base point's (None: skip the point);
+        the same points serve every dictionary, so each is computed once."""
+        if k not in matched:
+            pt = NearbyPoint(base.seed, NEARBY_INDEX + k, base=base)
+            try:
+                matched[k] = (pt, _match(base_roots, isotropic_hyperplanes(_exact_values(exact, pt), m)))
+            except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
+                matched[k] = (pt, None)
+        return matched[k]
+
     def certified(ys):
         ys = [simplify_integral(sympy.sympify(y).xreplace(back)) for y in ys]
         return ys if certify(ys).ok else None
     for basis in _bases(scaled):
-        outs = _outputs_for_basis(scaled, oracle, named, exact, base, base_roots, basis, certified)
+        outs = _outputs_for_basis(scaled, oracle, named, roots_at, len(base_roots), basis, certified)
         if outs is not None:
             record["certified"] = True
             return outs
@@ -323,21 +336,21 @@ def _exact_values(exact: Dict[str, tuple], pt) -> Dict[str, tuple]:
     return {k: tuple(evaluate_exact(c, pt, memo) for c in comps) for k, comps in exact.items()}
 
 
-def _cluster_rows(named, exact, base, base_roots, basis, need: int):
+def _cluster_rows(named, roots_at, n_branches: int, basis, need: int):
     """Rows g_i(b) and (Σ_j k_j w_j)(b), k over a basis of the branch's hyperplane (GF(p)), of each
-    branch at nearby points (``named``: the fields g_1..g_m, w_1..w_m)."""
+    branch at nearby points (``named``: the fields g_1..g_m, w_1..w_m; ``roots_at(k)``: the k-th
+    point and its matched factors)."""
     m = len(named) // 2
     rows_at = applied_rows(named, basis)
-    per_branch: List[List[List[int]]] = [[] for _ in base_roots]
+    per_branch: List[List[List[int]]] = [[] for _ in range(n_branches)]
     k = 0
     while len(per_branch[0]) < need and k < need + 3 * EXTRA_POINTS:
         deadline.check()
         k += 1
-        pt = NearbyPoint(base.seed, NEARBY_INDEX + k, base=base)
+        pt, roots = roots_at(k)
+        if roots is None:
+            continue
         try:
-            roots = _match(base_roots, isotropic_hyperplanes(_exact_values(exact, pt), m))
-            if roots is None:
-                continue
             block = rows_at(pt.reduced())
         except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
             continue
@@ -351,10 +364,10 @@ def _cluster_rows(named, exact, base, base_roots, basis, need: int):
     return per_branch
 
 
-def _outputs_for_basis(system, oracle, named, exact, base, base_roots, basis, certify):
+def _outputs_for_basis(system, oracle, named, roots_at, n_branches: int, basis, certify):
     need = len(basis) + 4
     try:
-        per_branch = _cluster_rows(named, exact, base, base_roots, basis, need)
+        per_branch = _cluster_rows(named, roots_at, n_branches, basis, need)
     except NotInRing:
         return None
     for rows in per_branch:
