@@ -8,7 +8,8 @@ import pytest
 import sympy as sp
 
 from flatcli.checks.derived import check
-from flatcli.checks.derived_xflat import NearbyPoint, hyperplane_basis, integer_angles, isotropic_hyperplanes, \
+from flatcli.checks.derived_xflat import NearbyPoint, angle_coordinates, hyperplane_basis, integer_angles, \
+    isotropic_hyperplanes, \
     _bracket_expressions, _exact_values
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericPoint
@@ -118,3 +119,33 @@ def test_no_rational_direction_is_named_and_stays_inconclusive():
     assert r.verdict == "inconclusive"
     assert r.evidence["xflat_search"]["directions"] == 0
     assert "no rational isotropic direction" in r.evidence["xflat_search"]["reason"]
+
+
+def test_angle_coordinates_make_every_trigonometric_argument_a_coordinate():
+    # sin(q2 - q1**2) and cos(q3 + sin(q2 - q1**2) - 1): q2 -> q2 - q1**2, then q3 -> q3 + sin(q2) - 1
+    q1, q2, q3, u1, u2 = sp.symbols("q1 q2 q3 u1 u2", real=True)
+    f = (u1, sp.sin(q2 - q1 ** 2) + u2, sp.cos(q3 + sp.sin(q2 - q1 ** 2) - 1))
+    system = ExplicitSystem((q1, q2, q3), (u1, u2), f)
+    new, back = angle_coordinates(system)
+    for e in new.f:
+        for t in e.atoms(sp.sin, sp.cos):
+            assert t.args[0] in (q1, q2, q3)
+    assert back[q2] in (q2 - q1 ** 2, q1 ** 2 - q2)          # sympy may write the argument either way
+    assert q3 in back and back[q3].has(sp.sin(q2 - q1 ** 2))
+    # the new system is the old one pushed forward: d/dt of back[q] along f is new.f[q] at back
+    rhs = dict(zip(system.states, system.f))
+    for q, e in zip(new.states, new.f):
+        lhs = sum(sp.diff(back.get(q, q), x) * rhs[x] for x in system.states)
+        assert sp.simplify(lhs - e.xreplace({s: back.get(s, s) for s in new.states})) == 0
+
+
+@pytest.mark.parametrize("core, seed, kind", [
+    ("heldout_pvtol_third", 14, (True, False)),   # sin(z5**2/18 - z6) inside another sine
+    ("heldout_ducted_fan", 13, (True, True)),     # sin(z4 - 1): an angle with an offset
+])
+def test_rewrites_with_nested_or_shifted_angles(core, seed, kind):
+    import sys
+    sys.path.insert(0, str(MODELS.parent / "benchmarks"))
+    from heldout_cores import CORES
+    r = check(rewrite_model(CORES[core](), seed, *kind), CheckOptions())
+    assert r.verdict == "flat" and r.evidence["certificate"]["ok"]

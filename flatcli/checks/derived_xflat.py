@@ -231,6 +231,68 @@ def _nonlocal_atoms(system: ExplicitSystem) -> bool:
     return False
 
 
+def _integer_linear(arg: sympy.Expr, states) -> bool:
+    """Whether arg is Σ c_i q_i with rational c_i and no constant term (exact circle values)."""
+    if not arg.is_polynomial(*states):
+        return False
+    p = sympy.Poly(arg, *states)
+    return p.total_degree() <= 1 and p.coeff_monomial(1) == 0 and all(c.is_Rational for c in p.coeffs())
+
+
+def _angle_step(system: ExplicitSystem, used: set):
+    """(state s, argument a, coefficient c) for the first sine/cosine argument a that is not an
+    integer-linear combination of the states but is linear in an unused state s with a constant
+    rational coefficient c; None when there is none."""
+    states = list(system.states)
+    atoms = set()
+    for e in system.f:
+        atoms |= sympy.sympify(e).atoms(sympy.sin, sympy.cos, sympy.tan)
+    for t in sorted(atoms, key=sympy.default_sort_key):
+        arg = t.args[0]
+        if _integer_linear(arg, states):
+            continue
+        for q in states:
+            if q in used or not arg.has(q) or not arg.is_polynomial(q):
+                continue
+            p = sympy.Poly(arg, q)
+            if p.degree() == 1 and p.coeff_monomial(q).is_Rational:
+                return q, arg, p.coeff_monomial(q)
+    return None
+
+
+def angle_coordinates(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.Symbol, sympy.Expr]]:
+    """The system in coordinates where the trigonometric arguments are coordinates: while some
+    argument a (a rewritten PVTOL's z_6 − z_5²/18, an angle with an offset z_4 − 1, an argument that
+    itself contains a sine) is linear in a state q not yet replaced, with a constant coefficient c,
+    q is replaced by the new coordinate q̂ = a (q = (q̂ − (a − c q))/c: triangular, invertible).  Returns
+    the new system (the new coordinates keep the old names) and {q̂: q̂ as a function of the original
+    states}, which brings a function of the new coordinates back."""
+    back: Dict[sympy.Symbol, sympy.Expr] = {q: q for q in system.states}
+    used: set = set()
+    for _ in range(len(system.states)):
+        step = _angle_step(system, used)
+        if step is None:
+            break
+        q, arg, c = step
+        used.add(q)
+        rhs = dict(zip(system.states, system.f))
+        velocity = sum((sympy.diff(arg, x) * rhs[x] for x in system.states if arg.has(x)), sympy.Integer(0))
+        inverse = {q: (q - (arg - c * q)) / c}
+        f = tuple((velocity if x == q else e).xreplace(inverse) for x, e in zip(system.states, system.f))
+        back = {**back, q: arg.xreplace(back)}
+        system = ExplicitSystem(system.states, system.inputs, f, system.singular, system.origin)
+    return system, {q: e for q, e in back.items() if e != q}
+
+
+def search_coordinates(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.Symbol, sympy.Expr]]:
+    """:func:`angle_coordinates`, then :func:`integer_angles`, and the composed map back (each final
+    coordinate as a function of the original states)."""
+    angled, back1 = angle_coordinates(system)
+    scaled, back2 = integer_angles(angled)
+    full = {q: sympy.sympify(back2.get(q, q)).xreplace(back1) for q in system.states}
+    return scaled, {q: e for q, e in full.items() if e != q}
+
+
 def integer_angles(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[sympy.Symbol, sympy.Expr]]:
     """The system in the coordinates q̂ = q / D_q, D_q the least common denominator of the coefficients
     of q in the arguments of sin, cos and tan (a rewritten crane's sin(z_5/2)), and the substitution
@@ -261,9 +323,11 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
     certificate on ``system`` (its ``ok`` decides).  The search runs in the coordinates of
     :func:`integer_angles`; what it found is recorded in ``evidence["xflat_search"]``."""
     m = system.m
-    if m not in (2, 3) or system.n < 2 * m + 2 or not system.is_time_invariant() or _nonlocal_atoms(system):
+    if m not in (2, 3) or system.n < 2 * m + 2 or not system.is_time_invariant():
         return None
-    scaled, back = integer_angles(system)
+    scaled, back = search_coordinates(system)
+    if _nonlocal_atoms(scaled):
+        return None
     affine = affine_of(scaled)
     if affine is None:
         return None
