@@ -131,7 +131,7 @@ def test_angle_coordinates_make_every_trigonometric_argument_a_coordinate():
         for t in e.atoms(sp.sin, sp.cos):
             assert t.args[0] in (q1, q2, q3)
     assert back[q2] in (q2 - q1 ** 2, q1 ** 2 - q2)          # sympy may write the argument either way
-    assert q3 in back and back[q3].has(sp.sin(q2 - q1 ** 2))
+    assert q3 in back and back[q3].has(sp.sin(q1 ** 2 - q2))
     # the new system is the old one pushed forward: d/dt of back[q] along f is new.f[q] at back
     rhs = dict(zip(system.states, system.f))
     for q, e in zip(new.states, new.f):
