@@ -23,6 +23,13 @@ Measured again with other seeds (``benchmarks/results/invariance_heldout_seeds_1
 original decided (13/13); combined verdict kept on 48 of 52 rewrites (both 24/26, state map 24/26), no
 contradiction, no wrong verdict, no timeout; the 4 lost are again the PVTOL's rewrites (smith: expression
 swell in the Smith decomposition; derived: no linearizing prolongation of the given inputs).
+
+Measured again in session 7 (``benchmarks/results/invariance_heldout_seeds_13_14.json``, seeds 13 and 14,
+``--kinds both,state --timeout 60 --jobs 2``, 211 s), with the ducted fan added after the derived test's
+x-flat output search was written: every original decided (14/14: 8 flat, 6 not flat) and the combined
+verdict kept on all 56 rewrites, no contradiction, no wrong verdict, no timeout.  The PVTOL's and the
+ducted fan's rewrites are decided by the derived test (``checks/derived_xflat.py``), including those
+whose state map puts sin(z_5²/18 − z_6) inside another sine or an offset z_4 − 1 in an angle.
 """
 from __future__ import annotations
 
