@@ -29,7 +29,17 @@ Writes ``benchmarks/results/invariance.json`` (sorted keys; everything but ``tim
 deterministic for a given machine speed: a job near its timeout can land on either side)
 and prints a short summary.  Exit 1 if a contradiction or a wrong verdict was found.
 
-Measured again (``benchmarks/results/invariance.json``) at 9c5c697 (session 5: odd-denominator
+Measured again (``benchmarks/results/invariance.json``) in session 7 at b746514 (the derived test's x-flat
+output search, ``checks/derived_xflat.py``), ``--seeds 0,1 --timeout 20 --jobs 2``, 1042 s, load about 2: 63
+models (mech_rolling_disk is new), originals decided 62 of 63 (the 2D cranes and the 3D crane are decided
+now); combined verdict kept on 359 of 372 decided pairs (96.5 %; both 96.0 %, state map 95.2 %, feedback
+98.4 %), no contradiction, no wrong verdict, no timeout of a combined verdict.  Every PVTOL, satellite (but
+one) and reduction_crane rewrite is kept now (18 lost before).  Lost (13): mech_rolling_disk 6 (decided by
+prolonging u2 twice: the prolongation of the given inputs is not feedback invariant), mi_crane_3d 4 (a
+factor of Q is found, the outputs are not in the dictionaries), mech_crane_2d rw1 and rw1-state (the
+derived job reaches its 20 s), mi_satellite rw0-state 1.  Per test, kept among decided: derived 323/336.
+
+Measured before (``benchmarks/results/invariance.json``) at 9c5c697 (session 5: odd-denominator
 phases, the exact tower, smith on values for one input), ``--seeds 0,1 --timeout 20 --jobs 2``,
 1-minute load 2-4, 1393 s: combined verdict kept on 330 of 348 decided pairs (94.8 %; both
 93.1 %, state map 92.2 %, feedback 99.1 %), 18 lost (PVTOL x4 models: 9, reduction_crane: 5,
