@@ -111,8 +111,9 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         return result("not_flat", decided[1], decided[2])
     if found is None and (decided is None or decided[0] == "flat"):
         with phase("the x-flat output search (one input direction in y'')"):
-            outputs = rank_one_xflat_outputs(system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,
-                                             lambda ys: _certify(system, ys, oracle, options, cache, system.n))
+            outputs = rank_one_xflat_outputs(
+                system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,
+                lambda ys: _certify(system, ys, oracle, options, cache, system.n))   # the search's own bound: n
         if outputs is not None:
             theorem = decided[1] if decided else XFLAT_SEARCH
             reason = (decided[2] + "; " if decided else "") + \

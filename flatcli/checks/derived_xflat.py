@@ -1,4 +1,4 @@
-"""x-flat outputs of two-input systems whose second derivative sees one input direction.
+"""x-flat outputs of two- and three-input systems whose second derivative sees one input direction.
 
 The overhead crane's load, PVTOL's Huygens point and the satellite's two angles share one
 structure: y = h(x) with ẏ free of u and ∂ÿ/∂u of rank one.  On the affine form
@@ -21,6 +21,11 @@ at one point belongs to which root at another (the branch) is decided by continu
 are a cluster of rational points near one seeded base point, and each root there is matched to
 the nearest root at the base.  The linear algebra itself is exact (GF(p), rational reconstruction),
 so a cluster of nearby points is as good for the ansatz as points far apart.
+
+Coordinates: the search runs where every sine and cosine argument is an integer combination of the
+coordinates (:func:`search_coordinates`: a rewritten model's sin(z_6 − z_5²/18), sin(z_4 − 1) or
+sin(z_5/2) become sines of coordinates), so that the circle points give exact values; the outputs
+found are mapped back and certified on the system as given.
 
 With m = 3 inputs (the 3D crane) the same holds with ∂ÿ/∂u of rank one and a kernel K of rank 2:
 dy annihilates G + ad_f K, and K is an isotropic plane of Q, the kernel ker l of a linear factor l of
@@ -318,10 +323,10 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
                            certify) -> Optional[List[sympy.Expr]]:
     """Certified x-flat outputs (y_1, …, y_m) found as in the module docstring, or None.
 
-    ``affine_of(system)``: (manifold, f, [g_1, g_2], form) as by
+    ``affine_of(system)``: (manifold, f, [g_1, …, g_m], form) as by
     :func:`flatcli.checks.derived_multi._affine_fields`, or None; ``certify(outputs)``: the check's
     certificate on ``system`` (its ``ok`` decides).  The search runs in the coordinates of
-    :func:`integer_angles`; what it found is recorded in ``evidence["xflat_search"]``."""
+    :func:`search_coordinates`; what it found is recorded in ``evidence["xflat_search"]``."""
     m = system.m
     if m not in (2, 3) or system.n < 2 * m + 2 or not system.is_time_invariant():
         return None

@@ -208,9 +208,7 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
     if not rows:
         rows = [[0] * len(basis)]    # the fields kill every basis function: all of them are integrals
     # (fewer than ``need`` rows only widen the kernel; every candidate is verified below)
-    out = [h for h in kernel_functions(rows, basis) if verified(h)]
-    out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
-    return out
+    return [h for h in kernel_functions(rows, basis) if verified(h)]     # simplest first, as sorted there
 
 
 def kernel_functions(rows: Sequence[Sequence[int]], basis: Sequence[sympy.Expr]) -> List[sympy.Expr]:
