@@ -109,7 +109,7 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         if found is not None:
             return result("error", decided[1], f"BUG: {decided[2]}, yet a prolongation is linearizable")
         return result("not_flat", decided[1], decided[2])
-    if found is None and (decided is None or decided[0] == "flat"):
+    if found is None:          # (a decided not_flat has returned above)
         with phase("the x-flat output search (one input direction in y'')"):
             outputs = rank_one_xflat_outputs(
                 system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,

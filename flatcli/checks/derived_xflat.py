@@ -40,7 +40,6 @@ independent values at each point, so nearby points would not be near in them).
 """
 from __future__ import annotations
 
-import random
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -49,7 +48,7 @@ import sympy
 
 from ..kernel import deadline
 from ..kernel.distributions import fields_rank_generic
-from ..kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact
+from ..kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact, point_rng
 from ..kernel.field_echelon import reduced_row_echelon
 from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, kernel_functions,
                                 simplify_integral, subexpression_dictionary)
@@ -76,8 +75,7 @@ class NearbyPoint(GenericPoint):
     base: Optional[GenericPoint] = None
 
     def _offset(self, key: str) -> Fraction:
-        rng = random.Random(f"{self.seed}:{self.index}:{key}")
-        return rng.randint(-1000, 1000) * NEARBY_STEP
+        return point_rng(self.seed, self.index, key).randint(-1000, 1000) * NEARBY_STEP
 
     def value(self, sym: sympy.Symbol) -> Fraction:
         """The base point's value of ``sym`` plus a small offset (kept on the same side of 0)."""

@@ -42,7 +42,9 @@ NUMERIC_ZERO = mpmath.mpf(10) ** -40
 DEFAULT_POINTS = 3
 
 
-def _rng(seed: int, index: int, key: str) -> random.Random:
+def point_rng(seed: int, index: int, key: str) -> random.Random:
+    """The seeded random stream of one value (``key``) of the point (seed, index): independent of the
+    hash seed and of every other value."""
     digest = hashlib.sha256(f"{seed}:{index}:{key}".encode()).digest()
     return random.Random(int.from_bytes(digest[:8], "big"))
 
@@ -86,7 +88,7 @@ class GenericPoint:
         v = self._values.get(sym.name)
         if v is None:
             positive = bool(sym.is_positive) or bool(sym.is_nonnegative)
-            v = _random_rational(_rng(self.seed, self.index, "v:" + sym.name), positive)
+            v = _random_rational(point_rng(self.seed, self.index, "v:" + sym.name), positive)
             self._values[sym.name] = v
         return v
 
@@ -94,7 +96,7 @@ class GenericPoint:
         """(cos q, sin q) for the coordinate q: a rational point of the unit circle."""
         cs = self._circle.get(sym.name)
         if cs is None:
-            rng = _rng(self.seed, self.index, "c:" + sym.name)
+            rng = point_rng(self.seed, self.index, "c:" + sym.name)
             s = Fraction(rng.randint(1, 499), rng.randint(1, 61))
             if rng.random() < 0.5:
                 s = -s
@@ -112,7 +114,7 @@ class GenericPoint:
         key = "m:" + sym.name
         v = self._values.get(key)
         if v is None:
-            r = _rng(self.seed, self.index, key).randrange(1, PRIME)
+            r = point_rng(self.seed, self.index, key).randrange(1, PRIME)
             v = r * r % PRIME if self.index % 2 == 0 else -r * r % PRIME
             self._values[key] = v
         return v
@@ -134,7 +136,7 @@ class GenericPoint:
         k = "mr:" + key
         cs = self._circle.get(k)
         if cs is None:
-            rng = _rng(self.seed, self.index, "mc:" + key)
+            rng = point_rng(self.seed, self.index, "mc:" + key)
             while True:
                 t = rng.randrange(1, PRIME)
                 den = (1 + t * t) % PRIME
@@ -159,7 +161,7 @@ class GenericPoint:
         k = "mer:" + key
         e = self._exp.get(k)
         if e is None:
-            e = _rng(self.seed, self.index, "me:" + key).randrange(1, PRIME)
+            e = point_rng(self.seed, self.index, "me:" + key).randrange(1, PRIME)
             self._exp[k] = e
         return e
 
@@ -167,7 +169,7 @@ class GenericPoint:
         """The seeded random positive rational value of exp(sym) at this point (drawn once, then cached)."""
         e = self._exp.get(sym.name)
         if e is None:
-            e = _random_rational(_rng(self.seed, self.index, "e:" + sym.name), True)
+            e = _random_rational(point_rng(self.seed, self.index, "e:" + sym.name), True)
             self._exp[sym.name] = e
         return e
 
