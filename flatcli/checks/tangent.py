@@ -63,7 +63,7 @@ def _jacobians(system: ExplicitSystem):
 def _ranks_at(system: ExplicitSystem, A, B, point) -> List[int]:
     """Ranks of (B_0, …, B_k) at one point (GF(p) Taylor coefficients along the generic solution)."""
     n = len(system.states)
-    ev = SeriesEval(system, point, n - 1, n - 1)
+    ev = SeriesEval(system, point, n - 1, n - 1, gradients=False)     # values only
     env = ev.trajectory()
     memo: dict = {}
     As = [[ev.evaluate(a, dict(env), memo) for a in row] for row in A]

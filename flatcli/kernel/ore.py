@@ -95,18 +95,37 @@ def normalize_light(expr) -> sympy.Expr:
     return normalize(e)
 
 
+_NORMAL: Dict[sympy.Expr, sympy.Expr] = {}
+
+
 def normalize(expr) -> sympy.Expr:
     """Cheap size reduction of a coefficient (cosmetic: never used to decide zero-ness).
 
     tan is written sin/cos; ``cancel`` (sin and cos as independent generators), then, where sin(a)² occurs,
     numerator and denominator are reduced modulo sin² + cos² = 1 (made linear in
     sin(a)) and cancelled again.
+
+    Memoised (a pure function of the expression; the Smith decomposition hands the same
+    coefficient over again and again: products, remainders, the zero tests' cleaning), and
+    its result is recorded as its own normal form (``cancel`` of a cancelled quotient
+    returns it).  Bounded memo: cleared when it holds 100000 entries.
     """
     e = sympy.sympify(expr)
     if e.is_Atom:
         return e
     if ops(e) > NORMALIZE_LIMIT:      # cancel is pathological on large expressions
         return e
+    hit = _NORMAL.get(e)
+    if hit is None:
+        if len(_NORMAL) > 100000:
+            _NORMAL.clear()
+        hit = _NORMAL[e] = _normal_form(e)
+        _NORMAL.setdefault(hit, hit)
+    return hit
+
+
+def _normal_form(e: sympy.Expr) -> sympy.Expr:
+    """:func:`normalize` of a non-atomic expression of at most ``NORMALIZE_LIMIT`` operations."""
     if e.has(sympy.tan):
         e = e.replace(sympy.tan, lambda a: sympy.sin(a) / sympy.cos(a))
     try:

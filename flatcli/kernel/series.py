@@ -82,11 +82,16 @@ class SeriesEval:
     series with that one value unknown (``None``): its gradient df/f and its higher Taylor
     coefficients (∫ f'/f) are exact.  The unknown may only be added to, or scaled by a constant
     (y = A + c log f, the shape of the derived test's and the reduction test's outputs); any
-    other use raises NoSeries.  For callers that read gradients only (:meth:`jet_rows`)."""
+    other use raises NoSeries.  For callers that read gradients only (:meth:`jet_rows`).
+
+    ``gradients=False``: values only (the Taylor coefficients of the functions themselves, no
+    dual part), for callers that read values only (the tangent ranks: the same numbers at a
+    fraction of the cost)."""
 
     def __init__(self, system: ExplicitSystem, point, order: int, jet_depth: int,
-                 unknown_constants: bool = False):
+                 unknown_constants: bool = False, gradients: bool = True):
         self.unknown_constants = unknown_constants
+        self.gradients = gradients
         self.p = PRIME
         self.system = system
         self.pt = point
@@ -97,7 +102,7 @@ class SeriesEval:
         for k in range(jet_depth + 1):
             self.coords += [input_jet(u, k) for u in self.inputs]
         self.index = {c: i for i, c in enumerate(self.coords)}
-        self.N = len(self.coords)
+        self.N = len(self.coords) if gradients else 0        # length of the dual (gradient) part
         self._bases = {split_jet(u)[0]: (u, split_jet(u)[1]) for u in self.inputs}
 
     # -- dual numbers: [value, g_1, ..., g_N] --------------------------------
@@ -216,7 +221,7 @@ class SeriesEval:
         """c0 + ∫_0^t a."""
         out = [c0]
         p = self.p
-        for k, ik in enumerate(self._inverse_integers(), start=1):
+        for k, ik in enumerate(self._inverse_integers()[: self.T - 1], start=1):
             out.append([x * ik % p for x in a[k - 1]] if any(a[k - 1]) else self._zero())
         return out
 
@@ -316,7 +321,8 @@ class SeriesEval:
                 raise NoSeries("input jet beyond the evaluated depth")
             ij = self.inv_int(fact)
             s_[j][0] = self.pt.value_mod(c) * ij % self.p
-            s_[j][idx + 1] = ij
+            if self.gradients:
+                s_[j][idx + 1] = ij
             fact *= (j + 1)
         return s_
 
@@ -394,24 +400,46 @@ class SeriesEval:
         return v
 
     def trajectory(self) -> Dict:
-        """Series of the states along the generic solution (Picard iteration)."""
+        """Series of the states along the generic solution (Picard iteration x ← x0 + ∫ f(x, u)).
+
+        Each step makes one more Taylor coefficient exact (the k-th coefficient of f(x, u) only
+        involves those of order ≤ k of x): after the first step (at the full order, where every
+        NoSeries / SingularPoint condition shows, as they depend on the values at t = 0 and the
+        shape of f only) x is exact to order 1, and step i only needs the series to order i + 1,
+        so it runs at that truncation.  The coefficients are the exact truncated Taylor
+        coefficients, whatever the truncation schedule.
+        """
         env: Dict = {}
         x0 = {}
-        for i, s_ in enumerate(self.system.states):
+        states = list(self.system.states)
+        for i, s_ in enumerate(states):
             c = self._zero()
             c[0] = self.pt.value_mod(s_)
-            c[i + 1] = 1
+            if self.gradients:
+                c[i + 1] = 1
             x0[s_] = c
             env[s_] = [c] + [self._zero() for _ in range(self.T - 1)]
         fs = [sympy.sympify(f) for f in self.system.f]
-        for _ in range(self.T):
-            memo: Dict = {}
-            new = {}
-            for s_, f in zip(self.system.states, fs):
-                new[s_] = self.integ(self._known(self.evaluate(f, env, memo)), x0[s_])
-            env = {k: v for k, v in env.items() if k not in new}
-            env.update(new)
-        return env
+        full = self.T
+        xs = self._picard_step(states, fs, env, x0)            # exact to order 1
+        inputs = {k: v for k, v in env.items() if k not in x0}  # the input series (full order)
+        try:
+            for top in range(3, full + 1):                      # x exact to order top - 2 → top - 1
+                self.T = top
+                env = {k: v[:top] for k, v in inputs.items()}
+                env.update((s_, xs[s_][:top - 1] + [self._zero()]) for s_ in states)
+                xs = self._picard_step(states, fs, env, x0)
+        finally:
+            self.T = full
+        out = dict(inputs)
+        out.update(xs)
+        return out
+
+    def _picard_step(self, states, fs, env: Dict, x0: Dict) -> Dict:
+        """x0 + ∫ f(x, u) for every state, at the current truncation ``self.T`` (``env`` gets the
+        input series it needs)."""
+        memo: Dict = {}
+        return {s_: self.integ(self._known(self.evaluate(f, env, memo)), x0[s_]) for s_, f in zip(states, fs)}
 
     def jet_rows(self, outputs: Sequence[sympy.Expr]) -> List[List[List[int]]]:
         """rows[k][i] = gradient of y_i^(k) at the point (k = 0 .. order)."""

@@ -29,6 +29,8 @@ class Found:
     M: OreMatrix
     order: int                    # the k of W_k
     Mdec: Optional[SmithDecomposition]      # None: the Smith test of M hit its size bound (y certified)
+    certificate: Optional[Certificate] = None   # the series certificate of y (None: outside the evaluator);
+    #                                             ranks do not depend on the order of the outputs
 
 
 def _m_of(V: Variational, dy: Form, Wbasis: List[Form], k: int) -> Optional[OreMatrix]:
@@ -134,10 +136,11 @@ def _try_candidates(V: Variational, fis: List[sympy.Expr], Wbasis: List[Form], k
         if tried > 64:
             break
         ys = [fis[i] for i in sorted(combo)]
+        series = True
         try:                        # the fast GF(p) series only: a filter, not the final certificate
             cert = certify_flat_output(V.system, ys, F.oracle, certificate_order, method="series")
         except NoSeries:
-            cert = Certificate(False, None, "outside the series evaluator")
+            cert, series = Certificate(False, None, "outside the series evaluator"), False
         if definitely_not_flat(cert):
             rejected += 1
             continue
@@ -157,7 +160,7 @@ def _try_candidates(V: Variational, fis: List[sympy.Expr], Wbasis: List[Form], k
         except TooLarge:
             ok, dec = (True if cert.ok else False), None
         if ok:
-            found = Found(ys, M, k, dec)
+            found = Found(ys, M, k, dec, cert if series else None)
             break
     entry["candidates_tried"] = tried
     entry["rejected_by_certificate"] = rejected

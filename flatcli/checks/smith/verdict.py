@@ -70,8 +70,11 @@ EXPAND_LIMIT = 150          # U, Û, Q₀ are expanded for the report while ever
 
 
 def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOracle,
-                     max_order: int) -> Tuple[List[sympy.Expr], Certificate]:
-    """Simplified outputs when they still pass the certificate (display), else the raw ones."""
+                     max_order: int, known: Optional[Certificate] = None) -> Tuple[List[sympy.Expr], Certificate]:
+    """Simplified outputs when they still pass the certificate (display), else the raw ones.
+
+    ``known``: the series certificate of ``ys`` at ``max_order`` from the search (what
+    :func:`certify_flat_output` returns for the same outputs, so it is not computed twice)."""
     simp = []
     for y in ys:
         s = normalize(y)
@@ -83,10 +86,11 @@ def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOr
             except Exception:  # display only
                 pass
         simp.append(s)
-    cert = certify_flat_output(V.system, simp, oracle, max_order)
-    if cert.ok or all(a == b for a, b in zip(simp, ys)):
+    same = all(a == b for a, b in zip(simp, ys))
+    cert = known if same and known is not None else certify_flat_output(V.system, simp, oracle, max_order)
+    if cert.ok or same:
         return simp, cert
-    return list(ys), certify_flat_output(V.system, ys, oracle, max_order)
+    return list(ys), known or certify_flat_output(V.system, ys, oracle, max_order)
 
 
 def _decompose(V: Variational, options: CheckOptions, right_prefix=()):
@@ -157,7 +161,7 @@ def _found(V: Variational, options: CheckOptions, found: Found, omega: List[Form
     evidence["ord_M"] = found.M.degree()
     mf = moving_frame_check(V, omega, found.M, found.Mdec)
     evidence["moving_frame"] = mf
-    ys, cert = _display_outputs(V, found.y, V.F.oracle, options.certificate_max_order)
+    ys, cert = _display_outputs(V, found.y, V.F.oracle, options.certificate_max_order, found.certificate)
     evidence["y"] = [canonical(y) for y in ys]
     if mf["ok"] is False or not cert.ok:
         what = (f"the certificate rejected it ({cert.reason})" if not cert.ok
