@@ -16,7 +16,7 @@ singular set.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
@@ -83,6 +83,7 @@ class TotalDerivative:
     """d/dt on the jet space of an explicit system (inputs prolonged on demand)."""
     system: ExplicitSystem
     _rhs: Dict[sympy.Symbol, sympy.Expr] = field(default_factory=dict)
+    checkpoint: Optional[Callable[[], None]] = None     # a caller's safe point, between the partial derivatives
 
     def __post_init__(self):
         self._rhs = self.system.rhs()
@@ -92,6 +93,8 @@ class TotalDerivative:
         expr = sympy.sympify(expr)
         out = sympy.diff(expr, TIME) if TIME in expr.free_symbols else sympy.Integer(0)
         for s in sorted(expr.free_symbols, key=lambda s: s.name):
+            if self.checkpoint is not None:
+                self.checkpoint()
             if s in self._rhs:
                 out += sympy.diff(expr, s) * self._rhs[s]
             else:

@@ -54,6 +54,13 @@ def _show_poly(p: OrePoly, nice: bool = False) -> str:
     return cap(canonical(p.as_expr(DISPLAY_D)))
 
 
+def brief_matrix(M: OreMatrix, why: str) -> str:
+    """An Ore matrix described by its shape, degree and size, without printing it (``why``: the reason)."""
+    p, q = M.shape
+    size = sum(expr_ops(c) for r in M.rows for x in r for c in x.coeffs)
+    return f"<{p}×{q} matrix over K[D] of degree {M.degree()}, coefficients of {size} operations (not printed: {why})>"
+
+
 def show_matrix(M: OreMatrix, nice: bool = False) -> List[List[str]]:
     """An Ore matrix for the report, entry by entry (simplified when ``nice``)."""
     return [[_show_poly(x, nice) for x in row] for row in M.rows]

@@ -56,6 +56,7 @@ class JetForms:
         self._inputs = {split_jet(u)[0]: (u, split_jet(u)[1]) for u in system.inputs}
         self._dD: Dict[sympy.Symbol, Dict] = {}
         self._dt_cache: Dict[sympy.Expr, sympy.Expr] = {}
+        self.checkpoint: Optional[Callable[[], None]] = None    # called before a new total derivative
 
     # -- coordinates --------------------------------------------------------
     def is_coord(self, s: sympy.Symbol) -> bool:
@@ -87,6 +88,8 @@ class JetForms:
             return ZERO
         hit = self._dt_cache.get(expr)
         if hit is None:
+            if self.checkpoint is not None:
+                self.checkpoint()
             hit = self.simp(self.D(expr))
             self._dt_cache[expr] = hit
         return hit

@@ -135,6 +135,8 @@ def _try_candidates(V: Variational, fis: List[sympy.Expr], Wbasis: List[Form], k
         tried += 1
         if tried > 64:
             break
+        if V.budget is not None:        # a safe point of the test's clock (a candidate costs a certificate)
+            V.budget.check_clock()
         ys = [fis[i] for i in sorted(combo)]
         series = True
         try:                        # the fast GF(p) series only: a filter, not the final certificate

@@ -21,7 +21,7 @@ from ...kernel.deadline import phase
 from ..options import CheckOptions
 from ..tangent import THEOREM as TANGENT_THEOREM
 from ..tangent import TangentRanks, tangent_ranks
-from .display import cap, show_form, show_matrix
+from .display import brief_matrix, cap, show_form, show_matrix
 from .forms import Form
 from .integrals import INTEGRAND_SIZE_LIMIT
 from .single import THEOREM_VALUES, SingleInputForm, single_input_closedness
@@ -258,15 +258,18 @@ WORK_LIMIT = 700000          # total sympy operations handed to the simplifier i
 
 WORK_LIMIT_UNCONTROLLABLE = 50000   # ... when the tangent system is already known not to be controllable
 BUDGET_SECONDS = 8.0         # wall clock of one smith test (the runner's timeout is 10 s in the invariance runs)
+PF_SHARE = 0.5               # the share of it after which P(F)'s entries are no longer normalised
 
 
 def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget: WorkBudget) -> CheckResult:
     """``inconclusive`` naming the work or time bound that was reached (never flat / not_flat)."""
-    what = ("bound on the test's wall-clock time" if budget.out_of_time()
-            else "deterministic bound on the symbolic work")
+    timed = exc.timed if isinstance(exc, BudgetExhausted) else budget.out_of_time()
+    what = "bound on the test's wall-clock time" if timed else "deterministic bound on the symbolic work"
+    # printing a large P(F) takes seconds: past the clock it is described, not printed
+    shown = brief_matrix(V.P, "the time budget was spent") if budget.out_of_time() else show_matrix(V.P)
     return CheckResult(TEST, "inconclusive", "",
                        f"stopped: {exc} ({what}; expression swell)", None,
-                       {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
+                       {"P": shown, "variables": [v.name for v in V.variables]},
                        {"seed": options.seed, "points": options.points,
                         "limits": {"work_ops": budget.limit, "seconds": budget.seconds}})
 
@@ -346,13 +349,14 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the work bound starts after it
     budget.start_clock()
 
-    def light(e):       # P(F): cheap normalisation, none at all once the time budget is spent
-        return sympy.sympify(e) if budget.out_of_time() else normalize_light(e)
+    def light(e):       # P(F): cheap normalisation, none at all once its share of the time budget is spent
+        return sympy.sympify(e) if budget.out_of_time(PF_SHARE) else normalize_light(e)
     try:
         V = variational_system(model, oracle, budget.simplifier(light))
     except ConversionError as exc:
         return CheckResult(TEST, "not_applicable", "", f"cannot build the jet space: {exc}")
     V.F.simp = V.R.simplify = budget.simplifier()     # the full normalisation from here on
+    V.F.checkpoint = V.R.checkpoint = V.F.D.checkpoint = budget.check_clock    # no derivative past the clock
     V.budget = budget
     budget.limit = WORK_LIMIT
     if V.m <= 0:
