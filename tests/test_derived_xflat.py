@@ -6,13 +6,13 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
+from hypothesis import given, settings, strategies as st
 
 from flatcli.checks.derived import check
 from flatcli.checks.derived_xflat import NearbyPoint, angle_coordinates, hyperplane_basis, integer_angles, \
-    isotropic_hyperplanes, \
-    _bracket_expressions, _exact_values
+    bracket_expressions, bracket_values, isotropic_hyperplanes, split_quadratic_form
 from flatcli.checks.options import CheckOptions
-from flatcli.kernel.generic import GenericPoint
+from flatcli.kernel.generic import GenericPoint, evaluate_exact
 from flatcli.kernel.jets import ExplicitSystem
 from flatcli.loader import load_model
 from flatcli.rewrite import rewrite_model
@@ -35,7 +35,7 @@ def pvtol_fields():
 def test_pvtol_isotropic_directions_are_thrust_and_torque():
     # Q(a g1 + b g2) = [g, ad_f g] mod G1 is proportional to a*b: the roots are g1 and g2
     coords, f, G = pvtol_fields()
-    values = _exact_values(_bracket_expressions(coords, f, G), GenericPoint(5, 3))
+    values = bracket_values(coords, bracket_expressions(coords, f, G), GenericPoint(5, 3))
     factors = isotropic_hyperplanes(values, 2)      # the linear factors a and b of Q
     assert sorted((a == 0, b == 0) for a, b in factors) == [(False, True), (True, False)]
     assert sorted(hyperplane_basis(l)[0] for l in factors) == [(0, 1), (1, 0)]
@@ -47,13 +47,74 @@ def test_crane_isotropic_direction_is_the_one_the_rope_does_not_see():
     f = (xd, 0, Rd, 0, thd, -(2 * Rd * thd + g * sp.sin(th)) / R)
     G = ((0, 1, 0, 0, 0, -sp.cos(th) / R), (0, 0, 0, 1, 0, 0))
     pt = GenericPoint(2, 7)
-    factors = isotropic_hyperplanes(_exact_values(_bracket_expressions(coords, f, G), pt), 2)
+    factors = isotropic_hyperplanes(bracket_values(coords, bracket_expressions(coords, f, G), pt), 2)
     sin_th = pt.circle(th)[1]
     # Q ∝ a (a sin θ + b): the factors a and a sin θ + b, i.e. the directions g2 and g1 − sin θ g2
     assert sorted(a / b for a, b in factors if b != 0) == [sin_th]
     assert any(b == 0 for _a, b in factors)
     directions = [hyperplane_basis(l)[0] for l in factors]
     assert any(a != 0 and b / a == -sin_th for a, b in directions)
+
+
+def test_bracket_values_equal_the_symbolic_brackets_at_the_point():
+    # the forward second-order values against sympy's brackets, on the crane with a trigonometric drift
+    R, Rd, g = sp.symbols("R Rd g", positive=True)
+    coords = (x, xd, R, Rd, th, thd)
+    f = (xd, sp.sin(th) * xd ** 2, Rd, R * sp.cos(th) ** 2, thd, -(2 * Rd * thd + g * sp.sin(th)) / R)
+    G = ((0, 1, 0, 0, 0, -sp.cos(th) / R), (0, sp.exp(x), 0, 1, 0, thd * sp.sin(th)))
+
+    def bracket(A, B):
+        return tuple(sum(a * sp.diff(bc, c) - b * sp.diff(ac, c) for c, a, b in zip(coords, A, B))
+                     for ac, bc in zip(A, B))
+    pt = GenericPoint(2, 7)
+    values = bracket_values(coords, bracket_expressions(coords, f, G), pt)
+    W = [bracket(f, gi) for gi in G]
+    expected = {"w1": W[0], "w2": W[1]}
+    for i in range(2):
+        for j in range(2):
+            expected[f"b{i + 1}{j + 1}"] = bracket(G[i], W[j])
+    for key, comps in expected.items():
+        assert values[key] == tuple(evaluate_exact(c, pt) for c in comps), key
+
+
+small = st.fractions(min_value=-5, max_value=5, max_denominator=7)
+
+
+def _form(l1, l2):
+    """The symmetric matrix of the quadratic form l1(a) l2(a)."""
+    m = len(l1)
+    return [[(l1[i] * l2[j] + l1[j] * l2[i]) / 2 for j in range(m)] for i in range(m)]
+
+
+def _same_line(l, r):
+    return all(l[i] * r[j] == l[j] * r[i] for i in range(len(l)) for j in range(len(l)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 3).flatmap(lambda m: st.tuples(st.lists(small, min_size=m, max_size=m),
+                                                      st.lists(small, min_size=m, max_size=m))))
+def test_products_of_rational_linear_forms_split_back_into_their_factors(pair):
+    l1, l2 = pair
+    S = _form(l1, l2)
+    if not any(x for row in S for x in row):
+        return
+    factors = split_quadratic_form(S)
+    assert factors is not None and 1 <= len(factors) <= 2
+    for l in (l1, l2):
+        assert any(_same_line(l, f) for f in factors)
+    # and the factors multiply back to the form, up to a constant
+    prod = _form(factors[0], factors[-1])
+    i, j = next((i, j) for i in range(len(S)) for j in range(len(S)) if S[i][j] != 0)
+    c = S[i][j] / prod[i][j]
+    assert all(S[a][b] == c * prod[a][b] for a in range(len(S)) for b in range(len(S)))
+
+
+def test_forms_without_rational_linear_factors_are_not_split():
+    F = Fraction
+    assert split_quadratic_form([[F(1), F(0)], [F(0), F(-2)]]) is None     # a² − 2b²: roots ±√2
+    assert split_quadratic_form([[F(1), F(0)], [F(0), F(1)]]) is None      # a² + b²: no real root
+    eye = [[F(int(i == j)) for j in range(3)] for i in range(3)]
+    assert split_quadratic_form(eye) is None                               # rank 3: irreducible
 
 
 def test_nearby_points_are_close_deterministic_and_on_the_circle():

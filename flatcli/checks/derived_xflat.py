@@ -40,6 +40,7 @@ independent values at each point, so nearby points would not be near in them).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -50,6 +51,7 @@ from ..kernel import deadline
 from ..kernel.distributions import fields_rank_generic
 from ..kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact, point_rng
 from ..kernel.field_echelon import reduced_row_echelon
+from ..kernel.forward import directional_derivatives_at
 from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, kernel_functions,
                                 simplify_integral, subexpression_dictionary)
 from ..kernel.jets import ExplicitSystem
@@ -128,40 +130,114 @@ def _dot(a, b) -> Fraction:
     return sum((x * y for x, y in zip(a, b)), Fraction(0))
 
 
-_COEFFS = sympy.symbols("a1:4")
+def _rank(S: List[List[Fraction]]) -> int:
+    return len(reduced_row_echelon([list(r) for r in S])[1])
 
 
-def _q(v: Fraction) -> sympy.Rational:
-    return sympy.Rational(v.numerator, v.denominator)
+def _rational_sqrt(v: Fraction) -> Optional[Fraction]:
+    """√v if it is rational (v ≥ 0 with square numerator and denominator), else None."""
+    if v < 0:
+        return None
+    a, b = math.isqrt(v.numerator), math.isqrt(v.denominator)
+    return Fraction(a, b) if a * a == v.numerator and b * b == v.denominator else None
+
+
+def _binary_factors(p: Fraction, r: Fraction, s: Fraction) -> Optional[List[Tuple[Fraction, Fraction]]]:
+    """The two rational linear factors (α, β) ↦ α y1 + β y2 of the rank-2 binary form
+    p y1² + 2 r y1 y2 + s y2², or None when its roots are not real rationals (discriminant
+    r² − ps not a rational square)."""
+    d = _rational_sqrt(r * r - p * s)
+    if d is None:
+        return None
+    if p == 0:                                   # y2 (2r y1 + s y2)
+        return [(Fraction(0), Fraction(1)), (2 * r, s)]
+    return [(Fraction(1), (r - d) / p), (Fraction(1), (r + d) / p)]   # p (y1 + ρ1 y2)(y1 + ρ2 y2)
+
+
+def split_quadratic_form(S: List[List[Fraction]]) -> Optional[List[Tuple[Fraction, ...]]]:
+    """The distinct rational linear factors of the quadratic form a ↦ aᵀ S a (S symmetric, non-zero),
+    or None when it is not a product of rational linear forms.
+
+    A quadratic form is a product of linear forms iff rank S ≤ 2.  Rank 1: S = c l lᵀ, l is any
+    row with a non-zero diagonal entry.  Rank 2: both factors vanish on ker S, so the form is a
+    binary form in the coordinates y_i = h_i·a of a basis h_1, h_2 of (ker S)^⊥, factored by its
+    discriminant (exact rational square roots)."""
+    m = len(S)
+    rank = _rank(S)
+    if rank == 1:
+        i = next(i for i in range(m) if S[i][i] != 0)
+        return [tuple(S[i])]
+    if rank != 2:
+        return None
+    ker = _nullspace_q(S, m)                      # m = 2: none; m = 3: one vector k
+    hs = _nullspace_q(ker, m) if ker else [[Fraction(int(i == j)) for j in range(m)] for i in range(m)]
+    # dual vectors u_j (h_i·u_j = δ_ij): a = y1 u1 + y2 u2 + t k gives aᵀ S a = binary form in y
+    H = [list(h) for h in hs]
+    us = []
+    for j in range(2):
+        aug = [H[i] + [Fraction(int(i == j))] for i in range(2)]
+        red, piv = reduced_row_echelon(aug)
+        u = [Fraction(0)] * m
+        for row, c in zip(red, piv):
+            u[c] = row[m]
+        us.append(u)
+    quad = lambda x, y: _dot(x, [_dot(row, y) for row in S])  # noqa: E731
+    p, r, s = quad(us[0], us[0]), quad(us[0], us[1]), quad(us[1], us[1])
+    pair = _binary_factors(p, r, s)
+    if pair is None:
+        return None
+    return [tuple(al * h1 + be * h2 for h1, h2 in zip(H[0], H[1])) for al, be in pair]
+
+
+def _divides(l: Sequence[Fraction], S: List[List[Fraction]]) -> bool:
+    """Whether the linear form l divides the quadratic form of S: the form vanishes on ker l."""
+    vs = hyperplane_basis(l)
+    return all(_dot(v, [_dot(row, w) for row in S]) == 0 for v in vs for w in vs)
+
+
+def _proportional(S: List[List[Fraction]], T: List[List[Fraction]]) -> bool:
+    flat_s = [x for row in S for x in row]
+    flat_t = [x for row in T for x in row]
+    i = next(i for i, x in enumerate(flat_s) if x != 0)
+    c = flat_t[i] / flat_s[i]
+    return all(t == c * x for x, t in zip(flat_s, flat_t))
 
 
 def isotropic_hyperplanes(values: Dict[str, tuple], m: int) -> Optional[List[Tuple[Fraction, ...]]]:
     """The rational linear factors l of Q(Σ a_i g_i) = [g, ad_f g] mod G_1 at one point (each gives the
     isotropic hyperplane K = ker l of G; with two inputs, the direction of the root), from the exact
     values of g_i, w_j = ad_f g_j and b_ij = [g_i, w_j] (keys "g1", "w1", "b12", …).  None where
-    rank G_1 < 2m, Q vanishes identically or has a factor that is not a rational linear form."""
+    rank G_1 < 2m, Q vanishes identically or has a factor that is not a rational linear form.
+
+    Q mod G_1 is one quadratic form per annihilator ν of G_1; the factors are those of their gcd,
+    computed exactly over Q (:func:`split_quadratic_form`: no polynomial factorization)."""
     n = len(values["g1"])
     rows = [list(values[f"{k}{i}"]) for k in "gw" for i in range(1, m + 1)]
     ann = _nullspace_q(rows, n)
     if len(ann) != n - 2 * m or not ann:
         return None
-    a = _COEFFS[:m]
-    common = None
+    forms = []
     for nu in ann:
-        form = sum((_q(_dot(nu, values[f"b{i + 1}{j + 1}"])) * a[i] * a[j] for i in range(m) for j in range(m)),
-                   sympy.Integer(0))
-        q = sympy.Poly(form, *a, domain="QQ")
-        if not q.is_zero:
-            common = q if common is None else sympy.gcd(common, q)
-    if common is None:
+        c = [[_dot(nu, values[f"b{i + 1}{j + 1}"]) for j in range(m)] for i in range(m)]
+        S = [[(c[i][j] + c[j][i]) / 2 for j in range(m)] for i in range(m)]
+        if any(x != 0 for row in S for x in row):
+            forms.append(S)
+    if not forms:
         return None                       # every direction is isotropic: no candidate singled out
-    factors = []
-    for factor, _mult in sympy.factor_list(common.as_expr(), *a)[1]:
-        p = sympy.Poly(factor, *a)
-        if p.total_degree() != 1:
-            return None                   # an irreducible quadric (irrational roots): not handled
-        factors.append(tuple(Fraction(int(c.p), int(c.q)) for c in (p.coeff_monomial(x) for x in a)))
-    return factors
+    factors = split_quadratic_form(forms[0])
+    if all(_proportional(forms[0], T) for T in forms[1:]):
+        return _canonical(factors) if factors is not None else None
+    # the gcd of forms that are not proportional has degree ≤ 1: the common rational linear factors
+    return _canonical([l for l in factors if all(_divides(l, T) for T in forms[1:])]) if factors else []
+
+
+def _canonical(factors: List[Tuple[Fraction, ...]]) -> List[Tuple[Fraction, ...]]:
+    """The factors scaled to a first non-zero coefficient 1, in a fixed order (sorted)."""
+    out = []
+    for l in factors:
+        lead = next(c for c in l if c != 0)
+        out.append(tuple(c / lead for c in l))
+    return sorted(set(out))
 
 
 def hyperplane_basis(l: Sequence[Fraction]) -> List[Tuple[Fraction, ...]]:
@@ -338,13 +414,13 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
     W = [X.bracket(f0, g) for g in G]
     if all_ring_fields(list(G) + W) is None or fields_rank_generic(oracle, list(G) + W) != 2 * m:
         return None
-    exact = _bracket_expressions(X.coords, f0, G)
     named = list(G) + W
+    fields = bracket_expressions(X.coords, f0, G)
     base = GenericPoint(purpose_seed(oracle.seed, "derived.xflat.nearby"), NEARBY_INDEX)
     record: Dict = {"directions": 0, "certified": False}
     evidence["xflat_search"] = record
     try:
-        base_roots = isotropic_hyperplanes(_exact_values(exact, base), m)
+        base_roots = isotropic_hyperplanes(bracket_values(X.coords, fields, base), m)
     except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
         base_roots = None
     if not base_roots:
@@ -360,7 +436,7 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
         if k not in matched:
             pt = NearbyPoint(base.seed, NEARBY_INDEX + k, base=base)
             try:
-                matched[k] = (pt, _match(base_roots, isotropic_hyperplanes(_exact_values(exact, pt), m)))
+                matched[k] = (pt, _match(base_roots, isotropic_hyperplanes(bracket_values(X.coords, fields, pt), m)))
             except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
                 matched[k] = (pt, None)
         return matched[k]
@@ -376,10 +452,9 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
     return None
 
 
-def _bracket_expressions(coords, f0, G) -> Dict[str, tuple]:
-    """g_i, w_j = ad_f g_j = [f, g_j] and b_ij = [g_i, w_j] as sympy expressions, differentiated
-    without simplification (their values at points are all that is used: no cancellation of
-    rational functions, which is what costs on a large model)."""
+def bracket_expressions(coords, f0, G) -> Tuple[tuple, List[tuple]]:
+    """The input fields g_i and w_j = ad_f g_j = [f, g_j] as sympy expressions, differentiated without
+    simplification (their values at points are all that is used)."""
     def comps(F):
         return tuple(F.exprs()) if hasattr(F, "exprs") else tuple(sympy.sympify(c) for c in F)
 
@@ -387,20 +462,33 @@ def _bracket_expressions(coords, f0, G) -> Dict[str, tuple]:
         return tuple(sum((a * sympy.diff(bc, x) - b * sympy.diff(ac, x) for x, a, b in zip(coords, A, B)
                           if a != 0 or b != 0), sympy.Integer(0)) for ac, bc in zip(A, B))
     f = comps(f0)
-    out = {}
-    for i, g in enumerate(G, 1):
-        out[f"g{i}"] = comps(g)
-        out[f"w{i}"] = bracket(f, out[f"g{i}"])
-    for i in range(1, len(G) + 1):
-        for j in range(1, len(G) + 1):
-            out[f"b{i}{j}"] = bracket(out[f"g{i}"], out[f"w{j}"])
-    return out
+    ges = tuple(comps(g) for g in G)
+    return ges, [bracket(f, g) for g in ges]
 
 
-def _exact_values(exact: Dict[str, tuple], pt) -> Dict[str, tuple]:
-    """The exact rational values of the fields at ``pt`` (one memo for all of them)."""
+def bracket_values(coords, fields: Tuple[tuple, List[tuple]], pt) -> Dict[str, tuple]:
+    """The exact values at ``pt`` of g_i, w_j and b_ij = [g_i, w_j] = Dw_j·g_i − Dg_i·w_j (keys "g1",
+    "w1", "b12", …) from :func:`bracket_expressions`: the second brackets by exact forward
+    differentiation along the fields' values (:mod:`flatcli.kernel.forward`), never as
+    expressions (the derivative of w_j is the large one)."""
+    ges, ws = fields
+    m = len(ges)
     memo: dict = {}
-    return {k: tuple(evaluate_exact(c, pt, memo) for c in comps) for k, comps in exact.items()}
+    gv = [[evaluate_exact(c, pt, memo) for c in g] for g in ges]
+    wv = [[evaluate_exact(c, pt, memo) for c in w] for w in ws]
+    all_w = [c for w in ws for c in w]
+    all_g = [c for g in ges for c in g]
+    n = len(gv[0])
+    dw_along_g = [directional_derivatives_at(all_w, coords, pt, gv[i], memo) for i in range(m)]
+    dg_along_w = [directional_derivatives_at(all_g, coords, pt, wv[j], memo) for j in range(m)]
+    out: Dict[str, tuple] = {}
+    for i in range(m):
+        out[f"g{i + 1}"] = tuple(gv[i])
+        out[f"w{i + 1}"] = tuple(wv[i])
+        for j in range(m):
+            out[f"b{i + 1}{j + 1}"] = tuple(a - b for a, b in zip(dw_along_g[i][n * j:n * (j + 1)],
+                                                                  dg_along_w[j][n * i:n * (i + 1)]))
+    return out
 
 
 def _cluster_rows(named, roots_at, n_branches: int, basis, need: int):
