@@ -127,23 +127,43 @@ def main(argv=None) -> int:
         seeds = [int(s) for s in args.rewrites.split(",")]
         models += [(f"{name}~rw{s}", rewrite_model(m, s)) for name, m in list(models) if m.kind == "explicit"
                    for s in seeds]
-    out = {"test": "smith", "seconds": {}, "verdicts": {}, "reasons": {}, "targets": TARGETS, "within_target": {}}
+    out = {"test": "smith", "seconds": {}, "cpu_seconds": {}, "verdicts": {}, "reasons": {}, "targets": TARGETS,
+           "within_target": {}, "load_before": os.getloadavg(), "cores": os.cpu_count()}
     for name, model in models:
-        best = None
+        best = cpu = None
         for _ in range(max(1, args.repeat)):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = smith.check(model, CheckOptions())
-            dt = time.perf_counter() - t0
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
             best = dt if best is None else min(best, dt)
+            cpu = dc if cpu is None else min(cpu, dc)
         out["seconds"][name] = round(best, 3)
+        out["cpu_seconds"][name] = round(cpu, 3)
         out["verdicts"][name] = res.verdict
         if res.verdict != "flat":
             out["reasons"][name] = res.reason
         print(f"{name}: {best:.2f} s {res.verdict}", file=sys.stderr, flush=True)
         if name in TARGETS:
             out["within_target"][name] = best < TARGETS[name]
+    out["load_after"] = os.getloadavg()
+    out["summary"] = summary(out)
     print(json.dumps(out, indent=2, sort_keys=True))
     return 0 if all(out["within_target"].values()) else 1
+
+
+def summary(out: dict, limit: float = 10.0) -> dict:
+    """Totals of a run: seconds over the models as written and over their rewrites (``~rw``), the
+    rewrites' mean and max, and those over ``limit`` seconds (issue 12, item 6)."""
+    def part(rewritten: bool, key: str) -> dict:
+        return {k: v for k, v in out[key].items() if ("~rw" in k) == rewritten}
+    orig, rw, rw_cpu = part(False, "seconds"), part(True, "seconds"), part(True, "cpu_seconds")
+    return {"originals": len(orig), "originals_seconds": round(sum(orig.values()), 1),
+            "originals_cpu_seconds": round(sum(part(False, "cpu_seconds").values()), 1),
+            "rewrites": len(rw), "rewrites_seconds": round(sum(rw.values()), 1),
+            "rewrites_cpu_seconds": round(sum(rw_cpu.values()), 1),
+            "rewrites_mean_seconds": round(sum(rw.values()) / len(rw), 2) if rw else None,
+            "rewrites_max_seconds": max(rw.values(), default=None),
+            f"rewrites_over_{limit:g}_s": sorted(k for k, v in rw.items() if v > limit)}
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem, TotalDerivative, implicit_to_explicit
-from flatcli.kernel.ore import (Action, OreAlgebra, normalize, right_product, right_product_inverse,
+from flatcli.kernel.ore import (Action, OreAlgebra, normalize, ops, right_product, right_product_inverse,
                                 right_product_inverse_rows)
 from flatcli.kernel.ore_smith import inverse, is_unimodular, smith
 from flatcli.model import jet_symbol
@@ -310,3 +310,16 @@ def test_display_products_stop_before_a_product_predicted_too_large(monkeypatch)
     assert not calls
     assert right_product(acts[:1], 2, R).rows[1][0].coeffs[0] == big
     assert expansion_terms((x + th + 1) ** 3 * (u + v)) == 20 and expansion_terms(sp.sin(x + th)) == 1
+
+
+def test_ops_is_sympy_count_ops():
+    """The memoised count (per subexpression) is ``sympy.count_ops`` on every shape its walk
+    distinguishes: negatives, fractions, 1/x, exp, sums with negative terms, functions, Max."""
+    x, y, z = sp.symbols("x y z")
+    exprs = [-x, -x - y, -x + y, x - y, x / y, -x / y, 2 * x / 3, -3 / (x + y), 1 / x, x ** -2, sp.exp(x),
+             sp.exp(-x) * y, sp.E * x, sp.sin(x) ** 2 - sp.cos(y) / (1 + x), sp.Max(x, y, z) + 1,
+             (x * y - 2 * z) / (x - 1) ** 2 - sp.tan(x * y), sp.sqrt(x + 1) - x ** sp.Rational(1, 3),
+             sp.Rational(-1, 3) * x * y, -(x + y) * (y - z), sp.log(x) * sp.atan(y - x)]
+    for e in exprs:
+        assert ops(e) == sp.count_ops(e), e
+    assert ops(x) == 0 and ops(sp.Rational(-1, 3)) == 0        # atoms: 0, as before

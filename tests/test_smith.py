@@ -461,3 +461,22 @@ def test_time_budget_reached_is_inconclusive_naming_it(monkeypatch):
     res = S.check(rewrite_model(_core("core_brunovsky_2_2"), 0), OPTS)
     assert res.verdict == "inconclusive" and res.flat_output is None
     assert "time budget of 0 s" in res.reason and res.assumptions["limits"]["seconds"] == 0.0
+
+
+def test_spent_clock_stops_by_name_and_describes_p(monkeypatch):
+    """Past the test's clock no new derivative is started: an ``inconclusive`` naming the time
+    budget, P(F) described instead of printed (printing a large P takes seconds)."""
+    monkeypatch.setattr(SV, "BUDGET_SECONDS", 0.0)
+    res = S.check(_core("core_chained_4"), OPTS)
+    assert res.verdict == "inconclusive"
+    assert "time budget" in res.reason and "wall-clock" in res.reason
+    assert res.evidence["P"].startswith("<") and "not printed" in res.evidence["P"]
+
+
+def test_work_bound_is_named_as_the_work_bound(monkeypatch):
+    """The reason names the bound that fired (the work bound here), whatever the clock says."""
+    monkeypatch.setattr(SV, "WORK_LIMIT", 10)
+    res = S.check(_core("core_chained_4"), OPTS)
+    assert res.verdict == "inconclusive"
+    assert "symbolic work bound of 10 operations" in res.reason and "deterministic bound" in res.reason
+    assert isinstance(res.evidence["P"], list)

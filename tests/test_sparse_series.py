@@ -63,3 +63,53 @@ def test_field_echelon_is_the_reduced_row_echelon_form(rows):
     assert list(pivots) == list(epiv)
     assert [[sp.Rational(x.numerator, x.denominator) for x in r] for r in rref] == \
         [list(expect.row(i)) for i in range(len(epiv))]
+
+
+def _picard_reference(ev: SeriesEval) -> dict:
+    """The plain Picard iteration (every step at the full order): the schedule before the growing one."""
+    env = {}
+    x0 = {}
+    for i, s_ in enumerate(ev.system.states):
+        c = ev._zero()
+        c[0] = ev.pt.value_mod(s_)
+        if ev.gradients:
+            c[i + 1] = 1
+        x0[s_] = c
+        env[s_] = [c] + [ev._zero() for _ in range(ev.T - 1)]
+    for _ in range(ev.T):
+        memo: dict = {}
+        new = {s_: ev.integ(ev.evaluate(f, env, memo), x0[s_]) for s_, f in zip(ev.system.states, ev.system.f)}
+        env = {k: v for k, v in env.items() if k not in new}
+        env.update(new)
+    return env
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10 ** 6), st.integers(0, 6))
+def test_growing_truncation_picard_is_the_full_picard(seed, order):
+    """Each Picard step at the truncation it makes exact gives the same series (exact in GF(p)), with
+    trig and rational right-hand sides, gradients or values only."""
+    rng = random.Random(seed)
+    f = [_random_poly(rng, X + U) for _ in X]
+    f[1] = f[1] * sp.cos(X[0] - X[2]) + sp.sin(X[1])
+    if rng.random() < 0.5:
+        f[0] = f[0] / (2 + X[1] ** 2)
+    system = ExplicitSystem(X, U, tuple(f), (), None)
+    pt = GenericPoint(0, seed % 7)
+    for gradients in (True, False):
+        ev = SeriesEval(system, pt, order, order + 1, gradients=gradients)
+        got = ev.trajectory()
+        assert ev.T == order + 1
+        assert got == _picard_reference(SeriesEval(system, pt, order, order + 1, gradients=gradients))
+
+
+def test_values_only_series_are_the_values_of_the_dual_series():
+    """``gradients=False`` computes the value parts of the dual-number series, nothing else."""
+    f = (X[1] * sp.cos(X[2]) + U[0], X[2] ** 2 / (1 + X[0] ** 2) + U[1], sp.sin(X[0]) * U[0])
+    system = ExplicitSystem(X, U, f, (), None)
+    pt = GenericPoint(0, 3)
+    dual = SeriesEval(system, pt, 5, 5).trajectory()
+    vals = SeriesEval(system, pt, 5, 5, gradients=False).trajectory()
+    assert set(dual) == set(vals)
+    assert all([c[0] for c in dual[k]] == [c[0] for c in vals[k]] and all(len(c) == 1 for c in vals[k])
+               for k in dual)
