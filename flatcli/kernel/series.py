@@ -10,6 +10,7 @@ the cost grows polynomially with K where sympy's derivatives swell.
 """
 from __future__ import annotations
 
+from itertools import islice
 from typing import Dict, List, Sequence, Tuple
 
 import sympy
@@ -157,28 +158,32 @@ class SeriesEval:
         out.extend((x0 * b + y0 * a) % p for a, b in zip(x[1:], y[1:]))
         return out
 
+    def _dconv(self, terms):
+        """Σ c·(x ⊙ y) over ``terms`` = [(c, x, y)], ⊙ the product of dual numbers, reduced once at the end."""
+        p = self.p
+        v = 0
+        g = [0] * self.N
+        for c, x, y in terms:
+            a0, b0 = c * x[0], c * y[0]
+            v += a0 * y[0]
+            if self.N:
+                g = [u + a0 * yg + b0 * xg for u, xg, yg in zip(g, islice(x, 1, None), islice(y, 1, None))]
+        return [v % p] + [u % p for u in g]
+
     def mul(self, a, b):
         """The product a·b of truncated series of dual numbers (Cauchy product; an unknown constant may
         only be scaled by a known constant, else NoSeries).
         """
-        p, T = self.p, self.T
+        T = self.T
         if self._unknown(a) or self._unknown(b):
             a, b = (a, b) if self._unknown(a) else (b, a)
             c = self._constant_value(b)
             if c is None:
                 raise NoSeries("an unknown constant (log) in a product")
             return self.scal(c, a)
-        out = []
-        for k in range(T):
-            acc = [0] * (self.N + 1)
-            for i in range(k + 1):
-                ai, bj = a[i], b[k - i]
-                if not ai[0] and not any(ai) or not any(bj):
-                    continue
-                d = self._dmul(ai, bj)
-                acc = [u + v for u, v in zip(acc, d)]
-            out.append([u % p for u in acc])
-        return out
+        na = [i for i in range(T) if any(a[i])]
+        nb = {j for j in range(T) if any(b[j])}
+        return [self._dconv([(1, a[i], b[k - i]) for i in na if i <= k and k - i in nb]) for k in range(T)]
 
     def inv(self, a):
         """The series 1/a (SingularPoint when a(0) = 0)."""
@@ -188,11 +193,7 @@ class SeriesEval:
         b0 = [iv] + [(-g * iv % p) * iv % p for g in a0[1:]]
         b = [b0]
         for k in range(1, T):
-            acc = [0] * (self.N + 1)
-            for j in range(1, k + 1):
-                d = self._dmul(a[j], b[k - j])
-                acc = [u + v for u, v in zip(acc, d)]
-            acc = [u % p for u in acc]
+            acc = self._dconv([(1, a[j], b[k - j]) for j in range(1, k + 1)])
             b.append([(-x) % p for x in self._dmul(b0, acc)])
         return b
 
@@ -243,17 +244,9 @@ class SeriesEval:
         c0 = [c0v] + [(-s0v) * x % p for x in grad]
         S, C = [s0], [c0]
         for k in range(1, T):
-            acc_s = [0] * (self.N + 1)
-            acc_c = [0] * (self.N + 1)
-            for j in range(1, k + 1):
-                jg = [j * x for x in g[j]]
-                ds = self._dmul(jg, C[k - j])
-                dc = self._dmul(jg, S[k - j])
-                acc_s = [u + v for u, v in zip(acc_s, ds)]
-                acc_c = [u - v for u, v in zip(acc_c, dc)]
             ik = self.inv_int(k)
-            S.append([u * ik % p for u in acc_s])
-            C.append([u * ik % p for u in acc_c])
+            S.append(self._dconv([(j * ik, g[j], C[k - j]) for j in range(1, k + 1)]))
+            C.append(self._dconv([(-j * ik, g[j], S[k - j]) for j in range(1, k + 1)]))
         return S, C
 
     def expo(self, g, arg: sympy.Expr):
@@ -265,12 +258,8 @@ class SeriesEval:
         p, T = self.p, self.T
         E = [[e0v] + [e0v * x % p for x in g[0][1:]]]
         for k in range(1, T):
-            acc = [0] * (self.N + 1)
-            for j in range(1, k + 1):
-                d = self._dmul([j * x for x in g[j]], E[k - j])
-                acc = [u + v for u, v in zip(acc, d)]
             ik = self.inv_int(k)
-            E.append([u * ik % p for u in acc])
+            E.append(self._dconv([(j * ik, g[j], E[k - j]) for j in range(1, k + 1)]))
         return E
 
     def atan(self, a, arg: sympy.Expr):
