@@ -23,7 +23,8 @@ combined verdict (:func:`flatcli.checks.combined.combine`):
 * ``timeouts`` (and ``errors``) on originals and on rewrites;
 * ``lost_combined``: every rewrite whose combined verdict is undecided where the
   original's is decided (the cases the invariance work should turn green);
-* the seconds per test (mean, median, max, total), only under ``timings``.
+* the seconds per test (mean, median, max, total), only under ``timings``, and the jobs on rewritten
+  models of at most 8 states that took over 10 s (issue 12 item 6), ``timings.rewritten_small_over_10s``.
 
 Writes ``benchmarks/results/invariance.json`` (sorted keys; everything but ``timings`` is
 deterministic for a given machine speed: a job near its timeout can land on either side)
@@ -281,7 +282,26 @@ def timings(variants, table, tests, wall, rewrite_seconds, code):
     except OSError:  # pragma: no cover
         load = None
     return {"per_test_seconds": per_test, "wall_seconds": round(wall, 1), "rewrite_seconds": rewrite_seconds,
-            "load_average_1min_after": load, "code_at_start": code}
+            "load_average_1min_after": load, "code_at_start": code,
+            "rewritten_small_over_10s": slow_small_jobs(variants, table, tests)}
+
+
+SMALL_STATES = 8          # issue 12 item 6: every test on a rewritten model of up to 8 states within 10 s
+SLOW_SECONDS = 10.0
+
+
+def slow_small_jobs(variants, table, tests):
+    """The jobs on rewritten models of at most SMALL_STATES states that took over SLOW_SECONDS: count per
+    test and the list (model, point, test, seconds, verdict), sorted."""
+    small = {m.name for _, rewrites in variants for _, m, _ in rewrites
+             if m is not None and 0 < len(getattr(m, "states", None) or ()) <= SMALL_STATES}
+    slow = sorted((n, label, t, e[t][1], e[t][0]["verdict"]) for (n, label), e in table.items() if n in small
+                  for t in tests if t in e and e[t][1] > SLOW_SECONDS)
+    counts = {t: sum(1 for row in slow if row[2] == t) for t in tests}
+    jobs = sum(1 for (n, _), e in table.items() if n in small for t in tests if t in e)
+    return {"states_at_most": SMALL_STATES, "seconds_over": SLOW_SECONDS, "jobs": jobs, "count": counts,
+            "slow": [{"model": n, "point": label, "test": t, "seconds": sec, "verdict": v}
+                     for n, label, t, sec, v in slow]}
 
 
 def code_state(commit=None):
@@ -372,6 +392,9 @@ def main(argv=None) -> int:
         json.dump(out, fh, indent=2, sort_keys=True)
         fh.write("\n")
     print_summary(summary, by_kind, contradictions, wrong, skipped, wall)
+    slow = out["timings"]["rewritten_small_over_10s"]
+    print(f"rewritten models with <= {SMALL_STATES} states, jobs over {SLOW_SECONDS:g} s: "
+          + ", ".join(f"{t} {c}" for t, c in sorted(slow["count"].items())) + f" (of {slow['jobs']} jobs)")
     return 1 if contradictions or wrong else 0
 
 
