@@ -67,15 +67,7 @@ def test_field_echelon_is_the_reduced_row_echelon_form(rows):
 
 def _picard_reference(ev: SeriesEval) -> dict:
     """The plain Picard iteration (every step at the full order): the schedule before the growing one."""
-    env = {}
-    x0 = {}
-    for i, s_ in enumerate(ev.system.states):
-        c = ev._zero()
-        c[0] = ev.pt.value_mod(s_)
-        if ev.gradients:
-            c[i + 1] = 1
-        x0[s_] = c
-        env[s_] = [c] + [ev._zero() for _ in range(ev.T - 1)]
+    env, x0 = ev.initial_states()
     for _ in range(ev.T):
         memo: dict = {}
         new = {s_: ev.integ(ev.evaluate(f, env, memo), x0[s_]) for s_, f in zip(ev.system.states, ev.system.f)}

@@ -398,16 +398,8 @@ class SeriesEval:
         so it runs at that truncation.  The coefficients are the exact truncated Taylor
         coefficients, whatever the truncation schedule.
         """
-        env: Dict = {}
-        x0 = {}
+        env, x0 = self.initial_states()
         states = list(self.system.states)
-        for i, s_ in enumerate(states):
-            c = self._zero()
-            c[0] = self.pt.value_mod(s_)
-            if self.gradients:
-                c[i + 1] = 1
-            x0[s_] = c
-            env[s_] = [c] + [self._zero() for _ in range(self.T - 1)]
         fs = [sympy.sympify(f) for f in self.system.f]
         full = self.T
         xs = self._picard_step(states, fs, env, x0)            # exact to order 1
@@ -423,6 +415,20 @@ class SeriesEval:
         out = dict(inputs)
         out.update(xs)
         return out
+
+    def initial_states(self) -> Tuple[Dict, Dict]:
+        """(env, x0): the states as constant series (Picard's starting point) and their values at
+        t = 0 as dual numbers (gradient: the unit vector of the state)."""
+        env: Dict = {}
+        x0 = {}
+        for i, s_ in enumerate(self.system.states):
+            c = self._zero()
+            c[0] = self.pt.value_mod(s_)
+            if self.gradients:
+                c[i + 1] = 1
+            x0[s_] = c
+            env[s_] = [c] + [self._zero() for _ in range(self.T - 1)]
+        return env, x0
 
     def _picard_step(self, states, fs, env: Dict, x0: Dict) -> Dict:
         """x0 + ∫ f(x, u) for every state, at the current truncation ``self.T`` (``env`` gets the
