@@ -469,7 +469,7 @@ def test_spent_clock_stops_by_name_and_describes_p(monkeypatch):
     monkeypatch.setattr(SV, "BUDGET_SECONDS", 0.0)
     res = S.check(_core("core_chained_4"), OPTS)
     assert res.verdict == "inconclusive"
-    assert "time budget" in res.reason and "wall-clock" in res.reason
+    assert "time budget" in res.reason and "processor time" in res.reason
     assert res.evidence["P"].startswith("<") and "not printed" in res.evidence["P"]
 
 

@@ -142,7 +142,7 @@ class TooLarge(OreError):
 
 class BudgetExhausted(TooLarge):
     """The total symbolic work of a test exceeded its :class:`WorkBudget` (``timed``: its
-    wall-clock part)."""
+    CPU-time part)."""
 
     def __init__(self, message: str, timed: bool = False):
         super().__init__(message)
@@ -158,9 +158,12 @@ class WorkBudget:
     :class:`BudgetExhausted` is raised (instead of a wall-clock limit, which would make the
     verdict depend on the machine; ``limit`` None only counts).  ``used`` is the total charged so far.
 
-    ``seconds``: a wall-clock budget as well (checked at every charge, from :meth:`start_clock`):
-    it only turns a run that would exceed the caller's timeout into an ``inconclusive`` that
-    names the bound, never into a verdict."""
+    ``seconds``: a budget of processor time as well (this process's CPU seconds, checked at every
+    charge and at the callers' safe points, from :meth:`start_clock`): it only turns a run that
+    would exceed the caller's timeout into an ``inconclusive`` that names the bound, never into a
+    verdict.  CPU time, not wall-clock time: the load of other processes on the machine does not
+    move the point where it stops (the caller's wall-clock timeout, the runner's soft deadline,
+    is checked at the same safe points: :func:`flatcli.kernel.deadline.check`)."""
 
     def __init__(self, limit: Optional[int], seconds: Optional[float] = None):
         self.limit = limit          # None: count only
@@ -169,25 +172,26 @@ class WorkBudget:
         self.deadline: Optional[float] = None
 
     def start_clock(self) -> None:
-        """Start the wall-clock budget: the deadline is now + ``seconds`` (nothing when ``seconds`` is None)."""
+        """Start the clock: the deadline is this process's CPU time now + ``seconds`` (nothing when
+        ``seconds`` is None)."""
         if self.seconds is not None:
-            self.deadline = time.monotonic() + self.seconds
+            self.deadline = time.process_time() + self.seconds
 
     def out_of_time(self, share: float = 1.0) -> bool:
-        """Whether the wall-clock deadline (if any) has passed; ``share`` < 1: whether that share
-        of the wall-clock budget is spent."""
+        """Whether the CPU-time deadline (if any) has passed; ``share`` < 1: whether that share
+        of the budget is spent."""
         if self.deadline is None:
             return False
-        return time.monotonic() > self.deadline - (1.0 - share) * self.seconds
+        return time.process_time() > self.deadline - (1.0 - share) * self.seconds
 
     def check_clock(self) -> None:
-        """BudgetExhausted past the wall-clock deadline (when the budget has a limit, as in
+        """BudgetExhausted past the CPU-time deadline (when the budget has a limit, as in
         :meth:`charge`): called before a step that may take long before its result is charged."""
         if self.limit is not None and self.out_of_time():
-            raise BudgetExhausted(f"the time budget of {self.seconds:g} s of the test was reached", timed=True)
+            raise BudgetExhausted(f"the time budget of {self.seconds:g} s (CPU) of the test was reached", timed=True)
 
     def charge(self, amount: int) -> None:
-        """Charge ``amount`` operations; BudgetExhausted past ``limit`` or past the wall-clock deadline
+        """Charge ``amount`` operations; BudgetExhausted past ``limit`` or past the CPU-time deadline
         (a safe point of the job's time budget as well).
         """
         deadline.check()            # a safe point of the job's time budget (every charged simplification)

@@ -26,8 +26,9 @@ All zero / rank / pivot decisions are taken by the generic oracle.  Decided on v
 before any symbolic work: hyper-regularity of an explicit model (the tangent ranks,
 :mod:`flatcli.checks.tangent`) and, with one input, Corollary 5 (ω ∧ dω = 0 for ω = λ·dx,
 :mod:`.single`, exact GF(p) values and gradients); the symbolic steps then only serve to show
-the flat output.  The symbolic work is bounded by operations (``WORK_LIMIT``) and by a wall
-clock (``BUDGET_SECONDS``); a bound reached is named in an ``inconclusive`` reason.
+the flat output.  The symbolic work is bounded by operations (``WORK_LIMIT``) and by a clock of
+processor time (``BUDGET_SECONDS``, CPU seconds: the load of other processes does not move it); a
+bound reached is named in an ``inconclusive`` reason.
 
 Package layout: :mod:`.forms` (exterior algebra on the jet space), :mod:`.span` (1-forms
 over K, derived flag), :mod:`.integrals` (first integrals), :mod:`.operators` (operators

@@ -257,14 +257,14 @@ WORK_LIMIT = 700000          # total sympy operations handed to the simplifier i
 
 
 WORK_LIMIT_UNCONTROLLABLE = 50000   # ... when the tangent system is already known not to be controllable
-BUDGET_SECONDS = 8.0         # wall clock of one smith test (the runner's timeout is 10 s in the invariance runs)
+BUDGET_SECONDS = 8.0         # CPU seconds of one smith test (the runner's timeout is 10 s in the invariance runs)
 PF_SHARE = 0.5               # the share of it after which P(F)'s entries are no longer normalised
 
 
 def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget: WorkBudget) -> CheckResult:
     """``inconclusive`` naming the work or time bound that was reached (never flat / not_flat)."""
     timed = exc.timed if isinstance(exc, BudgetExhausted) else budget.out_of_time()
-    what = "bound on the test's wall-clock time" if timed else "deterministic bound on the symbolic work"
+    what = "bound on the test's processor time" if timed else "deterministic bound on the symbolic work"
     # printing a large P(F) takes seconds: past the clock it is described, not printed
     shown = brief_matrix(V.P, "the time budget was spent") if budget.out_of_time() else show_matrix(V.P)
     return CheckResult(TEST, "inconclusive", "",
