@@ -135,10 +135,10 @@ def _gauss_jordan_mod(M, p):
 
 def test_fast_reduced_echelon_equals_gauss_jordan():
     import random
-    from flatcli.kernel.generic import PRIME, PointMatrix, rank_at, row_echelon
-    from flatcli.kernel.integrals import reduced_echelon_mod
+    from flatcli.kernel.generic import PRIME, PointMatrix, rank_at, reduced_echelon_mod, row_echelon
+    from flatcli.kernel.packed_echelon import packed_reduced_echelon_mod
     rng = random.Random(7)
-    for shape in ((12, 10, 6), (9, 9, 9), (15, 11, 3), (4, 7, 2)):
+    for shape in ((12, 10, 6), (9, 9, 9), (15, 11, 3), (4, 7, 2), (40, 37, 30)):
         nrows, ncols, rank = shape
         A = [[rng.randrange(PRIME) for _ in range(rank)] for _ in range(nrows)]
         B = [[rng.randrange(PRIME) for _ in range(ncols)] for _ in range(rank)]
@@ -146,6 +146,7 @@ def test_fast_reduced_echelon_equals_gauss_jordan():
         ref, piv = _gauss_jordan_mod(M, PRIME)
         fast, fpiv = reduced_echelon_mod(M, ncols)
         assert len(piv) == rank and fpiv == piv and fast == ref[:len(piv)]
+        assert packed_reduced_echelon_mod(M, ncols, PRIME) == (fast, fpiv)     # rows packed into integers
         rows, rpiv = row_echelon(PointMatrix(M, True, PRIME))     # zero rows kept at the bottom
         assert rpiv == piv and rows == ref and rank_at(PointMatrix(M, True, PRIME)) == rank
 
@@ -220,3 +221,32 @@ def test_sin_cos_exp_of_polynomial_arguments_are_generators_with_their_chain_rul
         for a, c in enumerate((x, y)):
             assert R.value_mod(R.partial(el, a), pt) == evaluate_mod(sp.diff(e, c), pt)
     assert GenericOracle().is_zero(R.to_expr(el) - e)
+
+
+def test_iterated_brackets_by_flow_series_equal_the_multiplied_out_brackets():
+    # ad_A^k B of the car with 3 trailers (A = drive, B = steering, lazy, both orientations): the
+    # values and Jacobians read from the Taylor series along the flow of A (kernel/ring_flows.py)
+    # are those of the multiplied-out elements at the point
+    from flatcli.kernel.ring_fields import bracket_chain
+    th = sp.symbols("th0:4", real=True)
+    v, w = sp.symbols("v w", real=True)
+    f = [v * sp.cos(th[0]), v * sp.sin(th[0]), w]
+    vel = v
+    for i in range(1, 4):
+        f.append(vel * sp.sin(th[i - 1] - th[i]))
+        vel = vel * sp.cos(th[i - 1] - th[i])
+    s = ExplicitSystem((x, y) + th, (v, w), tuple(f))
+    X0, V = system_distribution(s, system_manifold(s))
+    A, Z = lazy_bracket(X0, V[0]), lazy_bracket(X0, V[1])
+    chain = []
+    for k in range(5):
+        Z = lazy_bracket(A, Z) if k % 2 == 0 else lazy_bracket(Z, A)
+        chain.append(Z)
+    assert bracket_chain(chain[-1])[2:] == (5, 1) and bracket_chain(chain[1])[2:] == (2, -1)
+    for idx in range(2):
+        pt = GenericPoint(4, idx)
+        for Z in chain:
+            jac, vals = Z.jacobian_mod(pt), Z.values_mod(pt)
+            full = RingField(Z.ring, Z.elems)
+            assert vals == full.values_mod(pt) and jac == full.jacobian_mod(pt)
+    assert any(any(col) for col in chain[-1].jacobian_mod(GenericPoint(4, 0)).values())

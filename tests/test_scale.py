@@ -156,3 +156,33 @@ def test_a_1000_state_chain_is_flat_within_the_issue_bound():
     res = single_input_check(ExplicitSystem(tuple(xs), (u,), tuple(xs[1:]) + (u,)), OPT.oracle(), OPT)
     assert res.verdict == "flat" and res.flat_output == ["c0"] and res.evidence["certificate"]["ok"]
     assert time.perf_counter() - t < 60
+
+
+def _car_with_trailers(n: int) -> ExplicitSystem:
+    """The kinematic car pulling n trailers (benchmarks/systems.py), unit hitch lengths."""
+    th = sp.symbols(f"th0:{n + 1}", real=True)
+    px, py, w = sp.symbols("px py w", real=True)
+    f, vel = [u * sp.cos(th[0]), u * sp.sin(th[0]), w], u
+    for i in range(1, n + 1):
+        f.append(vel * sp.sin(th[i - 1] - th[i]))
+        vel = vel * sp.cos(th[i - 1] - th[i])
+    return ExplicitSystem((px, py) + th, (u, w), tuple(f))
+
+
+def test_the_flag_of_the_car_with_trailers_never_multiplies_out_its_deep_brackets():
+    # issue 15 item 2: ad_A^k B of the car with n trailers swells about 4.5 times per bracket when
+    # multiplied out; the flag reads their values and Jacobians from series along the flow of A
+    # (kernel/ring_flows.py), so the deep levels stay lazy and the flag is the one of the sympy path
+    s = _car_with_trailers(6)
+    M = system_manifold(s)
+    X0, V = system_distribution(s, M)
+    t = time.perf_counter()
+    flag = derived_flag(M, X0, V, OPT.oracle())
+    took = time.perf_counter() - t
+    assert flag.dims() == [9, 7, 6, 5, 4, 3, 2, 1, 0] and flag.involutive[:2] == [True, False]
+    deep = flag.levels[-1][-3:]
+    assert all(isinstance(f, RingField) and not f.has_elems() for f in deep)
+    small = _car_with_trailers(2)
+    assert derived_flag(system_manifold(small), *system_distribution(small, system_manifold(small)),
+                        OPT.oracle()).dims() == _sympy_flag(small).dims()
+    assert took < 20

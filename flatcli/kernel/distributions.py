@@ -38,7 +38,7 @@ from .modular import value_gradient_mod
 from .jets import TIME, ExplicitSystem
 from .sparse_series import SparseEchelon, sparse_nullspace_q, sparse_row
 from .ring import NotInRing, gradient, try_ring
-from .ring_fields import (RingField, all_ring_fields, applied_all_zero, apply_element, apply_gradient,
+from .ring_fields import (RingField, all_ring_fields, applied, applied_all_zero, apply_element,
                           coordinate_field, element_is_zero, fields_independent, fields_rank,
                           fields_sparse_values_q, fields_values_q, lazy_bracket, lazy_combination)
 
@@ -134,7 +134,7 @@ def kernel_of_differential(manifold: Manifold, fields: Sequence[VectorField], h:
         except NotInRing:
             grad = None
         if grad is not None:
-            a = [apply_gradient(Y, grad) for Y in fields]
+            a = [applied(Y, grad) for Y in fields]
             piv = next((i for i, ai in enumerate(a) if not element_is_zero(oracle, R, ai)), None)
             if piv is None:
                 return None

@@ -19,9 +19,9 @@ import sympy
 
 from .ring import NotInRing, gradient
 from .ring_fields import all_ring_fields, applied_all_zero, applied_rows
-from .generic import (GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_numeric, rational_reconstruction,
-                      reduced_echelon_mod)
+from .generic import PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_numeric, rational_reconstruction
 from .modular import evaluate_mod
+from .packed_echelon import packed_reduced_echelon_mod
 
 # indices far from the oracle's decision points, so the ansatz points are independent of them
 _ANSATZ_POINT_OFFSET = 10_000
@@ -216,7 +216,7 @@ def kernel_functions(rows: Sequence[Sequence[int]], basis: Sequence[sympy.Expr])
     per free column of the reduced echelon form, with the coefficients recovered by rational
     reconstruction (those of a genuine first integral are small rationals; a column whose
     coefficients do not reconstruct is dropped).  Not verified: the caller decides."""
-    rref, pivots = reduced_echelon_mod(rows, len(basis))
+    rref, pivots = packed_reduced_echelon_mod(rows, len(basis), PRIME)
     out = []
     for f in (c for c in range(len(basis)) if c not in pivots):
         coeffs = {f: Fraction(1)}

@@ -386,6 +386,19 @@ class DiffRing:
 
     # ------------------------------------------------------------------ derivations
 
+    def chain_rules(self) -> List[List[Tuple[int, object]]]:
+        """Per coordinate a: the pairs (generator g, multiplier ∂gen_g/∂coords[a]) of its chain rule
+        (∂/∂coords[a] P = Σ multiplier · ∂P/∂gen_g)."""
+        return self._chain
+
+    def generator_values_mod(self, point: GenericPoint) -> list:
+        """The values of all generators at the point in GF(p) (cached per point)."""
+        return self._gen_values(point, True)
+
+    def coeff_mod(self, coeff) -> int:
+        """A coefficient of the ring's domain reduced mod p."""
+        return self._coeff_mod(coeff)
+
     def coordinates_of(self, el) -> List[int]:
         """The coordinates a whose derivation ∂/∂coords[a] may not vanish on el (those whose chain
         rule involves a generator occurring in el), sorted: a superset of the support of d el, read

@@ -22,6 +22,7 @@ from sympy.polys.rings import PolyElement
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, SingularPoint,
                       independent_in_order, rank_at)
 from .ring import DiffRing, NotInRing, gradient, point_key
+from .ring_flows import IteratedBrackets, NoFlow
 
 
 class RingField:
@@ -31,7 +32,7 @@ class RingField:
     slicing convert lazily).  ``parents`` = (X, Y) marks a lazy bracket [X, Y].
     """
 
-    __slots__ = ("ring", "_elems", "parents", "_jac", "_vals", "_jvals", "_sym", "_jcols")
+    __slots__ = ("ring", "_elems", "parents", "_jac", "_vals", "_jvals", "_sym", "_jcols", "_flows")
 
     def __init__(self, ring_: DiffRing, elems=None, parents=None):
         self.ring = ring_
@@ -42,6 +43,7 @@ class RingField:
         self._jvals: Dict[tuple, Dict[int, Dict[int, int]]] = {}
         self._sym: Optional[tuple] = None
         self._jcols: Optional[Dict[int, List[int]]] = None
+        self._flows: Dict[tuple, tuple] = {}      # as the base B of ad_A^k B: the series' results per (A, point)
 
     @property
     def elems(self) -> tuple:
@@ -50,6 +52,7 @@ class RingField:
             R = self.ring
             out = [R.zero] * len(R.coords)
             for coef, F in self.parents[1]:
+                coef = coef.element() if isinstance(coef, AppliedScalar) else coef
                 out = [o + coef * e if e else o for o, e in zip(out, F.elems)]
             self._elems = tuple(R.reduce_circle(o) for o in out)
         if self._elems is None:
@@ -118,9 +121,11 @@ class RingField:
                 R = self.ring
                 acc = [0] * len(R.coords)
                 for coef, F in self.parents[1]:
-                    cv = R.value_mod(coef, point)
+                    cv = coef.value_mod(point) if isinstance(coef, AppliedScalar) else R.value_mod(coef, point)
                     acc = [a + cv * b for a, b in zip(acc, F.values_mod(point))]
                 v = tuple(a % PRIME for a in acc)
+            elif self._elems is None and self._chain_series(point, False, VALUES_FROM_CHAIN) is not None:
+                v = self._chain_series(point, False, VALUES_FROM_CHAIN)[0]
             elif self._elems is None:
                 X, Y = self.parents
                 xv, yv = X.values_mod(point), Y.values_mod(point)
@@ -163,7 +168,8 @@ class RingField:
             R = self.ring
             acc: Dict[int, Dict[int, int]] = {}
             for coef, F in self.parents[1]:
-                cv, cg = R.value_and_partials_mod(coef, point)
+                cv, cg = (coef.value_and_partials_mod(point) if isinstance(coef, AppliedScalar)
+                          else R.value_and_partials_mod(coef, point))
                 fv, JF = F.values_mod(point), F.jacobian_mod(point)
                 if cv:
                     for a, col in JF.items():
@@ -179,6 +185,11 @@ class RingField:
             v = _reduced_columns(acc)
             self._jvals[key] = v
             return v
+        if v is None and self._elems is None:
+            v = self._chain_jacobian(point)
+            if v is not None:
+                self._jvals[key] = v
+                return v
         if v is None:
             R = self.ring
             acc = {}
@@ -194,6 +205,63 @@ class RingField:
             self._jvals[key] = v
             self._vals.setdefault(key, tuple(vals))
         return v
+
+    def _chain_jacobian(self, point: GenericPoint) -> Optional[Dict[int, Dict[int, int]]]:
+        """The Jacobian of a lazy iterated bracket ±ad_A^k B (:func:`bracket_chain`) from the Taylor
+        series along the flow of A (:mod:`flatcli.kernel.ring_flows`), its values stored with it;
+        None when the field is no such chain or the series do not apply."""
+        hit = self._chain_series(point, True)
+        if hit is None:
+            return None
+        self._vals.setdefault(point_key(point), hit[0])
+        return hit[1]
+
+    def _chain_series(self, point: GenericPoint, jacobians: bool, shortest: int = 2):
+        """(values, Jacobian) of this iterated bracket at the point from the series of its chain
+        (of length ≥ ``shortest``), cached on the chain's base B per (A, point, with Jacobians or
+        not; values from the series with Jacobians when those exist), or None."""
+        chain = bracket_chain(self)
+        if chain is None or chain[2] < shortest:
+            return None
+        A, B, k, sign = chain
+        pk = point_key(point)
+        hit = None
+        for mode in ((True,) if jacobians else (True, False)):
+            got = B._flows.get((id(A), pk, mode))
+            if got is not None and got[0] is A and len(got[1]) > k:
+                hit = got
+                break
+        if hit is None:
+            old = B._flows.get((id(A), pk, jacobians))
+            prog = B._flows.get((id(A), "program"))
+            # the length asked for at other points too (the same levels are read everywhere)
+            K = max(k, 4, (len(old[1]) * 3) // 2 if old is not None and old[0] is A else 0,
+                    prog[1].longest if prog is not None and prog[0] is A and prog[1] is not None else 0)
+            if prog is None or prog[0] is not A:
+                if not all(isinstance(e, PolyElement) for e in A.elems + B.elems if e):
+                    B._flows[(id(A), "program")] = (A, None)      # a denominator: multiplied out
+                    return None
+                JA = {}
+                for c, e in enumerate(A.elems):
+                    if e:
+                        for a in self.ring.coordinates_of(e):
+                            d = A.partial(c, a)
+                            if d:
+                                JA[(c, a)] = d
+                try:
+                    prog = (A, IteratedBrackets(self.ring, A.elems, JA, B.elems))
+                except NoFlow:
+                    prog = (A, None)
+                B._flows[(id(A), "program")] = prog
+            if prog[1] is None:
+                return None
+            hit = (A, prog[1].run(point, K, jacobians))
+            B._flows[(id(A), pk, jacobians)] = hit
+        vals, jac = hit[1][k]
+        if sign < 0:
+            vals = tuple(-x % PRIME for x in vals)
+            jac = {a: {c: -x % PRIME for c, x in col.items()} for a, col in jac.items()}
+        return vals, jac
 
     def values_q(self, point: GenericPoint) -> tuple:
         """Exact values at the rational point; where a tower atom (log, atan, a radical) has no
@@ -220,6 +288,48 @@ class RingField:
 
     def __getitem__(self, i):
         return self.exprs()[i]
+
+
+#: values of an iterated bracket come from its own series (values only) from this length on; a
+#: shorter one reads them off its parents' values and Jacobians (a pair bracket [Z_1, [A, Z_1]]
+#: of a flag level is a chain of length 2 of its own, not worth a series program)
+VALUES_FROM_CHAIN = 3
+
+
+def _cheap(F: RingField) -> bool:
+    """Components at hand, or one bracket of fields whose components are at hand."""
+    if F.has_elems():
+        return True
+    par = F.parents
+    return par is not None and par[0] != "comb" and par[0].has_elems() and par[1].has_elems()
+
+
+def bracket_chain(Z: RingField) -> Optional[Tuple[RingField, RingField, int, int]]:
+    """(A, B, k, sign) with Z = sign · ad_A^k B, k ≥ 2, for a lazy bracket whose every level
+    brackets with the same field A (either side), A and B cheap to multiply out (:func:`_cheap`);
+    None otherwise."""
+    par = Z.parents
+    if Z.has_elems() or par is None or isinstance(par[0], str):
+        return None
+    if _cheap(par[0]):
+        A = par[0]
+    elif _cheap(par[1]):
+        A = par[1]
+    else:
+        return None
+    k, sign, cur = 0, 1, Z
+    while cur.parents is not None and not isinstance(cur.parents[0], str):
+        P, Q = cur.parents
+        if P is A:
+            cur = Q
+        elif Q is A:
+            cur, sign = P, -sign
+        else:
+            break
+        k += 1
+    if k < 2 or not _cheap(cur):
+        return None         # [A, B] of cheap fields: multiplied out at little cost
+    return A, cur, k, sign
 
 
 def _reduced_columns(acc: Dict[int, Dict[int, int]]) -> Dict[int, Dict[int, int]]:
@@ -401,6 +511,57 @@ def applied_rows(fields: Sequence[RingField], funcs: Sequence[sympy.Expr]):
     return rows_at
 
 
+class AppliedScalar:
+    """The function X(h) = ±Σ_c X^c ∂h/∂coords[c] for a ring field X and the gradient of h, read at
+    points from X's values and Jacobian (a lazy iterated bracket is never multiplied out for it):
+    a coefficient of :func:`lazy_combination` (the kernel of dh in a flag level)."""
+
+    __slots__ = ("field", "grad", "sign")
+
+    def __init__(self, field: RingField, grad: list, sign: int = 1):
+        self.field, self.grad, self.sign = field, grad, sign
+
+    def __neg__(self) -> "AppliedScalar":
+        return AppliedScalar(self.field, self.grad, -self.sign)
+
+    def element(self):
+        """The ring element (multiplies the field out)."""
+        el = apply_gradient(self.field, self.grad)
+        return el if self.sign > 0 else -el
+
+    def value_mod(self, point: GenericPoint) -> int:
+        """The value at the point in GF(p)."""
+        R = self.field.ring
+        xv = self.field.values_mod(point)
+        total = sum(x * R.value_mod(g, point) for x, g in zip(xv, self.grad) if x and g)
+        return self.sign * total % PRIME
+
+    def value_and_partials_mod(self, point: GenericPoint) -> Tuple[int, List[int]]:
+        """(value, [∂/∂coords[a]]) at the point: ∂_a Σ X^c g_c = Σ (∂_a X^c) g_c + X^c ∂_a g_c."""
+        R = self.field.ring
+        xv = self.field.values_mod(point)
+        J = self.field.jacobian_mod(point)
+        gv = {c: R.value_and_partials_mod(g, point) for c, g in enumerate(self.grad) if g}
+        v = sum(xv[c] * g0 for c, (g0, _) in gv.items())
+        out = [0] * len(xv)
+        for a, col in J.items():
+            for c, x in col.items():
+                if c in gv:
+                    out[a] += x * gv[c][0]
+        for c, (_, gp) in gv.items():
+            if xv[c]:
+                for a, d in enumerate(gp):
+                    if d:
+                        out[a] += xv[c] * d
+        return self.sign * v % PRIME, [self.sign * x % PRIME for x in out]
+
+
+def applied(X: RingField, grad: list):
+    """X(h) from the gradient of h: the ring element when X's components are at hand, else an
+    :class:`AppliedScalar`."""
+    return apply_gradient(X, grad) if X.has_elems() else AppliedScalar(X, grad)
+
+
 def apply_gradient(X: RingField, grad: list):
     """X(g) as a ring element, from the gradient of g."""
     R = X.ring
@@ -423,7 +584,9 @@ def applied_all_zero(oracle: GenericOracle, fields: Sequence[RingField], g: symp
 
 
 def element_is_zero(oracle: GenericOracle, R: DiffRing, el) -> bool:
-    """``oracle.is_zero`` for a ring element."""
+    """``oracle.is_zero`` for a ring element (or an :class:`AppliedScalar`)."""
+    if isinstance(el, AppliedScalar):
+        return max(rank_at(m) for m in point_matrices(oracle, lambda pt: [[el.value_mod(pt)]])) == 0
     if not el:
         return True
     if isinstance(el, PolyElement) and el.is_ground:
