@@ -1,4 +1,6 @@
 """x = φ(y, ...), u = ψ(y, ...) of certified flat outputs (issue 3 item 3), checked by substitution."""
+import json
+
 import pytest
 import sympy as sp
 
@@ -153,17 +155,53 @@ def test_vanishing_on_the_circle_is_decided_exactly():
     assert not S.on_circle_zero(Sd ** 2 + Cd ** 2, Sd, Cd, a, b, O)
 
 
-@pytest.mark.slow
-def test_satellite_euler_angle_from_the_rotated_accelerations():
-    # Byrnes-Isidori satellite, a = 1 (Rouchon 1992 §2.1): (ph, ps) flat; th from a factor in (cos th, sin th)
+def _satellite():
     w1, w2, w3, ph, th, ps, u1, u2 = sp.symbols("w1 w2 w3 ph th ps u1 u2")
     s = ExplicitSystem((w1, w2, w3, ph, th, ps), (u1, u2),
                        (u1, u2, w1 * w2, w1 * sp.cos(th) + w3 * sp.sin(th),
                         w2 + (w1 * sp.sin(th) - w3 * sp.cos(th)) * sp.sin(ph) / sp.cos(ph),
                         -(w1 * sp.sin(th) - w3 * sp.cos(th)) / sp.cos(ph)))
-    p = P.parameterize(s, [ph, ps], 4, O)
-    assert p["found"] and p["x"]["th"].startswith("atan2(")
+    return s, [ph, ps]
+
+
+def test_satellite_euler_angle_from_the_rotated_accelerations_in_a_compact_chain():
+    # Byrnes-Isidori satellite, a = 1 (Rouchon 1992 §2.1): (ph, ps) flat; th from a factor in (cos th, sin th),
+    # kept as a name in `where` (sin th, cos th stay sin W, cos W): 869 KB of text before, a few KB now
+    s, out = _satellite()
+    p = P.parameterize(s, out, 4, O)
+    assert p["found"] and "60 digits" in p["check"]
     assert any("a*sin(th) + b*cos(th)" in b for b in p["branches"])
+    where = dict(p["where"])
+    assert where[p["x"]["th"]].startswith("atan2(")
+    assert len(json.dumps(p)) < 10_000 and max(len(e) for e in where.values()) < 2_000
+    assert "sqrt" not in json.dumps(p)            # no sin(atan2(n, d)) = n/sqrt(n**2 + d**2) anywhere
+
+
+def test_a_placeholder_angle_is_differentiated_by_the_chain_rule():
+    Y = sp.Symbol("Y1")
+    d = lambda k: jet_symbol(Y, k)  # noqa: E731
+    flag = P._FlagJets([Y])
+    n = d(1) ** 2 + sp.sin(Y)
+    angle = flag.hold(sp.atan2(n, d(2)), "a")
+    assert angle.is_Symbol and flag.values[angle].args[1] == d(2)
+    held_n = flag.values[angle].args[0]
+    assert held_n in flag.values                      # the argument is a name of its own
+    assert flag.d(sp.sin(angle)) == sp.cos(angle) * flag.dots[angle]      # d/dt sin P = cos P * P_dot
+    dot = flag.values[flag.dots[angle]]
+    assert sp.count_ops(dot) < 15                     # (D N' - N D')/(N**2 + D**2) in names
+    full, = flag.expand_within([flag.dots[angle]], 1000)
+    t = sp.Symbol("t")
+    f = sp.Function("f")(t)
+    jets = {d(k): f.diff(t, k) for k in range(4)} | {Y: f}
+    expected = sp.diff(sp.atan2(n, d(2)).xreplace(jets), t)
+    assert sp.simplify(full.xreplace(jets) - expected) == 0
+
+
+def test_circle_reduction_collapses_sine_squared():
+    a, b = sp.symbols("a b")
+    assert S.circle_reduced(sp.sin(a) ** 2 / sp.cos(a) + sp.cos(a)) == 1 / sp.cos(a)
+    e = b * sp.sin(a) + sp.cos(a)
+    assert S.circle_reduced(e) == e                  # nothing smaller: kept as it is
 
 
 def test_pendulum_angle_through_the_form_on_the_circle():

@@ -266,3 +266,47 @@ def trig_obstruction(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[str]:
             f"{{{shown}}}, not rational numbers, besides those of {name}: it is transcendental in {name} for "
             f"symbolic parameters, with no closed form by atan, asin or roots ({name} is a function of the "
             f"flat jets by the implicit function theorem only)")
+
+
+CIRCLE_MAX_OPS = 400     # expressions up to this size (tree nodes) are reduced on the circles of their angles
+
+
+def circle_reduced(e: sympy.Expr, limit: int = CIRCLE_MAX_OPS) -> sympy.Expr:
+    """e rewritten with sin²a = 1 − cos²a for every angle a of its sines and cosines (a a symbol:
+    a flat jet or the placeholder of a solved angle), as one canceled fraction; e itself when that
+    is not smaller (tree nodes) or e is larger than ``limit``.  With S = sin a, C = cos a
+    independent, the numerator and denominator are polynomials in S, C reduced modulo S² + C² − 1
+    (the remainder is linear in S), which collapses sin²a/cos a + cos a to 1/cos a: the size of the
+    parameterization's `where` entries (satellite, Rouchon 1992 §2.1) stays that of the system."""
+    if tree_size(e, limit) > limit:
+        return e
+    trig = sorted({f for f in e.atoms(sympy.sin, sympy.cos, sympy.tan) if f.args[0].is_Symbol},
+                  key=sympy.default_sort_key)
+    angles = sorted({f.args[0] for f in trig}, key=sympy.default_sort_key)
+    S = {a: sympy.Dummy(f"S_{a.name}") for a in angles}
+    C = {a: sympy.Dummy(f"C_{a.name}") for a in angles}
+    rules = {}
+    for f in trig:
+        a = f.args[0]
+        rules[f] = {sympy.sin: S[a], sympy.cos: C[a], sympy.tan: S[a] / C[a]}[f.func]
+    num, den = sympy.fraction(sympy.together(e.xreplace(rules)))
+    gens = [S[a] for a in angles]
+    try:
+        parts = [_reduce_on_circle(sympy.Poly(p, *gens), S, C, angles) if gens else p for p in (num, den)]
+    except sympy.PolynomialError:
+        return e
+    back = {S[a]: sympy.sin(a) for a in angles}
+    back.update({C[a]: sympy.cos(a) for a in angles})
+    out = sympy.factor(sympy.cancel(parts[0] / parts[1])).xreplace(back)
+    return out if tree_size(out, limit) < tree_size(e, limit) else e
+
+
+def _reduce_on_circle(poly: sympy.Poly, S, C, angles) -> sympy.Expr:
+    """The polynomial with every S_a^k replaced by S_a^(k mod 2)·(1 − C_a²)^(k div 2), expanded."""
+    out = []
+    for monom, coeff in poly.terms():
+        term = coeff
+        for a, k in zip(angles, monom):
+            term *= S[a] ** (k % 2) * (1 - C[a] ** 2) ** (k // 2)
+        out.append(term)
+    return sympy.expand(sympy.Add(*out))

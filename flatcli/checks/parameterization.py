@@ -32,6 +32,7 @@ complex roots (an identity of algebraic functions holds for every choice of the 
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 from typing import Dict, List, Optional, Sequence
 
 import mpmath
@@ -45,7 +46,7 @@ from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
-from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
+from .param_solvers import (circle_reduced, solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
                             trig_obstruction)
 
@@ -353,12 +354,13 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
     check = _check(system, outputs, Ys, phi, order, oracle) if flag is None else \
         _check_chain(system, outputs, Ys, phi, flag, oracle)
     numeric = False
-    if flag is None and check["failed"] == "no regular point":
+    if check["failed"] == "no regular point":
         # a radicand of phi negative at every exact point (the ball and beam's sqrt): the identities are
         # checked numerically at the same points with the principal complex roots; an identity of the
         # algebraic functions phi holds for every choice of the roots, a nonzero residual vanishes nowhere
         # generically
-        check, numeric = _check_chain(system, outputs, Ys, phi, _FlagJets(Ys), oracle, complex_values=True), True
+        check, numeric = _check_chain(system, outputs, Ys, phi, flag or _FlagJets(Ys), oracle,
+                                      complex_values=True), True
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
                                           f"({check['failed']})"}
@@ -401,9 +403,23 @@ class _FlagJets:
         """A placeholder standing for ``value`` (an atom stands for itself)."""
         if value.is_Atom:                      # a flat jet or a number stands for itself
             return value
+        value = circle_reduced(self._held_arguments(value, name))
         p = sympy.Dummy(name)
         self.values[p] = value
         return p
+
+    def _held_arguments(self, e: sympy.Expr, name: str) -> sympy.Expr:
+        """``e`` with the arguments of its inverse trigonometric functions and the radicands of its
+        roots held as placeholders (outermost first): d/dt atan2(N, D) = (D·Ṅ − N·Ḋ)/(N² + D²) and
+        d/dt √R = Ṙ/(2√R) then stay expressions of a few names, however large N, D, R are."""
+        if e.is_Atom:
+            return e
+        if isinstance(e, (sympy.atan2, sympy.atan, sympy.asin, sympy.acos)):
+            return e.func(*[self.hold(a, f"{name}_{i}") for i, a in enumerate(e.args)])
+        if e.is_Pow and e.exp.is_Rational and not e.exp.is_Integer:
+            return self.hold(e.base, name + "_r") ** e.exp
+        args = [self._held_arguments(a, name) for a in e.args]
+        return e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
 
     def d(self, e: sympy.Expr) -> sympy.Expr:
         """d/dt of ``e`` along the flat jets: Y^(k) -> Y^(k+1), a placeholder -> its derivative's placeholder."""
@@ -419,14 +435,23 @@ class _FlagJets:
                     out += sympy.diff(e, s) * jet_symbol(self.names[b], k + 1)
         return out
 
-    def expand(self, e: sympy.Expr) -> sympy.Expr:
-        """``e`` with every placeholder replaced by its value (repeatedly: values may hold placeholders)."""
-        for _ in range(len(self.values) + 1):
-            held = e.free_symbols & set(self.values)
-            if not held:
-                break
-            e = e.xreplace({p: self.values[p] for p in held})
-        return e
+    def used_by(self, exprs) -> set:
+        """The placeholders ``exprs`` need, directly or through the values of others."""
+        return _used_placeholders(exprs, self.values)
+
+    def expand_within(self, exprs, bound: int) -> Optional[List[sympy.Expr]]:
+        """``exprs`` with every placeholder replaced by its value, or None as soon as one of them or a
+        value they need exceeds ``bound`` tree nodes expanded (values in creation order: a value only
+        holds placeholders made before it)."""
+        used = self.used_by(exprs)
+        full: Dict[sympy.Symbol, sympy.Expr] = {}
+        for p, value in self.values.items():
+            if p in used:
+                full[p] = value.xreplace(full)
+                if tree_size(full[p], bound) > bound:
+                    return None
+        out = [e.xreplace(full) for e in exprs]
+        return None if any(tree_size(e, bound) > bound for e in out) else out
 
 
 def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work):
@@ -452,12 +477,13 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     eliminated: List[tuple] = []
     propagated: set = set()
     remaining = list(eqs)
+    held: Dict[sympy.Symbol, sympy.Expr] = {}
     while True:
-        final = _back_substitute(solved)
+        final = _hold_known(solved, held, flag, allowed)
         for x in system.states:
-            if x in final and x not in propagated and final[x].free_symbols <= allowed | set(flag.values):
+            if x in held and x not in propagated:
                 propagated.add(x)
-                e = flag.d(flag.hold(final[x], "phi_" + x.name)) - sympy.sympify(rhs[x])
+                e = flag.d(held[x]) - sympy.sympify(rhs[x])
                 for u, sol in eliminated:
                     e = e.xreplace({u: sol})
                 remaining.append(e)
@@ -493,6 +519,33 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
             eliminated.append((u, sol))
             remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
+
+
+def _hold_known(solved: Dict[sympy.Symbol, sympy.Expr], held: Dict[sympy.Symbol, sympy.Expr], flag: _FlagJets,
+                allowed: set) -> Dict[sympy.Symbol, sympy.Expr]:
+    """Every solution in terms of the flat jets and placeholders (the ``final`` of the flag order).
+
+    An unknown whose solution, with the unknowns already held replaced by their placeholders, holds
+    only flat jets, parameters and placeholders becomes a placeholder itself (``held``, updated in
+    place, in the order of solving): an angle θ = atan2(n, d) stays a name P, so that sin θ, cos θ
+    are sin P, cos P in every later equation and d/dt sin P = cos P·Ṗ, with Ṗ its own placeholder
+    (:meth:`_FlagJets.d`, the chain rule), instead of sympy's n/√(n² + d²) differentiated as a whole
+    (Fliess-Levine-Martin-Rouchon 1995 §3: the flag is solved triangularly, each level a function of
+    the previous ones).  The other solutions are back-substituted (:func:`_back_substitute`)."""
+    known = allowed | set(flag.values)
+    grown = True
+    while grown:
+        grown = False
+        for u, sol in solved.items():
+            if u not in held:
+                value = sympy.sympify(sol).xreplace(held)
+                if value.free_symbols <= known:
+                    held[u] = flag.hold(value, "phi_" + u.name)
+                    known.add(held[u])
+                    grown = True
+    final = _back_substitute({u: sympy.sympify(sol).xreplace(held) for u, sol in solved.items() if u not in held})
+    final.update(held)
+    return final
 
 
 def _flag_levels(system: ExplicitSystem, outputs, Ys, order: int):
@@ -605,10 +658,12 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
     return None
 
 
-def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS) -> Dict[sympy.Symbol, sympy.Expr]:
+def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS,
+                  complex_values: bool = False) -> Dict[sympy.Symbol, sympy.Expr]:
     """Values of the flat jets (the point's rationals) and of every placeholder (creation order is
     an order of dependence), all as floats of ``digits`` digits (exact rational arithmetic on the
-    satellite's placeholders took minutes)."""
+    satellite's placeholders took minutes); with ``complex_values``, a placeholder may be complex
+    (a principal root of a negative radicand)."""
     values: Dict[sympy.Symbol, sympy.Expr] = {}
 
     def at(e: sympy.Expr) -> sympy.Expr:
@@ -622,9 +677,10 @@ def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS) -> Dic
 
     for p, e in flag.values.items():
         v = at(e)
-        if not v.is_number or v.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or abs(sympy.im(v)) > 1e-30:
+        if not v.is_number or v.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or \
+                (abs(sympy.im(v)) > 1e-30 and not complex_values):
             raise SingularPoint(f"placeholder {p.name} is not a finite real number at the point")
-        values[p] = sympy.re(v)
+        values[p] = v if complex_values else sympy.re(v)
     values["at"] = at
     return values
 
@@ -643,7 +699,7 @@ def _check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sy
         point = oracle.point(index)
         index += 1
         try:
-            values = _chain_values(flag, point)
+            values = _chain_values(flag, point, complex_values=complex_values)
             at = values.pop("at")
             sides = [(at(a.xreplace(values)), at(b.xreplace(values))) for a, b in pairs]
         except (SingularPoint, ZeroDivisionError):
@@ -664,9 +720,9 @@ def _check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sy
 def _shown_chain(phi, flag: "_FlagJets", system: ExplicitSystem, outputs, Ys):
     """(φ, where): φ expanded when that stays within LINEAR_MAX_OPS nodes (``where`` empty), else φ in
     terms of the placeholders it uses, renamed W1, W2, ... (creation order), and their definitions."""
-    expanded = {u: flag.expand(e) for u, e in phi.items()}
-    if all(tree_size(e) <= LINEAR_MAX_OPS for e in expanded.values()):
-        return expanded, []
+    expanded = flag.expand_within(list(phi.values()), LINEAR_MAX_OPS)
+    if expanded is not None:
+        return dict(zip(phi, expanded)), []
     inline: Dict[sympy.Symbol, sympy.Expr] = {}
     for p, e in flag.values.items():                 # creation order: earlier placeholders first
         e = e.xreplace(inline)
@@ -674,13 +730,10 @@ def _shown_chain(phi, flag: "_FlagJets", system: ExplicitSystem, outputs, Ys):
             inline[p] = e
     phi = {u: e.xreplace(inline) for u, e in phi.items()}
     values = {p: e.xreplace(inline) for p, e in flag.values.items() if p not in inline}
-    used = set()
-    todo = [s for e in phi.values() for s in e.free_symbols if s in values]
-    while todo:
-        p = todo.pop()
-        if p not in used:
-            used.add(p)
-            todo += [s for s in values[p].free_symbols if s in values]
+    used = _used_placeholders(phi.values(), values)
+    refs = Counter(s for e in list(phi.values()) + [values[p] for p in used] for s in e.free_symbols)
+    phi = {u: values[e] if e in values and refs[e] == 1 else e for u, e in phi.items()}   # its only use
+    used = _used_placeholders(phi.values(), values)
     ordered = [p for p in values if p in used]
     taken = {s.name for e in list(system.f) + list(outputs) for s in sympy.sympify(e).free_symbols}
     taken |= {s.name for s in list(system.states) + list(system.inputs)} | {Y.name for Y in Ys}
@@ -688,6 +741,18 @@ def _shown_chain(phi, flag: "_FlagJets", system: ExplicitSystem, outputs, Ys):
     names = {p: sympy.Symbol(f"{prefix}{i + 1}") for i, p in enumerate(ordered)}
     where = [(names[p], values[p].xreplace(names)) for p in ordered]
     return {u: e.xreplace(names) for u, e in phi.items()}, where
+
+
+def _used_placeholders(exprs, values: Dict[sympy.Symbol, sympy.Expr]) -> set:
+    """The placeholders (keys of ``values``) that ``exprs`` need, directly or through other values."""
+    used: set = set()
+    todo = [s for e in exprs for s in e.free_symbols if s in values]
+    while todo:
+        p = todo.pop()
+        if p not in used:
+            used.add(p)
+            todo += [s for s in values[p].free_symbols if s in values]
+    return used
 
 
 def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], order: int,
