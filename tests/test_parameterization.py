@@ -1,10 +1,10 @@
 """x = φ(y, ...), u = ψ(y, ...) of certified flat outputs (issue 3 item 3), checked by substitution."""
 import json
 
-import pytest
 import sympy as sp
 
 from flatcli.checks import parameterization as P
+from flatcli.checks import param_chain as C
 from flatcli.checks import param_solvers as S
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
@@ -111,12 +111,12 @@ def test_a_wrong_chain_fails_its_check():
     solved = P.solve_parameterization(s, out, 3, O)
     assert solved["found"]
     Ys = solved["flat_symbols"]
-    flag = P._FlagJets(Ys)
+    flag = C.FlagJets(Ys)
     wrong = dict(solved["phi"])
     th0 = [x for x in s.states if x.name == "th0"][0]
     wrong[th0] = wrong[th0] + sp.Rational(1, 1000)
-    assert not P._check_chain(s, out, Ys, wrong, flag, GenericOracle(points=3))["ok"]
-    assert P._check_chain(s, out, Ys, solved["phi"], flag, GenericOracle(points=3))["ok"]
+    assert not C.check_chain(s, out, Ys, wrong, flag, GenericOracle(points=3))["ok"]
+    assert C.check_chain(s, out, Ys, solved["phi"], flag, GenericOracle(points=3))["ok"]
 
 
 def test_angle_known_only_through_its_sine_in_flag_order():
@@ -180,7 +180,7 @@ def test_satellite_euler_angle_from_the_rotated_accelerations_in_a_compact_chain
 def test_a_placeholder_angle_is_differentiated_by_the_chain_rule():
     Y = sp.Symbol("Y1")
     d = lambda k: jet_symbol(Y, k)  # noqa: E731
-    flag = P._FlagJets([Y])
+    flag = C.FlagJets([Y])
     n = d(1) ** 2 + sp.sin(Y)
     angle = flag.hold(sp.atan2(n, d(2)), "a")
     assert angle.is_Symbol and flag.values[angle].args[1] == d(2)
@@ -262,6 +262,6 @@ def test_a_radicand_negative_at_every_exact_point_is_checked_with_complex_roots(
     root = sp.sqrt(2 * (d(2) + B * g * sp.sin(Y2) - B * Y1 * jet_symbol(Y2, 1) ** 2) / (B * Y1))
     right = {**phi, u2: root, w2: P._dY(root, [Y1, Y2])}
     wrong = {**right, w2: right[w2] + 1}
-    flag = P._FlagJets([Y1, Y2])
-    assert P._check_chain(s, [r, th], [Y1, Y2], right, flag, O, complex_values=True)["ok"]
-    assert not P._check_chain(s, [r, th], [Y1, Y2], wrong, flag, O, complex_values=True)["ok"]
+    flag = C.FlagJets([Y1, Y2])
+    assert C.check_chain(s, [r, th], [Y1, Y2], right, flag, O, complex_values=True)["ok"]
+    assert not C.check_chain(s, [r, th], [Y1, Y2], wrong, flag, O, complex_values=True)["ok"]

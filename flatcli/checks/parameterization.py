@@ -21,7 +21,7 @@ When the output equations cannot be solved (too big, or no unknown in them alone
 second route solves in flag order (:func:`_solve_by_flag`, Fliess-Levine-Martin-Rouchon
 1995 §3): the states found first give, through their own equations x_s' = f_s(x, u), the
 next unknowns, with derivatives kept as placeholders; it records its branches and is
-checked through the chain of placeholders (:func:`_check_chain`).  When nothing else solves, an
+checked through the chain of placeholders (:func:`check_chain`).  When nothing else solves, an
 angle is taken from a factor a·sin θ + b·cos θ of its equation's numerator, written on the circle
 as a homogeneous polynomial (:func:`flatcli.checks.param_solvers.solve_through_trig_factors`: the
 satellite's θ, the pendulum of Lévine 2011 §5.3, a trailer's shifted angles), then the larger
@@ -32,10 +32,8 @@ complex roots (an identity of algebraic functions holds for every choice of the 
 from __future__ import annotations
 
 import dataclasses
-from collections import Counter
 from typing import Dict, List, Optional, Sequence
 
-import mpmath
 import sympy
 
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
@@ -46,7 +44,8 @@ from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
-from .param_solvers import (circle_reduced, solve_quadratic, solve_through_sine, solve_through_tangent,
+from .param_chain import FlagJets, back_substitute, check_chain, hold_known, shown_chain
+from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
                             trig_obstruction)
 
@@ -56,7 +55,6 @@ PARAMETERIZATION_CUT = "interrupted by the job's time limit (--timeout)"
 SOLVE_MAX_OPS = 150      # equations (tree nodes) larger than this are only solved when linear
 LINEAR_MAX_OPS = 1200    # ... nor solved linearly (tree nodes; the solution would be unreadable anyway)
 ABSTRACT_MAX_OPS = 20000  # flag order: equations up to this size, solved after their known parts are held
-INLINE_MAX_OPS = 12      # placeholders this small are written out where they are used
 DISPLAY_MAX_OPS = 80     # solutions larger than this are shown unsimplified
 WORK_LIMIT = 400         # oracle decisions (+10 when numeric) + 20 per nonlinear solve: a deterministic bound on the search
 
@@ -324,7 +322,7 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
                     lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work), work_limit)
     if flag["found"]:
         chain = flag.pop("flag")
-        flag["phi"], flag["where"] = _shown_chain(flag["phi"], chain, system, outputs, Ys)
+        flag["phi"], flag["where"] = shown_chain(flag["phi"], chain, system, outputs, Ys, LINEAR_MAX_OPS)
         flag["branches"] = list(chain.branches)
         return flag
     if work.obstruction:
@@ -352,14 +350,14 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
                                               f"{', '.join(sorted(s.name for s in extra))}"}
     phi = {u: final[u] for u in targets}
     check = _check(system, outputs, Ys, phi, order, oracle) if flag is None else \
-        _check_chain(system, outputs, Ys, phi, flag, oracle)
+        check_chain(system, outputs, Ys, phi, flag, oracle)
     numeric = False
     if check["failed"] == "no regular point":
         # a radicand of phi negative at every exact point (the ball and beam's sqrt): the identities are
         # checked numerically at the same points with the principal complex roots; an identity of the
         # algebraic functions phi holds for every choice of the roots, a nonzero residual vanishes nowhere
         # generically
-        check, numeric = _check_chain(system, outputs, Ys, phi, flag or _FlagJets(Ys), oracle,
+        check, numeric = check_chain(system, outputs, Ys, phi, flag or FlagJets(Ys), oracle,
                                       complex_values=True), True
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
@@ -385,81 +383,12 @@ def _dY(e: sympy.Expr, Ys) -> sympy.Expr:
     return out
 
 
-class _FlagJets:
-    """d/dt on the flat jets and on placeholders of known functions of them.
-
-    A placeholder P stands for a function of the flat jets (its value may hold other placeholders);
-    d/dt P is the placeholder of d/dt (value of P), made on first use.  Derivatives of long chains
-    (the angles of a car with n trailers) thus stay small expressions of placeholders; they are
-    expanded once, at the end (:meth:`expand`)."""
-
-    def __init__(self, Ys):
-        self.names = {Y.name: Y for Y in Ys}
-        self.values: Dict[sympy.Symbol, sympy.Expr] = {}
-        self.dots: Dict[sympy.Symbol, sympy.Expr] = {}
-        self.branches: List[str] = []
-
-    def hold(self, value: sympy.Expr, name: str) -> sympy.Expr:
-        """A placeholder standing for ``value`` (an atom stands for itself)."""
-        if value.is_Atom:                      # a flat jet or a number stands for itself
-            return value
-        value = circle_reduced(self._held_arguments(value, name))
-        p = sympy.Dummy(name)
-        self.values[p] = value
-        return p
-
-    def _held_arguments(self, e: sympy.Expr, name: str) -> sympy.Expr:
-        """``e`` with the arguments of its inverse trigonometric functions and the radicands of its
-        roots held as placeholders (outermost first): d/dt atan2(N, D) = (D·Ṅ − N·Ḋ)/(N² + D²) and
-        d/dt √R = Ṙ/(2√R) then stay expressions of a few names, however large N, D, R are."""
-        if e.is_Atom:
-            return e
-        if isinstance(e, (sympy.atan2, sympy.atan, sympy.asin, sympy.acos)):
-            return e.func(*[self.hold(a, f"{name}_{i}") for i, a in enumerate(e.args)])
-        if e.is_Pow and e.exp.is_Rational and not e.exp.is_Integer:
-            return self.hold(e.base, name + "_r") ** e.exp
-        args = [self._held_arguments(a, name) for a in e.args]
-        return e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
-
-    def d(self, e: sympy.Expr) -> sympy.Expr:
-        """d/dt of ``e`` along the flat jets: Y^(k) -> Y^(k+1), a placeholder -> its derivative's placeholder."""
-        out = sympy.Integer(0)
-        for s in sorted(e.free_symbols, key=lambda s: s.name):
-            if s in self.values:
-                if s not in self.dots:
-                    self.dots[s] = self.hold(self.d(self.values[s]), s.name + "_dot")
-                out += sympy.diff(e, s) * self.dots[s]
-            else:
-                b, k = split_jet(s)
-                if b in self.names:
-                    out += sympy.diff(e, s) * jet_symbol(self.names[b], k + 1)
-        return out
-
-    def used_by(self, exprs) -> set:
-        """The placeholders ``exprs`` need, directly or through the values of others."""
-        return _used_placeholders(exprs, self.values)
-
-    def expand_within(self, exprs, bound: int) -> Optional[List[sympy.Expr]]:
-        """``exprs`` with every placeholder replaced by its value, or None as soon as one of them or a
-        value they need exceeds ``bound`` tree nodes expanded (values in creation order: a value only
-        holds placeholders made before it)."""
-        used = self.used_by(exprs)
-        full: Dict[sympy.Symbol, sympy.Expr] = {}
-        for p, value in self.values.items():
-            if p in used:
-                full[p] = value.xreplace(full)
-                if tree_size(full[p], bound) > bound:
-                    return None
-        out = [e.xreplace(full) for e in exprs]
-        return None if any(tree_size(e, bound) > bound for e in out) else out
-
-
 def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work):
     """Triangular solving in the order of the flag (Fliess-Levine-Martin-Rouchon 1995, §3; the
     car with n trailers: x_n, y_n give θ_n, then θ_{n-1}, ..., θ_0, then v, w).
 
     Equations: y(x, u) = Y and, for every state s already known as φ_s(Y, ...), its own
-    equation d/dt φ_s = f_s(x, u), with d/dt φ_s a placeholder (:class:`_FlagJets`); the output
+    equation d/dt φ_s = f_s(x, u), with d/dt φ_s a placeholder (:class:`FlagJets`); the output
     derivatives of order 1, 2, ... are added one order at a time when these do not suffice
     (while they are within the size bound).  Unknowns are solved one at a time as in
     :func:`_solve_triangular`, the order decided by evaluation at random points
@@ -470,7 +399,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     later, extra = _flag_levels(system, outputs, Ys, order)
     jets = _input_jets(system, eqs + [e for lv in later for e in lv])
     unknowns = targets + sorted(jets, key=lambda s: s.name)
-    flag = _FlagJets(Ys)
+    flag = FlagJets(Ys)
     allowed = _allowed(system, Ys, order, outputs)
     rhs = system.rhs()
     solved: Dict[sympy.Symbol, sympy.Expr] = {}
@@ -479,7 +408,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     remaining = list(eqs)
     held: Dict[sympy.Symbol, sympy.Expr] = {}
     while True:
-        final = _hold_known(solved, held, flag, allowed)
+        final = hold_known(solved, held, flag, allowed)
         for x in system.states:
             if x in held and x not in propagated:
                 propagated.add(x)
@@ -521,33 +450,6 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
 
 
-def _hold_known(solved: Dict[sympy.Symbol, sympy.Expr], held: Dict[sympy.Symbol, sympy.Expr], flag: _FlagJets,
-                allowed: set) -> Dict[sympy.Symbol, sympy.Expr]:
-    """Every solution in terms of the flat jets and placeholders (the ``final`` of the flag order).
-
-    An unknown whose solution, with the unknowns already held replaced by their placeholders, holds
-    only flat jets, parameters and placeholders becomes a placeholder itself (``held``, updated in
-    place, in the order of solving): an angle θ = atan2(n, d) stays a name P, so that sin θ, cos θ
-    are sin P, cos P in every later equation and d/dt sin P = cos P·Ṗ, with Ṗ its own placeholder
-    (:meth:`_FlagJets.d`, the chain rule), instead of sympy's n/√(n² + d²) differentiated as a whole
-    (Fliess-Levine-Martin-Rouchon 1995 §3: the flag is solved triangularly, each level a function of
-    the previous ones).  The other solutions are back-substituted (:func:`_back_substitute`)."""
-    known = allowed | set(flag.values)
-    grown = True
-    while grown:
-        grown = False
-        for u, sol in solved.items():
-            if u not in held:
-                value = sympy.sympify(sol).xreplace(held)
-                if value.free_symbols <= known:
-                    held[u] = flag.hold(value, "phi_" + u.name)
-                    known.add(held[u])
-                    grown = True
-    final = _back_substitute({u: sympy.sympify(sol).xreplace(held) for u, sol in solved.items() if u not in held})
-    final.update(held)
-    return final
-
-
 def _flag_levels(system: ExplicitSystem, outputs, Ys, order: int):
     """The equations y^(k) = Y^(k), k = 1..K, of the flag order: ``later``, the orders whose
     derivatives stay within SOLVE_MAX_OPS nodes, and ``extra``, the next ones within LINEAR_MAX_OPS
@@ -585,7 +487,7 @@ def _solve_triangular(eqs, targets, jets, unknowns, oracle: GenericOracle, work:
     solved: Dict[sympy.Symbol, sympy.Expr] = {}
     remaining = list(eqs)
     while True:
-        final = _back_substitute(solved)
+        final = back_substitute(solved)
         needed = _still_needed(targets, final, solved, jets, oracle, work)
         if not needed:
             break
@@ -602,22 +504,6 @@ def _solve_triangular(eqs, targets, jets, unknowns, oracle: GenericOracle, work:
         # else u is known: it stays a symbol in the other equations (no substitution swell,
         # and the oracle keeps evaluating exactly, e.g. sin u on the unit circle)
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}
-
-
-def _back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbol, sympy.Expr]:
-    """Every solution in terms of the flat output alone.
-
-    A solution may contain unknowns solved later (it was substituted into the other equations)
-    or known ones solved earlier (kept as symbols); the dependencies are acyclic, so
-    substituting at most len(solved) times reaches the fixpoint.
-    """
-    final = dict(solved)
-    keys = set(final)
-    for _ in range(len(final) + 1):
-        if not any(e.free_symbols & keys for e in final.values()):
-            break
-        final = {u: sympy.sympify(e).xreplace(final) for u, e in final.items()}
-    return final
 
 
 def _parameter_symbols(system: ExplicitSystem, outputs: Sequence[sympy.Expr] = ()) -> set:
@@ -656,103 +542,6 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
             if sol is not None:
                 return i, u, sol
     return None
-
-
-def _chain_values(flag: "_FlagJets", point, digits: int = NUMERIC_DIGITS,
-                  complex_values: bool = False) -> Dict[sympy.Symbol, sympy.Expr]:
-    """Values of the flat jets (the point's rationals) and of every placeholder (creation order is
-    an order of dependence), all as floats of ``digits`` digits (exact rational arithmetic on the
-    satellite's placeholders took minutes); with ``complex_values``, a placeholder may be complex
-    (a principal root of a negative radicand)."""
-    values: Dict[sympy.Symbol, sympy.Expr] = {}
-
-    def at(e: sympy.Expr) -> sympy.Expr:
-        subs = {}
-        for s in e.free_symbols:
-            if s not in values:
-                v = point.value(s)
-                values[s] = sympy.Float(sympy.Rational(v.numerator, v.denominator), digits)
-            subs[s] = values[s]
-        return e.xreplace(subs).evalf(digits)
-
-    for p, e in flag.values.items():
-        v = at(e)
-        if not v.is_number or v.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or \
-                (abs(sympy.im(v)) > 1e-30 and not complex_values):
-            raise SingularPoint(f"placeholder {p.name} is not a finite real number at the point")
-        values[p] = v if complex_values else sympy.re(v)
-    values["at"] = at
-    return values
-
-
-def _check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], flag: "_FlagJets",
-                 oracle: GenericOracle, complex_values: bool = False) -> Dict:
-    """:func:`_check` for solutions in terms of placeholders (:class:`_FlagJets`): at the oracle's points,
-    each placeholder is evaluated from the ones before it with NUMERIC_DIGITS digits (the expanded
-    formulas of a car with 3 trailers are 10^5 nodes) and both sides of every identity compared,
-    relative tolerance 10^-(digits/2)."""
-    pairs = [(flag.d(phi[x]), sympy.sympify(f).xreplace(phi)) for x, f in zip(system.states, system.f)]
-    pairs += [(sympy.sympify(y).xreplace(phi), Y) for y, Y in zip(outputs, Ys)]
-    tol = mpmath.mpf(10) ** (-(NUMERIC_DIGITS // 2))
-    done, index = 0, 0
-    while done < oracle.points and index < oracle.points + 20:
-        point = oracle.point(index)
-        index += 1
-        try:
-            values = _chain_values(flag, point, complex_values=complex_values)
-            at = values.pop("at")
-            sides = [(at(a.xreplace(values)), at(b.xreplace(values))) for a, b in pairs]
-        except (SingularPoint, ZeroDivisionError):
-            continue
-        if any(not (a.is_number and b.is_number) for a, b in sides):
-            continue
-        for a, b in sides:
-            a, b = (mpmath.mpc(complex(a)), mpmath.mpc(complex(b))) if complex_values else \
-                (mpmath.mpf(str(sympy.re(a))), mpmath.mpf(str(sympy.re(b))))
-            if abs(a - b) > tol * (1 + abs(a) + abs(b)):
-                return {"ok": False, "failed": "a residual is nonzero at a random jet"}
-        done += 1
-    if done < oracle.points:
-        return {"ok": False, "failed": "no regular point"}
-    return {"ok": True, "failed": ""}
-
-
-def _shown_chain(phi, flag: "_FlagJets", system: ExplicitSystem, outputs, Ys):
-    """(φ, where): φ expanded when that stays within LINEAR_MAX_OPS nodes (``where`` empty), else φ in
-    terms of the placeholders it uses, renamed W1, W2, ... (creation order), and their definitions."""
-    expanded = flag.expand_within(list(phi.values()), LINEAR_MAX_OPS)
-    if expanded is not None:
-        return dict(zip(phi, expanded)), []
-    inline: Dict[sympy.Symbol, sympy.Expr] = {}
-    for p, e in flag.values.items():                 # creation order: earlier placeholders first
-        e = e.xreplace(inline)
-        if tree_size(e) <= INLINE_MAX_OPS:
-            inline[p] = e
-    phi = {u: e.xreplace(inline) for u, e in phi.items()}
-    values = {p: e.xreplace(inline) for p, e in flag.values.items() if p not in inline}
-    used = _used_placeholders(phi.values(), values)
-    refs = Counter(s for e in list(phi.values()) + [values[p] for p in used] for s in e.free_symbols)
-    phi = {u: values[e] if e in values and refs[e] == 1 else e for u, e in phi.items()}   # its only use
-    used = _used_placeholders(phi.values(), values)
-    ordered = [p for p in values if p in used]
-    taken = {s.name for e in list(system.f) + list(outputs) for s in sympy.sympify(e).free_symbols}
-    taken |= {s.name for s in list(system.states) + list(system.inputs)} | {Y.name for Y in Ys}
-    prefix = next(p for p in ("W", "V", "Q", "where_") if not any(t.startswith(p) for t in taken))
-    names = {p: sympy.Symbol(f"{prefix}{i + 1}") for i, p in enumerate(ordered)}
-    where = [(names[p], values[p].xreplace(names)) for p in ordered]
-    return {u: e.xreplace(names) for u, e in phi.items()}, where
-
-
-def _used_placeholders(exprs, values: Dict[sympy.Symbol, sympy.Expr]) -> set:
-    """The placeholders (keys of ``values``) that ``exprs`` need, directly or through other values."""
-    used: set = set()
-    todo = [s for e in exprs for s in e.free_symbols if s in values]
-    while todo:
-        p = todo.pop()
-        if p not in used:
-            used.add(p)
-            todo += [s for s in values[p].free_symbols if s in values]
-    return used
 
 
 def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], order: int,
