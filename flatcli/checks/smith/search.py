@@ -188,7 +188,7 @@ def moving_frame_check(V: Variational, omega: List[Form], M: OreMatrix,
     Mi = [[ops.lift_poly(x) for x in row] for row in Minv.rows]
     mu = ops.matmul(Mi, dM)
     mu = [[[V.F.scale(-1, c) for c in op] for op in row] for row in mu]
-    domega = [V.F.dform(w) for w in omega]
+    domega = [V.F.dform(w, simplify=False) for w in omega]     # only compared (the oracle): not normalised
     muomega = ops.apply(mu, omega)
     eq1 = all(V.F.is_zero(V.F.add(a, b, coeffs=[1, -1])) for a, b in zip(domega, muomega))
     mu2 = ops.matmul(mu, mu)

@@ -176,10 +176,11 @@ def _found(V: Variational, options: CheckOptions, found: Found, omega: List[Form
 
 
 def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposition] = None,
-            right_prefix=()) -> CheckResult:
+            right_prefix=(), closed_by_values: bool = False) -> CheckResult:
     """The test on a prepared variational system (optionally from a given decomposition):
     Lévine 2011 Prop. 3 (hyper-regularity), eq. (22)-(25) (ω), Corollary 5 (one input),
-    Theorems 3-4 (the search of M)."""
+    Theorems 3-4 (the search of M).  ``closed_by_values``: one input and ω ∧ dω = 0 already
+    decided at the seeded points (:mod:`.single`), so dω is not built symbolically."""
     p, q = V.P.shape
     if dec is None:
         with phase("the Smith decomposition of P(F)"):
@@ -208,7 +209,7 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
     if V.m == 1:
         # Lévine 2011, Corollary 5: for one input, flat ⇔ Ω closed in the ordinary sense
         w = omega[0]
-        closed = V.F.is_zero(V.F.wedge(w, V.F.dform(w)))
+        closed = closed_by_values or V.F.is_zero(V.F.wedge(w, V.F.dform(w)))
         evidence["omega_wedge_d_omega_zero"] = bool(closed)
         if not closed:
             assumptions["search_bound"] = {"max_degree_M": 0}
@@ -313,7 +314,8 @@ def _tangent_result(V: Variational, ranks: TangentRanks, options: CheckOptions) 
                         "genericity": {"points": ranks.points, "skipped_points": ranks.skipped}})
 
 
-def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[TangentRanks]) -> CheckResult:
+def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[TangentRanks],
+                     closed_by_values: bool = False) -> CheckResult:
     """:func:`analyse` under the work budget; the value-based tangent ranks (explicit models)
     decide hyper-regularity when the symbolic Smith form does not (bound reached), and a
     Smith form contradicting a proved controllability is an error, never a verdict."""
@@ -322,7 +324,7 @@ def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[Tang
     if uncontrollable:
         budget.limit = min(budget.limit, WORK_LIMIT_UNCONTROLLABLE)
     try:
-        res = analyse(V, options)
+        res = analyse(V, options, closed_by_values=closed_by_values)
     except BudgetExhausted as exc:
         res = _budget_result(exc, V, options, budget)
     if res.verdict == "inconclusive" and uncontrollable:
@@ -369,7 +371,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
             res = _single_input_result(V, options, ranks, form)
             res = replace(res, seconds=time.perf_counter() - t0)
             return res
-    res = _analyse_bounded(V, options, ranks)
+    res = _analyse_bounded(V, options, ranks, form is not None and form.closed)
     if form is not None and res.verdict == "not_flat":
         res = CheckResult(TEST, "error", "", "internal error: ω ∧ dω = 0 at the seeded points but the symbolic "
                           f"test says not flat ({res.reason})", None, res.evidence, res.assumptions)
