@@ -1,6 +1,7 @@
 """x = φ(y, ...), u = ψ(y, ...) of certified flat outputs (issue 3 item 3), checked by substitution."""
 import json
 
+import mpmath
 import sympy as sp
 
 from flatcli.checks import parameterization as P
@@ -265,3 +266,18 @@ def test_a_radicand_negative_at_every_exact_point_is_checked_with_complex_roots(
     flag = C.FlagJets([Y1, Y2])
     assert C.check_chain(s, [r, th], [Y1, Y2], right, flag, O, complex_values=True)["ok"]
     assert not C.check_chain(s, [r, th], [Y1, Y2], wrong, flag, O, complex_values=True)["ok"]
+
+
+def test_dependence_through_a_nonlinear_trigonometric_argument_without_the_oracles_numeric_fallback():
+    # rewritten models: sin of a nonlinear argument has no exact value mod p; decided by one shared
+    # numeric evaluation of each subexpression instead of sympy's evalf on the tree
+    a, b = sp.symbols("a b")
+    oracle = GenericOracle(points=3)
+    work = P._Work(100)
+    arg = b * sp.sin(a / 2) ** 3 / sp.cos(a / 2) + a
+    hidden = sp.sin(arg) ** 2 + sp.cos(arg) ** 2 + a      # 1 + a on the circle
+    assert not P._depends(hidden, b, oracle, work)
+    assert P._depends(sp.sin(arg) + a, b, oracle, work)
+    assert oracle.numeric_fallbacks == 0 and work.spent == 22
+    value = C.mp_value(sp.atan2(a, b) + sp.sqrt(a), {a: mpmath.mpf(4), b: mpmath.mpf(0)}, {})
+    assert abs(value - (mpmath.pi / 2 + 2)) < 1e-12

@@ -231,3 +231,72 @@ def used_placeholders(exprs, values: Dict[sympy.Symbol, sympy.Expr]) -> set:
             used.add(p)
             todo += [s for s in values[p].free_symbols if s in values]
     return used
+
+
+_MP_FUNCTIONS = {sympy.sin: mpmath.sin, sympy.cos: mpmath.cos, sympy.tan: mpmath.tan, sympy.atan: mpmath.atan,
+                 sympy.asin: mpmath.asin, sympy.acos: mpmath.acos, sympy.exp: mpmath.exp, sympy.log: mpmath.log,
+                 sympy.sinh: mpmath.sinh, sympy.cosh: mpmath.cosh, sympy.tanh: mpmath.tanh, sympy.Abs: abs}
+
+
+def mp_value(e: sympy.Expr, values, memo: Dict[sympy.Expr, object]):
+    """The mpmath value of ``e`` with the symbols' ``values`` (a mapping), in the current precision, each
+    shared subexpression evaluated once (``memo``): sympy's evalf re-evaluates a DAG as a tree, 0.4 s on
+    the 1000-node equations of a rewritten crane.  Principal branches (complex roots of negative
+    radicands); raises ZeroDivisionError on a pole and ValueError outside these functions."""
+    hit = memo.get(e)
+    if hit is not None:
+        return hit
+    if e.is_Symbol:
+        v = values[e]
+    elif e.is_Rational:
+        v = mpmath.mpf(int(e.p)) / int(e.q)
+    elif e.is_Float:
+        v = mpmath.mpf(str(e))
+    elif e is sympy.pi:
+        v = +mpmath.pi
+    elif e is sympy.E:
+        v = +mpmath.e
+    elif e.is_Add:
+        v = mpmath.fsum(mp_value(a, values, memo) for a in e.args)
+    elif e.is_Mul:
+        v = mpmath.fprod(mp_value(a, values, memo) for a in e.args)
+    elif e.is_Pow:
+        base, exponent = (mp_value(a, values, memo) for a in e.args)
+        if base == 0 and mpmath.re(exponent) < 0:
+            raise ZeroDivisionError(f"pole of {e}")
+        v = mpmath.power(base, exponent)
+    elif isinstance(e, sympy.atan2):
+        v = mpmath.atan2(*(mp_value(a, values, memo) for a in e.args))
+    elif e.func in _MP_FUNCTIONS and len(e.args) == 1:
+        v = _MP_FUNCTIONS[e.func](mp_value(e.args[0], values, memo))
+    else:
+        raise ValueError(f"no numeric value for {type(e).__name__}")
+    memo[e] = v
+    return v
+
+
+def depends_numerically(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, digits: int = NUMERIC_DIGITS) -> bool:
+    """Whether e(u) − e(u*) ≢ 0, u* a second value of u, decided numerically at the oracle's points
+    (the rationals of the flat jets and placeholders, ``digits`` digits, relative tolerance
+    10^-(digits/2)) when exact evaluation mod p cannot: a trigonometric function of a nonlinear
+    argument, as in the equations of rewritten models.  Only orders the solving: every solution is
+    checked by substitution afterwards.  True when no point is regular (as a singular exact answer)."""
+    other = sympy.Symbol(u.name + "_other_value", **u.assumptions0)
+    symbols = sorted(e.free_symbols | {other}, key=lambda s: s.name)
+    tol = mpmath.mpf(10) ** (-(digits // 2))
+    regular = 0
+    with mpmath.workdps(digits):
+        for index in range(oracle.max_tries):
+            point = oracle.point(index)
+            values = {s: mpmath.mpf(point.value(s).numerator) / point.value(s).denominator for s in symbols}
+            try:
+                a = mp_value(e, values, {})
+                b = mp_value(e, {**values, u: values[other]}, {})
+            except (ZeroDivisionError, ValueError):
+                continue
+            if abs(a - b) > tol * (1 + abs(a) + abs(b)):
+                return True
+            regular += 1
+            if regular >= oracle.points:
+                return False
+    return True

@@ -257,8 +257,11 @@ def trig_obstruction(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[str]:
     odd = sorted((k for k in slopes if k not in (1, -1)), key=sympy.default_sort_key)
     if not odd:
         return None
-    shown = ", ".join(sympy.sstr(k) for k in odd)
     name = unknown.name
+    if any(unknown in k.free_symbols for k in odd):
+        return (f"{name} enters a trigonometric function of its equation through an argument nonlinear in "
+                f"{name}, outside the solver's rules")
+    shown = ", ".join(sympy.sstr(k) for k in odd)
     if all(k.is_Rational for k in odd):
         return (f"{name} enters its equation through multiple angles (slopes {shown}), which the solver "
                 f"does not expand")

@@ -37,6 +37,8 @@ from typing import Dict, List, Optional, Sequence
 import sympy
 
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
+from ..kernel.modular import evaluate_mod
+from ..kernel.tower import NotExact
 from ..kernel.jets import ConversionError, ExplicitSystem, TotalDerivative, model_to_explicit
 from ..kernel.series import NoSeries
 from ..model import Location, jet_symbol, split_jet
@@ -44,7 +46,7 @@ from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
-from .param_chain import FlagJets, back_substitute, check_chain, hold_known, shown_chain
+from .param_chain import FlagJets, back_substitute, check_chain, depends_numerically, hold_known, shown_chain
 from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
                             trig_obstruction)
@@ -205,19 +207,40 @@ def _abstract(eq: sympy.Expr, unknown: sympy.Symbol):
 
 def _depends(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, work: _Work) -> bool:
     """Whether e really depends on u (sympy keeps terms such as v·sin θ − v·cos θ·tan θ):
-    e(u) − e(u*) ≢ 0 for a fresh symbol u*, decided at random points (no symbolic derivative)."""
+    e(u) − e(u*) ≢ 0 for a fresh symbol u*, decided at random points (no symbolic derivative):
+    exactly mod p where the functions allow it, else numerically with one shared evaluation of each
+    subexpression (:func:`depends_numerically`; counted as 10 decisions)."""
     if u not in e.free_symbols:
         return False
     work.spend()
     other = sympy.Symbol(u.name + "_other_value", **u.assumptions0)
+    difference = e - e.xreplace({u: other})
+    if not _exact_at(difference, oracle):
+        work.spend(10)
+        return depends_numerically(e, u, oracle)
     before = oracle.numeric_fallbacks
     try:
-        return not oracle.is_zero(e - e.xreplace({u: other}))
+        return not oracle.is_zero(difference)
     except SingularPoint:
         return True
     finally:
         if oracle.numeric_fallbacks > before:       # numeric decisions cost ~100x exact ones
             work.spend(10)
+
+
+def _exact_at(e: sympy.Expr, oracle: GenericOracle) -> bool:
+    """Whether ``e`` has an exact value mod p at the oracle's first point (directly or through the
+    tower's atoms at its reduction, :func:`flatcli.kernel.modular.evaluate_mod`); a pole counts as exact."""
+    point = oracle.point(0)
+    for at in (point, point.reduced()):
+        try:
+            evaluate_mod(e, at)
+            return True
+        except NotExact:
+            continue
+        except (SingularPoint, ZeroDivisionError):
+            return True
+    return False
 
 
 def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.Expr:
