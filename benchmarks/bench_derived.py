@@ -1,19 +1,54 @@
-"""Derived-system test benchmarks; prints JSON (seconds per case and ratios).
+"""Derived-system test benchmarks; prints JSON (seconds per case, ratios, the numeric limit).
 
 usage: python benchmarks/bench_derived.py [--max-chain 14] [--max-trailers 10] [--quick]
                                           [--case-timeout 120]
 
 * single input: nonlinear integrator chains n = 2..14, full ``single_input_check``
-  (target: n = 10 under 2 s); baseline: plain sympy Theorem 9 on n = 6 (target ratio ≥ 20);
-  and the full derived check (with certificate) on every single-input model of models/
-  (``single_input_models``: seconds and verdict per model and grid point);
+  (targets: n = 10 under 2 s, n = 14 under 10 s); baseline: plain sympy Theorem 9 on n = 6
+  (target ratio ≥ 20); and the full derived check (with certificate) on every single-input
+  model of models/ (``single_input_models``: seconds and verdict per model and grid point);
 * multi input: car with n trailers, full ``multi_input_check`` (flag, Goursat decision,
-  flat-output search and certificate; targets n = 3 under 1 s, n = 8 under 30 s) and
-  the flag + decision alone; growth exponent of the full check over the last three
-  sizes; baseline: symbolic brackets with random-substitution ranks at n = 2, 3.
+  flat-output search and certificate; targets n = 3 under 1 s, n = 8 under 5 s, n = 10 under
+  30 s) and the flag + decision alone; growth exponents: the slope of log t against log n fitted
+  over n = 4..10 (goal ≤ 4); baseline: symbolic brackets with random-substitution ranks at n = 2, 3;
+* the numeric limit (issue 15 item 2, :mod:`numeric_limit`): the same brackets ad_A^k B of each
+  flag evaluated at one point in floating point by forward (Taylor) mode, per size, and the ratio
+  of flatcli's time to it (``*_limit``, ``*_limit_ratio_*``).
 
 Each case runs in a child process with a time limit (``--case-timeout``); a case over
-the limit is reported as ``"timeout"`` and the larger sizes of that family are skipped.
+the limit is reported as ``"timeout"`` and the larger sizes of that family are skipped.  The
+output records the core count and the load average before and after the run.
+
+Measured on 2 cores shared with two other engineers' jobs (2026-12-17).  Same conditions, one
+process after the other, in-process ``multi_input_check`` (before: a worktree of 01ba5cd; load
+average 6.1–6.5 during both):
+
+===============================================  ===========  ==========
+car with n trailers, full derived check          before       after
+===============================================  ===========  ==========
+n = 8: total (flag, decision, ansatz, cert.)     27.4 s       8.1 s
+       flag + decision                            1.95 s       0.83 s
+       flat-output ansatz                        19.2 s       5.1 s
+n = 9: total                                     79.1 s      14.7 s
+       flag + decision                           12.9 s        1.1 s
+===============================================  ===========  ==========
+
+At load 3.3: n = 8 4.5 s and n = 10 9.3 s (after).  This script's run committed in
+benchmarks/results/derived.json (load 3.9 before, 5.0 after): trailers n = 8 9.4 s, n = 9 17.7 s,
+n = 10 19.4 s (before: 15.6 s idle, 46 s, over 60 s), growth exponent over n = 4..10 2.70 (flag +
+decision 3.31); chain n = 14 2.5 s (the chain was already under 2 s at 01ba5cd: the certificate's
+series had been sped up before this change); numeric limit (flag brackets at one point in
+floats) 0.055 s at n = 10, flatcli's full check 350 times that, its flag + decision 38 times.
+The certificate's share (1.8 s of 8.1 s at n = 8) comes from kernel/series.py, not changed here.
+
+Where the time went before (cProfile of the car with 8 trailers, 25 s under the profiler): the
+flat-output search's ansatz, a dense GF(p) elimination of ~480 columns in pure Python (11.7 s,
+O(n⁶)); the certificate's Taylor series (6.4 s); and the flag and decision (1.8 s at n = 8 but
+18.5 s at n = 9: ad_A^k B multiplied out has 4.5 times the terms of ad_A^(k-1) B — 48 575 terms at
+k = 12 for 9 trailers — and its Jacobian is differentiated from them).  After: the brackets'
+values and Jacobians at points come from Taylor series along the flow of A
+(flatcli/kernel/ring_flows.py, polynomial), the coefficients of the kernel of dh stay lazy, and
+the ansatz's elimination packs each row into one integer (flatcli/kernel/packed_echelon.py).
 """
 from __future__ import annotations
 
@@ -25,10 +60,13 @@ import os
 import sys
 import time
 
+import sympy
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from baseline_sympy import driftless_flag_plain, single_input_flat_plain  # noqa: E402
+from numeric_limit import timed_limit  # noqa: E402
 from systems import car_with_trailers, nonlinear_chain  # noqa: E402
 
 from flatcli.checks.derived import single_input_check  # noqa: E402
@@ -85,14 +123,41 @@ def case(kind, n, limit):
     return s
 
 
-def growth_exponent(times):
-    """Slope of log t against log n over the last three measured sizes."""
-    ns = sorted(n for n, t in times.items() if isinstance(t, float))
+def growth_exponent(times, lo: int = 4, hi: int = 10):
+    """Least-squares slope of log t against log n over the measured sizes lo..hi (None with fewer
+    than three)."""
+    ns = sorted(n for n, t in times.items() if isinstance(t, float) and lo <= n <= hi)
     if len(ns) < 3:
         return None
-    x = [math.log(n) for n in ns[-3:]]
-    y = [math.log(max(times[n], 1e-6)) for n in ns[-3:]]
-    return round((y[-1] - y[0]) / (x[-1] - x[0]), 2)
+    x = [math.log(n) for n in ns]
+    y = [math.log(max(times[n], 1e-6)) for n in ns]
+    mx, my = sum(x) / len(x), sum(y) / len(y)
+    return round(sum((a - mx) * (b - my) for a, b in zip(x, y)) / sum((a - mx) ** 2 for a in x), 2)
+
+
+def numeric_limit(kind: str, n: int) -> float:
+    """Seconds (best of three) to evaluate the flag's brackets ad_A^k B at one point in floating
+    point by forward mode (:mod:`numeric_limit`), building the series program from the sympy
+    expressions included: the car's drive and steering fields (k ≤ n + 1), the chain's drift and
+    ∂u (k ≤ n)."""
+    if kind == "trailers":
+        s = car_with_trailers(n)
+        v, w = s.inputs
+        variables = list(s.states)
+        A, B, K = [sympy.diff(e, v) for e in s.f], [sympy.diff(e, w) for e in s.f], n + 1
+    else:
+        s = nonlinear_chain(n)
+        variables = list(s.states) + list(s.inputs)
+        A, B, K = list(s.f) + [0], [0] * n + [1], n
+    point = [0.1 + 0.37 * i for i in range(len(variables))]
+    return round(min(timed_limit(variables, A, B, point, K)[0] for _ in range(3)), 4)     # best of 3
+
+
+def limits(kind: str, times: dict, label: str, out: dict) -> None:
+    """The numeric limit per measured size and flatcli's time over it, into ``out``."""
+    lim = {n: numeric_limit(kind, n) for n, t in times.items() if isinstance(t, float) and n >= 2}
+    out[f"{label}_limit"] = lim
+    out[f"{label}_limit_ratio"] = {n: ratio(times[n], lim[n]) for n in lim}
 
 
 def family(kind, sizes, limit):
@@ -138,9 +203,13 @@ def main():
     a = ap.parse_args()
     if a.quick:
         a.max_chain, a.max_trailers = 6, 3
-    out = {"machine_note": "2 cores shared with other jobs: timings are noisy",
-           "targets": {"chain_n10_s": 2, "chain_ratio_n6": 20, "trailers_full_n3_s": 1, "trailers_full_n8_s": 30}}
+    out = {"machine": {"cores": os.cpu_count(), "load_average_before": [round(x, 2) for x in os.getloadavg()]},
+           "machine_note": "2 cores shared with other jobs: timings are noisy",
+           "targets": {"chain_n10_s": 2, "chain_n14_s": 10, "chain_ratio_n6": 20, "trailers_full_n3_s": 1,
+                       "trailers_full_n8_s": 5, "trailers_full_n10_s": 30, "growth_exponent_n4_10": 4}}
     out["chain"] = family("chain", range(2, a.max_chain + 1), a.case_timeout)
+    limits("chain", out["chain"], "chain", out)
+    out["chain_growth_exponent"] = growth_exponent(out["chain"])
     out["single_input_models"] = single_input_models(os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                                                   "..", "models"))
     out["chain_baseline_plain_sympy_n6"] = case("chain_baseline", 6, a.baseline_timeout)
@@ -149,12 +218,16 @@ def main():
     out["trailers_full_growth_exponent"] = growth_exponent(out["trailers_full"])
     out["trailers_flag"] = family("trailers_flag", range(1, a.max_trailers + 1), a.case_timeout)
     out["trailers_flag_growth_exponent"] = growth_exponent(out["trailers_flag"])
+    limits("trailers", out["trailers_full"], "trailers_full", out)
+    out["trailers_flag_limit_ratio"] = {n: ratio(out["trailers_flag"].get(n), out["trailers_full_limit"][n])
+                                        for n in out["trailers_full_limit"]}
     for n in (2, 3):
         if n <= a.max_trailers:
             b = case("trailers_baseline", n, a.baseline_timeout)
             out[f"trailers_baseline_plain_sympy_n{n}"] = b
             out[f"trailers_ratio_full_n{n}"] = ratio(b, out["trailers_full"].get(n))
             out[f"trailers_ratio_flag_n{n}"] = ratio(b, out["trailers_flag"].get(n))
+    out["machine"]["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
     print(json.dumps(out, indent=2, sort_keys=True))
 
 

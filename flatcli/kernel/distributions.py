@@ -22,8 +22,10 @@ Fast path: when the system lies in the differential ring of
 and exp of coordinates; no free functions of time), the fields are
 :class:`~flatcli.kernel.ring_fields.RingField` objects: brackets are lazy, ranks are
 read from their values at the oracle's points (JY·X − JX·Y needs only values
-of first derivatives), and only the brackets kept in a level are multiplied
-out.  The decisions are the oracle's (same points, same values).
+of first derivatives), and the Jacobians of iterated brackets ad_A^k B (the
+kept fields of chained and Goursat flags) come from Taylor series along the
+flow of A (:mod:`flatcli.kernel.ring_flows`), so deep brackets are never
+multiplied out.  The decisions are the oracle's (same points, same values).
 """
 from __future__ import annotations
 

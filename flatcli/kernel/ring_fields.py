@@ -6,7 +6,9 @@ for code that needs sympy), caches its Jacobian, and its values (and the
 values of its Jacobian) at the oracle's points.  A bracket is *lazy*: its
 values at a point are JY·X − JX·Y from the values of its parents, and its
 components are multiplied out only when something needs them (a further
-bracket, a symbolic kernel).  Rank questions about fields are answered by
+bracket, a symbolic kernel); the Jacobian of an iterated bracket ±ad_A^k B
+(:func:`bracket_chain`) is read from Taylor series along the flow of A
+(:mod:`flatcli.kernel.ring_flows`) instead.  Rank questions about fields are answered by
 :func:`fields_rank` / :func:`fields_independent` with exactly the oracle's
 point-selection rules (``GenericOracle._eval_matrix_at_points``); the brackets
 serve the derived flags of Rathinam-Sluis 1995 (Def. 8).
