@@ -30,6 +30,30 @@ decomposition abandoned at a coefficient derivative above 5000 operations, or th
 multi-input rewrites of the cars with trailers, chained 5, satellite, PVTOL seed 1. Seconds per job
 (mean, original -> rewritten): before 4.1 -> 6.4, after 2.2 -> 3.9 (the before/after JSON:
 ``invariance_smith_before.json``, ``invariance_smith.json``).
+
+Speed (issue 15 items 1 and 3, issue 12 item 6; ``benchmarks/results/smith_speed.json``), before 01ba5cd,
+after 6a8d267, on the shared 2-core machine under loads of 2 to 6 from the other sessions: compare CPU
+seconds; wall seconds only within one run.  ``flatcli check models/ --test smith --jobs 1`` (51 jobs):
+CPU 89.5 s -> 68.7 s back to back at a load of 4 (73.4 s at 6a8d267 at a load of 5); the report is
+byte-identical to 01ba5cd's (made at a load of 1.8), so are the acceptance suite's and the golden
+report.  A smith job also parameterizes a flat output (checks/parameterization.py, not this test):
+mi_satellite is 1.2 s of test and 12.2 s of parameterization; over 35 points 53 s of test, 30 s of it.
+This script, ``--rewrites 0,1 models/*.yaml``: before (load 2 to 3.9) the 90 rewrites took 4.1 s on
+average, at most 21.2 s, 5 over 10 s (reduction_rigid_body_3d rw0 and rw1, mi_hilbert_monge rw1,
+si_nonlinear_chain5 rw1, mech_rolling_disk rw1); after, at most 6.0 CPU s each (mean 1.5), none
+over the 8 s budget, so on an idle machine all end within 10 s; at a load of 4 the wall clock
+showed 2 over 10 s (max 12.4), at a load of 3 to 6.5 it showed 13 (max 18.3): the CPU is shared.
+What made it faster, with every zero/rank decision and every bound unchanged: ``normalize``
+memoised; ``count_ops`` memoised per subexpression (kernel/opcount.py, the same count); the series'
+Picard iteration runs each step at the truncation it makes exact, products as one convolution,
+values-only series for the tangent ranks; the search's series certificate reused for the display.
+What bounds the rewrites: the test's 8 s budget counts CPU seconds (with the wall clock, reports
+changed with the load: at a load of 4, 01ba5cd stopped a DIP point, mi_pvtol and mi_chained_4 rw0 on
+the clock); it is checked before every new derivative, between the partial derivatives of a total
+one and at every candidate of the search; P(F) is normalised during half of it and described, not
+printed, once it is spent; one input: ω ∧ dω = 0 decided at the seeded points is not rebuilt
+symbolically (a rewritten DC motor spent its clock in one cancel of dω: flat with a certified output
+now, flat without one before).
 """
 from __future__ import annotations
 
