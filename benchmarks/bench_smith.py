@@ -33,8 +33,9 @@ multi-input rewrites of the cars with trailers, chained 5, satellite, PVTOL seed
 
 Speed (issue 15 items 1 and 3, issue 12 item 6; ``benchmarks/results/smith_speed.json``), before 01ba5cd,
 after 6a8d267, on the shared 2-core machine under loads of 2 to 6 from the other sessions: compare CPU
-seconds; wall seconds only within one run.  ``flatcli check models/ --test smith --jobs 1`` (51 jobs):
-CPU 89.5 s -> 68.7 s back to back at a load of 4 (73.4 s at 6a8d267 at a load of 5); the report is
+seconds; wall seconds only within one run.  ``flatcli check models/ --test smith --jobs 1`` (51 jobs),
+back to back at a load of 3 -> 1.5: job seconds 96.8 -> 63.2 (mi_satellite 14.1 -> 14.4 of them, its
+parameterization), CPU 86.4 -> 64.1 s (89.5 -> 68.7 s at a load of 4 earlier); the report is
 byte-identical to 01ba5cd's (made at a load of 1.8), so are the acceptance suite's and the golden
 report.  A smith job also parameterizes a flat output (checks/parameterization.py, not this test):
 mi_satellite is 1.2 s of test and 12.2 s of parameterization; over 35 points 53 s of test, 30 s of it.
