@@ -7,8 +7,31 @@ Runs ``flatcli check`` (``--jobs 1``, one fresh process per path, so that model 
 of different folders never collide) with the tests that can find a flat output, then
 counts, over every (model, point, test) with verdict ``flat`` and a certified flat
 output, how often ``evidence.parameterization.found`` is true (x = A(Y, ...), u = B(Y, ...)
-found and checked by substitution), and lists the others with their reason.  Timings
-depend on the machine and its load.
+found and checked by substitution), and lists the others with their reason, and the size of
+each parameterization (``chars``: the characters of its x, u and `where` formulas).  Timings
+depend on the machine and its load (recorded with the core count in the output).
+
+Measured in session 8 (compact chains, :mod:`flatcli.checks.param_chain`: solved angles and
+radicands stay named placeholders differentiated by the chain rule, each value reduced on the
+circles of its angles), before = 79bd6f0, after = this commit, same machine (2 cores shared by
+4 sessions), ``parameterize`` alone (CPU seconds, chars of the JSON evidence):
+
+* mi_satellite (order 4): 11.8 s, 869 797 chars (W2 alone 705 KB) -> 1.97 s, 3 543 chars (load 1.3);
+* mi_car_3_trailers (order 5): 2.1 s, 38 891 -> 1.3 s, 9 337; reduction_car_2_trailers: 2.4 s,
+  37 640 -> 1.8 s, 9 181 (load 1.0-1.3);
+* rewritten flat models (``flatcli.rewrite.rewrite_model`` seeds 0, 1 of mi_crane_2d, mech_crane_2d,
+  mi_pvtol, mi_satellite; the flat outputs their derived/smith tests find): the crane rewrites ran
+  past 70 s before (numeric fallbacks of ``_depends`` on 1000-node trees, sympy evalf, 0.4 s each),
+  now every one gives up by name in 0.6-3.8 s CPU (a trigonometric function of a nonlinear argument
+  is evaluated numerically once per shared subexpression, ``param_chain.mp_value``).
+
+This benchmark (``--paths models/ /work/shared/acceptance --test derived --test reduction --test smith
+--timeout 60``): the same 82 of 85 flat results found before and after, no ``found`` changed
+(models/ 58/60, acceptance 24/25: mech_crane_2d's and mi_crane_3d's derived outputs, the coupled rigid
+bodies' th2); chars of all parameterizations 4 602 461 -> 102 347 (largest 869 195 -> 8 308, the car
+with 3 trailers); CPU seconds of the flatcli processes models/ 206.7 -> 169.5, acceptance 83.3 -> 37.8
+(the after run also holds other sessions' uncommitted kernel changes; wall seconds 209 -> 350 and
+85 -> 56 at load 1-2.7 before, 4-6 after, so CPU is the figure to compare).
 """
 from __future__ import annotations
 
@@ -26,12 +49,14 @@ def _run(path: str, tests, timeout: float) -> dict:
         out = os.path.join(tmp, "report.json")
         cmd = [sys.executable, "-m", "flatcli", "check", path, "--format", "json", "-o", out, "--jobs", "1",
                "--timeout", str(timeout), "--quiet"] + [a for t in tests for a in ("--test", t)]
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), os.times()
         subprocess.run(cmd, check=False)
         seconds = time.perf_counter() - start
+        after = os.times()
+        report_cpu = (after.children_user + after.children_system) - (cpu.children_user + cpu.children_system)
         with open(out, encoding="utf-8") as fh:
             report = json.load(fh)
-    report["_seconds"] = seconds
+    report["_seconds"], report["_cpu"] = seconds, report_cpu
     return report
 
 
@@ -45,13 +70,23 @@ def summarize(report: dict, path: str) -> dict:
             rows.append({"model": m["name"], "point": m["point"], "test": test, "flat_output": r["flat_output"],
                          "found": bool(p.get("found")), "route": "flag order" if p.get("where") or p.get("branches")
                          else ("output equations" if p.get("found") else None),
-                         "reason": None if p.get("found") else p.get("reason")})
+                         "reason": None if p.get("found") else p.get("reason"),
+                         "chars": _chars(p)})
     found = sum(r["found"] for r in rows)
     return {"path": path, "flat_results": len(rows), "found": found,
             "ratio": round(found / len(rows), 3) if rows else None,
             "distinct_models_flat": len({r["model"] for r in rows}),
             "distinct_models_found": len({r["model"] for r in rows if r["found"]}),
-            "seconds": round(report["_seconds"], 1), "results": rows}
+            "seconds": round(report["_seconds"], 1), "cpu_seconds": round(report["_cpu"], 1),
+            "chars": sum(r["chars"] for r in rows), "max_chars": max((r["chars"] for r in rows), default=0),
+            "results": rows}
+
+
+def _chars(p: dict) -> int:
+    """Characters of the formulas shown (x, u and the `where` list): the size of the parameterization."""
+    texts = list((p.get("x") or {}).values()) + list((p.get("u") or {}).values())
+    texts += [e for _, e in p.get("where") or []]
+    return sum(len(t) for t in texts)
 
 
 def main() -> None:
@@ -65,14 +100,15 @@ def main() -> None:
     parts = [summarize(_run(p, tests, args.timeout), p) for p in args.paths]
     flat = sum(p["flat_results"] for p in parts)
     found = sum(p["found"] for p in parts)
-    out = {"command": f"python benchmarks/bench_parameterization.py --paths {' '.join(args.paths)} "
+    out = {"load_average": [round(x, 2) for x in os.getloadavg()], "cores": os.cpu_count(),
+           "chars": sum(p["chars"] for p in parts), "command": f"python benchmarks/bench_parameterization.py --paths {' '.join(args.paths)} "
                       + " ".join(f"--test {t}" for t in tests) + f" --timeout {args.timeout:g}",
            "tests": tests, "timeout_seconds": args.timeout, "flat_results": flat, "found": found,
            "ratio": round(found / flat, 3) if flat else None, "parts": parts}
     text = json.dumps(out, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
     with open(args.output, "w", encoding="utf-8") as fh:
         fh.write(text)
-    print(json.dumps({k: out[k] for k in ("flat_results", "found", "ratio")}))
+    print(json.dumps({k: out[k] for k in ("flat_results", "found", "ratio", "chars", "load_average")}))
 
 
 if __name__ == "__main__":
