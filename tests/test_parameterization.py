@@ -1,5 +1,7 @@
 """x = φ(y, ...), u = ψ(y, ...) of certified flat outputs (issue 3 item 3), checked by substitution."""
 import json
+import pathlib
+import time
 
 import mpmath
 import sympy as sp
@@ -9,9 +11,11 @@ from flatcli.checks import param_chain as C
 from flatcli.checks import param_solvers as S
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
-from flatcli.kernel.jets import ExplicitSystem
+from flatcli.kernel.jets import ExplicitSystem, model_to_explicit
+from flatcli.loader import load_model
 from flatcli.model import jet_symbol
 from flatcli.result import CheckResult
+from flatcli.rewrite import rewrite_model
 
 x, y, th, v, w = sp.symbols("x y theta v w")
 CAR = ExplicitSystem((x, y, th), (v, w), (v * sp.cos(th), v * sp.sin(th), w))
@@ -281,3 +285,19 @@ def test_dependence_through_a_nonlinear_trigonometric_argument_without_the_oracl
     assert oracle.numeric_fallbacks == 0 and work.spent == 22
     value = C.mp_value(sp.atan2(a, b) + sp.sqrt(a), {a: mpmath.mpf(4), b: mpmath.mpf(0)}, {})
     assert abs(value - (mpmath.pi / 2 + 2)) < 1e-12
+
+
+def test_a_rewritten_crane_is_given_up_by_name_within_seconds():
+    # flatcli.rewrite (seed 0) of the 2D crane: its derived flat output holds sin of half angles; the
+    # equations reached hold trigonometric functions of nonlinear arguments (no exact value mod p):
+    # before, numeric evalf on 1000-node trees ran past the job's deadline
+    model = rewrite_model(load_model(str(pathlib.Path(__file__).parent.parent / "models" / "mi_crane_2d.yaml")), 0)
+    model = model.substitute(dict(model.default_point()))
+    oracle = GenericOracle()
+    system = model_to_explicit(model, oracle)
+    outputs = P.parse_outputs(model, ["-2*z1*cos(z5/2) - z5*cos(z5/2)/6 + sin(z5/2)**2",
+                                      "2*z1*sin(z5/2) + z5*sin(z5/2)/6 + z5 - z6 + sin(z5/2)*cos(z5/2)"])
+    start = time.process_time()
+    p = P.parameterize(system, outputs, 4, oracle)
+    assert time.process_time() - start < 30
+    assert not p["found"] and "could not solve" in p["reason"]
