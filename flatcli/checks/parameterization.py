@@ -20,8 +20,10 @@ certificate alone decides that y is flat.
 When the output equations cannot be solved (too big, or no unknown in them alone), a
 second route solves in flag order (:func:`_solve_by_flag`, Fliess-Levine-Martin-Rouchon
 1995 §3): the states found first give, through their own equations x_s' = f_s(x, u), the
-next unknowns, with derivatives kept as placeholders; it records its branches and is
-checked through the chain of placeholders (:func:`check_chain`).  When nothing else solves, an
+next unknowns, with every solved quantity and derivative kept as a placeholder (an angle
+atan2(N, D) stays a name P: d/dt sin P = cos P·Ṗ, :mod:`flatcli.checks.param_chain`, so that the
+`where` entries grow with the system, not exponentially); it records its branches and is
+checked through the chain of placeholders (:func:`flatcli.checks.param_chain.check_chain`).  When nothing else solves, an
 angle is taken from a factor a·sin θ + b·cos θ of its equation's numerator, written on the circle
 as a homogeneous polynomial (:func:`flatcli.checks.param_solvers.solve_through_trig_factors`: the
 satellite's θ, the pendulum of Lévine 2011 §5.3, a trailer's shifted angles), then the larger
