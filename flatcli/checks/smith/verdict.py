@@ -259,7 +259,6 @@ WORK_LIMIT = 700000          # total sympy operations handed to the simplifier i
 
 WORK_LIMIT_UNCONTROLLABLE = 50000   # ... when the tangent system is already known not to be controllable
 BUDGET_SECONDS = 8.0         # CPU seconds of one smith test (the runner's timeout is 10 s in the invariance runs)
-PF_SHARE = 0.5               # the share of it after which P(F)'s entries are no longer normalised
 
 
 def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget: WorkBudget) -> CheckResult:
@@ -351,10 +350,10 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     budget = WorkBudget(None, BUDGET_SECONDS)    # P(F) itself is always built; the work bound starts after it
     budget.start_clock()
 
-    def light(e):       # P(F): cheap normalisation, none at all once its share of the time budget is spent
-        return sympy.sympify(e) if budget.out_of_time(PF_SHARE) else normalize_light(e)
     try:
-        V = variational_system(model, oracle, budget.simplifier(light))
+        # P(F): the cheap normalisation (its size bound is deterministic: the entries shown never
+        # depend on how fast the machine is; the clock still stops the build at its safe points)
+        V = variational_system(model, oracle, budget.simplifier(normalize_light))
     except ConversionError as exc:
         return CheckResult(TEST, "not_applicable", "", f"cannot build the jet space: {exc}")
     V.F.simp = V.R.simplify = budget.simplifier()     # the full normalisation from here on
