@@ -10,7 +10,7 @@ import os
 import select
 import signal
 import time
-from typing import List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
 
 def read_child(pid: int, rfd: int, deadline: Optional[float]) -> Tuple[bytes, bool]:
@@ -37,3 +37,18 @@ def read_child(pid: int, rfd: int, deadline: Optional[float]) -> Tuple[bytes, bo
         os.waitpid(pid, 0)
         raise
     return b"".join(chunks), killed
+
+
+def fork_and_read(child: Callable[[int], None], deadline: Optional[float]) -> Tuple[bytes, bool, int]:
+    """Fork; the child runs ``child(write_fd)`` (it must end with ``os._exit``), the parent reads
+    what it sends until ``deadline`` (:func:`read_child`) and reaps it: (bytes, killed, the
+    child's wait status)."""
+    rfd, wfd = os.pipe()
+    pid = os.fork()
+    if pid == 0:                                  # child
+        os.close(rfd)
+        child(wfd)
+    os.close(wfd)
+    data, killed = read_child(pid, rfd, deadline)
+    _, status = os.waitpid(pid, 0)
+    return data, killed, status

@@ -55,7 +55,7 @@ from typing import Callable, Dict, Iterable, Iterator, List, Mapping, Optional, 
 
 import sympy
 
-from .childproc import read_child
+from .childproc import fork_and_read
 from .checks import available_tests, run_check
 from .checks.combined import EXPECT_JOB, certify_expected, expect_applies
 from .kernel import deadline
@@ -485,15 +485,8 @@ def _run_forked(job: Job, options: CheckOptions, limits: Limits) -> Dict:
     """
     _import_checks()
     start = time.perf_counter()
-    rfd, wfd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # child
-        os.close(rfd)
-        _child(job, options, limits, wfd)
-    os.close(wfd)
     deadline = None if not limits.timeout else time.monotonic() + limits.timeout
-    data, killed = read_child(pid, rfd, deadline)
-    _, status = os.waitpid(pid, 0)
+    data, killed, status = fork_and_read(lambda wfd: _child(job, options, limits, wfd), deadline)
     messages = _messages(data)
     if messages and (messages[-1][0] == "final" or killed):
         r = messages[-1][1]

@@ -20,7 +20,7 @@ import signal
 import time
 from typing import Any, Callable, Tuple
 
-from ...childproc import read_child
+from ...childproc import fork_and_read
 
 GRACE_SECONDS = 1.0     # the child's own alarm fires this long after the parent's deadline
 
@@ -38,14 +38,7 @@ def run_before(deadline: float, what: str, fn: Callable[..., Any], *args) -> Any
         raise OutOfTime(f"{what}: not started, the time budget was used up")
     if not hasattr(os, "fork"):
         return fn(*args)
-    rfd, wfd = os.pipe()
-    pid = os.fork()
-    if pid == 0:                                  # child
-        os.close(rfd)
-        _child(wfd, remaining, fn, args)
-    os.close(wfd)
-    data, killed = read_child(pid, rfd, deadline)
-    os.waitpid(pid, 0)
+    data, killed, _ = fork_and_read(lambda wfd: _child(wfd, remaining, fn, args), deadline)
     if killed:
         raise OutOfTime(f"{what}: not finished within the time budget")
     try:
