@@ -693,13 +693,7 @@ def right_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra,
             check_size([x for r in X.rows for x in r], max_ops)
             if a.kind == "add" and any(_product_estimate(a.p, x) > max_ops for x in X.rows[a.i]):
                 raise TooLarge(f"an entry would exceed {max_ops} operations")
-        # X ← E⁻¹·X: the inverse of a right action, as a row operation
-        inv = a.inverse()
-        if inv.kind == "add":
-            # E⁻¹ has entry [j][i] = -p:  row_j ← row_j + (-p)·row_i
-            apply_left(X, Action("add", inv.j, inv.i, inv.p))
-        else:
-            apply_left(X, inv)
+        apply_left(X, _inverse_on_other_side(a))        # X ← E⁻¹·X, as a row operation
     return X
 
 
@@ -748,11 +742,15 @@ def left_product_inverse(actions: Sequence[Action], n: int, ring: OreAlgebra) ->
     """V⁻¹ = E1⁻¹ ... Ek⁻¹ (built as the product of the inverse actions)."""
     X = ring.identity(n)
     for a in actions:
-        # X ← X·E⁻¹: the inverse of a left action, as a column operation
-        inv = a.inverse()
-        if inv.kind == "add":
-            # E⁻¹ has entry [i][j] = -p:  col_j ← col_j + col_i·(-p)
-            apply_right(X, Action("add", inv.j, inv.i, inv.p))
-        else:
-            apply_right(X, inv)
+        apply_right(X, _inverse_on_other_side(a))       # X ← X·E⁻¹, as a column operation
     return X
+
+
+def _inverse_on_other_side(a: Action) -> Action:
+    """E⁻¹ of an action as the action of the other side that multiplies by the same matrix.
+
+    A right "add" (col_i += col_j·p) is the matrix with entry [j][i] = p; its inverse has
+    [j][i] = -p, which as a row operation is row_j ← row_j + (-p)·row_i (and symmetrically for a
+    left action).  Swaps and scalings are their own transposes."""
+    inv = a.inverse()
+    return Action("add", inv.j, inv.i, inv.p) if inv.kind == "add" else inv
