@@ -7,7 +7,7 @@ the producer or here, expressions are canonical strings (:func:`canonical`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from decimal import Decimal
 from typing import Any, Dict, List, Optional, Sequence
 
@@ -56,6 +56,10 @@ class CheckResult:
             "evidence": self.evidence,
             "assumptions": self.assumptions,
         }
+
+    def with_evidence(self, **entries: Any) -> "CheckResult":
+        """A new result whose evidence also holds ``entries`` (this one is left as it is)."""
+        return replace(self, evidence={**self.evidence, **entries})
 
 
 def singular_set(exprs: Sequence[str]) -> List[str]:

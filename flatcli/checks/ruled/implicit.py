@@ -60,21 +60,16 @@ def check_implicit(model: Model, options: CheckOptions, oracle: GenericOracle, d
     fproblem = ImplicitProblem(fvars, feqs, 1, jet_orders(fvars, feqs))
     ftop = fproblem.jets(1)
     if oracle.rank([[sympy.diff(e, p) for p in ftop] for e in feqs]) < len(feqs):
-        main.evidence["first_order_form"] = "not applicable: ∂F/∂x' of the first-order form has deficient rank"
-        return main
+        return main.with_evidence(first_order_form="not applicable: ∂F/∂x' of the first-order form has deficient rank")
     try:
         res5 = _bounded(deadline, "Theorem 5 on the first-order form", model, options, oracle, fproblem,
                         {"form": "implicit, first-order form", "first_order_variables": names})
     except Unsupported as exc:
-        main.evidence["first_order_form"] = f"Theorem 5 not applied: {exc}"
-        return main
+        return main.with_evidence(first_order_form=f"Theorem 5 not applied: {exc}")
     if res5.verdict == "not_flat" or (main.verdict == "not_applicable" and res5.verdict != "not_applicable"):
-        res5.evidence["theorem_6_on_order_%d_form" % r] = {"verdict": main.verdict, "reason": main.reason}
-        res5.evidence["decided_by"] = "Theorem 5 (order 1) on the first-order form"
-        return res5
-    main.evidence["first_order_form"] = {"verdict": res5.verdict, "reason": res5.reason,
-                                         "variables": names}
-    return main
+        return res5.with_evidence(**{"theorem_6_on_order_%d_form" % r: {"verdict": main.verdict, "reason": main.reason},
+                                     "decided_by": "Theorem 5 (order 1) on the first-order form"})
+    return main.with_evidence(first_order_form={"verdict": res5.verdict, "reason": res5.reason, "variables": names})
 
 
 
