@@ -390,9 +390,9 @@ def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERI
         except (ZeroDivisionError, ValueError) as exc:
             raise SingularPoint(str(exc)) from exc
         if val.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or not val.is_number:
-            raise SingularPoint(f"not finite at the point: {expr}")
+            raise SingularPoint("not finite at the point")     # (printing a large expr costs seconds)
         if val.is_real is False or (val.as_real_imag()[1] != 0 and abs(complex(val).imag) > 1e-30):
-            raise SingularPoint(f"complex value at the point: {expr}")
+            raise SingularPoint("complex value at the point")
         return mpmath.mpf(str(sympy.re(val)))
 
 
