@@ -3,11 +3,13 @@ SeriesEval and dense ranks at the same points: same rows, same ranks (so the cer
 same whichever computes it)."""
 import random
 
+import pytest
 import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 from flatcli.kernel.generic import PRIME, GenericPoint, PointMatrix, rank_at
 from flatcli.kernel.jets import ExplicitSystem
+from flatcli.kernel.reduced_jets import DegeneratePoint, reduced_jet_rows
 from flatcli.kernel.series import SeriesEval
 from flatcli.kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
 
@@ -105,3 +107,61 @@ def test_values_only_series_are_the_values_of_the_dual_series():
     assert set(dual) == set(vals)
     assert all([c[0] for c in dual[k]] == [c[0] for c in vals[k]] and all(len(c) == 1 for c in vals[k])
                for k in dual)
+
+
+def _level_ranks(levels):
+    ech, out = SparseEchelon(), []
+    for level in levels:
+        for r in level:
+            ech.add(r)
+        out.append(ech.rank)
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10 ** 6))
+def test_reduced_rows_span_the_jacobians_of_the_forward_mode(seed):
+    """span(rows[0..K]) of the reduced cotangent recursion is span(dy^(k)(p) : k <= K) for every K:
+    the same ranks, and the union has the same rank (kernel/reduced_jets.py), with rational fields,
+    an input derivative in an output and dependent outputs."""
+    rng = random.Random(seed)
+    xs, us = X[:rng.choice([2, 3])], U[:rng.choice([1, 2])]
+    f = [_random_poly(rng, xs + us) for _ in xs]
+    if rng.random() < 0.4:
+        f[0] = f[0] / (1 + xs[1] ** 2)
+    system = ExplicitSystem(xs, us, tuple(f), (), None)
+    ys = [_random_poly(rng, xs, 2) for _ in us]
+    if rng.random() < 0.3:
+        ys[0] += sp.Symbol("u1'") * xs[0]
+    if len(us) == 2 and rng.random() < 0.2:
+        ys[1] = 2 * ys[0]
+    pt = GenericPoint(0, seed % 7)
+    order = rng.choice([2, 4, 6])
+    forward = SparseTaylor(system, pt, order, 9).jet_rows(ys)
+    coords, reduced = reduced_jet_rows(system, ys, pt, order, 9)
+    assert coords == SparseTaylor(system, pt, order, 9).coords and len(reduced) == order + 1
+    both = [a + b for a, b in zip(forward, reduced)]
+    assert _level_ranks(forward) == _level_ranks(reduced) == _level_ranks(both)
+
+
+class _ChosenPoint:
+    """A point with chosen coordinates (the rest 1): to reach a non-generic point on purpose."""
+
+    def __init__(self, values):
+        self.values = values
+
+    def value_mod(self, sym):
+        return self.values.get(sym.name, 1) % PRIME
+
+
+def test_a_reduced_form_vanishing_at_the_point_is_reported_not_guessed():
+    """x1' = x2 x3, x2' = u, x3' = 1 at x2 = x3 = 0: dẏ = x3 dx2 + x2 dx3 vanishes at the point but
+    not along the trajectory, so the recursion stops (the certificate then takes the gradients of
+    the forward mode there, whose rank at this point is lower than the generic one)."""
+    x1, x2, x3 = X
+    system = ExplicitSystem(X, U[:1], (x2 * x3, U[0], sp.Integer(1)), (), None)
+    pt = _ChosenPoint({"x2": 0, "x3": 0})
+    with pytest.raises(DegeneratePoint):
+        reduced_jet_rows(system, [x1], pt, 4, 6)
+    assert _level_ranks(SparseTaylor(system, pt, 4, 6).jet_rows([x1]))[1] == 1
+    assert _level_ranks(reduced_jet_rows(system, [x1], GenericPoint(0, 1), 4, 6)[1])[1] == 2

@@ -26,6 +26,7 @@ from ..kernel.generic import GenericOracle, SingularPoint
 from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
 from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
+from ..kernel.reduced_jets import DegeneratePoint, JetPlan, reduced_jet_rows
 from ..kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
 from ..model import split_jet
 from ..kernel.deadline import check as check_deadline, phase
@@ -110,10 +111,18 @@ def _lower_order(system: ExplicitSystem) -> int:
     return max(0, -(-len(system.states) // m) - 1)       # m(K+1) ≥ n + m is needed for (b)
 
 
-def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, order: int, depth: int):
-    """(coordinates, rows[k][i] = sparse gradient of y_i^(k)) at one point: the sparse Taylor
-    mode where the expressions are rational (many states: O(n·T) for a chain), else SeriesEval
-    (the same values at the same point, so the same ranks)."""
+def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, order: int, depth: int,
+                 plan: Optional[JetPlan] = None):
+    """(coordinates, rows[k] for k = 0..order+1) at one point, with span(rows[0..K]) the span of
+    dy, ..., dy^(K) at the point: the reduced cotangent recursion (:mod:`flatcli.kernel.reduced_jets`,
+    a sparse basis of these spans: O(n²) for a chain) where the expressions are rational; at a
+    point that is not generic (or singular) for it, the gradients themselves by the sparse Taylor
+    mode, else by SeriesEval (the same values at the same point, so the same ranks)."""
+    if plan is not None:
+        try:
+            return reduced_jet_rows(system, outputs, point, order + 1, depth, plan)
+        except (NoSeries, DegeneratePoint, SingularPoint, ZeroDivisionError):
+            pass
     try:
         ev = SparseTaylor(system, point, order + 1, depth)
         return ev.coords, ev.jet_rows(outputs)
@@ -124,24 +133,42 @@ def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, o
 
 
 def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, order: int):
-    """Per regular point: (coordinates, rows[k][i] = gradient of y_i^(k)), k = 0..order+1."""
+    """Per regular point: (coordinates, rows[k], k = 0..order+1, spanning the gradients of y^(k))."""
     depth = input_order(outputs, system) + order + 2
+    plan = JetPlan(system, outputs)             # the partial derivatives, once for all points
     per_point = []
     idx = 0
     while len(per_point) < oracle.points and idx < oracle.max_tries:
         point = oracle.point(idx)
         idx += 1
         try:
-            per_point.append(_jet_rows_at(system, outputs, point, order, depth))
+            per_point.append(_jet_rows_at(system, outputs, point, order, depth, plan))
         except (SingularPoint, ZeroDivisionError):
             continue
     return per_point
 
 
-def _rank_with(echelon: SparseEchelon, rows) -> int:
-    """rank(J + rows) for J the echelon's rows (J itself unchanged)."""
-    extra = echelon.copy()
-    return echelon.rank + sum(extra.add(r) for r in rows)
+class _Ranks:
+    """The echelons of one point: of J_K, and of J_K restricted to the columns after dx, du.
+    Appending the unit rows dx, du to J_K gives rank (n + m) + rank(J_K restricted to the other
+    columns) (the units eliminate the first n + m columns), so condition (b) is
+    rank J_K = (n + m) + that rank: no copy of the echelon and no n + m reductions per K."""
+
+    def __init__(self, units: int):
+        self.units = units
+        self.full, self.rest = SparseEchelon(), SparseEchelon()
+
+    def add(self, row) -> None:
+        """Add a row of J to both echelons."""
+        self.full.add(row)
+        rest = {c: x for c, x in row.items() if c >= self.units}
+        if rest:
+            self.rest.add(rest)
+
+    @property
+    def rank_with_units(self) -> int:
+        """rank(J_K with dx, du appended)."""
+        return self.units + self.rest.rank
 
 
 def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle,
@@ -164,22 +191,21 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
         if not per_point:
             return _no_regular_point(oracle.max_tries)
         coords0 = per_point[0][0]
-        units = [{i: 1} for i in range(len(system.states) + m)]     # dx, du: the first columns
         echelons = []
         for _, rows in per_point:
-            ech = SparseEchelon()
+            ech = _Ranks(len(system.states) + m)              # dx, du: the first columns
             for k in range(start + 1):
                 for r in rows[k]:
                     ech.add(r)
             echelons.append(ech)
         for K in range(start, order + 1):
             check_deadline()
-            rJ = max(e.rank for e in echelons)
-            rJE = max(_rank_with(e, units) for e in echelons)
+            rJ = max(e.full.rank for e in echelons)
+            rJE = max(e.rank_with_units for e in echelons)
             for ech, (_, rows) in zip(echelons, per_point):
                 for r in rows[K + 1]:
                     ech.add(r)
-            rN = max(e.rank for e in echelons)          # rank of J_K + level K+1 = J_{K+1}
+            rN = max(e.full.rank for e in echelons)     # rank of J_K + level K+1 = J_{K+1}
             if rJ < m * (K + 1):
                 return _dependent(K, rJ, m)
             if rJE != rJ:

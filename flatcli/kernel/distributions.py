@@ -460,7 +460,7 @@ def _coordinate_levels(manifold: Manifold, X0: RingField, oracle: GenericOracle,
         if len(cols) == full:
             return None
         cand = [lazy_bracket(X0, coord(j)) for j in new_cols]
-        kept = _coordinate_keep(oracle, cols, cand, levels[-1])
+        kept = _coordinate_keep(oracle, cols, cand, levels[-1], X0, new_cols)
         if not kept:
             return None                     # the flag has stabilized
         support = set(cols).union(*(structure.get(new_cols[k], ()) for k in kept))
@@ -475,19 +475,23 @@ def _coordinate_levels(manifold: Manifold, X0: RingField, oracle: GenericOracle,
 
 
 def _coordinate_keep(oracle: GenericOracle, cols: Sequence[int], cand: Sequence[RingField],
-                     cur: Sequence[VectorField]) -> List[int]:
-    """The candidates (in order) independent of span{∂_j : j ∈ cols} and of those before them, at
-    the first of the oracle's points where their rank is largest (the oracle's rule; the
-    coordinate fields are independent everywhere).  Their values off ``cols`` go into a
-    :class:`SparseEchelon` per point.  A point where a candidate cannot be evaluated hands the
-    decision to the oracle (which skips such points)."""
+                     cur: Sequence[VectorField], X0: RingField, new_cols: Sequence[int]) -> List[int]:
+    """The candidates cand[k] = [X0, ∂_(new_cols[k])] (in order) independent of span{∂_j : j ∈ cols}
+    and of those before them, at the first of the oracle's points where their rank is largest (the
+    oracle's rule; the coordinate fields are independent everywhere).  Their values off ``cols`` go
+    into a :class:`SparseEchelon` per point; the values are those of −∂X0/∂x_j, a column of X0's
+    sparse Jacobian at the point ([X0, ∂_j]^c = X0(δ_jc) − ∂_j X0^c), read without a dense vector
+    per candidate.  A point where a candidate cannot be evaluated hands the decision to the
+    oracle (which skips such points)."""
     colset = set(cols)
     try:
         best: Optional[Tuple[int, List[bool]]] = None
         for idx in range(oracle.points):
             pt = oracle.point(idx)
             ech = SparseEchelon()
-            flags = [ech.add({c: v for c, v in enumerate(f.values_mod(pt)) if v and c not in colset}) for f in cand]
+            J = X0.jacobian_mod(pt)
+            flags = [ech.add({c: -v % PRIME for c, v in J.get(j, {}).items() if v % PRIME and c not in colset})
+                     for j in new_cols]
             if best is None or ech.rank > best[0]:
                 best = (ech.rank, flags)
         return [k for k, ok in enumerate(best[1]) if ok] if best else []

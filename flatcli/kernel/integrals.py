@@ -17,11 +17,11 @@ from typing import List, Sequence
 
 import sympy
 
-from .ring import NotInRing, gradient
+from .ring import NotInRing
 from .ring_fields import all_ring_fields, applied_all_zero, applied_rows
 from .generic import PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_numeric, rational_reconstruction
 from .modular import evaluate_mod
-from .packed_echelon import packed_reduced_echelon_mod
+from .packed_echelon import rref_mod
 
 # indices far from the oracle's decision points, so the ansatz points are independent of them
 _ANSATZ_POINT_OFFSET = 10_000
@@ -166,15 +166,15 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
     each), every element verified by the oracle; [] when the points are not exact.
     """
     R = all_ring_fields(fields)
-    grads = None
+    rows_at = None
     if R is not None:
         try:
-            grads = [gradient(R, b) for b in basis]
+            # values of Y(b) from the values of the fields and of the gradients: no symbolic
+            # products (raises NotInRing, as the gradients do, when a basis function is outside)
+            rows_at = applied_rows(fields, basis)
         except NotInRing:
-            grads = None
-    if grads is not None:
-        # values of Y(b) from the values of the fields and of the gradients: no symbolic products
-        rows_at = applied_rows(fields, basis)
+            rows_at = None
+    if rows_at is not None:
 
         def verified(h):
             try:
@@ -216,7 +216,7 @@ def kernel_functions(rows: Sequence[Sequence[int]], basis: Sequence[sympy.Expr])
     per free column of the reduced echelon form, with the coefficients recovered by rational
     reconstruction (those of a genuine first integral are small rationals; a column whose
     coefficients do not reconstruct is dropped).  Not verified: the caller decides."""
-    rref, pivots = packed_reduced_echelon_mod(rows, len(basis), PRIME)
+    rref, pivots = rref_mod(rows, len(basis), PRIME)
     out = []
     for f in (c for c in range(len(basis)) if c not in pivots):
         coeffs = {f: Fraction(1)}

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 from typing import List, Sequence, Tuple
 
+from .generic import PRIME
+from .sparse_series import SparseEchelon
+
 
 def _layout(p: int, nrows: int, ncols: int) -> int:
     """Slot width in bytes: room for p + (operations)·(p − 1)² without carry."""
@@ -88,3 +91,36 @@ def packed_reduced_echelon_mod(rows_in: Sequence[Sequence[int]], ncols: int,
             row[f] = v
         out[i] = row
     return out, pivots
+
+
+
+def sparse_reduced_echelon_mod(rows_in: Sequence[Sequence[int]], ncols: int) -> Tuple[List[List[int]], List[int]]:
+    """The reduced row echelon form over GF(PRIME) of sparse rows (the first-integral ansatz of a
+    system of hundreds of states on a dictionary of its coordinates: a row per coordinate field,
+    one or two entries), from an echelon basis keyed by leading columns (:class:`SparseEchelon`,
+    each row reduced once) back-substituted from the last pivot.  Every echelon form of the rows has
+    the pivot columns of the reduced one, and the reduced form is unique, so this is the result of
+    :func:`packed_reduced_echelon_mod`; the work follows the nonzero entries."""
+    ech = SparseEchelon()
+    for row in rows_in:
+        ech.add({c: x for c, x in enumerate(row) if x % PRIME})
+    red = ech.reduced()
+    pivots = sorted(red)
+    out = []
+    for piv in pivots:
+        row = [0] * ncols
+        for j, x in red[piv].items():
+            row[j] = x
+        out.append(row)
+    return out, pivots
+
+
+def rref_mod(rows_in: Sequence[Sequence[int]], ncols: int, p: int) -> Tuple[List[List[int]], List[int]]:
+    """The reduced row echelon form over GF(p): :func:`sparse_reduced_echelon_mod` for p = PRIME
+    when at most one entry in 20 is nonzero (rows of coordinate fields), else
+    :func:`packed_reduced_echelon_mod` (the reduced form is unique: only the time differs)."""
+    if p == PRIME and ncols >= 64:
+        nnz = sum(1 for r in rows_in for x in r if x % p)
+        if 20 * nnz <= len(rows_in) * ncols:
+            return sparse_reduced_echelon_mod(rows_in, ncols)
+    return packed_reduced_echelon_mod(rows_in, ncols, p)

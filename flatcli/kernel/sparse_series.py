@@ -23,6 +23,7 @@ over Q of sparse rows (the annihilator of a flag level of hundreds of coordinate
 from __future__ import annotations
 
 from fractions import Fraction
+from operator import mul
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
@@ -318,6 +319,147 @@ class SparseTaylor:
             fact = fact * (k + 1) % PRIME
         return rows
 
+    # -- values only -------------------------------------------------------------------
+    def require(self, exprs: Sequence[sympy.Expr]) -> None:
+        """Compile ``exprs`` (raises NoSeries when one is outside the evaluator)."""
+        for e in exprs:
+            self._compile(sympy.sympify(e))
+
+    def value_series(self, targets: Sequence[Tuple[sympy.Expr, Optional[sympy.Symbol], int]]) -> List[List[int]]:
+        """The Taylor coefficients 0..r along the trajectory of e, or of ∂e/∂c when c is given, for
+        ``targets`` = [(e, c, r)], values only (no gradients): Taylor mode as in :meth:`jet_rows`
+        (Griewank–Walther §13.2), each node and state computed only as far as a target needs it.
+        ∂e/∂c is differentiated on the expression DAG (:meth:`_partial`), not by sympy.
+        A separate use of the evaluator: do not mix with :meth:`jet_rows` on one instance."""
+        nodes = [self._compile(sympy.sympify(e)) for e, _, _ in targets]
+        nodes = [n if c is None else self._partial(n, c, {}) or self._leaf("const", 0, True)
+                 for n, (_, c, _) in zip(nodes, targets)]
+        targets = [(e, r) for e, _, r in targets]
+        self._set_value_needs(nodes, [r for _, r in targets])
+        states = [(i, s) for i, s in enumerate(self._states) if s.need >= 0]
+        ops = [n for n in self._order if n.need >= 0]
+        for i, s in states:
+            s.coefs.append(self.pt.value_mod(self.system.states[i]) % PRIME)
+        for node in ops:
+            node.coefs.append(self._next_value(node, 0))
+        k = 1
+        while states or ops:        # the nodes still needed at order k, in topological order
+            states = [(i, s) for i, s in states if s.need >= k]
+            ops = [n for n in ops if n.need >= k]
+            ik = _inv(k)
+            for i, s in states:
+                s.coefs.append(self._f[i].coefs[k - 1] * ik % PRIME)
+            nxt = self._next_value
+            for node in ops:
+                node.coefs.append(nxt(node, k))
+            k += 1
+        return [list(n.coefs[:r + 1]) for n, (_, r) in zip(nodes, targets)]
+
+    def _partial(self, node: _Node, c: sympy.Symbol, memo: Dict[int, Optional[_Node]]) -> Optional[_Node]:
+        """The node of ∂node/∂c for a state or input-jet symbol c (None when it is 0): the sum and
+        product rules and ∂(1/a) = −(1/a)²·∂a, on the DAG (shared subexpressions stay shared)."""
+        key = id(node)
+        if key in memo:
+            return memo[key]
+        kind, out = node.kind, None
+        if kind == "state":
+            out = self._leaf("const", 1, True) if self.system.states[node.data] == c else None
+        elif kind == "input":
+            out = self._leaf("const", 1, True) if node.data == c else None
+        elif kind == "add":
+            parts = [d for d in (self._partial(a, c, memo) for a in node.args) if d is not None]
+            out = parts[0] if len(parts) == 1 else (self._op("add", parts) if parts else None)
+        elif kind == "mul":
+            a, b = node.args
+            da, db = self._partial(a, c, memo), self._partial(b, c, memo)
+            parts = ([self._op("mul", (da, b))] if da is not None else []) + \
+                    ([self._op("mul", (a, db))] if db is not None else [])
+            out = parts[0] if len(parts) == 1 else (self._op("add", parts) if parts else None)
+        elif kind == "inv":
+            da = self._partial(node.args[0], c, memo)
+            if da is not None:
+                sq = self._op("mul", (node, node))
+                out = self._op("mul", (self._leaf("const", PRIME - 1, True), self._op("mul", (sq, da))))
+        memo[key] = out
+        return out
+
+    def _set_value_needs(self, nodes: Sequence[_Node], orders: Sequence[int]) -> None:
+        """Needs for :meth:`value_series`: a state needed to order r needs f_i to r − 1, hence the
+        states of f_i to r − 1 (largest needs first: each state's need is final when popped)."""
+        n = len(self._states)
+        need = [-1] * n
+        for node, r in zip(nodes, orders):
+            for i in self._states_in(node):
+                need[i] = max(need[i], r)
+        buckets: Dict[int, List[int]] = {}
+        for i, r in enumerate(need):
+            if r > 0:
+                buckets.setdefault(r, []).append(i)
+        for r in range(max(need + [0]), 0, -1):
+            for i in sorted(buckets.pop(r, [])):
+                if need[i] != r:
+                    continue
+                for j in sorted(self._states_in(self._f[i])):
+                    if need[j] < r - 1:
+                        need[j] = r - 1
+                        if r - 1 > 0:
+                            buckets.setdefault(r - 1, []).append(j)
+        for i, s in enumerate(self._states):
+            s.need = need[i]
+            f = self._f[i]
+            if f.kind != "state":
+                f.need = max(f.need, need[i] - 1)
+        for node, r in zip(nodes, orders):
+            if node.kind != "state":
+                node.need = max(node.need, r)
+        for node in reversed(self._order):
+            for a in node.args:
+                if a.kind != "state" and a.need < node.need:
+                    a.need = node.need
+
+    def _next_value(self, node: _Node, k: int) -> int:
+        """Coefficient k of a node's value series (its arguments known to order k)."""
+        kind = node.kind
+        if node.const:
+            return self._const_value_only(node) if k == 0 else 0
+        if kind == "input":
+            return self._input_coef(node.data, k)[0]
+        if kind == "add":
+            return sum(a.coefs[k] for a in node.args) % PRIME
+        if kind == "mul":
+            a, b = node.args
+            if a.const:
+                return a.coefs[0] * b.coefs[k] % PRIME
+            if b.const:
+                return b.coefs[0] * a.coefs[k] % PRIME
+            return sum(map(mul, a.coefs[:k + 1], b.coefs[k::-1])) % PRIME
+        if kind == "inv":
+            a, r = node.args[0].coefs, node.coefs
+            if k == 0:
+                return _inv(a[0])
+            return -r[0] * sum(map(mul, a[1:k + 1], r[k - 1::-1])) % PRIME
+        raise NoSeries(kind)
+
+    def _const_value_only(self, node: _Node) -> int:
+        if node.kind == "add":
+            return sum(a.coefs[0] for a in node.args) % PRIME
+        if node.kind == "mul":
+            a, b = node.args
+            return a.coefs[0] * b.coefs[0] % PRIME
+        if node.kind == "inv":
+            return _inv(node.args[0].coefs[0])
+        return node.data
+
+
+def _subtract_mod(r: Dict[int, int], f: int, b: Dict[int, int]) -> None:
+    """r −= f·b in place over GF(p) (zero entries removed)."""
+    for j, y in b.items():
+        z = (r.get(j, 0) - f * y) % PRIME
+        if z:
+            r[j] = z
+        else:
+            r.pop(j, None)
+
 
 class SparseEchelon:
     """An echelon basis of sparse rows over GF(p): each basis row is normalized to 1 at its
@@ -340,13 +482,7 @@ class SparseEchelon:
             b = self.basis.get(c)
             if b is None:
                 return c, r
-            f = r[c]
-            for j, y in b.items():
-                z = (r.get(j, 0) - f * y) % PRIME
-                if z:
-                    r[j] = z
-                else:
-                    r.pop(j, None)
+            _subtract_mod(r, r[c], b)
         return None
 
     def add(self, row: Dict[int, int]) -> bool:
@@ -362,6 +498,18 @@ class SparseEchelon:
     def in_span(self, row: Dict[int, int]) -> bool:
         """Whether the sparse row lies in the span of the basis."""
         return self._reduce(row) is None
+
+    def reduced(self) -> Dict[int, Dict[int, int]]:
+        """The reduced row echelon form of the basis, {pivot: row} (each row 0 at the other pivots):
+        back substitution from the last pivot, the rows of larger pivots being reduced already."""
+        out = {c: dict(b) for c, b in self.basis.items()}
+        for piv in sorted(out, reverse=True):
+            b = out[piv]
+            for q in sorted(c for c in b if c != piv and c in out):
+                f = b.get(q)
+                if f:
+                    _subtract_mod(b, f, out[q])
+        return out
 
     def copy(self) -> "SparseEchelon":
         """A copy that can be extended independently (basis rows are shared, never mutated)."""

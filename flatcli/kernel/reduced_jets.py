@@ -1,0 +1,308 @@
+"""The spans of dy, dẏ, …, dy^(k) at a generic point, by the reduced cotangent recursion.
+
+The flat-output certificate (DESIGN §2.5; Fliess–Lévine–Martin–Rouchon 1995, Def. 1) needs, at a
+point p of the jet space, the ranks of J_K = (dy, …, dy^(K)) and of J_K with dx, du appended.
+Only the row spaces V_K(p) = span{dy_i^(k)(p) : k ≤ K} enter these ranks, not the rows.  The
+forward Taylor mode (:class:`~flatcli.kernel.sparse_series.SparseTaylor`) computes the gradient of
+every state's every Taylor coefficient: for a strict-feedback chain of n states the k-th
+coefficient of x_i has about 2k gradient entries, so O(n⁴) work.  Here a basis of V_K is carried
+instead, reduced so that it stays sparse.
+
+**The recursion.**  Let L = Σ f_i ∂/∂x_i + Σ u^(j+1) ∂/∂u^(j) be the total derivative, γ(t) its
+integral curve through p (x(t) the trajectory, u(t) = Σ u^(j) t^j/j!), and R the ring of power
+series in t.  A 1-form ω = Σ a_c dc along γ has coefficients a_c ∈ R, and its Lie derivative is
+
+    Lω = Σ_c (d a_c/dt) dc + Σ_c a_c d(Lc),   d(L x_i) = Σ_c' ∂f_i/∂c'(γ(t)) dc',   d(L u^(j)) = du^(j+1)
+
+(L commutes with d, Cartan's formula on the jet space; dy^(k+1) = L dy^(k)).  Let
+V_K = R-span{dy_i^(k) : k ≤ K}.  **Lemma.**  If Θ_K ⊂ V_K is a set of forms with
+(i) V_K = R-span Θ_K and (ii) the values Θ_K(0) linearly independent, then
+V_{K+1} = R-span(Θ_K ∪ {Lθ : θ ∈ Θ_K}); moreover dim V_K(p) = |Θ_K| and V_K(p) = span Θ_K(0).
+*Proof.* dy_i^(K) = Σ a_θ θ gives dy_i^(K+1) = Σ (L a_θ) θ + a_θ Lθ; conversely θ = Σ b ω with
+ω ∈ V_K gives Lθ = Σ (L b) ω + b Lω ∈ V_{K+1}.  The values at t = 0 span V_K(p) by (i), and are
+independent by (ii).  ∎  The candidates Lθ are reduced against the basis (subtracting R-multiples
+of basis forms, which leaves R-spans unchanged); a candidate that reduces to zero lies in the span
+(it adds nothing to the rank at p, as in the full Jacobian); one whose remainder has a coefficient
+c with value ≠ 0 at t = 0 is divided by that unit (pivot c, coefficient 1) and joins the basis —
+it is 0 at every earlier pivot, so (ii) holds.  A remainder that is ≠ 0 but vanishes at t = 0 can
+only occur at a non-generic point (its coefficients are functions on the jet space evaluated along
+γ: zero at a random point means zero); there :class:`DegeneratePoint` is raised and the caller uses
+the forward Taylor mode at that point, so the ranks are always those of the Jacobian at p.
+
+**Truncation.**  A form of level k is needed to order T−1−k (its value at t = 0 after T−1−k more
+derivatives); the series of ∂f_i/∂c are needed to order T−2−d(x_i), with d the distance from the
+outputs in the graph x_i → (coordinates of f_i), u^(j) → u^(j+1) (no form of level < d(c) has a
+coefficient at c).  The series of the trajectory are computed once, values only
+(:meth:`SparseTaylor.value_series`), all mod p = 2^61 − 1.
+
+For a chain or a strict-feedback chain the reduced basis form of level k is dx_(k+1): O(1)
+coefficients of length O(n) per level, O(n²) in all (besides the value series, O(n³) scalar
+products for a strict-feedback chain, in C-level loops).
+"""
+from __future__ import annotations
+
+from operator import mul
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import sympy
+
+from ..model import split_jet
+from .generic import PRIME, SingularPoint
+from .jets import ExplicitSystem
+from .series import NoSeries
+from .sparse_series import SparseTaylor
+
+Series = List[int]                  # coefficients mod PRIME, no trailing zeros ([] is 0)
+Form = Dict[int, Series]            # column -> coefficient series (nonzero)
+
+
+class DegeneratePoint(Exception):
+    """A reduced form vanishes at t = 0 without vanishing: the point is not generic for the
+    recursion (the caller computes the Jacobian at this point by the forward mode)."""
+
+
+def _inv(v: int) -> int:
+    v %= PRIME
+    if not v:
+        raise SingularPoint("division by zero")
+    return pow(v, PRIME - 2, PRIME)
+
+
+def _trim(s: Series) -> Series:
+    while s and not s[-1]:
+        s.pop()
+    return s
+
+
+def series_mul(a: Series, b: Series, n: int) -> Series:
+    """a·b truncated to n coefficients (Cauchy product mod p)."""
+    la, lb = len(a), len(b)
+    if not la or not lb or n <= 0:
+        return []
+    if la == 1:
+        c = a[0]
+        return _trim([c * x % PRIME for x in b[:n]])
+    if lb == 1:
+        c = b[0]
+        return _trim([c * x % PRIME for x in a[:n]])
+    br = b[::-1]
+    out = []
+    for k in range(min(n, la + lb - 1)):
+        lo, hi = max(0, k - lb + 1), min(k, la - 1)
+        out.append(sum(map(mul, a[lo:hi + 1], br[lb - 1 - k + lo:lb - k + hi])) % PRIME)
+    return _trim(out)
+
+
+def series_inverse(a: Series, n: int) -> Series:
+    """1/a to n coefficients (a[0] ≠ 0)."""
+    r = [_inv(a[0])]
+    if len(a) == 1:
+        return r
+    r0 = r[0]
+    for k in range(1, n):
+        hi = min(k, len(a) - 1)
+        r.append(-r0 * sum(map(mul, a[1:hi + 1], r[k - hi:k][::-1])) % PRIME)
+    return _trim(r)
+
+
+def _add_into(form: Form, c: int, s: Series, sign: int = 1) -> None:
+    """form[c] += sign·s (in place; a zero coefficient is removed)."""
+    if not s:
+        return
+    old = form.get(c)
+    if old is None:
+        form[c] = s if sign == 1 else [-x % PRIME for x in s]
+        return
+    if len(old) < len(s):
+        old.extend([0] * (len(s) - len(old)))
+    if sign == 1:
+        for k, x in enumerate(s):
+            old[k] = (old[k] + x) % PRIME
+    else:
+        for k, x in enumerate(s):
+            old[k] = (old[k] - x) % PRIME
+    if not _trim(old):
+        del form[c]
+
+
+class JetPlan:
+    """The symbolic part, computed once per system and outputs: the partial derivatives of the
+    right-hand sides and of the outputs with respect to the jet coordinates they contain."""
+
+    def __init__(self, system: ExplicitSystem, outputs: Sequence[sympy.Expr]):
+        self.system = system
+        self.outputs = [sympy.sympify(y) for y in outputs]
+        self._bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
+        self._states = set(system.states)
+        self.f_partials: List[List[Tuple[sympy.Symbol, sympy.Expr]]] = []
+        self.y_partials: List[List[Tuple[sympy.Symbol, sympy.Expr]]] = []
+
+    def prepare(self) -> None:
+        """Differentiate (once; call after the expressions were found rational)."""
+        if len(self.f_partials) != len(self.system.f):
+            self.f_partials = [self._partials(sympy.sympify(f)) for f in self.system.f]
+            self.y_partials = [self._partials(y) for y in self.outputs]
+
+    def _coordinate(self, s: sympy.Symbol) -> bool:
+        if s in self._states:
+            return True
+        base, k = split_jet(s)
+        return base in self._bases and k >= self._bases[base]
+
+    def _partials(self, e: sympy.Expr) -> List[Tuple[sympy.Symbol, sympy.Expr]]:
+        """(c, e) for the jet coordinates c of e: ∂e/∂c is taken on the evaluator's DAG."""
+        return [(s, e) for s in sorted((s for s in e.free_symbols if self._coordinate(s)),
+                                       key=lambda s: s.name)]
+
+
+def _distances(plan: JetPlan, index: Dict[sympy.Symbol, int], n_states: int, m: int, top: int):
+    """d(c) for the columns within ``top`` of the outputs (BFS; see the module docstring)."""
+    dist: Dict[int, int] = {}
+    frontier = sorted({index[s] for ps in plan.y_partials for s, _ in ps if s in index})
+    missing = any(s not in index for ps in plan.y_partials for s, _ in ps)
+    for c in frontier:
+        dist[c] = 0
+    d = 0
+    while frontier and d < top:
+        d += 1
+        nxt = []
+        for c in frontier:
+            if c < n_states:
+                succ = []
+                for s, _ in plan.f_partials[c]:
+                    if s not in index:
+                        missing = True
+                        continue
+                    succ.append(index[s])
+            else:
+                succ = [c + m] if c + m < len(index) else []
+            for c2 in succ:
+                if c2 not in dist:
+                    dist[c2] = d
+                    nxt.append(c2)
+        frontier = sorted(nxt)
+    return dist, missing
+
+
+class ReducedJets:
+    """Rows spanning V_0(p) ⊂ V_1(p) ⊂ … (see the module docstring), level by level.
+
+    ``order``, ``jet_depth`` and the coordinates are those of SparseTaylor (and so of SeriesEval):
+    rows[k] holds |Θ_k \\ Θ_(k−1)| rows, and span(rows[0..K]) = span(dy_i^(k)(p) : k ≤ K)."""
+
+    def __init__(self, plan: JetPlan, point, order: int, jet_depth: int):
+        self.plan = plan
+        self.ev = SparseTaylor(plan.system, point, order, jet_depth)    # raises NoSeries
+        self.ev.require(plan.outputs)
+        plan.prepare()
+        self.coords = self.ev.coords
+        self.T = order + 1
+        self.n = len(plan.system.states)
+        self.m = len(plan.system.inputs)
+        self._index = self.ev.index
+        self._rows: Dict[int, List[Tuple[int, Series]]] = {}
+
+    def _series(self) -> Tuple[List[Form], Dict[int, List[Tuple[int, Series]]]]:
+        """The output forms dy_i (level 0) and the rows of d(Lc) for the columns that need them."""
+        plan, T, index = self.plan, self.T, self._index
+        dist, _ = _distances(plan, index, self.n, self.m, T - 1)
+        targets: List[Tuple[sympy.Expr, Optional[sympy.Symbol], int]] = [(y, None, 0) for y in plan.outputs]
+        where = []
+        for i, ps in enumerate(plan.y_partials):
+            for s, d in ps:
+                if s not in index:
+                    raise NoSeries("input jet beyond the evaluated depth")
+                where.append(("y", i, index[s]))
+                targets.append((d, s, T - 1))
+        for c in sorted(dist):
+            if c >= self.n or T - 2 - dist[c] < 0:
+                continue
+            targets.append((self.plan.system.f[c], None, 0))    # the forward mode evaluates f_c at p
+            where.append(None)
+            for s, d in plan.f_partials[c]:
+                if s not in index:
+                    raise NoSeries("input jet beyond the evaluated depth")
+                where.append(("f", c, index[s]))
+                targets.append((d, s, T - 2 - dist[c]))
+        values = self.ev.value_series(targets)[len(plan.outputs):]
+        forms: List[Form] = [{} for _ in plan.outputs]
+        rows: Dict[int, List[Tuple[int, Series]]] = {}
+        for w, vals in zip(where, values):
+            if w is None:
+                continue
+            kind, i, c = w
+            s = _trim([v % PRIME for v in vals])
+            if not s:
+                continue
+            if kind == "y":
+                forms[i][c] = s
+            else:
+                rows.setdefault(i, []).append((c, s))
+        return forms, rows
+
+    def _lie(self, form: Form, n: int, rows) -> Form:
+        """L(form) to n coefficients (module docstring: derivative of the coefficients + d(Lc))."""
+        out: Form = {}
+        N = len(self.coords)
+        for c in sorted(form):
+            s = form[c]
+            _add_into(out, c, _trim([k * s[k] % PRIME for k in range(1, min(len(s), n + 1))]))
+            if c < self.n:
+                for c2, ms in rows.get(c, ()):
+                    _add_into(out, c2, series_mul(s, ms, n))
+            else:
+                if c + self.m >= N:
+                    raise NoSeries("input jet beyond the evaluated depth")
+                _add_into(out, c + self.m, s[:n])
+        return out
+
+    @staticmethod
+    def _reduce(form: Form, basis: List[Tuple[int, Form]], pos: Dict[int, int], n: int) -> None:
+        """Subtract R-multiples of basis forms, earliest pivot first, until no pivot column is
+        left in ``form`` (a basis form is 0 at every earlier pivot: no pivot comes back)."""
+        while True:
+            hits = [pos[c] for c in form if c in pos]
+            if not hits:
+                return
+            p, theta = basis[min(hits)]
+            coef = form.pop(p)
+            for c in sorted(theta):
+                if c != p:
+                    _add_into(form, c, series_mul(coef, theta[c], n), -1)
+
+    def level_rows(self) -> List[List[Dict[int, int]]]:
+        """rows[k] = the values at p of the new basis forms of level k, k = 0 .. T−1."""
+        forms, mrows = self._series()
+        basis: List[Tuple[int, Form]] = []
+        pos: Dict[int, int] = {}
+        out: List[List[Dict[int, int]]] = []
+        cands = forms
+        for k in range(self.T):
+            n = self.T - k
+            level: List[Form] = []
+            for phi in cands:
+                self._reduce(phi, basis, pos, n)
+                if not phi:
+                    continue
+                live = [c for c, s in phi.items() if s[0]]
+                if not live:
+                    raise DegeneratePoint(f"a reduced form of level {k} vanishes at the point")
+                p = max(live)
+                inv = series_inverse(phi[p], n)
+                theta = {c: (series_mul(s, inv, n) if c != p else [1]) for c, s in phi.items()}
+                theta = {c: s for c, s in theta.items() if s}
+                pos[p] = len(basis)
+                basis.append((p, theta))
+                level.append(theta)
+            out.append([{c: s[0] for c, s in sorted(t.items()) if s[0]} for t in level])
+            if k + 1 < self.T:
+                cands = [self._lie(t, n - 1, mrows) for t in level]
+        return out
+
+
+def reduced_jet_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, order: int,
+                     jet_depth: int, plan: Optional[JetPlan] = None):
+    """(coordinates, rows) with span(rows[0..K]) = span(dy_i^(k)(p) : k ≤ K) for K ≤ order, the
+    coordinates those of SparseTaylor(system, point, order, jet_depth)."""
+    ev = ReducedJets(plan or JetPlan(system, outputs), point, order, jet_depth)
+    return ev.coords, ev.level_rows()
