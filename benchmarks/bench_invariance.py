@@ -304,6 +304,34 @@ def slow_small_jobs(variants, table, tests):
                      for n, label, t, sec, v in slow]}
 
 
+def output_classes(theorem: str) -> str:
+    """The class of a derived ``flat`` by its theorem: static feedback linearizable, Goursat, Theorem 9
+    (single input), or other (x-flat search, prolongations, driftless criteria)."""
+    t = theorem.lower()
+    for key, name in (("gardner", "static_feedback_linearizable"), ("goursat", "goursat"),
+                      ("theorem 9", "theorem_9")):
+        if key in t:
+            return name
+    return "other"
+
+
+def derived_flat_outputs(variants, table):
+    """Issue 12 item 3: of the derived test's ``flat`` results on rewritten models, how many show a
+    certified flat output (not only the criterion's proof), per class of theorem."""
+    rewritten = {m.name for _, rewrites in variants for _, m, _ in rewrites if m is not None}
+    out = {}
+    for (name, _), entry in sorted(table.items()):
+        res = (entry.get("derived") or (None,))[0]
+        if name not in rewritten or not res or res.get("verdict") != "flat":
+            continue
+        c = out.setdefault(output_classes(res.get("theorem") or ""), {"flat": 0, "with_output": 0})
+        c["flat"] += 1
+        c["with_output"] += bool(res.get("flat_output"))
+    for c in out.values():
+        c["share"] = round(c["with_output"] / c["flat"], 4)
+    return out
+
+
 def code_state(commit=None):
     """HEAD and the files of flatcli/ with uncommitted changes (the checks change under us);
     ``commit`` when the code is a snapshot outside git (``--commit``)."""
@@ -386,6 +414,7 @@ def main(argv=None) -> int:
         "contradictions": contradictions, "wrong_verdicts": wrong, "lost_combined": lost,
         "skipped_implicit": skipped,
         "timings": timings(variants, table, tests, wall, rewrite_seconds, code),
+        "derived_flat_outputs_rewritten": derived_flat_outputs(variants, table),
     }
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     with open(a.out, "w") as fh:
@@ -395,6 +424,9 @@ def main(argv=None) -> int:
     slow = out["timings"]["rewritten_small_over_10s"]
     print(f"rewritten models with <= {SMALL_STATES} states, jobs over {SLOW_SECONDS:g} s: "
           + ", ".join(f"{t} {c}" for t, c in sorted(slow["count"].items())) + f" (of {slow['jobs']} jobs)")
+    print("derived flat results on rewrites with a certified flat output: "
+          + ", ".join(f"{k} {c['with_output']}/{c['flat']}"
+                      for k, c in sorted(out["derived_flat_outputs_rewritten"].items())))
     return 1 if contradictions or wrong else 0
 
 
