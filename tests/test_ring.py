@@ -250,3 +250,28 @@ def test_iterated_brackets_by_flow_series_equal_the_multiplied_out_brackets():
             full = RingField(Z.ring, Z.elems)
             assert vals == full.values_mod(pt) and jac == full.jacobian_mod(pt)
     assert any(any(col) for col in chain[-1].jacobian_mod(GenericPoint(4, 0)).values())
+
+
+def test_iterated_brackets_with_denominators_by_series_quotients_equal_the_multiplied_out_brackets():
+    # ad_A^k B for fields with denominators (a mass-matrix inverse, exp and sin atoms): the series
+    # quotients of kernel/ring_flows.py (RationalIteratedBrackets) give the values and Jacobians of
+    # the multiplied-out fractions; a single bracket [X0, g] is a chain of length 1 there
+    from flatcli.kernel.ring_fields import bracket_chain
+    th, w = sp.symbols("th w", real=True)
+    u1, u2 = sp.symbols("u1 u2", real=True)
+    f = [w, (u1 + sp.sin(th) * y) / (2 + sp.cos(th) ** 2), x * u2 / (1 + x ** 2 + y ** 2),
+         sp.exp(x) * u1 / (3 + y)]
+    s = ExplicitSystem((x, y, th, w), (u1, u2), tuple(f))
+    X0, V = system_distribution(s, system_manifold(s))
+    for base in V:
+        Z, chain = base, []
+        for k in range(3):
+            Z = lazy_bracket(X0, Z) if k % 2 == 0 else lazy_bracket(Z, X0)
+            chain.append(Z)
+        assert [bracket_chain(c)[2:] for c in chain] == [(1, 1), (2, -1), (3, -1)]
+        for idx in range(2):
+            pt = GenericPoint(4, idx)
+            for Z in chain:
+                jac, vals = Z.jacobian_mod(pt), Z.values_mod(pt)
+                full = RingField(Z.ring, Z.elems)
+                assert vals == full.values_mod(pt) and jac == full.jacobian_mod(pt)

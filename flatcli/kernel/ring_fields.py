@@ -24,7 +24,7 @@ from sympy.polys.rings import PolyElement
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, SingularPoint,
                       independent_in_order, rank_at)
 from .ring import DiffRing, NotInRing, gradient, point_key
-from .ring_flows import IteratedBrackets, NoFlow
+from .ring_flows import IteratedBrackets, NoFlow, RationalIteratedBrackets
 
 
 class RingField:
@@ -212,7 +212,7 @@ class RingField:
         """The Jacobian of a lazy iterated bracket ±ad_A^k B (:func:`bracket_chain`) from the Taylor
         series along the flow of A (:mod:`flatcli.kernel.ring_flows`), its values stored with it;
         None when the field is no such chain or the series do not apply."""
-        hit = self._chain_series(point, True)
+        hit = self._chain_series(point, True, 1)
         if hit is None:
             return None
         self._vals.setdefault(point_key(point), hit[0])
@@ -241,8 +241,13 @@ class RingField:
                     prog[1].longest if prog is not None and prog[0] is A and prog[1] is not None else 0)
             if prog is None or prog[0] is not A:
                 if not all(isinstance(e, PolyElement) for e in A.elems + B.elems if e):
-                    B._flows[(id(A), "program")] = (A, None)      # a denominator: multiplied out
-                    return None
+                    # a denominator: series quotients along the flow
+                    try:
+                        prog = (A, RationalIteratedBrackets(self.ring, A.elems, B.elems))
+                    except NoFlow:
+                        prog = (A, None)
+                    B._flows[(id(A), "program")] = prog
+                    return self._chain_series(point, jacobians, shortest)
                 JA = {}
                 for c, e in enumerate(A.elems):
                     if e:
@@ -307,18 +312,23 @@ def _cheap(F: RingField) -> bool:
 
 
 def bracket_chain(Z: RingField) -> Optional[Tuple[RingField, RingField, int, int]]:
-    """(A, B, k, sign) with Z = sign · ad_A^k B, k ≥ 2, for a lazy bracket whose every level
-    brackets with the same field A (either side), A and B cheap to multiply out (:func:`_cheap`);
-    None otherwise."""
+    """(A, B, k, sign) with Z = sign · ad_A^k B, k ≥ 2 (k = 1 when A or B has a denominator), for a
+    lazy bracket whose every level brackets with the same field A (either side), A and B cheap to
+    multiply out (:func:`_cheap`); None otherwise."""
     par = Z.parents
     if Z.has_elems() or par is None or isinstance(par[0], str):
         return None
-    if _cheap(par[0]):
-        A = par[0]
-    elif _cheap(par[1]):
-        A = par[1]
-    else:
+    walks = [_walk(Z, A) for A in par if _cheap(A)]
+    if not walks:
         return None
+    A, cur, k, sign = max(walks, key=lambda w: w[2])       # the longer chain (the first on a tie)
+    if not _cheap(cur) or (k < 2 and not (k == 1 and _has_denominator(A, cur))):
+        return None         # [A, B] of cheap polynomial fields: multiplied out at little cost
+    return A, cur, k, sign
+
+
+def _walk(Z: RingField, A: RingField) -> Tuple[RingField, RingField, int, int]:
+    """(A, B, k, sign): Z = sign · ad_A^k B with B not a bracket with A."""
     k, sign, cur = 0, 1, Z
     while cur.parents is not None and not isinstance(cur.parents[0], str):
         P, Q = cur.parents
@@ -329,9 +339,15 @@ def bracket_chain(Z: RingField) -> Optional[Tuple[RingField, RingField, int, int
         else:
             break
         k += 1
-    if k < 2 or not _cheap(cur):
-        return None         # [A, B] of cheap fields: multiplied out at little cost
     return A, cur, k, sign
+
+
+def _has_denominator(A: RingField, B: RingField) -> bool:
+    """Whether A and B have their components at hand and one of them is a fraction: multiplying out
+    even one bracket [A, B] adds and cancels fractions, the series quotients of :mod:`.ring_flows`
+    do not (a lazy A or B is not multiplied out to find out)."""
+    return A.has_elems() and B.has_elems() and any(e and not isinstance(e, PolyElement)
+                                                   for F in (A, B) for e in F.elems)
 
 
 def _reduced_columns(acc: Dict[int, Dict[int, int]]) -> Dict[int, Dict[int, int]]:

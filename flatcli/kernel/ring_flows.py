@@ -25,11 +25,11 @@ caller multiplies out as before).
 """
 from __future__ import annotations
 
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from sympy.polys.rings import PolyElement
 
-from .generic import PRIME
+from .generic import PRIME, SingularPoint
 
 Jacobian = Dict[int, Dict[int, int]]     # {coordinate a: {component c: ∂Z^c/∂coords[a]}} mod p
 
@@ -181,30 +181,7 @@ class IteratedBrackets:
                     gser[g][k + 1] = [x * inv % PRIME for x in _poly_coeff(terms, nodes, gser, k, width)]
         zs = {c: [_poly_coeff(t, nodes, gser, k, width) for k in range(T)] for c, t in self.comp_B.items()}
         Js = {ca: [_poly_coeff(t, nodes, gser, k, width) for k in range(T)] for ca, t in self.comp_J.items()}
-        out = [_read(zs, S, self.N)]
-        for k in range(1, K + 1):
-            L = T - k                       # coefficients of z_k
-            nz: Dict[int, list] = {}
-            for c in sorted(set(zs) | set(self.by_row)):
-                ser = []
-                zc = zs.get(c)
-                for j in range(L):
-                    acc = [(j + 1) * x for x in zc[j + 1]] if zc is not None else [0] * width
-                    for a, ca in self.by_row.get(c, ()):
-                        za = zs.get(a)
-                        if za is None:
-                            continue
-                        neg = [0] * width
-                        Jser = Js[ca]
-                        for i in range(j + 1):
-                            _dual_mul_acc(neg, Jser[i], za[j - i])
-                        acc = [u - v for u, v in zip(acc, neg)]
-                    ser.append([u % PRIME for u in acc])
-                if any(any(x) for x in ser):
-                    nz[c] = ser
-            zs = nz
-            out.append(_read(zs, S, self.N))
-        return out
+        return _bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)
 
 
     def _values(self, point, K: int) -> List[tuple]:
@@ -266,3 +243,189 @@ def _read(zs: Dict[int, list], S: Sequence[int], N: int) -> Tuple[tuple, Jacobia
             if v[s + 1]:
                 jac.setdefault(a, {})[c] = v[s + 1]
     return tuple(values), jac
+
+
+def _bracket_recurrence(zs: Dict[int, list], Js: Dict[tuple, list], by_row: Dict[int, list], S: Sequence[int],
+                        N: int, K: int, width: int) -> List[Tuple[tuple, Jacobian]]:
+    """[(values, Jacobian)] of z_0 = B, …, z_K from the series of z_0 = B(x(t)) and DA(x(t)) (K + 1
+    coefficients each, dual numbers of ``width``): z_(k+1) = z_k' − DA·z_k (module docstring)."""
+    T = K + 1
+    out = [_read(zs, S, N)]
+    for k in range(1, K + 1):
+        L = T - k                       # coefficients of z_k
+        nz: Dict[int, list] = {}
+        for c in sorted(set(zs) | set(by_row)):
+            ser = []
+            zc = zs.get(c)
+            for j in range(L):
+                acc = [(j + 1) * x for x in zc[j + 1]] if zc is not None else [0] * width
+                for a, ca in by_row.get(c, ()):
+                    za = zs.get(a)
+                    if za is None:
+                        continue
+                    neg = [0] * width
+                    Jser = Js[ca]
+                    for i in range(j + 1):
+                        _dual_mul_acc(neg, Jser[i], za[j - i])
+                    acc = [u - v for u, v in zip(acc, neg)]
+                ser.append([u % PRIME for u in acc])
+            if any(any(x) for x in ser):
+                nz[c] = ser
+        zs = nz
+        out.append(_read(zs, S, N))
+    return out
+
+
+def _parts(el) -> Tuple[PolyElement, Optional[PolyElement]]:
+    """(numerator, denominator or None) of a ring element."""
+    return (el, None) if isinstance(el, PolyElement) else (el.numer, el.denom)
+
+
+def _dual_quotient(num: list, den: list, q: list, k: int, width: int) -> list:
+    """Coefficient k of the series q = num/den (dual numbers; q known below k, den[0] invertible):
+    q_k = (num_k − Σ_(j=1..k) den_j q_(k−j)) / den_0."""
+    acc = list(num)
+    for j in range(1, k + 1):
+        neg = [0] * width
+        _dual_mul_acc(neg, den[j], q[k - j])
+        acc = [u - v for u, v in zip(acc, neg)]
+    d0 = den[0]
+    if d0[0] % PRIME == 0:
+        raise SingularPoint("a denominator vanishes along the flow's base point")
+    iv = pow(d0[0], PRIME - 2, PRIME)
+    r0 = acc[0] * iv % PRIME
+    return [r0] + [(acc[i] - r0 * d0[i]) * iv % PRIME for i in range(1, width)]
+
+
+class RationalIteratedBrackets:
+    """:class:`IteratedBrackets` for fields whose components have denominators (a Lagrangian model's
+    mass matrix inverse, a rewritten model's Jacobian determinant): every element N/D is the
+    series quotient of the series of N and D along the flow, q_k = (N_k − Σ_(j≥1) D_j q_(k−j))/D_0
+    (exact in GF(p) at points where D ≠ 0, else SingularPoint), and the Jacobian of A is
+    ∂_a(N/D) = (∂_a N − (N/D) ∂_a D)/D from the polynomial partials of N and D, so no fraction is
+    ever differentiated or cancelled symbolically.  The generators move by
+    gen_g' = Σ_a mult(a, g)·A_a (the ring's chain rule, ``R.chain_rules()``).  Same interface and
+    values as :class:`IteratedBrackets` (the identities are those of its module docstring)."""
+
+    def __init__(self, R, A: Sequence, B: Sequence):
+        self.R = R
+        N = self.N = len(R.coords)
+        rules = R.chain_rules()
+        trie = self.trie = _Products()
+
+        def rational(el):
+            num, den = _parts(el)
+            return _compile(R, num, trie), (_compile(R, den, trie) if den is not None else None)
+        moving = [a for a in range(N) if A[a]]
+        self.comp_A = {a: rational(A[a]) for a in moving}
+        self.comp_B = {c: rational(B[c]) for c in range(N) if B[c]}
+        self.comp_J: Dict[Tuple[int, int], tuple] = {}
+        need = set()
+        for e in [A[a] for a in moving] + [e for e in B if e]:
+            for p in _parts(e):
+                if p is not None:
+                    need |= _generators_of(p)
+        for c in moving:
+            num, den = _parts(A[c])
+            for a in R.coordinates_of(A[c]):
+                dn = R.partial(num, a)
+                dd = R.partial(den, a) if den is not None else R.zero
+                if dn or dd:
+                    self.comp_J[(c, a)] = (_compile(R, dn, trie), _compile(R, dd, trie))
+                    need |= _generators_of(dn) | _generators_of(dd)
+        # gen_g' = Σ_a mult · A_a over the coordinates a whose chain rule names g
+        self.rhs: Dict[int, List[Tuple[Optional[list], int]]] = {}
+        todo = sorted(need)
+        while todo:
+            g = todo.pop()
+            terms = []
+            for a in moving:
+                for gg, mult in rules[a]:
+                    if gg == g:
+                        terms.append((None if mult == 1 else _compile(R, mult, trie), a))
+                        if mult != 1:
+                            for h in sorted(_generators_of(mult) - need):
+                                need.add(h)
+                                todo.append(h)
+            if terms:
+                self.rhs[g] = terms
+        self.need = sorted(need)
+        self.rules = rules
+        self.S = sorted({a for a in range(N) for g, _ in rules[a] if g in need})
+        self.longest = 0
+        self.by_row: Dict[int, List[Tuple[int, int]]] = {}
+        for (c, a) in self.comp_J:
+            self.by_row.setdefault(c, []).append((a, (c, a)))
+
+    def run(self, point, K: int, jacobians: bool = True) -> List[Tuple[tuple, Jacobian]]:
+        """As :meth:`IteratedBrackets.run` (without ``jacobians``: dual numbers of width 1)."""
+        self.longest = max(self.longest, K)
+        R, trie = self.R, self.trie
+        S = self.S if jacobians else []
+        width = len(S) + 1
+        T = K + 1
+        vals = R.generator_values_mod(point)
+        gser: Dict[int, list] = {}
+        for g in self.need:
+            c0 = [0] * width
+            c0[0] = vals[g]
+            for s, a in enumerate(S):
+                for gg, mult in self.rules[a]:
+                    if gg == g:
+                        c0[s + 1] = (c0[s + 1] + (1 if mult == 1 else R.value_mod(mult, point))) % PRIME
+            gser[g] = [c0] + [[0] * width for _ in range(T - 1)]
+        nodes: List[list] = [gser[g] if par < 0 else [None] * T for par, g in zip(trie.parent, trie.gen)]
+        one = [[1] + [0] * (width - 1)] + [[0] * width for _ in range(T - 1)]
+
+        def series_of(terms, k):
+            return _poly_coeff(terms, nodes, gser, k, width) if terms is not None else one[k]
+        qA: Dict[int, list] = {a: [] for a in self.comp_A}
+        dA: Dict[int, list] = {a: [] for a in self.comp_A}
+        mults: Dict[int, list] = {}
+        for k in range(T):
+            for i, (par, g) in enumerate(zip(trie.parent, trie.gen)):
+                if par < 0:
+                    continue
+                acc = [0] * width
+                P, G = nodes[par], gser[g]
+                for j in range(k + 1):
+                    _dual_mul_acc(acc, P[j], G[k - j])
+                nodes[i][k] = [a % PRIME for a in acc]
+            for a, (nt, dt) in self.comp_A.items():
+                dA[a].append(series_of(dt, k))
+                qA[a].append(_dual_quotient(series_of(nt, k), dA[a], qA[a], k, width))
+            if k + 1 < T:
+                inv = pow(k + 1, PRIME - 2, PRIME)
+                for g, terms in self.rhs.items():
+                    acc = [0] * width
+                    for mt, a in terms:
+                        ms = mults.setdefault(id(mt), [])
+                        while len(ms) <= k:
+                            ms.append(series_of(mt, len(ms)))
+                        for j in range(k + 1):
+                            _dual_mul_acc(acc, ms[j], qA[a][k - j])
+                    gser[g][k + 1] = [x * inv % PRIME for x in acc]
+        zs: Dict[int, list] = {}
+        for c, (nt, dt) in self.comp_B.items():
+            den = [series_of(dt, k) for k in range(T)]
+            q: list = []
+            for k in range(T):
+                q.append(_dual_quotient(series_of(nt, k), den, q, k, width))
+            zs[c] = q
+        Js: Dict[tuple, list] = {}
+        for (c, a), (dnt, ddt) in self.comp_J.items():
+            # ∂_a A^c = (∂_a N − q ∂_a D)/D
+            num = []
+            dd = [_poly_coeff(ddt, nodes, gser, j, width) for j in range(T)] if ddt else []
+            for k in range(T):
+                acc = list(_poly_coeff(dnt, nodes, gser, k, width))
+                for j in range(k + 1 if dd else 0):
+                    neg = [0] * width
+                    _dual_mul_acc(neg, qA[c][k - j], dd[j])
+                    acc = [u - v for u, v in zip(acc, neg)]
+                num.append([u % PRIME for u in acc])
+            q = []
+            for k in range(T):
+                q.append(_dual_quotient(num[k], dA[c], q, k, width))
+            Js[(c, a)] = q
+        return _bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)
