@@ -189,3 +189,31 @@ def test_phases_with_odd_denominators_are_exact_and_consistent():
             pass
         else:
             raise AssertionError("exp(z/27) has no unique value in GF(p)")
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.integers(min_value=-4, max_value=4), min_size=4, max_size=4),
+       st.sampled_from([sp.tan, sp.sinh, sp.cosh, sp.tanh, sp.exp, sp.cos]))
+def test_the_rational_and_the_modular_walks_agree(c, f):
+    """One walk (kernel/tree_eval.py) in two fields: the GF(p) value at the reduction of a point
+    is the reduction of the rational value there, for sums, products, powers and atoms."""
+    from flatcli.kernel.generic import reduce_fraction
+    from flatcli.kernel.modular import evaluate_mod
+    e = c[0] * x ** 3 / (1 + y ** 2) + c[1] * f(th) * x + c[2] * sp.Rational(1, 3) * (x - y) ** -2 + c[3] * f(x) ** 2
+    for i in range(4):
+        p = GenericPoint(2, i)
+        try:
+            q = evaluate_exact(e, p)
+        except SingularPoint:
+            continue
+        assert evaluate_mod(e, p.reduced()) == reduce_fraction(q)
+
+
+def test_numeric_echelon_keeps_zero_rows_at_the_bottom():
+    from flatcli.kernel.generic import PointMatrix, row_echelon
+    import mpmath
+    rows = [[mpmath.mpf(1), mpmath.mpf(2)], [mpmath.mpf(2), mpmath.mpf(4) + mpmath.mpf(10) ** -50]]
+    red, piv = row_echelon(PointMatrix(rows, False))
+    assert piv == [0] and len(red) == 2 and red[1] == [0, 0]
+    red, piv = row_echelon(PointMatrix([[Fraction(0), Fraction(3)], [Fraction(2), Fraction(1)]], True))
+    assert piv == [0, 1] and red == [[1, 0], [0, 1]]

@@ -14,7 +14,8 @@ from flatcli.kernel.modular import evaluate_mod, value_gradient_mod
 from flatcli.kernel.integrals import ansatz_first_integrals, dictionary
 from flatcli.kernel.jets import TIME, ExplicitSystem
 from flatcli.kernel.ring import try_ring
-from flatcli.kernel.tower import Tower, atan_normal, log_parts, primitives_independent, root_mod
+from flatcli.kernel.tower import atan_decomposition, log_parts, primitives_independent, root_mod
+from flatcli.kernel.tower_args import reference_value
 
 x, y, z, u = sp.symbols("x y z u")
 SMALL = st.integers(min_value=1, max_value=6)
@@ -94,29 +95,68 @@ def test_independent_atoms_are_never_identified(a, b):
     assert not exact_zero(sp.atan(x) - a * sp.atan(y) - b)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(SMALL, SMALL)
-def test_dependent_primitives_never_get_independent_values(a, b):
-    """atan(x) + atan(1/x) = ±π/2, atan a + atan b = atan((a + b)/(1 − ab)) (mod π): the tower
-    must refuse to give them independent values (the oracle then falls back to numbers)."""
+def test_dependent_atans_are_merged_into_independent_generators(a, b):
+    """atan(p) and atan(1/p), atan p + atan y and atan((p + y)/(1 − p y)) are dependent: the tower
+    writes them in the same canonical generators arg g (kernel/tower_args.py), which are
+    independent (rank of their gradients), and the identities among them hold exactly."""
     p = a * x + b
     assert not primitives_independent(tuple(sorted([("atan", p), ("atan", 1 / p)], key=sp.srepr)))
-    q = (p + y) / (1 - p * y)
-    dependent = (("atan", atan_normal(q)[1]), ("atan", p), ("atan", y))
-    assert not primitives_independent(tuple(sorted(dependent, key=sp.srepr)))
-    assert primitives_independent((("atan", p), ("atan", y)))
-    assert primitives_independent((("atan", p), ("log", 1 + p ** 2)))
-    t = Tower(0, 0)
-    t.primitive("atan", p)
-    with pytest.raises(NotExact):
-        t.primitive("atan", atan_normal(1 / p)[1])
+    phis = {g for t in (p, 1 / p, (p + y) / (1 - p * y), y) for g, _ in atan_decomposition(t)[0]}
+    assert primitives_independent(tuple(sorted((("arg", g) for g in phis), key=sp.srepr)))
+    assert len(phis) == 2
+    assert exact_zero(sp.diff(sp.atan(p) + sp.atan(1 / p), x))
+    assert exact_zero(sp.atan(p) + sp.atan(y) - sp.atan((p + y) / (1 - p * y)) - sp.pi * _branch(p, y))
+    assert not exact_zero(sp.atan(p) + sp.atan(1 / p) - sp.atan(y) - sp.atan(1 / y) - sp.pi / 2)
 
 
-def test_identity_of_dependent_atans_is_decided_numerically_not_by_random_values():
+def _branch(p, y) -> int:
+    """atan p + atan y − atan((p + y)/(1 − p y)) ∈ πZ at the reference point (kernel/tower_args.py)."""
+    ref = {s: sp.Rational(reference_value(s).numerator, reference_value(s).denominator) for s in (x, y)}
+    pv, yv = p.xreplace(ref), y.xreplace(ref)
+    return round(float((sp.atan(pv) + sp.atan(yv) - sp.atan((pv + yv) / (1 - pv * yv))) / sp.pi))
+
+
+@settings(max_examples=25, deadline=None)
+@given(SMALL, SMALL, st.sampled_from(["atan", "log", "sqrt", "exp"]))
+def test_identities_among_merged_atoms_vanish_at_every_point(a, b, kind):
+    """An identity among dependent atoms is exactly 0 at every point where it is read (not only
+    generically), and a perturbed one is non-zero at some point."""
+    p = a * x + b
+    identity, wrong = {
+        "atan": (sp.atan(p) + sp.atan(1 / p) - sp.pi / 2, sp.atan(p) + sp.atan(1 / p) - sp.pi / 3),
+        "log": (sp.log(p ** 2) - 2 * sp.log(p), sp.log(p ** 2) - sp.log(p)),
+        "sqrt": (sp.sqrt(x) * sp.sqrt(x * y) - x * sp.sqrt(y), sp.sqrt(x) * sp.sqrt(x * y) - sp.sqrt(x) * y),
+        "exp": (sp.exp(p) * sp.exp(2 * p) - sp.exp(3 * p), sp.exp(p) * sp.exp(2 * p) - sp.exp(2 * p)),
+    }[kind]
+    assert set(values_at(identity, 6)) == {0}
+    assert any(values_at(wrong, 6))
+
+
+def test_constants_of_the_tower_are_exact():
+    """Machin's formula, atan(1/2) + atan(1/3) = π/4, π itself; a false one is not an identity."""
+    assert exact_zero(4 * sp.atan(sp.Rational(1, 5)) - sp.atan(sp.Rational(1, 239)) - sp.pi / 4)
+    assert exact_zero(sp.atan(sp.Rational(1, 2)) + sp.atan(sp.Rational(1, 3)) - sp.pi / 4)
+    assert not exact_zero(sp.atan(sp.Rational(1, 2)) - sp.atan(sp.Rational(1, 3)))
+    assert not exact_zero(sp.pi * x - 3 * x)
+    assert exact_zero(sp.exp(sp.atan(x)) * sp.exp(sp.atan(1 / x)) - sp.exp(sp.pi / 2))
+
+
+def test_cosine_of_an_atan_is_algebraic_and_never_a_random_circle_point():
+    """cos(2 atan x) = (1 − x²)/(1 + x²): exp(i·c·arg g) is algebraic, so it is not given an
+    independent circle point (numbers decide it, correctly)."""
+    o = GenericOracle(seed=1)
+    assert o.is_zero(sp.cos(2 * sp.atan(x)) * (1 + x ** 2) - (1 - x ** 2))
+    assert o.numeric_fallbacks > 0
+
+
+def test_identity_of_dependent_atans_is_decided_exactly():
     o = GenericOracle(seed=1)
     pos = sp.Symbol("w", positive=True)
     assert o.is_zero(sp.atan(pos) + sp.atan(1 / pos) - sp.pi / 2)
-    assert o.numeric_fallbacks > 0
+    assert not o.is_zero(sp.atan(pos) + sp.atan(1 / pos) - sp.pi / 4)
+    assert o.numeric_fallbacks == 0
 
 
 def test_log_normalization():

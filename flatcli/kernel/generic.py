@@ -13,8 +13,8 @@ expanded exactly (angle addition; ``exp(2q) = exp(q)²``).  In GF(p) the
 elementary atoms log, atan and radicals are generators of the differential-field
 tower of :mod:`flatcli.kernel.tower` (issue 19), exact as well; over Q, where they
 have no value, a matrix is read at the reduction mod p of the same rational point
-(:class:`ReducedPoint`, values :class:`ModP`).  Anything else (``sin(q²)``, ``pi``
-in an argument, a dependent set of primitives, cube roots) makes the whole
+(:class:`ReducedPoint`, values :class:`ModP`).  Anything else (``sin(q²)``, ``pi/3``
+in an argument, cube roots, √3) makes the whole
 evaluation fall back to 60-digit floating point at a consistent real point,
 where "zero" means below 1e-40 relative to the inputs' scale.
 
@@ -33,7 +33,9 @@ import mpmath
 import sympy
 
 from . import deadline
-from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cpow_mod, evaluate_mod
+from .field_echelon import reduced_row_echelon
+from .tree_eval import TreeEvaluator
+from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cmul, cpow, cpow_mod, evaluate_mod
 from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, atan_mod, log_mod,  # noqa: F401
                     power_mod, rational_reconstruction, reduce_fraction, split_log_terms)
 
@@ -218,23 +220,6 @@ class ReducedPoint(GenericPoint):
 # exact evaluation
 
 
-def _cmul(a, b):
-    return (a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
-
-
-def _cpow(z, k):
-    if k < 0:
-        z = (z[0], -z[1])          # unit modulus: the inverse is the conjugate
-        k = -k
-    out = (Fraction(1), Fraction(0))
-    while k:
-        if k & 1:
-            out = _cmul(out, z)
-        z = _cmul(z, z)
-        k >>= 1
-    return out
-
-
 def _integer_linear(arg: sympy.Expr) -> Optional[List[Tuple[sympy.Symbol, int]]]:
     """arg = Σ k_i q_i with integer k_i and symbols q_i, or None."""
     terms = []
@@ -273,7 +258,7 @@ def unit_complex_q(arg: sympy.Expr, point: GenericPoint):
         r = HALF_PI_ROTATION[int(q) % 4]
         z = (Fraction(r[0]), Fraction(r[1]))
     for sym, k in terms:
-        z = _cmul(z, _cpow(point.circle(sym), k))
+        z = cmul(z, cpow(point.circle(sym), k))
     return z
 
 
@@ -313,69 +298,52 @@ def _root(v: Fraction, q: int) -> Fraction:
 def evaluate_exact(expr: sympy.Expr, point: GenericPoint, _memo: Optional[dict] = None) -> Fraction:
     """Exact value of ``expr`` at ``point`` (raises NotExact / SingularPoint)."""
     memo = {} if _memo is None else _memo
-    return _ev(sympy.sympify(expr), point, memo)
+    return QEvaluator(point, memo).value(sympy.sympify(expr))
 
 
-def _ev(e, point, memo):
-    hit = memo.get(e)
-    if hit is not None:
-        return hit
-    if e.is_Rational:
-        v = Fraction(int(e.p), int(e.q))
-    elif e.is_Symbol:
-        v = point.value(e)
-    elif e.is_Add:
-        v = Fraction(0)
-        for a in e.args:
-            v += _ev(a, point, memo)
-    elif e.is_Mul:
-        v = Fraction(1)
-        for a in e.args:
-            v *= _ev(a, point, memo)
-    elif e.is_Pow:
-        b, x = e.args
-        if x.is_Integer:
-            bv = _ev(b, point, memo)
-            if bv == 0 and x < 0:
-                raise SingularPoint(f"division by zero in {e}")
-            v = bv ** int(x)
-        elif x.is_Rational:
-            bv = _ev(b, point, memo)
-            if bv == 0 and x < 0:
-                raise SingularPoint(f"division by zero in {e}")
-            v = _root(bv, int(x.q)) ** int(x.p)
-        elif b == sympy.E:
-            v = exp_value_q(x, point)
-        else:
-            raise NotExact(f"power {e}")
-    elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
-        v = trig_from_unit(e, *unit_complex_q(e.args[0], point))
-    elif isinstance(e, sympy.exp):
-        v = exp_value_q(e.args[0], point)
-    elif isinstance(e, (sympy.sinh, sympy.cosh, sympy.tanh)):
-        ep = exp_value_q(e.args[0], point)
-        em = 1 / ep
-        if isinstance(e, sympy.sinh):
-            v = (ep - em) / 2
-        elif isinstance(e, sympy.cosh):
-            v = (ep + em) / 2
-        else:
-            v = (ep - em) / (ep + em)
-    elif isinstance(e, sympy.Abs):
-        v = abs(_ev(e.args[0], point, memo))
-    elif isinstance(e, sympy.sign):
-        a = _ev(e.args[0], point, memo)
-        v = Fraction((a > 0) - (a < 0))
-    elif e.is_Float:
-        v = Fraction(str(e))
-    else:
+class QEvaluator(TreeEvaluator):
+    """The walk of :class:`flatcli.kernel.tree_eval.TreeEvaluator` over Q: coordinates by
+    ``point.value``, sin/cos/exp of integer combinations of coordinates by the point's rational
+    circle and exponential values, rational roots when they exist, Abs and sign."""
+    __slots__ = ()
+
+    def fraction(self, p: int, q: int):
+        """The Fraction p/q."""
+        return Fraction(p, q)
+
+    def symbol(self, e):
+        """The point's rational value of a coordinate or parameter."""
+        return self.point.value(e)
+
+    def div(self, a, b):
+        """a / b over Q."""
+        if b == 0:
+            raise SingularPoint("division by zero (a pole)")
+        return Fraction(a) / b
+
+    def exp_value(self, arg):
+        """exp of an integer combination of coordinates (:func:`exp_value_q`)."""
+        return exp_value_q(arg, self.point)
+
+    def unit(self, arg):
+        """(cos, sin) of an integer combination of coordinates plus a multiple of π/2 (:func:`unit_complex_q`)."""
+        return unit_complex_q(arg, self.point)
+
+    def root(self, b, x):
+        """b**x when the rational root exists (:func:`_root`), else NotExact."""
+        bv = self.value(b)
+        if bv == 0 and x < 0:
+            raise SingularPoint(f"division by zero in {b}**{x}")
+        return _root(bv, int(x.q)) ** int(x.p)
+
+    def other(self, e):
+        """Abs and sign of a rational value."""
+        if isinstance(e, sympy.Abs):
+            return abs(self.value(e.args[0]))
+        if isinstance(e, sympy.sign):
+            a = self.value(e.args[0])
+            return Fraction((a > 0) - (a < 0))
         raise NotExact(f"{type(e).__name__}")
-    memo[e] = v
-    return v
-
-
-# ----------------------------------------------------------------------------
-# numeric fallback: one consistent real point, 60 digits
 
 
 def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERIC_DIGITS) -> mpmath.mpf:
@@ -427,7 +395,8 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
         except NotExact:
             memo = {}
     try:
-        return PointMatrix([[_ev(sympy.sympify(x), point, memo) for x in row] for row in entries], True)
+        ev = QEvaluator(point, memo).value
+        return PointMatrix([[ev(sympy.sympify(x)) for x in row] for row in entries], True)
     except NotExact:
         pass
     try:        # the tower's atoms (log, atan, radicals) at the reduction of the same rational point
@@ -533,38 +502,20 @@ def independent_in_order(rows: Sequence[Sequence[int]], order: Sequence[int], p:
 
 
 def _row_echelon(m: PointMatrix) -> Tuple[List[list], List[int]]:
-    rows = [list(r) for r in m.rows]
-    if not rows:
-        return rows, []
-    ncols = len(rows[0])
-    scale = 1
-    if not m.exact:
-        scale = max([abs(x) for r in rows for x in r] + [1])
-    pivots: List[int] = []
-    r = 0
-    for c in range(ncols):
-        if r == len(rows):
-            break
-        best = None
-        for i in range(r, len(rows)):
-            if not _is_zero_value(rows[i][c], m.exact, scale):
-                if m.exact:
-                    best = i
-                    break
-                if best is None or abs(rows[i][c]) > abs(rows[best][c]):
-                    best = i
-        if best is None:
-            continue
-        rows[r], rows[best] = rows[best], rows[r]
-        piv = rows[r][c]
-        rows[r] = [x / piv for x in rows[r]]
-        for i in range(len(rows)):
-            if i != r and not _is_zero_value(rows[i][c], m.exact, scale):
-                f = rows[i][c]
-                rows[i] = [a - f * b for a, b in zip(rows[i], rows[r])]
-        pivots.append(c)
-        r += 1
-    return rows, pivots
+    """Gauss-Jordan over Q, or in floats with the zero threshold of :func:`_is_zero_value` and
+    partial pivoting (:func:`flatcli.kernel.field_echelon.reduced_row_echelon`); zero rows are
+    kept at the bottom."""
+    if not m.rows:
+        return [], []
+    if m.exact:
+        rows, pivots = reduced_row_echelon(m.rows)
+        zero = Fraction(0)
+    else:
+        scale = max([abs(x) for r in m.rows for x in r] + [1])
+        rows, pivots = reduced_row_echelon(m.rows, lambda x: _is_zero_value(x, False, scale), abs)
+        zero = mpmath.mpf(0)
+    ncols = len(m.rows[0])
+    return rows + [[zero] * ncols for _ in range(len(m.rows) - len(rows))], pivots
 
 
 def _equilibrated(m: PointMatrix) -> PointMatrix:

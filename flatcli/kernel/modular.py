@@ -10,11 +10,13 @@ from __future__ import annotations
 import functools
 import math
 from fractions import Fraction
-from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from .tower import PRIME, NotExact, SingularPoint, atan_mod, log_mod, power_mod, split_log_terms
+from .tree_eval import TreeEvaluator
+from .tower import (PRIME, NotExact, SingularPoint, atan_decomposition, atan_mod, log_mod, log_parts, power_mod,
+                    split_log_terms)
 
 if TYPE_CHECKING:          # annotations only: generic imports this module
     from .generic import GenericPoint
@@ -39,76 +41,140 @@ def _inv(v: int) -> int:
     return pow(v, PRIME - 2, PRIME)
 
 
-def _cmul_mod(a, b):
-    return ((a[0] * b[0] - a[1] * b[1]) % PRIME, (a[0] * b[1] + a[1] * b[0]) % PRIME)
+def cmul(a, b, mod: Optional[int] = None):
+    """The product of complex numbers a = (re, im), b over Q, or in GF(p)[i] when ``mod`` is p."""
+    re, im = a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]
+    return (re % mod, im % mod) if mod else (re, im)
 
 
-def cpow_mod(z, k):
-    """z**k for z = (re, im) in GF(p)[i] by square-and-multiply (k < 0: powers of the conjugate,
-    the inverse of a point of the unit circle).
-    """
+def cpow(z, k: int, mod: Optional[int] = None):
+    """z**k for a point z = (re, im) of the unit circle by square-and-multiply, over Q or in
+    GF(p)[i] (``mod``); k < 0: powers of the conjugate, the inverse of a point of the circle."""
     if k < 0:
-        z = (z[0], -z[1] % PRIME)
+        z = (z[0], -z[1] % mod if mod else -z[1])
         k = -k
     out = (1, 0)
     while k:
         if k & 1:
-            out = _cmul_mod(out, z)
-        z = _cmul_mod(z, z)
+            out = cmul(out, z, mod)
+        z = cmul(z, z, mod)
         k >>= 1
     return out
 
 
-def _admissible_factor(f: sympy.Expr) -> Optional[bool]:
+def cpow_mod(z, k):
+    """z**k in GF(p)[i] (:func:`cpow`)."""
+    return cpow(z, k, PRIME)
+
+
+def _admissible_factor(f: sympy.Expr, placeholders) -> Optional[bool]:
     """True for a transcendental atom allowed in a phase term (sin/cos/tan/exp to the power 1:
     its own value at the point is exact and consistent, constants inside included), False for a
-    power of a coordinate, None otherwise."""
+    power of a coordinate or of a tower generator (a placeholder of :func:`canonical_phase`),
+    None otherwise."""
     if f.is_Symbol or (f.is_Pow and f.args[0].is_Symbol and f.args[1].is_Rational and f.args[1] != 0):
         return False                # a (Laurent-Puiseux) monomial: distinct ones are independent modulo constants
-    if isinstance(f, (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)) and f.args[0].free_symbols:
-        return True
+    if isinstance(f, (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)) and \
+            f.args[0].free_symbols - placeholders.keys():
+        return True                 # (log, atan: outside the tower, kept as atoms of their own)
     return None
 
 
+def _placeholder(kind: str, item) -> sympy.Symbol:
+    name = sympy.srepr(item) if isinstance(item, sympy.Basic) else repr(item)
+    return sympy.Symbol(f"<{kind}:{name}>")
+
+
 @functools.lru_cache(maxsize=4096)
-def phase_terms(arg: sympy.Expr) -> Tuple[int, Tuple[Tuple[str, Optional[sympy.Symbol], int], ...]]:
+def canonical_phase(arg: sympy.Expr):
+    """(arg', {placeholder: kind}): arg with every log, atan and π replaced by the canonical
+    generators of the tower (kernel/tower.py, kernel/tower_args.py) as placeholder symbols:
+    log b = Σ c·log|f| + Σ c·log p + g, atan a = Σ n·arg g* + Σ f_p·Arg π_p + r·π.  Merged atoms
+    (atan x and atan(1/x), log(x²) and log x) then give the same terms, so the phase terms of
+    :func:`phase_terms` stay Q-linearly independent modulo constants."""
+    kinds: Dict[sympy.Symbol, str] = {}
+
+    def ph(kind, item):
+        sym = _placeholder(kind, item)
+        kinds[sym] = kind
+        return sym
+
+    subs = {}
+    for a in arg.atoms(sympy.atan):
+        try:
+            phis, primes, r = atan_decomposition(a.args[0])
+        except NotExact:
+            continue
+        subs[a] = (sum((n * ph("arg", g) for g, n in phis), sympy.Integer(0))
+                   + sum((f * ph("garg", p) for p, f in primes), sympy.Integer(0)) + r * ph("pi", 0))
+    for a in arg.atoms(sympy.log):
+        if len(a.args) != 1:
+            raise NotExact(f"{a}")
+        total = sympy.Integer(0)
+        try:
+            parts = log_parts(a.args[0])
+        except NotExact:
+            continue
+        for kind, obj, c in parts:
+            total += c * (ph("log", obj) if kind == "log" else ph("logprime", obj) if kind == "prime" else obj)
+        subs[a] = total
+    out = arg.xreplace(subs) if subs else arg
+    if out.has(sympy.pi):
+        out = out.xreplace({sympy.pi: ph("pi", 0)})
+    return out, kinds
+
+
+@functools.lru_cache(maxsize=4096)
+def phase_terms(arg: sympy.Expr, exp: bool = False) -> Tuple[int, Tuple[Tuple[str, Optional[sympy.Symbol], int], ...]]:
     """arg = q·π/2 + Σ (k/PHASE_DENOMINATOR)·t with integers q, k, over terms t that are
     Q-linearly independent modulo constants, plus the constant term t = 1, as
     (q, ((name of t, t if a coordinate else None, k), ...)).
 
-    Terms are monomials of the coordinates, or such a monomial times one sin/cos/tan/exp atom
-    (sympy's expanded form), or 1.  Distinct non-constant such terms are Q-linearly independent
-    modulo constants (distinct monomials; characters exp(i·g) with distinct g are linearly
-    independent, and sin(g + c), sin(g), cos(g) are related only with the irrational
-    coefficients cos c, sin c), so by Ax's theorem (1971, the functional Schanuel
+    Terms are monomials of the coordinates and of the tower's generators (:func:`canonical_phase`:
+    log|f|, arg g, and the constants log p, Arg π_p, π), or such a monomial times one
+    sin/cos/tan/exp atom (sympy's expanded form), or 1.  Distinct non-constant such terms are
+    Q-linearly independent modulo constants (distinct monomials; characters exp(i·g) with
+    distinct g are linearly independent, and sin(g + c), sin(g), cos(g) are related only with the
+    irrational coefficients cos c, sin c), so by Ax's theorem (1971, the functional Schanuel
     conjecture) the functions exp(i·t/D) are algebraically independent over the coordinates;
     exp(i/D) is transcendental (Lindemann-Weierstrass) and independent of them over Q(x).  Each
     may therefore take an independent random value: exp(i·arg) = i^q · Π exp(i·t/D)^k is exact
-    in GF(p) (DESIGN §1: zero tests at random points of the function field).  NotExact
-    otherwise (e.g. sin(x)² or products of two atoms inside an argument, whose relations the
-    evaluator would not see; π/3).
-    """
+    in GF(p) (DESIGN §1: zero tests at random points of the function field).
+
+    Two terms are algebraic, not transcendental: exp(i·c·arg g) = (g/|g|)^c and exp(i·c·Arg π_p)
+    (a constant times arg or Arg alone), so a trigonometric phase (``exp`` False) with such a
+    term is NotExact (cos(2·atan x) = (1 − x²)/(1 + x²)); with ``exp`` True they are random roots
+    (exp(c·arg g) is transcendental: Risch's structure theorem, kernel/tower.py), π is then a term
+    of its own (e^π, Gelfond 1934) and q = 0, while c·log|f| and c·log p alone (algebraic under
+    exp: f^c, p^c, split off by the caller) are NotExact.  NotExact otherwise (e.g. sin(x)² or
+    products of two atoms inside an argument, whose relations the evaluator would not see; π/3
+    in a trigonometric phase)."""
+    canon, kinds = canonical_phase(arg)
     quarter = 0
     out = []
-    for term, coeff in sympy.expand(arg).as_coefficients_dict().items():
+    for term, coeff in sympy.expand(canon).as_coefficients_dict().items():
         if not coeff.is_Rational:
             raise NotExact(f"phase coefficient {coeff} in {arg}")
-        if term == sympy.pi:
+        alone = kinds.get(term)
+        if alone == "pi" and not exp:
             q = coeff * 2
             if not q.is_Integer:
                 raise NotExact(f"trigonometric constant {coeff}*pi in {arg}")
             quarter += int(q)
             continue
+        if alone in (("arg", "garg") if not exp else ("log", "logprime")):
+            raise NotExact(f"phase term {coeff}*{term} in {arg}: algebraic, not a random root")
         if term.is_number and term != 1:
             raise NotExact(f"phase constant {term} in {arg}")
         k = _phase_exponent(coeff * PHASE_DENOMINATOR, arg)
         if term == 1:
             out.append(("1", None, k))
             continue
-        kinds = [_admissible_factor(f) for f in sympy.Mul.make_args(term)]
-        if None in kinds or sum(kinds) > 1:
+        factors = [_admissible_factor(f, kinds) for f in sympy.Mul.make_args(term)]
+        if None in factors or sum(factors) > 1:
             raise NotExact(f"phase term {term} in {arg}")
-        out.append((sympy.srepr(term) if not term.is_Symbol else term.name, term if term.is_Symbol else None, k))
+        coordinate = term.is_Symbol and term not in kinds
+        out.append((term.name if coordinate else sympy.srepr(term), term if coordinate else None, k))
     return quarter, tuple(sorted(out, key=lambda t: t[0]))
 
 
@@ -158,7 +224,7 @@ def _unit_complex_mod(arg, point: GenericPoint):
             base, k = point.circle_mod(sym), k // PHASE_DENOMINATOR
         else:
             base = point.phase_root_mod(key, sym is not None)
-        z = _cmul_mod(z, cpow_mod(base, _circle_power(k)))
+        z = cmul(z, cpow_mod(base, _circle_power(k)), PRIME)
     return z
 
 
@@ -172,10 +238,8 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
         point.tower().note("exp", sympy.exp(arg))
     v = 1
     for b, c in logs:
-        v = v * power_mod(b, c, lambda f: _ev_mod(f, point, {})) % PRIME
-    quarter, terms = phase_terms(rest)
-    if quarter:
-        raise NotExact(f"exp({arg})")
+        v = v * power_mod(b, c, ModEvaluator(point, {}).value) % PRIME
+    _, terms = phase_terms(rest, exp=True)
     for key, sym, k in terms:
         if sym is not None and k % PHASE_DENOMINATOR == 0:
             e, k = point.exp_mod(sym), k // PHASE_DENOMINATOR
@@ -189,69 +253,50 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
 def evaluate_mod(expr: sympy.Expr, point: GenericPoint, _memo: Optional[dict] = None) -> int:
     """Value of ``expr`` in GF(PRIME) at ``point`` (raises NotExact / SingularPoint)."""
     memo = {} if _memo is None else _memo
-    return _ev_mod(sympy.sympify(expr), point, memo)
+    return ModEvaluator(point, memo).value(sympy.sympify(expr))
 
 
-def _ev_mod(e, point, memo):
-    hit = memo.get(e)
-    if hit is not None:
-        return hit
-    if e.is_Rational:
-        v = int(e.p) % PRIME * _inv(int(e.q)) % PRIME
-    elif e.is_Symbol:
-        v = point.value_mod(e)
-    elif e.is_Add:
-        v = 0
-        for a in e.args:
-            v += _ev_mod(a, point, memo)
-        v %= PRIME
-    elif e.is_Mul:
-        v = 1
-        for a in e.args:
-            v = v * _ev_mod(a, point, memo) % PRIME
-    elif e.is_Pow:
-        b, x = e.args
-        if x.is_Integer:
-            bv = _ev_mod(b, point, memo)
-            k = int(x)
-            v = pow(bv, k, PRIME) if k >= 0 else pow(_inv(bv), -k, PRIME)
-        elif b == sympy.E:
-            v = _exp_value_mod(x, point)
-        elif x.is_Rational:         # a radical of the tower (kernel/tower.py)
-            v = power_mod(b, x, lambda f: _ev_mod(f, point, memo))
-            point.tower().note("root", b ** sympy.Rational(1, x.q))
-        else:
-            raise NotExact(f"power {e}")
-    elif isinstance(e, sympy.log) and len(e.args) == 1:
-        v = log_mod(e.args[0], point.tower(), lambda g: _ev_mod(g, point, memo))
-    elif isinstance(e, sympy.atan):
-        v = atan_mod(e.args[0], point.tower())
-    elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
-        c, s_ = _unit_complex_mod(e.args[0], point)
-        if isinstance(e, sympy.sin):
-            v = s_
-        elif isinstance(e, sympy.cos):
-            v = c
-        else:
-            v = s_ * _inv(c) % PRIME
-    elif isinstance(e, sympy.exp):
-        v = _exp_value_mod(e.args[0], point)
-    elif isinstance(e, (sympy.sinh, sympy.cosh, sympy.tanh)):
-        ep = _exp_value_mod(e.args[0], point)
-        em = _inv(ep)
-        if isinstance(e, sympy.sinh):
-            v = (ep - em) * _inv(2) % PRIME
-        elif isinstance(e, sympy.cosh):
-            v = (ep + em) * _inv(2) % PRIME
-        else:
-            v = (ep - em) * _inv(ep + em) % PRIME
-    elif e.is_Float:
-        fr = Fraction(str(e))
-        v = fr.numerator % PRIME * _inv(fr.denominator) % PRIME
-    else:
+class ModEvaluator(TreeEvaluator):
+    """The walk of :class:`flatcli.kernel.tree_eval.TreeEvaluator` in GF(PRIME): coordinates by
+    ``point.value_mod``, the transcendental atoms by the phase decomposition and the tower."""
+    __slots__ = ()
+    modulus = PRIME
+
+    def fraction(self, p: int, q: int):
+        """p/q mod PRIME (SingularPoint when PRIME divides q)."""
+        return p % PRIME * _inv(q) % PRIME
+
+    def symbol(self, e):
+        """The point's GF(p) value of a coordinate or parameter."""
+        return self.point.value_mod(e)
+
+    def div(self, a, b):
+        """a / b in GF(p)."""
+        return a * _inv(b) % PRIME
+
+    def exp_value(self, arg):
+        """exp(arg) by the phase decomposition (:func:`_exp_value_mod`)."""
+        return _exp_value_mod(arg, self.point)
+
+    def unit(self, arg):
+        """(cos, sin) of arg in GF(p) by the phase decomposition (:func:`_unit_complex_mod`)."""
+        return _unit_complex_mod(arg, self.point)
+
+    def root(self, b, x):
+        """A radical of the tower (kernel/tower.py)."""
+        v = power_mod(b, x, self.value)
+        self.point.tower().note("root", b ** sympy.Rational(1, x.q))
+        return v
+
+    def other(self, e):
+        """log and atan (the tower's primitives) and π (its constant)."""
+        if isinstance(e, sympy.log) and len(e.args) == 1:
+            return log_mod(e.args[0], self.point.tower(), self.value)
+        if isinstance(e, sympy.atan):
+            return atan_mod(e.args[0], self.point.tower())
+        if e is sympy.pi:               # a constant of the tower (kernel/tower_args.py)
+            return self.point.tower().pi()
         raise NotExact(f"{type(e).__name__}")
-    memo[e] = v
-    return v
 
 
 def value_gradient_mod(expr: sympy.Expr, point: GenericPoint, coords: Sequence[sympy.Symbol],
@@ -275,7 +320,7 @@ def _vg_mod(e, point, index, memo, values):
     n = len(index)
     zero = [0] * n
     if e.is_number:
-        out = (_ev_mod(e, point, values), zero)
+        out = (ModEvaluator(point, values).value(e), zero)
     elif e.is_Symbol:
         g = list(zero)
         if e in index:                  # a parameter has a zero gradient
@@ -306,24 +351,24 @@ def _vg_mod(e, point, index, memo, values):
     elif isinstance(e, (sympy.sin, sympy.cos, sympy.exp)) or (e.is_Pow and e.args[0] == sympy.E):
         arg = e.exp if e.is_Pow else e.args[0]
         _, ag = _vg_mod(arg, point, index, memo, values)
-        v = _ev_mod(e, point, values)
+        v = ModEvaluator(point, values).value(e)
         if isinstance(e, sympy.sin):
-            dv = _ev_mod(sympy.cos(arg), point, values)
+            dv = ModEvaluator(point, values).value(sympy.cos(arg))
         elif isinstance(e, sympy.cos):
-            dv = -_ev_mod(sympy.sin(arg), point, values) % PRIME
+            dv = -ModEvaluator(point, values).value(sympy.sin(arg)) % PRIME
         else:
             dv = v
         out = (v, [dv * x % PRIME for x in ag])
     elif e.is_Pow and e.args[1].is_Rational:
         b, x = e.args
         bv, bg = _vg_mod(b, point, index, memo, values)
-        v = _ev_mod(e, point, values)
+        v = ModEvaluator(point, values).value(e)
         dv = v * int(x.p) % PRIME * _inv(int(x.q) * bv) % PRIME        # d b^x = x b^x db / b
         out = (v, [dv * y % PRIME for y in bg])
     elif isinstance(e, (sympy.log, sympy.atan)) and len(e.args) == 1:
         a = e.args[0]
         av, ag = _vg_mod(a, point, index, memo, values)
-        v = _ev_mod(e, point, values)
+        v = ModEvaluator(point, values).value(e)
         dv = _inv(av) if isinstance(e, sympy.log) else _inv(1 + av * av)
         out = (v, [dv * y % PRIME for y in ag])
     else:

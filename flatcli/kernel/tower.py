@@ -5,22 +5,23 @@ a random point and read "zero" only when the value is zero (Schwartz-Zippel, DES
 the field Q(x) of the coordinates (and parameters) a random point of GF(p)^N will do; this
 module extends the field by the elementary atoms of a model, each a generator θ of a tower
 
-    K0 = Q(x)  ⊂  K1 = K0(log f_i, atan a_j)  ⊂  K2 = K1(exp t_k)  ⊂  K2(b^(1/q))
+    K0 = Q(x)  ⊂  K1 = K0(log f_i, arg g_j)  ⊂  K2 = K1(exp t_k)  ⊂  K2(b^(1/q))
 
 with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ exp t = exp t·∂t,
 ∂ b^(1/q) = b^(1/q)·∂b/(q b)), and says which values a random point may give each generator:
 
-* **primitives** (log f for an irreducible polynomial f, atan a for a rational function a):
-  an independent random value, *if* the primitives present are algebraically independent over
-  K0.  Kolchin-Ostrowski (Ostrowski 1946; Kolchin 1968, Ann. of Math. 88): primitives
-  θ_i over K with no new constants are algebraically dependent iff Σ c_i θ_i ∈ K for constants
-  c_i not all zero.  For logarithms of rational functions (atan a = (1/2i) log((1 + ia)/(1 − ia))
-  over Q(i)(x)) such a sum lies in K only if it is constant (its derivative has simple poles with
-  non-zero residues, a derivative of a rational function has none), so independence is exactly
-  the C-linear independence of the gradients ∂θ_i; it is decided by the rank of the gradients
-  at several auxiliary random points (:func:`primitives_independent`).  A dependent set (e.g.
-  atan x and atan(1/x), whose sum is ±π/2) is never given independent values: the evaluation
-  raises :class:`NotExact` (the numeric fallback, counted as today).
+* **primitives**: log|f| for an irreducible f ∈ Q[x], and arg g for a non-real irreducible
+  g ∈ Q(i)[x] (one of each conjugate pair): atan a = Σ n·arg g* + κ_a from the factorization of
+  D + iN over Q(i) for a = N/D (:mod:`flatcli.kernel.tower_args`).  Kolchin-Ostrowski (Ostrowski
+  1946; Kolchin 1968, Ann. of Math. 88): primitives θ_i over K with no new constants are
+  algebraically dependent iff Σ c_i θ_i ∈ K for constants c_i not all zero; for these canonical
+  ones no such sum lies in C(x) (its derivative has simple poles with non-zero residues, a
+  derivative of a rational function has none), so each takes an independent random value.
+  Dependent atoms are *merged*, not refused: atan x and atan(1/x) are ±arg(x − i) plus constants,
+  atan a + atan b and atan((a + b)/(1 − ab)) are written in the same arg's, log(x²) = 2 log|x|.
+  The constants κ_a = Σ f_p Arg π_p + rπ (Gaussian primes π_p, r ∈ Z/4) are read on the
+  component of a reference real point; :func:`primitives_independent` (the rank of gradients at
+  auxiliary random points) checks the independence in the tests.
 * **exponentials** exp(t/D) of the phase terms of :func:`flatcli.kernel.modular.phase_terms`
   (monomials times at most one atom; a term c·log f is an algebraic atom f^c and is split off
   first, Risch's structure theorem 1979: exp(g) is algebraic over the tower iff g is a rational
@@ -37,14 +38,17 @@ with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ e
   radicand).  A point where an even root is taken of a non-square raises :class:`SingularPoint`
   (the oracle skips it, like a pole); a root whose odd part shares a factor with p − 1 (cube
   roots: 3 | p − 1) is not exact.
-* **constants**: log of a rational is split into logs of primes, each an independent random
-  value (that log 2, log 3, …, π, e satisfy no algebraic relation is Schanuel's conjecture;
-  each alone is transcendental, Lindemann 1882); atan of a constant is not exact (Machin's
-  relations atan(1/2) + atan(1/3) = π/4 are exactly such dependencies).
+* **constants**: log of a rational is split into logs of primes, atan of a rational into the
+  arguments Arg π_p of Gaussian primes and π (Machin's atan(1/5)·4 − atan(1/239) = π/4 holds
+  exactly), π itself is a generator; each gets an independent random value (that log 2, log 3,
+  …, Arg(2 + i), …, π, e satisfy no algebraic relation is Schanuel's conjecture; each alone is
+  transcendental, Lindemann 1882).  A square root of a constant that is not a square in GF(p)
+  (√3, √7: p = 2^61 − 1 ≡ 1 mod 3) has no image in GF(p) and is not exact.
 
 Real branches: log means log|·| (d log|f| = df/f), a root of a product is the product of the roots
-of the factors (the principal branch where every factor is positive); a root of an even power of a
-non-constant factor, whose real value is an absolute value, is not exact.
+of the factors (the principal branch where every factor is positive), the constants of merged
+atans are those of the component of a reference point with positive coordinates; a root of an
+even power of a non-constant factor, whose real value is an absolute value, is not exact.
 """
 from __future__ import annotations
 
@@ -56,6 +60,8 @@ from fractions import Fraction
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
+
+from .tower_args import BranchUndecided, atan_parts
 
 PRIME = 2 ** 61 - 1            # Mersenne prime: ranks and zero tests are computed in GF(PRIME)
 SQUARES_ORDER = (PRIME - 1) // 2   # order of the subgroup of squares of GF(p)^× (odd: p ≡ 3 mod 4)
@@ -246,15 +252,28 @@ def log_parts(arg: sympy.Expr) -> Tuple[Tuple[str, object, sympy.Rational], ...]
 @functools.lru_cache(maxsize=4096)
 def atan_normal(arg: sympy.Expr) -> Tuple[int, sympy.Expr]:
     """atan(arg) = sign·atan(a) with a = arg in lowest terms and sign chosen so that a has no
-    extractable minus sign (atan is odd).  NotExact for a constant or a non-rational argument."""
-    if not arg.free_symbols:
-        raise NotExact(f"atan of the constant {arg}")
+    extractable minus sign (atan is odd).  NotExact for an argument that is not rational in the
+    symbols (a rational number is one: atan of a constant, kernel/tower_args.py)."""
     if not _is_rational_in_symbols(arg):
         raise NotExact(f"atan of {arg}")
     a = sympy.cancel(sympy.together(arg))
     if a.could_extract_minus_sign():
         return -1, sympy.cancel(-a)
     return 1, a
+
+
+def atan_decomposition(arg: sympy.Expr):
+    """atan(arg) in the canonical primitives and constants of kernel/tower_args.py, as
+    (((g*, n), ...), ((p, f_p), ...), r): atan(arg) = Σ n·arg(g*) + Σ f_p·Arg(π_p) + r·π on the
+    component of the reference point.  NotExact when the branch is not decided there."""
+    sign, a = atan_normal(arg)
+    try:
+        phis, primes, r = atan_parts(a)
+    except BranchUndecided as exc:
+        raise NotExact(str(exc)) from None
+    if sign < 0:
+        phis, primes, r = tuple((g, -n) for g, n in phis), tuple((p, -f) for p, f in primes), -r
+    return phis, primes, r
 
 
 # ----------------------------------------------------------------------------
@@ -286,8 +305,13 @@ def _rational_mod(e: sympy.Expr, vals: Dict[sympy.Symbol, int]) -> int:
 
 @functools.lru_cache(maxsize=1024)
 def primitive_gradients(kind: str, f: sympy.Expr) -> Tuple[Tuple[sympy.Symbol, sympy.Expr], ...]:
-    """∂θ/∂s for θ = log|f| (∂f/f) or atan f (∂f/(1 + f²)), per symbol s of f (sorted)."""
+    """∂θ/∂s for θ = log|f| (∂f/f), atan f (∂f/(1 + f²)) or arg f for f = P + iQ ∈ Q(i)[x]
+    ((P ∂Q − Q ∂P)/(P² + Q²)), per symbol s of f (sorted)."""
     syms = sorted(f.free_symbols, key=lambda s: s.name)
+    if kind == "arg":
+        re = sympy.expand(f).xreplace({sympy.I: 0})
+        im = sympy.expand((f - re) / sympy.I)
+        return tuple((s, (re * sympy.diff(im, s) - im * sympy.diff(re, s)) / (re ** 2 + im ** 2)) for s in syms)
     den = f if kind == "log" else 1 + f ** 2
     return tuple((s, sympy.diff(f, s) / den) for s in syms)
 
@@ -473,7 +497,7 @@ def atom_arguments(exprs: Sequence[sympy.Expr]):
     for a in logs:
         log_parts(a)
     for a in atans:
-        atan_normal(a)
+        atan_decomposition(a)
     for b, q in roots:
         radical_parts(b, sympy.Rational(1, q))
     key = sympy.default_sort_key
@@ -507,48 +531,56 @@ def generator_expr(kind: str, item) -> sympy.Expr:
 class Tower:
     """The tower's generators met at one generic point, with their values.
 
-    ``primitive(kind, f)`` gives log|f| or atan f an independent random value after checking
-    that it is algebraically independent of the primitives already met at this point
-    (:func:`primitives_independent`); values depend only on (seed, index, generator)."""
+    Every generator is one of the canonical, algebraically independent primitives -- log|f| of
+    an irreducible f ∈ Q[x], arg g of a non-real irreducible g ∈ Q(i)[x] (kernel/tower_args.py)
+    -- or one of the constants log p, Arg π_p, π; each gets an independent random value that
+    depends only on (seed, index, generator).  Dependent atoms (atan x, atan(1/x)) are merged:
+    their values are combinations of the same generators (:func:`atan_mod`)."""
 
     def __init__(self, seed: int, index: int):
         self.seed = seed
         self.index = index
         self.primitives: List[Tuple[str, sympy.Expr]] = []
-        self._values: Dict[Tuple[str, sympy.Expr], int] = {}
+        self._values: Dict[Tuple[str, object], int] = {}
         self.atoms: set = set()         # (atom, derivation rule) met at this point, for reports
         self._noted: set = set()
 
     def note(self, kind: str, atom: sympy.Expr) -> None:
-        """Record an atom evaluated at this point (exp, root; primitives record themselves)."""
+        """Record an atom evaluated at this point (exp, root, log, atan) for the report."""
         if (kind, atom) not in self._noted:
             self._noted.add((kind, atom))
             self.atoms.add((sympy.sstr(atom), RULES[kind]))
 
-    def primitive(self, kind: str, f: sympy.Expr) -> int:
-        """The GF(p) value of the primitive log|f| or atan f (``kind`` "log" or "atan"): seeded by
-        (seed, index, generator) once NotExact has ruled out an algebraic dependence on the primitives met.
-        """
-        key = (kind, f)
+    def generator(self, kind: str, item) -> int:
+        """The seeded GF(p) value of the generator (kind, item): kind "log" (log|f|), "arg"
+        (arg g), "logprime" (log p), "garg" (Arg π_p) or "pi"."""
+        key = (kind, item)
         v = self._values.get(key)
-        if v is not None:
-            return v
-        items = tuple(sorted(self.primitives + [key], key=lambda t: (t[0], sympy.srepr(t[1]))))
-        if not primitives_independent(items):
-            raise NotExact(f"{kind}({f}) is algebraically dependent on {self.describe()}")
-        v = seeded_residue(self.seed, self.index, f"tower:{kind}:{sympy.srepr(f)}")
-        self.note(kind, sympy.log(f) if kind == "log" else sympy.atan(f))
-        self.primitives.append(key)
-        self._values[key] = v
+        if v is None:
+            name = sympy.srepr(item) if isinstance(item, sympy.Basic) else repr(item)
+            v = seeded_residue(self.seed, self.index, f"tower:{kind}:{name}")
+            self._values[key] = v
+            if kind in ("log", "arg"):
+                self.primitives.append(key)
         return v
+
+    def primitive(self, kind: str, f: sympy.Expr) -> int:
+        """The GF(p) value of log|f| (``kind`` "log", f irreducible) or arg g ("arg")."""
+        if kind == "log":
+            self.note("log", sympy.log(f))
+        return self.generator(kind, f)
 
     def log_prime(self, p: int) -> int:
         """The seeded GF(p) value of log p for a prime ``p`` (independent of every other primitive)."""
-        return seeded_residue(self.seed, self.index, f"tower:logprime:{p}")
+        return self.generator("logprime", p)
+
+    def pi(self) -> int:
+        """The seeded GF(p) value of π (transcendental, Lindemann; kernel/tower_args.py)."""
+        return self.generator("pi", 0)
 
     def describe(self) -> List[str]:
-        """The primitives met at this point, as sorted strings "log(f)" / "atan(f)"."""
-        return sorted(f"{'log' if k == 'log' else 'atan'}({sympy.sstr(f)})" for k, f in self.primitives)
+        """The primitives met at this point, as sorted strings "log(f)" / "arg(g)"."""
+        return sorted(f"{k}({sympy.sstr(f)})" for k, f in self.primitives)
 
 
 def log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> int:
@@ -565,10 +597,23 @@ def log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -
     return v % PRIME
 
 
+def _rational(c) -> int:
+    c = Fraction(c)
+    return c.numerator % PRIME * pow(c.denominator, PRIME - 2, PRIME) % PRIME
+
+
 def atan_mod(arg: sympy.Expr, tower: Tower) -> int:
-    """The GF(p) value of atan(arg) at the tower's point (atan odd: the sign of :func:`atan_normal`)."""
-    sign, a = atan_normal(arg)
-    return sign * tower.primitive("atan", a) % PRIME
+    """The GF(p) value of atan(arg) at the tower's point: Σ n·arg(g*) + Σ f_p·Arg(π_p) + r·π
+    (:func:`atan_decomposition`), so that merged atoms get consistent values."""
+    phis, primes, r = atan_decomposition(arg)
+    if arg.free_symbols:
+        tower.note("atan", sympy.atan(atan_normal(arg)[1]))
+    v = _rational(r) * tower.pi()
+    for g, n in phis:
+        v += n * tower.primitive("arg", g)
+    for p, f in primes:
+        v += f * tower.generator("garg", p)
+    return v % PRIME
 
 
 RULES = {
