@@ -417,3 +417,32 @@ def test_fast_evaluators_agree_with_the_generic_ones():
 
 def _frac(v):
     return v.numerator, v.denominator
+
+
+def test_rewritten_car_with_two_trailers_gives_up_by_name_on_the_integration():
+    """Issue 12 item 6: the car with two trailers after the seed-0 state map and feedback
+    (flatcli.rewrite): its restricted system is flat (Theorem 9) but the brackets swell (cos of
+    nonlinear arguments, 10^4 DAG nodes); the kernel is read in GF(p), the symbolic integration
+    of z is not tried past its size bound, and the case says so (before: past a 90 s deadline)."""
+    from flatcli.rewrite import rewrite_model
+    m = rewrite_model(load("reduction_car_2_trailers"), 0)
+    r = check(m.substitute(m.default_point()), OPT)
+    root = family(r, "point_on_the_last_trailer_axis")["cases"][0]
+    assert root["verdict"] == "inconclusive"
+    assert root["derived_flag_dims"] == [5, 4, 3, 2, 1, 0]
+    assert "size limit of the symbolic integration" in root["reason"]
+
+
+def test_one_unknown_pivot_minors_from_gf_p_samples_agree_with_the_exact_span():
+    """The rational roots of a pivot minor with one unknown λ and no parameter, from GF(p) samples
+    (lambda_components), are the components of the exact span's conditions (Solver)."""
+    from flatcli.checks.reduction.flag import minor_at
+    from flatcli.checks.reduction.lam import PointPool, lambda_components, sample_span
+    x, lam = sp.symbols("x lam")
+    D = Differ()
+    e = D.mul([D.add([lam, -2]), D.add([lam, sp.Rational(1, 3)]), D.add([x, lam ** 2, 1])])
+    fn = minor_at([[e]], [0])
+    got = lambda_components(fn, lam, {}, None, 0, D)
+    comps, _uns = Solver((lam,), frozenset(), frozenset(), frozenset({lam})).components(
+        sample_span(PointPool((lam,), 0), fn))
+    assert sorted(got) == sorted(c[lam] for c in comps) == [sp.Rational(-1, 3), 2]

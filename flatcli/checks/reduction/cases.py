@@ -24,7 +24,7 @@ from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
 from .lam import PointPool, lambda_components, sample_span
-from .output import alpha_from_flag, alpha_string, last_output
+from .output import MAX_INTEGRATION_NODES, alpha_from_flag, alpha_string, integration_bound_reached, last_output
 from .show import PRINT_LIMIT, component_string, eq_string, pivot_string, restricted_dict, size_at_most
 
 log = logging.getLogger(__name__)
@@ -67,16 +67,23 @@ class CaseConditions:
         self.coordinates = set(self.system.states) | set(self.system.inputs)
         self.origin = {u: sympy.Integer(0) for u in self.lam}
 
-    def solve_sampled(self, fn, nonzero=(), what="", full=False):
+    def solve_sampled(self, fn, nonzero=(), what="", full=False, roots_only=False):
         """Components of {fn(point) = 0 at every point}.  Below the root, once every unknown of
         the family is fixed, the only solutions left are relations among the model's
         parameters: they are not searched (the oracle has decided the generic case; the paper's
-        cases are conditions on λ)."""
+        cases are conditions on λ).  ``roots_only``: the caller reads the components only (not
+        the conditions left unsolved), so with one unknown and no parameter they are the rational
+        roots common to fn's entries, found from GF(p) samples (:func:`lambda_components`, which
+        leaves to the exact span whatever it cannot decide)."""
         fam, lam = self.family, self.lam
         if self.depth and not lam:
             if what:
                 self.pruned.append(what)
             return [], []
+        if roots_only and len(self.unknowns) == 1 and lam and not nonzero:
+            cs = lambda_components(fn, lam[0], {}, None, fam.options.seed, fam.differ)
+            if cs is not None:
+                return [{lam[0]: c} for c in cs], []
         if self.pool_lam is not None and not full and len(lam) == 1:
             # one unknown left: its values from GF(p) samples, without symbolic λ arithmetic
             cs = lambda_components(fn, lam[0], self.fixed, self.fixed2, fam.options.seed, fam.differ)
@@ -288,7 +295,7 @@ class Family:
         if not case.unknowns:
             return branches
         for level, rows, Q in flag.pivots:
-            comps, _ = case.solve_sampled(minor_at(rows, Q), what=f"pivot minor of V^({level})")
+            comps, _ = case.solve_sampled(minor_at(rows, Q), what=f"pivot minor of V^({level})", roots_only=True)
             for comp in comps:
                 if not comp:
                     continue
@@ -410,9 +417,12 @@ class Family:
             alpha = alpha_from_flag(R, flag.fields[:n])
             if alpha is not None:
                 node["alpha"] = alpha
+            bound = (f" (its fields have more than {MAX_INTEGRATION_NODES} expression nodes: deterministic "
+                     f"size limit of the symbolic integration)"
+                     if integration_bound_reached(flag.fields[:n], self.oracle) else "")
             node.update(verdict="inconclusive",
                         reason="the restricted system is flat (Theorem 9) but its flat output z could not be "
-                               "integrated in closed form, so independence of Y cannot be checked"
+                               "integrated in closed form" + bound + ", so independence of Y cannot be checked"
                                + ("; alpha is the 1-form with {alpha, dt} = {dz, dt}" if alpha is not None else
                                   "; its 1-form is too large to show"))
             return

@@ -81,7 +81,7 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
     return g
 
 
-def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2: Dict[str, Fraction],
+def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2: Optional[Dict[str, Fraction]],
                       seed: int, differ) -> Optional[List[sympy.Rational]]:
     """The rational values c of the single unknown ``lam`` for which fn vanishes identically
     (for generic values of the other unknowns), from GF(p) values only; None if undecided.
@@ -89,9 +89,10 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
     The roots of :func:`lambda_gcd` at two random values of the other unknowns (``fixed``,
     ``fixed2``) must be the same residues, each the image of a small rational c (Wang's
     rational reconstruction); c is then checked at random values of everything.  A root that
-    moves with the other unknowns (λ = φ(parameters)) leaves the question undecided."""
+    moves with the other unknowns (λ = φ(parameters)) leaves the question undecided.  With no
+    other unknown, ``fixed2`` is None and one set of roots is read."""
     found = []
-    for fx in (fixed, fixed2):
+    for fx in (fixed,) if fixed2 is None else (fixed, fixed2):
         g = lambda_gcd(fn, lam, fx, seed, differ)
         if g is None or not g:
             return None
@@ -101,7 +102,7 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
         if not rts and not found:
             return []          # no root at random parameter values: none for generic ones
         found.append(rts)
-    if found[0] != found[1]:
+    if found[0] != found[-1]:
         return None
     out = []
     for r in found[0]:

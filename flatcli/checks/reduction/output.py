@@ -11,13 +11,19 @@ import sympy
 from ...kernel.dag_oracle import FixedPoint
 from ...kernel.field_echelon import reduced_row_echelon
 from ...kernel.distributions import Manifold, annihilator_at_points
-from ...kernel.generic import GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_matrix, nullspace_at
+from ...kernel.generic import GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_exact, nullspace_at
+from ...kernel.modular import evaluate_mod
+from ...kernel.tower import ModP
 from ...kernel.jets import TIME, ExplicitSystem
-from ...kernel.restrict import Restriction
+from ...kernel.restrict import Restriction, dag_size
 from ...kernel.seeds import purpose_seed
 from ..derived import find_first_integral
 from .points import SymbolicPoint
+from .flag import flag_rows
 from .show import PRINT_LIMIT, short, size_at_most
+
+MAX_INTEGRATION_NODES = 2000   # fields larger than this (distinct DAG nodes) are not integrated symbolically
+                               # (deterministic size limit: their kernel's symbolic solution swells)
 
 
 # ----------------------------------------------------------------------------
@@ -76,20 +82,20 @@ def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M
             row.append(sympy.Add(*[Y[1 + i] * sympy.diff(b, coords[i]) for i in idx]))
         entries.append(row)
     rows = []
-    exact = True
     i = 0
     at = GenericPoint(purpose_seed(seed, "reduction.last_output.unknowns"), 0)
     fixed = {u.name: at.value(u) for u in unknowns}
     while len(rows) < len(basis) + 3 and i < 4 * len(basis) + 12:
         try:
-            m = evaluate_matrix(entries, FixedPoint(purpose_seed(seed, "reduction.last_output.points"), i, fixed=fixed))
+            m = exact_values(entries, FixedPoint(purpose_seed(seed, "reduction.last_output.points"), i, fixed=fixed))
         except (SingularPoint, ZeroDivisionError):
             i += 1
             continue
         i += 1
-        exact = exact and m.exact
+        if m is None:           # no exact value (a numeric one cannot give the exact coefficients)
+            return None
         rows += [r for r in m.rows if any(x != 0 for x in r)]
-    if not exact or len(rows) < len(basis):
+    if len(rows) < len(basis):
         return None
     ker = nullspace_at(PointMatrix(rows, True))
     if len(ker) != 1:
@@ -164,10 +170,50 @@ def _field_nullspace_one(rows):
     return [x / lead for x in vec]
 
 
-def _support(fields, oracle):
+def exact_values(entries, point) -> Optional[PointMatrix]:
+    """The entries at ``point`` over Q, or at its reduction mod p where the tower's atoms (log,
+    atan, radicals) enter; None where neither is exact (sin of a nonlinear argument): the
+    caller then does without, instead of a 60-digit evaluation of the expression trees (which
+    walks a DAG's shared nodes once per occurrence)."""
+    memo: dict = {}
+    try:
+        return PointMatrix([[evaluate_exact(x, point, memo) for x in row] for row in entries], True)
+    except NotExact:
+        pass
+    red, memo = point.reduced(), {}
+    try:
+        return PointMatrix([[ModP(evaluate_mod(x, red, memo)) for x in row] for row in entries], True)
+    except NotExact:
+        return None
+
+
+def _kernels(fields, oracle):
+    """The annihilator of the fields at the oracle's points (:func:`annihilator_at_points`), as
+    (exact, basis) pairs.  Fields without exact values at rational points take their kernels in
+    GF(p) at the oracle's modular points (the same rank decisions as the flag's; sin/cos of
+    nonlinear arguments by the phase decomposition), not numerically."""
+    rows = flag_rows(fields)
+    if not _exact_somewhere(rows, oracle):
+        return [(True, nullspace_at(m)) if m.modulus else (m.exact, nullspace_at(m))
+                for m in oracle.values_mod(rows)]
+    return annihilator_at_points(fields, oracle)
+
+
+def _exact_somewhere(rows, oracle) -> bool:
+    """Whether :func:`exact_values` of ``rows`` exists at the first of the oracle's points where
+    they are regular (True when none is: the caller's own evaluation then reports it)."""
+    for index in range(oracle.max_tries):
+        try:
+            return exact_values(rows, oracle.point(index)) is not None
+        except (SingularPoint, ZeroDivisionError):
+            continue
+    return True
+
+
+def _support(kernels):
     """Indices (over the vertical coordinates) on which the annihilator of the fields depends."""
     support = set()
-    for exact, basis in annihilator_at_points(fields, oracle):
+    for exact, basis in kernels:
         if len(basis) != 1:
             return None
         for i, v in enumerate(basis[0]):
@@ -176,10 +222,33 @@ def _support(fields, oracle):
     return sorted(support)
 
 
+def integration_bound_reached(fields, oracle) -> bool:
+    """Whether the fields exceed ``MAX_INTEGRATION_NODES`` (no symbolic integration of their
+    kernel): as a DAG of distinct nodes, or, where they have no exact value at rational points (the
+    integration then reads their kernel in 60-digit floats, a walk of the expression tree), as a
+    tree with every shared node counted at each occurrence."""
+    exprs = [x for f in fields for x in f]
+    if dag_size(exprs, MAX_INTEGRATION_NODES) > MAX_INTEGRATION_NODES:
+        return True
+    return not _exact_somewhere(flag_rows(fields), oracle) and tree_size(exprs) > MAX_INTEGRATION_NODES
+
+
+def tree_size(exprs) -> int:
+    """The number of nodes of the expression trees, each shared node counted at every occurrence."""
+    memo: dict = {}
+
+    def size(e):
+        hit = memo.get(id(e))
+        if hit is None:
+            hit = memo[id(e)] = (e, 1 + sum(size(a) for a in e.args))
+        return hit[1]
+    return sum(size(sympy.sympify(e)) for e in exprs)
+
+
 def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[sympy.Expr]:
     """A first integral z of the fields (besides t): z spans {I^(n-1), dt} = {dz, dt}."""
     M = Manifold((TIME,) + tuple(R.coords), R.time_functions)
-    sup = _support(fields, oracle)
+    sup = _support(_kernels(fields, oracle))
     if not sup:
         return None
     coords = list(R.coords)
@@ -188,6 +257,8 @@ def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[symp
         z = _ansatz_first_integral(fields, coords, support, R.X, unknowns, seed, oracle, M, degree)
         if z is not None:
             return z
+    if integration_bound_reached(fields, oracle):
+        return None
     fake = ExplicitSystem(tuple(R.coords), (), tuple(sympy.Integer(0) for _ in R.coords))
     try:
         return find_first_integral(M, fields, fake, oracle)
