@@ -222,6 +222,26 @@ def test_ring_generators_follow_the_derivation_rules(e):
     assert seen >= 3
 
 
+@pytest.mark.parametrize("e", RULES + [sp.atan((x + y) / (1 - x * y)) * x, sp.atan(1 / x) + y * sp.atan(x),
+                                       sp.atan(x / 2) ** 2], ids=str)
+def test_second_derivatives_in_the_ring_follow_the_derivation_rules(e):
+    """∂J = −2(N·∂N + D·∂D)·J² for J = 1/(N² + D²) of atan(N/D): iterated brackets need it."""
+    R = try_ring((x, y), [e])
+    assert R is not None
+    el = R.convert(e)
+    seen = 0
+    for i in range(12):
+        pt = GenericPoint(5, i)
+        try:
+            got = [R.value_mod(R.partial(R.partial(el, a), b), pt) for a, b in ((0, 0), (0, 1), (1, 1))]
+            want = [evaluate_mod(sp.diff(e, c, d), pt) for c, d in ((x, x), (x, y), (y, y))]
+        except SingularPoint:
+            continue
+        assert got == want
+        seen += 1
+    assert seen >= 3
+
+
 def test_rational_point_values_fall_back_to_its_reduction():
     """Over Q a log has no value; the matrix is then read at the reduction of the same rational
     point, so that its entries combine with rational values of the other entries."""

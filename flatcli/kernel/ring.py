@@ -39,7 +39,7 @@ from sympy.polys.rings import PolyElement, ring
 from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact
 from .modular import HALF_PI_ROTATION, evaluate_mod
 from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
-from .tower import atom_arguments, atom_depth, generator_expr
+from .tower import atan_fraction, atom_arguments, atom_depth, generator_expr
 
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
@@ -176,10 +176,13 @@ class DiffRing:
         general atoms (cos(x² + cos(3y/2))): atoms are processed innermost first, so the rules
         ∂_a g needs are in place when it is differentiated."""
         atoms = [(arg, "t") for arg in self._gtrig_index] + [(arg, "e") for arg in self._gexp_index]
-        atoms += [(arg, "GL") for arg in self._tlog] + [(arg, "GT") for arg in self._tatan]
+        atoms += [(arg, "GL") for arg in self._tlog] + [(arg, k) for arg in self._tatan for k in ("GT", "GJ")]
         atoms += [(b, "GI") for b in self._titems["GI"]] + [(bq, "GR") for bq in self._troot]
         for arg, kind in sorted(atoms, key=lambda t: (atom_depth(t[0] if t[1] != "GR" else t[0][0]),
                                                       sympy.srepr(t[0]), t[1])):
+            if kind in ("GT", "GJ"):
+                self._atan_rules(kind, arg)
+                continue
             g = self.convert(arg if kind != "GR" else arg[0])
             if not isinstance(g, PolyElement):
                 raise NotInRing(f"argument {arg} of a general atom has a denominator")
@@ -196,20 +199,29 @@ class DiffRing:
                 else:
                     self._chain[a].append(self._tower_rule(kind, arg, g, d))
 
+    def _atan_rules(self, kind: str, arg) -> None:
+        """∂ atan a = (D·∂N − N·∂D)·J and ∂J = −2(N·∂N + D·∂D)·J² for a = N/D, J = 1/(N² + D²)
+        (kernel/tower.py: :func:`atan_fraction`; a polynomial a has D = 1, J = 1/(1 + a²))."""
+        n, d = (self.convert(t) for t in atan_fraction(arg))
+        if not (isinstance(n, PolyElement) and isinstance(d, PolyElement)):
+            raise NotInRing(f"argument {arg} of atan: its numerator or denominator has a denominator")
+        me = self._tindex[(kind, arg)]
+        j = self.gens[self._tindex[("GJ", arg)]]
+        for a in range(len(self.coords)):
+            dn, dd = self.partial(n, a), self.partial(d, a)
+            m = d * dn - n * dd if kind == "GT" else -2 * (n * dn + d * dd) * j
+            if m:
+                self._chain[a].append((me, m * j))
+
     def _tower_rule(self, kind: str, arg, g, d) -> Tuple[int, object]:
         """(generator, multiplier) of the tower's derivation rules (kernel/tower.py):
-        ∂ log a = ∂a·(1/a), ∂(1/b) = −(1/b)²·∂b, ∂ atan a = ∂a·J with J = 1/(1 + a²), ∂J = −2a·J²·∂a,
-        ∂ b^(1/q) = b^(1/q)·(1/b)·∂b/q."""
+        ∂ log a = ∂a·(1/a), ∂(1/b) = −(1/b)²·∂b, ∂ b^(1/q) = b^(1/q)·(1/b)·∂b/q (atan: :meth:`_atan_rules`)."""
         gen = self.gens
         me = self._tindex[(kind, arg)]
         if kind == "GL":
             return me, d * gen[self._tindex[("GI", arg)]]
         if kind == "GI":
             return me, -d * gen[me] ** 2
-        if kind == "GT":
-            return me, d * gen[self._tindex[("GJ", arg)]]
-        if kind == "GJ":
-            return me, -2 * g * d * gen[me] ** 2
         b, q = arg
         if self.domain != QQ:
             raise NotInRing("a radical needs rational coefficients")

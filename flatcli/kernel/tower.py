@@ -525,7 +525,14 @@ def generator_expr(kind: str, item) -> sympy.Expr:
         return sympy.Pow(item[0], sympy.Rational(1, item[1]))
     if kind == "GI":
         return sympy.Pow(item, -1)
-    return sympy.Pow(1 + item ** 2, -1)
+    num, den = atan_fraction(item)             # "GJ": 1/(N² + D²) for atan(N/D)
+    return sympy.Pow(1 + item ** 2, -1) if den == 1 else sympy.Pow(num ** 2 + den ** 2, -1)
+
+
+@functools.lru_cache(maxsize=4096)
+def atan_fraction(a: sympy.Expr) -> Tuple[sympy.Expr, sympy.Expr]:
+    """(N, D) with a = N/D in lowest terms (sympy's cancel): ∂ atan a = (D·∂N − N·∂D)/(N² + D²)."""
+    return sympy.fraction(sympy.cancel(sympy.together(a)))
 
 
 class Tower:
