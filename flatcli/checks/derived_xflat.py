@@ -55,8 +55,10 @@ from ..kernel.forward import directional_derivatives_at
 from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, kernel_functions,
                                 simplify_integral, subexpression_dictionary)
 from ..kernel.jets import ExplicitSystem
-from ..kernel.ring import NotInRing
+from ..kernel.ring import NotInRing, gradient
 from ..kernel.ring_fields import all_ring_fields, applied_rows
+from ..kernel.ring_second import second_brackets_q
+from ..kernel.packed_echelon import rref_mod
 from ..kernel.seeds import purpose_seed
 from ..kernel.tower import PRIME, reduce_fraction
 from .common import system_parameters
@@ -67,6 +69,7 @@ XFLAT_SEARCH = ("x-flat output search (flatcli, derived_xflat): first integrals 
 
 NEARBY_INDEX = 500_000         # point indices of the cluster: far from the oracle's and the ansatz's
 NEARBY_STEP = Fraction(1, 10 ** 9)   # the cluster's relative offsets are at most 1000 steps
+FAR_INDEX = 600_000            # point indices of the rows of G (points anywhere; the cluster's seed)
 EXTRA_POINTS = 6               # points beyond the ansatz's need, for the roots that cannot be matched
 
 
@@ -415,12 +418,12 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
     if all_ring_fields(list(G) + W) is None or fields_rank_generic(oracle, list(G) + W) != 2 * m:
         return None
     named = list(G) + W
-    fields = bracket_expressions(X.coords, f0, G)
+    values_at = exact_bracket_values(X.coords, f0, G)
     base = GenericPoint(purpose_seed(oracle.seed, "derived.xflat.nearby"), NEARBY_INDEX)
     record: Dict = {"directions": 0, "certified": False}
     evidence["xflat_search"] = record
     try:
-        base_roots = isotropic_hyperplanes(bracket_values(X.coords, fields, base), m)
+        base_roots = isotropic_hyperplanes(values_at(base), m)
     except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
         base_roots = None
     if not base_roots:
@@ -436,7 +439,7 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
         if k not in matched:
             pt = NearbyPoint(base.seed, NEARBY_INDEX + k, base=base)
             try:
-                matched[k] = (pt, _match(base_roots, isotropic_hyperplanes(bracket_values(X.coords, fields, pt), m)))
+                matched[k] = (pt, _match(base_roots, isotropic_hyperplanes(values_at(pt), m)))
             except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
                 matched[k] = (pt, None)
         return matched[k]
@@ -450,6 +453,27 @@ def rank_one_xflat_outputs(system: ExplicitSystem, oracle: GenericOracle, affine
             record["certified"] = True
             return outs
     return None
+
+
+def exact_bracket_values(coords, f0, G):
+    """values_at(point): the exact values of g_i, w_j = ad_f g_j and b_ij = [g_i, w_j] (keys as in
+    :func:`bracket_values`).  Ring fields with their components at hand: from the values, gradients and
+    Hessians of the components of f and g_i (:func:`flatcli.kernel.ring_second.second_brackets_q`,
+    nothing differentiated symbolically); otherwise (or at a point the ring cannot serve, e.g. a tower
+    atom without a rational value) from the bracket expressions (:func:`bracket_values`, built once)."""
+    ring = all_ring_fields([f0] + list(G))
+    symbolic: list = []
+
+    def values_at(pt):
+        if ring is not None and all(F.has_elems() for F in [f0] + list(G)):
+            try:
+                return second_brackets_q(ring, f0.elems, [g.elems for g in G], pt)
+            except NotExact:
+                pass
+        if not symbolic:
+            symbolic.append(bracket_expressions(coords, f0, G))
+        return bracket_values(coords, symbolic[0], pt)
+    return values_at
 
 
 def bracket_expressions(coords, f0, G) -> Tuple[tuple, List[tuple]]:
@@ -491,12 +515,29 @@ def bracket_values(coords, fields: Tuple[tuple, List[tuple]], pt) -> Dict[str, t
     return out
 
 
-def _cluster_rows(named, roots_at, n_branches: int, basis, need: int):
-    """Rows g_i(b) and (Σ_j k_j w_j)(b), k over a basis of the branch's hyperplane (GF(p)), of each
-    branch at nearby points (``named``: the fields g_1..g_m, w_1..w_m; ``roots_at(k)``: the k-th
-    point and its matched factors)."""
-    m = len(named) // 2
-    rows_at = applied_rows(named, basis)
+def _far_rows(G, basis, seed: int, need: int) -> List[List[int]]:
+    """Rows g_i(b) (GF(p)) of the basis functions b at seeded points anywhere: dy annihilates G on
+    every branch, so these rows need neither the cluster nor exact values; ``need`` rows (non-zero)
+    or as many as the points give."""
+    rows_at = applied_rows(list(G), basis)
+    rows: List[List[int]] = []
+    k = 0
+    while len(rows) < need and k < need + EXTRA_POINTS:
+        deadline.check()
+        pt = GenericPoint(seed, FAR_INDEX + k)
+        k += 1
+        try:
+            rows += [r for r in rows_at(pt) if any(r)]
+        except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
+            continue
+    return rows
+
+
+def _cluster_rows(W, roots_at, n_branches: int, basis, need: int):
+    """Rows (Σ_j k_j w_j)(b), k over a basis of the branch's hyperplane (GF(p)), of each branch at
+    nearby points (``W``: the fields w_1..w_m; ``roots_at(k)``: the k-th point and its matched
+    factors), ``need`` rows per branch (or as many as the points give)."""
+    rows_at = applied_rows(list(W), basis)
     per_branch: List[List[List[int]]] = [[] for _ in range(n_branches)]
     k = 0
     while len(per_branch[0]) < need and k < need + 3 * EXTRA_POINTS:
@@ -506,29 +547,49 @@ def _cluster_rows(named, roots_at, n_branches: int, basis, need: int):
         if roots is None:
             continue
         try:
-            block = rows_at(pt.reduced())
+            w_rows = rows_at(pt.reduced())
         except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
             continue
-        g_rows, w_rows = block[:m], block[m:]
         for rows, l in zip(per_branch, roots):
-            combos = []
             for kvec in hyperplane_basis(l):
                 ks = [reduce_fraction(c) for c in kvec]
-                combos.append([sum(c * r[i] for c, r in zip(ks, w_rows)) % PRIME for i in range(len(basis))])
-            rows += [r for r in g_rows + combos if any(r)]
+                combo = [sum(c * r[i] for c, r in zip(ks, w_rows)) % PRIME for i in range(len(basis))]
+                if any(combo):
+                    rows.append(combo)
     return per_branch
 
 
+def _inside_ring(R, basis):
+    """The basis functions whose gradients lie in the fields' ring (a dictionary atom cos(q) of a
+    coordinate q that the system has under no sine or cosine has no generator there: left out)."""
+    out = []
+    for b in basis:
+        try:
+            gradient(R, b)
+        except NotInRing:
+            continue
+        out.append(b)
+    return out
+
+
 def _outputs_for_basis(system, oracle, named, roots_at, n_branches: int, basis, certify):
+    """Certified outputs among the functions of ``basis`` annihilated by G and by ad_f K of one branch.
+    The rows of G come from points anywhere (:func:`_far_rows`); only the rows of ad_f K need the
+    cluster, and only as many as the kernel of G's rows has dimensions (plus 4): the exact values at
+    the cluster points are the expensive part."""
+    m = len(named) // 2
+    basis = _inside_ring(named[0].ring, basis)
     need = len(basis) + 4
     try:
-        per_branch = _cluster_rows(named, roots_at, n_branches, basis, need)
+        far = _far_rows(named[:m], basis, purpose_seed(oracle.seed, "derived.xflat.nearby"), need)
+        rank_g = len(rref_mod(far, len(basis), PRIME)[1])
+        per_branch = _cluster_rows(named[m:], roots_at, n_branches, basis, len(basis) - rank_g + 4)
     except NotInRing:
         return None
     for rows in per_branch:
-        if len(rows) < need:
+        if len(rows) < len(basis) - rank_g + 4:
             continue
-        cands = [h for h in kernel_functions(rows, basis) if h.free_symbols & set(system.states)]
+        cands = [h for h in kernel_functions(far + rows, basis) if h.free_symbols & set(system.states)]
         chosen = independent_extension([], cands, list(system.states), oracle, system.m)
         if len(chosen) == system.m:
             outs = certify(chosen)

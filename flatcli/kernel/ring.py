@@ -407,6 +407,11 @@ class DiffRing:
         """The values of all generators at the point in GF(p) (cached per point)."""
         return self._gen_values(point, True)
 
+    def generator_values_q(self, point: GenericPoint) -> list:
+        """The exact rational values of all generators at the point (cached per point; NotExact for a
+        tower atom without a rational value)."""
+        return self._gen_values(point, False)
+
     def coeff_mod(self, coeff) -> int:
         """A coefficient of the ring's domain reduced mod p."""
         return self._coeff_mod(coeff)

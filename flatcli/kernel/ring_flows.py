@@ -83,8 +83,12 @@ def _dual_mul_acc(acc: list, x: list, y: list) -> None:
     """acc += x·y for dual numbers [value, gradient...] (no reduction)."""
     x0, y0 = x[0], y[0]
     acc[0] += x0 * y0
-    for i in range(1, len(acc)):
-        acc[i] += x0 * y[i] + y0 * x[i]
+    if x0 and y0:
+        acc[1:] = [a + x0 * b + y0 * c for a, b, c in zip(acc[1:], y[1:], x[1:])]
+    elif x0:
+        acc[1:] = [a + x0 * b for a, b in zip(acc[1:], y[1:])]
+    elif y0:
+        acc[1:] = [a + y0 * c for a, c in zip(acc[1:], x[1:])]
 
 
 def _poly_coeff(terms, nodes, gser, k: int, width: int) -> list:
@@ -95,9 +99,7 @@ def _poly_coeff(terms, nodes, gser, k: int, width: int) -> list:
             if k == 0:
                 acc[0] += c
             continue
-        v = nodes[nd][k]
-        for i in range(width):
-            acc[i] += c * v[i]
+        acc = [a + c * x for a, x in zip(acc, nodes[nd][k])]
     return [a % PRIME for a in acc]
 
 
