@@ -77,6 +77,36 @@ def test_bracket_values_equal_the_symbolic_brackets_at_the_point():
         assert values[key] == tuple(evaluate_exact(c, pt) for c in comps), key
 
 
+def test_ring_second_order_bracket_values_equal_the_expression_values_at_nearby_points():
+    # kernel/ring_second.py (values, gradients and Hessians of the ring components, a fraction by the
+    # quotient rule) gives the exact values of g_i, ad_f g_j and [g_i, ad_f g_j] that the forward pass
+    # over the bracket expressions gives, at a base point and at a nearby point of the cluster
+    from flatcli.kernel.distributions import Manifold, vector_fields
+    from flatcli.kernel.ring_second import second_brackets_q
+    R, Rd, g = sp.symbols("R Rd g", positive=True)
+    coords = (x, xd, R, Rd, th, thd)
+    f = (xd, sp.sin(th) * xd ** 2 / (2 + sp.cos(th)), Rd, R * sp.cos(th) ** 2, thd,
+         -(2 * Rd * thd + g * sp.sin(th)) / R)
+    G = ((0, 1, 0, 0, 0, -sp.cos(th) / R), (0, sp.exp(x), 0, 1 / (1 + R ** 2), 0, thd * sp.sin(2 * th)))
+    fields = vector_fields(Manifold(coords), [f, *G])
+    ring = fields[0].ring
+    base = GenericPoint(2, 7)
+    for pt in (base, NearbyPoint(2, 8, base=base)):
+        expected = bracket_values(coords, bracket_expressions(coords, f, G), pt)
+        got = second_brackets_q(ring, fields[0].elems, [F.elems for F in fields[1:]], pt)
+        assert got == expected
+
+
+def test_rewritten_satellite_keeps_its_x_flat_output():
+    # a state rewrite puts sin(z4/2 + cos(z5 - z6)) into the model; the search coordinates make that
+    # argument a coordinate, and the dictionary's cos(z6), which has no generator in the fields' ring,
+    # is left out instead of ending the search (it once stayed inconclusive)
+    model = rewrite_model(load_model(str(MODELS / "mi_satellite.yaml")), 0, True, False)
+    r = derived(model)
+    assert r.verdict == "flat" and r.evidence["certificate"]["ok"]
+    assert set(r.flat_output) == {"z3", "z4/2 + cos(z5 - z6)"}
+
+
 small = st.fractions(min_value=-5, max_value=5, max_denominator=7)
 
 
