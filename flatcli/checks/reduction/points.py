@@ -243,8 +243,8 @@ class SymbolicPoint:
                     c = c * w
             if not lazies:
                 return c
-            v = LazyFrac(self.ring.one, {}, self.A)
-            for w in lazies:
+            v = lazies[0]
+            for w in lazies[1:]:
                 v = v * w
             if not c or not v.n:
                 return self.zero()
@@ -349,19 +349,25 @@ class LambdaBatch:
         self.bad: set = set()
 
     def vec(self, e):
-        """The value of ``e`` over the batch: a list (one GF(p) value per λ) if it depends on λ, else one scalar."""
-        if self.lam not in self.differ.free(e):
-            return evaluate_dag_mod(e, self.base, self.shared)
-        hit = dict.get(self.memo, id(e))        # the IdMemo read as the plain dict it is
+        """The value of ``e`` over the batch: a list (one GF(p) value per λ) if it depends on λ, else one scalar
+        (both memoized per node of the batch, so each node's free symbols are read once per batch)."""
+        memo = self.memo
+        hit = dict.get(memo, id(e))        # the IdMemo read as the plain dict it is
         if hit is not None:
             return hit[1]
+        if self.lam not in self.differ.free(e):
+            v = evaluate_dag_mod(e, self.base, self.shared)
+            dict.__setitem__(memo, id(e), (e, v))
+            return v
         p = PRIME
+        get = dict.get
         if e.is_Symbol:
             v = [x % p for x in self.xs]
         elif e.is_Add:
             s, vecs = 0, []
             for a in e.args:
-                w = self.vec(a)
+                h = get(memo, id(a))
+                w = h[1] if h is not None else self.vec(a)
                 if isinstance(w, int):
                     s += w
                 else:
@@ -370,7 +376,8 @@ class LambdaBatch:
         elif e.is_Mul:
             s, v = 1, None
             for a in e.args:
-                w = self.vec(a)
+                h = get(memo, id(a))
+                w = h[1] if h is not None else self.vec(a)
                 if isinstance(w, int):
                     s = s * w % p
                 else:
@@ -384,7 +391,7 @@ class LambdaBatch:
             v = b if k == 1 else [t * t % p for t in b] if k == 2 else [pow(t, k, p) for t in b]
         else:
             raise NotExact(f"{type(e).__name__} of the unknown")
-        self.memo[e] = v
+        dict.__setitem__(memo, id(e), (e, v))
         return v
 
     def _inverses(self, b: List[int]) -> List[int]:
