@@ -23,7 +23,7 @@ from ...kernel.seeds import purpose_seed
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
-from .lam import PointPool, lambda_components, sample_span
+from .lam import PointPool, PointStore, lambda_components, sample_span
 from .output import MAX_INTEGRATION_NODES, alpha_from_flag, alpha_string, integration_bound_reached, last_output
 from .show import PRINT_LIMIT, component_string, eq_string, pivot_string, restricted_dict, size_at_most
 
@@ -50,7 +50,7 @@ class CaseConditions:
         self.outputs = [sympy.sympify(h).xreplace(rep) for h in family.candidate.outputs]
         self.unknowns = tuple(u for u in family.unknowns if u not in rep and (
             any(o.has(u) for o in self.outputs) or any(f.has(u) for f in self.system.f)))
-        self.pool = PointPool(self.unknowns, seed)
+        self.pool = PointPool(self.unknowns, seed, store=family.points)
         self.lam = tuple(u for u in self.unknowns if u in family.candidate.unknowns)
         self.params_here = tuple(u for u in self.unknowns if u not in self.lam)
         first = GenericPoint(purpose_seed(seed, "reduction.case.parameters"), 0)
@@ -58,7 +58,8 @@ class CaseConditions:
         self.fixed = {u.name: first.value(u) for u in self.params_here}
         self.fixed2 = {u.name: again.value(u) for u in self.params_here}
         # below the root, the large obstructions are first solved at random parameter values
-        self.pool_lam = PointPool(self.lam, seed, self.fixed) if self.lam and self.params_here and depth else None
+        self.pool_lam = (PointPool(self.lam, seed, self.fixed, family.points)
+                         if self.lam and self.params_here and depth else None)
         s = family.solver
         self.solver_lam = Solver(self.lam, s.positive, s.nonzero, s.primary)
         self.pruned: List[str] = []
@@ -81,12 +82,12 @@ class CaseConditions:
                 self.pruned.append(what)
             return [], []
         if roots_only and len(self.unknowns) == 1 and lam and not nonzero:
-            cs = lambda_components(fn, lam[0], {}, None, fam.options.seed, fam.differ)
+            cs = lambda_components(fn, lam[0], {}, None, fam.options.seed, fam.differ, fam.points)
             if cs is not None:
                 return [{lam[0]: c} for c in cs], []
         if self.pool_lam is not None and not full and len(lam) == 1:
             # one unknown left: its values from GF(p) samples, without symbolic λ arithmetic
-            cs = lambda_components(fn, lam[0], self.fixed, self.fixed2, fam.options.seed, fam.differ)
+            cs = lambda_components(fn, lam[0], self.fixed, self.fixed2, fam.options.seed, fam.differ, fam.points)
             if cs is not None:
                 if what:
                     self.pruned.append(what)
@@ -171,6 +172,7 @@ class Family:
     seen: Dict[tuple, str] = field(default_factory=dict)
     flat_leaves: List[dict] = field(default_factory=list)
     differ: Differ = field(default_factory=Differ)
+    points: PointStore = field(default_factory=PointStore)
 
     def key(self, sub):
         """The canonical key of a substitution of the unknowns (sorted canonical strings), for the seen cases."""

@@ -17,8 +17,36 @@ from ...kernel.field_echelon import subtract_scaled
 from ...kernel.seeds import purpose_seed
 
 
+class PointStore:
+    """The points of one family's case tree, shared by its cases: a symbolic point (and its memo of
+    node values) per (unknowns, index, fixed values), a GF(p) point with its memo per (index, fixed
+    values).  A node's value depends on the node and the point only, and the cases' DAGs share
+    nodes (hash-consed, and a child's brackets are its parent's with a substitution, which keeps
+    every node free of the substituted unknowns), so sibling and nested cases read them once."""
+
+    def __init__(self):
+        self.symbolic: Dict[tuple, SymbolicPoint] = {}
+        self.fixed: Dict[tuple, tuple] = {}
+
+    def symbolic_point(self, unknowns, seed: int, index: int, fixed) -> SymbolicPoint:
+        """The :class:`SymbolicPoint` of these arguments (created once)."""
+        key = (tuple(unknowns), seed, index, tuple(sorted((fixed or {}).items())))
+        sp = self.symbolic.get(key)
+        if sp is None:
+            sp = self.symbolic[key] = SymbolicPoint(unknowns, seed, index, fixed)
+        return sp
+
+    def fixed_point(self, seed: int, index: int, fixed) -> tuple:
+        """(the :class:`FixedPoint` of these arguments, its GF(p) memo), created once."""
+        key = (seed, index, tuple(sorted((fixed or {}).items())))
+        hit = self.fixed.get(key)
+        if hit is None:
+            hit = self.fixed[key] = (FixedPoint(seed, index, fixed=dict(fixed or {})), IdMemo())
+        return hit
+
+
 def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
-               coordinate_points: int = 2) -> Optional[list]:
+               coordinate_points: int = 2, store: Optional[PointStore] = None) -> Optional[list]:
     """The gcd (mod p) of the numerators of the entries of fn, as rational functions of the
     single unknown ``lam`` at random coordinate points with the other unknowns ``fixed``;
     ``[]`` when every entry vanishes there, None when undecided (singular samples, degree
@@ -29,9 +57,9 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
     Its roots are the values of λ for which fn vanishes at these coordinate points: a
     superset (equal with high probability) of those for which it vanishes identically."""
     g: list = []
+    store = store or PointStore()
     for index in range(coordinate_points):
-        base = FixedPoint(purpose_seed(seed, "reduction.conditions"), 1000 + index, fixed=dict(fixed))
-        shared = IdMemo()
+        base, shared = store.fixed_point(purpose_seed(seed, "reduction.conditions"), 1000 + index, fixed)
         xs: List[int] = []
         cols: Optional[List[List[int]]] = None
         x = 0
@@ -82,7 +110,7 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
 
 
 def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2: Optional[Dict[str, Fraction]],
-                      seed: int, differ) -> Optional[List[sympy.Rational]]:
+                      seed: int, differ, store: Optional[PointStore] = None) -> Optional[List[sympy.Rational]]:
     """The rational values c of the single unknown ``lam`` for which fn vanishes identically
     (for generic values of the other unknowns), from GF(p) values only; None if undecided.
 
@@ -92,8 +120,9 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
     moves with the other unknowns (λ = φ(parameters)) leaves the question undecided.  With no
     other unknown, ``fixed2`` is None and one set of roots is read."""
     found = []
+    store = store or PointStore()
     for fx in (fixed,) if fixed2 is None else (fixed, fixed2):
-        g = lambda_gcd(fn, lam, fx, seed, differ)
+        g = lambda_gcd(fn, lam, fx, seed, differ, store=store)
         if g is None or not g:
             return None
         rts = unipoly.roots(g, seed)
@@ -111,8 +140,8 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
             return None
         # c must make fn vanish at random values of everything (the other unknowns too)
         for index in range(2):
-            point = FixedPoint(purpose_seed(seed, "reduction.conditions"), 2000 + index)
-            batch = LambdaBatch(point, lam, [r], IdMemo(), differ)
+            point, shared = store.fixed_point(purpose_seed(seed, "reduction.conditions"), 2000 + index, {})
+            batch = LambdaBatch(point, lam, [r], shared, differ)
             try:
                 vals = [v.v for v in fn(BatchPoint(batch, 0))]
             except (SingularPoint, ZeroDivisionError, NotExact):
@@ -126,17 +155,20 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
 class PointPool:
     """Symbolic points shared by every sampled quantity of one case (their caches too)."""
 
-    def __init__(self, unknowns, seed, fixed: Optional[Dict[str, Fraction]] = None):
+    def __init__(self, unknowns, seed, fixed: Optional[Dict[str, Fraction]] = None,
+                 store: Optional[PointStore] = None):
         self.unknowns = tuple(unknowns)
         self.seed = seed
         self.fixed = fixed
+        self.store = store or PointStore()
         self._points: Dict[int, SymbolicPoint] = {}
 
     def get(self, i: int) -> SymbolicPoint:
-        """The symbolic point of index ``i`` (seeded for the reduction's conditions; created once)."""
+        """The symbolic point of index ``i`` (seeded for the reduction's conditions; from the store)."""
         sp = self._points.get(i)
         if sp is None:
-            sp = SymbolicPoint(self.unknowns, purpose_seed(self.seed, "reduction.conditions"), i, self.fixed)
+            sp = self.store.symbolic_point(self.unknowns, purpose_seed(self.seed, "reduction.conditions"), i,
+                                           self.fixed)
             self._points[i] = sp
         return sp
 

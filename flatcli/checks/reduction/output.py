@@ -8,14 +8,14 @@ from typing import Optional
 
 import sympy
 
-from ...kernel.dag_oracle import FixedPoint
+from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 from ...kernel.field_echelon import reduced_row_echelon
 from ...kernel.distributions import Manifold, annihilator_at_points
-from ...kernel.generic import GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_exact, nullspace_at
+from ...kernel.generic import PRIME, GenericPoint, NotExact, PointMatrix, SingularPoint, evaluate_exact, nullspace_at
 from ...kernel.modular import evaluate_mod
 from ...kernel.tower import ModP
 from ...kernel.jets import TIME, ExplicitSystem
-from ...kernel.restrict import Restriction, dag_size
+from ...kernel.restrict import Differ, Restriction, dag_size
 from ...kernel.seeds import purpose_seed
 from ..derived import find_first_integral
 from .points import SymbolicPoint
@@ -65,40 +65,33 @@ def _ansatz_basis(support, X, coords, degree):
     return basis
 
 
-def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M, degree):
+def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M, degree, exact=True):
     """z = Σ c_b b over a monomial basis with Y(z) = 0 for every field (c_b in Q(λ)), or None.
 
     First at fully random points (λ too) to find which monomials occur and that the
-    solution is unique; then the coefficients with λ symbolic, at as few points as needed.
+    solution is unique (in GF(p) when the coefficients are then computed with λ symbolic, over Q
+    when they are read off these points); then the coefficients with λ symbolic, at as few
+    points as needed.  None at once for fields without exact values at rational points
+    (``exact`` False): no exact coefficient can be read there.
     """
     basis = _ansatz_basis(support, X, coords, degree)
-    if not basis or len(basis) > 60:
+    if not exact or not basis or len(basis) > 60:
         return None
     idx = [coords.index(q) for q in support]
-    entries = []
-    for Y in fields:
-        row = []
-        for b in basis:
-            row.append(sympy.Add(*[Y[1 + i] * sympy.diff(b, coords[i]) for i in idx]))
-        entries.append(row)
-    rows = []
-    i = 0
+    D = Differ()            # Y(b) as unevaluated DAG nodes: sympy's evaluation of products with the
+    entries = [[D.add([D.mul([Y[1 + i], D.diff(b, coords[i])]) for i in idx]) for b in basis]
+               for Y in fields]             # fields' large nodes asks assumptions of their whole trees
     at = GenericPoint(purpose_seed(seed, "reduction.last_output.unknowns"), 0)
     fixed = {u.name: at.value(u) for u in unknowns}
-    while len(rows) < len(basis) + 3 and i < 4 * len(basis) + 12:
+    ker = None
+    if unknowns:
         try:
-            m = exact_values(entries, FixedPoint(purpose_seed(seed, "reduction.last_output.points"), i, fixed=fixed))
-        except (SingularPoint, ZeroDivisionError):
-            i += 1
-            continue
-        i += 1
-        if m is None:           # no exact value (a numeric one cannot give the exact coefficients)
-            return None
-        rows += [r for r in m.rows if any(x != 0 for x in r)]
-    if len(rows) < len(basis):
-        return None
-    ker = nullspace_at(PointMatrix(rows, True))
-    if len(ker) != 1:
+            ker = _ansatz_kernel(entries, len(basis), seed, fixed, True)
+        except NotExact:
+            pass
+    if ker is None:
+        ker = _ansatz_kernel(entries, len(basis), seed, fixed, False)
+    if ker is None or len(ker) != 1:
         return None
     cols = [j for j, v in enumerate(ker[0]) if v != 0]
     if len(cols) == 1:
@@ -130,6 +123,32 @@ def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M
     if _is_first_integral(M, fields, z, oracle):
         return z
     return None
+
+
+def _ansatz_kernel(entries, width: int, seed, fixed, modular: bool) -> Optional[list]:
+    """The kernel of the ansatz's rows stacked over seeded points (``fixed``: the unknowns' values),
+    in GF(p) (``modular``; NotExact where GF(p) cannot evaluate them) or over Q; None when too
+    few nonzero rows are found or the entries have no exact value."""
+    rows = []
+    i = 0
+    while len(rows) < width + 3 and i < 4 * width + 12:
+        point = FixedPoint(purpose_seed(seed, "reduction.last_output.points"), i, fixed=fixed)
+        i += 1
+        try:
+            if modular:
+                memo = IdMemo()
+                m = PointMatrix([[evaluate_dag_mod(sympy.sympify(x), point, memo) for x in r] for r in entries],
+                                True, PRIME)
+            else:
+                m = exact_values(entries, point)
+        except (SingularPoint, ZeroDivisionError):
+            continue
+        if m is None:           # no exact value (a numeric one cannot give the exact coefficients)
+            return None
+        rows += [r for r in m.rows if any(x != 0 for x in r)]
+    if len(rows) < width:
+        return None
+    return nullspace_at(PointMatrix(rows, True, PRIME if modular else None))
 
 
 def _clear_coefficients(coeffs, monomials):
@@ -187,15 +206,14 @@ def exact_values(entries, point) -> Optional[PointMatrix]:
         return None
 
 
-def _kernels(fields, oracle):
+def _kernels(fields, oracle, exact: bool):
     """The annihilator of the fields at the oracle's points (:func:`annihilator_at_points`), as
     (exact, basis) pairs.  Fields without exact values at rational points take their kernels in
     GF(p) at the oracle's modular points (the same rank decisions as the flag's; sin/cos of
     nonlinear arguments by the phase decomposition), not numerically."""
-    rows = flag_rows(fields)
-    if not _exact_somewhere(rows, oracle):
+    if not exact:
         return [(True, nullspace_at(m)) if m.modulus else (m.exact, nullspace_at(m))
-                for m in oracle.values_mod(rows)]
+                for m in oracle.values_mod(flag_rows(fields))]
     return annihilator_at_points(fields, oracle)
 
 
@@ -248,13 +266,14 @@ def tree_size(exprs) -> int:
 def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[sympy.Expr]:
     """A first integral z of the fields (besides t): z spans {I^(n-1), dt} = {dz, dt}."""
     M = Manifold((TIME,) + tuple(R.coords), R.time_functions)
-    sup = _support(_kernels(fields, oracle))
+    exact = _exact_somewhere(flag_rows(fields), oracle)
+    sup = _support(_kernels(fields, oracle, exact))
     if not sup:
         return None
     coords = list(R.coords)
     support = [coords[i] for i in sup]
     for degree in (1, 2):
-        z = _ansatz_first_integral(fields, coords, support, R.X, unknowns, seed, oracle, M, degree)
+        z = _ansatz_first_integral(fields, coords, support, R.X, unknowns, seed, oracle, M, degree, exact)
         if z is not None:
             return z
     if integration_bound_reached(fields, oracle):
