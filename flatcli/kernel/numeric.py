@@ -36,6 +36,9 @@ _FUNCTIONS: Dict[type, Callable] = {
 }
 
 
+COMPLEX_SEEN = object()     # memo key: set when some subexpression had a non-real value
+
+
 class Unsupported(Exception):
     """A node this evaluator does not know (the caller uses sympy's evalf instead)."""
 
@@ -44,6 +47,9 @@ def numeric_value(expr: sympy.Expr, values: Mapping[sympy.Symbol, object], memo:
     """The value (mpf or mpc, at the current mpmath precision) of ``expr`` where every symbol s
     has the value ``values[s]``.  ZeroDivisionError at a pole; :class:`Unsupported` for an
     unknown node kind.  Call inside ``mpmath.workdps(...)``; ``memo`` must not outlive it.
+    ``memo[COMPLEX_SEEN]`` is set when a subexpression's value is not real (a root or log of a
+    negative number): the point is then not a real point of the expression, even where the
+    imaginary parts cancel in the end.
 
     Post-order over an explicit stack: expressions nest thousands of levels deep (a Taylor
     coefficient of a crane), deeper than Python's recursion limit."""
@@ -56,7 +62,9 @@ def numeric_value(expr: sympy.Expr, values: Mapping[sympy.Symbol, object], memo:
         if node in memo:
             continue
         if children_done:
-            memo[node] = _combine(node, memo)
+            v = memo[node] = _combine(node, memo)
+            if type(v) is mpmath.mpc and v.imag:
+                memo[COMPLEX_SEEN] = True
             continue
         leaf = _leaf(node, values)
         if leaf is not None:
@@ -118,6 +126,8 @@ def _cancelled():
 
 
 def _float(x: sympy.Expr):
+    if x.has(sympy.nan, sympy.zoo, sympy.oo, -sympy.oo):
+        raise ZeroDivisionError("a constant that is not finite")       # a pole, as evalf reads it
     if not x.is_Number:
         raise Unsupported(f"a constant without a numeric value: {type(x).__name__}")
     return mpmath.mpf(x._to_mpmath(mpmath.mp.prec)) if x.is_Float else mpmath.mpf(int(x.p)) / int(x.q)
