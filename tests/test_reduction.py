@@ -446,3 +446,13 @@ def test_one_unknown_pivot_minors_from_gf_p_samples_agree_with_the_exact_span():
     comps, _uns = Solver((lam,), frozenset(), frozenset(), frozenset({lam})).components(
         sample_span(PointPool((lam,), 0), fn))
     assert sorted(got) == sorted(c[lam] for c in comps) == [sp.Rational(-1, 3), 2]
+
+
+def test_tree_size_counts_shared_nodes_at_every_occurrence():
+    """The numeric evaluation walks the tree, not the DAG: (x + y)·(x + y) has 3 DAG nodes
+    below its root and a tree of 7."""
+    from flatcli.checks.reduction.output import tree_size
+    x, y = sp.symbols("x y")
+    a = sp.Add(x, y, evaluate=False)
+    b = sp.Mul(a, a, evaluate=False)
+    assert (tree_size([b]), tree_size([x]), tree_size([b, a])) == (7, 1, 10)

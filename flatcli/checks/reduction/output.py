@@ -253,14 +253,23 @@ def integration_bound_reached(fields, oracle) -> bool:
 
 def tree_size(exprs) -> int:
     """The number of nodes of the expression trees, each shared node counted at every occurrence."""
-    memo: dict = {}
-
-    def size(e):
-        hit = memo.get(id(e))
-        if hit is None:
-            hit = memo[id(e)] = (e, 1 + sum(size(a) for a in e.args))
-        return hit[1]
-    return sum(size(sympy.sympify(e)) for e in exprs)
+    memo: dict = {}            # id(node) -> (node, tree size); an explicit stack (deep DAGs)
+    total = 0
+    for root in exprs:
+        stack = [sympy.sympify(root)]
+        while stack:
+            e = stack[-1]
+            if id(e) in memo:
+                stack.pop()
+                continue
+            todo = [a for a in e.args if id(a) not in memo]
+            if todo:
+                stack.extend(todo)
+                continue
+            memo[id(e)] = (e, 1 + sum(memo[id(a)][1] for a in e.args))
+            stack.pop()
+        total += memo[id(sympy.sympify(root))][1]
+    return total
 
 
 def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[sympy.Expr]:
