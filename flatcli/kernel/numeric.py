@@ -13,7 +13,9 @@ exactly zero, as evalf does when no digit of a sum is significant (without it an
 would come out as rounding noise, which the callers' row scaling lifts to 1); a true value that
 small relative to its terms at a random point is improbable for the same reason as a root.
 Branches are the principal ones, as evalf's: sqrt and log of a negative number, fractional
-powers of negative bases are complex.  A node kind not listed here (Piecewise, Min, user functions)
+powers of negative bases are complex; the caller reads the final value (an identity of algebraic
+functions holds for every consistent choice of the roots, so a point where the imaginary parts of
+the intermediate values cancel is as good a test as a real one).  A node kind not listed here (Piecewise, Min, user functions)
 raises :class:`Unsupported`, and the caller falls back to evalf for that entry.
 """
 from __future__ import annotations
@@ -36,9 +38,6 @@ _FUNCTIONS: Dict[type, Callable] = {
 }
 
 
-COMPLEX_SEEN = object()     # memo key: set when some subexpression had a non-real value
-
-
 class Unsupported(Exception):
     """A node this evaluator does not know (the caller uses sympy's evalf instead)."""
 
@@ -47,9 +46,6 @@ def numeric_value(expr: sympy.Expr, values: Mapping[sympy.Symbol, object], memo:
     """The value (mpf or mpc, at the current mpmath precision) of ``expr`` where every symbol s
     has the value ``values[s]``.  ZeroDivisionError at a pole; :class:`Unsupported` for an
     unknown node kind.  Call inside ``mpmath.workdps(...)``; ``memo`` must not outlive it.
-    ``memo[COMPLEX_SEEN]`` is set when a subexpression's value is not real (a root or log of a
-    negative number): the point is then not a real point of the expression, even where the
-    imaginary parts cancel in the end.
 
     Post-order over an explicit stack: expressions nest thousands of levels deep (a Taylor
     coefficient of a crane), deeper than Python's recursion limit."""
@@ -62,9 +58,7 @@ def numeric_value(expr: sympy.Expr, values: Mapping[sympy.Symbol, object], memo:
         if node in memo:
             continue
         if children_done:
-            v = memo[node] = _combine(node, memo)
-            if type(v) is mpmath.mpc and v.imag:
-                memo[COMPLEX_SEEN] = True
+            memo[node] = _combine(node, memo)
             continue
         leaf = _leaf(node, values)
         if leaf is not None:
