@@ -118,26 +118,44 @@ def test_demand_driven_taylor_rows_equal_the_full_series():
     assert [[sparse_row(r) for r in level] for level in dense] == rows
 
 
+def _strict_feedback(n: int) -> ExplicitSystem:
+    """x_i' = x_(i+1) + x_(i-1) x_i / 2, x_n' = u (benchmarks/bench_scale.py, flat output x1)."""
+    x = sp.symbols(f"x1:{n + 1}", real=True)
+    return ExplicitSystem(x, (u,), tuple(x[i + 1] + (x[i - 1] * x[i] / 2 if i else 0)
+                                         for i in range(n - 1)) + (u,))
+
+
 def test_a_40_state_strict_feedback_system_is_flat_in_seconds():
     # before the coordinate levels and the demand-driven series: 15 s at 15 states, > 120 s at 20
-    n = 40
-    x = sp.symbols(f"x1:{n + 1}", real=True)
-    system = ExplicitSystem(x, (u,), tuple(x[i + 1] + (x[i - 1] * x[i] / 2 if i else 0)
-                                           for i in range(n - 1)) + (u,))
     t = time.perf_counter()
-    res = single_input_check(system, OPT.oracle(), OPT)
+    res = single_input_check(_strict_feedback(40), OPT.oracle(), OPT)
     assert res.verdict == "flat" and res.flat_output == ["x1"]
     assert res.evidence["certificate"]["ok"]
     assert time.perf_counter() - t < 60
 
 
-def _brunovsky(n: int, m: int = 4) -> ExplicitSystem:
+def test_a_150_state_strict_feedback_chain_and_four_such_blocks_of_200_states_are_flat():
+    # issue 18 item 2: 41 s and 4.3 s before the reduced cotangent recursion of the certificate
+    # (kernel/reduced_jets.py), the chain's certificate then O(n^4); under a second each now
+    t = time.perf_counter()
+    res = single_input_check(_strict_feedback(150), OPT.oracle(), OPT)
+    assert res.verdict == "flat" and res.flat_output == ["x1"]
+    assert res.evidence["certificate"]["ok"] and res.evidence["certificate"]["order"] == 150
+    res = multi_input_check(_brunovsky(200, prefix="b", coupling=sp.Rational(1, 2)), OPT.oracle(), OPT)
+    assert res.verdict == "flat" and res.flat_output == ["b1_1", "b2_1", "b3_1", "b4_1"]
+    assert res.evidence["certificate"]["ok"] and res.evidence["certificate"]["order"] == 50
+    assert time.perf_counter() - t < 60
+
+
+def _brunovsky(n: int, m: int = 4, prefix: str = "c", coupling=0) -> ExplicitSystem:
+    """m chains of n/m integrators, or (coupling a ≠ 0) of strict-feedback blocks
+    c_i' = c_(i+1) + a c_(i-1) c_i (benchmarks/bench_scale.py); flat outputs the heads."""
     us = sp.symbols(f"u1:{m + 1}", real=True)
     states, eqs = [], []
     for j in range(m):
-        c = sp.symbols(f"c{j + 1}_1:{n // m + 1}", real=True)
+        c = sp.symbols(f"{prefix}{j + 1}_1:{n // m + 1}", real=True)
         states += c
-        eqs += list(c[1:]) + [us[j]]
+        eqs += [c[i + 1] + (coupling * c[i - 1] * c[i] if i else 0) for i in range(n // m - 1)] + [us[j]]
     return ExplicitSystem(tuple(states), us, tuple(eqs))
 
 

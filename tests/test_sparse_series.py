@@ -9,6 +9,7 @@ from hypothesis import given, settings, strategies as st
 
 from flatcli.kernel.generic import PRIME, GenericPoint, PointMatrix, rank_at
 from flatcli.kernel.jets import ExplicitSystem
+from flatcli.kernel.packed_echelon import packed_reduced_echelon_mod, sparse_reduced_echelon_mod
 from flatcli.kernel.reduced_jets import DegeneratePoint, reduced_jet_rows
 from flatcli.kernel.series import SeriesEval
 from flatcli.kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
@@ -165,3 +166,16 @@ def test_a_reduced_form_vanishing_at_the_point_is_reported_not_guessed():
         reduced_jet_rows(system, [x1], pt, 4, 6)
     assert _level_ranks(SparseTaylor(system, pt, 4, 6).jet_rows([x1]))[1] == 1
     assert _level_ranks(reduced_jet_rows(system, [x1], GenericPoint(0, 1), 4, 6)[1])[1] == 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10 ** 6), st.integers(1, 9), st.integers(1, 9))
+def test_sparse_reduced_echelon_is_the_packed_one(seed, nrows, ncols):
+    """The sparse reduced row echelon form (the first-integral ansatz of large sparse systems) is
+    the unique one that the packed elimination computes, with dependent and zero rows."""
+    rng = random.Random(seed)
+    rows = [[rng.choice([0, 0, 0, 1, 2, PRIME - 1, rng.randrange(PRIME)]) for _ in range(ncols)]
+            for _ in range(nrows)]
+    if nrows > 2:
+        rows[-1] = [(a + 5 * b) % PRIME for a, b in zip(rows[0], rows[1])]
+    assert sparse_reduced_echelon_mod(rows, ncols) == packed_reduced_echelon_mod(rows, ncols, PRIME)

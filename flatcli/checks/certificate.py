@@ -9,11 +9,17 @@ functions of finitely many derivatives of y (Fliess, Lévine, Martin, Rouchon
 1995, Def. 1; Lévine 2011 Def. 2.1).  As a safety margin the rank at K+1 must
 be m(K+2).  Every check that says ``flat`` passes its output through here.
 
-The Jacobians are computed, by default, from truncated Taylor series of dual
-numbers along generic trajectories in GF(2^61−1) (:mod:`flatcli.kernel.series`):
-no symbolic derivative of y is built, so high orders K cost polynomial time.
-Expressions outside the series evaluator fall back to sympy derivatives with
-ranks decided by the generic oracle.
+The ranks only depend on the row spaces of the Jacobians at each point.  By default
+they are computed along generic trajectories in GF(2^61−1): for rational expressions
+from a reduced basis of span(dy, ..., dy^(K)) carried by the cotangent recursion
+dy^(k+1) = L dy^(k) (:mod:`flatcli.kernel.reduced_jets`: the same spans, O(n²) for a
+strict-feedback chain), at a point not generic for it from the gradients of truncated
+Taylor series of dual numbers (:mod:`flatcli.kernel.sparse_series`,
+:mod:`flatcli.kernel.series`): no symbolic derivative of y is built, so high orders K
+cost polynomial time.  Expressions outside the series evaluator fall back to sympy
+derivatives with ranks decided by the generic oracle.  Condition (b) is read as
+rank J_K = (n + m) + rank of J_K without the columns of dx, du (the unit rows eliminate
+those columns).
 """
 from __future__ import annotations
 
@@ -118,16 +124,17 @@ def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, o
     a sparse basis of these spans: O(n²) for a chain) where the expressions are rational; at a
     point that is not generic (or singular) for it, the gradients themselves by the sparse Taylor
     mode, else by SeriesEval (the same values at the same point, so the same ranks)."""
-    if plan is not None:
+    if plan is not None and plan.rational is not False:
         try:
             return reduced_jet_rows(system, outputs, point, order + 1, depth, plan)
         except (NoSeries, DegeneratePoint, SingularPoint, ZeroDivisionError):
             pass
-    try:
-        ev = SparseTaylor(system, point, order + 1, depth)
-        return ev.coords, ev.jet_rows(outputs)
-    except NoSeries:
-        pass
+    if plan is None or plan.rational is not False:    # outside the evaluator: so is the sparse mode
+        try:
+            ev = SparseTaylor(system, point, order + 1, depth)
+            return ev.coords, ev.jet_rows(outputs)
+        except NoSeries:
+            pass
     ev = SeriesEval(system, point, order + 1, depth, unknown_constants=True)  # gradients only
     return ev.coords, [[sparse_row(r) for r in level] for level in ev.jet_rows(outputs)]
 

@@ -20,7 +20,9 @@ V_K = R-span{dy_i^(k) : k ≤ K}.  **Lemma.**  If Θ_K ⊂ V_K is a set of forms
 V_{K+1} = R-span(Θ_K ∪ {Lθ : θ ∈ Θ_K}); moreover dim V_K(p) = |Θ_K| and V_K(p) = span Θ_K(0).
 *Proof.* dy_i^(K) = Σ a_θ θ gives dy_i^(K+1) = Σ (L a_θ) θ + a_θ Lθ; conversely θ = Σ b ω with
 ω ∈ V_K gives Lθ = Σ (L b) ω + b Lω ∈ V_{K+1}.  The values at t = 0 span V_K(p) by (i), and are
-independent by (ii).  ∎  The candidates Lθ are reduced against the basis (subtracting R-multiples
+independent by (ii).  ∎  Only the θ of level K give new candidates (Lθ ∈ V_K for θ ∈ V_(K−1)),
+and R may be truncated: at level k everything holds mod t^(T−k), and a term t^a ψ adds nothing to
+the values at t = 0 of its first a − 1 derivatives.  The candidates Lθ are reduced against the basis (subtracting R-multiples
 of basis forms, which leaves R-spans unchanged); a candidate that reduces to zero lies in the span
 (it adds nothing to the rank at p, as in the full Jacobian); one whose remainder has a coefficient
 c with value ≠ 0 at t = 0 is divided by that unit (pivot c, coefficient 1) and joins the basis —
@@ -29,15 +31,17 @@ only occur at a non-generic point (its coefficients are functions on the jet spa
 γ: zero at a random point means zero); there :class:`DegeneratePoint` is raised and the caller uses
 the forward Taylor mode at that point, so the ranks are always those of the Jacobian at p.
 
-**Truncation.**  A form of level k is needed to order T−1−k (its value at t = 0 after T−1−k more
-derivatives); the series of ∂f_i/∂c are needed to order T−2−d(x_i), with d the distance from the
-outputs in the graph x_i → (coordinates of f_i), u^(j) → u^(j+1) (no form of level < d(c) has a
-coefficient at c).  The series of the trajectory are computed once, values only
-(:meth:`SparseTaylor.value_series`), all mod p = 2^61 − 1.
+**Truncation and demand.**  A form of level k is needed to order T−1−k (its value at t = 0
+after T−1−k more derivatives), so the series of ∂f_i/∂c it meets are needed to order T−2−k.  They
+are computed on demand (:meth:`SparseTaylor.value_series`, values only, mod p = 2^61 − 1): a
+coefficient of L θ that falls on a *pure* pivot c (its basis form is dc alone) would be removed by
+the reduction without changing anything else, so it is never formed and its series never computed.
+The right-hand sides that the forward mode evaluates are still evaluated at p, so that the same
+points are singular.
 
-For a chain or a strict-feedback chain the reduced basis form of level k is dx_(k+1): O(1)
-coefficients of length O(n) per level, O(n²) in all (besides the value series, O(n³) scalar
-products for a strict-feedback chain, in C-level loops).
+For a chain, a strict-feedback chain or blocks of them the basis form of level k is
+dx_(k+1) and every coefficient of L θ that is not constant falls on a pure pivot: O(n) work per
+level, O(n²) in all, and no series of the trajectory beyond its value at p.
 """
 from __future__ import annotations
 
@@ -134,6 +138,7 @@ class JetPlan:
         self.outputs = [sympy.sympify(y) for y in outputs]
         self._bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
         self._states = set(system.states)
+        self.rational: Optional[bool] = None    # False once the evaluator refused the expressions
         self.f_partials: List[List[Tuple[sympy.Symbol, sympy.Expr]]] = []
         self.y_partials: List[List[Tuple[sympy.Symbol, sympy.Expr]]] = []
 
@@ -192,8 +197,13 @@ class ReducedJets:
 
     def __init__(self, plan: JetPlan, point, order: int, jet_depth: int):
         self.plan = plan
-        self.ev = SparseTaylor(plan.system, point, order, jet_depth)    # raises NoSeries
-        self.ev.require(plan.outputs)
+        try:
+            self.ev = SparseTaylor(plan.system, point, order, jet_depth)
+            self.ev.require(plan.outputs)
+        except NoSeries:
+            plan.rational = False       # an atom outside the evaluator: at every point
+            raise
+        plan.rational = True
         plan.prepare()
         self.coords = self.ev.coords
         self.T = order + 1
@@ -202,58 +212,64 @@ class ReducedJets:
         self._index = self.ev.index
         self._rows: Dict[int, List[Tuple[int, Series]]] = {}
 
-    def _series(self) -> Tuple[List[Form], Dict[int, List[Tuple[int, Series]]]]:
-        """The output forms dy_i (level 0) and the rows of d(Lc) for the columns that need them."""
-        plan, T, index = self.plan, self.T, self._index
+    def _prepare(self) -> List[Form]:
+        """The output forms dy_i (level 0) and, per state column, the handles of ∂f_i/∂c; the
+        right-hand sides the forward mode would evaluate are evaluated at p (order 0), so that a
+        singular point is met here too."""
+        plan, T, index, ev = self.plan, self.T, self._index, self.ev
         dist, _ = _distances(plan, index, self.n, self.m, T - 1)
-        targets: List[Tuple[sympy.Expr, Optional[sympy.Symbol], int]] = [(y, None, 0) for y in plan.outputs]
-        where = []
-        for i, ps in enumerate(plan.y_partials):
-            for s, d in ps:
-                if s not in index:
-                    raise NoSeries("input jet beyond the evaluated depth")
-                where.append(("y", i, index[s]))
-                targets.append((d, s, T - 1))
+        for y in plan.outputs:
+            ev.value_series(ev.value_node(y), 0)
         for c in sorted(dist):
-            if c >= self.n or T - 2 - dist[c] < 0:
-                continue
-            targets.append((self.plan.system.f[c], None, 0))    # the forward mode evaluates f_c at p
-            where.append(None)
-            for s, d in plan.f_partials[c]:
+            if c < self.n and T - 2 - dist[c] >= 0:
+                ev.value_series(ev.value_node(plan.system.f[c]), 0)
+        forms: List[Form] = []
+        for y, ps in zip(plan.outputs, plan.y_partials):
+            form: Form = {}
+            for s, _ in ps:
                 if s not in index:
                     raise NoSeries("input jet beyond the evaluated depth")
-                where.append(("f", c, index[s]))
-                targets.append((d, s, T - 2 - dist[c]))
-        values = self.ev.value_series(targets)[len(plan.outputs):]
-        forms: List[Form] = [{} for _ in plan.outputs]
-        rows: Dict[int, List[Tuple[int, Series]]] = {}
-        for w, vals in zip(where, values):
-            if w is None:
-                continue
-            kind, i, c = w
-            s = _trim([v % PRIME for v in vals])
-            if not s:
-                continue
-            if kind == "y":
-                forms[i][c] = s
-            else:
-                rows.setdefault(i, []).append((c, s))
-        return forms, rows
+                vals = _trim([v % PRIME for v in ev.value_series(ev.value_node(y, s), T - 1)])
+                if vals:
+                    form[index[s]] = vals
+            forms.append(form)
+        self._m_rows: Dict[int, List[Tuple[int, object]]] = {}
+        return forms
 
-    def _lie(self, form: Form, n: int, rows) -> Form:
-        """L(form) to n coefficients (module docstring: derivative of the coefficients + d(Lc))."""
+    def _m_row(self, c: int) -> List[Tuple[int, object]]:
+        """[(c', handle of ∂f_c/∂c')] for a state column c (built on first use)."""
+        row = self._m_rows.get(c)
+        if row is None:
+            row = []
+            for s, e in self.plan.f_partials[c]:
+                if s not in self._index:
+                    raise NoSeries("input jet beyond the evaluated depth")
+                row.append((self._index[s], self.ev.value_node(e, s)))
+            self._m_rows[c] = row
+        return row
+
+    def _lie(self, form: Form, n: int, pure: set) -> Form:
+        """L(form) to n coefficients (module docstring: derivative of the coefficients + d(Lc)),
+        without its coefficients at the pure pivots (columns c whose basis form is dc alone: the
+        reduction would remove them and change nothing else), so that their series are never
+        computed (for a strict-feedback chain: none but constants)."""
         out: Form = {}
-        N = len(self.coords)
+        N, ev = len(self.coords), self.ev
         for c in sorted(form):
             s = form[c]
-            _add_into(out, c, _trim([k * s[k] % PRIME for k in range(1, min(len(s), n + 1))]))
+            if c not in pure:
+                _add_into(out, c, _trim([k * s[k] % PRIME for k in range(1, min(len(s), n + 1))]))
             if c < self.n:
-                for c2, ms in rows.get(c, ()):
+                for c2, h in self._m_row(c):
+                    if c2 in pure:
+                        continue
+                    ms = _trim([v % PRIME for v in ev.value_series(h, 0 if ev.is_constant(h) else n - 1)])
                     _add_into(out, c2, series_mul(s, ms, n))
+            elif c + self.m < N:
+                if c + self.m not in pure:
+                    _add_into(out, c + self.m, s[:n])
             else:
-                if c + self.m >= N:
-                    raise NoSeries("input jet beyond the evaluated depth")
-                _add_into(out, c + self.m, s[:n])
+                raise NoSeries("input jet beyond the evaluated depth")
         return out
 
     @staticmethod
@@ -272,11 +288,11 @@ class ReducedJets:
 
     def level_rows(self) -> List[List[Dict[int, int]]]:
         """rows[k] = the values at p of the new basis forms of level k, k = 0 .. T−1."""
-        forms, mrows = self._series()
+        cands = self._prepare()
         basis: List[Tuple[int, Form]] = []
         pos: Dict[int, int] = {}
+        pure: set = set()
         out: List[List[Dict[int, int]]] = []
-        cands = forms
         for k in range(self.T):
             n = self.T - k
             level: List[Form] = []
@@ -293,10 +309,12 @@ class ReducedJets:
                 theta = {c: s for c, s in theta.items() if s}
                 pos[p] = len(basis)
                 basis.append((p, theta))
+                if len(theta) == 1:
+                    pure.add(p)
                 level.append(theta)
             out.append([{c: s[0] for c, s in sorted(t.items()) if s[0]} for t in level])
             if k + 1 < self.T:
-                cands = [self._lie(t, n - 1, mrows) for t in level]
+                cands = [self._lie(t, n - 1, pure) for t in level]
         return out
 
 

@@ -106,12 +106,14 @@ def _is_zero(a: Dual) -> bool:
 
 
 class _Node:
-    __slots__ = ("kind", "args", "data", "coefs", "const", "need")
+    __slots__ = ("kind", "args", "data", "coefs", "const", "need", "pos", "step")
 
     def __init__(self, kind: str, args=(), data=None, const: bool = False):
         self.kind, self.args, self.data, self.const = kind, tuple(args), data, const
         self.coefs: List[Dual] = []
         self.need = -1          # the highest Taylor coefficient the outputs need (-1: none)
+        self.pos = -1           # the place in the topological order (states: -1)
+        self.step = None        # values only: k -> coefficient k (built on first use)
 
 
 class SparseTaylor:
@@ -133,6 +135,7 @@ class SparseTaylor:
         self._memo: Dict[sympy.Expr, _Node] = {}
         self._order: List[_Node] = []          # topological order of the non-state nodes
         self._states = [_Node("state", data=i) for i in range(len(system.states))]
+        self._pending: List[_Node] = []         # values only: nodes whose need was raised
         self._f = [self._compile(sympy.sympify(e)) for e in system.f]
 
     # -- compilation of the expression DAG ---------------------------------------------
@@ -146,11 +149,13 @@ class SparseTaylor:
 
     def _leaf(self, kind, data=None, const=False) -> _Node:
         node = _Node(kind, data=data, const=const)
+        node.pos = len(self._order)
         self._order.append(node)
         return node
 
     def _op(self, kind, args, data=None) -> _Node:
         node = _Node(kind, args, data, const=all(a.const for a in args))
+        node.pos = len(self._order)
         self._order.append(node)
         return node
 
@@ -325,35 +330,78 @@ class SparseTaylor:
         for e in exprs:
             self._compile(sympy.sympify(e))
 
-    def value_series(self, targets: Sequence[Tuple[sympy.Expr, Optional[sympy.Symbol], int]]) -> List[List[int]]:
-        """The Taylor coefficients 0..r along the trajectory of e, or of ∂e/∂c when c is given, for
-        ``targets`` = [(e, c, r)], values only (no gradients): Taylor mode as in :meth:`jet_rows`
-        (Griewank–Walther §13.2), each node and state computed only as far as a target needs it.
-        ∂e/∂c is differentiated on the expression DAG (:meth:`_partial`), not by sympy.
-        A separate use of the evaluator: do not mix with :meth:`jet_rows` on one instance."""
-        nodes = [self._compile(sympy.sympify(e)) for e, _, _ in targets]
-        nodes = [n if c is None else self._partial(n, c, {}) or self._leaf("const", 0, True)
-                 for n, (_, c, _) in zip(nodes, targets)]
-        targets = [(e, r) for e, _, r in targets]
-        self._set_value_needs(nodes, [r for _, r in targets])
-        states = [(i, s) for i, s in enumerate(self._states) if s.need >= 0]
-        ops = [n for n in self._order if n.need >= 0]
-        for i, s in states:
-            s.coefs.append(self.pt.value_mod(self.system.states[i]) % PRIME)
-        for node in ops:
-            node.coefs.append(self._next_value(node, 0))
-        k = 1
-        while states or ops:        # the nodes still needed at order k, in topological order
-            states = [(i, s) for i, s in states if s.need >= k]
+    def value_node(self, e: sympy.Expr, c: Optional[sympy.Symbol] = None):
+        """A handle on the value series of e, or of ∂e/∂c when c (a state or input jet) is given:
+        ∂e/∂c is differentiated on the expression DAG (:meth:`_partial`), not by sympy.  Values
+        only: do not mix with :meth:`jet_rows` on one instance."""
+        node = self._compile(sympy.sympify(e))
+        if c is not None:
+            node = self._partial(node, c, {}) or self._leaf("const", 0, True)
+        return node
+
+    @staticmethod
+    def is_constant(handle) -> bool:
+        """Whether the handle's series is a constant (no Taylor coefficient beyond the 0th)."""
+        return handle.const
+
+    def value_series(self, handle, r: int) -> List[int]:
+        """Taylor coefficients 0..r of the handle's value along the trajectory (Taylor mode as in
+        :meth:`jet_rows`, Griewank–Walther §13.2, values only), computed on demand: a node, and the
+        states and nodes it depends on, only as far as some demand so far needed them (the
+        coefficient k of a state needs coefficient k − 1 of its right-hand side)."""
+        if handle.const:
+            if not handle.coefs:
+                self._raise(handle, 0)
+                self._compute()
+            return [handle.coefs[0]] + [0] * r
+        if handle.need < r:
+            self._raise(handle, r)
+            self._compute()
+        return handle.coefs[:r + 1]
+
+    def _raise(self, node: _Node, r: int) -> None:
+        """Raise the needs of ``node`` to r and of what it depends on accordingly."""
+        stack = [(node, r)]
+        pending = self._pending
+        while stack:
+            nd, r = stack.pop()
+            if nd.need >= r:
+                continue
+            nd.need = r
+            pending.append(nd)
+            if nd.kind == "state":
+                if r >= 1:
+                    stack.append((self._f[nd.data], r - 1))
+            else:
+                stack.extend((a, r) for a in nd.args)
+
+    def _compute(self) -> None:
+        """Compute every pending node to its need, in lockstep over the orders (states first, then
+        the operations in topological order)."""
+        todo = {id(n): n for n in self._pending if len(n.coefs) <= n.need}
+        self._pending = []
+        if not todo:
+            return
+        states = sorted((n for n in todo.values() if n.kind == "state"), key=lambda n: n.data)
+        ops = sorted((n for n in todo.values() if n.kind != "state"), key=lambda n: n.pos)
+        k = min(len(n.coefs) for n in todo.values())
+        while states or ops:
+            states = [n for n in states if n.need >= k]
             ops = [n for n in ops if n.need >= k]
-            ik = _inv(k)
-            for i, s in states:
-                s.coefs.append(self._f[i].coefs[k - 1] * ik % PRIME)
-            nxt = self._next_value
-            for node in ops:
-                node.coefs.append(nxt(node, k))
+            ik = _inv(k) if k else 0
+            for n in states:
+                if len(n.coefs) == k:
+                    n.coefs.append(self.pt.value_mod(self.system.states[n.data]) % PRIME if k == 0
+                                   else self._f[n.data].coefs[k - 1] * ik % PRIME)
+            for n in ops:
+                if len(n.coefs) == k:
+                    if k == 0:
+                        n.coefs.append(self._next_value(n, 0))
+                    else:
+                        if n.step is None:
+                            n.step = self._value_step(n)
+                        n.coefs.append(n.step(k))
             k += 1
-        return [list(n.coefs[:r + 1]) for n, (_, r) in zip(nodes, targets)]
 
     def _partial(self, node: _Node, c: sympy.Symbol, memo: Dict[int, Optional[_Node]]) -> Optional[_Node]:
         """The node of ∂node/∂c for a state or input-jet symbol c (None when it is 0): the sum and
@@ -372,8 +420,8 @@ class SparseTaylor:
         elif kind == "mul":
             a, b = node.args
             da, db = self._partial(a, c, memo), self._partial(b, c, memo)
-            parts = ([self._op("mul", (da, b))] if da is not None else []) + \
-                    ([self._op("mul", (a, db))] if db is not None else [])
+            parts = ([self._times(da, b)] if da is not None else []) + \
+                    ([self._times(a, db)] if db is not None else [])
             out = parts[0] if len(parts) == 1 else (self._op("add", parts) if parts else None)
         elif kind == "inv":
             da = self._partial(node.args[0], c, memo)
@@ -383,39 +431,36 @@ class SparseTaylor:
         memo[key] = out
         return out
 
-    def _set_value_needs(self, nodes: Sequence[_Node], orders: Sequence[int]) -> None:
-        """Needs for :meth:`value_series`: a state needed to order r needs f_i to r − 1, hence the
-        states of f_i to r − 1 (largest needs first: each state's need is final when popped)."""
-        n = len(self._states)
-        need = [-1] * n
-        for node, r in zip(nodes, orders):
-            for i in self._states_in(node):
-                need[i] = max(need[i], r)
-        buckets: Dict[int, List[int]] = {}
-        for i, r in enumerate(need):
-            if r > 0:
-                buckets.setdefault(r, []).append(i)
-        for r in range(max(need + [0]), 0, -1):
-            for i in sorted(buckets.pop(r, [])):
-                if need[i] != r:
-                    continue
-                for j in sorted(self._states_in(self._f[i])):
-                    if need[j] < r - 1:
-                        need[j] = r - 1
-                        if r - 1 > 0:
-                            buckets.setdefault(r - 1, []).append(j)
-        for i, s in enumerate(self._states):
-            s.need = need[i]
-            f = self._f[i]
-            if f.kind != "state":
-                f.need = max(f.need, need[i] - 1)
-        for node, r in zip(nodes, orders):
-            if node.kind != "state":
-                node.need = max(node.need, r)
-        for node in reversed(self._order):
-            for a in node.args:
-                if a.kind != "state" and a.need < node.need:
-                    a.need = node.need
+    def _times(self, a: _Node, b: _Node) -> _Node:
+        """a·b, without the product node when a factor is the constant 1 (a partial derivative's
+        product rule meets ∂x/∂x = 1 at every state)."""
+        for x, y in ((a, b), (b, a)):
+            if x.kind == "const" and x.data == 1:
+                return y
+        return self._op("mul", (a, b))
+
+    def _value_step(self, node: _Node):
+        """k -> coefficient k of a non-constant node (k ≥ 1, its arguments known to order k), as a
+        closure over the coefficient lists (no dispatch on the node's kind at every order)."""
+        kind, out = node.kind, node.coefs
+        if node.const:
+            return lambda k: 0
+        if kind == "input":
+            return lambda k: self._input_coef(node.data, k)[0]
+        if kind == "add":
+            lists = [a.coefs for a in node.args]
+            return lambda k: sum(c[k] for c in lists) % PRIME
+        if kind == "mul":
+            a, b = node.args
+            if a.const or b.const:
+                c, series = (a.coefs[0], b.coefs) if a.const else (b.coefs[0], a.coefs)
+                return lambda k: c * series[k] % PRIME
+            x, y = a.coefs, b.coefs
+            return lambda k: sum(map(mul, x[:k + 1], y[k::-1])) % PRIME
+        if kind == "inv":
+            x = node.args[0].coefs
+            return lambda k: -out[0] * sum(map(mul, x[1:k + 1], out[k - 1::-1])) % PRIME
+        return lambda k: self._next_value(node, k)
 
     def _next_value(self, node: _Node, k: int) -> int:
         """Coefficient k of a node's value series (its arguments known to order k)."""
