@@ -243,12 +243,7 @@ def test_iterated_brackets_by_flow_series_equal_the_multiplied_out_brackets():
         Z = lazy_bracket(A, Z) if k % 2 == 0 else lazy_bracket(Z, A)
         chain.append(Z)
     assert bracket_chain(chain[-1])[2:] == (5, 1) and bracket_chain(chain[1])[2:] == (2, -1)
-    for idx in range(2):
-        pt = GenericPoint(4, idx)
-        for Z in chain:
-            jac, vals = Z.jacobian_mod(pt), Z.values_mod(pt)
-            full = RingField(Z.ring, Z.elems)
-            assert vals == full.values_mod(pt) and jac == full.jacobian_mod(pt)
+    _assert_lazy_equals_multiplied_out(chain)
     assert any(any(col) for col in chain[-1].jacobian_mod(GenericPoint(4, 0)).values())
 
 
@@ -269,9 +264,15 @@ def test_iterated_brackets_with_denominators_by_series_quotients_equal_the_multi
             Z = lazy_bracket(X0, Z) if k % 2 == 0 else lazy_bracket(Z, X0)
             chain.append(Z)
         assert [bracket_chain(c)[2:] for c in chain] == [(1, 1), (2, -1), (3, -1)]
-        for idx in range(2):
-            pt = GenericPoint(4, idx)
-            for Z in chain:
-                jac, vals = Z.jacobian_mod(pt), Z.values_mod(pt)
-                full = RingField(Z.ring, Z.elems)
-                assert vals == full.values_mod(pt) and jac == full.jacobian_mod(pt)
+        _assert_lazy_equals_multiplied_out(chain)
+
+
+def _assert_lazy_equals_multiplied_out(chain):
+    """Values and Jacobians of lazy brackets (read from the flow series) equal those of the
+    multiplied-out fields, at two points."""
+    for idx in range(2):
+        pt = GenericPoint(4, idx)
+        for Z in chain:
+            jac, vals = Z.jacobian_mod(pt), Z.values_mod(pt)
+            full = RingField(Z.ring, Z.elems)
+            assert vals == full.values_mod(pt) and jac == full.jacobian_mod(pt)

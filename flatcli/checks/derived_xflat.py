@@ -533,30 +533,38 @@ def _far_rows(G, basis, seed: int, need: int) -> List[List[int]]:
     return rows
 
 
-def _cluster_rows(W, roots_at, n_branches: int, basis, need: int):
-    """Rows (Σ_j k_j w_j)(b), k over a basis of the branch's hyperplane (GF(p)), of each branch at
-    nearby points (``W``: the fields w_1..w_m; ``roots_at(k)``: the k-th point and its matched
-    factors), ``need`` rows per branch (or as many as the points give)."""
-    rows_at = applied_rows(list(W), basis)
-    per_branch: List[List[List[int]]] = [[] for _ in range(n_branches)]
+def _cluster_rows(named, roots_at, n_branches: int, basis, need_w: int, need: int):
+    """Rows g_i(b) and (Σ_j k_j w_j)(b), k over a basis of the branch's hyperplane (GF(p)), of each
+    branch at nearby points (``named``: the fields g_1..g_m, w_1..w_m; ``roots_at(k)``: the k-th point
+    and its matched factors), until a branch has ``need_w`` rows of ad_f K or ``need`` rows in all (or
+    as many as the points give); per branch (rows, how many of them are rows of ad_f K)."""
+    m = len(named) // 2
+    rows_at = applied_rows(named, basis)
+    per_branch: List[Tuple[List[List[int]], List[int]]] = [([], [0]) for _ in range(n_branches)]
+
+    def enough(b):
+        return b[1][0] >= need_w or len(b[0]) >= need
     k = 0
-    while len(per_branch[0]) < need and k < need + 3 * EXTRA_POINTS:
+    while not enough(per_branch[0]) and k < min(need, need_w) + 3 * EXTRA_POINTS:
         deadline.check()
         k += 1
         pt, roots = roots_at(k)
         if roots is None:
             continue
         try:
-            w_rows = rows_at(pt.reduced())
+            block = rows_at(pt.reduced())
         except (SingularPoint, ZeroDivisionError, NotExact, NotInRing):
             continue
-        for rows, l in zip(per_branch, roots):
+        g_rows, w_rows = block[:m], block[m:]
+        for (rows, count), l in zip(per_branch, roots):
+            rows += [r for r in g_rows if any(r)]
             for kvec in hyperplane_basis(l):
                 ks = [reduce_fraction(c) for c in kvec]
                 combo = [sum(c * r[i] for c, r in zip(ks, w_rows)) % PRIME for i in range(len(basis))]
                 if any(combo):
                     rows.append(combo)
-    return per_branch
+                    count[0] += 1
+    return [(rows, count[0]) for rows, count in per_branch]
 
 
 def _inside_ring(R, basis):
@@ -574,20 +582,21 @@ def _inside_ring(R, basis):
 
 def _outputs_for_basis(system, oracle, named, roots_at, n_branches: int, basis, certify):
     """Certified outputs among the functions of ``basis`` annihilated by G and by ad_f K of one branch.
-    The rows of G come from points anywhere (:func:`_far_rows`); only the rows of ad_f K need the
-    cluster, and only as many as the kernel of G's rows has dimensions (plus 4): the exact values at
-    the cluster points are the expensive part."""
+    The exact values at the cluster points are the expensive part, so the rows of G also come from
+    points anywhere (:func:`_far_rows`, mod p): the cluster then needs only as many rows of ad_f K as
+    the kernel of G's rows has dimensions (plus 4), or, when fewer points give them, len(basis) + 4
+    rows in all (of G and ad_f K at the cluster points, as before the far rows)."""
     m = len(named) // 2
     basis = _inside_ring(named[0].ring, basis)
     need = len(basis) + 4
     try:
         far = _far_rows(named[:m], basis, purpose_seed(oracle.seed, "derived.xflat.nearby"), need)
-        rank_g = len(rref_mod(far, len(basis), PRIME)[1])
-        per_branch = _cluster_rows(named[m:], roots_at, n_branches, basis, len(basis) - rank_g + 4)
+        need_w = len(basis) - len(rref_mod(far, len(basis), PRIME)[1]) + 4
+        per_branch = _cluster_rows(named, roots_at, n_branches, basis, need_w, need)
     except NotInRing:
         return None
-    for rows in per_branch:
-        if len(rows) < len(basis) - rank_g + 4:
+    for rows, count in per_branch:
+        if count < need_w and len(rows) < need:
             continue
         cands = [h for h in kernel_functions(far + rows, basis) if h.free_symbols & set(system.states)]
         chosen = independent_extension([], cands, list(system.states), oracle, system.m)

@@ -241,11 +241,14 @@ class RingField:
                     prog[1].longest if prog is not None and prog[0] is A and prog[1] is not None else 0)
             if prog is None or prog[0] is not A:
                 if not all(isinstance(e, PolyElement) for e in A.elems + B.elems if e):
-                    # a denominator: series quotients along the flow
-                    try:
-                        prog = (A, RationalIteratedBrackets(self.ring, A.elems, B.elems))
-                    except NoFlow:
-                        prog = (A, None)
+                    # a denominator: series quotients along the flow where multiplying out would cancel
+                    # polynomial gcds, else multiplied out (monomial denominators cancel cheaply)
+                    prog = (A, None)
+                    if _has_denominator(A, B):
+                        try:
+                            prog = (A, RationalIteratedBrackets(self.ring, A.elems, B.elems))
+                        except NoFlow:
+                            pass
                     B._flows[(id(A), "program")] = prog
                     return self._chain_series(point, jacobians, shortest)
                 JA = {}
@@ -343,10 +346,12 @@ def _walk(Z: RingField, A: RingField) -> Tuple[RingField, RingField, int, int]:
 
 
 def _has_denominator(A: RingField, B: RingField) -> bool:
-    """Whether A and B have their components at hand and one of them is a fraction: multiplying out
-    even one bracket [A, B] adds and cancels fractions, the series quotients of :mod:`.ring_flows`
-    do not (a lazy A or B is not multiplied out to find out)."""
-    return A.has_elems() and B.has_elems() and any(e and not isinstance(e, PolyElement)
+    """Whether A and B have their components at hand and one of them is a fraction whose denominator
+    is not a monomial (a rewritten Lagrangian model's J M + J m sin²(…) + M m): multiplying out even
+    one bracket [A, B] then cancels polynomial gcds at every sum, the series quotients of
+    :mod:`.ring_flows` never do.  Monomial denominators (R, cos θ) cancel by exponents: multiplied out
+    as before.  A lazy A or B is not multiplied out to find out."""
+    return A.has_elems() and B.has_elems() and any(e and not isinstance(e, PolyElement) and len(e.denom) > 1
                                                    for F in (A, B) for e in F.elems)
 
 

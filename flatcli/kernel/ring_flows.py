@@ -103,6 +103,34 @@ def _poly_coeff(terms, nodes, gser, k: int, width: int) -> list:
     return [a % PRIME for a in acc]
 
 
+def _initial_series(R, rules, need: Sequence[int], S: Sequence[int], point, T: int, width: int) -> Dict[int, list]:
+    """The series of the needed generators with their constant coefficients (value and gradient along
+    the coordinates S at the point) and T − 1 zero coefficients to be filled."""
+    vals = R.generator_values_mod(point)
+    gser: Dict[int, list] = {}
+    for g in need:
+        c0 = [0] * width
+        c0[0] = vals[g]
+        for s, a in enumerate(S):
+            for gg, mult in rules[a]:
+                if gg == g:
+                    c0[s + 1] = (c0[s + 1] + (1 if mult == 1 else R.value_mod(mult, point))) % PRIME
+        gser[g] = [c0] + [[0] * width for _ in range(T - 1)]
+    return gser
+
+
+def _node_products(trie: "_Products", nodes: List[list], gser: Dict[int, list], k: int, width: int) -> None:
+    """Coefficient k of every product node of the trie (Cauchy product of its parent and generator)."""
+    for i, (par, g) in enumerate(zip(trie.parent, trie.gen)):
+        if par < 0:
+            continue
+        acc = [0] * width
+        P, G = nodes[par], gser[g]
+        for j in range(k + 1):
+            _dual_mul_acc(acc, P[j], G[k - j])
+        nodes[i][k] = [a % PRIME for a in acc]
+
+
 class IteratedBrackets:
     """The series program of ad_A^k B (module docstring), built once per (A, B) and run per point.
 
@@ -157,26 +185,10 @@ class IteratedBrackets:
         S = self.S
         width = len(S) + 1
         T = K + 1
-        vals = R.generator_values_mod(point)
-        gser: Dict[int, list] = {}
-        for g in self.need:
-            c0 = [0] * width
-            c0[0] = vals[g]
-            for s, a in enumerate(S):
-                for gg, mult in rules[a]:
-                    if gg == g:
-                        c0[s + 1] = (c0[s + 1] + (1 if mult == 1 else R.value_mod(mult, point))) % PRIME
-            gser[g] = [c0] + [[0] * width for _ in range(T - 1)]
+        gser = _initial_series(R, rules, self.need, S, point, T, width)
         nodes: List[list] = [gser[g] if par < 0 else [None] * T for par, g in zip(trie.parent, trie.gen)]
         for k in range(T):
-            for i, (par, g) in enumerate(zip(trie.parent, trie.gen)):
-                if par < 0:
-                    continue
-                acc = [0] * width
-                P, G = nodes[par], gser[g]
-                for j in range(k + 1):
-                    _dual_mul_acc(acc, P[j], G[k - j])
-                nodes[i][k] = [a % PRIME for a in acc]
+            _node_products(trie, nodes, gser, k, width)
             if k + 1 < T:
                 inv = pow(k + 1, PRIME - 2, PRIME)
                 for g, terms in self.comp_rhs.items():
@@ -283,18 +295,24 @@ def _parts(el) -> Tuple[PolyElement, Optional[PolyElement]]:
     return (el, None) if isinstance(el, PolyElement) else (el.numer, el.denom)
 
 
-def _dual_quotient(num: list, den: list, q: list, k: int, width: int) -> list:
-    """Coefficient k of the series q = num/den (dual numbers; q known below k, den[0] invertible):
-    q_k = (num_k − Σ_(j=1..k) den_j q_(k−j)) / den_0."""
+def _dual_quotient(num: list, den: Optional[list], q: list, k: int, width: int, inverses: Dict[tuple, int],
+                   key: tuple) -> list:
+    """Coefficient k of the series q = num/den (dual numbers; q known below k, den[0] invertible;
+    ``den`` None: q = num): q_k = (num_k − Σ_(j=1..k) den_j q_(k−j)) / den_0 (the inverse of den_0
+    kept in ``inverses`` under the denominator's ``key``)."""
+    if den is None:
+        return num
     acc = list(num)
     for j in range(1, k + 1):
         neg = [0] * width
         _dual_mul_acc(neg, den[j], q[k - j])
         acc = [u - v for u, v in zip(acc, neg)]
     d0 = den[0]
-    if d0[0] % PRIME == 0:
-        raise SingularPoint("a denominator vanishes along the flow's base point")
-    iv = pow(d0[0], PRIME - 2, PRIME)
+    iv = inverses.get(key)
+    if iv is None:
+        if d0[0] % PRIME == 0:
+            raise SingularPoint("a denominator vanishes along the flow's base point")
+        iv = inverses[key] = pow(d0[0], PRIME - 2, PRIME)
     r0 = acc[0] * iv % PRIME
     return [r0] + [(acc[i] - r0 * d0[i]) * iv % PRIME for i in range(1, width)]
 
@@ -366,36 +384,23 @@ class RationalIteratedBrackets:
         S = self.S if jacobians else []
         width = len(S) + 1
         T = K + 1
-        vals = R.generator_values_mod(point)
-        gser: Dict[int, list] = {}
-        for g in self.need:
-            c0 = [0] * width
-            c0[0] = vals[g]
-            for s, a in enumerate(S):
-                for gg, mult in self.rules[a]:
-                    if gg == g:
-                        c0[s + 1] = (c0[s + 1] + (1 if mult == 1 else R.value_mod(mult, point))) % PRIME
-            gser[g] = [c0] + [[0] * width for _ in range(T - 1)]
+        gser = _initial_series(R, self.rules, self.need, S, point, T, width)
         nodes: List[list] = [gser[g] if par < 0 else [None] * T for par, g in zip(trie.parent, trie.gen)]
         one = [[1] + [0] * (width - 1)] + [[0] * width for _ in range(T - 1)]
 
         def series_of(terms, k):
             return _poly_coeff(terms, nodes, gser, k, width) if terms is not None else one[k]
+        inverses: Dict[tuple, int] = {}
         qA: Dict[int, list] = {a: [] for a in self.comp_A}
         dA: Dict[int, list] = {a: [] for a in self.comp_A}
         mults: Dict[int, list] = {}
         for k in range(T):
-            for i, (par, g) in enumerate(zip(trie.parent, trie.gen)):
-                if par < 0:
-                    continue
-                acc = [0] * width
-                P, G = nodes[par], gser[g]
-                for j in range(k + 1):
-                    _dual_mul_acc(acc, P[j], G[k - j])
-                nodes[i][k] = [a % PRIME for a in acc]
+            _node_products(trie, nodes, gser, k, width)
             for a, (nt, dt) in self.comp_A.items():
-                dA[a].append(series_of(dt, k))
-                qA[a].append(_dual_quotient(series_of(nt, k), dA[a], qA[a], k, width))
+                if dt is not None:
+                    dA[a].append(series_of(dt, k))
+                qA[a].append(_dual_quotient(series_of(nt, k), dA[a] if dt is not None else None, qA[a], k, width,
+                                            inverses, ("A", a)))
             if k + 1 < T:
                 inv = pow(k + 1, PRIME - 2, PRIME)
                 for g, terms in self.rhs.items():
@@ -409,10 +414,10 @@ class RationalIteratedBrackets:
                     gser[g][k + 1] = [x * inv % PRIME for x in acc]
         zs: Dict[int, list] = {}
         for c, (nt, dt) in self.comp_B.items():
-            den = [series_of(dt, k) for k in range(T)]
+            den = [series_of(dt, k) for k in range(T)] if dt is not None else None
             q: list = []
             for k in range(T):
-                q.append(_dual_quotient(series_of(nt, k), den, q, k, width))
+                q.append(_dual_quotient(series_of(nt, k), den, q, k, width, inverses, ("B", c)))
             zs[c] = q
         Js: Dict[tuple, list] = {}
         for (c, a), (dnt, ddt) in self.comp_J.items():
@@ -428,6 +433,7 @@ class RationalIteratedBrackets:
                 num.append([u % PRIME for u in acc])
             q = []
             for k in range(T):
-                q.append(_dual_quotient(num[k], dA[c], q, k, width))
+                q.append(_dual_quotient(num[k], dA[c] if self.comp_A[c][1] is not None else None, q, k, width,
+                                        inverses, ("A", c)))
             Js[(c, a)] = q
         return _bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)

@@ -208,6 +208,7 @@ def second_brackets_q(R, f: Sequence, gs: Sequence[Sequence], point: GenericPoin
     m = len(gs)
     w = [[a - b for a, b in zip([x.d1(a_f) for x in Gs[j]], [x.d1(a_g[j]) for x in F])] for j in range(m)]
     out: Dict[str, tuple] = {}
+    hess_f: Dict[Tuple[int, int], List[Fraction]] = {}
     for i in range(m):
         out[f"g{i + 1}"] = tuple(gv[i])
         out[f"w{i + 1}"] = tuple(w[i])
@@ -216,8 +217,10 @@ def second_brackets_q(R, f: Sequence, gs: Sequence[Sequence], point: GenericPoin
         for j in range(m):
             t1 = [x.d2(a_f, a_g[i], b_f_gi) for x in Gs[j]]
             t2 = along(Gs[j], f_gi)
-            b_gj_gi = so.beta(gv[j], gv[i])
-            t3 = [x.d2(a_g[j], a_g[i], b_gj_gi) for x in F]
+            key = (min(i, j), max(i, j))         # D²f(g_j, g_i) is symmetric (the derivations commute)
+            if key not in hess_f:
+                hess_f[key] = [x.d2(a_g[j], a_g[i], so.beta(gv[j], gv[i])) for x in F]
+            t3 = hess_f[key]
             t4 = along(F, [x.d1(a_g[i]) for x in Gs[j]])
             t5 = along(Gs[i], w[j])
             out[f"b{i + 1}{j + 1}"] = tuple(a + b - c - d - e for a, b, c, d, e in zip(t1, t2, t3, t4, t5))
