@@ -6,7 +6,9 @@ usage: python benchmarks/bench_tower.py [--count 20] [--seed 0] [--min-states 6]
 Single-input systems x_i' = x_(i+1) + φ_i(x_1..x_i), x_n' = u + φ_n(x), with φ_i random sums of
 terms c·x_j², c·x_j·x_k, c·sin x_j, c·cos x_j, c·exp(±x_j), c·atan x_j, c·log(1 + x_j²),
 c·sqrt(1 + x_j²), c·x_k·exp(−x_j), c·log x_j, c·sqrt x_j, c·exp(x_j x_k), c·atan(x_j x_k),
-c·x_k·atan x_j (j, k ≤ i): strict-feedback form, flat with flat output x1
+c·x_k·atan x_j, and pairs of dependent atoms c·(atan x_j + c'·atan(1/x_j)),
+c·(atan x_j + atan x_k + c'·atan((x_j + x_k)/(1 − x_j x_k))), c·(log(x_j²) + c'·log x_j),
+c·sqrt(x_j)·sqrt(x_j x_k), c·(exp(x_j)·exp(2 x_j) + c'·x_k·exp(x_j)) (j, k ≤ i): strict-feedback form, flat with flat output x1
 (Krstic-Kanellakopoulos-Kokotovic 1995, Ch. 2: backstepping; the output x1 has relative degree
 n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ n − 2: the input
 distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
@@ -31,19 +33,26 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod",
-         "xatan"]
-ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod", "xatan")
+         "xatan", "atanrecip", "atansum", "logsq", "sqrtprod", "expsq"]
+ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod", "xatan", "atanrecip",
+              "atansum", "logsq", "sqrtprod", "expsq")
+#: terms that bring dependent atoms into one system (kernel/tower_args.py merges them)
+DEPENDENT = ("atanrecip", "atansum", "logsq", "sqrtprod", "expsq")
 
 
 def term(rng: random.Random, kind: str, i: int) -> str:
     """One term of φ_i in the states x_1..x_i."""
     j, k = rng.randint(1, i), rng.randint(1, i)
     c = rng.choice([1, 2, 3, -1, -2])
+    c2 = rng.choice([2, 3, -1, -3]) if kind in DEPENDENT else 0
     x, y = f"x{j}", f"x{k}"
     body = {"sq": f"{x}**2", "prod": f"{x}*{y}", "sin": f"sin({x})", "cos": f"cos({x})",
             "exp": f"exp({rng.choice(['', '-'])}{x})", "atan": f"atan({x})", "log": f"log(1 + {x}**2)",
             "sqrt": f"sqrt(1 + {x}**2)", "xexp": f"{y}*exp(-{x})", "logx": f"log({x})", "sqrtx": f"sqrt({x})",
-            "expprod": f"exp({x}*{y})", "atanprod": f"atan({x}*{y})", "xatan": f"{y}*atan({x})"}[kind]
+            "expprod": f"exp({x}*{y})", "atanprod": f"atan({x}*{y})", "xatan": f"{y}*atan({x})",
+            "atanrecip": f"(atan({x}) + {c2}*atan(1/{x}))", "atansum": f"(atan({x}) + atan({y}) + {c2}*atan(({x} + {y})/(1 - {x}*{y})))",
+            "logsq": f"(log({x}**2) + {c2}*log({x}))", "sqrtprod": f"sqrt({x})*sqrt({x}*{y})",
+            "expsq": f"exp({x})*exp(2*{x}) + {c2}*{y}*exp({x})"}[kind]
     return f"{c}*{body}"
 
 

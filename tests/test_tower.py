@@ -280,3 +280,17 @@ def test_strict_feedback_system_with_elementary_atoms_is_certified_exactly():
     assert o.numeric_fallbacks == 0
     tower = {a["atom"]: a["rule"] for a in r.assumptions["genericity"]["tower"]}
     assert tower["atan(x1)"] == "d atan(a) = da / (1 + a^2)" and "sqrt(x3**2 + 1)" in tower
+
+
+def test_absolute_values_are_signed_factors_on_the_reference_component():
+    """√(x²) = |x| = σ·x and sign x = σ with σ the sign at the reference point (positive
+    coordinates): the same value in GF(p), over Q, in the ring and in the series of the
+    certificate, so sqrt(x)·sqrt(x·x) (the loader's sqrt(x)·|x|) is exact."""
+    xr = sp.Symbol("xr", real=True)
+    assert exact_zero(sp.sqrt(x) * sp.sqrt(x * x) - x * sp.sqrt(x))
+    assert exact_zero(sp.sqrt(xr) * sp.sqrt(xr * xr) - xr * sp.sqrt(xr))      # sympy writes Abs(xr)
+    assert exact_zero(sp.diff(sp.Abs(xr) * xr, xr) - 2 * xr)
+    assert not exact_zero(sp.Abs(xr) + xr)
+    R = try_ring((xr, y), [sp.Abs(xr) * y + sp.sign(xr)])
+    assert R is not None and R.value_mod(R.convert(sp.Abs(xr) * y), GenericPoint(0, 0)) == \
+        evaluate_mod(xr * y, GenericPoint(0, 0))

@@ -36,7 +36,7 @@ from . import deadline
 from .field_echelon import reduced_row_echelon
 from .tree_eval import TreeEvaluator
 from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cmul, cpow, cpow_mod, evaluate_mod
-from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, atan_mod, log_mod,  # noqa: F401
+from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, abs_sign, atan_mod, log_mod,  # noqa: F401
                     power_mod, rational_reconstruction, reduce_fraction, split_log_terms)
 
 NUMERIC_DIGITS = 60
@@ -337,12 +337,12 @@ class QEvaluator(TreeEvaluator):
         return _root(bv, int(x.q)) ** int(x.p)
 
     def other(self, e):
-        """Abs and sign of a rational value."""
+        """Abs and sign: |g| = σ·g, sign g = σ with the sign σ of g on the component of the tower's
+        reference point (:func:`flatcli.kernel.tower.abs_sign`), as in GF(p) and in the ring."""
         if isinstance(e, sympy.Abs):
-            return abs(self.value(e.args[0]))
+            return abs_sign(e.args[0]) * self.value(e.args[0])
         if isinstance(e, sympy.sign):
-            a = self.value(e.args[0])
-            return Fraction((a > 0) - (a < 0))
+            return Fraction(abs_sign(e.args[0]))
         raise NotExact(f"{type(e).__name__}")
 
 

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from .tree_eval import TreeEvaluator
-from .tower import (PRIME, NotExact, SingularPoint, atan_decomposition, atan_mod, log_mod, log_parts, power_mod,
+from .tower import (PRIME, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod, log_mod, log_parts, power_mod,
                     split_log_terms)
 
 if TYPE_CHECKING:          # annotations only: generic imports this module
@@ -296,6 +296,10 @@ class ModEvaluator(TreeEvaluator):
             return atan_mod(e.args[0], self.point.tower())
         if e is sympy.pi:               # a constant of the tower (kernel/tower_args.py)
             return self.point.tower().pi()
+        if isinstance(e, sympy.Abs):    # |g| = σ·g, sign g = σ on the reference component (kernel/tower.py)
+            return abs_sign(e.args[0]) * self.value(e.args[0]) % PRIME
+        if isinstance(e, sympy.sign):
+            return abs_sign(e.args[0]) % PRIME
         raise NotExact(f"{type(e).__name__}")
 
 
@@ -365,6 +369,13 @@ def _vg_mod(e, point, index, memo, values):
         v = ModEvaluator(point, values).value(e)
         dv = v * int(x.p) % PRIME * _inv(int(x.q) * bv) % PRIME        # d b^x = x b^x db / b
         out = (v, [dv * y % PRIME for y in bg])
+    elif isinstance(e, (sympy.Abs, sympy.sign)):
+        sigma = abs_sign(e.args[0])
+        if isinstance(e, sympy.sign):
+            out = (sigma % PRIME, zero)
+        else:
+            av, ag = _vg_mod(e.args[0], point, index, memo, values)
+            out = (sigma * av % PRIME, [sigma * y % PRIME for y in ag])
     elif isinstance(e, (sympy.log, sympy.atan)) and len(e.args) == 1:
         a = e.args[0]
         av, ag = _vg_mod(a, point, index, memo, values)

@@ -39,7 +39,7 @@ from sympy.polys.rings import PolyElement, ring
 from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact
 from .modular import HALF_PI_ROTATION, evaluate_mod
 from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
-from .tower import atan_fraction, atom_arguments, atom_depth, generator_expr
+from .tower import abs_sign, atan_fraction, atom_arguments, atom_depth, generator_expr
 
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
@@ -297,6 +297,12 @@ class DiffRing:
             if fr.denominator != 1 and self.domain != QQ:
                 raise NotInRing("rational coefficient in an integer ring")
             return self.R(QQ(fr.numerator, fr.denominator) if self.domain == QQ else self.domain(fr.numerator))
+        if isinstance(e, (sympy.Abs, sympy.sign)):      # |g| = σ·g, sign g = σ (kernel/tower.py: abs_sign)
+            try:
+                sigma = abs_sign(e.args[0])
+            except NotExact as exc:
+                raise NotInRing(str(exc)) from None
+            return sigma * self.convert(e.args[0]) if isinstance(e, sympy.Abs) else self.R(sigma)
         raise NotInRing(type(e).__name__)
 
     def _unit(self, arg):

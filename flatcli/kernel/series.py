@@ -20,6 +20,7 @@ ZERO = sympy.Integer(0)
 from ..model import split_jet
 from .generic import PRIME, NotExact, SingularPoint
 from .modular import evaluate_mod
+from .tower import abs_sign
 from .jets import ExplicitSystem, input_jet
 
 def plain_symbol(s: sympy.Symbol) -> sympy.Symbol:
@@ -383,6 +384,12 @@ class SeriesEval:
             v = self.log(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
         elif isinstance(e, sympy.atan):
             v = self.atan(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
+        elif isinstance(e, (sympy.Abs, sympy.sign)):    # |g| = σ·g, sign g = σ (kernel/tower.py: abs_sign)
+            try:
+                sigma = self.const(abs_sign(e.args[0]) % self.p)
+            except NotExact as exc:
+                raise NoSeries(str(exc)) from None
+            v = sigma if isinstance(e, sympy.sign) else self.mul(sigma, self.evaluate(e.args[0], env, memo))
         else:
             raise NoSeries(type(e).__name__)
         memo[e] = v

@@ -47,8 +47,8 @@ with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ e
 
 Real branches: log means log|·| (d log|f| = df/f), a root of a product is the product of the roots
 of the factors (the principal branch where every factor is positive), the constants of merged
-atans are those of the component of a reference point with positive coordinates; a root of an
-even power of a non-constant factor, whose real value is an absolute value, is not exact.
+atans and the signs of absolute values (a root of an even power of a factor, √(x²) = |x|) are
+those of the component of a reference point with positive coordinates.
 """
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from .tower_args import BranchUndecided, atan_parts
+from .tower_args import BranchUndecided, atan_parts, reference_value
 
 PRIME = 2 ** 61 - 1            # Mersenne prime: ranks and zero tests are computed in GF(PRIME)
 SQUARES_ORDER = (PRIME - 1) // 2   # order of the subgroup of squares of GF(p)^× (odd: p ≡ 3 mod 4)
@@ -157,8 +157,10 @@ def radical_parts(base: sympy.Expr, exponent: sympy.Rational):
     """base^exponent as [(kind, factor, w, q, r)] ("f" a polynomial factor, "p" a prime): the value
     is Π value(factor)^w · root_q(value(factor))^r (:func:`root_mod`), or (None, −1, n, 1) for a
     sign (−1)^n.  The sign of ``base`` is absorbed into the first factor of odd multiplicity (−f is
-    then the radicand).  NotExact for a root of a negative constant, or of an even power of a
-    factor (its real value is an absolute value)."""
+    then the radicand).  A root of an even power f^k is a power of |f| = σ·f, with σ the sign of f
+    at the reference point x* of kernel/tower_args.py (the component where the merged atans'
+    constants are read, positive coordinates: √(x²) = x there).  NotExact for a root of a
+    negative constant, or where f vanishes at x*."""
     sign, primes, factors = factorization(base)
     out = []
     signed = list(factors)
@@ -172,14 +174,36 @@ def radical_parts(base: sympy.Expr, exponent: sympy.Rational):
             f, k = signed[odd]
             signed[odd] = (sympy.expand(-f), k)
     for f, k in signed:
-        if k % 2 == 0 and not (k * exponent).is_integer:
-            raise NotExact(f"root of an even power of {f} (an absolute value)")
-        if k % 2 == 0 and (k * exponent).is_integer and int(k * exponent) % 2:
-            raise NotExact(f"odd power of |{f}|")
-        out.append(_split_power("f", f, k * exponent))
+        e = k * exponent
+        if k % 2 == 0 and not (e.is_integer and int(e) % 2 == 0):
+            f = absolute_factor(f)          # |f|^e: an odd or fractional power of an absolute value
+        out.append(_split_power("f", f, e))
     for pr, e in primes:
         out.append(_split_power("p", sympy.Integer(pr), e * exponent))
     return out
+
+
+@functools.lru_cache(maxsize=4096)
+def absolute_factor(f: sympy.Expr) -> sympy.Expr:
+    """|f| as ±f on the component of the reference point x* (kernel/tower_args.py): f or −f,
+    whichever is positive at x*.  NotExact where f vanishes at x*."""
+    v = f.xreplace({s: sympy.Rational(reference_value(s).numerator, reference_value(s).denominator)
+                    for s in f.free_symbols})
+    if v == 0:
+        raise NotExact(f"|{f}| at the reference point")
+    return f if v > 0 else sympy.expand(-f)
+
+
+@functools.lru_cache(maxsize=4096)
+def abs_sign(g: sympy.Expr) -> int:
+    """σ = ±1 with |g| = σ·g and sign(g) = σ on the component of the reference point x* (g
+    rational in the symbols, non-zero at x*; NotExact otherwise): the same convention as
+    :func:`absolute_factor`, in every field (Q, GF(p), the ring)."""
+    if not g.free_symbols and g.is_Rational:
+        return 1 if g >= 0 else -1
+    if not _is_rational_in_symbols(g):
+        raise NotExact(f"|{g}| of a non-rational argument")
+    return 1 if absolute_factor(sympy.expand(g)) == sympy.expand(g) else -1
 
 
 def _split_power(kind: str, base, e: sympy.Rational):
