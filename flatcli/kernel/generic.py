@@ -34,6 +34,7 @@ import sympy
 
 from . import deadline
 from .field_echelon import reduced_row_echelon
+from .numeric import WORKING_FACTOR, Unsupported, numeric_value
 from .tree_eval import TreeEvaluator
 from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cmul, cpow, cpow_mod, evaluate_mod
 from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, abs_sign, atan_mod, log_mod,  # noqa: F401
@@ -346,10 +347,49 @@ class QEvaluator(TreeEvaluator):
         raise NotExact(f"{type(e).__name__}")
 
 
-def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERIC_DIGITS) -> mpmath.mpf:
-    """Value of ``expr`` at the real point where every symbol has its rational value."""
+def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERIC_DIGITS,
+                     memo: Optional[dict] = None) -> mpmath.mpf:
+    """Value of ``expr`` at the real point where every symbol has its rational value.
+
+    Each distinct subexpression is evaluated once (:mod:`flatcli.kernel.numeric`; ``memo`` is
+    shared by the entries of one matrix at one point and precision); a node kind that module does
+    not know falls back to sympy's evalf of the whole entry."""
     deadline.check()        # numeric values of large expressions are slow: one safe point per entry
     expr = sympy.sympify(expr)
+    memo = {} if memo is None else memo
+    with mpmath.workdps(digits * WORKING_FACTOR):
+        try:
+            val = numeric_value(expr, _RealPointValues(point), memo)
+        except ZeroDivisionError as exc:
+            raise SingularPoint(str(exc)) from exc
+        except Unsupported:
+            return _evaluate_numeric_evalf(expr, point, digits)
+        if isinstance(val, mpmath.mpc):
+            if abs(val.imag) > 1e-30:
+                raise SingularPoint("complex value at the point")
+            val = val.real
+        if mpmath.isinf(val) or mpmath.isnan(val):
+            raise SingularPoint("not finite at the point")
+    with mpmath.workdps(digits):
+        return +val
+
+
+class _RealPointValues:
+    """The point's rational coordinates as mpmath numbers, read when first needed."""
+    __slots__ = ("point", "cache")
+
+    def __init__(self, point: GenericPoint):
+        self.point, self.cache = point, {}
+
+    def __getitem__(self, s):
+        v = self.cache.get(s)
+        if v is None:
+            q = self.point.value(s)
+            v = self.cache[s] = mpmath.mpf(q.numerator) / q.denominator
+        return v
+
+
+def _evaluate_numeric_evalf(expr: sympy.Expr, point: GenericPoint, digits: int) -> mpmath.mpf:
     subs = {s: sympy.Rational(point.value(s).numerator, point.value(s).denominator)
             for s in expr.free_symbols}
     with mpmath.workdps(digits):
@@ -367,8 +407,9 @@ def evaluate_numeric(expr: sympy.Expr, point: GenericPoint, digits: int = NUMERI
 def evaluate_matrix_numeric(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint,
                             digits: int = NUMERIC_DIGITS) -> PointMatrix:
     """The matrix of ``entries`` evaluated numerically (``digits`` decimal digits) at ``point``."""
+    memo: dict = {}
     with mpmath.workdps(digits):
-        return PointMatrix([[evaluate_numeric(x, point, digits) for x in row] for row in entries], False)
+        return PointMatrix([[evaluate_numeric(x, point, digits, memo) for x in row] for row in entries], False)
 
 
 # ----------------------------------------------------------------------------
