@@ -189,19 +189,24 @@ RULES = [sp.log(1 + x ** 2 * y), sp.atan(x * y - 1), sp.sqrt(1 + x ** 2), (x + y
          sp.exp(x * sp.atan(y)), sp.log(x) * sp.exp(-y), x * sp.sqrt(y) + sp.atan(x) ** 2]
 
 
-@pytest.mark.parametrize("e", RULES, ids=str)
-def test_forward_gradients_follow_the_derivation_rules(e):
+def agree_at_regular_points(got, want):
+    """got(pt) == want(pt) at every regular point of the first 12 (at least 3 of them)."""
     seen = 0
     for i in range(12):
         pt = GenericPoint(5, i)
         try:
-            v, g = value_gradient_mod(e, pt, [x, y])
-            want = [evaluate_mod(sp.diff(e, c), pt) for c in (x, y)]
+            g, w = got(pt), want(pt)
         except SingularPoint:
             continue
-        assert v == evaluate_mod(e, pt) and g == want
+        assert g == w
         seen += 1
     assert seen >= 3
+
+
+@pytest.mark.parametrize("e", RULES, ids=str)
+def test_forward_gradients_follow_the_derivation_rules(e):
+    agree_at_regular_points(lambda pt: value_gradient_mod(e, pt, [x, y]),
+                            lambda pt: (evaluate_mod(e, pt), [evaluate_mod(sp.diff(e, c), pt) for c in (x, y)]))
 
 
 @pytest.mark.parametrize("e", RULES, ids=str)
@@ -209,17 +214,8 @@ def test_ring_generators_follow_the_derivation_rules(e):
     R = try_ring((x, y), [e])
     assert R is not None
     el = R.convert(e)
-    seen = 0
-    for i in range(12):
-        pt = GenericPoint(5, i)
-        try:
-            got = [R.value_mod(R.partial(el, a), pt) for a in range(2)]
-            want = [evaluate_mod(sp.diff(e, c), pt) for c in (x, y)]
-        except SingularPoint:
-            continue
-        assert got == want
-        seen += 1
-    assert seen >= 3
+    agree_at_regular_points(lambda pt: [R.value_mod(R.partial(el, a), pt) for a in range(2)],
+                            lambda pt: [evaluate_mod(sp.diff(e, c), pt) for c in (x, y)])
 
 
 @pytest.mark.parametrize("e", RULES + [sp.atan((x + y) / (1 - x * y)) * x, sp.atan(1 / x) + y * sp.atan(x),
@@ -229,17 +225,9 @@ def test_second_derivatives_in_the_ring_follow_the_derivation_rules(e):
     R = try_ring((x, y), [e])
     assert R is not None
     el = R.convert(e)
-    seen = 0
-    for i in range(12):
-        pt = GenericPoint(5, i)
-        try:
-            got = [R.value_mod(R.partial(R.partial(el, a), b), pt) for a, b in ((0, 0), (0, 1), (1, 1))]
-            want = [evaluate_mod(sp.diff(e, c, d), pt) for c, d in ((x, x), (x, y), (y, y))]
-        except SingularPoint:
-            continue
-        assert got == want
-        seen += 1
-    assert seen >= 3
+    pairs = ((0, 0), (0, 1), (1, 1))
+    agree_at_regular_points(lambda pt: [R.value_mod(R.partial(R.partial(el, a), b), pt) for a, b in pairs],
+                            lambda pt: [evaluate_mod(sp.diff(e, (x, y)[a], (x, y)[b]), pt) for a, b in pairs])
 
 
 def test_rational_point_values_fall_back_to_its_reduction():
