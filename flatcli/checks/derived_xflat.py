@@ -598,7 +598,9 @@ def _outputs_for_basis(system, oracle, named, roots_at, n_branches: int, basis, 
     for rows, count in per_branch:
         if count < need_w and len(rows) < need:
             continue
-        cands = [h for h in kernel_functions(far + rows, basis) if h.free_symbols & set(system.states)]
+        # the far rows only where the cluster stopped at need_w (else its own rows are enough)
+        cands = [h for h in kernel_functions(rows if len(rows) >= need else far + rows, basis)
+                 if h.free_symbols & set(system.states)]
         chosen = independent_extension([], cands, list(system.states), oracle, system.m)
         if len(chosen) == system.m:
             outs = certify(chosen)
