@@ -36,6 +36,25 @@ load): 341 s before, 179 s after; what is left is the Q(λ) evaluation of the no
 brackets at the case's points (46 %, the polynomial arithmetic of
 :class:`~flatcli.checks.reduction.points.LazyFrac`), the GF(p) λ samples (16 %) and the DAGs of
 the brackets (16 %): the issue's 20 s target is not reached.
+
+Issue 15 item 1 / issue 12 item 6, 2026-12-17 later (seed 0, same machine, 1-minute load 5-10
+from four other sessions: wall-clock times are 2-5x the CPU times).  3D rigid body before
+(22e4c88) 248.0 s wall at load 6-8 (CLI ``--jobs 1``: 252.4 s wall, 79.7 CPU s, 3.2 GB), after
+192.0 s wall at load 5-8 (CLI: 78.7 CPU s at load 10, 3.2 GB): the same 46 cases and the same
+report; the CPU time is unchanged within the noise, the issue's 20 s target is still not
+reached.  What changed for it: λ batches memoize every node (λ-free scalars too) and read the
+memo before the free symbols; Q(λ) products start from their first factor; the symbolic and
+GF(p) sample points are kept per family (:class:`~flatcli.checks.reduction.lam.PointStore`).
+cProfile of the rigid body at load 6: :meth:`SymbolicPoint._ev_assoc` 47 % (the Q(λ) values of
+the non-integrable brackets, mostly the pre-checks at fixed parameter values with 2-3 unknowns:
+77 of 176 s in five spans of 5-18 polynomials at 7-16 points), Differ's brackets 17 %, λ batches
+16 %, GF(p) DAG evaluation 8 %.  Small models unchanged (example (4) 0.13-0.16 s, coupled rigid
+bodies 3.5 s, car with two trailers 4.2 s at load 5-8).  Rewritten models (issue 12 item 6): the
+car with two trailers after flatcli.rewrite seed 0 went past a 90 s deadline in all three variants
+(the last output's kernel in 60-digit floats over 10^4-node DAGs, and its symbolic integration);
+now 1.4 CPU s (rw0), 4.2 CPU s (rw0-feedback), 1.6 CPU s (rw0-state), each ``inconclusive`` with
+the named bound ``MAX_INTEGRATION_NODES`` (the kernel in GF(p), the pivot minors of one unknown
+from GF(p) λ samples).
 """
 from __future__ import annotations
 

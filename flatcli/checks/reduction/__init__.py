@@ -35,6 +35,13 @@ model's parameters are split on at the root only (the paper's cases, e.g.
 k1 = 0 for the 3D rigid body of §4.2); below the root, once every λ is fixed,
 the remaining conditions would only be parameter relations and are not searched.
 
+The symbolic points and the GF(p) λ-sample points are kept per family
+(:class:`~flatcli.checks.reduction.lam.PointStore`): a node's value depends on the node and the
+point only, and the cases' DAGs share every node free of the unknowns a case substitutes.  The
+last output's kernel is read in GF(p) where the fields have no exact value at rational points
+(sin of a nonlinear argument, as in rewritten models), and its symbolic integration stops at the
+named bound ``MAX_INTEGRATION_NODES`` (:mod:`.output`).
+
 The result is a case tree per family.  A leaf whose restricted system is flat
 gives the last output z (the first integral of {I^(n-1), dt}); it must not
 depend on Y, and the full output set (h, z) is certified on the original
