@@ -243,3 +243,20 @@ def test_a_150_state_chain_is_flat_with_its_head():
     res = single_input_check(chain, OPT.oracle(), OPT)
     assert res.verdict == "flat" and res.flat_output == ["c0"]
     assert res.evidence["certificate"]["ok"] and res.evidence["certificate"]["order"] == n
+
+
+def test_a_linearizable_prolongation_without_integrated_outputs_is_a_flat_verdict():
+    # a state rewrite of the rolling disk: prolonging u2 twice is static feedback linearizable
+    # (Gardner-Shadwick on the prolongation), but the dictionary does not integrate the rewritten
+    # linearizing outputs: the proof stands (DESIGN §2.5), flat without a shown output; it once read
+    # "no prolongation within the search bound is linearizable"
+    from pathlib import Path
+    from flatcli.loader import load_model
+    from flatcli.rewrite import rewrite_model
+    model = rewrite_model(load_model(str(Path(__file__).resolve().parents[1] / "models" / "mech_rolling_disk.yaml")),
+                          1, True, False)
+    r = check(model.substitute(model.default_point()), CheckOptions())
+    assert r.verdict == "flat" and r.flat_output is None
+    assert r.evidence["prolongation"] == {"u1": 0, "u2": 2}
+    assert r.evidence["prolonged_brunovsky_indices"] == [4, 4]
+    assert "not integrated" in r.reason and r.theorem.startswith("a Cartan prolongation")

@@ -109,7 +109,7 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         if found is not None:
             return result("error", decided[1], f"BUG: {decided[2]}, yet a prolongation is linearizable")
         return result("not_flat", decided[1], decided[2])
-    if found is None:          # (a decided not_flat has returned above)
+    if found is None or found[0] is None:          # (a decided not_flat has returned above)
         with phase("the x-flat output search (one input direction in y'')"):
             outputs = rank_one_xflat_outputs(
                 system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,
@@ -343,14 +343,17 @@ def _counts_text(system: ExplicitSystem, counts: Sequence[int]) -> str:
 
 def prolongation_search(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict,
                         max_trials: int = 12):
-    """First prolongation (by total number of integrators, then lexicographic) that is linearizable."""
+    """(outputs, prolongation) for the first prolongation (by total number of integrators, then
+    lexicographic) that is linearizable with its linearizing outputs integrated; else (None,
+    prolongation) for the first linearizable one whose outputs were not integrated (Gardner–Shadwick on
+    the prolongation proves flatness all the same, DESIGN §2.5); else None."""
     bound = _prolongation_bound(system)
     trials = 0
+    proven = None
     for total in range(1, bound + 1):
         for counts in sorted(c for c in itertools.product(range(total + 1), repeat=system.m) if sum(c) == total):
             if trials >= max_trials:
-                evidence["prolongations_tried"] = trials
-                return None
+                break
             trials += 1
             ext = prolong(system, counts)
             M = system_manifold(ext)
@@ -364,9 +367,15 @@ def prolongation_search(system: ExplicitSystem, oracle: GenericOracle, options: 
                 with phase(f"the linearizing outputs of prolongation {_counts_text(system, counts)}"):
                     outputs = static_linearizing_outputs(ext, M, X0, flag, oracle)
                 if outputs is None:
+                    if proven is None:
+                        proven = (None, {str(u): a for u, a in zip(system.inputs, counts)},
+                                  brunovsky_indices(flag.dims()))
                     continue
                 return outputs, {str(u): a for u, a in zip(system.inputs, counts)}
     evidence["prolongations_tried"] = trials
+    if proven is not None:
+        evidence["prolongation"], evidence["prolonged_brunovsky_indices"] = proven[1], proven[2]
+        return proven[:2]
     return None
 
 
