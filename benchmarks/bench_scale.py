@@ -13,17 +13,25 @@ memory (``ru_maxrss``):
 * ``blocks``: four such strict-feedback blocks of n/4 states (block triangular; flat output the heads).
 
 The growth exponent of each family is the least-squares slope of log(seconds) over log(n) for
-the sizes that finished above 0.2 s.  Targets (issue 18): 200 states under 10 s, 1000 under
+the sizes that finished above 0.2 s (``growth_exponent_cpu``: the same with the child's CPU
+seconds, steadier on a shared machine).  Targets (issue 18): 200 states under 10 s, 1000 under
 60 s and 4 GB, exponent ≤ 2.5 for sparse systems.  Each case records the 1-minute load when it
 started (the machine is shared).
 
-Measured (results/scale.json, at 2024ef4 with this benchmark, 2 cores, load 2.6-4.2): chain 200
-states 0.37 s, 1000 states 5.4 s / 308 MB, exponent 1.55; four Brunovsky chains 200 states 0.32 s,
-1000 states 5.0 s / 368 MB, exponent 1.56; four strict-feedback blocks 200 states 4.3 s, 500
-states 78 s, 1000 over 120 s, exponent 2.45; the single strict-feedback chain 100 states 6.9 s,
-150 states 41 s, 200 over 120 s, exponent 3.7 (its certificate: the gradient of the k-th Taylor
-coefficient of x_i has about 2k entries, and each product convolves k of them).  Before (at
-0a962cb, load about 5): chain 200 states 20 s, Brunovsky 300 states 56.5 s / 0.8 GB, the
+Measured (results/scale.json, at 440ac79 + the cpu column, 2 cores, load 5.6-5.9), seconds wall
+(CPU) at 200 / 1000 states: chain 0.33 (0.13) / 2.7 (1.1) s, 123 MB, exponent 1.27; four
+Brunovsky chains 0.69 (0.27) / 6.9 (2.7) s, 245 MB, 1.16; four strict-feedback blocks
+0.88 (0.36) / 9.4 (3.7) s, 264 MB, 1.21; the single strict-feedback chain 0.57 (0.23) /
+4.75 (1.9) s, 153 MB, 1.24.  Before, at 22e4c88 in the same session (load 4.1-5.7): chain 0.63 /
+11.3 (5.5) s, exponent 1.65; Brunovsky 1.0 / 52.6 (22.9) s, 1.87; blocks 200 states 7.9 (3.2) s,
+300 states 26 (11) s, 500 over 120 s, 2.38; the strict-feedback chain 100 states 13.5 (6.7) s,
+150 states 61 (31) s, 200 over 120 s, 3.64.  What changed: the certificate carries a reduced
+basis of span(dy, ..., dy^(K)) by the cotangent recursion (flatcli/kernel/reduced_jets.py: for
+these families O(n) per order, no series beyond the values at the point, instead of the O(n⁴)
+gradients of every Taylor coefficient), reads condition (b) without appending n + m unit rows,
+and the flag's brackets of coordinate fields and the ansatz's elimination are sparse.  Earlier
+(at 2024ef4, load 2.6-4.2): chain 1000 states 5.4 s, Brunovsky 5.0 s, blocks 500 states 78 s;
+at 0a962cb (load about 5) chain 200 states 20 s, Brunovsky 300 states 56.5 s / 0.8 GB, the
 strict-feedback chain over 120 s at 20 states.
 """
 from __future__ import annotations
@@ -93,11 +101,12 @@ FAMILIES = {"chain": chain, "brunovsky": brunovsky, "triangular": triangular, "b
 
 def _run(kind: str, n: int, queue) -> None:
     model = FAMILIES[kind](n)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     res = derived_check(model, CheckOptions())
-    seconds = time.perf_counter() - t
+    seconds, cpu = time.perf_counter() - t, time.process_time() - c
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    queue.put({"seconds": round(seconds, 2), "verdict": res.verdict, "rss_mb": round(rss),
+    queue.put({"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2), "verdict": res.verdict,
+               "rss_mb": round(rss),
                "certified": bool(res.flat_output) and bool(res.evidence.get("certificate", {}).get("ok"))})
 
 
@@ -118,9 +127,10 @@ def case(kind: str, n: int, limit: float):
     return dict(q.get(), load_1min=load)
 
 
-def growth_exponent(rows):
-    pts = [(math.log(n), math.log(r["seconds"])) for n, r in rows.items()
-           if isinstance(r, dict) and r["seconds"] > 0.2]
+def growth_exponent(rows, key: str = "seconds"):
+    """The least-squares slope of log(r[key]) over log(n), sizes above 0.2 s only."""
+    pts = [(math.log(n), math.log(r[key])) for n, r in rows.items()
+           if isinstance(r, dict) and r.get(key, 0) > 0.2]
     if len(pts) < 2:
         return None
     mx = sum(a for a, _ in pts) / len(pts)
@@ -149,7 +159,8 @@ def main() -> int:
             if not isinstance(r, dict):
                 break                   # larger sizes of this family would time out too
         out["families"][kind] = {"cases": {str(n): r for n, r in rows.items()},
-                                 "growth_exponent": growth_exponent(rows)}
+                                 "growth_exponent": growth_exponent(rows),
+                                 "growth_exponent_cpu": growth_exponent(rows, "cpu_seconds")}
     if not a.quick:
         os.makedirs(os.path.dirname(a.out), exist_ok=True)
         with open(a.out, "w") as fh:

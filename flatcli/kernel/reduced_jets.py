@@ -160,25 +160,18 @@ class JetPlan:
                                        key=lambda s: s.name)]
 
 
-def _distances(plan: JetPlan, index: Dict[sympy.Symbol, int], n_states: int, m: int, top: int):
-    """d(c) for the columns within ``top`` of the outputs (BFS; see the module docstring)."""
-    dist: Dict[int, int] = {}
+def _distances(plan: JetPlan, index: Dict[sympy.Symbol, int], n_states: int, m: int, top: int) -> Dict[int, int]:
+    """d(c) for the columns within ``top`` of the outputs: BFS in the graph x_i → (coordinates of
+    f_i), u^(j) → u^(j+1) (the columns the forward mode reaches, see the module docstring)."""
     frontier = sorted({index[s] for ps in plan.y_partials for s, _ in ps if s in index})
-    missing = any(s not in index for ps in plan.y_partials for s, _ in ps)
-    for c in frontier:
-        dist[c] = 0
+    dist: Dict[int, int] = {c: 0 for c in frontier}
     d = 0
     while frontier and d < top:
         d += 1
         nxt = []
         for c in frontier:
             if c < n_states:
-                succ = []
-                for s, _ in plan.f_partials[c]:
-                    if s not in index:
-                        missing = True
-                        continue
-                    succ.append(index[s])
+                succ = [index[s] for s, _ in plan.f_partials[c] if s in index]
             else:
                 succ = [c + m] if c + m < len(index) else []
             for c2 in succ:
@@ -186,7 +179,7 @@ def _distances(plan: JetPlan, index: Dict[sympy.Symbol, int], n_states: int, m: 
                     dist[c2] = d
                     nxt.append(c2)
         frontier = sorted(nxt)
-    return dist, missing
+    return dist
 
 
 class ReducedJets:
@@ -217,7 +210,7 @@ class ReducedJets:
         right-hand sides the forward mode would evaluate are evaluated at p (order 0), so that a
         singular point is met here too."""
         plan, T, index, ev = self.plan, self.T, self._index, self.ev
-        dist, _ = _distances(plan, index, self.n, self.m, T - 1)
+        dist = _distances(plan, index, self.n, self.m, T - 1)
         for y in plan.outputs:
             ev.value_series(ev.value_node(y), 0)
         for c in sorted(dist):
