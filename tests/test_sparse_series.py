@@ -124,12 +124,14 @@ def _level_ranks(levels):
 def test_reduced_rows_span_the_jacobians_of_the_forward_mode(seed):
     """span(rows[0..K]) of the reduced cotangent recursion is span(dy^(k)(p) : k <= K) for every K:
     the same ranks, and the union has the same rank (kernel/reduced_jets.py), with rational fields,
-    an input derivative in an output and dependent outputs."""
+    parameters, input derivatives in the fields and outputs, and dependent outputs."""
     rng = random.Random(seed)
     xs, us = X[:rng.choice([2, 3])], U[:rng.choice([1, 2])]
     f = [_random_poly(rng, xs + us) for _ in xs]
     if rng.random() < 0.4:
         f[0] = f[0] / (1 + xs[1] ** 2)
+    if rng.random() < 0.3:
+        f[-1] += sp.Symbol("a") * sp.Symbol("u1'") * xs[0]      # a parameter, an input derivative
     system = ExplicitSystem(xs, us, tuple(f), (), None)
     ys = [_random_poly(rng, xs, 2) for _ in us]
     if rng.random() < 0.3:
