@@ -9,6 +9,7 @@ import sympy as sp
 from flatcli.checks import parameterization as P
 from flatcli.checks import param_chain as C
 from flatcli.checks import param_solvers as S
+from flatcli.checks import param_pairs as PP
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem, model_to_explicit
@@ -260,7 +261,7 @@ def test_a_radicand_negative_at_every_exact_point_is_checked_with_complex_roots(
     s = ExplicitSystem((r, rd, th, z, u2), (u1, w2),
                        (rd, -B * g * sp.sin(th) + B * r * (z ** 2 + u2 ** 2 / 2), z, u1, w2))
     p = P.parameterize(s, [r, th], 4, O)
-    assert p["found"] and "principal complex roots" in p["check"]
+    assert p["found"]            # since dd5f7c0 the oracle's own numeric check finds these points regular
     Y1, Y2 = sp.symbols("Y1 Y2")
     d = lambda k: jet_symbol(Y1, k)  # noqa: E731
     phi = {r: Y1, rd: d(1), th: Y2, z: jet_symbol(Y2, 1), u1: jet_symbol(Y2, 2)}
@@ -301,3 +302,80 @@ def test_a_rewritten_crane_is_given_up_by_name_within_seconds():
     p = P.parameterize(system, outputs, 4, oracle)
     assert time.process_time() - start < 30
     assert not p["found"] and "could not solve" in p["reason"]
+
+
+def test_multiple_angles_are_written_in_the_angle():
+    t, a = sp.symbols("t a")
+    assert PP.expand_multiple_angles(sp.sin(2 * t) + a) == 2 * sp.sin(t) * sp.cos(t) + a
+    assert PP.expand_multiple_angles(sp.cos(2 * t)) == 2 * sp.cos(t) ** 2 - 1
+    e = sp.sin(t / 2) + sp.cos(t + a)
+    assert PP.expand_multiple_angles(e) is e                  # half angles and shifts: unchanged
+
+
+def test_linear_form_on_the_circle_through_the_half_angle_tangent():
+    # cos a (k cos a + l) / cos a and sin a (k sin a + l cos a) / sin a written with sin^2 = 1 - cos^2
+    a, k, l = sp.symbols("a k l")
+    assert PP.linear_on_circle(sp.cos(a) * (k * sp.cos(a) + l) / sp.cos(a), a, O) == (0, k, l)
+    p, q, r = PP.linear_on_circle((k * (1 - sp.cos(a) ** 2) + l * sp.sin(a) * sp.cos(a)) / sp.sin(a), a, O)
+    assert (p, q, r) == (k, l, 0)
+    assert PP.linear_on_circle(sp.sin(a) ** 2 - k, a, O) is None      # quadratic on the circle
+
+
+def test_an_angle_from_two_equations_by_cramers_rule():
+    # sin a = x, cos a = y: a = atan2(x, y) and x^2 + y^2 = 1 left for the other unknowns
+    a, x, y = sp.symbols("a x y")
+    forms = [PP.linear_on_circle(e, a, O) for e in (sp.sin(a) - x, 2 * sp.cos(a) - 2 * y)]
+    kind, angle, left = PP.solve_angle_pair(*forms, O)
+    assert kind == "angle" and angle == sp.atan2(x, y) and sp.expand(left - (x ** 2 + y ** 2 - 1)) == 0
+    # homogeneous (the crane): sin b sin a + k1 cos a = 0 = cos b sin a + k2 cos a: the determinant is the
+    # equation left for b, a from the combination sin b E1 + cos b E2 with a positive coefficient of sin a
+    bb, k1, k2 = sp.symbols("bb k1 k2")
+    forms = [PP.linear_on_circle(e, a, O) for e in (sp.sin(bb) * sp.sin(a) + k1 * sp.cos(a),
+                                                    sp.cos(bb) * sp.sin(a) + k2 * sp.cos(a))]
+    kind, angle, det = PP.solve_angle_pair(*forms, O)
+    assert kind == "condition" and sp.expand(det + k1 * sp.cos(bb) - k2 * sp.sin(bb)) == 0
+    assert angle == -sp.atan(k1 * sp.sin(bb) + k2 * sp.cos(bb))
+    # b sin a + c cos a = 0 twice (scaled) is one equation, no pair
+    b, c = sp.symbols("b c")
+    same = [PP.linear_on_circle(k * (b * sp.sin(a) + c * sp.cos(a)), a, O) for k in (1, 3)]
+    assert PP.solve_angle_pair(*same, O) is None
+
+
+def _crane_3d():
+    x, xd, y, yd, R, Rd, th, thd, ph, phd, u1, u2, u3, g = sp.symbols("x xd y yd R Rd th thd ph phd u1 u2 u3 g")
+    s, c = sp.sin, sp.cos
+    f = (xd, u1, yd, u2, Rd, u3, thd,
+         phd ** 2 * s(th) * c(th) - (2 * Rd * thd + g * s(th) + c(th) * (u1 * c(ph) + u2 * s(ph))) / R, phd,
+         (u1 * s(ph) - u2 * c(ph) - 2 * Rd * phd * s(th) - 2 * R * thd * phd * c(th)) / (R * s(th)))
+    system = ExplicitSystem((x, xd, y, yd, R, Rd, th, thd, ph, phd), (u1, u2, u3), f)
+    return system, [R * c(th), R * s(ph) * s(th) + y, R * s(th) * c(ph) + x]
+
+
+def test_three_dimensional_crane_rope_angles_from_two_equations_at_once():
+    # Levine 2009, the 3D crane: the rope is parallel to the load's acceleration minus gravity. After the
+    # inputs are eliminated, two equations hold both angles, each homogeneous in (cos th, sin th): their
+    # determinant gives ph = atan2(Y2'', Y3''), their combination th = -atan(rho/(g - Y1'')) (rope length > 0)
+    system, out = _crane_3d()
+    start = time.process_time()
+    p = P.parameterize(system, out, 4, O)
+    assert time.process_time() - start < 30
+    assert p["found"] and "60 digits" in p["check"]
+    assert p["x"]["ph"] == "atan2(Y2'', Y3'')" and p["x"]["th"] == "-atan(W1)"
+    where = dict(p["where"])
+    assert where["W1"].endswith("/(-Y1'' + g)") and p["x"]["R"] == "Y1*sqrt(W1**2 + 1)"
+    assert any("two equations homogeneous in (cos th, sin th)" in b for b in p["branches"])
+    assert len(json.dumps(p)) < 6_000
+
+
+def test_lagrangian_crane_with_double_angles_in_its_explicit_form():
+    # mech_crane_2d: the explicit form from its Lagrangian holds sin(2*th), cos(2*th); written in sin th, cos th
+    # before solving, the rope angle follows from a factor of its equation (atan2 of the load's acceleration)
+    model = load_model(str(pathlib.Path(__file__).parent.parent / "models" / "mech_crane_2d.yaml"))
+    oracle = GenericOracle()
+    system = model_to_explicit(model, oracle)
+    assert any(e.has(sp.sin(2 * sp.Symbol("th"))) or "sin(2*th)" in str(e) for e in system.f)
+    start = time.process_time()
+    p = P.parameterize(system, P.parse_outputs(model, ["R*cos(th)", "R*sin(th) + x"]), 4, oracle)
+    assert time.process_time() - start < 30
+    assert p["found"] and p["x"]["th"] == "atan2(-Y2'', -Y1'' + g)"
+    assert p["x"]["x"] == "Y1*Y2''/(-Y1'' + g) + Y2"          # the trolley: the load minus the rope

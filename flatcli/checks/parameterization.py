@@ -26,8 +26,12 @@ atan2(N, D) stays a name P: d/dt sin P = cos P·Ṗ, :mod:`flatcli.checks.param_
 checked through the chain of placeholders (:func:`flatcli.checks.param_chain.check_chain`).  When nothing else solves, an
 angle is taken from a factor a·sin θ + b·cos θ of its equation's numerator, written on the circle
 as a homogeneous polynomial (:func:`flatcli.checks.param_solvers.solve_through_trig_factors`: the
-satellite's θ, the pendulum of Lévine 2011 §5.3, a trailer's shifted angles), then the larger
-output derivatives are added; an equation transcendental in its angle is named in the reason.  A
+satellite's θ, the pendulum of Lévine 2011 §5.3, a trailer's shifted angles), then from two
+equations at once, each linear in (cos θ, sin θ) (:func:`_pair_step`, :mod:`flatcli.checks.param_pairs`:
+the rope angles of the three-dimensional crane), then the larger output derivatives are added; an
+equation transcendental in its angle is named in the reason.  Multiple angles (sin 2θ of a
+Lagrangian model's explicit form) are written in sin θ, cos θ before solving; the check uses the
+system as given.  A
 solution whose radicand is negative at every exact point is checked numerically with the principal
 complex roots (an identity of algebraic functions holds for every choice of the roots).
 """
@@ -48,6 +52,7 @@ from ..parser import parse_expression
 from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
+from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
 from .param_chain import FlagJets, back_substitute, check_chain, depends_numerically, hold_known, shown_chain
 from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
@@ -249,11 +254,18 @@ def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.
     """e with the symbols it does not really depend on set to 0 (or 1 where 0 is singular)."""
     for u in sorted(set(symbols) & e.free_symbols, key=lambda s: s.name):
         if not _depends(e, u, oracle, work):
-            for value in (0, 1):
-                cand = e.xreplace({u: sympy.Integer(value)})
-                if not cand.has(sympy.nan, sympy.zoo):
-                    e = cand
-                    break
+            e = _drop(e, [u])
+    return e
+
+
+def _drop(e: sympy.Expr, symbols) -> sympy.Expr:
+    """e with the symbols (on which it does not really depend) set to 0, or 1 where 0 is singular."""
+    for u in sorted(set(symbols) & e.free_symbols, key=lambda s: s.name):
+        for value in (0, 1):
+            cand = e.xreplace({u: sympy.Integer(value)})
+            if not cand.has(sympy.nan, sympy.zoo):
+                e = cand
+                break
     return e
 
 
@@ -325,6 +337,7 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
     (checked by substitution, unsimplified) or ``{"found": False, "reason"}``."""
     work = _Work(work_limit)
     Ys = _flat_symbols(system, outputs, system.m)
+    checked, system = system, _without_multiple_angles(system)
     eqs = _output_equations(system, outputs, Ys, order)
     if isinstance(eqs, str):
         first = {"found": False, "reason": eqs}
@@ -337,13 +350,13 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
                 if any(split_jet(u)[0] == b and kk > split_jet(u)[1] for u in system.inputs):
                     jets.add(s)
         unknowns = targets + sorted(jets, key=lambda s: s.name)
-        first = _attempt(system, outputs, Ys, order, oracle,
+        first = _attempt(checked, outputs, Ys, order, oracle,
                          lambda: _solve_triangular(eqs, targets, jets, unknowns, oracle, work), work_limit)
         if first["found"]:
             return first
     # second route (flag order): the state equations of the states already known
     work = _Work(work_limit)
-    flag = _attempt(system, outputs, Ys, order, oracle,
+    flag = _attempt(checked, outputs, Ys, order, oracle,
                     lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work), work_limit)
     if flag["found"]:
         chain = flag.pop("flag")
@@ -355,6 +368,14 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
     if flag["reason"] == first["reason"]:
         return first
     return {"found": False, "reason": f"{first['reason']}; in flag order: {flag['reason']}"}
+
+
+def _without_multiple_angles(system: ExplicitSystem) -> ExplicitSystem:
+    """The system solved: sin 2θ, cos 2θ, ... of its right-hand side written in sin θ, cos θ
+    (:func:`flatcli.checks.param_pairs.expand_multiple_angles`; the explicit form of a Lagrangian
+    crane holds them); the solution is checked on the system itself."""
+    f = tuple(expand_multiple_angles(sympy.sympify(e)) for e in system.f)
+    return system if f == tuple(system.f) else dataclasses.replace(system, f=f)
 
 
 def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, solver, work_limit: int) -> Dict:
@@ -455,6 +476,10 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
         if step is None:            # last resort: angles from the factors of whole equations
             step = _next_step(remaining, [u for u in unknowns if u not in solved], oracle, work, abstract=True,
                               factors=True)
+        if step is None:            # then angles from two equations at once
+            paired = _pair_step(remaining, [u for u in unknowns if u not in solved], oracle, work)
+            if paired is not None:
+                remaining, step = paired
         if step is None and extra:  # then the larger derivatives of the output, one order at a time
             later.append(extra.pop(0))
             new = _input_jets(system, later[-1]) - jets
@@ -473,6 +498,62 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
             eliminated.append((u, sol))
             remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
+
+
+def _pair_step(eqs, live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _Work):
+    """Two equations linear in (cos a, sin a) of one unknown angle a, both depending on other
+    unknowns too (:mod:`flatcli.checks.param_pairs`; the three-dimensional crane's rope angles,
+    Fliess-Levine-Martin-Rouchon 1995 §3, Lévine 2009): ``(equations, step)`` with the pair
+    replaced by the equation it leaves free of a and ``step = (None, a, atan2(Sn·Δ, Cn·Δ))``
+    (Cramer's rule), or, for a homogeneous pair, replaced by the condition Δ = 0 with
+    ``step = (None, a, atan(−Q/P))`` from their combination P·sin a + Q·cos a; None when no pair
+    applies.  Candidates: the equations in which a enters through sin, cos, tan of ±a + c only
+    (syntactically), with their other unknowns decided at random points (:func:`_depends`) and the
+    unknowns they do not depend on set aside (:func:`_drop`); pairs are tried in the order of the
+    unknowns, then of the equations' sizes (5 decisions per linear form, 20 per pair)."""
+    live_set = set(live)
+    angles = {}                 # syntactically first: the unknowns in sin, cos, tan of ±u + c only
+    for i, e in enumerate(eqs):
+        e = sympy.sympify(e)
+        if tree_size(e, ABSTRACT_MAX_OPS) <= ABSTRACT_MAX_OPS:
+            angles[i] = {u for u in e.free_symbols & live_set if is_angle_of(e, u)}
+    shared = {u for i in angles for u in angles[i] if sum(u in a for a in angles.values()) >= 2}
+    cands = []
+    for i in sorted(i for i in angles if angles[i] & shared):
+        e = sympy.sympify(eqs[i])
+        us = {u for u in e.free_symbols & live_set if _depends(e, u, oracle, work)}
+        if len(us) >= 2:
+            small = _drop(e, (e.free_symbols & live_set) - us)
+            cands.append((tree_size(small, ABSTRACT_MAX_OPS), i, us & angles[i], small))
+    cands.sort(key=lambda c: (c[0], c[1]))
+    forms: Dict[tuple, Optional[tuple]] = {}
+
+    def form(c, u):
+        if (c[1], u) not in forms:
+            work.spend(5)
+            forms[c[1], u] = linear_on_circle(c[3], u, oracle)
+        return forms[c[1], u]
+
+    for u in live:
+        angled = [c for c in cands if u in c[2]]
+        for k, a in enumerate(angled):
+            for b in angled[k + 1:]:
+                if form(a, u) is None or form(b, u) is None:
+                    continue
+                work.spend(20)
+                found = solve_angle_pair(form(a, u), form(b, u), oracle)
+                if found is None:
+                    continue
+                rest = [e for j, e in enumerate(eqs) if j not in (a[1], b[1])]
+                rest += [found[2]] if found[2] is not None else []
+                work.last_branch = (f"{u.name}: atan2(Sn*D, Cn*D) from two equations linear in (cos {u.name}, "
+                                    f"sin {u.name}), (sin, cos) = (Sn, Cn)/D by Cramer's rule (no branch)"
+                                    if found[0] == "angle" else
+                                    f"{u.name}: atan, the angle in (-pi/2, pi/2), from two equations homogeneous "
+                                    f"in (cos {u.name}, sin {u.name}) whose determinant D = 0 is the equation left; "
+                                    f"adding pi gives the other solution")
+                return rest, (None, u, found[1])
+    return None
 
 
 def _flag_levels(system: ExplicitSystem, outputs, Ys, order: int):
