@@ -32,6 +32,16 @@ bodies' th2); chars of all parameterizations 4 602 461 -> 102 347 (largest 869 1
 with 3 trailers); CPU seconds of the flatcli processes models/ 206.7 -> 169.5, acceptance 83.3 -> 37.8
 (the after run also holds other sessions' uncommitted kernel changes; wall seconds 209 -> 350 and
 85 -> 56 at load 1-2.7 before, 4-6 after, so CPU is the figure to compare).
+
+Session 9 (angles from two equations at once, :mod:`flatcli.checks.param_pairs`; multiple angles
+written in sin θ, cos θ before solving), before = 996d720 (the results above), after = this commit:
+84 of 85 found (models/ 60/60, acceptance 24/25): mi_crane_3d's derived output (3D crane, 2 639
+chars, flag order) and mech_crane_2d's (Lagrangian 2D crane, 2 050 chars) now found; the coupled
+rigid bodies' th2 still not, same reason (transcendental in th2).  No other ``found`` changed; chars
+102 347 -> 106 542 (the two cranes; r92_driftless_4x2's smith result 1 115 -> 621, not from this
+change: its parameterization at the same order is identical before and after it); CPU seconds of
+the flatcli processes models/ 169.5 -> 178.5, acceptance 37.8 -> 39.5 (other sessions' kernel
+commits in between), wall 220 s and 61 s at load 3.4-4.2.
 """
 from __future__ import annotations
 

@@ -23,7 +23,7 @@ from typing import Optional, Tuple
 import sympy
 
 from ..kernel.generic import GenericOracle, SingularPoint
-from .param_solvers import circle_reduced, shifted_trig_rules, tree_size
+from .param_solvers import circle_reduced, in_sine_cosine, shifted_trig_rules, tree_size
 
 PAIR_MAX_OPS = 400       # equations up to this size (tree nodes) are read as linear in (cos a, sin a)
 Form = Tuple[sympy.Expr, sympy.Expr, sympy.Expr]      # (p, q, r) of p·sin a + q·cos a + r
@@ -63,11 +63,8 @@ def linear_on_circle(eq: sympy.Expr, angle: sympy.Symbol, oracle: GenericOracle)
         return None
     eq = circle_reduced(eq, PAIR_MAX_OPS)
     S, C, t = sympy.Dummy("S"), sympy.Dummy("C"), sympy.Dummy("t")
-    rules = shifted_trig_rules(eq, angle, S, C)
-    if rules is None:
-        return None
-    e = eq.xreplace(rules)
-    if angle in e.free_symbols:
+    e = in_sine_cosine(eq, angle, S, C)
+    if e is None:
         return None
     e = e.xreplace({S: 2 * t / (1 + t ** 2), C: (1 - t ** 2) / (1 + t ** 2)})
     num, _ = sympy.fraction(sympy.cancel(sympy.together(e)))

@@ -160,11 +160,8 @@ def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: Ge
     if tree_size(eq, TRIG_MAX_OPS) > TRIG_MAX_OPS:
         return None
     S, C = sympy.Dummy("S"), sympy.Dummy("C")
-    rules = shifted_trig_rules(eq, unknown, S, C)
-    if rules is None:
-        return None
-    e = eq.xreplace(rules)
-    if unknown in e.free_symbols:
+    e = in_sine_cosine(eq, unknown, S, C)
+    if e is None:
         return None
     num, den = sympy.fraction(sympy.together(e))
     if not (num.is_polynomial(S, C) and den.is_polynomial(S, C)):
@@ -185,6 +182,16 @@ def solve_through_trig_factors(eq: sympy.Expr, unknown: sympy.Symbol, oracle: Ge
         except SingularPoint:
             continue
     return None
+
+
+def in_sine_cosine(eq: sympy.Expr, unknown: sympy.Symbol, S: sympy.Symbol, C: sympy.Symbol) -> Optional[sympy.Expr]:
+    """eq with sin, cos, tan of ±θ + c written in S = sin θ, C = cos θ (:func:`shifted_trig_rules`),
+    or None when θ enters it otherwise (or not through them at all)."""
+    rules = shifted_trig_rules(eq, unknown, S, C)
+    if rules is None:
+        return None
+    e = eq.xreplace(rules)
+    return None if unknown in e.free_symbols else e
 
 
 def shifted_trig_rules(eq: sympy.Expr, unknown: sympy.Symbol, S: sympy.Symbol, C: sympy.Symbol):
