@@ -144,7 +144,6 @@ def roots(a: Poly, seed: int = 0) -> Optional[List[int]]:
     whose roots are not all in GF(p) (then its GF(p)-roots do not account for its zeros).
 
     gcd(a, λ^p - λ) collects the distinct linear factors; Cantor-Zassenhaus splits them."""
-    import random
     a = trim(a)
     if degree(a) <= 0:
         return []
