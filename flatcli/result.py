@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
@@ -45,6 +45,28 @@ class CheckResult:
     evidence: Dict[str, Any] = field(default_factory=dict)
     assumptions: Dict[str, Any] = field(default_factory=dict)
     seconds: float = 0.0
+    #: the flat output and the explicit system as the check computed them (sympy objects), for the
+    #: pipeline's next step, the parameterization (issue 14); never reported, and dropped by
+    #: :meth:`for_transport` before a result leaves its job
+    flat_output_exprs: Optional[Tuple[Any, ...]] = field(default=None, compare=False, repr=False)
+    system: Any = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def certified_flat(cls, test: str, theorem: str, reason: str, outputs: Sequence[Any], system: Any,
+                       evidence: Dict[str, Any], assumptions: Dict[str, Any],
+                       shown: Optional[Sequence[Any]] = None) -> "CheckResult":
+        """A ``flat`` result with a certified flat output: the output's canonical strings for the
+        report, and the sympy ``outputs`` and explicit ``system`` for the parameterization step.
+        ``shown`` (default ``outputs``) is the output the report shows, when it differs in form."""
+        shown = list(outputs if shown is None else shown)
+        return cls(test, "flat", theorem, reason, [canonical(y) for y in shown], evidence, assumptions,
+                   flat_output_exprs=tuple(sympy.sympify(y) for y in shown), system=system)
+
+    def for_transport(self) -> "CheckResult":
+        """This result without its sympy objects (what a job hands back to the runner)."""
+        if self.flat_output_exprs is None and self.system is None:
+            return self
+        return replace(self, flat_output_exprs=None, system=None)
 
     def to_dict(self) -> Dict[str, Any]:
         """The result as plain data: verdict, theorem, reason, flat output, evidence and assumptions."""

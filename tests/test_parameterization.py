@@ -1,4 +1,5 @@
 """x = φ(y, ...), u = ψ(y, ...) of certified flat outputs (issue 3 item 3), checked by substitution."""
+import dataclasses
 import json
 import pathlib
 import time
@@ -73,10 +74,31 @@ def test_attached_to_flat_results_only():
     model = load_model(here)
     res = CheckResult("derived", "inconclusive")
     assert P.with_parameterization(model, res, CheckOptions()) is res
-    res = CheckResult("derived", "flat", flat_output=["x1"])
+    res = CheckResult("derived", "flat", flat_output=["x1"])      # strings only: read back with the parser
     out = P.with_parameterization(model, res, CheckOptions())
     assert out.evidence["parameterization"]["found"] is True
     assert "parameterization" not in res.evidence          # a new result: the check's own is unchanged
+
+
+def test_fed_the_checks_sympy_objects():
+    """Issue 14 item 4: the parameterization uses the output and system the check hands over (the
+    strings are not read back), and the result leaving the job carries no sympy objects."""
+    from flatcli.checks import run_check
+    from flatcli.kernel.jets import model_to_explicit
+    from flatcli.loader import load_model
+    import os
+    model = load_model(os.path.join(os.path.dirname(__file__), "data", "chain3.yaml"))
+    system = model_to_explicit(model, CheckOptions().oracle())
+    x1 = model.states[0]
+    # the strings say something unreadable: only the handed-over objects can be used
+    res = CheckResult.certified_flat("derived", "", "", [x1], system, {}, {})
+    res = dataclasses.replace(res, flat_output=["not an expression ("])
+    out = P.with_parameterization(model, res, CheckOptions())
+    assert out.evidence["parameterization"]["found"] is True
+    for test in ("derived", "smith"):
+        done = run_check(test, model, CheckOptions())
+        assert done.verdict == "flat" and done.evidence["parameterization"]["found"] is True
+        assert done.flat_output_exprs is None and done.system is None
 
 
 def _trailers(n):

@@ -40,7 +40,8 @@ def _check_and_parameterize(name: str, model, options):
 def run_check(name: str, model, options, before_parameterization: Optional[Callable] = None):
     """The pipeline of one test on one model point: the form it runs on (the reduced form for
     :data:`REDUCED_FORM_TESTS` when the model has one), the check, then for a ``flat`` result
-    the parameterization of its flat output, and the form recorded in the evidence.
+    the parameterization of its flat output (fed the check's sympy objects, dropped from the
+    result it returns), and the form recorded in the evidence.
 
     ``before_parameterization(result)`` is called between the check and the parameterization
     (the runner sends a provisional result from there, so that a time limit hit while
@@ -52,9 +53,10 @@ def run_check(name: str, model, options, before_parameterization: Optional[Calla
         # the report says which form of the system each test ran on (issue 16)
         result = dataclasses.replace(result, evidence={**result.evidence, "model_form": target.form})
     if before_parameterization is not None:
-        before_parameterization(result)
+        before_parameterization(result.for_transport())
     with phase("the parameterization of the flat output"):
-        return with_parameterization(target, result, options)
+        # fed the check's own sympy output and explicit system, which then stay in the job
+        return with_parameterization(target, result, options).for_transport()
 
 
 def available_tests() -> Dict[str, str]:

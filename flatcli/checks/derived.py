@@ -99,9 +99,9 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
         return CheckResult("derived", "error", THEOREM_9,
                            f"BUG: the flat output {canonical(z)} built from the derived flag fails its certificate: "
                            f"{cert.reason}", None, evidence, assumptions)
-    return CheckResult("derived", "flat", THEOREM_9,
-                       "the derived flag drops by one to 0 and every {I^(i), dt} is integrable",
-                       [canonical(z)], evidence, assumptions)
+    return CheckResult.certified_flat("derived", THEOREM_9,
+                                      "the derived flag drops by one to 0 and every {I^(i), dt} is integrable",
+                                      [z], system, evidence, assumptions)
 
 
 def _alpha_string(z: sympy.Expr, system: ExplicitSystem) -> str:

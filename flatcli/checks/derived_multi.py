@@ -77,7 +77,9 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
     def result(verdict, theorem, reason, outputs=None, **more):
         evidence.update(more)
         assumptions = {"singular_set": singular_set(singular), "genericity": genericity(oracle, options)}
-        return CheckResult("derived", verdict, theorem, reason, outputs, evidence, assumptions)
+        if outputs is not None:
+            return CheckResult.certified_flat("derived", theorem, reason, outputs, system, evidence, assumptions)
+        return CheckResult("derived", verdict, theorem, reason, None, evidence, assumptions)
 
     if dims[-1] > 0:
         return result("not_flat", ACCESSIBILITY,
@@ -162,7 +164,7 @@ def _flat_or_error(result, system, outputs, oracle, options, theorem, reason, ca
     if not cert.ok:
         return result("error", theorem, f"BUG: flat outputs {[canonical(y) for y in outputs]} fail their "
                                         f"certificate: {cert.reason}", certificate=cert.to_dict())
-    return result("flat", theorem, reason, [canonical(y) for y in outputs], certificate=cert.to_dict())
+    return result("flat", theorem, reason, outputs, certificate=cert.to_dict())
 
 
 def brunovsky_indices(dims: Sequence[int]) -> List[int]:

@@ -687,15 +687,20 @@ def parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
 
 def with_parameterization(model, result: CheckResult, options) -> CheckResult:
     """``result`` with ``evidence["parameterization"]`` when it is ``flat`` with an output (a new
-    result; the verdict never changes; issue 14: results stay frozen through the pipeline)."""
+    result; the verdict never changes; issue 14: results stay frozen through the pipeline).
+
+    The step is fed the sympy objects the check computed (``result.flat_output_exprs`` and
+    ``result.system``, see :meth:`CheckResult.certified_flat`); a result built elsewhere with
+    strings only (a report read back, a test) is read back with the safe parser instead."""
     if result.verdict != "flat" or not result.flat_output or "parameterization" in result.evidence:
         return result
     oracle = options.oracle()
-    outputs = parse_outputs(model, result.flat_output)
+    outputs = (list(result.flat_output_exprs) if result.flat_output_exprs is not None
+               else parse_outputs(model, result.flat_output))
     if outputs is None:
         return _with(result, {"found": False, "reason": "the flat output could not be read back"})
     try:
-        system = model_to_explicit(model, oracle)
+        system = result.system if result.system is not None else model_to_explicit(model, oracle)
     except ConversionError as exc:
         return _with(result, {"found": False, "reason": f"no explicit form: {exc}"})
     try:

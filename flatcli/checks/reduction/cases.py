@@ -171,6 +171,8 @@ class Family:
     nodes: int = 0
     seen: Dict[tuple, str] = field(default_factory=dict)
     flat_leaves: List[dict] = field(default_factory=list)
+    #: the sympy flat output of each flat leaf, by its canonical strings
+    leaf_outputs: Dict[Tuple[str, ...], Tuple[sympy.Expr, ...]] = field(default_factory=dict)
     differ: Differ = field(default_factory=Differ)
     points: PointStore = field(default_factory=PointStore)
 
@@ -459,11 +461,13 @@ class Family:
         node.update(verdict="flat", flat_output=flat_output, z=canonical(z_full),
                     reason="the restricted system is flat (Theorem 9) and z does not depend on Y; "
                            "(h, z) is a certified flat output")
-        shown = self._member_shown(original, outputs, sub, order, node) or flat_output
+        shown = self._member_shown(original, outputs, sub, order, node) or outputs
+        shown_strings = [canonical(o) for o in shown]
+        self.leaf_outputs[tuple(shown_strings)] = tuple(shown)     # for the parameterization step
         self.flat_leaves.append({"family": self.candidate.name, "conditions": node["conditions"],
-                                 "flat_output": shown, "generic": "fixes_parameters" not in node})
+                                 "flat_output": shown_strings, "generic": "fixes_parameters" not in node})
 
-    def _member_shown(self, original, outputs, sub, order, node) -> Optional[List[str]]:
+    def _member_shown(self, original, outputs, sub, order, node) -> Optional[List[sympy.Expr]]:
         """The member with the unknowns this case leaves free set to 0, when it is certified too:
         every member of the case is flat (it holds for all their values), and the report's flat
         output should be one member, not the family (e.g. the crane's load point on its rope,
@@ -479,7 +483,7 @@ class Family:
             return None
         node["member_shown"] = {"values": [f"{u} = 0" for u in free], "flat_output": [canonical(o) for o in member],
                                 "certificate": cert.to_dict()}
-        return [canonical(o) for o in member]
+        return member
 
 
 def differ_derivatives(system: ExplicitSystem, D: Differ) -> DerivativeSource:

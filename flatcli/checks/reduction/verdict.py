@@ -132,6 +132,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     nonzero = frozenset(nonzero_symbols(model))
     families: Dict[str, dict] = {}
     flat_leaves: List[dict] = []
+    leaf_outputs: Dict = {}
     findings: List[str] = []
     names = _time_function_names(model, original.m - 1)
     for cand in model.candidates:
@@ -148,6 +149,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
             findings.append(f"{cand.name}: {finding}")
         families[cand.name] = entry
         flat_leaves += fam.flat_leaves
+        leaf_outputs.update(fam.leaf_outputs)
     evidence = {"families": families, "time_functions": list(names)}
     assumptions = {"singular_set": singular_set(original.singular),
                    "genericity": {"seed": options.seed, "points": options.points,
@@ -165,9 +167,9 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     if generic_flat:
         best = generic_flat[0]
         conds = " and ".join(best["conditions"]) or "all values of the unknowns"
-        return CheckResult("reduction", "flat", THEOREM,
-                           f"family {best['family']} ({conds}): the restricted system is flat and (h, z) is a "
-                           f"certified flat output", best["flat_output"], evidence, assumptions)
+        return CheckResult.certified_flat(
+            "reduction", THEOREM, f"family {best['family']} ({conds}): the restricted system is flat and (h, z) "
+            f"is a certified flat output", leaf_outputs[tuple(best["flat_output"])], original, evidence, assumptions)
     if flat_leaves:
         findings.append("flat only for special parameter values: " +
                         "; ".join(" and ".join(f["conditions"]) for f in flat_leaves))

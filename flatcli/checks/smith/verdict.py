@@ -169,10 +169,10 @@ def _found(V: Variational, options: CheckOptions, found: Found, omega: List[Form
         return CheckResult(TEST, "error", "", f"internal error: a flat output was derived but {what}",
                            None, evidence, assumptions)
     evidence["certificate"] = cert.to_dict()
-    return CheckResult(TEST, "flat", THEOREM_FLAT,
-                       f"hyper-regular; M unimodular of degree {found.M.degree()} with d(Mω) = 0 "
-                       f"(searched W_{found.order}); y certified at order {cert.order}",
-                       [canonical(y) for y in ys], evidence, assumptions)
+    return CheckResult.certified_flat(TEST, THEOREM_FLAT,
+                                      f"hyper-regular; M unimodular of degree {found.M.degree()} with d(Mω) = 0 "
+                                      f"(searched W_{found.order}); y certified at order {cert.order}",
+                                      ys, V.system, evidence, assumptions)
 
 
 def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposition] = None,
