@@ -4,7 +4,6 @@ import json
 import pathlib
 import time
 
-import mpmath
 import sympy as sp
 
 from flatcli.checks import parameterization as P
@@ -306,8 +305,8 @@ def test_dependence_through_a_nonlinear_trigonometric_argument_without_the_oracl
     assert not P._depends(hidden, b, oracle, work)
     assert P._depends(sp.sin(arg) + a, b, oracle, work)
     assert oracle.numeric_fallbacks == 0 and work.spent == 22
-    value = C.mp_value(sp.atan2(a, b) + sp.sqrt(a), {a: mpmath.mpf(4), b: mpmath.mpf(0)}, {})
-    assert abs(value - (mpmath.pi / 2 + 2)) < 1e-12
+    assert C.depends_numerically(sp.atan2(a, b) + sp.sqrt(a), b, oracle)
+    assert not C.depends_numerically(sp.sin(arg) ** 2 + sp.cos(arg) ** 2 + sp.atan2(a, 1), b, oracle)
 
 
 def test_a_rewritten_crane_is_given_up_by_name_within_seconds():
@@ -387,6 +386,24 @@ def test_three_dimensional_crane_rope_angles_from_two_equations_at_once():
     assert where["W1"].endswith("/(-Y1'' + g)") and p["x"]["R"] == "Y1*sqrt(W1**2 + 1)"
     assert any("two equations homogeneous in (cos th, sin th)" in b for b in p["branches"])
     assert len(json.dumps(p)) < 6_000
+    # u1 = x'' from the trolley's own integrator, not by elimination from Y1'' = ... (which divided by
+    # sin th cos ph cos th: a spurious 1/(W1*Y3'') that its numerator cancels)
+    for u in ("u1", "u2", "u3"):
+        text = p["u"][u]
+        for k in ("''''", "'''", "''", "'"):
+            text = text.replace(k, "_" + str(len(k)))
+        denominator = sp.denom(sp.together(sp.sympify(text)))      # only (W1**2 + 1)^k, (Y2''^2 + Y3''^2)^k
+        assert all(f.as_base_exp()[0].is_Add for f in sp.Mul.make_args(denominator) if not f.is_number), (u, denominator)
+
+
+def test_crane_trolley_acceleration_is_regular_at_rest():
+    # mi_crane_2d: u1 was eliminated from Y1'' = ... with u2 and divided by sin^2 th (0 at rest, Y2'' = 0);
+    # solved again from xd' = u1 and compacted it is the derivative of the trolley velocity over (g - Y1'')^3
+    model = load_model(str(pathlib.Path(__file__).parent.parent / "models" / "mi_crane_2d.yaml"))
+    oracle = GenericOracle()
+    system = model_to_explicit(model, oracle)
+    p = P.parameterize(system, P.parse_outputs(model, ["R*cos(th)", "R*sin(th) + x"]), 4, oracle)
+    assert p["found"] and p["u"]["u1"].endswith("/(Y1'' - g)**3") and "sqrt" not in p["u"]["u1"]
 
 
 def test_lagrangian_crane_with_double_angles_in_its_explicit_form():

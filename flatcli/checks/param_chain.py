@@ -18,6 +18,7 @@ import sympy
 
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
 from ..kernel.jets import ExplicitSystem
+from ..kernel.numeric import WORKING_FACTOR, Unsupported, numeric_value
 from ..model import jet_symbol, split_jet
 from .param_solvers import circle_reduced, tree_size
 
@@ -136,39 +137,64 @@ def back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbol
     return final
 
 
-def _chain_values(flag: "FlagJets", point, digits: int = NUMERIC_DIGITS,
-                  complex_values: bool = False) -> Dict[sympy.Symbol, sympy.Expr]:
-    """Values of the flat jets (the point's rationals) and of every placeholder (creation order is
-    an order of dependence), all as floats of ``digits`` digits (exact rational arithmetic on the
-    satellite's placeholders took minutes); with ``complex_values``, a placeholder may be complex
-    (a principal root of a negative radicand)."""
-    values: Dict[sympy.Symbol, sympy.Expr] = {}
+class _ChainValues(dict):
+    """The values of a point for :func:`flatcli.kernel.numeric.numeric_value`: the flat jets and
+    parameters (the point's rationals, read when first needed) and the placeholders (set in order)."""
 
-    def at(e: sympy.Expr) -> sympy.Expr:
-        subs = {}
-        for s in e.free_symbols:
-            if s not in values:
-                v = point.value(s)
-                values[s] = sympy.Float(sympy.Rational(v.numerator, v.denominator), digits)
-            subs[s] = values[s]
-        return e.xreplace(subs).evalf(digits)
+    def __init__(self, point):
+        super().__init__()
+        self.point = point
 
+    def __missing__(self, s):
+        q = self.point.value(s)
+        v = self[s] = mpmath.mpf(q.numerator) / q.denominator
+        return v
+
+
+def _chain_value(e: sympy.Expr, values: _ChainValues, memo: Dict, complex_values: bool):
+    """The value of ``e`` (mpf, or mpc with ``complex_values``): one evaluation per distinct
+    subexpression, ``memo`` shared by every placeholder and side at the point
+    (:func:`flatcli.kernel.numeric.numeric_value`, as :func:`flatcli.kernel.generic.evaluate_numeric`);
+    a node kind it does not know is read by sympy's evalf.  SingularPoint at a pole, or for a value
+    that is not a finite real number (not a finite number, with ``complex_values``)."""
+    try:
+        v = numeric_value(e, values, memo)
+    except ZeroDivisionError as exc:
+        raise SingularPoint(str(exc)) from exc
+    except Unsupported:
+        ev = e.xreplace({s: _as_sympy(values[s]) for s in e.free_symbols}).evalf(mpmath.mp.dps)
+        if not ev.is_number or ev.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+            raise SingularPoint("not a finite number at the point")
+        re, im = ev.as_real_imag()
+        v = mpmath.mpc(mpmath.mpf(str(re)), mpmath.mpf(str(im)))
+    v = mpmath.mpc(v)
+    if mpmath.isinf(v) or mpmath.isnan(v) or (abs(v.imag) > 1e-30 and not complex_values):
+        raise SingularPoint("not a finite real number at the point")
+    return v if complex_values else v.real
+
+
+def _as_sympy(v) -> sympy.Expr:
+    v = mpmath.mpc(v)
+    return sympy.Float(v.real, mpmath.mp.dps) + sympy.I * sympy.Float(v.imag, mpmath.mp.dps)
+
+
+def _chain_values(flag: "FlagJets", point, memo: Dict, complex_values: bool = False) -> _ChainValues:
+    """Values of the flat jets and of every placeholder at ``point`` (creation order is an order of
+    dependence; :func:`_chain_value`: exact rational arithmetic on the satellite's placeholders took
+    minutes, sympy's evalf walks every value as a tree); with ``complex_values``, a placeholder may
+    be complex (a principal root of a negative radicand)."""
+    values = _ChainValues(point)
     for p, e in flag.values.items():
-        v = at(e)
-        if not v.is_number or v.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo) or \
-                (abs(sympy.im(v)) > 1e-30 and not complex_values):
-            raise SingularPoint(f"placeholder {p.name} is not a finite real number at the point")
-        values[p] = v if complex_values else sympy.re(v)
-    values["at"] = at
+        values[p] = _chain_value(e, values, memo, complex_values)
     return values
 
 
 def check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], flag: "FlagJets",
                  oracle: GenericOracle, complex_values: bool = False) -> Dict:
     """:func:`_check` for solutions in terms of placeholders (:class:`FlagJets`): at the oracle's points,
-    each placeholder is evaluated from the ones before it with NUMERIC_DIGITS digits (the expanded
-    formulas of a car with 3 trailers are 10^5 nodes) and both sides of every identity compared,
-    relative tolerance 10^-(digits/2)."""
+    each placeholder is evaluated from the ones before it (:func:`_chain_values`, WORKING_FACTOR times
+    NUMERIC_DIGITS digits; the expanded formulas of a car with 3 trailers are 10^5 nodes) and both
+    sides of every identity compared, relative tolerance 10^-(NUMERIC_DIGITS/2)."""
     pairs = [(flag.d(phi[x]), sympy.sympify(f).xreplace(phi)) for x, f in zip(system.states, system.f)]
     pairs += [(sympy.sympify(y).xreplace(phi), Y) for y, Y in zip(outputs, Ys)]
     tol = mpmath.mpf(10) ** (-(NUMERIC_DIGITS // 2))
@@ -176,18 +202,15 @@ def check_chain(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sym
     while done < oracle.points and index < oracle.points + 20:
         point = oracle.point(index)
         index += 1
-        try:
-            values = _chain_values(flag, point, complex_values=complex_values)
-            at = values.pop("at")
-            sides = [(at(a.xreplace(values)), at(b.xreplace(values))) for a, b in pairs]
-        except (SingularPoint, ZeroDivisionError):
-            continue
-        if any(not (a.is_number and b.is_number) for a, b in sides):
-            continue
-        for a, b in sides:
-            a, b = (mpmath.mpc(complex(a)), mpmath.mpc(complex(b))) if complex_values else \
-                (mpmath.mpf(str(sympy.re(a))), mpmath.mpf(str(sympy.re(b))))
-            if abs(a - b) > tol * (1 + abs(a) + abs(b)):
+        memo: Dict = {}
+        with mpmath.workdps(NUMERIC_DIGITS * WORKING_FACTOR):
+            try:
+                values = _chain_values(flag, point, memo, complex_values)
+                sides = [(_chain_value(a, values, memo, complex_values),
+                          _chain_value(sympy.sympify(b), values, memo, complex_values)) for a, b in pairs]
+            except SingularPoint:
+                continue
+            if any(abs(a - b) > tol * (1 + abs(a) + abs(b)) for a, b in sides):
                 return {"ok": False, "failed": "a residual is nonzero at a random jet"}
         done += 1
     if done < oracle.points:
@@ -233,53 +256,12 @@ def used_placeholders(exprs, values: Dict[sympy.Symbol, sympy.Expr]) -> set:
     return used
 
 
-_MP_FUNCTIONS = {sympy.sin: mpmath.sin, sympy.cos: mpmath.cos, sympy.tan: mpmath.tan, sympy.atan: mpmath.atan,
-                 sympy.asin: mpmath.asin, sympy.acos: mpmath.acos, sympy.exp: mpmath.exp, sympy.log: mpmath.log,
-                 sympy.sinh: mpmath.sinh, sympy.cosh: mpmath.cosh, sympy.tanh: mpmath.tanh, sympy.Abs: abs}
-
-
-def mp_value(e: sympy.Expr, values, memo: Dict[sympy.Expr, object]):
-    """The mpmath value of ``e`` with the symbols' ``values`` (a mapping), in the current precision, each
-    shared subexpression evaluated once (``memo``): sympy's evalf re-evaluates a DAG as a tree, 0.4 s on
-    the 1000-node equations of a rewritten crane.  Principal branches (complex roots of negative
-    radicands); raises ZeroDivisionError on a pole and ValueError outside these functions."""
-    hit = memo.get(e)
-    if hit is not None:
-        return hit
-    if e.is_Symbol:
-        v = values[e]
-    elif e.is_Rational:
-        v = mpmath.mpf(int(e.p)) / int(e.q)
-    elif e.is_Float:
-        v = mpmath.mpf(str(e))
-    elif e is sympy.pi:
-        v = +mpmath.pi
-    elif e is sympy.E:
-        v = +mpmath.e
-    elif e.is_Add:
-        v = mpmath.fsum(mp_value(a, values, memo) for a in e.args)
-    elif e.is_Mul:
-        v = mpmath.fprod(mp_value(a, values, memo) for a in e.args)
-    elif e.is_Pow:
-        base, exponent = (mp_value(a, values, memo) for a in e.args)
-        if base == 0 and mpmath.re(exponent) < 0:
-            raise ZeroDivisionError(f"pole of {e}")
-        v = mpmath.power(base, exponent)
-    elif isinstance(e, sympy.atan2):
-        v = mpmath.atan2(*(mp_value(a, values, memo) for a in e.args))
-    elif e.func in _MP_FUNCTIONS and len(e.args) == 1:
-        v = _MP_FUNCTIONS[e.func](mp_value(e.args[0], values, memo))
-    else:
-        raise ValueError(f"no numeric value for {type(e).__name__}")
-    memo[e] = v
-    return v
-
-
 def depends_numerically(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, digits: int = NUMERIC_DIGITS) -> bool:
     """Whether e(u) − e(u*) ≢ 0, u* a second value of u, decided numerically at the oracle's points
     (the rationals of the flat jets and placeholders, ``digits`` digits, relative tolerance
     10^-(digits/2)) when exact evaluation mod p cannot: a trigonometric function of a nonlinear
-    argument, as in the equations of rewritten models.  Only orders the solving: every solution is
+    argument, as in the equations of rewritten models; each distinct subexpression is evaluated once
+    (:func:`flatcli.kernel.numeric.numeric_value`).  Only orders the solving: every solution is
     checked by substitution afterwards.  True when no point is regular (as a singular exact answer)."""
     other = sympy.Symbol(u.name + "_other_value", **u.assumptions0)
     symbols = sorted(e.free_symbols | {other}, key=lambda s: s.name)
@@ -290,9 +272,9 @@ def depends_numerically(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, d
             point = oracle.point(index)
             values = {s: mpmath.mpf(point.value(s).numerator) / point.value(s).denominator for s in symbols}
             try:
-                a = mp_value(e, values, {})
-                b = mp_value(e, {**values, u: values[other]}, {})
-            except (ZeroDivisionError, ValueError):
+                a = numeric_value(e, values, {})
+                b = numeric_value(e, {**values, u: values[other]}, {})
+            except (ZeroDivisionError, ValueError, Unsupported):
                 continue
             if abs(a - b) > tol * (1 + abs(a) + abs(b)):
                 return True

@@ -453,15 +453,14 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     propagated: set = set()
     remaining = list(eqs)
     held: Dict[sympy.Symbol, sympy.Expr] = {}
+    raw: List[sympy.Expr] = []       # the state equations before elimination (:func:`_direct_solutions`)
     while True:
         final = hold_known(solved, held, flag, allowed)
         for x in system.states:
             if x in held and x not in propagated:
                 propagated.add(x)
-                e = flag.d(held[x]) - sympy.sympify(rhs[x])
-                for u, sol in eliminated:
-                    e = e.xreplace({u: sol})
-                remaining.append(e)
+                raw.append(flag.d(held[x]) - sympy.sympify(rhs[x]))
+                remaining.append(raw[-1].xreplace(dict(eliminated)) if eliminated else raw[-1])
         needed = _still_needed(targets, final, solved, jets, oracle, work)
         if not needed:
             break
@@ -497,7 +496,56 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
         if sol.free_symbols & (set(unknowns) - set(solved)):
             eliminated.append((u, sol))
             remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
+    _direct_solutions(raw, [u for u, _ in eliminated if u in system.inputs], final, flag, allowed)
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
+
+
+def _direct_solutions(raw, eliminated, final, flag: FlagJets, allowed: set) -> None:
+    """Each input solved by elimination (from an equation that held other unknowns: the 3D crane's u1
+    from Y1'' = ... together with u2, u3) solved again, once everything else is known, from a state
+    equation linear in it alone with a nonzero number as its coefficient (its own integrator,
+    x_s' = u1), the smallest such (tree nodes in placeholders, and of the placeholder values only it
+    needs).  Solving a linear equation divides by its coefficient: the eliminated u1 divides by
+    sin th cos ph cos th, a factor its numerator cancels only once u2, u3 are substituted (a
+    removable singularity, not one of the flat output: the 2D crane's sin^2 th, zero at rest); a
+    numeric coefficient adds none (Fliess-Levine-Martin-Rouchon 1995 §3: u = d/dt of the
+    parameterized state).  ``final`` updated in place; the caller checks the result."""
+    for u in eliminated:
+        known = allowed | set(flag.values)
+        others = {s: e for s, e in final.items() if s != u}
+        best, cost = None, None
+        for e in raw:
+            if u not in e.free_symbols:
+                continue
+            e = e.xreplace(others)
+            coeff = sympy.diff(e, u)
+            if not (e.free_symbols <= known | {u}) or not coeff.is_number or coeff == 0:
+                continue
+            sol = -e.xreplace({u: 0}) / coeff
+            if cost is None or _placeholder_cost(sol, final, u, flag) < cost:
+                best, cost = sol, _placeholder_cost(sol, final, u, flag)
+        if best is not None:
+            final[u] = _compact_solution(best, final, u, flag)
+
+
+def _compact_solution(sol: sympy.Expr, final, u: sympy.Symbol, flag: FlagJets) -> sympy.Expr:
+    """``sol`` written out in the flat jets when that stays within LINEAR_MAX_OPS nodes, then
+    :func:`_compact` (factor(together(.)): the 2D crane's u1, the derivative of its trolley velocity,
+    is the physical formula over (g - Y1'')^3, 107 nodes for 572) if smaller; else with its
+    placeholders one level down and compacted, if that costs less (:func:`_placeholder_cost`)."""
+    expanded = flag.expand_within([sol], LINEAR_MAX_OPS)
+    if expanded is not None:
+        cand = _compact(expanded[0])
+        return cand if tree_size(cand, LINEAR_MAX_OPS) < tree_size(expanded[0], LINEAR_MAX_OPS) else sol
+    cand = _compact(sol.xreplace({p: flag.values[p] for p in sol.free_symbols if p in flag.values}))
+    return cand if _placeholder_cost(cand, final, u, flag) < _placeholder_cost(sol, final, u, flag) else sol
+
+
+def _placeholder_cost(sol: sympy.Expr, final, u: sympy.Symbol, flag: FlagJets) -> int:
+    """Tree nodes of ``sol`` and of the placeholder values it needs that no other solution needs."""
+    others = flag.used_by([e for s, e in final.items() if s != u])
+    return tree_size(sol, ABSTRACT_MAX_OPS) + sum(tree_size(flag.values[p], ABSTRACT_MAX_OPS)
+                                                   for p in flag.used_by([sol]) - others)
 
 
 def _pair_step(eqs, live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _Work):
