@@ -119,7 +119,7 @@ def speedup_warm(files, tests, timeout, trivial_jobs):
     t0 = time.perf_counter()
     r2 = run_jobs(jobs, opts, 2, timeout)
     t2 = time.perf_counter() - t0
-    same = [u.result for u in collect(jobs, r1)] == [u.result for u in collect(jobs, r2)]
+    same = [u.result.to_dict() for u in collect(jobs, r1)] == [u.result.to_dict() for u in collect(jobs, r2)]
     return {"jobs": len(jobs), "seconds_jobs1": round(t1, 2), "seconds_jobs2": round(t2, 2),
             "speedup": round(t1 / t2, 2), "identical": same}
 

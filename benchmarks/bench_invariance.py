@@ -157,7 +157,7 @@ def run(variants, tests, a):
     table = {}
     for unit in collect(jobs, results):
         key = (unit.model.name, ",".join(f"{k}={v}" for k, v in unit.point))
-        table.setdefault(key, {})[unit.test] = unit.result, round(sum(unit.seconds.values()), 3)
+        table.setdefault(key, {})[unit.test] = unit.result.to_dict(), round(sum(unit.seconds.values()), 3)
     return table, time.perf_counter() - t0
 
 

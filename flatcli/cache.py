@@ -34,7 +34,7 @@ import sympy
 from . import __version__
 from .kernel.deadline import stopped_by_time_budget
 from .merge import Unit
-from .result import EXPECT_JOB
+from .result import EXPECT_JOB, CheckResult
 
 
 @functools.lru_cache(maxsize=1)
@@ -177,5 +177,5 @@ def resumed_units(path: str, report: Mapping[str, Any], jobs: Sequence, options,
         skip.add(job.index)
         if k not in seen:
             seen.add(k)
-            units.append(Unit(job.model, job.point_strings, job.test, held[k], {}))
+            units.append(Unit(job.model, job.point_strings, job.test, CheckResult.from_dict(job.test, held[k]), {}))
     return units, skip

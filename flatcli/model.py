@@ -10,7 +10,7 @@ is the plain sympy ``Symbol("x" + "'" * k)`` (see :func:`jet_symbol`), so
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping, Optional, Tuple
 
 import sympy
@@ -134,7 +134,6 @@ class Model:
             for p in self.parameters
         )
         cands = tuple(Candidate(c.name, s(c.outputs), c.unknowns, c.prolong) for c in self.candidates)
-        from dataclasses import replace
         reduced = self.reduced.substitute(point) if self.reduced is not None else None
         return replace(self, equations=s(self.equations), implicit=s(self.implicit),
                        parameters=params, candidates=cands, reduced=reduced)

@@ -79,6 +79,13 @@ class CheckResult:
             "assumptions": self.assumptions,
         }
 
+    @classmethod
+    def from_dict(cls, test: str, data: Dict[str, Any]) -> "CheckResult":
+        """The result of :meth:`to_dict` (a job's record, a cache file, a report read back) as a
+        typed result again (``to_dict(from_dict(t, d)) == d`` for every ``d`` made by to_dict)."""
+        return cls(test, data["verdict"], data.get("theorem", ""), data.get("reason", ""),
+                   data.get("flat_output"), dict(data.get("evidence") or {}), dict(data.get("assumptions") or {}))
+
     def with_evidence(self, **entries: Any) -> "CheckResult":
         """A new result whose evidence also holds ``entries`` (this one is left as it is)."""
         return replace(self, evidence={**self.evidence, **entries})

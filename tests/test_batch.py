@@ -12,8 +12,10 @@ import flatcli.cli as cli
 import flatcli.merge as merge
 import flatcli.runner as runner
 from flatcli.checks.options import CheckOptions
+from flatcli.checks.reduction.merge import merge_families
 from flatcli.cli import main
 from flatcli.loader import load_model
+from flatcli.result import CheckResult
 
 DATA = Path(__file__).parent / "data"
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +60,7 @@ def test_family_jobs_merge_to_the_single_run_result():
     jobs = runner.build_jobs([m], ["reduction"])
     units = [u for u in merge.collect(jobs, runner.run_jobs(jobs, opts, 1)) if u.test == "reduction"]
     assert len(units) == 1
-    merged = units[0].result
+    merged = units[0].result.to_dict()
     assert merged == get_check("reduction")(m, opts).to_dict()
     assert merged["verdict"] == "flat"
     assert sorted(merged["evidence"]["families"]) == ["body_fixed_point", "point_on_the_thrust_axis"]
@@ -70,17 +72,17 @@ def test_family_jobs_merge_to_the_single_run_result_when_no_family_is_flat():
     opts = CheckOptions()
     jobs = runner.build_jobs([m], ["reduction"])
     assert [j.family for j in jobs] == ["heading_square", "radius"]
-    merged = merge.collect(jobs, runner.run_jobs(jobs, opts, 1))[0].result
+    merged = merge.collect(jobs, runner.run_jobs(jobs, opts, 1))[0].result.to_dict()
     assert merged == get_check("reduction")(m, opts).to_dict()
     assert merged["verdict"] == "inconclusive"
 
 
 def test_merge_keeps_a_failed_family_visible():
-    ok = {"verdict": "inconclusive", "theorem": "T", "reason": "r", "flat_output": None,
-          "evidence": {"families": {"a": {"verdict": "inconclusive"}}, "findings": ["a: none"]},
-          "assumptions": {"singular_set": ["x"], "genericity": {"skipped_points": 1, "seed": 0}}}
-    bad = runner.timeout_result("reduction", 2.0).to_dict()
-    out = merge.merge_families("reduction", [("a", ok), ("b", bad)])
+    ok = CheckResult("reduction", "inconclusive", "T", "r", None,
+                     {"families": {"a": {"verdict": "inconclusive"}}, "findings": ["a: none"]},
+                     {"singular_set": ["x"], "genericity": {"skipped_points": 1, "seed": 0}})
+    bad = runner.timeout_result("reduction", 2.0)
+    out = merge_families("reduction", [("a", ok), ("b", bad)]).to_dict()
     assert out["verdict"] == "timeout" and out["assumptions"]["limit"] == {"timeout_seconds": 2.0}
     assert out["evidence"]["families"]["b"]["verdict"] == "timeout"
     assert out["evidence"]["families"]["a"] == {"verdict": "inconclusive"}
@@ -550,3 +552,15 @@ def test_long_jobs_are_dispatched_first_within_a_window():
     assert costs == sorted(costs, reverse=True)
     small = list(runner.longest_first(jobs, window=1))
     assert [j.index for j in small] == [j.index for j in jobs]
+
+
+def test_merge_prefers_the_models_own_family_as_the_single_run_does():
+    """The flat family shown is the one the single-run check shows: the model's own families before
+    the automatic ones (--auto-candidates), then by name (one order: checks/reduction/merge.py)."""
+    def flat(name):
+        leaf = {"family": name, "conditions": [], "flat_output": [name], "generic": True}
+        return CheckResult("reduction", "flat", "T", f"family {name}", [name],
+                           {"families": {name: {"verdict": "flat"}}, "flat_leaves": [leaf]}, {"singular_set": []})
+    out = merge_families("reduction", [("auto_body_point", flat("auto_body_point")), ("rope", flat("rope"))])
+    assert out.flat_output == ["rope"] and out.reason == "family rope"
+    assert [f["family"] for f in out.evidence["flat_leaves"]] == ["rope", "auto_body_point"]

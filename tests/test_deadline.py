@@ -6,7 +6,8 @@ import pytest
 
 from flatcli.kernel import deadline
 from flatcli.kernel.deadline import TimeBudgetReached, current_phase, phase, soft_deadline, stopped_by_time_budget
-from flatcli.merge import merge_families
+from flatcli.checks.reduction.merge import merge_families
+from flatcli.result import CheckResult
 from flatcli.model import Expect
 from flatcli.runner import budget_result
 
@@ -40,18 +41,18 @@ def test_a_stopped_result_names_bound_and_phase_and_is_never_cached():
 
 def _family(verdict, name, reason="r"):
     ev = {"families": {name: {"verdict": verdict}}}
-    return {"test": "reduction", "verdict": verdict, "reason": reason, "theorem": "", "flat_output":
-            ["y"] if verdict == "flat" else None, "evidence": ev, "assumptions": {"singular_set": []}}
+    return CheckResult("reduction", verdict, "", reason, ["y"] if verdict == "flat" else None, ev,
+                       {"singular_set": []})
 
 
 def test_merge_keeps_a_flat_family_and_names_a_stopped_one():
-    stopped = budget_result("reduction", 10.0, "the reduction test › family b").to_dict()
-    flat = merge_families("reduction", [("a", _family("flat", "a")), ("b", stopped)])
-    assert flat["verdict"] == "flat" and flat["evidence"]["families"]["b"]["reason"] == stopped["reason"]
-    undecided = merge_families("reduction", [("a", _family("inconclusive", "a")), ("b", stopped)])
+    stopped = budget_result("reduction", 10.0, "the reduction test › family b")
+    flat = merge_families("reduction", [("a", _family("flat", "a")), ("b", stopped)]).to_dict()
+    assert flat["verdict"] == "flat" and flat["evidence"]["families"]["b"]["reason"] == stopped.reason
+    undecided = merge_families("reduction", [("a", _family("inconclusive", "a")), ("b", stopped)]).to_dict()
     assert undecided["verdict"] == "inconclusive" and undecided["reason"].startswith("families b: stopped")
     assert stopped_by_time_budget(undecided) and undecided["assumptions"]["limit"] == {"timeout_seconds": 10.0}
-    alone = merge_families("reduction", [("b", stopped), ("c", stopped)])
+    alone = merge_families("reduction", [("b", stopped), ("c", stopped)]).to_dict()
     assert alone["verdict"] == "inconclusive" and stopped_by_time_budget(alone)
 
 

@@ -277,7 +277,7 @@ def verdicts(name: str, tests: tuple, seed=None, kind=None):
     results = [run_job(j, OPTIONS, Limits(timeout=TIMEOUT)) for j in jobs]
     per_point = {}
     for unit in collect(jobs, results):
-        per_point.setdefault(unit.point, {})[unit.test] = unit.result
+        per_point.setdefault(unit.point, {})[unit.test] = unit.result.to_dict()
     return {p: (combine(r)[0], {t: v["verdict"] for t, v in sorted(r.items())},
                 {t: v["reason"][:300] for t, v in sorted(r.items())}, _family_verdicts(r))
             for p, r in per_point.items()}

@@ -21,7 +21,7 @@ a rank below n at every one of the seeded points is the generic answer (DESIGN Â
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence
 
 import sympy
 

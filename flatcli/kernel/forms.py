@@ -15,7 +15,7 @@ from typing import Dict, List, Sequence, Tuple
 import sympy
 
 from .distributions import Manifold
-from .generic import GenericOracle, PointMatrix, evaluate_matrix, nullspace_at, SingularPoint
+from .generic import GenericOracle, evaluate_matrix, nullspace_at, SingularPoint
 from .jets import TIME
 
 OneForm = Tuple[sympy.Expr, ...]

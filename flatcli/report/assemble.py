@@ -62,10 +62,11 @@ def entry_of_units(units) -> Tuple[Dict[str, Any], Dict[str, float]]:
     certificate = None
     seconds: Dict[str, float] = {}
     for unit in units:
+        # the typed results become report data here, and only here
         if unit.test == EXPECT_JOB:
-            certificate = unit.result
+            certificate = unit.result.to_dict()
         else:
-            tests[unit.test] = unit.result
+            tests[unit.test] = unit.result.to_dict()
         point = dict(unit.point)
         for family, s in sorted(unit.seconds.items()):
             name = unit.test + (f"/{family}" if family else "")

@@ -4,7 +4,7 @@ A sweep of 10^5 grid points must not keep 10^5 results in memory (issue 18,
 item 3).  :class:`EntryCollector` receives job results as they arrive (in
 completion order), holds only the (model, point) entries that still wait for
 a job, and hands each finished entry, merged over candidate families
-(:func:`flatcli.merge.merge_families`) and combined
+(:func:`flatcli.checks.reduction.merge.merge_families`) and combined
 (:func:`flatcli.report.assemble.model_entry`), to a :class:`ReportSpool`: a temporary
 on-disk SQLite table keyed by the entry's number in report order.  The JSON
 report is then written from the spool entry by entry, byte-identical to
@@ -19,7 +19,9 @@ from collections import Counter
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Tuple
 
 from ..checks.combined import EXPECT_JOB
-from ..merge import Unit, merge_families
+from ..checks.reduction.merge import merge_families
+from ..merge import Unit
+from ..result import CheckResult
 from .assemble import entry_of_units
 from .json import render_report
 
@@ -146,7 +148,8 @@ class EntryCollector:
         slot = self._slot(job.entry, job.model, job.point_strings)
         slot["model"], slot["point"] = job.model, job.point_strings
         slot.setdefault("need", job.entry_size)
-        slot["parts"].setdefault(job.test, {})[job.family] = (result["result"], result["seconds"])
+        slot["parts"].setdefault(job.test, {})[job.family] = (CheckResult.from_dict(job.test, result["result"]),
+                                                              result["seconds"])
         slot["got"] += 1
         if slot["got"] >= slot["need"]:
             self._store(job.entry)

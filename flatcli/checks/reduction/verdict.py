@@ -7,7 +7,6 @@ from typing import Dict, List, Optional, Tuple
 
 import sympy
 
-from ...candidates import AUTO_PREFIX
 from ...kernel.jets import ConversionError, model_to_explicit
 from ...kernel.restrict import prolong
 from ...model import Model
@@ -16,6 +15,7 @@ from ...kernel.deadline import phase
 from ..options import CheckOptions
 from .cases import MAX_CASES, Family
 from .conditions import Solver, nonzero_symbols, positive_symbols
+from .merge import leaf_order, no_flat_family_reason
 from ...kernel.dag_oracle import DagOracle
 
 
@@ -159,9 +159,8 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                               "outputs": "flat outputs of the form (h, z(t, coordinates)); "
                                          "prolong a family for higher-order outputs"}}
     if flat_leaves:
-        # the model's own families before the automatic ones (--auto-candidates)
-        flat_leaves.sort(key=lambda f: (not f["generic"], f["family"].startswith(AUTO_PREFIX), f["family"],
-                                        len(f["conditions"]), f["conditions"]))
+        # the model's own families before the automatic ones (--auto-candidates): merge.leaf_order
+        flat_leaves.sort(key=leaf_order)
         evidence["flat_leaves"] = flat_leaves
     generic_flat = [f for f in flat_leaves if f["generic"]]
     if generic_flat:
@@ -175,7 +174,5 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                         "; ".join(" and ".join(f["conditions"]) for f in flat_leaves))
     if findings:
         evidence["findings"] = findings
-    reason = ("no candidate family extends to a flat output" +
-              (": " + "; ".join(findings) if findings else " (some cases are undecided)") +
-              "; other flat outputs may exist")
-    return CheckResult("reduction", "inconclusive", THEOREM, reason, None, evidence, assumptions)
+    return CheckResult("reduction", "inconclusive", THEOREM, no_flat_family_reason(findings), None, evidence,
+                       assumptions)
