@@ -178,15 +178,54 @@ def test_roots_are_consistent(a):
     assert pow(root_mod(a, 17), 17, PRIME) == a
     with pytest.raises(SingularPoint):
         root_mod(-s % PRIME, 2)          # p ≡ 3 mod 4: −s is not a square
-    with pytest.raises(NotExact):
-        root_mod(s, 3)                   # 3 | p − 1: cube roots are not unique
+    c = pow(a, 3, PRIME)                 # 3 | p − 1: one of three cube roots, the same at every call
+    r3, r6 = root_mod(c, 3), root_mod(c * c % PRIME, 6) if pow(c, (PRIME - 1) // 2, PRIME) == 1 else None
+    assert pow(r3, 3, PRIME) == c and root_mod(-c % PRIME, 3) == -r3 % PRIME
+    assert root_mod(pow(c, 2, PRIME), 6) ** 2 % PRIME == root_mod(c * c % PRIME, 3)
+    if r6 is not None:
+        assert r6 ** 2 % PRIME == root_mod(c * c % PRIME, 3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=1, max_value=PRIME - 1), st.sampled_from([3, 5, 6, 9, 10, 15, 18, 25, 30, 1321]))
+def test_roots_of_every_order_are_consistent_over_the_divisors(a, q):
+    """kernel/tower_roots.py, property (C): root(a, q)^(q/q') = root(a, q') for every q' | q, and a
+    root exists exactly for a q-th power residue."""
+    from math import gcd
+    from flatcli.kernel.tower_roots import ORDER_FACTORS, PRIMITIVE_ROOT, residue_root
+    assert sp.factorint(PRIME - 1) == ORDER_FACTORS and sp.primitive_root(PRIME) == PRIMITIVE_ROOT
+    r = residue_root(a, q)
+    assert (r is not None) == (pow(a, (PRIME - 1) // gcd(q, PRIME - 1), PRIME) == 1)
+    a = pow(a, q, PRIME)
+    r = residue_root(a, q)
+    assert pow(r, q, PRIME) == a
+    assert all(pow(r, q // d, PRIME) == residue_root(a, d) for d in range(1, q + 1) if q % d == 0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(SMALL, SMALL)
+def test_cube_roots_of_non_constant_radicands_are_exact(a, b):
+    """(a x² + b)^(1/3): one cube root per factor, the same in every expression (the 1/3 and 2/3
+    powers, the 1/6 power squared), so identities hold and a perturbed one does not."""
+    r = x ** 2 + a * x + b            # (a constant factor such as 5, not a cube mod p, is item 1's case)
+    c = r ** sp.Rational(1, 3)
+    assert exact_zero(c ** 3 - r)
+    assert exact_zero(c * r ** sp.Rational(2, 3) - r)
+    assert exact_zero((x ** 2 * y) ** sp.Rational(1, 3) - x ** sp.Rational(2, 3) * y ** sp.Rational(1, 3))
+    assert exact_zero(sp.diff(c, x) - (2 * x + a) * c / (3 * r))
+    assert exact_zero(sp.sqrt(x) ** sp.Rational(2, 3) - x ** sp.Rational(1, 3))
+    assert not exact_zero(c - (y ** 2 + a * y + b) ** sp.Rational(1, 3))
+    assert not exact_zero(c ** 2 - r)
+    assert set(values_at(c ** 3 - r, 4)) == {0} and set(values_at(c * (-r) ** sp.Rational(1, 3) + r ** sp.Rational(2, 3), 4)) == {0}
 
 
 # ---------------------------------------------------------------- derivation rules
 
 
 RULES = [sp.log(1 + x ** 2 * y), sp.atan(x * y - 1), sp.sqrt(1 + x ** 2), (x + y ** 2) ** sp.Rational(-3, 2),
-         sp.exp(x * sp.atan(y)), sp.log(x) * sp.exp(-y), x * sp.sqrt(y) + sp.atan(x) ** 2]
+         sp.exp(x * sp.atan(y)), sp.log(x) * sp.exp(-y), x * sp.sqrt(y) + sp.atan(x) ** 2,
+         (1 + x ** 2 * y) ** sp.Rational(1, 3), x * (x - y) ** sp.Rational(-2, 5), sp.exp(2 * sp.atan(x)) * y,
+         sp.exp(sp.atan(x * y) / 3 - y), sp.exp(sp.pi * x) + sp.pi * y]
 
 
 def agree_at_regular_points(got, want):
@@ -282,3 +321,71 @@ def test_absolute_values_are_signed_factors_on_the_reference_component():
     R = try_ring((xr, y), [sp.Abs(xr) * y + sp.sign(xr)])
     assert R is not None and R.value_mod(R.convert(sp.Abs(xr) * y), GenericPoint(0, 0)) == \
         evaluate_mod(xr * y, GenericPoint(0, 0))
+
+
+# ---------------------------------------------------------------- constants outside GF(p): GF(p²) (issue 19 item 1)
+
+
+NON_SQUARES = st.sampled_from([3, 6, 7, 11, 12, 15, 17, 27])
+
+
+@settings(max_examples=20, deadline=None)
+@given(NON_SQUARES, SMALL, SMALL)
+def test_square_roots_of_non_square_constants_are_exact_in_gf_p2(c, a, b):
+    """√c for a non-square c mod p ((3/p) = −1: p ≡ 1 mod 3, p ≡ 3 mod 4) is i·√(−c) in GF(p)[i]: the
+    identities of Q(√c) hold, exactly, and a perturbed one does not."""
+    r = sp.sqrt(c)
+    assert pow(c, (PRIME - 1) // 2, PRIME) != 1
+    ident = (r * x + a) ** 2 - c * x ** 2 - 2 * a * r * x - a ** 2
+    assert exact_zero(ident)
+    assert not exact_zero(ident + r - 1) and not exact_zero(r * x - b * x)
+    assert exact_zero((r * sp.sqrt(x) + b) ** 2 - c * x - b ** 2 - 2 * b * sp.sqrt(c * x))
+    assert exact_zero(sp.diff(sp.atan(r * x + a), x) - r / (1 + (r * x + a) ** 2))
+    assert not exact_zero(sp.sqrt(x + a) - r)
+
+
+def test_gf_p2_values_and_ranks():
+    """ModP2 is a field (inverse, powers), the matrices with √3 have their rank over Q(√3)(x), and
+    neither the ring nor GF(p) takes √3 (NeedsExtension: the caller reads GF(p²))."""
+    from flatcli.kernel.modular import ModP2, evaluate_ext
+    from flatcli.kernel.tower import NeedsExtension
+    z = ModP2(5, 7)
+    assert z * z.inverse() == 1 and z ** -3 * z ** 3 == 1 and (z / 3) * 3 == z and z - z == 0
+    assert ModP2(0, 1) ** 2 == -1
+    r3 = sp.sqrt(3)
+    pt = GenericPoint(0, 0)
+    assert evaluate_ext(r3, pt) ** 2 == 3 and evaluate_ext(r3 * sp.sqrt(7) - sp.sqrt(21), pt) == 0
+    with pytest.raises(NeedsExtension):
+        evaluate_mod(r3 * x, pt)
+    assert try_ring((x,), [r3 * x]) is None
+    o = GenericOracle(seed=0)
+    assert o.rank([[r3 * x, 3 * y], [y, r3 * y ** 2 / x]]) == 1
+    assert o.rank([[r3 * x, 3 * y], [y, r3 * y / x]]) == 2
+    assert o.numeric_fallbacks == 0
+
+
+@settings(max_examples=20, deadline=None)
+@given(SMALL, SMALL, st.sampled_from(["atan", "log", "sqrt", "abs", "cbrt"]))
+def test_identities_hold_on_the_numeric_path_too(a, b, kind):
+    """Issue 19 item 4: the numeric evaluator reads the atoms in the exact evaluators' convention
+    (kernel/numeric_tower.py), so an identity of the tower is 0 at every real point of the oracle,
+    negative coordinates included, and a perturbed one is not."""
+    from flatcli.kernel.generic import evaluate_numeric
+    from flatcli.kernel.tower import abs_sign           # the sign on the reference component
+    p = a * x - b
+    r = sp.Symbol("r", real=True)
+    identity, wrong = {
+        "atan": (sp.atan(p) + sp.atan(1 / p) - abs_sign(p) * sp.pi / 2, sp.atan(p) - sp.atan(1 / p) - sp.pi / 2),
+        "log": (sp.log(p ** 2) - 2 * sp.log(-p), sp.log(p ** 2) - sp.log(p)),
+        "sqrt": (sp.sqrt(p) * sp.sqrt(p * y) - p * sp.sqrt(y), sp.sqrt(p) * sp.sqrt(p * y) + p * sp.sqrt(y)),
+        "abs": (sp.Abs(a * r) - a * r, sp.Abs(a * r) + a * r),
+        "cbrt": (p ** sp.Rational(1, 3) + (-p) ** sp.Rational(1, 3), p ** sp.Rational(1, 3) - (-p) ** sp.Rational(1, 3)),
+    }[kind]
+    seen = []
+    for i in range(8):
+        try:
+            seen.append((evaluate_numeric(identity, GenericPoint(7, i)), evaluate_numeric(wrong, GenericPoint(7, i))))
+        except SingularPoint:
+            continue
+    assert len(seen) >= 2
+    assert all(v == 0 for v, _ in seen) and any(w != 0 for _, w in seen)

@@ -13,10 +13,11 @@ expanded exactly (angle addition; ``exp(2q) = exp(q)²``).  In GF(p) the
 elementary atoms log, atan and radicals are generators of the differential-field
 tower of :mod:`flatcli.kernel.tower` (issue 19), exact as well; over Q, where they
 have no value, a matrix is read at the reduction mod p of the same rational point
-(:class:`ReducedPoint`, values :class:`ModP`).  Anything else (``sin(q²)``, ``pi/3``
-in an argument, cube roots, √3) makes the whole
-evaluation fall back to 60-digit floating point at a consistent real point,
-where "zero" means below 1e-40 relative to the inputs' scale.
+(:class:`ReducedPoint`, values :class:`ModP`); a square root of a constant that is not a
+square mod p (√3) is read in GF(p²) (:class:`flatcli.kernel.modular.ModP2`).  Anything else
+(``sin(sin(q)²)``, ``pi/3`` in an argument, 5^(1/3)) makes the whole evaluation fall back to
+60-digit floating point at a consistent real point, where "zero" means below 1e-40 relative to
+the inputs' scale, with the tower's branch convention (kernel/numeric_tower.py).
 
 Values depend only on (seed, point index, symbol name), so results do not depend
 on evaluation order, worker count or hash seed.
@@ -36,8 +37,8 @@ from . import deadline
 from .field_echelon import reduced_row_echelon
 from .numeric import WORKING_FACTOR, Unsupported, numeric_value
 from .tree_eval import TreeEvaluator
-from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cmul, cpow, cpow_mod, evaluate_mod
-from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NonSquare, NotExact, SingularPoint, Tower, abs_sign, atan_mod, log_mod,  # noqa: F401
+from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cmul, cpow, cpow_mod, evaluate_ext, evaluate_mod
+from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NeedsExtension, NonSquare, NotExact, SingularPoint, Tower, abs_sign, atan_mod, log_mod,  # noqa: F401
                     power_mod, rational_reconstruction, reduce_fraction, split_log_terms)
 
 NUMERIC_DIGITS = 60
@@ -389,7 +390,21 @@ class _RealPointValues:
         return v
 
 
+def _signed_abs(expr: sympy.Expr) -> sympy.Expr:
+    """expr with |g| = σ_g·g and sign g = σ_g for g rational in the symbols (the tower's convention,
+    kernel/numeric_tower.py), before evalf reads it."""
+    rep = {}
+    for a in expr.atoms(sympy.Abs, sympy.sign):
+        try:
+            sigma = abs_sign(a.args[0])
+        except NotExact:
+            continue
+        rep[a] = sigma * a.args[0] if isinstance(a, sympy.Abs) else sympy.Integer(sigma)
+    return expr.xreplace(rep) if rep else expr
+
+
 def _evaluate_numeric_evalf(expr: sympy.Expr, point: GenericPoint, digits: int) -> mpmath.mpf:
+    expr = _signed_abs(expr)
     subs = {s: sympy.Rational(point.value(s).numerator, point.value(s).denominator)
             for s in expr.free_symbols}
     with mpmath.workdps(digits):
@@ -433,6 +448,8 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
         try:
             return PointMatrix([[evaluate_mod(x, point, memo) for x in row] for row in entries],
                                True, PRIME)
+        except NeedsExtension:
+            return _matrix_ext(entries, point)
         except NotExact:
             memo = {}
     try:
@@ -444,9 +461,21 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
         red = point.reduced()
         memo = {}
         return PointMatrix([[ModP(evaluate_mod(x, red, memo)) for x in row] for row in entries], True)
+    except NeedsExtension:
+        return _matrix_ext(entries, point)
     except NotExact:
         pass
     return evaluate_matrix_numeric(entries, point)
+
+
+def _matrix_ext(entries, point: GenericPoint) -> PointMatrix:
+    """The matrix in GF(p²) (kernel/modular.py: √3 = i·√(−3)), exact, eliminated by the field
+    operations of :class:`~flatcli.kernel.modular.ModP2`; numeric where that fails too."""
+    memo: dict = {}
+    try:
+        return PointMatrix([[evaluate_ext(x, point, memo) for x in row] for row in entries], True)
+    except NotExact:
+        return evaluate_matrix_numeric(entries, point)
 
 
 def _is_zero_value(v, exact: bool, scale) -> bool:

@@ -12,11 +12,15 @@ digits.  A sum that cancels to below 10^-(2/3 × working digits) of its largest 
 exactly zero, as evalf does when no digit of a sum is significant (without it an identity's residual
 would come out as rounding noise, which the callers' row scaling lifts to 1); a true value that
 small relative to its terms at a random point is improbable for the same reason as a root.
-Branches are the principal ones, as evalf's: sqrt and log of a negative number, fractional
-powers of negative bases are complex; the caller reads the final value (an identity of algebraic
-functions holds for every consistent choice of the roots, so a point where the imaginary parts of
-the intermediate values cancel is as good a test as a real one).  A node kind not listed here (Piecewise, Min, user functions)
-raises :class:`Unsupported`, and the caller falls back to evalf for that entry.
+Branches are those of the exact evaluators (kernel/numeric_tower.py, issue 19 item 4): |g| = σ_g·g
+with σ_g the sign at the tower's reference point, log means log|·|, atan is read through the
+tower's canonical arguments, radicals are products of roots of the factors (an even root of a
+negative factor is complex); atoms whose arguments are outside the tower keep their principal
+values.  The caller reads the final value (an identity of algebraic functions holds for every
+consistent choice of the roots, so a point where the imaginary parts of the intermediate values
+cancel is as good a test as a real one).  A node kind not listed here (Piecewise, Min, user functions)
+raises :class:`Unsupported`, and the caller falls back to evalf for that entry (with |g| = σ_g·g
+substituted first; evalf's other branches are the principal ones).
 """
 from __future__ import annotations
 
@@ -24,6 +28,9 @@ from typing import Callable, Dict, Mapping
 
 import mpmath
 import sympy
+
+from . import numeric_tower
+from .tower import NotExact
 
 WORKING_FACTOR = 3          # working digits = WORKING_FACTOR × the digits the caller reads
 CANCELLED_SHARE = 2 / 3     # a sum below 10^-(share × working digits) of its largest term is 0
@@ -34,8 +41,10 @@ _FUNCTIONS: Dict[type, Callable] = {
     sympy.exp: mpmath.exp, sympy.log: mpmath.log, sympy.atan: mpmath.atan,
     sympy.asin: mpmath.asin, sympy.acos: mpmath.acos,
     sympy.sinh: mpmath.sinh, sympy.cosh: mpmath.cosh, sympy.tanh: mpmath.tanh,
-    sympy.Abs: abs,
+    sympy.Abs: abs, sympy.sign: mpmath.sign,
 }
+#: atoms read in the tower's branch convention (kernel/numeric_tower.py) where their argument allows
+_TOWER_KINDS = (sympy.log, sympy.atan, sympy.exp, sympy.Abs, sympy.sign)
 
 
 class Unsupported(Exception):
@@ -58,7 +67,7 @@ def numeric_value(expr: sympy.Expr, values: Mapping[sympy.Symbol, object], memo:
         if node in memo:
             continue
         if children_done:
-            memo[node] = _combine(node, memo)
+            memo[node] = _combine(node, memo, values)
             continue
         leaf = _leaf(node, values)
         if leaf is not None:
@@ -91,8 +100,9 @@ def _operands(node: sympy.Expr):
     return node.args
 
 
-def _combine(node: sympy.Expr, memo: Dict):
-    """The value of an inner node from its operands' values."""
+def _combine(node: sympy.Expr, memo: Dict, values):
+    """The value of an inner node from its operands' values (tower atoms in the tower's branch
+    convention, :func:`_tower_value`)."""
     if node.is_Add:
         terms = [memo[a] for a in node.args]
         v = mpmath.fsum(terms)
@@ -105,10 +115,43 @@ def _combine(node: sympy.Expr, memo: Dict):
     if node.is_Mul:
         return mpmath.fprod(memo[a] for a in node.args)
     if node.is_Pow:
+        if node.base is sympy.E or (node.exp.is_Rational and not node.exp.is_Integer):
+            v = _tower_value(node, memo, values)
+            if v is not None:
+                return v
         return _power(memo[node.base], node.exp, memo)
     if isinstance(node, sympy.atan2):
         return mpmath.atan2(memo[node.args[0]], memo[node.args[1]])
+    if isinstance(node, _TOWER_KINDS):
+        v = _tower_value(node, memo, values)
+        if v is not None:
+            return v
     return _FUNCTIONS[type(node)](memo[node.args[0]])
+
+
+def _tower_value(node: sympy.Expr, memo: Dict, values):
+    """The value of a tower atom in the convention of the exact evaluators (kernel/numeric_tower.py),
+    or None when its argument has no exact form there (then the principal value is read)."""
+    def value(e):
+        return numeric_value(e, values, memo)
+
+    try:
+        if node.is_Pow:
+            if node.base is sympy.E:
+                return numeric_tower.exp_value(node.exp, value)
+            return numeric_tower.power(node.base, node.exp, value)
+        if isinstance(node, sympy.exp):
+            return numeric_tower.exp_value(node.args[0], value)
+        if isinstance(node, sympy.log):
+            return numeric_tower.log_value(node.args[0], value)
+        if isinstance(node, sympy.atan):
+            return numeric_tower.atan_value(node.args[0], value)
+    except NotExact:
+        return None
+    sigma = numeric_tower.reference_sign(node.args[0], lambda e, vals: numeric_value(e, vals, {}))
+    if sigma is None:
+        return None
+    return sigma * memo[node.args[0]] if isinstance(node, sympy.Abs) else mpmath.mpf(sigma)
 
 
 def _cancelled():

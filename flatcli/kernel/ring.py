@@ -163,8 +163,9 @@ class DiffRing:
             raise NotInRing(str(exc)) from None
         inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
         self._tindex: Dict[Tuple[str, object], int] = {}
-        self._titems = {"GL": self._tlog, "GT": self._tatan, "GR": self._troot, "GI": inverses, "GJ": self._tatan}
-        for kind in ("GL", "GT", "GR", "GI", "GJ"):
+        self._titems = {"GL": self._tlog, "GT": self._tatan, "GR": self._troot, "GI": inverses, "GJ": self._tatan,
+                        "GP": [sympy.pi] if any(_pi_outside_trig(e) for e in exprs) else []}
+        for kind in ("GL", "GT", "GR", "GI", "GJ", "GP"):
             for j, item in enumerate(self._titems[kind]):
                 self._tindex[(kind, item)] = len(names)
                 names.append(f"{kind}{j}")
@@ -283,6 +284,8 @@ class DiffRing:
             if hit is None:
                 raise NotInRing(f"atom {e}")
             return self.gens[hit]
+        if e is sympy.pi and ("GP", e) in self._tindex:      # a constant of the tower: ∂π = 0
+            return self.gens[self._tindex[("GP", e)]]
         if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             c, s = self._unit(e.args[0])
             if isinstance(e, sympy.sin):
@@ -726,6 +729,17 @@ class DiffRing:
                 raise SingularPoint("denominator vanishes")
             return self._poly_q(el.numer, vals) / d
         return self._poly_q(el, vals)
+
+
+def _pi_outside_trig(e) -> bool:
+    """Whether π occurs in ``e`` other than in the argument of sin/cos/tan (there a multiple of π/2
+    is a rotation, :meth:`DiffRing._unit`): exp(π·x), π·x need π as a generator (a constant of the
+    tower, kernel/tower_args.py)."""
+    e = sympy.sympify(e)
+    if not e.has(sympy.pi):
+        return False
+    trig = e.atoms(sympy.sin, sympy.cos, sympy.tan)
+    return e.xreplace({a: sympy.Integer(1) for a in trig}).has(sympy.pi) if trig else True
 
 
 def point_key(point: GenericPoint) -> tuple:

@@ -79,9 +79,9 @@ def general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[s
             # exp(−q) as a generator of its own (∂ exp(−q) = −exp(−q)): a polynomial, not 1/E_q
             if lin is None or lin[0] != 0 or any(k < 0 for _, k in lin[1]):
                 exps.add(a.args[0])
-    for arg in trig | exps:
+    for arg, under_exp in [(a, False) for a in trig] + [(a, True) for a in exps]:
         try:
-            phase_terms(arg)        # their values come from the exact phase evaluator
+            phase_terms(arg, under_exp)     # their values come from the exact phase evaluator
         except NotExact as exc:
             raise NotInRing(str(exc)) from None
     return sorted(trig, key=sympy.srepr), sorted(exps, key=sympy.srepr)

@@ -29,47 +29,63 @@ with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ e
   the exponentials are dependent iff Π exp(t_k/D)^(n_k) ∈ K1, which for distinct non-constant
   terms without a bare c·log f needs n = 0.
 * **radicals** b^(n/q) for b rational in the symbols: b = ± Π primes^e Π f_i^(k_i) with
-  irreducible primitive f_i; b^(n/q) = Π f_i^(k_i n/q) ···, and every root is the unique q-th root
-  *in the subgroup of squares of GF(p)^×* (odd order (p − 1)/2) of the factor's value
-  (:func:`root_mod`).  Distinct irreducible factors (and distinct primes) are independent modulo
-  q-th powers, so K(f_1^(1/q), …) has the full degree (Kummer) and any consistent choice of roots
-  is a field embedding: a non-zero element maps to zero at the point only if its norm, an element
-  of K, vanishes there (probability ≤ deg/p per factor, times 2 for the conditioning on a square
-  radicand).  A point where an even root is taken of a non-square raises :class:`SingularPoint`
-  (the oracle skips it, like a pole); a root whose odd part shares a factor with p − 1 (cube
-  roots: 3 | p − 1) is not exact.
+  irreducible primitive f_i; b^(n/q) = Π f_i^(k_i n/q) ···, and every root is the root of
+  :func:`flatcli.kernel.tower_roots.residue_root` of the factor's value (:func:`root_mod`): one
+  q-th root per (value, q), with root(a, q)^(q/q') = root(a, q') for q' | q, for every order q --
+  square roots, cube roots and q-th roots with q | p − 1 alike.  Distinct irreducible factors
+  (and distinct primes) are independent modulo N-th powers, so K(f_1^(1/N_1), …) has the full
+  degree (Capelli, Kummer) and this consistent choice is a field embedding; the choice depends on
+  the factor's value only, so it is the same in every expression of the model that shares the
+  atom (the proof is kernel/tower_roots.py's docstring).  A non-zero element maps to zero at the
+  point only if a resultant in K vanishes there (probability ≤ deg/p per factor, times
+  gcd(N, p − 1) for the conditioning on a residue).  A point where the factor's value is not a
+  q-th power raises :class:`NonSquare` (the oracle skips it, like a pole: half of the points for
+  a square root, two thirds for a cube root).
 * **constants**: log of a rational is split into logs of primes, atan of a rational into the
   arguments Arg π_p of Gaussian primes and π (Machin's atan(1/5)·4 − atan(1/239) = π/4 holds
   exactly), π itself is a generator; each gets an independent random value (that log 2, log 3,
   …, Arg(2 + i), …, π, e satisfy no algebraic relation is Schanuel's conjecture; each alone is
-  transcendental, Lindemann 1882).  A square root of a constant that is not a square in GF(p)
-  (√3, √7: p = 2^61 − 1 ≡ 1 mod 3) has no image in GF(p) and is not exact.
+  transcendental, Lindemann 1882).  A root of a prime c is the root of kernel/tower_roots.py when
+  c is a q-th power residue mod p (any root of x^q − c embeds Q(c^(1/q)); distinct primes are
+  independent, Besicovitch 1940).  A square root of a non-square (√3, √7: p ≡ 1 mod 3, p ≡ 3
+  mod 4) has no image in GF(p) (:class:`NeedsExtension`); it has one in GF(p²) = GF(p)[i],
+  √c = i·√(−c), where the oracle then reads the matrix (kernel/modular.py: ModP2; the ring and the
+  certificate's series refuse such a model and their callers use sympy).  Other roots of
+  non-residues (5^(1/3)) are not exact.
 
-Real branches: log means log|·| (d log|f| = df/f), a root of a product is the product of the roots
-of the factors (the principal branch where every factor is positive), the constants of merged
-atans and the signs of absolute values (a root of an even power of a factor, √(x²) = |x|) are
-those of the component of a reference point with positive coordinates.
+**One branch convention** (issue 19 item 4), in every evaluator -- GF(p), GF(p²), Q, the ring,
+the certificate's series, and the numeric fallback (kernel/numeric_tower.py): log means log|·|
+(d log|f| = df/f), a root of a product is the product of the roots of the factors (the positive
+root where a factor is positive, the real root of an odd order), the constants of merged atans and
+the signs of absolute values (|g| = σ_g·g, sign g = σ_g; a root of an even power of a factor,
+√(x²) = σ_x·x) are those of the component of the reference point x* with positive coordinates.
+The decisions are those of the differential field of the tower; a function of the model equals
+its element of the field on the component of x* (there |g| = σ_g·g holds as functions), and an
+identity that holds there is read as an identity at every point, exact or numeric.
 """
 from __future__ import annotations
 
 import functools
 import hashlib
 import random
-from math import gcd
 from fractions import Fraction
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
 from .tower_args import BranchUndecided, atan_parts, reference_value
+from .tower_roots import PRIME, residue_root
 
-PRIME = 2 ** 61 - 1            # Mersenne prime: ranks and zero tests are computed in GF(PRIME)
-SQUARES_ORDER = (PRIME - 1) // 2   # order of the subgroup of squares of GF(p)^× (odd: p ≡ 3 mod 4)
 AUX_POINT_KEY = "tower-aux"
 
 
 class NotExact(Exception):
     """The expression cannot be evaluated exactly in Q at this point."""
+
+
+class NeedsExtension(NotExact):
+    """A root of a constant that is not a residue in GF(p) (√3, √7): no image in GF(p); square
+    roots have one in GF(p²) = GF(p)[i] (kernel/modular.py: :class:`~flatcli.kernel.modular.ModP2`)."""
 
 
 class SingularPoint(ArithmeticError):
@@ -91,31 +107,16 @@ def seeded_residue(seed: int, index: int, key: str) -> int:
     return random.Random(int.from_bytes(digest[:8], "big")).randrange(1, PRIME)
 
 
-def check_root_order(q: int) -> None:
-    """NotExact unless q-th roots are unique in the squares of GF(p): q's odd part prime to p − 1."""
-    odd = q
-    while odd % 2 == 0:
-        odd //= 2
-    if gcd(odd, PRIME - 1) != 1:
-        raise NotExact(f"{q}-th root in GF(p) (not unique)")
-
-
 def root_mod(a: int, q: int) -> int:
-    """The q-th root of ``a`` in GF(p) that lies in the subgroup H of squares (unique there,
-    since |H| = (p − 1)/2 is odd and prime to q's odd part), or −(−a)^(1/q) for odd q and a
-    non-square a.  The choice is consistent: root(a, 2q)² = root(a, q) (exponents mod |H|).
+    """The q-th root of ``a`` in GF(p) of kernel/tower_roots.py (one per (a, q), consistent over the
+    divisors of q: root(a, 2q)² = root(a, q), root(a, 6)² = root(a, 3); for q prime to p − 1 the
+    unique root, an even root in the subgroup of squares, an odd root of −a is −(root of a)).
 
-    Raises NotExact when q's odd part shares a factor with p − 1 (the root is not unique) and
-    SingularPoint for an even root of a non-square (no root in GF(p) at this point)."""
-    a %= PRIME
-    if a == 0:
-        return 0
-    check_root_order(q)
-    if pow(a, SQUARES_ORDER, PRIME) != 1:
-        if q % 2 == 0:
-            raise NonSquare("even root of a non-square at this point")
-        return (-root_mod(-a, q)) % PRIME
-    return pow(a, pow(q, -1, SQUARES_ORDER), PRIME)
+    Raises NonSquare (a SingularPoint) when ``a`` is not a q-th power at this point."""
+    r = residue_root(a, q)
+    if r is None:
+        raise NonSquare(f"{q}-th root of a non-residue at this point")
+    return r
 
 
 # ----------------------------------------------------------------------------
@@ -153,14 +154,15 @@ def factorization(base: sympy.Expr) -> Tuple[int, Tuple[Tuple[int, int], ...], T
     return sign, prim, fac
 
 
-def radical_parts(base: sympy.Expr, exponent: sympy.Rational):
+def radical_parts(base: sympy.Expr, exponent: sympy.Rational, extension: bool = False):
     """base^exponent as [(kind, factor, w, q, r)] ("f" a polynomial factor, "p" a prime): the value
     is Π value(factor)^w · root_q(value(factor))^r (:func:`root_mod`), or (None, −1, n, 1) for a
     sign (−1)^n.  The sign of ``base`` is absorbed into the first factor of odd multiplicity (−f is
     then the radicand).  A root of an even power f^k is a power of |f| = σ·f, with σ the sign of f
     at the reference point x* of kernel/tower_args.py (the component where the merged atans'
     constants are read, positive coordinates: √(x²) = x there).  NotExact for a root of a
-    negative constant, or where f vanishes at x*."""
+    negative constant, or where f vanishes at x*; NeedsExtension for a root of a prime that is
+    not a residue mod p, unless ``extension`` (the caller evaluates it elsewhere: GF(p²), reals)."""
     sign, primes, factors = factorization(base)
     out = []
     signed = list(factors)
@@ -179,7 +181,10 @@ def radical_parts(base: sympy.Expr, exponent: sympy.Rational):
             f = absolute_factor(f)          # |f|^e: an odd or fractional power of an absolute value
         out.append(_split_power("f", f, e))
     for pr, e in primes:
-        out.append(_split_power("p", sympy.Integer(pr), e * exponent))
+        part = _split_power("p", sympy.Integer(pr), e * exponent)
+        if part[4] and not extension:
+            constant_root_mod(pr, part[3])          # NeedsExtension for √3: no image in GF(p)
+        out.append(part)
     return out
 
 
@@ -210,8 +215,17 @@ def _split_power(kind: str, base, e: sympy.Rational):
     e = sympy.Rational(e)
     whole = e.p // e.q
     frac = e - whole
-    check_root_order(int(frac.q))
     return (kind, base, whole, int(frac.q), int(frac.p))
+
+
+def constant_root_mod(c: int, q: int) -> int:
+    """The q-th root in GF(p) of a prime radicand ``c`` (a constant of the tower: any root of
+    x^q − c gives an embedding of Q(c^(1/q)), Besicovitch 1940 for several primes), the root of
+    kernel/tower_roots.py; NeedsExtension when ``c`` is not a q-th power residue mod p."""
+    r = residue_root(c, q)
+    if r is None:
+        raise NeedsExtension(f"{q}-th root of {c}: not a residue in GF(p)")
+    return r
 
 
 def power_mod(base: sympy.Expr, exponent: sympy.Rational, value: Callable[[sympy.Expr], int]) -> int:
@@ -231,13 +245,7 @@ def power_mod(base: sympy.Expr, exponent: sympy.Rational, value: Callable[[sympy
         if whole:
             v = v * (pow(a, whole, PRIME) if whole > 0 else pow(pow(a, PRIME - 2, PRIME), -whole, PRIME)) % PRIME
         if r:
-            try:
-                root = root_mod(a, q)
-            except NonSquare:
-                if part[0] == "p":          # a constant radicand: no root at any point
-                    raise NotExact(f"{q}-th root of {f} in GF(p)") from None
-                raise
-            v = v * pow(root, r, PRIME) % PRIME
+            v = v * pow(root_mod(a, q) if part[0] == "f" else constant_root_mod(int(f), q), r, PRIME) % PRIME
     return v
 
 
@@ -549,6 +557,8 @@ def generator_expr(kind: str, item) -> sympy.Expr:
         return sympy.Pow(item[0], sympy.Rational(1, item[1]))
     if kind == "GI":
         return sympy.Pow(item, -1)
+    if kind == "GP":
+        return item                             # π, a constant of the tower
     num, den = atan_fraction(item)             # "GJ": 1/(N² + D²) for atan(N/D)
     return sympy.Pow(1 + item ** 2, -1) if den == 1 else sympy.Pow(num ** 2 + den ** 2, -1)
 
