@@ -14,6 +14,7 @@ from ...result import CheckResult, canonical, singular_set
 from ...kernel.deadline import phase
 from ..options import CheckOptions
 from .cases import MAX_CASES, Family
+from .collector import collector_paused
 from .conditions import Solver, nonzero_symbols, positive_symbols
 from .merge import leaf_order, no_flat_family_reason
 from ...kernel.dag_oracle import DagOracle
@@ -142,7 +143,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                                                  any(sympy.sympify(h).has(p) for h in cand.outputs))
         solver = Solver(unknowns, positive, nonzero, frozenset(cand.unknowns))
         fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
-        with phase(f"family {cand.name}"):
+        with phase(f"family {cand.name}"), collector_paused():
             root = fam.explore({})
         entry, finding = _family_entry(cand, root, unknowns)
         if finding:
