@@ -245,18 +245,70 @@ def test_a_150_state_chain_is_flat_with_its_head():
     assert res.evidence["certificate"]["ok"] and res.evidence["certificate"]["order"] == n
 
 
-def test_a_linearizable_prolongation_without_integrated_outputs_is_a_flat_verdict():
-    # a state rewrite of the rolling disk: prolonging u2 twice is static feedback linearizable
-    # (Gardner-Shadwick on the prolongation), but the dictionary does not integrate the rewritten
-    # linearizing outputs: the proof stands (DESIGN §2.5), flat without a shown output; it once read
-    # "no prolongation within the search bound is linearizable"
+def test_a_rewritten_rolling_disk_gets_certified_outputs_from_a_prolongation():
+    # a state rewrite of the rolling disk: prolonging u2 twice is static feedback linearizable, but its
+    # linearizing outputs need the rewritten angle z1/2 of the equations; with cos, sin and log tan of the
+    # equations' linear trig arguments in the dictionary the search integrates those of u2 x3 (it once said
+    # "flat" without an output, and before that "no prolongation within the search bound is linearizable")
     from pathlib import Path
     from flatcli.loader import load_model
     from flatcli.rewrite import rewrite_model
     model = rewrite_model(load_model(str(Path(__file__).resolve().parents[1] / "models" / "mech_rolling_disk.yaml")),
                           1, True, False)
     r = check(model.substitute(model.default_point()), CheckOptions())
-    assert r.verdict == "flat" and r.flat_output is None
-    assert r.evidence["prolongation"] == {"u1": 0, "u2": 2}
-    assert r.evidence["prolonged_brunovsky_indices"] == [4, 4]
-    assert "not integrated" in r.reason and r.theorem.startswith("a Cartan prolongation")
+    assert r.verdict == "flat" and r.flat_output is not None and r.evidence["certificate"]["ok"]
+    assert r.evidence["prolongation"] == {"u1": 0, "u2": 3}
+    assert any("z1/2" in y for y in r.flat_output) and r.theorem.startswith("a Cartan prolongation")
+
+
+def test_linear_trig_arguments_are_dictionary_phases():
+    from flatcli.kernel.integrals import dictionary, linear_trig_arguments
+    f = (sp.sin(3 * x3 / 2) * u1, sp.cos(x1 / 4 - 3 * x2 / 2 + 1) + sp.sin(x1) + sp.sin(x1 * x2))
+    args = linear_trig_arguments(f, [x1, x2, x3])
+    assert args == sorted([3 * x3 / 2, x1 / 4 - 3 * x2 / 2 + 1], key=sp.default_sort_key)   # not x1, not x1*x2
+    basis = dictionary([x1, x2, x3], f, 1)
+    assert sp.cos(3 * x3 / 2) in basis and sp.log((1 - sp.cos(3 * x3 / 2)) / sp.sin(3 * x3 / 2)) in basis
+    assert sp.cos(x1 * x2) not in basis
+
+
+def test_a_rewritten_kapitsa_pendulum_shows_its_static_linearizing_outputs():
+    # the rewritten angle is 3*z3/2: its log tan is a basis function (it once said flat without an output)
+    from pathlib import Path
+    from flatcli.loader import load_model
+    from flatcli.rewrite import rewrite_model
+    model = rewrite_model(load_model(str(Path(__file__).resolve().parents[1] / "models" / "mi_kapitsa_averaged.yaml")),
+                          0, True, False)
+    r = check(model.substitute(model.default_point()), CheckOptions())
+    assert r.verdict == "flat" and r.evidence["certificate"]["ok"]
+    assert any("log((-cos(3*z3/2) + 1)/sin(3*z3/2))" in y for y in r.flat_output)
+
+
+def test_the_whole_cauchy_characteristic_at_points():
+    # Δ^(2) = span{g1, ∂2, ∂3, ∂4} of the chained form (g1 = ∂1 + x2∂3 + x3∂4 + x4∂5) written with generators
+    # none of which is characteristic: C(Δ^(2)) = span{∂2, ∂3} is spanned by their combinations only; the
+    # generator test finds none of it, the kernel at points all of it
+    from flatcli.kernel.characteristics import Characteristic
+    from flatcli.kernel.distributions import Manifold, cauchy_characteristics, vector_fields
+    x5 = sp.Symbol("x5", real=True)
+    X = Manifold((x1, x2, x3, x4, x5))
+    W = vector_fields(X, [(1, 1, x2, x3, x4), (0, 1, 0, 1, 0), (0, 0, 1, 1, 0), (0, 0, 0, 1, 0)])   # g1 + ∂2, ...
+    oracle = OPT.oracle()
+    assert cauchy_characteristics(X, W, W, oracle) == []
+    C = Characteristic(X, W)
+    assert C.dim(oracle) == 2
+    ints = C.first_integrals([x1, x2, x3, x4, x5, x1 * x4, x2 * x3], oracle)
+    assert sorted(map(str, ints)) == ["x1", "x1*x4", "x4", "x5"]
+
+
+def test_a_rewritten_car_with_two_trailers_shows_goursat_outputs():
+    # seed 1's state map: C(Δ^(2)) is spanned by combinations of the flag's generators only, and its first
+    # integrals (x, y and the last angle, rewritten) are read off the kernel at points (it once said flat
+    # without an output: the generators' characteristic left a fourth integral that hid the quadric x(z))
+    from pathlib import Path
+    from flatcli.loader import load_model
+    from flatcli.rewrite import rewrite_model
+    model = rewrite_model(load_model(str(Path(__file__).resolve().parents[1] / "models" / "mi_car_2_trailers.yaml")),
+                          1, True, False)
+    r = check(model.substitute(model.default_point()), CheckOptions())
+    assert r.verdict == "flat" and r.evidence["certificate"]["ok"]
+    assert r.evidence["cauchy_characteristic_dim"] == 1 and len(r.flat_output) == 2

@@ -51,11 +51,12 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
                 if s in variables:
                     angles.add(s)
     angles = sorted(angles, key=lambda s: s.name)
+    phases = angles + linear_trig_arguments(exprs, variables)
     poly: List[sympy.Expr] = list(variables)
-    for a in angles:
+    for a in phases:
         poly += [sympy.cos(a), sympy.sin(a)]
     logs: List[sympy.Expr] = [sympy.log(v) for v in variables if v not in angles]
-    logs += [sympy.log((1 - sympy.cos(a)) / sympy.sin(a)) for a in angles]
+    logs += [sympy.log((1 - sympy.cos(a)) / sympy.sin(a)) for a in phases]
     atoms = [a for a in tower_dictionary_atoms(exprs, variables) if a not in logs]
     first = poly + logs + atoms
     basis = first + [p * b for p in parameters for b in first]
@@ -66,6 +67,29 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
         if len(poly) <= PARAMETER_PRODUCTS_UP_TO:     # th·x2² + c·x3²: parameter-weighted quadrics
             basis += [p * b for p in parameters for b in products]
     return basis
+
+
+def linear_trig_arguments(exprs: Sequence[sympy.Expr], variables: Sequence[sympy.Symbol]) -> List[sympy.Expr]:
+    """The arguments of sin, cos and tan in ``exprs`` that are linear forms Σ c_i x_i + c_0 (rational
+    c) other than a bare variable (those are the angles of :func:`dictionary`), sorted.
+
+    After a change of coordinates an angle of the model is such a form (θ = 3 z3/2, or θ0 - θ1 =
+    z1/2 - z3): cos θ, sin θ and log tan(θ/2) are then basis functions of their own, as cos z, sin z
+    are for an angle z (DESIGN §2.6: the dictionary is read off the model)."""
+    allowed = set(variables)
+    out = set()
+    for e in exprs:
+        for t in sympy.sympify(e).atoms(sympy.sin, sympy.cos, sympy.tan):
+            arg = t.args[0]
+            if arg.is_Symbol or not arg.free_symbols or not arg.free_symbols <= allowed:
+                continue
+            try:
+                poly = sympy.Poly(arg, *sorted(arg.free_symbols, key=lambda v: v.name))
+            except sympy.PolynomialError:
+                continue
+            if poly.total_degree() == 1 and all(c.is_Rational for c in poly.coeffs()):
+                out.add(arg)
+    return sorted(out, key=sympy.default_sort_key)
 
 
 def tower_dictionary_atoms(exprs: Sequence[sympy.Expr], variables: Sequence[sympy.Symbol]) -> List[sympy.Expr]:
@@ -127,9 +151,11 @@ def ansatz_bases(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr],
     (:func:`subexpression_dictionary`)."""
     yield dictionary(variables, exprs, 1, parameters)
     yield dictionary(variables, exprs, 2, parameters)
-    subs = subexpression_dictionary(variables, exprs)
+    first = dictionary(variables, exprs, 1, parameters)
+    have = set(first)        # a function twice in the basis would only add a zero integral
+    subs = [b for b in subexpression_dictionary(variables, exprs) if b not in have]
     if subs:
-        yield dictionary(variables, exprs, 1, parameters) + subs
+        yield first + subs
 
 
 def simplify_integral(h: sympy.Expr) -> sympy.Expr:
@@ -165,6 +191,13 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
     Returns a basis of the solution space in reduced echelon form (few terms
     each), every element verified by the oracle; [] when the points are not exact.
     """
+    rows_at, verified = field_rows_and_check(apply, fields, basis, oracle)
+    return first_integrals_from_rows(rows_at, basis, verified, oracle, _ANSATZ_POINT_OFFSET)
+
+
+def field_rows_and_check(apply, fields, basis: Sequence[sympy.Expr], oracle: GenericOracle):
+    """(rows_at, verified): rows_at(point) = [[Y(b)(point) for b in basis] for Y in fields] in GF(p),
+    and verified(h) = every Y(h) vanishes (the oracle's decision)."""
     R = all_ring_fields(fields)
     rows_at = None
     if R is not None:
@@ -181,18 +214,25 @@ def ansatz_first_integrals(apply, fields, basis: Sequence[sympy.Expr], oracle: G
                 return applied_all_zero(oracle, fields, h)
             except NotInRing:
                 return oracle.all_zero([apply(Y, h) for Y in fields])
-    else:
-        derivs = [[apply(Y, b) for b in basis] for Y in fields]
+        return rows_at, verified
+    derivs = [[apply(Y, b) for b in basis] for Y in fields]
 
-        def rows_at(pt):
-            memo: dict = {}
-            return [[evaluate_mod(d, pt, memo) for d in drow] for drow in derivs]
+    def rows_at(pt):
+        memo: dict = {}
+        return [[evaluate_mod(d, pt, memo) for d in drow] for drow in derivs]
 
-        def verified(h):
-            return oracle.all_zero([apply(Y, h) for Y in fields])
+    def verified(h):
+        return oracle.all_zero([apply(Y, h) for Y in fields])
+    return rows_at, verified
+
+
+def first_integrals_from_rows(rows_at, basis: Sequence[sympy.Expr], verified, oracle: GenericOracle,
+                              offset: int) -> List[sympy.Expr]:
+    """The functions Σ c_k b_k with rows_at(p)·c = 0 at enough seeded points (indices from ``offset``,
+    away from the oracle's decision points), in reduced echelon form, each passing ``verified``."""
     need = len(basis) + 4
     rows: List[List[int]] = []
-    idx = _ANSATZ_POINT_OFFSET + 1000 * oracle.seed
+    idx = offset + 1000 * oracle.seed
     tries = 0
     while len(rows) < need and tries < 4 * need + 40:
         pt = GenericPoint(oracle.seed, idx)
