@@ -13,7 +13,9 @@ the generated module holds
 * ``reverse(zflag, params)``: (x, u) from the flag (the formulas A, B);
 * ``updfcn(t, x, u, params)``: x' = f(x, u), to simulate;
 * ``singular_values(zflag, params)``: the denominators (and radicands) of A and B, whose zeros
-  (negative values) form the singular set of the parameterization;
+  (negative values) form the singular set of the parameterization; ``singular_scales``: the sum
+  of the absolute values of each one's terms (the self-test keeps its points where every value is
+  not small relative to it);
 * ``DRIFTLESS``: whether x' = f(x, u) is driftless (time-invariant, control-affine, f(x, 0) = 0;
   :func:`is_driftless`), for ``flatcli plan``'s path + time scaling;
 * ``selftest()``: the round trip at seeded random points of the branch the parameterization
@@ -285,6 +287,13 @@ def _reverse_lines(maps: FlatMaps, names, flat_order) -> List[str]:
             '    """Values of SINGULAR (denominators must not vanish, radicands must be positive)."""']
     out += _param_lines(maps, names) + unpack + lines
     out += ["    return numpy.array([" + ", ".join(printed[:len(maps.singular)]) + "], dtype=float)", "", ""]
+    scales = [sympy.Add(*[sympy.Abs(t) for t in sympy.Add.make_args(e)]) for _, e in maps.singular]
+    lines, printed = _body(scales or [sympy.Integer(1)], names, where=maps.where)
+    out += ["def singular_scales(zflag, params=None):",
+            '    """The sum of the absolute values of the terms of each SINGULAR expression (its value is',
+            '    small relative to this near the singular set)."""']
+    out += _param_lines(maps, names) + unpack + lines
+    out += ["    return numpy.array([" + ", ".join(printed[:len(maps.singular)]) + "], dtype=float)", "", ""]
     return out
 
 
@@ -312,10 +321,13 @@ def _header(maps: FlatMaps, target: str) -> List[str]:
     return doc
 
 
-SELFTEST = '''def selftest(points=20, seed=0, tol=1e-6, params=None):
+SELFTEST = '''def selftest(points=20, seed=0, tol=1e-6, params=None, near=0.1):
     """Round trip reverse(forward(x, u)) == (x, u) at seeded random points (x, u) = reverse(zflag),
-    zflag standard normal off the singular set: the points lie on the branch the parameterization
-    takes (e.g. an angle from atan is in (-pi/2, pi/2)).  Largest relative error; AssertionError above tol."""
+    zflag standard normal away from the singular set (each SINGULAR value at least 1e-2 and ``near``
+    times the sum of its terms' absolute values, else the flag is drawn again: close to the set the
+    maps amplify rounding, by 1e9 on the 3D crane where g - Y1'' is 7 % of g + |Y1''|): the points
+    lie on the branch the parameterization takes (e.g. an angle from atan is in (-pi/2, pi/2)).
+    Largest relative error; AssertionError above tol."""
     rng = numpy.random.default_rng(seed)
     worst, used = 0.0, 0
     for _ in range(50 * points):
@@ -323,8 +335,9 @@ SELFTEST = '''def selftest(points=20, seed=0, tol=1e-6, params=None):
             break
         zflag = [rng.standard_normal(FLAG_LENGTH) for _ in FLAT_OUTPUT]
         with numpy.errstate(all="ignore"):
-            s = singular_values(zflag, params)
-            if not numpy.all(numpy.isfinite(s)) or (s.size and numpy.min(numpy.abs(s)) < 1e-2):
+            s, c = singular_values(zflag, params), singular_scales(zflag, params)
+            if not (numpy.all(numpy.isfinite(s)) and numpy.all(numpy.isfinite(c))) or (
+                    s.size and numpy.any(numpy.abs(s) < numpy.maximum(1e-2, near * c))):
                 continue
             x, u = reverse(zflag, params)
             xr, ur = reverse(forward(x, u, params), params)

@@ -30,17 +30,7 @@ def _found_in_golden():
         if m["verdict"] == "flat" and m["point"] == {} and any(
                 (r.get("evidence") or {}).get("parameterization", {}).get("found") for r in tests):
             out.append(m["path"])
-    return [pytest.param(p, marks=pytest.mark.xfail(reason=ILL_CONDITIONED[p], strict=False))
-            if p in ILL_CONDITIONED else p for p in sorted(set(out))]
-
-
-#: exports whose self-test misses 1e-7 at a random point near the singular set: there the map from
-#: the flat jets to u amplifies forward()'s rounding of the flag by ~1e9 (the formulas are checked
-#: exactly by substitution in the report; the sampling of the self-test is what is left)
-ILL_CONDITIONED = {
-    "models/mi_crane_3d.yaml": "self-test point 10 has g - Y1'' = 0.15: round-trip error 5.8e-7 "
-                               "from forward()'s rounding of the flag, not from the formulas",
-}
+    return sorted(set(out))
 
 
 def test_python_target_needs_no_python_control():
@@ -106,3 +96,25 @@ def test_every_parameterized_model_round_trips(path):
     res = _export(os.path.join(ROOT, path))
     assert res.exit_code == 0, res.output
     assert _load(res.output).selftest() < 1e-7
+
+
+def test_selftest_draws_its_points_away_from_the_singular_set():
+    # the 2D crane's maps divide by g - Y1'': a flag where it is small relative to g + |Y1''| is drawn
+    # again (close to the set the maps amplify forward()'s rounding, ~1e9 on the 3D crane)
+    pytest.importorskip("numpy")
+    res = _export(os.path.join(ROOT, "models", "mi_crane_2d.yaml"), "--to", "python")
+    assert res.exit_code == 0, res.output
+    mod = _load(res.output)
+    assert ("denominator", "-Y1'' + g") in mod.SINGULAR
+    g = mod.PARAMS["g"]
+    seen = []
+    reverse = mod.reverse
+
+    def recording(zflag, params=None):
+        seen.append(float(zflag[0][2]))
+        return reverse(zflag, params)
+
+    mod.reverse = recording
+    assert mod.selftest() < 1e-9
+    ratios = [abs(g - a) / (g + abs(a)) for a in seen[::2]]          # reverse(zflag), then reverse(forward(...))
+    assert len(ratios) == 20 and min(ratios) >= 0.1
