@@ -30,6 +30,13 @@ x-flat output search was written: every original decided (14/14: 8 flat, 6 not f
 verdict kept on all 56 rewrites, no contradiction, no wrong verdict, no timeout.  The PVTOL's and the
 ducted fan's rewrites are decided by the derived test (``checks/derived_xflat.py``), including those
 whose state map puts sin(z_5²/18 − z_6) inside another sine or an offset z_4 − 1 in an angle.
+
+Measured again in session 10 (``benchmarks/results/invariance_heldout_seeds_21_22.json``, commit
+81b8667, seeds 21 and 22, ``--kinds both,state --timeout 60 --jobs 1``, 488 s at load 6-7 from other
+sessions): every original decided (14/14) and the combined verdict kept on all 56 rewrites, no
+contradiction, no wrong verdict, no timeout; the derived test's flat results on the rewrites carry a
+certified output for 8/8 static feedback linearizable and 20/24 other systems.  Five Smith jobs took
+over 10 s of wall-clock time at that load (the longest 26 s).
 """
 from __future__ import annotations
 
