@@ -39,11 +39,13 @@ from .numeric import WORKING_FACTOR, Unsupported, numeric_value
 from .tree_eval import TreeEvaluator
 from .modular import HALF_PI_ROTATION, PHASE_DENOMINATOR, cmul, cpow, cpow_mod, evaluate_ext, evaluate_mod
 from .tower import (NON_SQUARE_TRIES, PRIME, ModP, NeedsExtension, NonSquare, NotExact, SingularPoint, Tower, abs_sign, atan_mod, log_mod,  # noqa: F401
-                    power_mod, rational_reconstruction, reduce_fraction, split_log_terms)
+                    power_mod, rational_reconstruction, reduce_fraction, signed_abs, split_log_terms)
 
 NUMERIC_DIGITS = 60
 NUMERIC_ZERO = mpmath.mpf(10) ** -40
 DEFAULT_POINTS = 3
+#: coordinates in GF(p) are ±r^RESIDUE_EXPONENT: monomial radicands are residues (GenericPoint.value_mod)
+RESIDUE_EXPONENT = 2 * 9 * 25 * 7 * 11 * 13
 
 
 def point_rng(seed: int, index: int, key: str) -> random.Random:
@@ -111,14 +113,17 @@ class GenericPoint:
     # --- the same point in GF(P): used for every rank / zero decision (no coefficient growth)
 
     def value_mod(self, sym: sympy.Symbol) -> int:
-        """±r² for a random r, the sign + at even point indices and − at odd ones: a radicand that
-        is a monomial (√x, √(J/m), kernel/tower.py) is then a square at every even point (√(−x) at
-        every odd one), the point is chosen so that the root exists.  Schwartz-Zippel still holds:
-        g(±r²) is a non-zero polynomial in r, of twice the degree, when g is non-zero."""
+        """±r^L for a random r and L = :data:`RESIDUE_EXPONENT` (2·3²·5²·7·11·13), the sign + at
+        even point indices and − at odd ones: a radicand that is a monomial (√x, √(J/m), x^(1/3),
+        (x y)^(2/3), kernel/tower.py) is then a q-th power residue for every q whose odd part is
+        made of 3², 5², 7, 11, 13 (cube roots included) at every point, and a square at every even
+        point (√(−x) at every odd one): the point is chosen so that the root exists.
+        Schwartz-Zippel still holds: g(±r^L) is a non-zero polynomial in r, of L times the degree
+        (a probability of a false zero ≤ L·deg/p ≈ 2·10^-13·deg), when g is non-zero."""
         key = "m:" + sym.name
         v = self._values.get(key)
         if v is None:
-            r = point_rng(self.seed, self.index, key).randrange(1, PRIME)
+            r = pow(point_rng(self.seed, self.index, key).randrange(1, PRIME), RESIDUE_EXPONENT // 2, PRIME)
             v = r * r % PRIME if self.index % 2 == 0 else -r * r % PRIME
             self._values[key] = v
         return v
@@ -390,21 +395,8 @@ class _RealPointValues:
         return v
 
 
-def _signed_abs(expr: sympy.Expr) -> sympy.Expr:
-    """expr with |g| = σ_g·g and sign g = σ_g for g rational in the symbols (the tower's convention,
-    kernel/numeric_tower.py), before evalf reads it."""
-    rep = {}
-    for a in expr.atoms(sympy.Abs, sympy.sign):
-        try:
-            sigma = abs_sign(a.args[0])
-        except NotExact:
-            continue
-        rep[a] = sigma * a.args[0] if isinstance(a, sympy.Abs) else sympy.Integer(sigma)
-    return expr.xreplace(rep) if rep else expr
-
-
 def _evaluate_numeric_evalf(expr: sympy.Expr, point: GenericPoint, digits: int) -> mpmath.mpf:
-    expr = _signed_abs(expr)
+    expr = signed_abs(expr)       # |g| = σ_g·g first (the tower's convention); evalf's other branches are principal
     subs = {s: sympy.Rational(point.value(s).numerator, point.value(s).denominator)
             for s in expr.free_symbols}
     with mpmath.workdps(digits):

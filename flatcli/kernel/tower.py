@@ -93,12 +93,13 @@ class SingularPoint(ArithmeticError):
 
 
 class NonSquare(SingularPoint):
-    """An even root of a radicand whose value is not a square in GF(p) at this point (about half
-    of the points for each radicand factor): loops over points may try further ones
-    (:data:`NON_SQUARE_TRIES` times their bound)."""
+    """A q-th root of a radicand whose value is not a q-th power in GF(p) at this point (half of
+    the points for each square root of a non-monomial factor, two thirds for a cube root): loops
+    over points may try further ones (:data:`NON_SQUARE_TRIES` times their bound: 640 points, where
+    two cube-root factors in each of two variables leave one point in 81 regular)."""
 
 
-NON_SQUARE_TRIES = 4
+NON_SQUARE_TRIES = 16
 
 
 def seeded_residue(seed: int, index: int, key: str) -> int:
@@ -163,7 +164,7 @@ def radical_parts(base: sympy.Expr, exponent: sympy.Rational, extension: bool = 
     constants are read, positive coordinates: √(x²) = x there).  NotExact for a root of a
     negative constant, or where f vanishes at x*; NeedsExtension for a root of a prime that is
     not a residue mod p, unless ``extension`` (the caller evaluates it elsewhere: GF(p²), reals)."""
-    sign, primes, factors = factorization(base)
+    sign, primes, factors = factorization(signed_abs(base))
     out = []
     signed = list(factors)
     if sign < 0:
@@ -209,6 +210,22 @@ def abs_sign(g: sympy.Expr) -> int:
     if not _is_rational_in_symbols(g):
         raise NotExact(f"|{g}| of a non-rational argument")
     return 1 if absolute_factor(sympy.expand(g)) == sympy.expand(g) else -1
+
+
+@functools.lru_cache(maxsize=4096)
+def signed_abs(expr: sympy.Expr) -> sympy.Expr:
+    """expr with |g| = σ_g·g and sign g = σ_g (:func:`abs_sign`) for every g rational in the
+    symbols: |x|^(4/3) (the loader's (x·x)^(2/3)) is then the radical x^(4/3) of the tower."""
+    if not expr.has(sympy.Abs, sympy.sign):
+        return expr
+    rep = {}
+    for a in expr.atoms(sympy.Abs, sympy.sign):
+        try:
+            sigma = abs_sign(a.args[0])
+        except NotExact:
+            continue
+        rep[a] = sigma * a.args[0] if isinstance(a, sympy.Abs) else sympy.Integer(sigma)
+    return expr.xreplace(rep) if rep else expr
 
 
 def _split_power(kind: str, base, e: sympy.Rational):
