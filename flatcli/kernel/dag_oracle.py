@@ -94,6 +94,11 @@ class DagOracle(GenericOracle):
     _memos: Dict[int, IdMemo] = field(default_factory=dict, repr=False)
     _points: Dict[int, GenericPoint] = field(default_factory=dict, repr=False)
 
+    def forget_values(self) -> None:
+        """Drop the memoized node values (they keep their DAG nodes alive): for the end of a family
+        of questions whose DAGs are not asked about again.  Only time depends on the memo."""
+        self._memos.clear()
+
     def point(self, index: int) -> GenericPoint:
         """The generic point of ``index`` (created once from the seed, then reused with its memo)."""
         p = self._points.get(index)

@@ -169,7 +169,10 @@ class Differ:
             memo[id(x)] = (x, out)
             return out
 
-        return go(sympy.sympify(e))
+        try:
+            return go(sympy.sympify(e))
+        finally:
+            del go      # go refers to itself (a reference cycle that would keep memo and the Differ alive)
 
     def diff(self, e, s):
         """∂e/∂s as a memoized, hash-consed DAG."""
@@ -258,7 +261,10 @@ def evaluated(e) -> sympy.Expr:
         memo[id(x)] = (x, out)
         return out
 
-    return go(sympy.sympify(e))
+    try:
+        return go(sympy.sympify(e))
+    finally:
+        del go          # the self-reference of go: no reference cycle left behind
 
 
 class RestrictionError(Exception):

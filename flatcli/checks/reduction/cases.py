@@ -176,6 +176,14 @@ class Family:
     differ: Differ = field(default_factory=Differ)
     points: PointStore = field(default_factory=PointStore)
 
+    def release(self) -> None:
+        """Drop the family's caches (its DAG nodes, their derivatives and their values at every point,
+        and the oracle's GF(p) values of them) once its case tree is explored: they are the bulk of
+        the memory (3D rigid body: 16 million objects, 3.2 GB) and no later question reads them."""
+        self.differ = Differ()
+        self.points = PointStore()
+        self.oracle.forget_values()
+
     def key(self, sub):
         """The canonical key of a substitution of the unknowns (sorted canonical strings), for the seen cases."""
         return tuple(sorted((str(k), canonical(v)) for k, v in sub.items()))

@@ -145,6 +145,7 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
         with phase(f"family {cand.name}"), collector_paused():
             root = fam.explore({})
+            fam.release()        # before the collector resumes: it would scan the caches once more
         entry, finding = _family_entry(cand, root, unknowns)
         if finding:
             findings.append(f"{cand.name}: {finding}")
