@@ -278,8 +278,32 @@ def simulate(mod, control, x0: Sequence[float], xf: Sequence[float], t: numpy.nd
     if not sim.success:
         raise PlanError(f"the simulation failed: {sim.message}")
     xf_arr = numpy.array(xf, float)
-    end_error = float(numpy.max(numpy.abs(sim.y[:, -1] - xf_arr)) / max(1.0, float(numpy.max(numpy.abs(xf_arr)))))
+    miss = sim.y[:, -1] - xf_arr
+    for i in angle_states(mod, params):         # x_i and x_i + 2 pi are one state of the model
+        miss[i] = math.remainder(float(miss[i]), 2 * math.pi)
+    end_error = float(numpy.max(numpy.abs(miss)) / max(1.0, float(numpy.max(numpy.abs(xf_arr)))))
     return sim.y, end_error
+
+
+def angle_states(mod, params, points: int = 3, seed: int = 0) -> List[int]:
+    """The states x_i that are angles: x' = f(x, u) and the flat flag ``forward(x, u)`` take the same
+    values at x and x + 2 pi e_i (at seeded standard normal points, relative 1e-9), so that no plan can
+    tell them apart (the 3D crane's azimuth: a plan whose load turns once around ends at ph + 2 pi)."""
+    rng = numpy.random.default_rng(seed)
+    n, m = len(mod.STATES), len(mod.INPUTS)
+    pts = [(rng.standard_normal(n), rng.standard_normal(m)) for _ in range(points)]
+    out = []
+    with numpy.errstate(all="ignore"):
+        for i in range(n):
+            shift = 2 * math.pi * numpy.eye(n)[i]
+            same = True
+            for x, u in pts:
+                a = numpy.concatenate([mod.updfcn(0.0, x, u, params)] + list(mod.forward(x, u, params)))
+                b = numpy.concatenate([mod.updfcn(0.0, x + shift, u, params)] + list(mod.forward(x + shift, u, params)))
+                same = same and bool(numpy.all(numpy.abs(a - b) <= 1e-9 * (1.0 + numpy.abs(a))))
+            if same:
+                out.append(i)
+    return out
 
 
 def _r(v: float) -> float:
@@ -295,7 +319,8 @@ def plan_json(mod, plan: Plan, T: float) -> Dict:
         "simulated_end_state": dict(zip(mod.STATES, map(_r, plan.x_sim[:, -1]))),
         "end_state_error": float(f"{plan.end_error:.3g}"),
         "end_state_error_meaning": "max |x_sim(T) - x_f| / max(1, max |x_f|), open-loop simulation (solve_ivp, "
-                                   "DOP853, rtol 1e-11) of the model's equations under the planned input",
+                                   "DOP853, rtol 1e-11) of the model's equations under the planned input; angles "
+                                   "(states the equations and the flat output see modulo 2 pi) compared modulo 2 pi",
         "samples": {"t": [_r(v) for v in plan.t],
                     "x": {s: [_r(v) for v in plan.x[i]] for i, s in enumerate(mod.STATES)},
                     "u": {s: [_r(v) for v in plan.u[i]] for i, s in enumerate(mod.INPUTS)}},

@@ -196,3 +196,26 @@ def test_pvtol_hover_to_hover_has_drift_and_keeps_the_polynomials(tmp_path):
     data = json.loads(out.read_text())
     assert data["method"] == "polynomials in the flat output" and "path" not in data
     assert data["end_state_error"] < 1e-6
+
+
+def test_angles_are_the_states_the_equations_and_the_flat_output_see_modulo_two_pi():
+    pytest.importorskip("scipy")
+    from flatcli.plan import angle_states, load_generated
+    res = CliRunner().invoke(main, ["export", CAR, "--report", GOLDEN, "--to", "python"], catch_exceptions=False)
+    mod = load_generated(res.output)
+    assert [mod.STATES[i] for i in angle_states(mod, None)] == ["th", "ph"]      # not the position x, y
+
+
+@pytest.mark.slow
+def test_three_dimensional_crane_plan_around_the_rope_ends_modulo_two_pi(tmp_path):
+    # the load's acceleration turns once around: the simulated azimuth ends at ph + 2 pi, the same state
+    pytest.importorskip("scipy")
+    out = tmp_path / "plan.json"
+    res = CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_crane_3d.yaml"), "--report", GOLDEN,
+                                    "--param", "g=9.81", "--from", "0,0,0,0,1,0,-0.3,0,0,0",
+                                    "--to", "1,0,1,0,1,0,-0.3,0,0.5,0", "--time", "4", "-o", str(out)],
+                             catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert abs(data["simulated_end_state"]["ph"] - (0.5 + 2 * 3.141592653589793)) < 1e-6
+    assert data["end_state_error"] < 1e-6
