@@ -151,6 +151,10 @@ def polynomial_plan(mod, x0: Sequence[float], xf: Sequence[float], T: float, u0:
     with numpy.errstate(all="ignore"):
         z0 = mod.forward(numpy.array(x0, float), numpy.array(u0, float), params)
         zf = mod.forward(numpy.array(xf, float), numpy.array(uf, float), params)
+    for label, z in (("start", z0), ("end", zf)):
+        if not all(numpy.all(numpy.isfinite(row)) for row in z):
+            raise PlanError(f"the flat flag of the {label} state is not defined (forward(x, u) is not finite: the "
+                            f"model's equations are singular there)")
     tables = derivative_tables([hermite_coefficients(z0[i], zf[i], T) for i in range(m)], L, T)
     t = numpy.linspace(0.0, T, samples)
     zflags = [flag_at(tables, T, ti) for ti in t]

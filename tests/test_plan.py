@@ -219,3 +219,14 @@ def test_three_dimensional_crane_plan_around_the_rope_ends_modulo_two_pi(tmp_pat
     data = json.loads(out.read_text())
     assert abs(data["simulated_end_state"]["ph"] - (0.5 + 2 * 3.141592653589793)) < 1e-6
     assert data["end_state_error"] < 1e-6
+
+
+@pytest.mark.slow
+def test_three_dimensional_crane_at_rest_is_refused_where_its_equations_are_singular():
+    # rope vertical: the model divides by sin th (the azimuth is no coordinate there), forward's flag is nan
+    pytest.importorskip("scipy")
+    res = CliRunner().invoke(main, ["plan", os.path.join(ROOT, "models", "mi_crane_3d.yaml"), "--report", GOLDEN,
+                                    "--param", "g=9.81", "--from", "0,0,0,0,1,0,0,0,0,0",
+                                    "--to", "1,0,1,0,1,0,0,0,0,0", "--time", "4"], catch_exceptions=False)
+    assert res.exit_code == 1 and "flat flag of the start state is not defined" in res.output
+    assert res.output.count("\n") == 1
