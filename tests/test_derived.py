@@ -312,3 +312,20 @@ def test_a_rewritten_car_with_two_trailers_shows_goursat_outputs():
     r = check(model.substitute(model.default_point()), CheckOptions())
     assert r.verdict == "flat" and r.evidence["certificate"]["ok"]
     assert r.evidence["cauchy_characteristic_dim"] == 1 and len(r.flat_output) == 2
+
+
+def test_a_feedback_rewritten_rolling_disk_is_linearized_after_velocity_inputs():
+    # seed 0's feedback u2 = 2*eta1 - phi/2 + v2/2: prolonging v2 twice is not prolonging u2 twice (the offset
+    # moves with u1); the inputs w = (eta1', eta2') read off the equations give back the original's, and
+    # prolonging w2 twice is static feedback linearizable (it once ended inconclusive: issue 12's lost pair)
+    from pathlib import Path
+    from flatcli.checks.derived_velocity import PROLONGATION_AFTER_FEEDBACK
+    from flatcli.loader import load_model
+    from flatcli.rewrite import rewrite_model
+    model = rewrite_model(load_model(str(Path(__file__).resolve().parents[1] / "models" / "mech_rolling_disk.yaml")),
+                          0, False, True)
+    r = check(model.substitute(model.default_point()), CheckOptions())
+    assert r.verdict == "flat" and r.theorem == PROLONGATION_AFTER_FEEDBACK and r.evidence["certificate"]["ok"]
+    assert r.evidence["velocity_inputs"] == {"w1": "eta1'", "w2": "eta2'"}
+    assert r.evidence["prolongation"] == {"w1": 0, "w2": 2}
+    assert r.flat_output == ["th", "-R*phi + x*cos(th) + y*sin(th)"]

@@ -37,6 +37,7 @@ from ..kernel.jets import ExplicitSystem, input_jet
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
+from .derived_velocity import PROLONGATION_AFTER_FEEDBACK, velocity_input_systems
 from .derived_xflat import XFLAT_SEARCH, rank_one_xflat_outputs
 from ..kernel.deadline import phase
 from .options import CheckOptions
@@ -133,9 +134,37 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         # a complete criterion proves flatness: a verdict without a shown output (DESIGN §2.5)
         return result("flat", decided[1], decided[2] + ": the theorem proves that the system is flat; a flat "
                       "output exists but none was found in closed form, so none is shown")
+    with phase("prolongations after the feedback w = velocities of m states"):
+        done = _velocity_prolongation(system, oracle, options, evidence, result)
+    if done is not None:
+        return done
     return result("inconclusive", "",
                   "not static feedback linearizable, in no decided class, and no prolongation within the "
                   f"search bound (total {_prolongation_bound(system)}) is linearizable")
+
+
+def _velocity_prolongation(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict,
+                           result):
+    """The flat result of the first linearizable prolongation of a velocity-input form
+    (:mod:`.derived_velocity`), or None.  Its outputs are shown only when they are functions of the
+    states (then they are flat outputs of the system itself, certified on it); else the proof stands
+    without them.  The evidence of the search is kept only when it succeeds."""
+    for vsys, states, _ in velocity_input_systems(system, oracle):
+        ev: Dict = {}
+        found = prolongation_search(vsys, oracle, options, ev)
+        if found is None:
+            continue
+        outputs, prolongation = found
+        if outputs is not None and any(y.free_symbols - set(system.states) - set(system_parameters(system))
+                                       for y in outputs):
+            outputs = None
+        evidence.update(ev)
+        evidence["velocity_inputs"] = {str(w): f"{q}'" for w, q in zip(vsys.inputs, states)}
+        reason = (f"static feedback linearizable after the feedback "
+                  f"{', '.join(f'{w} = {q}' + chr(39) for w, q in zip(vsys.inputs, states))} "
+                  f"and prolonging the inputs {prolongation}")
+        return _flat_or_error(result, system, outputs, oracle, options, PROLONGATION_AFTER_FEEDBACK, reason)
+    return None
 
 
 def _certify(system, outputs, oracle, options, cache: Optional[Dict] = None, max_order: Optional[int] = None):

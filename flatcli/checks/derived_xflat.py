@@ -282,17 +282,18 @@ def _bases(system: ExplicitSystem):
     rewritten PVTOL's ε sin(2 z_2 − z_6/3) + z_1²/4 …, a rewritten crane's z_1 sin(2 z_2 − z_6/3)); and
     degree 2 with the coordinates times products of two sines and cosines."""
     states, f, params = list(system.states), list(system.f), system_parameters(system)
-    yield from ansatz_bases(states, f, params)
+    # the search's coordinates already make the trigonometric arguments coordinates (search_coordinates)
+    yield from ansatz_bases(states, f, params, linear_phases=False)
     subs = subexpression_dictionary(states, f)
     if subs:
         trig = [t for t in subs if isinstance(t, (sympy.sin, sympy.cos))]
-        yield (dictionary(states, f, 2, params) + subs + [p * t for p in params for t in subs]
+        yield (dictionary(states, f, 2, params, linear_phases=False) + subs + [p * t for p in params for t in subs]
                + [v * t for v in states for t in trig])
     # a point of a body turned by two angles: R sin θ cos φ (the 3D crane's load)
-    circle = [t for t in dictionary(states, f, 1) if isinstance(t, (sympy.sin, sympy.cos))]
+    circle = [t for t in dictionary(states, f, 1, linear_phases=False) if isinstance(t, (sympy.sin, sympy.cos))]
     pairs = [a * b for i, a in enumerate(circle) for b in circle[i:]]
     if circle:
-        yield dictionary(states, f, 2, params) + [v * t for v in states for t in pairs]
+        yield dictionary(states, f, 2, params, linear_phases=False) + [v * t for v in states for t in pairs]
 
 
 def _nonlocal_atoms(system: ExplicitSystem) -> bool:

@@ -31,7 +31,7 @@ PARAMETER_PRODUCTS_UP_TO = 6   # degree-2 terms are also multiplied by parameter
 
 
 def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], degree: int = 2,
-               parameters: Sequence[sympy.Symbol] = ()) -> List[sympy.Expr]:
+               parameters: Sequence[sympy.Symbol] = (), linear_phases: bool = True) -> List[sympy.Expr]:
     """Basis functions for the ansatz.
 
     Degree 1: the variables, cos and sin of the variables under trig in
@@ -41,7 +41,8 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
     may depend on parameters).  Degree 2 adds products of two non-log terms (times each
     parameter too, for up to PARAMETER_PRODUCTS_UP_TO polynomial terms).  The model's elementary
     atoms (:func:`tower_dictionary_atoms`) are basis functions of degree 1, and their products with a
-    variable of degree 2.  Only derivatives of basis functions are ever evaluated, and those lie
+    variable of degree 2.  With ``linear_phases`` the linear trig arguments of ``exprs``
+    (:func:`linear_trig_arguments`) are angles too.  Only derivatives of basis functions are ever evaluated, and those lie
     in the tower of kernel/tower.py: exact at the random points.
     """
     angles = set()
@@ -51,7 +52,7 @@ def dictionary(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], d
                 if s in variables:
                     angles.add(s)
     angles = sorted(angles, key=lambda s: s.name)
-    phases = angles + linear_trig_arguments(exprs, variables)
+    phases = angles + (linear_trig_arguments(exprs, variables) if linear_phases else [])
     poly: List[sympy.Expr] = list(variables)
     for a in phases:
         poly += [sympy.cos(a), sympy.sin(a)]
@@ -145,13 +146,13 @@ def subexpression_dictionary(variables: Sequence[sympy.Expr], exprs: Sequence[sy
 
 
 def ansatz_bases(variables: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr],
-                 parameters: Sequence[sympy.Symbol] = ()):
+                 parameters: Sequence[sympy.Symbol] = (), linear_phases: bool = True):
     """The dictionaries a first-integral search tries, cheapest first: :func:`dictionary` of
     degree 1 and 2, then degree 1 with the model's own subexpressions
     (:func:`subexpression_dictionary`)."""
-    yield dictionary(variables, exprs, 1, parameters)
-    yield dictionary(variables, exprs, 2, parameters)
-    first = dictionary(variables, exprs, 1, parameters)
+    yield dictionary(variables, exprs, 1, parameters, linear_phases)
+    yield dictionary(variables, exprs, 2, parameters, linear_phases)
+    first = dictionary(variables, exprs, 1, parameters, linear_phases)
     have = set(first)        # a function twice in the basis would only add a zero integral
     subs = [b for b in subexpression_dictionary(variables, exprs) if b not in have]
     if subs:
