@@ -283,9 +283,11 @@ def exp_value_q(arg: sympy.Expr, point: GenericPoint) -> Fraction:
 
 
 def _root(v: Fraction, q: int) -> Fraction:
-    """Exact q-th root of a rational, or NotExact."""
+    """Exact q-th root of a rational, or NotExact (an even root of a negative value too: it is a
+    value of the tower's radical, kernel/tower.py, not a pole, only not one in Q: callers read the
+    matrix at the reduction of the point, where the root may exist)."""
     if v < 0 and q % 2 == 0:
-        raise SingularPoint("even root of a negative number")
+        raise NotExact("even root of a negative number: no value in Q")
     sign = -1 if v < 0 else 1
     out = []
     for n in (abs(v.numerator), v.denominator):

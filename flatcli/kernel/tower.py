@@ -95,11 +95,12 @@ class SingularPoint(ArithmeticError):
 class NonSquare(SingularPoint):
     """A q-th root of a radicand whose value is not a q-th power in GF(p) at this point (half of
     the points for each square root of a non-monomial factor, two thirds for a cube root): loops
-    over points may try further ones (:data:`NON_SQUARE_TRIES` times their bound: 640 points, where
-    two cube-root factors in each of two variables leave one point in 81 regular)."""
+    over points may try further ones (:data:`NON_SQUARE_TRIES` times their bound: 2560 points; at
+    the reduction of a rational point, kernel/generic.py's ReducedPoint, three square-root and three
+    cube-root factors leave one point in 216 regular)."""
 
 
-NON_SQUARE_TRIES = 16
+NON_SQUARE_TRIES = 64
 
 
 def seeded_residue(seed: int, index: int, key: str) -> int:
