@@ -6,7 +6,7 @@ Runs ``flatcli.checks.reduction.check`` (in process, after one warm-up import
 of sympy) on example (4) of the paper (both forms), the pendulum of Lévine
 §5.3, the coupled rigid bodies of §4.1, and the models/reduction_*.yaml files
 (PVTOL, car with two trailers, crane, 3D rigid body of §4.2), and prints one
-JSON object: per model the best wall-clock time over the repeats, the verdict,
+JSON object: per model the best wall-clock and CPU times over the repeats, the verdict,
 the number of cases of the tree, and the target where the issue sets one
 (targets apply to the default model list only; the 1-minute load average is
 printed because the machine is shared and wall-clock times scale with it)
@@ -55,6 +55,30 @@ car with two trailers after flatcli.rewrite seed 0 went past a 90 s deadline in 
 now 1.4 CPU s (rw0), 4.2 CPU s (rw0-feedback), 1.6 CPU s (rw0-state), each ``inconclusive`` with
 the named bound ``MAX_INTEGRATION_NODES`` (the kernel in GF(p), the pivot minors of one unknown
 from GF(p) λ samples).
+
+Issue 15 item 1, 2026-12-17, third session (seed 0; 1-minute load 7-10 from five other sessions, so
+wall-clock times are about 3x the CPU times; CPU seconds are compared).  3D rigid body, CLI
+``--jobs 1``: before (c19b0a1) 78.5 CPU s, 3.2 GB peak (load 2-5); after (bfd665c) 55.4 CPU s at
+load 7 (53.7 with PYTHONHASHSEED=1), 3.2 GB; the JSON of the seven reduction models is the same
+bytes (both hash seeds).  What the time went to: the cyclic garbage collector.  The case tree
+keeps 16 M container objects alive (per symbolic point the LazyFrac value of every node: 1.5 M
+values at 119 points, the bulk of the 3.2 GB; 2.9 M GF(p) node values of the oracle; Differ's
+2.4 M cache entries), and every full collection re-traversed them: 21 of 81 CPU s in 24 full
+collections, which freed 190 000 objects in all.  Now the collector is paused while a family's
+tree is explored (:mod:`flatcli.checks.reduction.collector`; reference counting frees
+everything acyclic), the recursive closures of ``Differ.xreplace`` / ``evaluated`` no longer
+leave reference cycles that held their memo and the Differ, and the family's caches are
+released before the collector resumes.  ``cpu_seconds`` is now recorded next to ``seconds``.
+The 20 s target is not reached: cProfile after (148 CPU s profiled, load 7) still has the Q(λ)
+values of the non-integrable brackets at 42 % (the pre-checks at fixed parameter values: the
+three largest, 18, 18 and 9 polynomials at 10-11 points of a 41 139-node DAG, 0.45 s per point,
+23 s in all, each pruned by the solver), Differ's brackets 16 %, λ batches 15 %, the restriction
+13 %.  Measured against idea (a): the largest pre-check's residual numerators have bidegree (6, 6)
+over denominators of bidegree (6, 2), and its echelon basis has coefficients up to 101/57 bits
+(numerator/denominator), so dense GF(p) interpolation needs about 190 λ pairs per coordinate
+point and, for Wang's reconstruction (|n|, d < sqrt(M/2)), four primes of 61 bits: with
+:class:`~flatcli.checks.reduction.points.LambdaBatch` at about 0.1 µs per node and value that is
+more than the exact Q(λ) point costs.
 """
 from __future__ import annotations
 
@@ -141,15 +165,16 @@ def main(argv=None) -> int:
         if a.skip_slow and model.name in SLOW:
             continue
         model = model.substitute(model.default_point())
-        best = None
+        best = cpu = None
         result = None
         for _ in range(max(1, a.repeat)):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             result = check(model, options)
-            dt = time.perf_counter() - t0
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
             best = dt if best is None else min(best, dt)
+            cpu = dc if cpu is None else min(cpu, dc)
         fams = result.evidence.get("families", {})
-        entry = {"seconds": round(best, 3), "verdict": result.verdict,
+        entry = {"seconds": round(best, 3), "cpu_seconds": round(cpu, 3), "verdict": result.verdict,
                  "families": {k: v["verdict"] for k, v in sorted(fams.items())},
                  "cases": sum(_cases(f["cases"][0]) for f in fams.values())}
         if target is not None:
