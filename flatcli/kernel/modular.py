@@ -235,7 +235,7 @@ def _exp_value_mod(arg, point: GenericPoint) -> int:
     structure theorem, kernel/tower.py), evaluated by :func:`flatcli.kernel.tower.power_mod`."""
     logs, rest = split_log_terms(arg)
     if arg.free_symbols:
-        point.tower().note("exp", sympy.exp(arg))
+        point.tower().note("exp", arg)
     v = 1
     for b, c in logs:
         v = v * power_mod(b, c, ModEvaluator(point, {}).value) % PRIME
@@ -285,7 +285,7 @@ class ModEvaluator(TreeEvaluator):
     def root(self, b, x):
         """A radical of the tower (kernel/tower.py)."""
         v = power_mod(b, x, self.value)
-        self.point.tower().note("root", b ** sympy.Rational(1, x.q))
+        self.point.tower().note("root", (b, int(x.q)))
         return v
 
     def other(self, e):
@@ -538,7 +538,7 @@ class ExtEvaluator(TreeEvaluator):
             v = v * a ** whole
             if r:
                 v = v * self._constant_root(kind, int(f) if kind == "p" else a.a, q) ** r
-        self.point.tower().note("root", b ** sympy.Rational(1, x.q))
+        self.point.tower().note("root", (b, int(x.q)))
         return v
 
     @staticmethod

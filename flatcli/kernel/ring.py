@@ -470,15 +470,19 @@ class DiffRing:
         if vals is None:
             vals = []
             memo: dict = {}
+            radicals = {g: self._atom_value(self._display[g], point, modular, memo)     # the radicals first:
+                        for g, (kind, _) in enumerate(self.kind) if kind == "GR"}       # a non-residue fails fast
             for g, (kind, i) in enumerate(self.kind):
+                if g in radicals:
+                    vals.append(radicals[g])
+                    continue
                 if kind in ("GS", "GC", "GE") or kind in self._titems:
                     # the value of the sympy atom itself (exact phase class of kernel/generic.py;
                     # over Q, NotExact outside integer combinations: callers fall back)
-                    e = self._display[g]
-                    vals.append(evaluate_mod(e, point, memo) if modular else evaluate_exact(e, point, memo))
+                    vals.append(self._atom_value(self._display[g], point, modular, memo))
                     continue
                 if kind in "SC":
-                    vals.append(self._atom_value(self._atoms[i], point, modular)[kind == "S"])
+                    vals.append(self._angle_value(self._atoms[i], point, modular)[kind == "S"])
                     continue
                 s = self.symbols[i]
                 if kind == "v":
@@ -492,7 +496,12 @@ class DiffRing:
         return vals
 
     @staticmethod
-    def _atom_value(key, point: GenericPoint, modular: bool):
+    def _atom_value(e: sympy.Expr, point: GenericPoint, modular: bool, memo: dict):
+        """The value of a generator's sympy expression at the point (GF(p) or Q)."""
+        return evaluate_mod(e, point, memo) if modular else evaluate_exact(e, point, memo)
+
+    @staticmethod
+    def _angle_value(key, point: GenericPoint, modular: bool):
         """(cos L, sin L) at the point: Π (cos q + i sin q)^k on the point's circle values."""
         if modular:
             z = (1, 0)

@@ -604,11 +604,12 @@ class Tower:
         self.atoms: set = set()         # (atom, derivation rule) met at this point, for reports
         self._noted: set = set()
 
-    def note(self, kind: str, atom: sympy.Expr) -> None:
-        """Record an atom evaluated at this point (exp, root, log, atan) for the report."""
-        if (kind, atom) not in self._noted:
-            self._noted.add((kind, atom))
-            self.atoms.add((sympy.sstr(atom), RULES[kind]))
+    def note(self, kind: str, item) -> None:
+        """Record an atom evaluated at this point for the report: ``kind`` "exp" (item: the
+        argument), "root" ((base, q)), "log" (the argument) or "atan" (the argument)."""
+        if (kind, item) not in self._noted:
+            self._noted.add((kind, item))
+            self.atoms.add(report_entry(kind, item))
 
     def generator(self, kind: str, item) -> int:
         """The seeded GF(p) value of the generator (kind, item): kind "log" (log|f|), "arg"
@@ -626,7 +627,7 @@ class Tower:
     def primitive(self, kind: str, f: sympy.Expr) -> int:
         """The GF(p) value of log|f| (``kind`` "log", f irreducible) or arg g ("arg")."""
         if kind == "log":
-            self.note("log", sympy.log(f))
+            self.note("log", f)
         return self.generator(kind, f)
 
     def log_prime(self, p: int) -> int:
@@ -666,13 +667,27 @@ def atan_mod(arg: sympy.Expr, tower: Tower) -> int:
     (:func:`atan_decomposition`), so that merged atoms get consistent values."""
     phis, primes, r = atan_decomposition(arg)
     if arg.free_symbols:
-        tower.note("atan", sympy.atan(atan_normal(arg)[1]))
+        tower.note("atan", arg)
     v = _rational(r) * tower.pi()
     for g, n in phis:
         v += n * tower.primitive("arg", g)
     for p, f in primes:
         v += f * tower.generator("garg", p)
     return v % PRIME
+
+
+@functools.lru_cache(maxsize=4096)
+def report_entry(kind: str, item) -> Tuple[str, str]:
+    """(atom, derivation rule) of :meth:`Tower.note` for the report (built once per atom)."""
+    if kind == "exp":
+        atom = sympy.exp(item)
+    elif kind == "root":
+        atom = item[0] ** sympy.Rational(1, item[1])
+    elif kind == "log":
+        atom = sympy.log(item)
+    else:
+        atom = sympy.atan(atan_normal(item)[1])
+    return sympy.sstr(atom), RULES[kind]
 
 
 RULES = {
