@@ -69,6 +69,10 @@ tree is explored (:mod:`flatcli.checks.reduction.collector`; reference counting 
 everything acyclic), the recursive closures of ``Differ.xreplace`` / ``evaluated`` no longer
 leave reference cycles that held their memo and the Differ, and the family's caches are
 released before the collector resumes.  ``cpu_seconds`` is now recorded next to ``seconds``.
+Then (d), the memory: a case's symbolic points are dropped once the case is decided
+(:meth:`~flatcli.checks.reduction.lam.PointStore.forget`; its sub-cases have fewer unknowns, so
+other points): peak 3.2 -> 2.1 GB (CLI ``--jobs 1``: 56.5 CPU s, 2.15 GB at load 6-7; in process
+54.7 CPU s, 2.1 GB: no time lost), the same report bytes.
 The 20 s target is not reached: cProfile after (148 CPU s profiled, load 7) still has the Q(λ)
 values of the non-integrable brackets at 42 % (the pre-checks at fixed parameter values: the
 three largest, 18, 18 and 9 polynomials at 10-11 points of a 41 139-node DAG, 0.45 s per point,

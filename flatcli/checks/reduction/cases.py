@@ -230,6 +230,8 @@ class Family:
             node["not_explored"] = sorted(set(
                 f"{w}: no solution at random values of the parameters; special parameter values "
                 f"were not searched" for w in case.pruned))
+        # a sub-case has fewer unknowns, so it never reads this case's symbolic points: drop them
+        self.points.forget({case.unknowns, case.lam})
         self._explore_children(node, sub, key, depth, branches, cache)
         return node
 
