@@ -329,3 +329,17 @@ def test_a_feedback_rewritten_rolling_disk_is_linearized_after_velocity_inputs()
     assert r.evidence["velocity_inputs"] == {"w1": "eta1'", "w2": "eta2'"}
     assert r.evidence["prolongation"] == {"w1": 0, "w2": 2}
     assert r.flat_output == ["th", "-R*phi + x*cos(th) + y*sin(th)"]
+
+
+def test_velocity_inputs_need_a_state_free_determinant_decided_by_values():
+    """derived_velocity: w = f_I(x, u) is used only when det ∂f_I/∂u is free of the states, decided
+    at random points (a double pendulum's mass matrix made sympy's simplifying det take minutes)."""
+    from flatcli.checks.derived_velocity import velocity_input_systems
+    from flatcli.kernel.generic import GenericOracle
+    x1, x2, x3, u1, u2 = sp.symbols("x1 x2 x3 u1 u2")
+    oracle = GenericOracle(seed=0)
+    constant = ExplicitSystem((x1, x2, x3), (u1, u2), (u1 + sp.sin(x3) * u2, u2 * 2 + x1, x1 * u1))
+    found = list(velocity_input_systems(constant, oracle))
+    assert found and sp.simplify(found[0][2] - 2) == 0            # det [[1, sin x3], [0, 2]] = 2
+    moving = ExplicitSystem((x1, x2), (u1, u2), (u1 + x2 * u2, (1 + x1 ** 2) * u2))
+    assert list(velocity_input_systems(moving, oracle)) == []     # det = 1 + x1**2 depends on x1

@@ -55,8 +55,10 @@ def _velocity_system(system: ExplicitSystem, subset: Sequence[int], oracle: Gene
     B = sympy.Matrix([[sympy.diff(e, u) for u in inputs] for e in fI])
     if not oracle.all_zero([sympy.diff(b, u) for b in B for u in inputs]) or oracle.rank(B.tolist()) < len(inputs):
         return None
-    det = sympy.factor(B.det())
-    if det.free_symbols & set(system.states):
+    det = _leibniz_det(B)
+    # decided by values (∂det/∂x = 0 at random points), not by sympy's simplifying det: on a mass matrix
+    # of a double pendulum that took minutes
+    if not oracle.all_zero([sympy.diff(det, x) for x in system.states if det.has(x)]):
         return None          # B^(-1) would carry a state-dependent denominator into every equation (swell)
     zero = {u: 0 for u in inputs}
     a = sympy.Matrix([e.xreplace(zero) for e in fI])
@@ -67,10 +69,20 @@ def _velocity_system(system: ExplicitSystem, subset: Sequence[int], oracle: Gene
         sol = B.LUsolve(sympy.Matrix(ws) - a)
     except (ValueError, ZeroDivisionError):
         return None
-    back = {u: sympy.cancel(s) for u, s in zip(inputs, sol)}
+    back = {u: sympy.cancel(s) for u, s in zip(inputs, sol)}     # B's determinant is free of the states
     f = []
     for i, e in enumerate(system.f):
         f.append(ws[subset.index(i)] if i in subset else sympy.sympify(e).xreplace(back))
     states = [system.states[i] for i in subset]
     new = ExplicitSystem(system.states, tuple(ws), tuple(f), system.singular, system.origin)
     return new, states, det
+
+
+def _leibniz_det(B: sympy.Matrix) -> sympy.Expr:
+    """det B as the plain sum over permutations (m ≤ a few inputs), with no simplification."""
+    m = B.rows
+    terms = []
+    for perm in itertools.permutations(range(m)):
+        inversions = sum(1 for i in range(m) for j in range(i + 1, m) if perm[i] > perm[j])
+        terms.append((-1) ** inversions * sympy.Mul(*[B[i, perm[i]] for i in range(m)]))
+    return sympy.Add(*terms)
