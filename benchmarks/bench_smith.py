@@ -55,6 +55,24 @@ one and at every candidate of the search; P(F) is normalised during half of it a
 printed, once it is spent; one input: ω ∧ dω = 0 decided at the seeded points is not rebuilt
 symbolically (a rewritten DC motor spent its clock in one cancel of dω: flat with a certified output
 now, flat without one before).
+
+Where a smith job's time goes (issue 15 item 1; ``smith_speed.json``, ``issue15_item1_profile``), at
+c19b0a1 in process over models/ (51 jobs), CPU seconds at a load of 6-8 from the other sessions:
+52.1 in all, the check 36.1, the parameterization of the flat output 16.0 (31 %:
+checks/parameterization.py, not this test; reduction_car_2_trailers 2.0-3.8, mi_satellite 2.2,
+mi_car_2_trailers 1.3); in the check, the Smith decomposition of P(F) 17.5, the search of M 6.9, U
+for the report 6.0, P(F) 4.0.  By kind of work: ``sympy.cancel`` in ``normalize`` about 43 % (of which
+its rewriting passes ``factor_terms`` and ``signsimp`` half), the total derivatives (``sympy.diff``,
+kernel/jets.py) about 30 %.  23 of the 36 s are jobs that end inconclusive at a deterministic bound
+(the six double inverted pendulum points, the cranes, the 3D rigid body, the rolling disk): their
+reports show P(F) only, but the bound is reached by the same symbolic steps.  No fixed cost
+dominates the small jobs (4-16 ms in process, 11-28 ms in the runner).  A prototype that reduces
+p/q in Q[generators] directly (the same expression as ``sympy.cancel`` on all 2490 + 997 calls of
+models/ and the acceptance suite: cancel 14.1 -> 4.0 CPU s; smith job seconds 235 -> 142 at loads
+6.1-6.7 -> 4.6-5.2, not back to back) was not landed: it hangs on a sum of many fractions in
+tests/test_ore.py::test_pendulum_section_5_3 (no gcd while combining denominators), and it changes
+the acceptance batch's l11_pendulum parameterization text (that parameterization depends on what
+the process computed before: alone the same bytes).
 """
 from __future__ import annotations
 
