@@ -21,7 +21,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import sympy
 from sympy.polys.rings import PolyElement
 
-from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix, SingularPoint,
+from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix,
                       independent_in_order, rank_at)
 from .ring import DiffRing, NotInRing, gradient, point_key
 from .ring_flows import IteratedBrackets, NoFlow, RationalIteratedBrackets
