@@ -41,6 +41,7 @@ from .checks.certificate import certify_flat_output
 from .checks.parameterization import parse_outputs, solve_parameterization
 from .kernel.generic import GenericOracle, SingularPoint
 from .kernel.jets import ExplicitSystem, TotalDerivative, model_to_explicit
+from .kernel.seeds import seed_sympy
 from .model import jet_symbol, split_jet
 
 TARGETS = ("python-control", "python")
@@ -90,6 +91,7 @@ def flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_orde
 
 def _flat_maps(model, flat_output: Sequence[str], oracle: GenericOracle, max_order: int,
                values: Optional[Mapping[str, float]]) -> FlatMaps:
+    seed_sympy(oracle.seed)           # sympy's factorization (tidy) draws from it: the same time in any process
     outputs = parse_outputs(model, flat_output)
     if outputs is None:
         raise ExportError(f"{model.name}: the flat output {', '.join(flat_output)} could not be read back")

@@ -12,6 +12,7 @@ from typing import Callable, Dict, Optional
 
 from ..model import TEST_NAMES
 from ..kernel.deadline import phase
+from ..kernel.seeds import seed_sympy
 from .parameterization import with_parameterization
 
 _MODULES = {"derived": "derived", "reduction": "reduction", "ruled": "ruled", "smith": "smith"}
@@ -47,6 +48,7 @@ def run_check(name: str, model, options, before_parameterization: Optional[Calla
     (the runner sends a provisional result from there, so that a time limit hit while
     parameterizing keeps the verdict)."""
     target = model.reduced if model.reduced is not None and name in REDUCED_FORM_TESTS else model
+    seed_sympy(options.seed)          # sympy's own random choices: the same whatever ran before
     with phase(f"the {name} test"):
         result = importlib.import_module(f"{__name__}.{_MODULES[name]}").check(target, options)
     if target.form:
