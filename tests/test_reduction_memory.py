@@ -1,31 +1,11 @@
 """The reduction test's caches are freed by reference counting (issue 15 item 1): no reference cycle
-keeps a Differ alive, and the cyclic collector is paused and restored around a case tree."""
+keeps a Differ alive."""
 import gc
 import weakref
 
-import pytest
 import sympy
 
-from flatcli.checks.reduction.collector import collector_paused
 from flatcli.kernel.restrict import Differ, evaluated
-
-
-def test_collector_paused_restores_the_state():
-    assert gc.isenabled()
-    with collector_paused():
-        assert not gc.isenabled()
-    assert gc.isenabled()
-    with pytest.raises(RuntimeError):
-        with collector_paused():
-            raise RuntimeError("a time limit")
-    assert gc.isenabled()
-    gc.disable()
-    try:
-        with collector_paused():
-            pass
-        assert not gc.isenabled()      # it stays off if it was off
-    finally:
-        gc.enable()
 
 
 def test_xreplace_leaves_no_reference_cycle():
