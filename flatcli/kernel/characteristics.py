@@ -19,7 +19,7 @@ from typing import List, Sequence
 
 import sympy
 
-from .generic import PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint
+from .generic import PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint, kernel_from_echelon
 from .integrals import first_integrals_from_rows, field_rows_and_check
 from .modular import evaluate_mod
 from .packed_echelon import rref_mod
@@ -40,14 +40,7 @@ def field_values_mod(field, point: GenericPoint, memo: dict) -> List[int]:
 def nullspace_mod(rows: Sequence[Sequence[int]], ncols: int) -> List[List[int]]:
     """A basis of {c : rows·c = 0} over GF(p), one vector per free column of the reduced echelon form."""
     rref, pivots = rref_mod([list(r) for r in rows], ncols, PRIME) if rows else ([], [])
-    out = []
-    for f in (c for c in range(ncols) if c not in pivots):
-        v = [0] * ncols
-        v[f] = 1
-        for i, p in enumerate(pivots):
-            v[p] = (-rref[i][f]) % PRIME
-        out.append(v)
-    return out
+    return kernel_from_echelon(rref, pivots, ncols, modulus=PRIME)
 
 
 class Characteristic:

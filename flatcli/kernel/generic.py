@@ -614,17 +614,22 @@ def nullspace_at(m: PointMatrix) -> List[list]:
     """Basis of the right kernel at the point (columns as lists)."""
     rows, pivots = row_echelon(m)
     ncols = len(m.rows[0]) if m.rows else 0
-    free = [c for c in range(ncols) if c not in pivots]
     zero = Fraction(0) if m.exact else mpmath.mpf(0)
     one = Fraction(1) if m.exact else mpmath.mpf(1)
     if m.modulus:
         zero, one = 0, 1
+    return kernel_from_echelon(rows, pivots, ncols, zero, one, m.modulus)
+
+
+def kernel_from_echelon(rows: Sequence[Sequence], pivots: Sequence[int], ncols: int, zero=0, one=1,
+                        modulus: Optional[int] = None) -> List[list]:
+    """The right kernel of a reduced row echelon form (pivot entries 1): one vector per free column."""
     basis = []
-    for f in free:
+    for f in (c for c in range(ncols) if c not in pivots):
         v = [zero] * ncols
         v[f] = one
         for i, p in enumerate(pivots):
-            v[p] = (-rows[i][f]) % m.modulus if m.modulus else -rows[i][f]
+            v[p] = (-rows[i][f]) % modulus if modulus else -rows[i][f]
         basis.append(v)
     return basis
 
