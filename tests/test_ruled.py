@@ -469,7 +469,7 @@ def test_genericity_counts_in_the_assumptions():
     c = sympy.Rational(c.numerator, c.denominator)
     r = ruled.check(implicit([x1, x2], [d(x2) - d(x1) ** 2 / (x1 - c)]), OPTS)
     g = r.assumptions["genericity"]
-    assert g["regular_points"] == 3 and g["skipped_points"] == r.evidence["skipped_points"] >= 1
+    assert r.evidence["regular_points"] == 3 and g["skipped_points"] == r.evidence["skipped_points"] >= 1
 
 
 def test_explicit_points_on_the_elimination_singular_set_are_skipped():

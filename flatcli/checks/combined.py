@@ -17,6 +17,7 @@ from ..kernel.jets import ConversionError, model_to_explicit
 from ..model import TEST_NAMES, Expect, Model
 from ..result import EXPECT_JOB, CheckResult, canonical
 from .certificate import POINT_BOUND, certify_flat_output
+from .common import genericity
 from ..kernel.deadline import stopped_by_time_budget
 from .options import CheckOptions
 
@@ -74,7 +75,7 @@ def certify_expected(model: Model, options: CheckOptions) -> CheckResult:
                            f"cannot bring the model to explicit form: {exc}", None)
     cert = certify_flat_output(system, outputs, oracle, max(options.certificate_max_order, 2 * len(system.states)))
     evidence = {"certificate": cert.to_dict(), "expected": shown}
-    assumptions = {"genericity": {"seed": options.seed, "points": options.points}}
+    assumptions = {"genericity": genericity(oracle, options)}
     if cert.ok:
         return CheckResult(EXPECT_JOB, "flat", CERTIFICATE, f"the expected flat output passes the certificate "
                            f"(K = {cert.order})", shown, evidence, assumptions)

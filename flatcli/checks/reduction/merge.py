@@ -14,6 +14,7 @@ from typing import Dict, Iterable, List, Sequence, Tuple
 
 from ...candidates import AUTO_PREFIX
 from ...result import CheckResult
+from ..common import merged_genericity
 
 
 def family_order(name: str) -> Tuple[bool, str]:
@@ -60,7 +61,7 @@ def merge_families(test: str, parts: Sequence[Tuple[str, CheckResult]]) -> Check
     flat_leaves: List[Dict] = []
     findings: List[str] = []
     singular: List[Sequence[str]] = []
-    genericity: Dict = {}
+    genericity: List[Dict] = []
     base = None
     for name, r in parts:
         if r.verdict in ("timeout", "error") or stopped_by_time_budget(r):
@@ -70,8 +71,8 @@ def merge_families(test: str, parts: Sequence[Tuple[str, CheckResult]]) -> Check
         flat_leaves += r.evidence.get("flat_leaves") or []
         findings += r.evidence.get("findings") or []
         singular.append(r.assumptions.get("singular_set") or [])
-        for k, v in (r.assumptions.get("genericity") or {}).items():
-            genericity[k] = genericity.get(k, 0) + v if k in ("skipped_points", "numeric_fallbacks") else v
+        if r.assumptions.get("genericity"):
+            genericity.append(r.assumptions["genericity"])
         base = base or r
     flat = sorted((n for n, r in parts if r.verdict == "flat"), key=family_order)
     failed = [v for v in ("error", "timeout") if any(r.verdict == v for _, r in parts)]
@@ -92,7 +93,7 @@ def merge_families(test: str, parts: Sequence[Tuple[str, CheckResult]]) -> Check
     assumptions = dict(base.assumptions)
     assumptions["singular_set"] = _union_sorted(singular)
     if genericity:
-        assumptions["genericity"] = genericity
+        assumptions["genericity"] = merged_genericity(genericity)
     if flat:
         return replace(head, evidence=evidence, assumptions=assumptions)
     if failed:

@@ -12,6 +12,7 @@ from ...kernel.restrict import prolong
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
 from ...kernel.deadline import phase
+from ..common import genericity
 from ..options import CheckOptions
 from .cases import MAX_CASES, Family
 from .conditions import Solver, nonzero_symbols, positive_symbols
@@ -24,6 +25,9 @@ THEOREM = ("Rathinam-Sluis 1995, §3 and Proposition 11 (restriction to {h = Y(t
 PROP16 = "no member of this family is part of a flat output of any order (Rathinam-Sluis Prop. 16)"
 
 CONDITION_POINTS = 4      # coordinate points at which obstructions are expanded in λ
+REDUCTION_RULE = ("ranks and zero tests of the restricted system are decided by exact evaluation mod p at "
+                  "seeded random points of the coordinates and of λ; a case's obstruction conditions are "
+                  "expanded in λ exactly at the search's condition_points coordinate points")
 
 
 def _time_function_names(model: Model, count: int) -> Tuple[str, ...]:
@@ -153,10 +157,8 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         leaf_outputs.update(fam.leaf_outputs)
     evidence = {"families": families, "time_functions": list(names)}
     assumptions = {"singular_set": singular_set(original.singular),
-                   "genericity": {"seed": options.seed, "points": options.points,
-                                  "condition_points": CONDITION_POINTS,
-                                  "skipped_points": oracle.skipped, "numeric_fallbacks": oracle.numeric_fallbacks},
-                   "search": {"max_cases_per_family": MAX_CASES,
+                   "genericity": genericity(oracle, options, REDUCTION_RULE),
+                   "search": {"max_cases_per_family": MAX_CASES, "condition_points": CONDITION_POINTS,
                               "outputs": "flat outputs of the form (h, z(t, coordinates)); "
                                          "prolong a family for higher-order outputs"}}
     if flat_leaves:

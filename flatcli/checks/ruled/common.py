@@ -7,6 +7,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 from ...kernel.generic import GenericPoint
 from ...model import Model
 from ...result import singular_set
+from ..common import genericity_block
 from ..options import CheckOptions
 
 TEST = "ruled"
@@ -30,6 +31,14 @@ class Unsupported(Exception):
     """The exact procedure does not apply to this model (message says why)."""
 
 
+#: How the ruled test uses its points (the genericity block's rule).
+RULED_RULE = ("verdict confirmed at every regular random exact point; a direction set is discarded only when "
+              "it has no complex point or provably no real point (finite sets: Sturm count of univariate "
+              "eliminants; any set: a definite combination of the second-order forms), the latter only at "
+              "real points and without symbolic parameters; a direction counts as a ruling only when a real "
+              "one is exhibited")
+
+
 def needed_points(options: CheckOptions) -> int:
     """The number of regular points the ruled test requires (at least MIN_POINTS)."""
     return max(MIN_POINTS, options.points)
@@ -40,13 +49,7 @@ def assumptions(options: CheckOptions, model: Model, singular: Sequence[str] = (
     parameters (with ``extra`` added).
     """
     out = {
-        "genericity": {"seed": options.seed, "points_required": needed_points(options),
-                       "rule": "verdict confirmed at every regular random exact point; a direction set is "
-                               "discarded only when it has no complex point or provably no real point "
-                               "(finite sets: Sturm count of univariate eliminants; any set: a definite "
-                               "combination of the second-order forms), the latter only at real points "
-                               "and without symbolic parameters; a direction counts as a ruling only "
-                               "when a real one is exhibited"},
+        "genericity": genericity_block(options.seed, needed_points(options), RULED_RULE),
         "singular_set": singular_set(list(singular)),
         "symbolic_parameters": sorted(s.name for s in model.symbolic_parameters()),
     }

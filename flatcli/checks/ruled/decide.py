@@ -131,7 +131,7 @@ def result(model: Model, options: CheckOptions, outcome: Outcome, problem: Optio
         evidence["equations"] = [canonical(e) for e in problem.equations]
         evidence["variables"] = [v.name for v in problem.variables]
     assume = assumptions(options, model, singular)
-    assume["genericity"].update({"regular_points": len(outcome.points), "skipped_points": len(outcome.skipped)})
+    assume["genericity"]["skipped_points"] = len(outcome.skipped)
     need = needed_points(options)
     if len(outcome.points) < need:
         return CheckResult(TEST, "inconclusive", theorem,

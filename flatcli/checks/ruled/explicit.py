@@ -224,10 +224,9 @@ def _second_order_result(model: Model, options: CheckOptions, system: ExplicitSy
         "skipped": out.skipped,
     }
     assume = assumptions(options, model)
-    assume["genericity"].update({"regular_points": len(points), "skipped_points": len(out.skipped),
-                                 "second_order_rule": "one regular real point with a definite form suffices "
-                                                      "(an open condition); the verdict asks for "
-                                                      f"{needed_points(options)}"})
+    assume["genericity"]["skipped_points"] = len(out.skipped)
+    assume["genericity"]["rule"] = (f"one regular real point with a definite form suffices (an open condition); "
+                                    f"the verdict asks for {needed_points(options)}")
     return CheckResult(TEST, "not_flat", THEOREM_5, reason=reason, evidence=evidence, assumptions=assume)
 
 

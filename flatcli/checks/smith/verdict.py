@@ -17,6 +17,7 @@ from ...kernel.series import plain_symbol
 from ...model import Model
 from ...result import CheckResult, canonical, singular_set
 from ..certificate import Certificate, certify_flat_output
+from ..common import genericity
 from ...kernel.deadline import phase
 from ..options import CheckOptions
 from ..tangent import THEOREM as TANGENT_THEOREM
@@ -93,6 +94,16 @@ def _display_outputs(V: Variational, ys: Sequence[sympy.Expr], oracle: GenericOr
     return list(ys), known or certify_flat_output(V.system, ys, oracle, max_order)
 
 
+def _genericity(V: Variational, options: CheckOptions, points: Optional[int] = None, skipped: int = 0) -> Dict:
+    """The genericity block (checks/common.py) of the oracle's decisions; ``points``/``skipped``: those of
+    a value-based decision that counts its own points (the tangent ranks, ω ∧ dω)."""
+    block = genericity(V.F.oracle, options)
+    if points is not None:
+        block["points"] = points
+    block["skipped_points"] += skipped
+    return block
+
+
 def _decompose(V: Variational, options: CheckOptions, right_prefix=()):
     """The Smith decomposition of P(F) under its size bounds, or the ``inconclusive`` result naming them."""
     V.R.max_ops = SMITH_DERIVATIVE_LIMIT
@@ -105,7 +116,7 @@ def _decompose(V: Variational, options: CheckOptions, right_prefix=()):
                            f"the Smith decomposition of P(F) was abandoned: {exc} (deterministic size "
                            f"limit; expression swell)",
                            None, {"P": show_matrix(V.P), "variables": [v.name for v in V.variables]},
-                           {"seed": options.seed, "points": options.points,
+                           {"genericity": _genericity(V, options),
                             "limits": {"smith_pivot_ops": SMITH_SIZE_LIMIT,
                                        "smith_derivative_ops": SMITH_DERIVATIVE_LIMIT}})
     finally:
@@ -189,7 +200,7 @@ def analyse(V: Variational, options: CheckOptions, dec: Optional[SmithDecomposit
             return dec
     evidence: Dict = {"P": show_matrix(V.P), "variables": [v.name for v in V.variables],
                       "smith_form": show_matrix(dec.form), "operator_symbol": "D = d/dt"}
-    assumptions: Dict = {"seed": options.seed, "points": options.points,
+    assumptions: Dict = {"genericity": _genericity(V, options),
                          "singular": singular_set(list(V.system.singular) + dec.singular_set())}
     if dec.rank < p:
         return CheckResult(TEST, "not_applicable", "", "P(F) does not have full row rank: the equations are "
@@ -270,7 +281,7 @@ def _budget_result(exc: TooLarge, V: Variational, options: CheckOptions, budget:
     return CheckResult(TEST, "inconclusive", "",
                        f"stopped: {exc} ({what}; expression swell)", None,
                        {"P": shown, "variables": [v.name for v in V.variables]},
-                       {"seed": options.seed, "points": options.points,
+                       {"genericity": _genericity(V, options),
                         "limits": {"work_ops": budget.limit, "seconds": budget.seconds}})
 
 
@@ -282,18 +293,19 @@ def _single_input_result(V: Variational, options: CheckOptions, ranks: TangentRa
                        "closed, so no integrating factor (a 1×1 unimodular M is a function) exists",
                        None, {"variables": [v.name for v in V.variables],
                               "tangent_controllability_ranks": list(ranks.ranks),
-                              "omega_wedge_d_omega_zero": False, "omega": "λ·dx with λ·B_j = 0, j ≤ n−2"},
-                       {"seed": options.seed, "points": options.points,
-                        "genericity": {"points": form.points, "witness_point": form.witness}})
+                              "omega_wedge_d_omega_zero": False, "omega": "λ·dx with λ·B_j = 0, j ≤ n−2",
+                              "witness_point": form.witness},
+                       {"genericity": _genericity(V, options, form.points)})
 
 
-def _proved_by_values(res: CheckResult, V: Variational, ranks: TangentRanks, form: SingleInputForm) -> CheckResult:
+def _proved_by_values(res: CheckResult, V: Variational, options: CheckOptions, ranks: TangentRanks,
+                      form: SingleInputForm) -> CheckResult:
     """Corollary 5 proves flatness (ω ∧ dω = 0 at every seeded point) but the symbolic search found no
     integrating factor: ``flat`` without a flat output, the reason naming why none is shown."""
     evidence = dict(res.evidence)
     evidence.update({"tangent_controllability_ranks": list(ranks.ranks), "omega_wedge_d_omega_zero": True})
     assumptions = dict(res.assumptions)
-    assumptions["genericity"] = {"points": form.points}
+    assumptions["genericity"] = _genericity(V, options, form.points)
     return CheckResult(TEST, "flat", THEOREM_VALUES,
                        f"one input and ω ∧ dω = 0 at {form.points} seeded points: Ω is closed, so a flat output "
                        f"exists (Corollary 5), but it was not integrated in closed form ({res.reason})",
@@ -309,8 +321,7 @@ def _tangent_result(V: Variational, ranks: TangentRanks, options: CheckOptions) 
                        f"variational module has torsion of dimension {n - ranks.ranks[-1]}",
                        None, {"variables": [v.name for v in V.variables],
                               "tangent_controllability_ranks": list(ranks.ranks)},
-                       {"seed": options.seed, "points": options.points,
-                        "genericity": {"points": ranks.points, "skipped_points": ranks.skipped}})
+                       {"genericity": _genericity(V, options, ranks.points, ranks.skipped)})
 
 
 def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[TangentRanks],
@@ -375,5 +386,5 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         res = CheckResult(TEST, "error", "", "internal error: ω ∧ dω = 0 at the seeded points but the symbolic "
                           f"test says not flat ({res.reason})", None, res.evidence, res.assumptions)
     elif form is not None and res.verdict == "inconclusive":
-        res = _proved_by_values(res, V, ranks, form)
+        res = _proved_by_values(res, V, options, ranks, form)
     return replace(res, seconds=time.perf_counter() - t0)
