@@ -323,3 +323,26 @@ def test_ops_is_sympy_count_ops():
     for e in exprs:
         assert ops(e) == sp.count_ops(e), e
     assert ops(x) == 0 and ops(sp.Rational(-1, 3)) == 0        # atoms: 0, as before
+
+
+def test_cancel_is_sympy_cancel():
+    """``ore_cancel.cancel`` (the reduction in Q[generators], without sympy's rewriting passes)
+    returns the very expression ``sympy.cancel`` returns: signs of denominators, rational contents,
+    functions of sums, nested sums of fractions (their denominators brought to the lcm), and the
+    shapes it leaves to sympy (exp(2x) = exp(x)**2 and exp(-x) = 1/exp(x) to sympy, radicals,
+    floats, I)."""
+    from flatcli.kernel.ore_cancel import cancel
+    y, z, M, m, l = sp.symbols("y z M m l")
+    s, c = sp.sin(th), sp.cos(th)
+    E = l * y ** 2 - (x + 1) * s
+    exprs = [x / 2 + 1, (x ** 2 - 1) / (x - 1), s / (2 * c) + x * s ** 2 / (s * y), (x * y + x) / (x * z),
+             -x / (-y + 1), 3 * x / (6 * y), (x + 1) ** 3 / (2 * x + 2) - y / 3,
+             -2 * l * m * v * s / (M - m * c ** 2 + m), -1 / (M - m * c ** 2 + m),
+             4 * m * (2 * u - m * sp.sin(2 * th) + 2 * l * m * v ** 2 * s) * s * c / (2 * M + 2 * m * s ** 2) ** 2,
+             -(-u * sp.exp(x) - 2 * x - 1) * sp.exp(-x), sp.sin(x * y + x * z) / x + sp.sin(x * (y + z)),
+             sp.exp(2 * x) / sp.exp(x) + y, sp.pi * x / (sp.pi * x + x),
+             sp.sqrt(x + 1) / (x + 1), sp.Float(0.5) * x / (x + x * y), (sp.I * x + y) / (x - sp.I * y),
+             sp.cos(th - x) / (sp.sin(x - th) * y + y), (u - v) / (v - u) + sp.Rational(2, 3),
+             ((s / E + c / E ** 2) / E + x / E ** 3) * E ** 2 - s / E ** 2 + 1 / (E * (x + 1)) - y / (x + 1)]
+    for e in exprs:
+        assert cancel(e) == sp.cancel(e), e

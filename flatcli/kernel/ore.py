@@ -30,6 +30,7 @@ import sympy
 from . import deadline
 from .generic import GenericOracle
 from .opcount import ops
+from .ore_cancel import cancel
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
@@ -113,7 +114,7 @@ def _normal_form(e: sympy.Expr) -> sympy.Expr:
     if e.has(sympy.tan):
         e = e.replace(sympy.tan, lambda a: sympy.sin(a) / sympy.cos(a))
     try:
-        e = sympy.cancel(e)
+        e = cancel(e)
     except (sympy.PolynomialError, TypeError, ValueError):  # pragma: no cover - defensive
         return e
     sq = {p.base.args[0] for p in e.atoms(sympy.Pow)
@@ -126,7 +127,7 @@ def _normal_form(e: sympy.Expr) -> sympy.Expr:
             s, c = sympy.sin(a), sympy.cos(a)
             num = _reduce_pythagoras(num, s, c)
             den = _reduce_pythagoras(den, s, c)
-        out = sympy.cancel(num / den)
+        out = cancel(num / den)
     except (sympy.PolynomialError, TypeError, ValueError):  # pragma: no cover - defensive
         return e
     return out if ops(out) <= ops(e) else e

@@ -1,0 +1,156 @@
+"""``sympy.cancel`` of the coefficients of K[d/dt], computed in the polynomial ring of their generators.
+
+:func:`flatcli.kernel.ore.normalize` (the cosmetic size reduction of the coefficients of the Ore
+algebra, Antritter-Lévine 2008 eq. 21, Lévine 2011 Appendix A; never a zero decision) cancels
+every coefficient it is handed, and the Smith test's size bounds (``ops`` of the coefficients,
+the work budget) are read on the cancelled expressions.  :func:`cancel` returns the very
+expression ``sympy.cancel`` returns, so every bound, charge and report stays the same, and hands
+to ``sympy.cancel`` whatever it cannot prove it treats the same way.  ``sympy.cancel`` spends most
+of its time in two rewriting passes over the whole expression (``signsimp``, ``factor_terms``)
+and in expanding p and q built as products of every distinct denominator; here p/q is built in
+Q[generators] directly, each subexpression once, with the least common multiple of the
+denominators of a sum (issue 15 item 1: sympy.cancel was ~43 % of a Smith job).
+"""
+from __future__ import annotations
+
+from typing import Dict, Tuple
+
+import sympy
+from sympy.polys.domains import QQ
+from sympy.polys.orderings import lex
+from sympy.polys.rings import PolyRing, sring
+
+MEMO_SIZE = 100000        # entries of each memo below before it is cleared (bounded memory)
+
+_STABLE: Dict[sympy.Expr, bool] = {}     # generator -> sympy.cancel treats it as an atom it leaves unchanged
+_RINGS: Dict[frozenset, PolyRing] = {}   # generator set -> Q[generators] in sympy's generator order
+
+
+def cancel(e: sympy.Expr) -> sympy.Expr:
+    """``sympy.cancel(e)``: the same expression, computed in Q[generators].
+
+    ``sympy.cancel`` rewrites ``e`` (``signsimp``, ``factor_terms``: neither changes the rational
+    function outside function arguments), takes p/q (``as_numer_denom``), converts both into
+    polynomials of their generators (``sring``, generators in ``_sort_gens`` order, a key of each
+    generator alone) and reduces them to lowest terms (``PolyElement.cancel``: coprime integer
+    polynomials, the denominator's leading coefficient positive), i.e. one result per rational
+    function and generator order.  Here the same rational function is built directly in
+    Q[generators] and reduced by the same ``PolyElement.cancel``; extra generators (the symbols
+    inside function arguments) do not move the relative order of the others nor the leading terms.
+    Used only when every power has an integer exponent, there is no float, I or number symbol,
+    and every function application is a generator that ``sympy.cancel`` leaves unchanged, that is
+    its own base (``as_base_exp``: exp(2x) is exp(x)**2 to ``sring``) and has no denominator
+    (:func:`_plain_generators`); anything else goes to ``sympy.cancel``."""
+    if not _plain_generators(e):
+        return sympy.cancel(e)
+    gens = frozenset(e.atoms(sympy.Symbol) | e.atoms(sympy.Function))
+    if not gens:
+        return sympy.cancel(e)
+    ring = _ring_of(gens)
+    try:
+        num, den = _fraction_in(ring, e, {g: i for i, g in enumerate(ring.symbols)}, {})
+    except _NotPolynomial:
+        return sympy.cancel(e)
+    if not den:
+        return sympy.cancel(e)          # a zero denominator: sympy's own answer (zoo, nan)
+    p, q = num.cancel(den)
+    return p.as_expr() / q.as_expr()
+
+
+def _ring_of(gens: frozenset) -> PolyRing:
+    """Q[gens] with the generators in ``sring``'s order (the order decides which term leads, hence
+    the sign that the reduction to lowest terms gives the denominator)."""
+    hit = _RINGS.get(gens)
+    if hit is None:
+        if len(_RINGS) > MEMO_SIZE:
+            _RINGS.clear()
+        order = sring(sympy.Add(*gens))[0].symbols
+        hit = _RINGS[gens] = PolyRing(order, QQ, lex)
+    return hit
+
+
+class _NotPolynomial(Exception):
+    """A subexpression that is not a sum, product, integer power, rational or generator."""
+
+
+def _fraction_in(ring: PolyRing, e: sympy.Expr, index: Dict[sympy.Expr, int], memo: Dict) -> Tuple:
+    """(numerator, denominator) of ``e`` in ``ring`` (Q[generators]; not reduced, but the
+    denominator of a sum is the lcm of its terms' denominators: a product of every distinct
+    denominator grows with the nesting of the sums, the pendulum of Lévine 2011 §5.3)."""
+    hit = memo.get(e)
+    if hit is not None:
+        return hit
+    one = ring.one
+    if e.is_Rational:
+        out = (ring.ground_new(QQ(int(e.p), int(e.q))), one)
+    elif e in index:
+        out = (ring.gens[index[e]], one)
+    elif e.is_Add:
+        out = _sum_in(ring, e, index, memo)
+    elif e.is_Mul:
+        n, d = one, one
+        for a in e.args:
+            n2, d2 = _fraction_in(ring, a, index, memo)
+            n, d = n * n2, d * d2
+        out = (n, d)
+    elif e.is_Pow and e.exp.is_Integer:
+        n, d = _fraction_in(ring, e.base, index, memo)
+        k = int(e.exp)
+        out = (n ** k, d ** k) if k >= 0 else (d ** -k, n ** -k)
+    else:
+        raise _NotPolynomial(type(e).__name__)
+    memo[e] = out
+    return out
+
+
+def _sum_in(ring: PolyRing, e: sympy.Expr, index: Dict[sympy.Expr, int], memo: Dict) -> Tuple:
+    """(numerator, denominator) of a sum: terms grouped by denominator, then brought to the lcm of
+    the distinct denominators (a gcd per distinct denominator)."""
+    groups: Dict = {}
+    for a in e.args:
+        n, d = _fraction_in(ring, a, index, memo)
+        groups[d] = groups[d] + n if d in groups else n
+    dens = list(groups)
+    lcm = dens[0]
+    for d in dens[1:]:
+        if d != lcm:
+            lcm = lcm * d.exquo(lcm.gcd(d)) if not d.is_ground else lcm * d
+    num = ring.zero
+    for d in dens:
+        num += groups[d] * (lcm.exquo(d) if d != lcm else ring.one)
+    return num, lcm
+
+
+def _plain_generators(e: sympy.Expr) -> bool:
+    """Whether ``e``'s only non-polynomial parts are function applications that ``sympy.cancel``
+    takes as generators and returns unchanged (no radicals, no symbolic exponents, no Piecewise,
+    no exp), with rational coefficients only (no floats, no I, no pi or E: other domains or
+    generators)."""
+    if e.has(sympy.Float, sympy.I, sympy.pi, sympy.E, sympy.exp):
+        return False
+    for p in e.atoms(sympy.Pow):
+        if not p.exp.is_Integer:
+            return False
+    for g in e.atoms(sympy.Function):
+        hit = _STABLE.get(g)
+        if hit is None:
+            if len(_STABLE) > MEMO_SIZE:
+                _STABLE.clear()
+            hit = _STABLE[g] = _stable(g)
+        if not hit:
+            return False
+    return True
+
+
+def _stable(g: sympy.Expr) -> bool:
+    """Whether ``sympy.cancel`` takes the function application ``g`` as one generator it leaves as
+    it is: no Piecewise, integer powers only inside, its own base, no denominator, and
+    ``sympy.cancel(g) == g`` (the rewriting passes also rewrite arguments: sin(2*x + 2*y) becomes
+    sin(2*(x + y)), another generator)."""
+    if g.has(sympy.Piecewise, sympy.Float, sympy.I):
+        return False
+    if any(not p.exp.is_Integer for p in g.atoms(sympy.Pow)):
+        return False
+    if g.as_base_exp() != (g, 1) or g.as_numer_denom() != (g, sympy.S.One):
+        return False
+    return sympy.cancel(g) == g
