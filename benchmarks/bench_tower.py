@@ -9,10 +9,10 @@ c·sqrt(1 + x_j²), c·x_k·exp(−x_j), c·log x_j, c·sqrt x_j, c·exp(x_j x_k
 c·x_k·atan x_j, and pairs of dependent atoms c·(atan x_j + c'·atan(1/x_j)),
 c·(atan x_j + atan x_k + c'·atan((x_j + x_k)/(1 − x_j x_k))), c·(log(x_j²) + c'·log x_j),
 c·sqrt(x_j)·sqrt(x_j x_k), c·(exp(x_j)·exp(2 x_j) + c'·x_k·exp(x_j)), cube roots c·(1 + x_j²)^(1/3) and
-c·(x_j x_k)^(2/3), and exponentials of atans c·exp(±atan x_j), c·x_k·exp(atan(x_j)/2) (j, k ≤ i; issue 19
-item 2, 3; a square root of a non-square constant, sqrt(3)·x_j, is exact in the oracle, GF(p²), but
-the certificate's series refuses it and the symbolic certificate of such a system with exp/atan terms
-takes minutes: not a term here): strict-feedback form, flat with flat output x1
+c·(x_j x_k)^(2/3), exponentials of atans c·exp(±atan x_j), c·x_k·exp(atan(x_j)/2), and roots of constants
+that are not residues mod p (exact in GF(p⁶), kernel/extension.py; the certificate's series in GF(p^L),
+kernel/series_ext.py): c·sqrt(3)·x_j, c·sqrt(7)·x_j·x_k, c·5^(1/3)·x_j, c·5^(2/3)·atan x_j and
+c·sqrt(3)·(1 + x_j²)^(1/3) (j, k ≤ i; issue 19 items 1-3): strict-feedback form, flat with flat output x1
 (Krstic-Kanellakopoulos-Kokotovic 1995, Ch. 2: backstepping; the output x1 has relative degree
 n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ n − 2: the input
 distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
@@ -37,7 +37,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod",
-         "xatan", "atanrecip", "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan"]
+         "xatan", "atanrecip", "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan",
+         "sqrt3", "sqrt7", "cbrt5", "cbrt25atan", "sqrt3cbrt"]
 ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod", "xatan", "atanrecip",
               "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan")
 #: terms that bring dependent atoms into one system (kernel/tower_args.py merges them)
@@ -58,7 +59,8 @@ def term(rng: random.Random, kind: str, i: int) -> str:
             "logsq": f"(log({x}**2) + {c2}*log({x}))", "sqrtprod": f"sqrt({x})*sqrt({x}*{y})",
             "expsq": f"exp({x})*exp(2*{x}) + {c2}*{y}*exp({x})", "cbrt": f"(1 + {x}**2)**(1/3)",
             "cbrtprod": f"({x}*{y})**(2/3)", "expatan": f"exp({rng.choice(['', '-'])}atan({x}))",
-            "xexpatan": f"{y}*exp(atan({x})/2)"}[kind]
+            "xexpatan": f"{y}*exp(atan({x})/2)", "sqrt3": f"sqrt(3)*{x}", "sqrt7": f"sqrt(7)*{x}*{y}",
+            "cbrt5": f"5**(1/3)*{x}", "cbrt25atan": f"5**(2/3)*atan({x})", "sqrt3cbrt": f"sqrt(3)*(1 + {x}**2)**(1/3)"}[kind]
     return f"{c}*{body}"
 
 

@@ -331,8 +331,8 @@ NON_SQUARES = st.sampled_from([3, 6, 7, 11, 12, 15, 17, 27])
 
 @settings(max_examples=20, deadline=None)
 @given(NON_SQUARES, SMALL, SMALL)
-def test_square_roots_of_non_square_constants_are_exact_in_gf_p2(c, a, b):
-    """√c for a non-square c mod p ((3/p) = −1: p ≡ 1 mod 3, p ≡ 3 mod 4) is i·√(−c) in GF(p)[i]: the
+def test_square_roots_of_non_square_constants_are_exact_in_gf_p6(c, a, b):
+    """√c for a non-square c mod p ((3/p) = −1: p ≡ 1 mod 3, p ≡ 3 mod 4) is read in GF(p⁶): the
     identities of Q(√c) hold, exactly, and a perturbed one does not."""
     r = sp.sqrt(c)
     assert pow(c, (PRIME - 1) // 2, PRIME) != 1
@@ -344,20 +344,23 @@ def test_square_roots_of_non_square_constants_are_exact_in_gf_p2(c, a, b):
     assert not exact_zero(sp.sqrt(x + a) - r)
 
 
-def test_gf_p2_values_and_ranks():
-    """ModP2 is a field (inverse, powers), the matrices with √3 have their rank over Q(√3)(x), and
-    neither the ring nor GF(p) takes √3 (NeedsExtension: the caller reads GF(p²))."""
-    from flatcli.kernel.modular import ModP2, evaluate_ext
+def test_gf_p6_values_and_ranks():
+    """ModPk is a field (inverse, powers), the matrices with √3 have their rank over Q(√3)(x), GF(p)
+    does not take √3 (NeedsExtension: the caller reads GF(p⁶)), and the ring reads it in GF(p⁶)."""
+    from flatcli.kernel.extension import ModPk
+    from flatcli.kernel.modular import evaluate_ext
     from flatcli.kernel.tower import NeedsExtension
-    z = ModP2(5, 7)
+    z = ModPk((5, 7, 0, 2))
     assert z * z.inverse() == 1 and z ** -3 * z ** 3 == 1 and (z / 3) * 3 == z and z - z == 0
-    assert ModP2(0, 1) ** 2 == -1
+    assert ModPk((0, 1)) ** 6 == 37
     r3 = sp.sqrt(3)
     pt = GenericPoint(0, 0)
     assert evaluate_ext(r3, pt) ** 2 == 3 and evaluate_ext(r3 * sp.sqrt(7) - sp.sqrt(21), pt) == 0
     with pytest.raises(NeedsExtension):
         evaluate_mod(r3 * x, pt)
-    assert try_ring((x,), [r3 * x]) is None
+    R = try_ring((x,), [r3 * x])            # the ring's values of √3 are in GF(p⁶), ρ² = 3 at the point
+    assert R.value_mod(R.convert(r3 * x) ** 2 - 3 * R.convert(x) ** 2, pt) == 0
+    assert R.value_mod(R.convert(r3 * x), pt) == evaluate_ext(r3 * x, pt) != 0
     o = GenericOracle(seed=0)
     assert o.rank([[r3 * x, 3 * y], [y, r3 * y ** 2 / x]]) == 1
     assert o.rank([[r3 * x, 3 * y], [y, r3 * y / x]]) == 2

@@ -16,8 +16,11 @@ dy^(k+1) = L dy^(k) (:mod:`flatcli.kernel.reduced_jets`: the same spans, O(n²) 
 strict-feedback chain), at a point not generic for it from the gradients of truncated
 Taylor series of dual numbers (:mod:`flatcli.kernel.sparse_series`,
 :mod:`flatcli.kernel.series`): no symbolic derivative of y is built, so high orders K
-cost polynomial time.  Expressions outside the series evaluator fall back to sympy
-derivatives with ranks decided by the generic oracle.  Condition (b) is read as
+cost polynomial time.  A model with roots of constants that are not residues mod p (√3, 5^(1/3))
+is read in GF(p^L), the smallest subfield of GF(p⁶) holding them (:mod:`flatcli.kernel.series_ext`:
+L rows over GF(p) per row, every rank divided by L; the same K + 1 margin and points).
+Expressions outside the series evaluator fall back to sympy derivatives with ranks decided by
+the generic oracle.  Condition (b) is read as
 rank J_K = (n + m) + rank of J_K without the columns of dx, du (the unit rows eliminate
 those columns).
 """
@@ -33,6 +36,7 @@ from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
 from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
 from ..kernel.reduced_jets import DegeneratePoint, JetPlan, reduced_jet_rows
+from ..kernel.series_ext import ExtSeriesEval, model_degree
 from ..kernel.sparse_series import SparseEchelon, SparseTaylor, sparse_row
 from ..model import split_jet
 from ..kernel.deadline import check as check_deadline, phase
@@ -118,12 +122,17 @@ def _lower_order(system: ExplicitSystem) -> int:
 
 
 def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, order: int, depth: int,
-                 plan: Optional[JetPlan] = None):
+                 plan: Optional[JetPlan] = None, degree: int = 1):
     """(coordinates, rows[k] for k = 0..order+1) at one point, with span(rows[0..K]) the span of
     dy, ..., dy^(K) at the point: the reduced cotangent recursion (:mod:`flatcli.kernel.reduced_jets`,
     a sparse basis of these spans: O(n²) for a chain) where the expressions are rational; at a
     point that is not generic (or singular) for it, the gradients themselves by the sparse Taylor
-    mode, else by SeriesEval (the same values at the same point, so the same ranks)."""
+    mode, else by SeriesEval (the same values at the same point, so the same ranks).  A model
+    whose constants lie in GF(p^L), ``degree`` L > 1 (√3: kernel/extension.py), is read by
+    :class:`~flatcli.kernel.series_ext.ExtSeriesEval`: L rows over GF(p) per row over GF(p^L)."""
+    if degree > 1:
+        ev = ExtSeriesEval(system, point, order + 1, depth, degree)
+        return ev.coords, [[sparse_row(r) for r in level] for level in ev.jet_rows(outputs)]
     if plan is not None and plan.rational is not False:
         try:
             return reduced_jet_rows(system, outputs, point, order + 1, depth, plan)
@@ -139,8 +148,10 @@ def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, o
     return ev.coords, [[sparse_row(r) for r in level] for level in ev.jet_rows(outputs)]
 
 
-def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, order: int):
-    """Per regular point: (coordinates, rows[k], k = 0..order+1, spanning the gradients of y^(k))."""
+def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, order: int,
+                 degree: int = 1):
+    """Per regular point: (coordinates, rows[k], k = 0..order+1, spanning the gradients of y^(k),
+    the degree L of the field GF(p^L) of the rows: L rows over GF(p) per row over GF(p^L))."""
     depth = input_order(outputs, system) + order + 2
     plan = JetPlan(system, outputs)             # the partial derivatives, once for all points
     per_point = []
@@ -149,7 +160,7 @@ def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: 
         point = oracle.point(idx)
         idx += 1
         try:
-            per_point.append(_jet_rows_at(system, outputs, point, order, depth, plan))
+            per_point.append(_jet_rows_at(system, outputs, point, order, depth, plan, degree) + (degree,))
         except (SingularPoint, ZeroDivisionError):
             continue
     return per_point
@@ -159,10 +170,12 @@ class _Ranks:
     """The echelons of one point: of J_K, and of J_K restricted to the columns after dx, du.
     Appending the unit rows dx, du to J_K gives rank (n + m) + rank(J_K restricted to the other
     columns) (the units eliminate the first n + m columns), so condition (b) is
-    rank J_K = (n + m) + that rank: no copy of the echelon and no n + m reductions per K."""
+    rank J_K = (n + m) + that rank: no copy of the echelon and no n + m reductions per K.
+    Rows over GF(p^L) come as L rows over GF(p) (kernel/series_ext.py: coordinate c in the columns
+    c·L .. c·L + L − 1): the ranks over GF(p) are divided by L."""
 
-    def __init__(self, units: int):
-        self.units = units
+    def __init__(self, units: int, degree: int = 1):
+        self.units, self.degree = units * degree, degree
         self.full, self.rest = SparseEchelon(), SparseEchelon()
 
     def add(self, row) -> None:
@@ -173,9 +186,14 @@ class _Ranks:
             self.rest.add(rest)
 
     @property
+    def rank(self) -> int:
+        """rank J_K (over the field of the rows)."""
+        return self.full.rank // self.degree
+
+    @property
     def rank_with_units(self) -> int:
         """rank(J_K with dx, du appended)."""
-        return self.units + self.rest.rank
+        return (self.units + self.rest.rank) // self.degree
 
 
 def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle,
@@ -193,26 +211,29 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
     lower = _lower_order(system)
     order = min(max_order, lower + 2)
     start = lower
+    degree = model_degree(list(system.f) + list(outputs))      # GF(p^L) of the constants
+    if degree is None:
+        raise NoSeries("a root of a constant outside GF(p^6)")
     while True:
-        per_point = _series_rows(system, outputs, oracle, order)
+        per_point = _series_rows(system, outputs, oracle, order, degree)
         if not per_point:
             return _no_regular_point(oracle.max_tries)
         coords0 = per_point[0][0]
         echelons = []
-        for _, rows in per_point:
-            ech = _Ranks(len(system.states) + m)              # dx, du: the first columns
+        for _, rows, degree in per_point:
+            ech = _Ranks(len(system.states) + m, degree)      # dx, du: the first columns
             for k in range(start + 1):
                 for r in rows[k]:
                     ech.add(r)
             echelons.append(ech)
         for K in range(start, order + 1):
             check_deadline()
-            rJ = max(e.full.rank for e in echelons)
+            rJ = max(e.rank for e in echelons)
             rJE = max(e.rank_with_units for e in echelons)
-            for ech, (_, rows) in zip(echelons, per_point):
+            for ech, (_, rows, _) in zip(echelons, per_point):
                 for r in rows[K + 1]:
                     ech.add(r)
-            rN = max(e.full.rank for e in echelons)     # rank of J_K + level K+1 = J_{K+1}
+            rN = max(e.rank for e in echelons)          # rank of J_K + level K+1 = J_{K+1}
             if rJ < m * (K + 1):
                 return _dependent(K, rJ, m)
             if rJE != rJ:
@@ -223,12 +244,16 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
             return Certificate(True, K, f"dx and du lie in the span of dy, ..., dy^({K})", {
                 "rank": rJ, "rank_next_order": rN,
                 "coordinates": [c.name for c in coords0[:len(system.states) + m * (s0 + K + 2)]],
-                "seed": oracle.seed, "points": oracle.points, "method": "taylor series in GF(2^61-1)",
+                "seed": oracle.seed, "points": oracle.points, "method": _series_method(per_point[0][2]),
                 "statement": _statement(K, rJ)})
         if order >= max_order:
             return order_bound_reached(max_order)
         start = order + 1
         order = min(max_order, order + max(2, order // 2))     # geometric growth, small steps first
+
+
+def _series_method(degree: int) -> str:
+    return "taylor series in GF(2^61-1)" if degree == 1 else f"taylor series in GF((2^61-1)^{degree})"
 
 
 @dataclass(frozen=True)

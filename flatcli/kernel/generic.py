@@ -14,8 +14,9 @@ elementary atoms log, atan and radicals are generators of the differential-field
 tower of :mod:`flatcli.kernel.tower` (issue 19), exact as well; over Q, where they
 have no value, a matrix is read at the reduction mod p of the same rational point
 (:class:`ReducedPoint`, values :class:`ModP`); a square root of a constant that is not a
-square mod p (√3) is read in GF(p²) (:class:`flatcli.kernel.modular.ModP2`).  Anything else
-(``sin(sin(q)²)``, ``pi/3`` in an argument, 5^(1/3)) makes the whole evaluation fall back to
+square mod p (√3) or a cube root of a non-cube (5^(1/3)) is read in GF(p⁶)
+(:mod:`flatcli.kernel.extension`).  Anything else (``sin(sin(q)²)``, ``pi/3`` in an argument,
+3^(1/4)) makes the whole evaluation fall back to
 60-digit floating point at a consistent real point, where "zero" means below 1e-40 relative to
 the inputs' scale, with the tower's branch convention (kernel/numeric_tower.py).
 
@@ -463,8 +464,8 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
 
 
 def _matrix_ext(entries, point: GenericPoint) -> PointMatrix:
-    """The matrix in GF(p²) (kernel/modular.py: √3 = i·√(−3)), exact, eliminated by the field
-    operations of :class:`~flatcli.kernel.modular.ModP2`; numeric where that fails too."""
+    """The matrix in GF(p⁶) (kernel/extension.py: √3, 5^(1/3)), exact, eliminated by the field
+    operations of :class:`~flatcli.kernel.extension.ModPk`; numeric where that fails too."""
     memo: dict = {}
     try:
         return PointMatrix([[evaluate_ext(x, point, memo) for x in row] for row in entries], True)

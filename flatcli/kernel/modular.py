@@ -14,9 +14,10 @@ from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
+from .extension import ModPk, constant_root
 from .tree_eval import TreeEvaluator
-from .tower import (PRIME, NeedsExtension, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod,
-                    constant_root_mod, log_mod, log_parts, power_mod, radical_parts, root_mod, split_log_terms)
+from .tower import (PRIME, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod,
+                    log_mod, log_parts, power_mod, radical_parts, root_mod, split_log_terms)
 
 if TYPE_CHECKING:          # annotations only: generic imports this module
     from .generic import GenericPoint
@@ -389,168 +390,72 @@ def _vg_mod(e, point, index, memo, values):
 
 
 # ----------------------------------------------------------------------------
-# GF(p²) = GF(p)[i] for square roots of constants that are not squares mod p (issue 19 item 1)
+# GF(p⁶) for roots of constants that are not residues mod p (issue 19 item 1, 2)
 #
-# √3 has no image in GF(p) (3 is not a square: p ≡ 1 mod 3, p ≡ 3 mod 4), but every element of
-# GF(p) is a square in GF(p²) = GF(p)[i], i² = −1 (−1 is not a square, as p ≡ 3 mod 4): for a
-# non-square c, −c is a square and √c = i·√(−c).  A ring homomorphism Q(√c_1, …)(x, tower) →
-# GF(p²) that is the evaluation of kernel/tower.py on every other generator is a valid embedding
-# for zero tests and ranks (Schwartz-Zippel holds over any field); only the matrices of models
-# with such a constant are read here (the GF(p) evaluators raise NeedsExtension first), so the hot
-# evaluators are unchanged.
+# √3 and 5^(1/3) have no image in GF(p) (3 is not a square, 5 not a cube mod p); they have one in
+# GF(p⁶) = GF(p)[τ], τ⁶ = 37 (kernel/extension.py: the consistent roots, the proof).  A ring
+# homomorphism Q(c_1^(1/q_1), …)(x, tower) → GF(p⁶) that is the evaluation of kernel/tower.py on
+# every other generator is a valid embedding for zero tests and ranks (Schwartz-Zippel holds over
+# any field); only the matrices of models with such a constant are read here (the GF(p) evaluators
+# raise NeedsExtension first), so the hot evaluators are unchanged.
 
 
-class ModP2:
-    """An element a + b·i of GF(p²) = GF(p)[i]: field operations with ints, Fractions, ModP2; ==, !=
-    and bool.  No order and no rational reconstruction (``numerator`` raises NotExact)."""
-    __slots__ = ("a", "b")
-
-    def __init__(self, a: int, b: int = 0):
-        self.a, self.b = a % PRIME, b % PRIME
-
-    @staticmethod
-    def lift(x) -> "ModP2":
-        """x as an element of GF(p²) (ints and Fractions by their residues)."""
-        if isinstance(x, ModP2):
-            return x
-        if isinstance(x, int):
-            return ModP2(x)
-        if isinstance(x, Fraction):
-            return ModP2(x.numerator * _inv(x.denominator))
-        raise TypeError(f"ModP2 and {type(x).__name__}")
-
-    def __add__(self, o):
-        o = ModP2.lift(o)
-        return ModP2(self.a + o.a, self.b + o.b)
-
-    __radd__ = __add__
-
-    def __sub__(self, o):
-        o = ModP2.lift(o)
-        return ModP2(self.a - o.a, self.b - o.b)
-
-    def __rsub__(self, o):
-        return ModP2.lift(o) - self
-
-    def __mul__(self, o):
-        o = ModP2.lift(o)
-        return ModP2(self.a * o.a - self.b * o.b, self.a * o.b + self.b * o.a)
-
-    __rmul__ = __mul__
-
-    def inverse(self) -> "ModP2":
-        """1/z = z̄/(a² + b²) (the norm a² + b² is 0 only for z = 0: −1 is not a square)."""
-        n = _inv(self.a * self.a + self.b * self.b)
-        return ModP2(self.a * n, -self.b * n)
-
-    def __truediv__(self, o):
-        return self * ModP2.lift(o).inverse()
-
-    def __rtruediv__(self, o):
-        return ModP2.lift(o) * self.inverse()
-
-    def __pow__(self, k: int):
-        z, out = (self if k >= 0 else self.inverse()), ModP2(1)
-        k = abs(k)
-        while k:
-            if k & 1:
-                out = out * z
-            z, k = z * z, k >> 1
-        return out
-
-    def __neg__(self):
-        return ModP2(-self.a, -self.b)
-
-    def __bool__(self):
-        return bool(self.a or self.b)
-
-    def __eq__(self, o):
-        try:
-            o = ModP2.lift(o)
-        except (TypeError, SingularPoint):
-            return NotImplemented
-        return self.a == o.a and self.b == o.b
-
-    def __hash__(self):
-        return hash((self.a, self.b))
-
-    @property
-    def numerator(self):
-        """No rational preimage is read from GF(p²): NotExact (callers fall back)."""
-        raise NotExact("a value in GF(p^2)")
-
-    denominator = numerator
-
-    def __repr__(self):
-        return f"ModP2({self.a}, {self.b})"
-
-
-def evaluate_ext(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] = None) -> ModP2:
-    """Value of ``expr`` in GF(p²) at ``point``: the GF(p) value of every atom, and square roots of
-    non-square constants as i·√(−c) (raises NotExact / SingularPoint)."""
+def evaluate_ext(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] = None) -> ModPk:
+    """Value of ``expr`` in GF(p⁶) at ``point``: the GF(p) value of every atom, and the roots of
+    constants that are not residues by kernel/extension.py (raises NotExact / SingularPoint)."""
     return ExtEvaluator(point, {} if memo is None else memo).value(sympy.sympify(expr))
 
 
 class ExtEvaluator(TreeEvaluator):
-    """The walk of :class:`flatcli.kernel.tree_eval.TreeEvaluator` in GF(p²) (see above): every atom
+    """The walk of :class:`flatcli.kernel.tree_eval.TreeEvaluator` in GF(p⁶) (see above): every atom
     but a constant radical by the GF(p) evaluator of the same point."""
     __slots__ = ()
 
-    def _mod(self, e) -> ModP2:
-        return ModP2(ModEvaluator(self.point, {}).value(e))
+    def _mod(self, e) -> ModPk:
+        return ModPk((ModEvaluator(self.point, {}).value(e),))
 
     def fraction(self, p: int, q: int):
         """p/q in GF(p)."""
-        return ModP2(p * _inv(q))
+        return ModPk((p * _inv(q),))
 
     def symbol(self, e):
         """The point's GF(p) value of a coordinate or parameter."""
-        return ModP2(self.point.value_mod(e))
+        return ModPk((self.point.value_mod(e),))
 
     def div(self, a, b):
-        """a / b in GF(p²)."""
-        return ModP2.lift(a) / b
+        """a / b in GF(p⁶)."""
+        return ModPk.lift(a) / b
 
     def exp_value(self, arg):
         """exp(arg): its GF(p) value (:func:`_exp_value_mod`)."""
-        return ModP2(_exp_value_mod(arg, self.point))
+        return ModPk((_exp_value_mod(arg, self.point),))
 
     def unit(self, arg):
         """(cos, sin) of arg: their GF(p) values."""
         c, s_ = _unit_complex_mod(arg, self.point)
-        return ModP2(c), ModP2(s_)
+        return ModPk((c,)), ModPk((s_,))
 
     def root(self, b, x):
-        """b**x over the factors of kernel/tower.py; c^(n/2) of a non-square prime c is (i·√(−c))^n."""
-        v = ModP2(1)
+        """b**x over the factors of kernel/tower.py; the root of a constant that is not a residue
+        by kernel/extension.py (:func:`~flatcli.kernel.extension.constant_root`)."""
+        v = ModPk((1,))
         for part in radical_parts(b, sympy.Rational(x), extension=True):
             if part[0] is None:
                 v = v * (-1) ** part[2]
                 continue
             kind, f, whole, q, r = part
             a = self.value(f)
-            if a.b:
+            if not a.in_base:
                 raise NotExact(f"a factor of {b} with a value outside GF(p)")
-            if a.a == 0:
+            if not a:
                 if whole < 0:
                     raise SingularPoint(f"division by zero in {b}**{x}")
-                return ModP2(0)
+                return ModPk()
             v = v * a ** whole
             if r:
-                v = v * self._constant_root(kind, int(f) if kind == "p" else a.a, q) ** r
+                v = v * (ModPk((root_mod(a.c[0], q),)) if kind == "f" else constant_root(int(f), q)) ** r
         self.point.tower().note("root", (b, int(x.q)))
         return v
-
-    @staticmethod
-    def _constant_root(kind: str, a: int, q: int) -> ModP2:
-        if kind == "f":
-            return ModP2(root_mod(a, q))
-        try:
-            return ModP2(constant_root_mod(a, q))
-        except NeedsExtension:
-            if q != 2:
-                raise NotExact(f"{q}-th root of {a}: neither in GF(p) nor in GF(p^2)") from None
-            return ModP2(0, root_mod(-a % PRIME, 2))          # (i·s)² = −s² = c
 
     def other(self, e):
         """log, atan, π, Abs, sign: their GF(p) values (the tower's generators and conventions)."""

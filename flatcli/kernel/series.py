@@ -6,7 +6,9 @@ reduced mod PRIME) the values of y, ẏ, …, y^(K) and their gradients with
 respect to the jet coordinates are the Taylor coefficients (times k!) of
 y(x(t), u(t)) along the solution with x(0) = x0 and u(t) = Σ u^(j) t^j / j!;
 x(t) comes from Picard iteration.  No symbolic derivative is ever built, so
-the cost grows polynomially with K where sympy's derivatives swell.
+the cost grows polynomially with K where sympy's derivatives swell.  The coefficient field enters
+through a few hooks (``_start``, ``_dinv``, ``_dconv``, ``_gradient_rows``, ...):
+:mod:`flatcli.kernel.series_ext` overrides them for GF(p^L) (roots of non-residue constants).
 """
 from __future__ import annotations
 
@@ -146,6 +148,28 @@ class SeriesEval:
             return self._with_value(self.scal(c, self._with_value(a, 0)), None)
         return [[c * x % p for x in ca] for ca in a]
 
+    # -- hooks of the coefficient field (GF(p) here; GF(p^L) in kernel/series_ext.py) ------
+    @staticmethod
+    def _value(d):
+        """The value (t = 0 part) of a dual number."""
+        return d[0]
+
+    def _start(self, v0, w, d, c: int = 1):
+        """The dual number with value v0 and gradient c·w·(gradient of d): the start of the series of
+        an atom whose derivative is w·d (exp, sin, cos, atan, log, radicals)."""
+        p = self.p
+        cw = c * w % p
+        return [v0] + [cw * x % p for x in d[1:]]
+
+    def _inverse_value(self, v):
+        """1/v for a value v (SingularPoint for 0)."""
+        return self.inv_int(v)
+
+    def _dinv(self, a0):
+        """1/a0 for a dual number: value 1/v, gradient −(gradient of a0)/v²."""
+        iv = self._inverse_value(a0[0])
+        return self._start(iv, iv * iv, a0, -1)
+
     def _constant_value(self, a):
         """The value of a series that is a constant (no gradient, no higher term), else None."""
         if a[0][0] is None or any(a[0][1:]) or any(any(c) for c in a[1:]):
@@ -189,9 +213,7 @@ class SeriesEval:
     def inv(self, a):
         """The series 1/a (SingularPoint when a(0) = 0)."""
         p, T = self.p, self.T
-        a0 = a[0]
-        iv = self.inv_int(a0[0])
-        b0 = [iv] + [(-g * iv % p) * iv % p for g in a0[1:]]
+        b0 = self._dinv(a[0])
         b = [b0]
         for k in range(1, T):
             acc = self._dconv([(1, a[j], b[k - j]) for j in range(1, k + 1)])
@@ -237,13 +259,9 @@ class SeriesEval:
 
     def sincos(self, g, arg: sympy.Expr):
         """Series of (sin g, cos g); the value at t = 0 from the unit-circle point of the argument."""
-        p, T = self.p, self.T
-        cs = self._circle(arg)
-        c0v, s0v = cs
-        grad = g[0][1:]
-        s0 = [s0v] + [c0v * x % p for x in grad]
-        c0 = [c0v] + [(-s0v) * x % p for x in grad]
-        S, C = [s0], [c0]
+        T = self.T
+        c0v, s0v = self._circle(arg)
+        S, C = [self._start(s0v, c0v, g[0])], [self._start(c0v, s0v, g[0], -1)]
         for k in range(1, T):
             ik = self.inv_int(k)
             S.append(self._dconv([(j * ik, g[j], C[k - j]) for j in range(1, k + 1)]))
@@ -256,8 +274,8 @@ class SeriesEval:
 
     def _exp_series(self, g, e0v: int):
         """Series of E with E(0) = e0v and E' = g'·E (exp g, or b^r with g = r·log b)."""
-        p, T = self.p, self.T
-        E = [[e0v] + [e0v * x % p for x in g[0][1:]]]
+        T = self.T
+        E = [self._start(e0v, e0v, g[0])]
         for k in range(1, T):
             ik = self.inv_int(k)
             E.append(self._dconv([(j * ik, g[j], E[k - j]) for j in range(1, k + 1)]))
@@ -265,9 +283,8 @@ class SeriesEval:
 
     def atan(self, a, arg: sympy.Expr):
         """Series of atan a: the value at t = 0 from the tower (kernel/tower.py), then ∫ a'/(1 + a²)."""
-        p = self.p
         w = self.inv(self.add(self.const(1), self.mul(a, a)))
-        c0 = [self._generic_value(sympy.atan(arg))] + [g * w[0][0] % p for g in a[0][1:]]
+        c0 = self._start(self._generic_value(sympy.atan(arg)), self._value(w[0]), a[0])
         return self.integ(self.mul(self.deriv(a), w), c0)
 
     def radical(self, b, base: sympy.Expr, x: sympy.Rational):
@@ -275,8 +292,7 @@ class SeriesEval:
         p = self.p
         r = int(x.p) * self.inv_int(int(x.q)) % p
         ib = self.inv(b)
-        h = self.integ(self.scal(r, self.mul(self.deriv(b), ib)),
-                       [0] + [r * g * ib[0][0] % p for g in b[0][1:]])
+        h = self.integ(self.scal(r, self.mul(self.deriv(b), ib)), self._start(0, self._value(ib[0]), b[0], r))
         return self._exp_series(h, self._generic_value(sympy.Pow(base, x)))
 
     def _circle(self, arg):
@@ -326,13 +342,12 @@ class SeriesEval:
         """Series of log f: the value at t = 0 from the tower (kernel/tower.py), or unknown (None)
         where the tower has no exact value; gradient df/f, then ∫ f'/f."""
         try:
-            v0 = evaluate_mod(sympy.log(arg), self.pt) % self.p
-        except NotExact:
+            v0 = self._generic_value(sympy.log(arg))
+        except NoSeries:
             if not self.unknown_constants:
-                raise NoSeries("log") from None
+                raise
             v0 = None
-        iv = self.inv_int(f[0][0])
-        c0 = [v0] + [g * iv % self.p for g in f[0][1:]]
+        c0 = self._start(v0, self._inverse_value(self._value(f[0])), f[0])
         return self.integ(self.mul(self.deriv(f), self.inv(f)), c0)
 
     def _known(self, v):
@@ -451,8 +466,12 @@ class SeriesEval:
         rows = []
         fact = 1
         for k in range(self.T):
-            rows.append([[g * fact % self.p for g in ser[k][1:]] for ser in series])
+            rows.append([r for ser in series for r in self._gradient_rows(ser[k], fact)])
             fact *= (k + 1)
         return rows
+
+    def _gradient_rows(self, d, fact: int) -> List[List[int]]:
+        """The rows that span (over GF(p)) the gradient of d times ``fact``: the gradient itself."""
+        return [[g * fact % self.p for g in d[1:]]]
 
 

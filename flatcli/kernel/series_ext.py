@@ -1,0 +1,186 @@
+"""The certificate's Taylor series in GF(p^L) for models with roots of non-residue constants (issue 19).
+
+:class:`~flatcli.kernel.series.SeriesEval` computes the gradients of y, ẏ, …, y^(K) along a
+generic trajectory in GF(p).  A model with √3, √7 or 5^(1/3) (constants that are not residues
+mod p) has no image in GF(p); its field Q(c^(1/q), …)(x, tower) embeds into GF(p⁶)
+(kernel/extension.py), and its values lie in the smallest subfield GF(p^L) that holds its
+constants (L = 2 for square roots, 3 for cube roots).  :class:`ExtSeriesEval` is SeriesEval with
+coefficients in GF(p^L) = GF(p)[β]/(β^L − g):
+
+* a dual number is L GF(p) dual numbers laid end to end (component l: the coordinate on β^l), so the
+  GF(p)-linear operations of SeriesEval (sums, integer multiples, d/dt, ∫) run unchanged and
+  only products, inverses and the starts of the atoms' series are computed here;
+* the values at t = 0 are those of the oracle at the same point: GF(p) where the expression has one
+  (kernel/modular.py: evaluate_mod), else GF(p⁶) (evaluate_ext), so every decision at the point
+  reads one ring homomorphism of the model's field;
+* a gradient row v = Σ β^l v_l (v_l ∈ GF(p)^N) is handed to the certificate as the L rows β^j·v
+  over GF(p), coordinate c of component l in column c·L + l: their GF(p)-span is the GF(p^L)-span
+  of v, so every rank over GF(p) is L times the rank over GF(p^L), which is the rank over the
+  model's field at the point (a rank does not change under a field extension), and the unit rows
+  dx, du of condition (b) are the columns c·L + l of the first n + m coordinates.
+
+The certificate (checks/certificate.py) divides the ranks by L: its statement, the K + 1 margin and
+the number of points are those of the GF(p) series (DESIGN §2.5).  Schwartz-Zippel over GF(p^L)
+bounds the chance that a point is not generic by degree/p^L ≤ degree/p.
+"""
+from __future__ import annotations
+
+from typing import List, Optional, Sequence
+
+import sympy
+
+from .extension import G, constant_root, coords_inverse, coords_mul, subfield_degree, to_subfield
+from .modular import evaluate_ext, evaluate_mod
+from .series import NoSeries, SeriesEval
+from .tower import NeedsExtension, NotExact, radical_parts
+
+
+def model_degree(exprs: Sequence[sympy.Expr], strict: bool = False) -> Optional[int]:
+    """The degree L of the smallest subfield GF(p^L) ⊂ GF(p⁶) holding the constant roots of the
+    expressions (1: GF(p) will do), or None when a root of a non-residue has no image in GF(p⁶)
+    (``strict``: NotExact then)."""
+    roots = []
+    for e in exprs:
+        for a in sympy.sympify(e).atoms(sympy.Pow):
+            b, x = a.args
+            if not x.is_Rational or x.is_Integer or b == sympy.E:
+                continue
+            try:
+                parts = radical_parts(b, x, extension=True)
+            except NotExact:
+                continue                    # not a radical of the tower: the series refuses it itself
+            for part in parts:
+                if part[0] == "p" and part[4]:
+                    try:
+                        roots.append(constant_root(int(part[1]), part[3]))
+                    except NotExact:
+                        if strict:
+                            raise
+                        return None
+    return subfield_degree(roots)
+
+
+class ExtSeriesEval(SeriesEval):
+    """SeriesEval in GF(p^L) (module docstring); ``degree`` is L (2, 3 or 6)."""
+
+    def __init__(self, system, point, order: int, jet_depth: int, degree: int, unknown_constants: bool = True):
+        super().__init__(system, point, order, jet_depth, unknown_constants=unknown_constants)
+        self.L = degree
+        self.M = self.N + 1                 # the length of one component
+
+    # -- the layout: L components of length M ------------------------------------------------
+    def _zero(self):
+        return [0] * (self.L * self.M)
+
+    def _parts(self, d):
+        """[(l, component l of the dual number d)] for the non-zero components."""
+        M = self.M
+        out = []
+        for l in range(self.L):
+            seg = d[l * M:(l + 1) * M]
+            if any(seg):
+                out.append((l, seg))
+        return out
+
+    def _coords(self, v) -> tuple:
+        """A value (int or coordinates) as L coordinates mod p."""
+        if isinstance(v, int):
+            return (v % self.p,) + (0,) * (self.L - 1)
+        return tuple(x % self.p for x in v)
+
+    def const(self, v):
+        """The series of a constant value (an int of GF(p) or coordinates in GF(p^L))."""
+        s = [self._zero() for _ in range(self.T)]
+        for l, x in enumerate(self._coords(v)):
+            s[0][l * self.M] = x
+        return s
+
+    def _value(self, d):
+        if d[0] is None:
+            return None
+        return tuple(d[l * self.M] for l in range(self.L))
+
+    def _start(self, v0, w, d, c: int = 1):
+        """Value v0, gradient c·w·(gradient of d), in GF(p^L)."""
+        M, p = self.M, self.p
+        grad = list(d)
+        for l in range(self.L):
+            grad[l * M] = 0
+        out = self._dmul(self._dual(c * x for x in self._coords(w)), grad)
+        if v0 is None:
+            out[0] = None
+            return out
+        for l, x in enumerate(self._coords(v0)):
+            out[l * M] = x % p
+        return out
+
+    def _dual(self, coords):
+        d = self._zero()
+        for l, x in enumerate(coords):
+            d[l * self.M] = x % self.p
+        return d
+
+    def _inverse_value(self, v):
+        return coords_inverse(self._coords(v), self.L, G)
+
+    def _dinv(self, a0):
+        iv = self._inverse_value(self._value(a0))
+        return self._start(iv, coords_mul(iv, iv, self.L, G), a0, -1)
+
+    # -- products --------------------------------------------------------------------------------
+    def _dmul(self, x, y):
+        return self._dconv([(1, x, y)])
+
+    def _dconv(self, terms):
+        """Σ c·(x ⊙ y) in GF(p^L) (β^L = g), reduced once at the end."""
+        L, N, p = self.L, self.N, self.p
+        vals = [0] * L
+        grads = [[0] * N for _ in range(L)]
+        for c, x, y in terms:
+            py = self._parts(y)
+            if not py:
+                continue
+            for i, X in self._parts(x):
+                for j, Y in py:
+                    l = i + j
+                    w = c * G if l >= L else c
+                    l %= L
+                    a0, b0 = w * X[0], w * Y[0]
+                    vals[l] += a0 * Y[0]
+                    grads[l] = [u + a0 * yg + b0 * xg for u, xg, yg in zip(grads[l], X[1:], Y[1:])]
+        out = []
+        for l in range(L):
+            out.append(vals[l] % p)
+            out.extend(u % p for u in grads[l])
+        return out
+
+    # -- values at the point -------------------------------------------------------------------
+    def _generic_value(self, e):
+        """The value at t = 0: GF(p) where the oracle has one, else GF(p⁶) in the model's subfield."""
+        try:
+            return evaluate_mod(e, self.pt) % self.p
+        except NeedsExtension:
+            pass
+        except NotExact as exc:
+            raise NoSeries(str(exc)) from None
+        try:
+            return to_subfield(evaluate_ext(e, self.pt), self.L)
+        except NotExact as exc:
+            raise NoSeries(str(exc)) from None
+
+    def _gradient_rows(self, d, fact: int) -> List[List[int]]:
+        """The L rows β^j·v, j < L, over GF(p) of the gradient v of d (module docstring)."""
+        L, M, N, p = self.L, self.M, self.N, self.p
+        comps = [[g * fact % p for g in d[l * M + 1:(l + 1) * M]] for l in range(L)]
+        rows = []
+        for j in range(L):
+            row = [0] * (N * L)
+            for l, v in enumerate(comps):
+                m = l + j
+                w = G if m >= L else 1
+                m %= L
+                for col, x in enumerate(v):
+                    if x:
+                        row[col * L + m] = w * x % p
+            rows.append(row)
+        return rows
