@@ -43,9 +43,24 @@ def velocity_input_systems(system: ExplicitSystem, oracle: GenericOracle
     rhs = list(system.f)
     depends = [i for i, e in enumerate(rhs) if sympy.sympify(e).free_symbols & set(inputs)]
     for subset in itertools.islice(itertools.combinations(depends, system.m), VELOCITY_SUBSETS_UP_TO):
+        if _scaled_inputs(system, subset):
+            continue
         out = _velocity_system(system, subset, oracle)
         if out is not None:
             yield out
+
+
+def _scaled_inputs(system: ExplicitSystem, subset: Sequence[int]) -> bool:
+    """Whether f_(i_j) = c_j u_j with nonzero constants c_j, in the inputs' order (the velocities of the
+    states I are the inputs already, as in a model written with velocity inputs): then w_j = c_j u_j, and
+    the prolongation of w by counts (a_j) is that of u by the same counts with w^(k) = c_j u^(k), so every
+    prolongation of the velocity-input form is one the search has tried on the system itself (the route
+    runs only after that search failed): nothing new to try."""
+    for i, u in zip(subset, system.inputs):
+        c = sympy.sympify(system.f[i]) / u
+        if c.free_symbols or c == 0 or not c.is_finite:
+            return False
+    return True
 
 
 def _velocity_system(system: ExplicitSystem, subset: Sequence[int], oracle: GenericOracle

@@ -6,6 +6,7 @@ Rathinam-Sluis 1995 (Def. 8).
 """
 from __future__ import annotations
 
+import functools
 from typing import Iterable, List, Optional, Tuple
 
 import sympy
@@ -42,21 +43,33 @@ def angle_key(terms) -> Tuple[tuple, int]:
     return key, 1
 
 
+@functools.lru_cache(maxsize=8192)
+def _atoms_by_kind(e: sympy.Expr) -> Tuple[frozenset, tuple, tuple, tuple]:
+    """(free symbols, sin/cos/tan atoms, exp atoms, Pow atoms) of one expression, from one traversal
+    (the rings of a check's prolongations and rewrites meet the same equations again: scanned once)."""
+    found = e.atoms(sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.Pow)
+    key = sympy.default_sort_key
+    return (frozenset(e.free_symbols),
+            tuple(sorted((a for a in found if isinstance(a, (sympy.sin, sympy.cos, sympy.tan))), key=key)),
+            tuple(sorted((a for a in found if isinstance(a, sympy.exp)), key=key)),
+            tuple(sorted((a for a in found if isinstance(a, sympy.Pow)), key=key)))
+
+
 def scan_generators(exprs: Iterable[sympy.Expr], angles: Optional[set] = None):
     """Symbols, the coordinates under sin/cos/tan and under exp (and, into ``angles``, the
     normalized integer combinations of several coordinates under sin/cos)."""
     symbols, trig, exps = set(), set(), set()
     for e in exprs:
-        e = sympy.sympify(e)
-        symbols |= e.free_symbols
-        for a in e.atoms(sympy.sin, sympy.cos, sympy.tan):
+        free, trig_atoms, exp_atoms, pow_atoms = _atoms_by_kind(sympy.sympify(e))
+        symbols |= free
+        for a in trig_atoms:
             trig |= a.args[0].free_symbols
             lin = integer_linear(a.args[0]) if angles is not None else None
             if lin is not None and (len(lin[1]) > 1 or (len(lin[1]) == 1 and abs(lin[1][0][1]) != 1)):
                 angles.add(angle_key(lin[1])[0])
-        for a in e.atoms(sympy.exp):
+        for a in exp_atoms:
             exps |= a.args[0].free_symbols
-        for a in e.atoms(sympy.Pow):
+        for a in pow_atoms:
             if a.args[0] == sympy.E:
                 exps |= a.args[1].free_symbols
     return symbols, trig, exps
@@ -68,13 +81,13 @@ def general_atoms(exprs: Iterable[sympy.Expr]) -> Tuple[List[sympy.Expr], List[s
     negative coefficient, sorted canonically."""
     trig, exps = set(), set()
     for e in exprs:
-        e = sympy.sympify(e)
-        for a in e.atoms(sympy.sin, sympy.cos, sympy.tan):
+        _, trig_atoms, exp_atoms, _ = _atoms_by_kind(sympy.sympify(e))
+        for a in trig_atoms:
             arg = a.args[0]
             lin = integer_linear(arg)
             if lin is None or not (lin[0] / (sympy.pi / 2)).is_Integer:
                 trig.add(-arg if arg.could_extract_minus_sign() else arg)
-        for a in e.atoms(sympy.exp):
+        for a in exp_atoms:
             lin = integer_linear(a.args[0])
             # exp(−q) as a generator of its own (∂ exp(−q) = −exp(−q)): a polynomial, not 1/E_q
             if lin is None or lin[0] != 0 or any(k < 0 for _, k in lin[1]):
