@@ -4,8 +4,8 @@ usage: PYTHONPATH=. python benchmarks/bench_invariance.py [--timeout S] [--jobs 
        [--kinds both,state,feedback] [--tests derived,reduction,ruled,smith] [--memory MB]
        [--no-models] [--no-cores] [--only NAME ...] [--out PATH]
 
-Every explicit model of ``models/`` (implicit ones are listed as skipped: the rewriter works
-on explicit systems) and every core of ``tests/invariance_cores.py`` (imported by path) is
+Every model of ``models/`` (an implicit one gets the state map only: it has no inputs to feed
+back, so each seed gives one ``-state`` variant) and every core of ``tests/invariance_cores.py`` (imported by path) is
 rewritten by :func:`flatcli.rewrite.rewrite_model` with each seed and each kind
 (``both``: state map and static feedback; ``state``; ``feedback``).  Each test runs on the
 original and on every rewrite at every grid point, as one job of :mod:`flatcli.runner` with
@@ -124,7 +124,7 @@ def build_variants(models, seeds, kinds):
     for model in models:
         rewrites = []
         for seed in seeds:
-            for kind in kinds:
+            for kind in (kinds if model.is_explicit else ["state"] if any(KINDS[k][0] for k in kinds) else []):
                 name = variant_name(seed, kind)
                 t0 = time.perf_counter()
                 try:
@@ -348,7 +348,7 @@ def code_state(commit=None):
     return {"head": head, "uncommitted": sorted(line[3:] for line in dirty if line.strip())}
 
 
-def print_summary(summary, kinds, contradictions, wrong, skipped, wall):
+def print_summary(summary, kinds, contradictions, wrong, implicit, wall):
     cols = ("decided_rate", "same_rate", "kept_rate", "lost", "gained", "contradictions", "wrong_rewritten",
             "timeouts_original", "timeouts_rewritten", "errors_original", "errors_rewritten")
     print(f"{'test':<10}" + "".join(f"{c.replace('_original', '_orig').replace('_rewritten', '_rw'):>15}"
@@ -361,8 +361,8 @@ def print_summary(summary, kinds, contradictions, wrong, skipped, wall):
               f"lost {c.get('lost')}, contradictions {c.get('contradictions')}")
     families = sum(1 for c in contradictions if c["test"].startswith("reduction:"))
     print(f"{len(contradictions)} contradiction(s) ({families} of reduction families), {len(wrong)} wrong "
-          f"verdict(s); skipped (implicit): "
-          f"{', '.join(skipped) or 'none'}; {wall:.0f} s")
+          f"verdict(s); implicit (state map only): "
+          f"{', '.join(implicit) or 'none'}; {wall:.0f} s")
 
 
 def main(argv=None) -> int:
@@ -393,11 +393,13 @@ def main(argv=None) -> int:
     unknown = [k for k in kinds if k not in KINDS]
     if unknown:
         ap.error(f"unknown kind(s) {', '.join(unknown)} (kinds: {', '.join(KINDS)})")
-    models, skipped = [], []
+    models, implicit = [], []
     if not a.no_models:
         for path in sorted(glob.glob(os.path.join(MODELS, "*.yaml"))):
             m = load_model(os.path.relpath(path, ROOT))
-            (models if m.is_explicit else skipped).append(m if m.is_explicit else m.name)
+            models.append(m)
+            if not m.is_explicit:
+                implicit.append(m.name)
     if not a.no_cores:
         models += load_cores(a.cores)
     if a.only:
@@ -412,7 +414,7 @@ def main(argv=None) -> int:
                    "models": len(models), "rewrites": sum(1 for _, rws in variants for _, m, _ in rws if m)},
         "summary": summary, "by_kind": by_kind, "models": records,
         "contradictions": contradictions, "wrong_verdicts": wrong, "lost_combined": lost,
-        "skipped_implicit": skipped,
+        "implicit_state_map_only": implicit,
         "timings": timings(variants, table, tests, wall, rewrite_seconds, code),
         "derived_flat_outputs_rewritten": derived_flat_outputs(variants, table),
     }
@@ -420,7 +422,7 @@ def main(argv=None) -> int:
     with open(a.out, "w") as fh:
         json.dump(out, fh, indent=2, sort_keys=True)
         fh.write("\n")
-    print_summary(summary, by_kind, contradictions, wrong, skipped, wall)
+    print_summary(summary, by_kind, contradictions, wrong, implicit, wall)
     slow = out["timings"]["rewritten_small_over_10s"]
     print(f"rewritten models with <= {SMALL_STATES} states, jobs over {SLOW_SECONDS:g} s: "
           + ", ".join(f"{t} {c}" for t, c in sorted(slow["count"].items())) + f" (of {slow['jobs']} jobs)")

@@ -1,4 +1,4 @@
-"""Seeded rewriting of an explicit model into an equivalent one (DESIGN §2.6 Invariance).
+"""Seeded rewriting of a model into an equivalent one (DESIGN §2.6 Invariance).
 
 Flatness is invariant under invertible changes of state coordinates z = ψ(x) and under
 static feedback u = α(x) + β(x) v with β(x) invertible: both are (static) Lie-Bäcklund
@@ -26,7 +26,13 @@ test) and ``expect.flat_output`` are rewritten through x = ψ^{-1}(z), u = α + 
 output is a function on the jets, and the transformation maps flat outputs to flat outputs
 (a flat output depending on x only stays one depending on z only).
 
-:func:`model_yaml` writes any explicit model as a model file (format v1) that
+An implicit model F(q, q', q'', ...) = 0 has no distinguished inputs, so only the state map
+applies (a static feedback is a change of the explicit form's inputs): q = ψ^{-1}(z) and every
+q^(k) = D^k ψ^{-1}(z), D the total derivative on the jets of z
+(:meth:`Transformation.jet_pull_back`); a Lie-Bäcklund isomorphism again (the jets of q and of z
+are functions of each other), so flat outputs map to flat outputs.
+
+:func:`model_yaml` writes any model as a model file (format v1) that
 :func:`flatcli.loader.load_model` reads back into the same model.  Pure sympy (and PyYAML
 for the text): no printing, no global state.
 """
@@ -42,7 +48,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 import sympy
 import yaml
 
-from .model import Candidate, Expect, Location, Model, Parameter
+from .model import Candidate, Expect, Location, Model, Parameter, jet_symbol, split_jet
 from .parser import RESERVED_NAMES, parse_expression
 
 __all__ = ["Transformation", "make_transformation", "rewrite_model", "model_yaml",
@@ -98,12 +104,28 @@ class Transformation:
         expr = sympy.sympify(expr).xreplace(self.input_map())
         return _tidy(expr.xreplace(self.to_old))
 
+    def jet_pull_back(self, order: int) -> Dict[sympy.Symbol, sympy.Expr]:
+        """q^(k) = D^k ψ^{-1}(z) for every variable q and k ≤ ``order``: D = Σ_j Σ_l z_j^(l+1) ∂/∂z_j^(l),
+        the total derivative on the jets of the new variables (an implicit model's state map)."""
+        out: Dict[sympy.Symbol, sympy.Expr] = {}
+        for q, expr in zip(self.states, self.psi_inverse):
+            for k in range(order + 1):
+                out[jet_symbol(q, k)] = expr
+                expr = _tidy(_total_derivative(expr, self.new_states, k))
+        return out
+
     def vector_field(self, equations: Sequence[sympy.Expr]) -> Tuple[sympy.Expr, ...]:
         """z' = [ψ'(x) f(x, α(x) + β(x) v)] at x = ψ^{-1}(z)."""
         fu = sympy.Matrix([sympy.sympify(e).xreplace(self.input_map()) for e in equations])
         jac = sympy.Matrix(self.psi).jacobian(sympy.Matrix(self.states))
         pushed = jac * fu
         return tuple(_tidy(e.xreplace(self.to_old)) for e in pushed)
+
+
+def _total_derivative(expr: sympy.Expr, variables: Sequence[sympy.Symbol], order: int) -> sympy.Expr:
+    """D expr for an expression in the jets of ``variables`` up to ``order`` (D z^(l) = z^(l+1))."""
+    return sum((sympy.diff(expr, jet_symbol(z, l)) * jet_symbol(z, l + 1)
+                for z in variables for l in range(order + 1)), sympy.Integer(0))
 
 
 # -- random pieces --------------------------------------------------------------------
@@ -228,10 +250,12 @@ def _feedback(rng: random.Random, states: Sequence[sympy.Symbol], m: int):
 def make_transformation(model: Model, seed: int, state_map: bool = True,
                         feedback: bool = True) -> Transformation:
     """The random state map and feedback that :func:`rewrite_model` applies (same seed)."""
-    if not model.is_explicit:
-        raise ValueError(f"{model.name}: only explicit models can be rewritten")
+    if not model.is_explicit and not state_map:
+        raise ValueError(f"{model.name}: an implicit model has no inputs to feed back; rewrite its variables")
+    feedback = feedback and model.is_explicit
     rng = random.Random(seed)
-    states, inputs = tuple(model.states), tuple(model.inputs)
+    states, inputs = ((tuple(model.states), tuple(model.inputs)) if model.is_explicit
+                      else (tuple(model.variables), ()))
     taken = _names_in_use(model)
     new_states, new_inputs = states, inputs
     psi, psi_inv = states, states
@@ -249,7 +273,7 @@ def make_transformation(model: Model, seed: int, state_map: bool = True,
 
 
 def _names_in_use(model: Model) -> set:
-    names = {s.name for s in model.states + model.inputs}
+    names = {s.name for s in model.states + model.inputs + model.variables}
     names |= {p.name for p in model.parameters}
     names |= {u.name for c in model.candidates for u in c.unknowns}
     return names
@@ -273,37 +297,59 @@ def rewrite_model(model: Model, seed: int, state_map: bool = True, feedback: boo
     if not (state_map or feedback):
         raise ValueError("nothing to rewrite: state_map and feedback are both off")
     t = make_transformation(model, seed, state_map, feedback)
+    feedback = feedback and model.is_explicit       # an implicit model: the state map only
     suffix = f".rw{seed}" + ("" if state_map and feedback else "-state" if state_map else "-feedback")
     parts = [p for p, on in (("state map", state_map), ("static feedback", feedback)) if on]
     note = f"Rewritten by flatcli.rewrite (seed {seed}: random {' and '.join(parts)})."
     stem, ext = os.path.splitext(model.path)
-    candidates = tuple(Candidate(c.name, tuple(t.pull_back(o) for o in c.outputs), c.unknowns, c.prolong)
+    if model.is_explicit:
+        pull_back = t.pull_back
+    else:
+        jets = t.jet_pull_back(_jet_order(model))
+        pull_back = lambda expr: _tidy(sympy.sympify(expr).xreplace(jets))  # noqa: E731
+    candidates = tuple(Candidate(c.name, tuple(pull_back(o) for o in c.outputs), c.unknowns, c.prolong)
                        for c in model.candidates)
     flat_output = model.expect.flat_output
     if flat_output is not None:
-        flat_output = tuple(t.pull_back(o) for o in flat_output)
+        flat_output = tuple(pull_back(o) for o in flat_output)
+    if model.is_explicit:
+        equations = dict(states=t.new_states, inputs=t.new_inputs, equations=t.vector_field(model.equations))
+    else:
+        equations = dict(variables=t.new_states, implicit=tuple(pull_back(e) for e in model.implicit))
     new = replace(
         model, name=model.name + suffix, path=stem + suffix + (ext or ".yaml"),
-        description=(model.description + " " + note).strip(),
-        states=t.new_states, inputs=t.new_inputs, equations=t.vector_field(model.equations),
+        description=(model.description + " " + note).strip(), **equations,
         candidates=candidates, expect=replace(model.expect, flat_output=flat_output),
         form="", reduced=None)     # written equations now: a mechanics model's forms stay with the original
     return _as_written(new)
+
+
+def _jet_order(model: Model) -> int:
+    """The highest derivative of a variable in an implicit model's equations, candidate families
+    and expected flat output."""
+    names = {q.name for q in model.variables}
+    exprs = list(model.implicit) + [o for c in model.candidates for o in c.outputs]
+    exprs += list(model.expect.flat_output or ())
+    orders = [split_jet(x)[1] for e in exprs for x in sympy.sympify(e).free_symbols
+              if split_jet(x)[0] in names]
+    return max(orders, default=0)
 
 
 def _as_written(model: Model) -> Model:
     """``model`` with every expression as the loader reads it back from :func:`model_yaml`
     (``str()`` then the whitelist parser: a ``ModelError`` here means the printed form is
     outside the expression language), and the ``sha256`` of that text."""
-    table = {s.name: s for s in model.states + model.inputs}
+    table = {s.name: s for s in model.states + model.inputs + model.variables}
     table.update({p.name: p.symbol for p in model.parameters})
     where = Location(model.path, 1, 1)
+    bases = {q.name for q in model.variables}
 
     def parse(exprs, extra=()):
         names = dict(table, **{u.name: u for u in extra})
 
         def once(e):
-            return parse_expression(_expr(e), names, where, shift_columns=False)
+            return parse_expression(_expr(e), names, where, allow_derivatives=bool(bases), bases=bases or None,
+                                    shift_columns=False)
 
         out = []
         for e in exprs:
@@ -322,7 +368,8 @@ def _as_written(model: Model) -> Model:
     expect = model.expect
     if expect.flat_output is not None:
         expect = replace(expect, flat_output=parse(expect.flat_output))
-    model = replace(model, equations=parse(model.equations), candidates=candidates, expect=expect)
+    model = replace(model, equations=parse(model.equations), implicit=parse(model.implicit),
+                    candidates=candidates, expect=expect)
     return replace(model, sha256=hashlib.sha256(model_yaml(model).encode("utf-8")).hexdigest())
 
 
@@ -374,18 +421,22 @@ def model_yaml(model: Model) -> str:
     The loader reads it back into the same model: same symbols and assumptions, same
     expressions (``str()`` then the parser; checked by the tests on rewritten models).
     """
-    if not model.is_explicit:
-        raise ValueError(f"{model.name}: only explicit models can be written")
     doc: Dict[str, object] = {"flatcli": 1, "name": model.name}
     if model.description:
         doc["description"] = model.description
     if model.source:
         doc["source"] = model.source
-    doc["states"] = [s.name for s in model.states]
-    doc["inputs"] = [s.name for s in model.inputs]
+    if model.is_explicit:
+        doc["states"] = [s.name for s in model.states]
+        doc["inputs"] = [s.name for s in model.inputs]
+    else:
+        doc["variables"] = [q.name for q in model.variables]
     if model.parameters:
         doc["parameters"] = {p.name: _parameter(p) for p in model.parameters}
-    doc["equations"] = {s.name: _expr(e) for s, e in zip(model.states, model.equations)}
+    if model.is_explicit:
+        doc["equations"] = {s.name: _expr(e) for s, e in zip(model.states, model.equations)}
+    else:
+        doc["implicit"] = [_expr(e) for e in model.implicit]
     if model.candidates:
         doc["candidates"] = [_candidate(c) for c in model.candidates]
     if model.sweep:

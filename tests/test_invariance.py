@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 from flatcli.checks.combined import combine
 from flatcli.checks.options import CheckOptions
 from flatcli.loader import load_model
-from flatcli.model import Parameter
+from flatcli.model import Parameter, jet_symbol
 from flatcli.rewrite import explicit_model, make_transformation, rewrite_model, write_model
 from flatcli.merge import collect
 from flatcli.runner import Limits, build_jobs, run_job
@@ -215,12 +215,50 @@ def test_new_names_avoid_parameters_and_unknowns():
     assert z1 in set().union(*(e.free_symbols for e in r.equations))     # still the parameter
 
 
-def test_implicit_models_are_refused():
+def test_an_implicit_model_gets_the_state_map_only_and_feedback_alone_is_refused():
     m = load_model(str(MODELS / "si_second_order_example.yaml"))
+    r = rewrite_model(m, 0)
+    assert r.name == "si_second_order_example.rw0-state" and not r.is_explicit
+    assert [q.name for q in r.variables] == ["z1", "z2"] and not r.inputs
     with pytest.raises(ValueError):
-        rewrite_model(m, 0)
+        rewrite_model(m, 0, state_map=False)
     with pytest.raises(ValueError):
         rewrite_model(model("mi_unicycle"), 0, state_map=False, feedback=False)
+
+
+def _total_derivative(expr, variables, order):
+    return sum((sympy.diff(expr, jet_symbol(q, k)) * jet_symbol(q, k + 1)
+                for q in variables for k in range(order + 1)), sympy.Integer(0))
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10 ** 6))
+def test_implicit_jets_pulled_back_and_pushed_forward_are_the_identity(seed):
+    # q^(k) = D^k ψ^{-1}(z) composed with z^(k) = D^k ψ(q) is q^(k), at random rational jets
+    m = load_model(str(MODELS / "r92_double_inverted_pendulum_sweep.yaml"))
+    t = make_transformation(m, seed)
+    back = t.jet_pull_back(2)
+    forward, order = {}, 2
+    for z, psi in zip(t.new_states, t.psi):
+        for k in range(order + 1):
+            forward[jet_symbol(z, k)] = psi
+            psi = _total_derivative(psi, t.states, k)
+    rng = random.Random(seed)
+    jets = {jet_symbol(q, k): sympy.Rational(rng.randint(-9, 9), rng.randint(1, 5))
+            for q in t.states for k in range(order + 2)}
+    z_jets = {z: sympy.N(e.xreplace(jets), 40) for z, e in forward.items()}
+    for q in t.states:
+        for k in range(order + 1):
+            composed = back[jet_symbol(q, k)].xreplace(z_jets)
+            assert abs(sympy.N(composed - jets[jet_symbol(q, k)], 30)) < 1e-20
+
+
+def test_a_rewritten_implicit_model_survives_its_model_file(tmp_path):
+    m = load_model(str(MODELS / "r92_double_inverted_pendulum_sweep.yaml"))
+    r = rewrite_model(m, 1)
+    back = load_model(write_model(r, str(tmp_path / "m.yaml")))
+    assert back.variables == r.variables and back.implicit == r.implicit and back.sha256 == r.sha256
+    assert len(back.implicit) == len(m.implicit)
 
 
 # -- (b) metamorphic sample ------------------------------------------------------------------
@@ -246,6 +284,7 @@ SAMPLE = [
     ("mi_driftless_holonomic", ("derived",), (0,), {}),
     ("reduction_pvtol", ("reduction",), (0,), {}),
     ("reduction_crane", ("reduction",), (0,), {}, ("feedback",)),   # both, state: timeout today
+    ("si_second_order_example", ("derived", "ruled"), (0, 1), {}, ("state",)),   # implicit: state map only
 ]
 
 _UNDECIDED = ("reduction: inconclusive after the state map of seed 0 (flat on the original, family member "
