@@ -31,7 +31,8 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import sympy
 
-from ..kernel.generic import GenericOracle, SingularPoint
+from ..kernel.generic import GenericOracle, NeedsExtension, NotExact, SingularPoint
+from ..kernel.modular import evaluate_ext, evaluate_mod
 from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
 from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
@@ -149,21 +150,51 @@ def _jet_rows_at(system: ExplicitSystem, outputs: Sequence[sympy.Expr], point, o
 
 
 def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: GenericOracle, order: int,
-                 degree: int = 1):
+                 degree: int = 1, singular: Optional[set] = None, radicals: Sequence[sympy.Expr] = ()):
     """Per regular point: (coordinates, rows[k], k = 0..order+1, spanning the gradients of y^(k),
-    the degree L of the field GF(p^L) of the rows: L rows over GF(p) per row over GF(p^L))."""
+    the degree L of the field GF(p^L) of the rows: L rows over GF(p) per row over GF(p^L)).
+    ``singular`` collects the indices of the points found singular: a point is singular at every
+    order or at none (the conditions depend on the values at t = 0 only, SeriesEval.trajectory), so
+    a later call with a higher order skips them without evaluating again; the ``radicals`` of the
+    expressions are read first (:func:`_radicals_at`)."""
     depth = input_order(outputs, system) + order + 2
     plan = JetPlan(system, outputs)             # the partial derivatives, once for all points
+    singular = set() if singular is None else singular
     per_point = []
     idx = 0
     while len(per_point) < oracle.points and idx < oracle.max_tries:
         point = oracle.point(idx)
         idx += 1
+        if idx - 1 in singular:
+            continue
         try:
+            _radicals_at(radicals, point)
             per_point.append(_jet_rows_at(system, outputs, point, order, depth, plan, degree) + (degree,))
         except (SingularPoint, ZeroDivisionError):
-            continue
+            singular.add(idx - 1)
     return per_point
+
+
+def _radicals(exprs: Sequence[sympy.Expr]) -> List[sympy.Expr]:
+    """The radicals b^(n/q) of the expressions, sorted (their values are read first at a point)."""
+    out = set()
+    for e in exprs:
+        out.update(a for a in sympy.sympify(e).atoms(sympy.Pow) if a.args[1].is_Rational and not a.args[1].is_Integer)
+    return sorted(out, key=sympy.default_sort_key)
+
+
+def _radicals_at(radicals: Sequence[sympy.Expr], point) -> None:
+    """Raise SingularPoint where a radical has no value at the point (a radicand that is not a q-th
+    power there: kernel/tower.py's NonSquare, two points in three for a cube root), before any
+    series is computed; the series would raise it at t = 0 as well, so the same points are kept."""
+    for r in radicals:
+        try:
+            try:
+                evaluate_mod(r, point)
+            except NeedsExtension:
+                evaluate_ext(r, point)
+        except NotExact:
+            continue
 
 
 class _Ranks:
@@ -214,8 +245,10 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
     degree = model_degree(list(system.f) + list(outputs))      # GF(p^L) of the constants
     if degree is None:
         raise NoSeries("a root of a constant outside GF(p^6)")
+    singular: set = set()
+    radicals = _radicals(list(system.f) + list(outputs))
     while True:
-        per_point = _series_rows(system, outputs, oracle, order, degree)
+        per_point = _series_rows(system, outputs, oracle, order, degree, singular, radicals)
         if not per_point:
             return _no_regular_point(oracle.max_tries)
         coords0 = per_point[0][0]

@@ -67,19 +67,26 @@ class ExtSeriesEval(SeriesEval):
         super().__init__(system, point, order, jet_depth, unknown_constants=unknown_constants)
         self.L = degree
         self.M = self.N + 1                 # the length of one component
+        self._parts_memo: dict = {}
 
     # -- the layout: L components of length M ------------------------------------------------
     def _zero(self):
         return [0] * (self.L * self.M)
 
     def _parts(self, d):
-        """[(l, component l of the dual number d)] for the non-zero components."""
+        """[(l, value, gradient)] of the non-zero components l of the dual number d (cached per
+        dual number: a coefficient meets every coefficient of the other factor in a product;
+        dual numbers are never changed once made)."""
+        hit = self._parts_memo.get(id(d))
+        if hit is not None and hit[0] is d:
+            return hit[1]
         M = self.M
         out = []
         for l in range(self.L):
             seg = d[l * M:(l + 1) * M]
             if any(seg):
-                out.append((l, seg))
+                out.append((l, seg[0], seg[1:]))
+        self._parts_memo[id(d)] = (d, out)
         return out
 
     def _coords(self, v) -> tuple:
@@ -140,18 +147,23 @@ class ExtSeriesEval(SeriesEval):
             py = self._parts(y)
             if not py:
                 continue
-            for i, X in self._parts(x):
-                for j, Y in py:
+            for i, x0, xg in self._parts(x):
+                for j, y0, yg in py:
                     l = i + j
                     w = c * G if l >= L else c
                     l %= L
-                    a0, b0 = w * X[0], w * Y[0]
-                    vals[l] += a0 * Y[0]
-                    grads[l] = [u + a0 * yg + b0 * xg for u, xg, yg in zip(grads[l], X[1:], Y[1:])]
+                    a0, b0 = w * x0, w * y0
+                    vals[l] += a0 * y0
+                    if a0 and b0:
+                        grads[l] = [u + a0 * s + b0 * r for u, r, s in zip(grads[l], xg, yg)]
+                    elif a0:
+                        grads[l] = [u + a0 * s for u, s in zip(grads[l], yg)]
+                    elif b0:
+                        grads[l] = [u + b0 * r for u, r in zip(grads[l], xg)]
         out = []
         for l in range(L):
             out.append(vals[l] % p)
-            out.extend(u % p for u in grads[l])
+            out += [u % p for u in grads[l]]
         return out
 
     # -- values at the point -------------------------------------------------------------------
