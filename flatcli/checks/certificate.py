@@ -31,8 +31,8 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import sympy
 
-from ..kernel.generic import GenericOracle, NeedsExtension, NotExact, SingularPoint
-from ..kernel.modular import evaluate_ext, evaluate_mod
+from ..kernel.generic import GenericOracle, NotExact, SingularPoint
+from ..kernel.modular import evaluate_field
 from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
 from ..kernel.ore import normalize
 from ..kernel.series import NoSeries, SeriesEval, plain_map, plain_system
@@ -189,10 +189,7 @@ def _radicals_at(radicals: Sequence[sympy.Expr], point) -> None:
     series is computed; the series would raise it at t = 0 as well, so the same points are kept."""
     for r in radicals:
         try:
-            try:
-                evaluate_mod(r, point)
-            except NeedsExtension:
-                evaluate_ext(r, point)
+            evaluate_field(r, point)
         except NotExact:
             continue
 

@@ -16,7 +16,7 @@ import sympy
 
 from .extension import ModPk, constant_root
 from .tree_eval import TreeEvaluator
-from .tower import (PRIME, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod,
+from .tower import (PRIME, NeedsExtension, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod,
                     log_mod, log_parts, power_mod, radical_parts, root_mod, split_log_terms)
 
 if TYPE_CHECKING:          # annotations only: generic imports this module
@@ -404,6 +404,16 @@ def evaluate_ext(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] = N
     """Value of ``expr`` in GF(p⁶) at ``point``: the GF(p) value of every atom, and the roots of
     constants that are not residues by kernel/extension.py (raises NotExact / SingularPoint)."""
     return ExtEvaluator(point, {} if memo is None else memo).value(sympy.sympify(expr))
+
+
+def evaluate_field(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] = None):
+    """The value in GF(p) (an int) where the expression has one, else in GF(p⁶) (a ModPk; an int
+    when the value lies in GF(p)): √3·x at a point."""
+    try:
+        return evaluate_mod(expr, point, memo)
+    except NeedsExtension:
+        v = evaluate_ext(expr, point)
+        return v.c[0] if v.in_base else v
 
 
 class ExtEvaluator(TreeEvaluator):

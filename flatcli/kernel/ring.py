@@ -37,10 +37,10 @@ from sympy.polys.fields import FracElement
 from sympy.polys.rings import PolyElement, ring
 
 from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact
-from .modular import HALF_PI_ROTATION, evaluate_ext, evaluate_mod
+from .modular import HALF_PI_ROTATION, evaluate_field
 from .series_ext import model_degree
 from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
-from .tower import NeedsExtension, abs_sign, atan_fraction, atom_arguments, atom_depth, generator_expr
+from .tower import abs_sign, atan_fraction, atom_arguments, atom_depth, generator_expr
 
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
@@ -160,8 +160,7 @@ class DiffRing:
         ρ^q = b hold at every point where values are read, like S² + C² = 1)."""
         try:
             self._tlog, self._tatan, self._troot = atom_arguments(exprs)
-            for b, q in self._troot:            # a root of a constant outside GF(p⁶) (3^(1/4)): NotExact
-                model_degree([sympy.Pow(b, sympy.Rational(1, q))], strict=True)
+            model_degree([sympy.Pow(b, sympy.Rational(1, q)) for b, q in self._troot], strict=True)  # 3^(1/4): NotExact
         except NotExact as exc:
             raise NotInRing(str(exc)) from None
         inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
@@ -500,16 +499,9 @@ class DiffRing:
 
     @staticmethod
     def _atom_value(e: sympy.Expr, point: GenericPoint, modular: bool, memo: dict):
-        """The value of a generator's sympy expression at the point (GF(p) or Q); a root of a
-        constant that is not a residue (√3, 5^(1/3)) in GF(p⁶) (kernel/extension.py: a ModPk, whose
-        operators let the ring's GF(p) arithmetic run unchanged; its products are the field's)."""
-        if not modular:
-            return evaluate_exact(e, point, memo)
-        try:
-            return evaluate_mod(e, point, memo)
-        except NeedsExtension:
-            v = evaluate_ext(e, point)
-            return v.c[0] if v.in_base else v
+        """The value of a generator's sympy expression at the point (GF(p) or Q; √3 in GF(p⁶), a
+        ModPk whose operators let the ring's GF(p) arithmetic run unchanged: evaluate_field)."""
+        return evaluate_field(e, point, memo) if modular else evaluate_exact(e, point, memo)
 
     @staticmethod
     def _angle_value(key, point: GenericPoint, modular: bool):

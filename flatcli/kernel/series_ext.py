@@ -30,9 +30,9 @@ from typing import List, Optional, Sequence
 import sympy
 
 from .extension import G, constant_root, coords_inverse, coords_mul, subfield_degree, to_subfield
-from .modular import evaluate_ext, evaluate_mod
+from .modular import evaluate_field
 from .series import NoSeries, SeriesEval
-from .tower import NeedsExtension, NotExact, radical_parts
+from .tower import NotExact, radical_parts
 
 
 def model_degree(exprs: Sequence[sympy.Expr], strict: bool = False) -> Optional[int]:
@@ -170,13 +170,8 @@ class ExtSeriesEval(SeriesEval):
     def _generic_value(self, e):
         """The value at t = 0: GF(p) where the oracle has one, else GF(p⁶) in the model's subfield."""
         try:
-            return evaluate_mod(e, self.pt) % self.p
-        except NeedsExtension:
-            pass
-        except NotExact as exc:
-            raise NoSeries(str(exc)) from None
-        try:
-            return to_subfield(evaluate_ext(e, self.pt), self.L)
+            v = evaluate_field(e, self.pt)
+            return v % self.p if isinstance(v, int) else to_subfield(v, self.L)
         except NotExact as exc:
             raise NoSeries(str(exc)) from None
 
