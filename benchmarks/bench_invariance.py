@@ -393,17 +393,16 @@ def main(argv=None) -> int:
     unknown = [k for k in kinds if k not in KINDS]
     if unknown:
         ap.error(f"unknown kind(s) {', '.join(unknown)} (kinds: {', '.join(KINDS)})")
-    models, implicit = [], []
+    models = []
     if not a.no_models:
         for path in sorted(glob.glob(os.path.join(MODELS, "*.yaml"))):
             m = load_model(os.path.relpath(path, ROOT))
             models.append(m)
-            if not m.is_explicit:
-                implicit.append(m.name)
     if not a.no_cores:
         models += load_cores(a.cores)
     if a.only:
         models = [m for m in models if m.name in a.only]
+    implicit = [m.name for m in models if not m.is_explicit]
     code = code_state(a.commit)
     variants, rewrite_seconds = build_variants(models, seeds, kinds)
     table, wall = run(variants, tests, a)
