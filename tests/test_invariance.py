@@ -302,7 +302,8 @@ LOST = {
 }
 
 CASES = [(name, tests, seed, kind) for name, tests, seed_list, _, *first in SAMPLE for seed in seed_list
-         for kind in ((first[0] if first else ("both", "state", "feedback")) if seed == seed_list[0] else ("both",))]
+         for kind in ((first[0] if first else ("both", "state", "feedback")) if seed == seed_list[0]
+                      else first[0][:1] if first else ("both",))]
 POINTS = {name: tuple(sorted(points.items())) for name, _, _, points, *_ in SAMPLE}
 
 
