@@ -343,3 +343,16 @@ def test_velocity_inputs_need_a_state_free_determinant_decided_by_values():
     assert found and sp.simplify(found[0][2] - 2) == 0            # det [[1, sin x3], [0, 2]] = 2
     moving = ExplicitSystem((x1, x2), (u1, u2), (u1 + x2 * u2, (1 + x1 ** 2) * u2))
     assert list(velocity_input_systems(moving, oracle)) == []     # det = 1 + x1**2 depends on x1
+
+
+def test_velocity_inputs_that_are_the_inputs_already_are_not_tried_again():
+    """derived_velocity: states whose equations are c_j u_j (constant c_j) give w_j = c_j u_j, whose
+    prolongations are those the search tried on the system itself: no velocity-input form for them."""
+    from flatcli.checks.derived_velocity import velocity_input_systems
+    from flatcli.kernel.generic import GenericOracle
+    x1, x2, x3, u1, u2 = sp.symbols("x1 x2 x3 u1 u2")
+    oracle = GenericOracle(seed=0)
+    scaled = ExplicitSystem((x1, x2, x3), (u1, u2), (u1, 3 * u2, x1 * u1 + u2))
+    assert [s for _, s, _ in velocity_input_systems(scaled, oracle)] == [[x1, x3]]   # (x2, x3): det -3*x1
+    swapped = ExplicitSystem((x1, x2, x3), (u1, u2), (u2, u1, x1 * u1))     # not in the inputs' order: tried
+    assert [s for _, s, _ in velocity_input_systems(swapped, oracle)][0] == [x1, x2]

@@ -240,3 +240,21 @@ def test_rewrites_with_nested_or_shifted_angles(core, seed, kind):
     from heldout_cores import CORES
     r = check(rewrite_model(CORES[core](), seed, *kind), CheckOptions())
     assert r.verdict == "flat" and r.evidence["certificate"]["ok"]
+
+
+def test_denominator_factors_are_the_radius_and_the_sine():
+    from flatcli.checks.derived_xflat import denominator_factors
+    r, th, z = sp.symbols("r th z")
+    exprs = [sp.sin(th) / (r * sp.sin(th) ** 2), z / (2 * (sp.cos(z) - r)), r + th]
+    assert denominator_factors(exprs, {r, th, z}) == sorted([r, sp.sin(th), sp.cos(z) - r], key=sp.default_sort_key)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed, kind", [(1, (True, False)), (0, (True, False))])
+def test_rewritten_3d_crane_keeps_its_load_position(seed, kind):
+    """The load position r n(θ, φ) after a change of coordinates: the radius and sin θ are factors of the
+    denominators (r = cos(2 z7/3) − z2, or z8), found by their dictionary and certified (5-10 CPU s)."""
+    model = rewrite_model(load_model(str(MODELS / "mi_crane_3d.yaml")), seed, *kind)
+    r = derived(model)
+    assert r.verdict == "flat" and len(r.flat_output) == 3
+    assert r.evidence["certificate"]["ok"]

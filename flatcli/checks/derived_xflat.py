@@ -40,6 +40,7 @@ independent values at each point, so nearby points would not be near in them).
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -53,7 +54,7 @@ from ..kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoin
 from ..kernel.field_echelon import reduced_row_echelon
 from ..kernel.forward import directional_derivatives_at
 from ..kernel.integrals import (ansatz_bases, dictionary, independent_extension, kernel_functions,
-                                simplify_integral, subexpression_dictionary)
+                                kernel_functions_within, simplify_integral, subexpression_dictionary)
 from ..kernel.jets import ExplicitSystem
 from ..kernel.ring import NotInRing, gradient
 from ..kernel.ring_fields import all_ring_fields, applied_rows
@@ -277,10 +278,11 @@ def _match(base_roots, roots):
 
 
 def _bases(system: ExplicitSystem):
-    """The ansatz dictionaries of the first-integral searches, and one more: degree 2 with the model's
+    """The ansatz dictionaries of the first-integral searches, and three more: degree 2 with the model's
     own subexpressions, their parameter multiples and the coordinates times their sines and cosines (a
-    rewritten PVTOL's ε sin(2 z_2 − z_6/3) + z_1²/4 …, a rewritten crane's z_1 sin(2 z_2 − z_6/3)); and
-    degree 2 with the coordinates times products of two sines and cosines."""
+    rewritten PVTOL's ε sin(2 z_2 − z_6/3) + z_1²/4 …, a rewritten crane's z_1 sin(2 z_2 − z_6/3)); degree 2
+    with the factors the equations divide by (and their products) times the sines and cosines and their
+    pairs; and degree 2 with the coordinates times those pairs."""
     states, f, params = list(system.states), list(system.f), system_parameters(system)
     # the search's coordinates already make the trigonometric arguments coordinates (search_coordinates)
     yield from ansatz_bases(states, f, params, linear_phases=False)
@@ -289,11 +291,31 @@ def _bases(system: ExplicitSystem):
         trig = [t for t in subs if isinstance(t, (sympy.sin, sympy.cos))]
         yield (dictionary(states, f, 2, params, linear_phases=False) + subs + [p * t for p in params for t in subs]
                + [v * t for v in states for t in trig])
-    # a point of a body turned by two angles: R sin θ cos φ (the 3D crane's load)
     circle = [t for t in dictionary(states, f, 1, linear_phases=False) if isinstance(t, (sympy.sin, sympy.cos))]
     pairs = [a * b for i, a in enumerate(circle) for b in circle[i:]]
-    if circle:
-        yield dictionary(states, f, 2, params, linear_phases=False) + [v * t for v in states for t in pairs]
+    if not circle:
+        return
+    # a point at distance r of a body turned by two angles, r sin θ cos φ, r cos θ (the 3D crane's load):
+    # in spherical coordinates the equations divide by r and r sin θ (the metric's factors), which a
+    # change of coordinates leaves as factors of the denominators (a rewritten crane's r = cos(2 z_7) − z_2)
+    dens = denominator_factors(f, set(states))
+    products = [sympy.Mul(*c) for k in range(1, len(dens) + 1) for c in itertools.combinations(dens, k)]
+    if products:
+        yield dictionary(states, f, 2, params, linear_phases=False) + [d * t for d in products for t in circle + pairs]
+    yield dictionary(states, f, 2, params, linear_phases=False) + [v * t for v in states for t in pairs]
+
+
+def denominator_factors(exprs, variables: set) -> List[sympy.Expr]:
+    """The non-constant factors (without their powers) of the denominators of ``exprs`` in the
+    ``variables`` alone, sorted."""
+    out = set()
+    for e in exprs:
+        den = sympy.fraction(sympy.together(sympy.sympify(e)))[1]
+        for factor in sympy.Mul.make_args(sympy.factor_terms(den)):
+            base = factor.as_base_exp()[0]
+            if base.free_symbols and base.free_symbols <= variables and not base.is_number:
+                out.add(sympy.factor_terms(base).as_coeff_Mul()[1])
+    return sorted(out, key=sympy.default_sort_key)
 
 
 def _nonlocal_atoms(system: ExplicitSystem) -> bool:
@@ -592,7 +614,8 @@ def _outputs_for_basis(system, oracle, named, roots_at, n_branches: int, basis, 
     need = len(basis) + 4
     try:
         far = _far_rows(named[:m], basis, purpose_seed(oracle.seed, "derived.xflat.nearby"), need)
-        need_w = len(basis) - len(rref_mod(far, len(basis), PRIME)[1]) + 4
+        far_echelon = rref_mod(far, len(basis), PRIME) if far else ([], [])
+        need_w = len(basis) - len(far_echelon[1]) + 4
         per_branch = _cluster_rows(named, roots_at, n_branches, basis, need_w, need)
     except NotInRing:
         return None
@@ -600,8 +623,8 @@ def _outputs_for_basis(system, oracle, named, roots_at, n_branches: int, basis, 
         if count < need_w and len(rows) < need:
             continue
         # the far rows only where the cluster stopped at need_w (else its own rows are enough)
-        cands = [h for h in kernel_functions(rows if len(rows) >= need else far + rows, basis)
-                 if h.free_symbols & set(system.states)]
+        found = kernel_functions(rows, basis) if len(rows) >= need else kernel_functions_within(far_echelon, rows, basis)
+        cands = [h for h in found if h.free_symbols & set(system.states)]
         chosen = independent_extension([], cands, list(system.states), oracle, system.m)
         if len(chosen) == system.m:
             outs = certify(chosen)

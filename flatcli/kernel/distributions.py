@@ -29,10 +29,12 @@ multiplied out.  The decisions are the oracle's (same points, same values).
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
 import sympy
+from sympy.polys.domains import QQ, ZZ
 
 from ..model import jet_symbol, split_jet
 from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at
@@ -109,10 +111,26 @@ def vector_fields(manifold: Manifold, components: Sequence[Sequence[sympy.Expr]]
     time), else as tuples of sympy expressions."""
     if not manifold.time_functions:
         exprs = [sympy.sympify(e) for comp in components for e in comp]
-        R = try_ring(manifold.coords, exprs)
+        key = frozenset(e for e in exprs if not (e.is_Symbol or e.is_Number))
+        R = try_ring(manifold.coords, exprs, _RATIONAL_RINGS.get(key, (ZZ, QQ)))
         if R is not None:
+            if R.domain == QQ:
+                _remember_rational(key)
             return [RingField(R, [R.convert(e) for e in comp]) for comp in components]
     return [tuple(sympy.sympify(e) for e in comp) for comp in components]
+
+
+#: the compound expressions whose ring needed rational coefficients: a Cartan prolongation adds only
+#: coordinates (the inputs' jets), and a ring of the same expressions over more coordinates needs
+#: them as well (its elements and partials include the smaller ring's), so ZZ is not tried again
+_RATIONAL_RINGS: "OrderedDict[frozenset, tuple]" = OrderedDict()
+
+
+def _remember_rational(key: frozenset) -> None:
+    _RATIONAL_RINGS[key] = (QQ,)
+    _RATIONAL_RINGS.move_to_end(key)
+    while len(_RATIONAL_RINGS) > 64:
+        _RATIONAL_RINGS.popitem(last=False)
 
 
 def annihilated_by(manifold: Manifold, fields: Sequence[VectorField], g: sympy.Expr, oracle: GenericOracle) -> bool:

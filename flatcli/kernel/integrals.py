@@ -19,7 +19,8 @@ import sympy
 
 from .ring import NotInRing
 from .ring_fields import all_ring_fields, applied_all_zero, applied_rows
-from .generic import PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_numeric, rational_reconstruction
+from .generic import (PRIME, GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_numeric, kernel_from_echelon,
+                      rational_reconstruction)
 from .modular import evaluate_mod
 from .packed_echelon import rref_mod
 
@@ -258,18 +259,61 @@ def kernel_functions(rows: Sequence[Sequence[int]], basis: Sequence[sympy.Expr])
     reconstruction (those of a genuine first integral are small rationals; a column whose
     coefficients do not reconstruct is dropped).  Not verified: the caller decides."""
     rref, pivots = rref_mod(rows, len(basis), PRIME)
+    return functions_of_vectors(kernel_from_echelon(rref, pivots, len(basis), modulus=PRIME), basis)
+
+
+def kernel_functions_within(echelon, rows: Sequence[Sequence[int]], basis: Sequence[sympy.Expr]) -> List[sympy.Expr]:
+    """:func:`kernel_functions` of ``E + rows`` for rows E whose reduced echelon form ``echelon`` =
+    (rref, pivots) is at hand, without eliminating E again: the kernel of E + rows is
+    {Σ a_j k_j : rows·Σ a_j k_j = 0} over the kernel basis k_j of E, so only the rows projected on
+    that basis (dim ker E columns) are eliminated.  The same functions: the kernel basis of
+    :func:`kernel_functions` is the one whose vector for a free column f is 1 at f and 0 at the other
+    free columns, and the free columns of a matrix are the columns its kernel's basis picks greedily
+    from the right (matroid duality: the complement of the lexicographically first basis of the
+    column matroid is the last basis of the dual, the kernel's); the reduced echelon form of the
+    kernel's basis with the columns reversed is that basis."""
+    ncols = len(basis)
+    rref, pivots = echelon
+    inner = kernel_from_echelon(rref, pivots, ncols, modulus=PRIME)
+    if not inner:
+        return []
+    support = [[(k, x) for k, x in enumerate(v) if x] for v in inner]
+    projected = [[sum(r[k] * x for k, x in sup) % PRIME for sup in support] for r in rows]
+    projected = [r for r in projected if any(r)]
+    if projected:
+        red, piv = rref_mod(projected, len(inner), PRIME)
+        coeffs = kernel_from_echelon(red, piv, len(inner), modulus=PRIME)
+    else:
+        coeffs = [[int(i == j) for j in range(len(inner))] for i in range(len(inner))]
+    if not coeffs:
+        return []
+    combined = []
+    for a in coeffs:
+        v = [0] * ncols
+        for aj, sup in zip(a, support):
+            if aj:
+                for k, x in sup:
+                    v[k] += aj * x
+        combined.append([x % PRIME for x in reversed(v)])
+    canonical, _ = rref_mod(combined, ncols, PRIME)
+    return functions_of_vectors([row[::-1] for row in canonical], basis)
+
+
+def functions_of_vectors(vectors: Sequence[Sequence[int]], basis: Sequence[sympy.Expr]) -> List[sympy.Expr]:
+    """Σ c_k b_k for each coefficient vector over GF(p), the c_k by rational reconstruction (a vector
+    with a coefficient that does not reconstruct is dropped), simplest first."""
     out = []
-    for f in (c for c in range(len(basis)) if c not in pivots):
-        coeffs = {f: Fraction(1)}
-        for i, p in enumerate(pivots):
-            if rref[i][f] != 0:
-                c = rational_reconstruction(-rref[i][f])
+    for v in vectors:
+        coeffs = {}
+        for k, x in enumerate(v):
+            if x:
+                c = rational_reconstruction(x)
                 if c is None:
                     coeffs = None
                     break
-                coeffs[p] = c
+                coeffs[k] = c
         if coeffs is not None:
-            out.append(sum(sympy.Rational(v.numerator, v.denominator) * basis[k] for k, v in sorted(coeffs.items())))
+            out.append(sum(sympy.Rational(c.numerator, c.denominator) * basis[k] for k, c in sorted(coeffs.items())))
     out.sort(key=lambda h: (len(sympy.Add.make_args(h)), sympy.count_ops(h), sympy.sstr(h)))
     return out
 

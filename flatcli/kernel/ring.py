@@ -760,12 +760,13 @@ def point_key(point: GenericPoint) -> tuple:
     return point.seed, point.index, isinstance(point, ReducedPoint)
 
 
-def try_ring(coords: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr]) -> Optional[DiffRing]:
+def try_ring(coords: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], domains=(ZZ, QQ)) -> Optional[DiffRing]:
     """A ring holding every expression, or None when one of them is outside it.
 
     Integer coefficients (ZZ, faster arithmetic) when the expressions have them, else QQ; an
-    element needing a rational coefficient later raises NotInRing (callers fall back to sympy)."""
-    for domain in (ZZ, QQ):
+    element needing a rational coefficient later raises NotInRing (callers fall back to sympy).
+    ``domains``: the ones tried, in order."""
+    for domain in domains:
         try:
             R = DiffRing(coords, exprs, domain)
             for e in exprs:
