@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
+from sympy.printing.str import StrPrinter
 
 from ..model import jet_symbol, split_jet
 from . import deadline
@@ -267,6 +268,32 @@ def evaluated(e) -> sympy.Expr:
         del go          # the self-reference of go: no reference cycle left behind
 
 
+class _SharedStrPrinter(StrPrinter):
+    """sympy's ``sstr`` printer that prints each shared node of a DAG once: a node's string does not
+    depend on where it occurs (its parent adds the parentheses; only a top-level Float's digits
+    depend on the nesting level, and atoms are not memoized), so the text is the same as
+    ``sympy.sstr``'s, in time linear in the DAG rather than in the tree."""
+
+    def __init__(self):
+        super().__init__()
+        self.memo: Dict[int, Tuple[sympy.Basic, str]] = {}
+
+    def _print(self, expr, **kwargs) -> str:
+        if kwargs or not isinstance(expr, sympy.Basic) or not expr.args:
+            return super()._print(expr, **kwargs)
+        hit = self.memo.get(id(expr))
+        if hit is None:
+            hit = self.memo[id(expr)] = (expr, super()._print(expr))
+        return hit[1]
+
+
+def dag_sstr(e) -> str:
+    """``sympy.sstr(e)`` (the same text) for a hash-consed DAG of shared nodes (:class:`Differ`):
+    the restriction's messages quote constraints of up to 150 000 characters whose tree printing
+    took seconds."""
+    return _SharedStrPrinter().doprint(e)
+
+
 class RestrictionError(Exception):
     """The restricted system is degenerate (not codimension 2) or cannot be built."""
 
@@ -415,7 +442,7 @@ class _State:
         for _ in sympy.preorder_traversal(g):
             n += 1
             if n > 300:          # sympy.solve on a large nonlinear expression does not return
-                raise RestrictionError(f"cannot solve {what} {sympy.sstr(g)} = 0 for a coordinate")
+                raise RestrictionError(f"cannot solve {what} {dag_sstr(g)} = 0 for a coordinate")
         real = [c for c in cands if not self.oracle.is_zero(D.diff(g, c))]
         e = evaluated(g)
         for c in real:
@@ -435,7 +462,7 @@ class _State:
                 self.pivots.append(D.diff(g, c))
                 self.roles.append(f"derivative by {c} of {what}")
                 return c, sols[0], {}
-        raise RestrictionError(f"cannot solve {what} {sympy.sstr(g)} = 0 for a coordinate")
+        raise RestrictionError(f"cannot solve {what} {dag_sstr(g)} = 0 for a coordinate")
 
     def solve(self, g: sympy.Expr, what: str) -> None:
         """Solve the constraint g = 0 for one remaining coordinate and record it."""
@@ -449,7 +476,7 @@ class _State:
         if not cands:
             if self.oracle.is_zero(g):
                 return
-            raise RestrictionError(f"{what} {sympy.sstr(g)} = 0 involves no coordinate: "
+            raise RestrictionError(f"{what} {dag_sstr(g)} = 0 involves no coordinate: "
                                    "the candidate outputs are not differentially independent "
                                    "(the restricted system is empty for generic Y)")
         linear = self._linear_pivot(g, cands)

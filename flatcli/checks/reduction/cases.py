@@ -232,6 +232,7 @@ class Family:
                 f"were not searched" for w in case.pruned))
         # a sub-case has fewer unknowns, so it never reads this case's symbolic points: drop them
         self.points.forget({case.unknowns, case.lam})
+        del case            # and this frame's references to them (its pools) while the sub-cases run
         self._explore_children(node, sub, key, depth, branches, cache)
         return node
 

@@ -10,7 +10,7 @@ import sympy
 from sympy import QQ
 
 from ...kernel.generic import PRIME, NotExact, SingularPoint, rational_reconstruction
-from ...kernel import unipoly
+from ...kernel import deadline, unipoly
 from .points import MAX_LAMBDA_DEGREE, BatchPoint, LambdaBatch, SymbolicPoint
 from ...kernel.dag_oracle import FixedPoint, IdMemo
 from ...kernel.field_echelon import subtract_scaled
@@ -240,6 +240,7 @@ def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16) 
     used = stable = 0
     i = 0
     while used < max_points and i < 3 * max_points:
+        deadline.check()            # a safe point of the job's time budget (every point)
         sp = pool.get(i)
         i += 1
         try:

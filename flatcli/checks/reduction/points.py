@@ -11,6 +11,7 @@ import sympy
 from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
+from ...kernel import deadline
 from ...kernel.generic import PRIME, NotExact, SingularPoint, exp_value_q, trig_from_unit, unit_complex_q
 from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 
@@ -213,6 +214,7 @@ class SymbolicPoint:
         hit = self.memo.get(id(e))         # keyed by node identity (hash-consed DAGs, see Differ)
         if hit is not None:
             return hit[1]
+        deadline.check()            # a safe point of the job's time budget (every new node value)
         if e.is_Rational:
             v = Fraction(int(e.p), int(e.q))
         elif e.is_Symbol:
@@ -359,6 +361,7 @@ class LambdaBatch:
             v = evaluate_dag_mod(e, self.base, self.shared)
             dict.__setitem__(memo, id(e), (e, v))
             return v
+        deadline.check()            # a safe point of the job's time budget (every new λ-dependent node)
         p = PRIME
         get = dict.get
         if e.is_Symbol:

@@ -15,6 +15,7 @@ from ...kernel.deadline import phase
 from ..common import genericity
 from ..options import CheckOptions
 from .cases import MAX_CASES, Family
+from .collector import collector_paused
 from .conditions import Solver, nonzero_symbols, positive_symbols
 from .merge import leaf_order, no_flat_family_reason
 from ...kernel.dag_oracle import DagOracle
@@ -146,9 +147,9 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                                                  any(sympy.sympify(h).has(p) for h in cand.outputs))
         solver = Solver(unknowns, positive, nonzero, frozenset(cand.unknowns))
         fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
-        with phase(f"family {cand.name}"):
+        with phase(f"family {cand.name}"), collector_paused(keep=(fam, oracle)):
             root = fam.explore({})
-            fam.release()        # the family's caches go at once (reference counting frees them)
+            fam.release()        # the caches go before the collector resumes (it would traverse them)
         entry, finding = _family_entry(cand, root, unknowns)
         if finding:
             findings.append(f"{cand.name}: {finding}")
