@@ -73,6 +73,33 @@ models/ and the acceptance suite: cancel 14.1 -> 4.0 CPU s; smith job seconds 23
 tests/test_ore.py::test_pendulum_section_5_3 (no gcd while combining denominators), and it changes
 the acceptance batch's l11_pendulum parameterization text (that parameterization depends on what
 the process computed before: alone the same bytes).
+
+Session 11 (issue 15 item 1, issue 12 item 6; ``smith_speed.json``, ``issue15_item1_session11``), CPU
+seconds in process per smith job of models/ (51 jobs: the check, the certificate, the
+parameterization; /tmp script of ``flatcli.checks.run_check`` with a ``before_parameterization``
+mark), clean worktrees run at the same time.  Bisect: c19b0a1 61.35 (check 42.9, parameterization
+18.4) vs e280c66 61.04 (41.9, 19.1) at a load of 2-5: no growth in CPU; the growth of the runner's
+job seconds is the machine's load.  The one job that grew is si_dc_motor_field_controlled's
+parameterization, 0.71 -> 1.37 s (si_flexible_joint 0.33 -> 0.50): ``_depends`` decides at points
+whose radicals are now evaluated by kernel/tower.power_mod, radical_parts and
+tower_roots.residue_root (the tower's q-th roots, 0ce1626 / a24ffd6), not the re-solving of 14f70a3.
+Faster by method, every expression unchanged: ``normalize``'s cancel computed in Q[generators]
+(kernel/ore_cancel.py: the very result of ``sympy.cancel``, checked on all 2575 + 1006 calls of
+models/ and the acceptance suite; a sum's denominators brought to their lcm, which the smith10
+prototype lacked), and every partial derivative of the total derivatives, the parameterization
+and the forms by one memoized walk that applies each node's own sympy rule (kernel/ore_diff.py:
+``sympy.diff`` builds a Derivative per node, walks each subtree for its free symbols and asks
+``is_zero`` of every result; the same expression on all 2382 + 813 calls, 11.8 -> 2.4 CPU s).  e280c66 -> after, both
+at once at a load of 7-9: 58.4 -> 34.2 CPU s (-41 %; check 38.2 -> 17.0, certificate 1.7 -> 1.6,
+parameterization 18.5 -> 15.6), 48 of 51 jobs faster, the 22 jobs under 0.5 s 4.05 -> 3.24 s.  The
+smith JSON report of models/ is identical (benchmarks/compare_reports.py) and the same bytes for
+PYTHONHASHSEED 0 and 1.  The rewritten ball and beam (``rewrite_model(mi_ball_and_beam_averaged,
+1)``): its flag order eliminates the inputs into each other, and back-substituted the solutions are
+DAGs of ~900 nodes and trees of over 10^6; sympy's ``free_symbols`` and ``xreplace`` walked them as
+trees (57 CPU s, then the job's time limit); with DAG walks (param_solvers.dag_free_symbols,
+dag_xreplace) and the bound ABSTRACT_MAX_OPS = 20000 tree nodes on the back-substituted solutions,
+named in the reason, its parameterization gives up in 1.2 s (no solution of models/ or the
+acceptance suite reaches 311 nodes there).
 """
 from __future__ import annotations
 

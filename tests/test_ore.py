@@ -346,3 +346,23 @@ def test_cancel_is_sympy_cancel():
              ((s / E + c / E ** 2) / E + x / E ** 3) * E ** 2 - s / E ** 2 + 1 / (E * (x + 1)) - y / (x + 1)]
     for e in exprs:
         assert cancel(e) == sp.cancel(e), e
+
+
+def test_diff_is_sympy_diff():
+    """``ore_diff.diff`` (each node by its class's rule, each subexpression once) is the very
+    expression ``sympy.diff`` returns: sums, Leibniz products, powers with symbolic and rational
+    exponents, the chain rule of functions of several arguments (atan2), zero arguments skipped,
+    and the classes it leaves to sympy (Abs, sign); jet_derivative is TotalDerivative."""
+    from flatcli.kernel.ore_diff import diff, jet_derivative
+    y, z = sp.symbols("y z")
+    shared = sp.sin(x * th) / (1 + u ** 2)
+    exprs = [x * sp.sin(th) * u ** 2, 2 * (x + 1) * th, shared * shared.diff(x) + sp.cos(shared),
+             x ** th, sp.sqrt(x ** 2 + th) / (x - 1), sp.atan2(x * u, th - x), sp.exp(-x * th) * sp.log(x),
+             sp.Abs(x - th) * sp.sign(x), sp.tan(th) ** 3 - y * z, (x + th) ** sp.Rational(2, 3) * z, x, y]
+    for e in exprs:
+        for s in (x, th, u):
+            assert diff(e, s) == sp.diff(e, s), (e, s)
+    D, J = TotalDerivative(SYS), jet_derivative(SYS)
+    v1 = jet_symbol(v, 1)
+    for e in exprs + [x * v1 + sp.cos(th * v)]:
+        assert J(e) == D(e), e

@@ -418,3 +418,37 @@ def test_lagrangian_crane_with_double_angles_in_its_explicit_form():
     assert time.process_time() - start < 30
     assert p["found"] and p["x"]["th"] == "atan2(-Y2'', -Y1'' + g)"
     assert p["x"]["x"] == "Y1*Y2''/(-Y1'' + g) + Y2"          # the trolley: the load minus the rope
+
+
+def test_dag_walks_are_sympy_walks_on_shared_subexpressions():
+    """dag_free_symbols and dag_xreplace (each subexpression object once) give sympy's
+    free_symbols and xreplace; back_substitute of a chain that nests each solution twice in the
+    next (a tree of 2^40 nodes, a DAG of 40) ends at once with the same fixpoint."""
+    x, y, z = sp.symbols("x y z")
+    e = sp.atan2(x * y, z - 1) + sp.sqrt(x + sp.sin(y * z)) * sp.Integral(x * z, (z, 0, 1))
+    assert S.dag_free_symbols(e) == e.free_symbols
+    rule = {x: y - 1, y: sp.cos(x)}
+    assert S.dag_xreplace(e, rule, {}) == e.xreplace(rule)
+    us = sp.symbols("u0:41")
+    solved = {us[k]: us[k + 1] * sp.sin(us[k + 1]) + us[k + 1] for k in range(40)}
+    start = time.process_time()
+    final = C.back_substitute(solved)
+    assert time.process_time() - start < 10
+    assert S.dag_free_symbols(final[us[0]]) == {us[40]}
+    assert S.tree_size(final[us[0]], 10 ** 4) > 10 ** 4
+
+
+def test_rewritten_ball_and_beam_gives_up_by_a_named_size_bound():
+    """issue 12 item 6: the ball and beam rewritten with seed 1 (smith: flat, output certified).
+    Its flag order eliminates the inputs into each other: back-substituted, the solutions are DAGs of
+    ~900 nodes and trees of millions, which nothing can write out; the parameterization names
+    ABSTRACT_MAX_OPS within seconds (57 CPU s, cut by the job's time limit, before)."""
+    path = pathlib.Path(__file__).parent.parent / "models" / "mi_ball_and_beam_averaged.yaml"
+    model = rewrite_model(load_model(str(path)), 1)
+    from flatcli.checks import run_check
+    start = time.process_time()
+    result = run_check("smith", model, CheckOptions())
+    assert result.verdict == "flat"
+    found = result.evidence["parameterization"]
+    assert not found["found"] and "ABSTRACT_MAX_OPS = 20000 tree nodes" in found["reason"]
+    assert time.process_time() - start < 30

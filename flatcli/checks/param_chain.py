@@ -18,9 +18,10 @@ import sympy
 
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
 from ..kernel.jets import ExplicitSystem
+from ..kernel.ore_diff import diff
 from ..kernel.numeric import WORKING_FACTOR, Unsupported, numeric_value
 from ..model import jet_symbol, split_jet
-from .param_solvers import circle_reduced, tree_size
+from .param_solvers import circle_reduced, dag_free_symbols, dag_xreplace, tree_size
 
 INLINE_MAX_OPS = 12      # placeholders this small are written out where they are used
 
@@ -68,11 +69,11 @@ class FlagJets:
             if s in self.values:
                 if s not in self.dots:
                     self.dots[s] = self.hold(self.d(self.values[s]), s.name + "_dot")
-                out += sympy.diff(e, s) * self.dots[s]
+                out += diff(e, s) * self.dots[s]
             else:
                 b, k = split_jet(s)
                 if b in self.names:
-                    out += sympy.diff(e, s) * jet_symbol(self.names[b], k + 1)
+                    out += diff(e, s) * jet_symbol(self.names[b], k + 1)
         return out
 
     def used_by(self, exprs) -> set:
@@ -131,9 +132,10 @@ def back_substitute(solved: Dict[sympy.Symbol, sympy.Expr]) -> Dict[sympy.Symbol
     final = dict(solved)
     keys = set(final)
     for _ in range(len(final) + 1):
-        if not any(e.free_symbols & keys for e in final.values()):
+        if not any(dag_free_symbols(e) & keys for e in final.values()):
             break
-        final = {u: sympy.sympify(e).xreplace(final) for u, e in final.items()}
+        memo: Dict = {}       # xreplace of each distinct subexpression once (the solutions share them)
+        final = {u: dag_xreplace(sympy.sympify(e), final, memo) for u, e in final.items()}
     return final
 
 

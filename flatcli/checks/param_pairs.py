@@ -23,6 +23,7 @@ from typing import Optional, Tuple
 import sympy
 
 from ..kernel.generic import GenericOracle, SingularPoint
+from ..kernel.ore_cancel import cancel
 from .param_solvers import circle_reduced, in_sine_cosine, shifted_trig_rules, tree_size
 
 PAIR_MAX_OPS = 400       # equations up to this size (tree nodes) are read as linear in (cos a, sin a)
@@ -67,7 +68,7 @@ def linear_on_circle(eq: sympy.Expr, angle: sympy.Symbol, oracle: GenericOracle)
     if e is None:
         return None
     e = e.xreplace({S: 2 * t / (1 + t ** 2), C: (1 - t ** 2) / (1 + t ** 2)})
-    num, _ = sympy.fraction(sympy.cancel(sympy.together(e)))
+    num, _ = sympy.fraction(cancel(sympy.together(e)))
     if not num.is_polynomial(t):
         return None
     poly = sympy.Poly(num, t)
@@ -100,7 +101,7 @@ def solve_angle_pair(first: Form, second: Form, oracle: GenericOracle):
             return "condition", _gram_combination(first, second), sympy.factor(det)
         sn, cn = sympy.expand(q1 * r2 - q2 * r1), sympy.expand(p2 * r1 - p1 * r2)
         common = sympy.gcd(sympy.gcd(sn, cn), det)
-        sn, cn, det = (sympy.factor(sympy.cancel(t / common)) for t in (sn, cn, det))
+        sn, cn, det = (sympy.factor(cancel(t / common)) for t in (sn, cn, det))
         rest = circle_reduced(sympy.factor(sn ** 2 + cn ** 2 - det ** 2), PAIR_MAX_OPS)
         left = None if oracle.is_zero(rest) else rest
     except SingularPoint:
@@ -118,4 +119,4 @@ def _gram_combination(first: Form, second: Form) -> sympy.Expr:
     i.e. a in (−π/2, π/2) (the crane's rope angle with a positive rope length:
     (g − ÿ)²·sin θ + (g − ÿ)·(η̈·sin φ + ξ̈·cos φ)·cos θ = 0 once φ is known)."""
     (p1, q1, _), (p2, q2, _) = first, second
-    return sympy.atan(-circle_reduced(sympy.cancel((p1 * q1 + p2 * q2) / (p1 ** 2 + p2 ** 2)), PAIR_MAX_OPS))
+    return sympy.atan(-circle_reduced(cancel((p1 * q1 + p2 * q2) / (p1 ** 2 + p2 ** 2)), PAIR_MAX_OPS))

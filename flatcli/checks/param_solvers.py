@@ -8,11 +8,12 @@ the caller checks the whole parameterization by substitution at random jets.
 """
 from __future__ import annotations
 
-from typing import Optional
+from typing import Dict, Optional
 
 import sympy
 
 from ..kernel.generic import GenericOracle, SingularPoint
+from ..kernel.ore_cancel import cancel
 
 
 def tree_size(e: sympy.Expr, limit: int = 1200) -> int:
@@ -24,6 +25,51 @@ def tree_size(e: sympy.Expr, limit: int = 1200) -> int:
         if n > limit:
             break
     return n
+
+
+def dag_free_symbols(e: sympy.Expr) -> set:
+    """``e.free_symbols``, each distinct subexpression visited once: sympy's property walks the
+    tree, exponential in the depth of a back-substituted solution that shares its subexpressions
+    (a rewritten ball and beam's eliminated inputs: 30 million visits for one set).  Nodes that
+    bind variables (Derivative, Subs, Lambda...) are read by sympy itself."""
+    seen: Dict[int, sympy.Basic] = {}      # by identity (equal trees compare in time of their size)
+    out: set = set()
+    stack = [e]
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen[id(node)] = node
+        if node.is_Symbol:
+            out.add(node)
+        elif node.is_Atom:
+            continue
+        elif node.is_Add or node.is_Mul or node.is_Pow or isinstance(node, sympy.Function):
+            stack.extend(node.args)
+        else:
+            out |= node.free_symbols
+    return out
+
+
+def dag_xreplace(e: sympy.Expr, rule: Dict, memo: Dict) -> sympy.Expr:
+    """``e.xreplace(rule)``, the same expression, each subexpression object rebuilt once (``memo``,
+    shared by the calls with the same ``rule``): sympy's xreplace walks the tree, exponential in
+    the nesting of back-substituted solutions that share their subexpressions (nodes that bind
+    variables are left to sympy)."""
+    hit = memo.get(id(e))
+    if hit is not None:
+        return hit[1]
+    if e.is_Atom or not e.args:
+        out = rule.get(e, e)
+    elif e in rule:
+        out = rule[e]
+    elif not (e.is_Add or e.is_Mul or e.is_Pow or isinstance(e, sympy.Function)):
+        out = e.xreplace(rule)          # nodes that bind variables (Integral, Subs...): sympy's own
+    else:
+        args = [dag_xreplace(a, rule, memo) if isinstance(a, sympy.Basic) else a for a in e.args]
+        out = e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
+    memo[id(e)] = (e, out)       # keyed by identity (equal trees compare in time of their size); e kept alive
+    return out
 
 
 def solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:
@@ -77,7 +123,7 @@ def solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol, two_argument: b
     if T not in slope.free_symbols:
         if slope == 0:
             return None
-        ratio = sympy.cancel(-rest.xreplace({T: 0}) / slope)
+        ratio = cancel(-rest.xreplace({T: 0}) / slope)
         if two_argument:
             n, d = sympy.fraction(ratio)
             return sympy.atan2(n, d)
@@ -105,12 +151,12 @@ def solve_through_tangent_reduced(eq: sympy.Expr, unknown: sympy.Symbol,
     even = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
     odd = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
     for part, other in ((even, odd), (odd, even)):
-        if other == 0 or sympy.cancel(other) == 0:
+        if other == 0 or cancel(other) == 0:
             g = sympy.factor(sympy.numer(sympy.together(part)))
             for factor in sorted({f.base if f.is_Pow else f for f in sympy.Mul.make_args(g)
                                   if T in f.free_symbols}, key=sympy.default_sort_key):
                 slope = sympy.diff(factor, T)
-                root = (sympy.cancel(-factor.xreplace({T: 0}) / slope) if T not in slope.free_symbols
+                root = (cancel(-factor.xreplace({T: 0}) / slope) if T not in slope.free_symbols
                         else solve_quadratic(factor, T))
                 if root is None:
                     continue
@@ -307,7 +353,7 @@ def circle_reduced(e: sympy.Expr, limit: int = CIRCLE_MAX_OPS) -> sympy.Expr:
         return e
     back = {S[a]: sympy.sin(a) for a in angles}
     back.update({C[a]: sympy.cos(a) for a in angles})
-    out = sympy.factor(sympy.cancel(parts[0] / parts[1])).xreplace(back)
+    out = sympy.factor(cancel(parts[0] / parts[1])).xreplace(back)
     return out if tree_size(out, limit) < tree_size(e, limit) else e
 
 

@@ -45,7 +45,8 @@ import sympy
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
 from ..kernel.modular import evaluate_mod
 from ..kernel.tower import NotExact
-from ..kernel.jets import ConversionError, ExplicitSystem, TotalDerivative, model_to_explicit
+from ..kernel.jets import ConversionError, ExplicitSystem, model_to_explicit
+from ..kernel.ore_diff import jet_derivative
 from ..kernel.series import NoSeries
 from ..model import Location, jet_symbol, split_jet
 from ..parser import parse_expression
@@ -54,7 +55,7 @@ from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
 from .param_chain import FlagJets, back_substitute, check_chain, depends_numerically, hold_known, shown_chain
-from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
+from .param_solvers import (dag_free_symbols, dag_xreplace, solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
                             trig_obstruction)
 
@@ -217,11 +218,11 @@ def _depends(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, work: _Work)
     e(u) − e(u*) ≢ 0 for a fresh symbol u*, decided at random points (no symbolic derivative):
     exactly mod p where the functions allow it, else numerically with one shared evaluation of each
     subexpression (:func:`depends_numerically`; counted as 10 decisions)."""
-    if u not in e.free_symbols:
+    if u not in dag_free_symbols(e):
         return False
     work.spend()
     other = sympy.Symbol(u.name + "_other_value", **u.assumptions0)
-    difference = e - e.xreplace({u: other})
+    difference = e - dag_xreplace(e, {u: other}, {})
     if not _exact_at(difference, oracle):
         work.spend(10)
         return depends_numerically(e, u, oracle)
@@ -252,7 +253,7 @@ def _exact_at(e: sympy.Expr, oracle: GenericOracle) -> bool:
 
 def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.Expr:
     """e with the symbols it does not really depend on set to 0 (or 1 where 0 is singular)."""
-    for u in sorted(set(symbols) & e.free_symbols, key=lambda s: s.name):
+    for u in sorted(set(symbols) & dag_free_symbols(e), key=lambda s: s.name):
         if not _depends(e, u, oracle, work):
             e = _drop(e, [u])
     return e
@@ -260,9 +261,9 @@ def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.
 
 def _drop(e: sympy.Expr, symbols) -> sympy.Expr:
     """e with the symbols (on which it does not really depend) set to 0, or 1 where 0 is singular."""
-    for u in sorted(set(symbols) & e.free_symbols, key=lambda s: s.name):
+    for u in sorted(set(symbols) & dag_free_symbols(e), key=lambda s: s.name):
         for value in (0, 1):
-            cand = e.xreplace({u: sympy.Integer(value)})
+            cand = dag_xreplace(e, {u: sympy.Integer(value)}, {})
             if not cand.has(sympy.nan, sympy.zoo):
                 e = cand
                 break
@@ -317,7 +318,7 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
 
 def _output_equations(system: ExplicitSystem, outputs: Sequence[sympy.Expr], Ys, order: int):
     """y_i^(k)(x, u, u', ...) - Y_i^(k) for k <= K, or a reason string when a derivative is too big."""
-    D = TotalDerivative(system)
+    D = jet_derivative(system)
     eqs: List[sympy.Expr] = []
     level = list(outputs)
     for k in range(order + 1):
@@ -390,7 +391,7 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
     targets = list(system.states) + list(system.inputs)
     allowed = _allowed(system, Ys, order, outputs) | (set(flag.values) if flag else set())
     for u in targets:
-        extra = final[u].free_symbols - allowed
+        extra = dag_free_symbols(final[u]) - allowed
         if extra:
             return {"found": False, "reason": f"the solution for {u.name} still depends on "
                                               f"{', '.join(sorted(s.name for s in extra))}"}
@@ -496,6 +497,12 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
         if sol.free_symbols & (set(unknowns) - set(solved)):
             eliminated.append((u, sol))
             remaining = [sympy.sympify(e).xreplace({u: sol}) for e in remaining]
+    swollen = [u.name for u in targets if tree_size(final[u], ABSTRACT_MAX_OPS) > ABSTRACT_MAX_OPS]
+    if swollen:
+        # back-substitution nests the eliminated solutions: a DAG of a few hundred nodes can be a tree
+        # of millions (a rewritten ball and beam), which no later step can write out or decide on
+        return (f"size bound reached: the solutions for {', '.join(swollen)}, back-substituted in flag "
+                f"order, exceed ABSTRACT_MAX_OPS = {ABSTRACT_MAX_OPS} tree nodes (expression swell): not solved")
     _direct_solutions(raw, [u for u, _ in eliminated if u in system.inputs], final, flag, allowed)
     return {u: _clean(final[u], unknowns, oracle, work) for u in targets}, flag
 
@@ -608,7 +615,7 @@ def _flag_levels(system: ExplicitSystem, outputs, Ys, order: int):
     """The equations y^(k) = Y^(k), k = 1..K, of the flag order: ``later``, the orders whose
     derivatives stay within SOLVE_MAX_OPS nodes, and ``extra``, the next ones within LINEAR_MAX_OPS
     (used only once everything else failed: the coupled rigid bodies need their accelerations)."""
-    D = TotalDerivative(system)
+    D = jet_derivative(system)
     level, later, extra = list(outputs), [], []
     for k in range(1, order + 1):
         level = [D(e) for e in level]
@@ -629,7 +636,7 @@ def _input_jets(system: ExplicitSystem, eqs) -> set:
 def _still_needed(targets, final, solved, jets, oracle: GenericOracle, work: "_Work") -> List[sympy.Symbol]:
     """The targets not solved yet, then the unsolved jets their solutions still depend on."""
     needed = [u for u in targets if u not in solved]
-    needed += sorted({s for u in targets if u in final for s in final[u].free_symbols
+    needed += sorted({s for u in targets if u in final for s in dag_free_symbols(final[u])
                       if s in jets and s not in solved and _depends(final[u], s, oracle, work)},
                      key=lambda s: s.name)
     return needed

@@ -84,6 +84,7 @@ class TotalDerivative:
     system: ExplicitSystem
     _rhs: Dict[sympy.Symbol, sympy.Expr] = field(default_factory=dict)
     checkpoint: Optional[Callable[[], None]] = None     # a caller's safe point, between the partial derivatives
+    partial: Callable[[sympy.Expr, sympy.Symbol], sympy.Expr] = sympy.diff    # ∂e/∂s (kernel/ore_diff.diff: the same)
 
     def __post_init__(self):
         self._rhs = self.system.rhs()
@@ -96,11 +97,11 @@ class TotalDerivative:
             if self.checkpoint is not None:
                 self.checkpoint()
             if s in self._rhs:
-                out += sympy.diff(expr, s) * self._rhs[s]
+                out += self.partial(expr, s) * self._rhs[s]
             else:
                 d = self._derivative_of_input_jet(s)
                 if d is not None:
-                    out += sympy.diff(expr, s) * d
+                    out += self.partial(expr, s) * d
         return out
 
     def _derivative_of_input_jet(self, s: sympy.Symbol):

@@ -41,7 +41,8 @@ def cancel(e: sympy.Expr) -> sympy.Expr:
     and every function application is a generator that ``sympy.cancel`` leaves unchanged, that is
     its own base (``as_base_exp``: exp(2x) is exp(x)**2 to ``sring``) and has no denominator
     (:func:`_plain_generators`); anything else goes to ``sympy.cancel``."""
-    if not _plain_generators(e):
+    e = sympy.sympify(e)
+    if not isinstance(e, sympy.Expr) or not _plain_generators(e):
         return sympy.cancel(e)
     gens = frozenset(e.atoms(sympy.Symbol) | e.atoms(sympy.Function))
     if not gens:

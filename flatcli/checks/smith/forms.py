@@ -8,7 +8,8 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ...kernel.generic import GenericOracle
-from ...kernel.jets import ExplicitSystem, TotalDerivative
+from ...kernel.jets import ExplicitSystem
+from ...kernel.ore_diff import jet_derivative
 from ...kernel.ore import normalize
 from ...model import split_jet
 
@@ -49,7 +50,7 @@ class JetForms:
     def __init__(self, system: ExplicitSystem, oracle: GenericOracle,
                  simplify: Callable[[sympy.Expr], sympy.Expr] = normalize):
         self.system = system
-        self.D = TotalDerivative(system)
+        self.D = jet_derivative(system)     # jets.TotalDerivative's expression, by one walk per partial
         self.oracle = oracle
         self.simp = simplify
         self._states = set(system.states)

@@ -26,7 +26,8 @@ from typing import Dict, List, Optional, Sequence
 import sympy
 
 from ...kernel.generic import PRIME
-from ...kernel.jets import ExplicitSystem, TotalDerivative
+from ...kernel.jets import ExplicitSystem
+from ...kernel.ore_diff import jet_derivative
 from ...kernel.series import NoSeries
 from .forms import JetForms
 from .span import point_gradients
@@ -49,7 +50,7 @@ def kalman_columns(system: ExplicitSystem) -> List[List[sympy.Expr]]:
     """B_0 … B_{n−2} (raw sympy expressions, columns of length n) of a single-input system."""
     f = [sympy.sympify(e) for e in system.f]
     xs, (u,) = list(system.states), list(system.inputs)
-    D = TotalDerivative(system)
+    D = jet_derivative(system)
     A = [[sympy.diff(fi, x) for x in xs] for fi in f]
     cols = [[sympy.diff(fi, u) for fi in f]]
     for _ in range(len(xs) - 2):
