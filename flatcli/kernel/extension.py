@@ -255,4 +255,3 @@ def to_subfield(v: ModPk, L: int) -> Coords:
     if any(x for i, x in enumerate(v.c) if i % step):
         raise NotExact("a value outside the model's subfield")
     return v.c[::step]
-
