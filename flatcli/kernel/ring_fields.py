@@ -237,7 +237,7 @@ class RingField:
             old = B._flows.get((id(A), pk, jacobians))
             prog = B._flows.get((id(A), "program"))
             # the length asked for at other points too (the same levels are read everywhere)
-            K = max(k, (len(old[1]) * 3) // 2 if old is not None and old[0] is A else 0,
+            K = max(k, 2, (len(old[1]) * 3) // 2 if old is not None and old[0] is A else 0,
                     prog[1].longest if prog is not None and prog[0] is A and prog[1] is not None else 0)
             if prog is None or prog[0] is not A:
                 if not all(isinstance(e, PolyElement) for e in A.elems + B.elems if e):
