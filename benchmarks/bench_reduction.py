@@ -83,6 +83,29 @@ over denominators of bidegree (6, 2), and its echelon basis has coefficients up 
 point and, for Wang's reconstruction (|n|, d < sqrt(M/2)), four primes of 61 bits: with
 :class:`~flatcli.checks.reduction.points.LambdaBatch` at about 0.1 µs per node and value that is
 more than the exact Q(λ) point costs.
+
+Issue 15 item 1, 2026-12-18, fourth session (seed 0; 1-minute load 4-9 from other sessions; CPU
+seconds are user + sys).  The collector's pause is back (:mod:`flatcli.checks.reduction.collector`),
+safe at the soft deadline.  Why 695f14c had removed it, measured on the rigid body at ``--timeout 5``
+forked from a process holding 3 M objects (as in a larger pytest process): the soft deadline fired,
+but unwinding took 0.4-0.9 s of the 1 s margin -- the collector re-enabled over the million objects
+allocated during the pause, then the exception's frames freeing the caches one by one (1.3 s wall
+at a 40 s deadline) -- and the Q(λ) and λ-batch evaluations had no safe point (a 40 s deadline was
+met at 52 s).  Now on an exception the family's caches are parked until the next block and the
+block's objects frozen (``gc.freeze``) before the collector resumes (deadline -> result sent: 1 ms);
+a decided case also drops its frame's references to its points (they outlived
+``PointStore.forget``); ``SymbolicPoint._ev``, ``LambdaBatch.vec`` and :func:`sample_span` are safe
+points; the restriction's "cannot solve" messages (up to 150 000 characters in the report) print
+their DAG node by node (``restrict.dag_sstr``, sympy's text).  3D rigid body, CLI ``--jobs 1``
+(``/usr/bin/time -v``): before (e280c66) 76.0 + 8.5 CPU s, 131 s wall, peak 2.14 GB at load 3.8;
+after (f6499e7) 51.7 + 8.4 CPU s, 126 s wall, 1.87 GB at load 7.3 (PYTHONHASHSEED=1: 57.7 + 11.9 at
+load 8.8); in process (``benchmarks/results/reduction.json``) 60.8 CPU s, 150 s wall at load 9.  The
+JSON of the seven reduction models is identical (``benchmarks/compare_reports.py``, both hash seeds).
+Small models unchanged (car with two trailers 4.1 CPU s in the CLI; its rewrites,
+``bench_invariance.py --only reduction_car_2_trailers --tests reduction --seeds 0,1``: at most 4.0 s,
+none over 10 s).  ``tests/test_batch.py`` passes whole.  The 20 s target is not reached: the Q(λ)
+values of the non-integrable brackets (the pre-checks at fixed parameter values) are still about
+half of the time, then Differ's brackets, the λ batches and the restriction.
 """
 from __future__ import annotations
 
