@@ -358,7 +358,8 @@ def test_diff_is_sympy_diff():
     shared = sp.sin(x * th) / (1 + u ** 2)
     exprs = [x * sp.sin(th) * u ** 2, 2 * (x + 1) * th, shared * shared.diff(x) + sp.cos(shared),
              x ** th, sp.sqrt(x ** 2 + th) / (x - 1), sp.atan2(x * u, th - x), sp.exp(-x * th) * sp.log(x),
-             sp.Abs(x - th) * sp.sign(x), sp.tan(th) ** 3 - y * z, (x + th) ** sp.Rational(2, 3) * z, x, y]
+             sp.Abs(x - th) * sp.sign(x), sp.tan(th) ** 3 - y * z, (x + th) ** sp.Rational(2, 3) * z, x, y,
+             sp.Function('f')(x * th, u) + sp.Piecewise((x, th > 0), (u, True))]
     for e in exprs:
         for s in (x, th, u):
             assert diff(e, s) == sp.diff(e, s), (e, s)

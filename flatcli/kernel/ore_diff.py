@@ -17,7 +17,7 @@ from typing import Dict, Optional
 
 import sympy
 from sympy.core.basic import Basic
-from sympy.core.function import ArgumentIndexError, Function
+from sympy.core.function import AppliedUndef, ArgumentIndexError, Function
 from sympy.ntheory.multinomial import multinomial_coefficients_iterator
 
 from .jets import ExplicitSystem, TotalDerivative
@@ -71,8 +71,8 @@ def _d(e: Basic, s: sympy.Symbol, memo: Dict, free: Dict) -> sympy.Expr:
         dbase = _d(e.base, s, memo, free)
         dexp = _d(e.exp, s, memo, free)
         out = e * (dexp * sympy.log(e.base) + dbase * e.exp / e.base)
-    elif (isinstance(e, Function) and cls._eval_derivative is _FUNCTION_RULE
-          and cls._eval_derivative_n_times is _BASIC_N_TIMES):
+    elif (isinstance(e, Function) and not isinstance(e, AppliedUndef) and cls._eval_derivative is _FUNCTION_RULE
+          and cls._eval_derivative_n_times is _BASIC_N_TIMES):     # (sympy makes an undefined f's Derivative canonical)
         out = _chain_rule(e, s, memo, free)
     else:
         out = sympy.diff(e, s)
