@@ -200,15 +200,45 @@ def implicit_to_explicit(variables: Sequence[sympy.Symbol], equations: Sequence[
         sol_vec = A.LUsolve(-rest)
         sol = {h: sympy.together(sol_vec[i]) for i, h in enumerate(solved)}
     else:
-        sols = sympy.solve(list(equations), solved, dict=True, check=False, simplify=False)
-        if not sols:
-            raise ConversionError(f"sympy could not solve the equations for {', '.join(map(str, solved))}")
-        if len(sols) > 1:
-            raise ConversionError(f"the equations have {len(sols)} branches of solutions for "
-                                  f"{', '.join(map(str, solved))}; write the model in explicit form")
-        sol = sols[0]
+        sol = _triangular_solve(list(equations), solved, oracle)
 
     return _first_order(variables, order, sol, singular)
+
+
+def _triangular_solve(equations: List[sympy.Expr], unknowns: List[sympy.Symbol],
+                      oracle: GenericOracle) -> Dict[sympy.Symbol, sympy.Expr]:
+    """The unique solution of F = 0 for ``unknowns`` by exact back-substitution: repeatedly an
+    equation in which one remaining unknown h enters linearly, with a coefficient free of the
+    other remaining unknowns and generically nonzero (decided at the oracle's points), gives
+    h = -F|_{h=0} / (∂F/∂h).  When no equation is linear in a remaining unknown, the solution has
+    branches (a root of a nonlinear equation) or needs elimination: ConversionError, at once —
+    ``sympy.solve`` on such systems (a change of coordinates makes mechanical equations quadratic
+    in every velocity) ran without bound."""
+    eqs, left, sol = list(equations), list(unknowns), {}
+    while left:
+        step = next(((i, h) for i, eq in enumerate(eqs) for h in left
+                     if _linear_pivot(eq, h, left, oracle) is not None), None)
+        if step is None:
+            raise ConversionError(f"the equations are nonlinear in every remaining highest derivative "
+                                  f"({', '.join(map(str, left))}): no branch-free explicit form was found; "
+                                  f"write the model in explicit form")
+        i, h = step
+        eq = eqs.pop(i)
+        value = sympy.together(-eq.xreplace({h: 0}) / sympy.diff(eq, h))
+        left.remove(h)
+        sol = {k: v.xreplace({h: value}) for k, v in sol.items()}
+        sol[h] = value
+        eqs = [e.xreplace({h: value}) for e in eqs]
+    return sol
+
+
+def _linear_pivot(eq: sympy.Expr, h: sympy.Symbol, left: Sequence[sympy.Symbol], oracle: GenericOracle):
+    """∂eq/∂h when eq is affine in h with a coefficient free of the other unknowns ``left`` and not
+    identically zero, else None."""
+    coef = sympy.diff(eq, h)
+    if coef.has(*left) or oracle.all_zero([coef]):
+        return None
+    return coef
 
 
 def _first_order(variables: Sequence[sympy.Symbol], order: Dict, sol: Dict, singular: List[str]) -> ExplicitSystem:
