@@ -83,6 +83,11 @@ def _decided_share(d):
     return s.get("decided_share") if isinstance(s, dict) else None
 
 
+def _certified_share(d):
+    ms = (d.get("models") or {}) if isinstance(d, dict) else {}
+    return round(sum(1 for m in ms.values() if m.get("certified")) / len(ms), 3) if ms else None
+
+
 BENCHES: List[Bench] = [
     Bench("derived", "bench_derived.py", [], ["--quick"], None, [
         Figure("chain n = 14, full derived check (s)", _get("chain", "14"), "< 10 s", _below(10)),
@@ -106,6 +111,10 @@ BENCHES: List[Bench] = [
                      _at_least(0.95)),
               Figure("contradictions", lambda d: len(d.get("contradictions", [])), "0", lambda v: v == 0),
           ], failed=lambda d: bool(d.get("contradictions")) or bool(d.get("wrong_verdicts"))),
+    Bench("auto_outputs", "bench_auto_outputs.py", [], ["--only", "mi_car_1_trailer", "--timeout", "30"], "--out", [
+        Figure("models with a certified flat output found without a guess (share)", _certified_share, ">= 1.0",
+               _at_least(1.0)),
+    ]),
     Bench("tower", "bench_tower.py", [], ["--count", "3", "--min-states", "4", "--max-states", "5"], "--out", [
         Figure("random elementary systems decided (share)", _decided_share, ">= 1.0", _at_least(1.0)),
     ], failed=lambda d: bool((d.get("summary") or {}).get("wrong"))),
