@@ -93,7 +93,9 @@ and the forms by one memoized walk that applies each node's own sympy rule (kern
 at once at a load of 7-9: 58.4 -> 34.2 CPU s (-41 %; check 38.2 -> 17.0, certificate 1.7 -> 1.6,
 parameterization 18.5 -> 15.6), 48 of 51 jobs faster, the 22 jobs under 0.5 s 4.05 -> 3.24 s.  The
 smith JSON report of models/ is identical (benchmarks/compare_reports.py) and the same bytes for
-PYTHONHASHSEED 0 and 1.  The rewritten ball and beam (``rewrite_model(mi_ball_and_beam_averaged,
+PYTHONHASHSEED 0 and 1.  The runner, ``flatcli check models/ --test smith --jobs 1`` (both at once, load
+7.8-10): CPU (user + sys) 72.5 -> 42.7 s, smith job seconds 541.6 -> 322.9 (wall: about 8x the idle
+machine's 54.2 s at that load; the ratio, 0.60, is what carries over).  The rewritten ball and beam (``rewrite_model(mi_ball_and_beam_averaged,
 1)``): its flag order eliminates the inputs into each other, and back-substituted the solutions are
 DAGs of ~900 nodes and trees of over 10^6; sympy's ``free_symbols`` and ``xreplace`` walked them as
 trees (57 CPU s, then the job's time limit); with DAG walks (param_solvers.dag_free_symbols,
