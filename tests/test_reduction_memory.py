@@ -8,7 +8,6 @@ import weakref
 import pytest
 import sympy
 
-from flatcli.checks.reduction import collector
 from flatcli.checks.reduction.collector import collector_paused
 from flatcli.checks.reduction.points import LambdaBatch, SymbolicPoint
 from flatcli.kernel import deadline
@@ -52,6 +51,13 @@ def test_collector_paused_restores_the_state_and_parks_the_caches_of_a_stopped_b
         assert ref() is not None               # parked: not freed on the way out of the block
         with collector_paused():
             assert ref() is None               # released when the next block starts
+        caches = _Caches()
+        ref = weakref.ref(caches)
+        with pytest.raises(MemoryError):
+            with collector_paused(keep=(caches,)):
+                raise MemoryError
+        del caches
+        assert ref() is None                   # another exception: freed at once (the result needs the memory)
     finally:
         gc.unfreeze()
     gc.disable()

@@ -17,12 +17,14 @@ are still held by the exception's frames; re-enabling the collector over them ma
 collection traverse every object allocated in the block -- in a child forked from a large pytest
 process, with gen-2 collections over the parent's heap as well, 0.9 s after the soft deadline was
 measured (0.1-0.3 s without the pause), so a job at ``--timeout 5`` (soft deadline 4 s) was killed
-at 5 s instead of reporting.  So on an exception the block's caches are parked (``keep``: held here until the next block
-starts, so that dropping the exception's frames does not free millions of objects one by one: 1.3 s
-wall at a 40 s deadline was measured, the margin before ``--timeout`` is 1-2 s; a job stopped by its
-time budget is a forked child that exits right after reporting), the objects allocated in the block
-are moved to the collector's permanent generation (:func:`gc.freeze`: no traversal; only reference
-cycles among them are never collected), and then the collector resumes.  It stays off if it was off.
+at 5 s instead of reporting.  So on the time budget's exception the block's caches are parked (``keep``: held here until the next
+block starts, so that dropping the exception's frames does not free millions of objects one by one:
+1.3 s wall at a 40 s deadline was measured, the margin before ``--timeout`` is 1-2 s; a job stopped
+by its time budget is a forked child that exits right after reporting; a memory error or Ctrl-C
+frees them at once, the result needs the memory), on every exception the objects allocated in the
+block are moved to the collector's permanent generation (:func:`gc.freeze`: no traversal; only
+reference cycles among them are never collected), and then the collector resumes.  It stays off if
+it was off.
 """
 from __future__ import annotations
 
@@ -30,22 +32,25 @@ import contextlib
 import gc
 from typing import Iterator, List, Sequence
 
-#: the caches of the last block that ended by an exception (released when the next block starts)
+from ...kernel.deadline import TimeBudgetReached
+
+#: the caches of the last block stopped by the time budget (released when the next block starts)
 _PARKED: List[object] = []
 
 
 @contextlib.contextmanager
 def collector_paused(keep: Sequence[object] = ()) -> Iterator[None]:
     """Disable automatic cyclic garbage collection inside the block (restored on exit); on an
-    exception, ``keep`` (the block's caches) is parked and the block's objects are frozen first
-    (module docstring)."""
+    exception the block's objects are frozen first, and on the time budget's, ``keep`` (the block's
+    caches) is parked (module docstring)."""
     _PARKED.clear()
     was_enabled = gc.isenabled()
     gc.disable()
     try:
         yield
-    except BaseException:
-        _PARKED.extend(keep)
+    except BaseException as exc:
+        if isinstance(exc, TimeBudgetReached):
+            _PARKED.extend(keep)
         if was_enabled:
             gc.freeze()
         raise
