@@ -49,6 +49,45 @@ k = 12 for 9 trailers — and its Jacobian is differentiated from them).  After:
 values and Jacobians at points come from Taylor series along the flow of A
 (flatcli/kernel/ring_flows.py, polynomial), the coefficients of the kernel of dh stay lazy, and
 the ansatz's elimination packs each row into one integer (flatcli/kernel/packed_echelon.py).
+
+The derived jobs of models/ (issue 15 item 1, 2026-12-18; ``benchmarks/results/derived_jobs.json``):
+CPU seconds per job in process, the check and the parameterization of its flat output apart (each
+job as the runner runs it: ``derived.check`` then ``with_parameterization``), worktrees of cd98098
+(before) and 43028b9 (after) one after the other at load 8-9.5:
+
+=======================================  ==========  ==========
+51 derived jobs of models/               before      after
+=======================================  ==========  ==========
+check                                    26.4 s      14.1 s
+parameterization (not changed here)      27.5 s      26.2 s
+the 6 points of r92_double_inv._sweep    14.5 s       5.0 s
+mech_double_inverted_pendulum             4.3 s       2.6 s
+mi_crane_3d                               1.8 s       1.4 s
+=======================================  ==========  ==========
+
+The parameterization (checks/parameterization.py) is half of a derived job's time (27.5 of 53.9 s
+before): the total falls by 25 %, the check by 47 %.  Bisect (c19b0a1 -> e280c66, same script, load
+2.8-6.9): check 19.0 -> 25.6 s, all of it in the inconclusive double pendulums (r92 sweep 1.1-1.5 ->
+2.0-3.0 s per point): the velocity-input route (54f4818) runs after every other route has failed and,
+on the r92 pendulum, its only subset is the inputs themselves (f_I = u), a replay of the whole
+prolongation search.  What changed: that subset is skipped (derived_velocity._scaled_inputs); the
+flow series of a bracket chain is computed to the order asked for, at least 2 (it was at least 4:
+the trials ask k = 1, 2); the ring's generator scan is one cached traversal per expression; a ring
+whose expressions needed QQ is not tried over ZZ again for their prolongations; the x-flat search's
+kernel is computed within the far rows' echelon form.  The JSON report of ``flatcli check models/
+--test derived`` is identical to cd98098's (benchmarks/compare_reports.py, PYTHONHASHSEED 0 and 1),
+the golden report byte-identical.  The car with trailers in the same conditions: n = 8 2.9 -> 2.5 s,
+n = 10 5.0-5.4 -> 5.6-5.8 s (full multi_input_check, noise of this load).
+
+The 3D crane's rewrites (issue 12 item 6, issue 20 line 3): the x-flat search's dictionary of the
+factors the equations divide by (r, sin θ; a rewrite's r = cos(2 z7/3) − z2 or z8) times the circle
+functions and their pairs finds the load position, certified: mi_crane_3d rw0, rw0-state, rw1,
+rw1-state inconclusive (timeout) -> flat, 7.7 / 4.5 / 10.8 / 5.5 CPU s in process at load 6-7
+(mech_crane_2d rw1: 10.2 -> 9.2 s).  ``bench_invariance.py --tests derived --seeds 0,1 --timeout 20
+--jobs 2 --only mi_crane_3d mech_crane_2d mi_crane_2d reduction_crane`` at 43028b9, load 8-9.5
+(``results/invariance_cranes_derived.json``): the 2D cranes' 18 rewrites flat (mech_crane_2d's at
+11-19.6 s wall), the 3D crane's four still over 20 s wall at that load (2 cores, 9 runnable
+processes: about 3-4 wall seconds per CPU second), its two feedback rewrites flat.
 """
 from __future__ import annotations
 
