@@ -42,6 +42,13 @@ rigid bodies' th2 still not, same reason (transcendental in th2).  No other ``fo
 change: its parameterization at the same order is identical before and after it); CPU seconds of
 the flatcli processes models/ 169.5 -> 178.5, acceptance 37.8 -> 39.5 (other sessions' kernel
 commits in between), wall 220 s and 61 s at load 3.4-4.2.
+
+Session smith11 (issue 15 item 1: the parameterization's partial derivatives by kernel/ore_diff.diff
+and its cancels by kernel/ore_cancel.cancel, both the very expressions of sympy.diff/sympy.cancel;
+DAG walks of back-substituted solutions and ABSTRACT_MAX_OPS named on them), this benchmark with
+the same arguments, e280c66 and e280c66 + e10a5d8 at once (load 4.4-7.3 / 5.4-7.5): every row the
+same (84 of 85 found, chars 103 974 both); CPU seconds models/ 157.5 -> 132.9, acceptance 44.1 ->
+42.9.  results/parameterization.json is the after run.
 """
 from __future__ import annotations
 
