@@ -178,14 +178,16 @@ class SymbolicPoint:
         self.A = _Atoms(self.ring)
         self.memo: dict = {}
         self.lazy_memo: dict = {}
+        self._zero = LazyFrac(self.ring.zero, {}, self.A)
 
     def const(self, v: Fraction):
         """The rational constant ``v`` as a value at this point."""
         return LazyFrac(self.ring(QQ(v.numerator, v.denominator)), {}, self.A)
 
     def zero(self):
-        """The value 0 at this point."""
-        return LazyFrac(self.ring.zero, {}, self.A)
+        """The value 0 at this point (one shared object: values are never changed in place, and every
+        sum starts from it -- a fresh ``ring.zero`` per sum was 9 % of the pre-checks' profile)."""
+        return self._zero
 
     def fe(self, e):
         """The value of e in the field Q(unknowns)."""
