@@ -11,8 +11,9 @@ c·(atan x_j + atan x_k + c'·atan((x_j + x_k)/(1 − x_j x_k))), c·(log(x_j²)
 c·sqrt(x_j)·sqrt(x_j x_k), c·(exp(x_j)·exp(2 x_j) + c'·x_k·exp(x_j)), cube roots c·(1 + x_j²)^(1/3) and
 c·(x_j x_k)^(2/3), exponentials of atans c·exp(±atan x_j), c·x_k·exp(atan(x_j)/2), and roots of constants
 that are not residues mod p (exact in GF(p⁶), kernel/extension.py; the certificate's series in GF(p^L),
-kernel/series_ext.py): c·sqrt(3)·x_j, c·sqrt(7)·x_j·x_k, c·5^(1/3)·x_j, c·5^(2/3)·atan x_j and
-c·sqrt(3)·(1 + x_j²)^(1/3) (j, k ≤ i; issue 19 items 1-3): strict-feedback form, flat with flat output x1
+kernel/series_ext.py): c·sqrt(3)·x_j, c·sqrt(7)·x_j·x_k, c·5^(1/3)·x_j, c·5^(2/3)·atan x_j,
+c·sqrt(3)·(1 + x_j²)^(1/3), and such constants in phases, c·sin(sqrt(3)·x_j), c·x_k·exp(−sqrt(7)·x_j)
+(j, k ≤ i; issue 19 items 1-3): strict-feedback form, flat with flat output x1
 (Krstic-Kanellakopoulos-Kokotovic 1995, Ch. 2: backstepping; the output x1 has relative degree
 n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ n − 2: the input
 distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
@@ -38,7 +39,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod",
          "xatan", "atanrecip", "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan",
-         "sqrt3", "sqrt7", "cbrt5", "cbrt25atan", "sqrt3cbrt"]
+         "sqrt3", "sqrt7", "cbrt5", "cbrt25atan", "sqrt3cbrt", "sinsqrt3", "xexpsqrt7"]
 ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod", "xatan", "atanrecip",
               "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan")
 #: terms that bring dependent atoms into one system (kernel/tower_args.py merges them)
@@ -60,7 +61,8 @@ def term(rng: random.Random, kind: str, i: int) -> str:
             "expsq": f"exp({x})*exp(2*{x}) + {c2}*{y}*exp({x})", "cbrt": f"(1 + {x}**2)**(1/3)",
             "cbrtprod": f"({x}*{y})**(2/3)", "expatan": f"exp({rng.choice(['', '-'])}atan({x}))",
             "xexpatan": f"{y}*exp(atan({x})/2)", "sqrt3": f"sqrt(3)*{x}", "sqrt7": f"sqrt(7)*{x}*{y}",
-            "cbrt5": f"5**(1/3)*{x}", "cbrt25atan": f"5**(2/3)*atan({x})", "sqrt3cbrt": f"sqrt(3)*(1 + {x}**2)**(1/3)"}[kind]
+            "cbrt5": f"5**(1/3)*{x}", "cbrt25atan": f"5**(2/3)*atan({x})", "sqrt3cbrt": f"sqrt(3)*(1 + {x}**2)**(1/3)",
+            "sinsqrt3": f"sin(sqrt(3)*{x})", "xexpsqrt7": f"{y}*exp(-sqrt(7)*{x})"}[kind]
     return f"{c}*{body}"
 
 

@@ -162,3 +162,17 @@ def test_chains_with_non_residue_constants_are_certified_at_order_n(c, d, a):
     assert ok.ok and ok.order == 3 and ok.details["method"] == "taylor series in GF((2^61-1)^6)"
     bad = certify_flat_output(system, [x2], GenericOracle(seed=1), method="series", max_order=4)
     assert not bad.ok and bad.bound == "certificate_max_order"
+
+
+@settings(max_examples=15, deadline=None)
+@given(NON_SQUARES, SMALL, SMALL)
+def test_trigonometric_and_exponential_phases_with_radical_coefficients_are_exact(c, a, b):
+    """sin, cos, exp of √c·x (modular.phase_terms: √c·x and x are Q-linearly independent terms, so
+    exp(i√c·x) is a random circle point of its own): angle addition, the chain rule (a derivative
+    in GF(p⁶)) and exp((a + √c)x) = exp(ax)·exp(√c·x) hold exactly; sin(√c·x) is not sin(x)."""
+    r = sp.sqrt(c)
+    assert exact_zero(sp.sin(r * x + a * x) - sp.sin(r * x) * sp.cos(a * x) - sp.cos(r * x) * sp.sin(a * x))
+    assert exact_zero(sp.diff(sp.cos(r * x) * sp.exp(b * r * y), x) + r * sp.sin(r * x) * sp.exp(b * r * y))
+    assert exact_zero(sp.exp((a + r) * x) - sp.exp(a * x) * sp.exp(r * x))
+    assert not exact_zero(sp.sin(r * x) - sp.sin(x)) and not exact_zero(sp.exp(r * x) - sp.exp(x) ** b)
+    assert not exact_zero(sp.cos(r * x) ** 2 + sp.sin(r * x) ** 2 - 1 + r * x)

@@ -31,7 +31,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import sympy
 
-from ..kernel.generic import GenericOracle, NotExact, SingularPoint
+from ..kernel.generic import NON_SQUARE_TRIES, GenericOracle, NonSquare, NotExact, SingularPoint
 from ..kernel.modular import evaluate_field
 from ..kernel.jets import TIME, ExplicitSystem, TotalDerivative, input_jet
 from ..kernel.ore import normalize
@@ -161,8 +161,8 @@ def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: 
     plan = JetPlan(system, outputs)             # the partial derivatives, once for all points
     singular = set() if singular is None else singular
     per_point = []
-    idx = 0
-    while len(per_point) < oracle.points and idx < oracle.max_tries:
+    idx, bound = 0, oracle.max_tries
+    while len(per_point) < oracle.points and idx < bound:
         point = oracle.point(idx)
         idx += 1
         if idx - 1 in singular:
@@ -170,6 +170,9 @@ def _series_rows(system: ExplicitSystem, outputs: Sequence[sympy.Expr], oracle: 
         try:
             _radicals_at(radicals, point)
             per_point.append(_jet_rows_at(system, outputs, point, order, depth, plan, degree) + (degree,))
+        except NonSquare:       # a radicand that is not a q-th power here: the oracle's rule, further points
+            singular.add(idx - 1)
+            bound = min(bound + 1, NON_SQUARE_TRIES * oracle.max_tries)
         except (SingularPoint, ZeroDivisionError):
             singular.add(idx - 1)
     return per_point
@@ -247,7 +250,7 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
     while True:
         per_point = _series_rows(system, outputs, oracle, order, degree, singular, radicals)
         if not per_point:
-            return _no_regular_point(oracle.max_tries)
+            return _no_regular_point(len(singular))      # every point tried was singular
         coords0 = per_point[0][0]
         echelons = []
         for _, rows, degree in per_point:

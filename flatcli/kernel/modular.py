@@ -71,10 +71,14 @@ def cpow_mod(z, k):
 def _admissible_factor(f: sympy.Expr, placeholders) -> Optional[bool]:
     """True for a transcendental atom allowed in a phase term (sin/cos/tan/exp to the power 1:
     its own value at the point is exact and consistent, constants inside included), False for a
-    power of a coordinate or of a tower generator (a placeholder of :func:`canonical_phase`),
+    power of a coordinate or of a tower generator (a placeholder of :func:`canonical_phase`) and
+    for a root of an integer (√3 in √3·x: the products Π p_i^(e_i), 0 ≤ e_i < 1, of distinct
+    primes are Q-linearly independent, Besicovitch 1940, so √3·x and x are independent terms),
     None otherwise."""
     if f.is_Symbol or (f.is_Pow and f.args[0].is_Symbol and f.args[1].is_Rational and f.args[1] != 0):
         return False                # a (Laurent-Puiseux) monomial: distinct ones are independent modulo constants
+    if f.is_Pow and f.args[0].is_Integer and f.args[1].is_Rational and not f.args[1].is_Integer:
+        return False                # a radical coefficient of the term (its value is never read here)
     if isinstance(f, (sympy.sin, sympy.cos, sympy.tan, sympy.exp, sympy.log, sympy.atan)) and \
             f.args[0].free_symbols - placeholders.keys():
         return True                 # (log, atan: outside the tower, kept as atoms of their own)
