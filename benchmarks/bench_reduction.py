@@ -96,16 +96,27 @@ block's objects frozen (``gc.freeze``) before the collector resumes (deadline ->
 a decided case also drops its frame's references to its points (they outlived
 ``PointStore.forget``); ``SymbolicPoint._ev``, ``LambdaBatch.vec`` and :func:`sample_span` are safe
 points; the restriction's "cannot solve" messages (up to 150 000 characters in the report) print
-their DAG node by node (``restrict.dag_sstr``, sympy's text).  3D rigid body, CLI ``--jobs 1``
+their DAG node by node (``restrict.dag_sstr``, sympy's text); a Q(λ) point shares one zero value
+(a fresh ``ring.zero`` per sum was 9 % of the pre-checks).  3D rigid body, CLI ``--jobs 1``
 (``/usr/bin/time -v``): before (e280c66) 76.0 + 8.5 CPU s, 131 s wall, peak 2.14 GB at load 3.8;
-after (f6499e7) 51.7 + 8.4 CPU s, 126 s wall, 1.87 GB at load 7.3 (PYTHONHASHSEED=1: 57.7 + 11.9 at
-load 8.8); in process (``benchmarks/results/reduction.json``) 60.8 CPU s, 150 s wall at load 9.  The
-JSON of the seven reduction models is identical (``benchmarks/compare_reports.py``, both hash seeds).
+after (fc1f0e0) 50.6 + 7.7 CPU s, 71.5 s wall, 1.81 GB at load 3.6 (f6499e7, before the shared zero:
+51.7 + 8.4 at load 7.3; PYTHONHASHSEED=1: 57.7 + 11.9 at load 8.8).  In process (this benchmark,
+``benchmarks/results/reduction.json``): before 74.7 CPU s, 97.1 s wall at load 3.3-4.2; after
+51.7 CPU s, 78.2 s wall at load 3.4-3.7.  The JSON of the seven reduction models is identical
+(``benchmarks/compare_reports.py``, both hash seeds).
 Small models unchanged (car with two trailers 4.1 CPU s in the CLI; its rewrites,
 ``bench_invariance.py --only reduction_car_2_trailers --tests reduction --seeds 0,1``: at most 4.0 s,
-none over 10 s).  ``tests/test_batch.py`` passes whole.  The 20 s target is not reached: the Q(λ)
-values of the non-integrable brackets (the pre-checks at fixed parameter values) are still about
-half of the time, then Differ's brackets, the λ batches and the restriction.
+none over 10 s).  ``tests/test_batch.py`` passes whole, and inside one process with
+tests/test_reduction*.py, test_unipoly, test_bounds, test_deadline (load 9-10).  The 20 s target is
+not reached.  What is left (probe of :func:`sample_span`, load 5.5): 20.5 CPU s in the spans, 17.1 of
+them in the pre-checks at fixed parameter values (the five largest: 5-18 polynomials in 2-3 unknowns
+at 7-11 points, 2.8-5.1 s each; in their profile Fraction arithmetic of the coordinate-only subtrees
+14 %, PolyElement sums 12 %); then Differ's brackets, the λ batches and the restriction.  A GF(p)
+decision of the pre-checks was not landed: the solver is not monotone in its input span (it factors
+the lowest polynomial first, so a partial span can end "unsolved" where the full one is
+inconsistent), and ``LazyFrac.numer`` strips the denominator atoms met on the evaluation path, so
+neither an early stop nor an interpolated span is guaranteed to give the same pruning decisions; the
+one safe early stop (a nonzero constant in the span) occurs in none of the rigid body's pre-check spans.
 """
 from __future__ import annotations
 
