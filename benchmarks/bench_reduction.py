@@ -107,7 +107,10 @@ after (fc1f0e0) 50.6 + 7.7 CPU s, 71.5 s wall, 1.81 GB at load 3.6 (f6499e7, bef
 Small models unchanged (car with two trailers 4.1 CPU s in the CLI; its rewrites,
 ``bench_invariance.py --only reduction_car_2_trailers --tests reduction --seeds 0,1``: at most 4.0 s,
 none over 10 s).  ``tests/test_batch.py`` passes whole, and inside one process with
-tests/test_reduction*.py, test_unipoly, test_bounds, test_deadline (load 9-10).  The 20 s target is
+tests/test_reduction*.py, test_unipoly, test_bounds, test_deadline (load 9-10).  The CLI at
+``--timeout 20`` and ``--timeout 35``: before, the rigid body ended ``timeout`` (killed: the soft
+deadline fell inside a Q(λ) span); now ``inconclusive`` at its safe point, the phase named (load
+3.4-4.4; at ``--timeout 12`` both).  The 20 s target is
 not reached.  What is left (probe of :func:`sample_span`, load 5.5): 20.5 CPU s in the spans, 17.1 of
 them in the pre-checks at fixed parameter values (the five largest: 5-18 polynomials in 2-3 unknowns
 at 7-11 points, 2.8-5.1 s each; in their profile Fraction arithmetic of the coordinate-only subtrees
