@@ -162,6 +162,11 @@ class LazyFrac:
         return out
 
 
+def _rational(v):
+    """A ``Fraction`` (or int) of the point's coordinates as an element of QQ."""
+    return QQ(v.numerator, v.denominator)
+
+
 class SymbolicPoint:
     """A random point of the coordinates and Y-jets; ``unknowns`` stay symbolic.
 
@@ -180,9 +185,9 @@ class SymbolicPoint:
         self.lazy_memo: dict = {}
         self._zero = LazyFrac(self.ring.zero, {}, self.A)
 
-    def const(self, v: Fraction):
-        """The rational constant ``v`` as a value at this point."""
-        return LazyFrac(self.ring(QQ(v.numerator, v.denominator)), {}, self.A)
+    def const(self, v):
+        """The rational constant ``v`` (a QQ element or a ``Fraction``) as a value at this point."""
+        return LazyFrac(self.ring(v if type(v) is QQ.dtype else QQ(v.numerator, v.denominator)), {}, self.A)
 
     def zero(self):
         """The value 0 at this point (one shared object: values are never changed in place, and every
@@ -209,8 +214,8 @@ class SymbolicPoint:
         return hit
 
     def _ev(self, e):
-        """The value of e: a ``Fraction`` where e is free of the unknowns (plain rational
-        arithmetic), else a :class:`LazyFrac` built by the same operations, in the same order,
+        """The value of e: a rational of QQ where e is free of the unknowns (plain rational
+        arithmetic, in the ground domain's type: no conversion per product), else a :class:`LazyFrac` built by the same operations, in the same order,
         as if every constant were a ground polynomial (the factored denominators, and so the
         numerators read off them, do not depend on the fast path)."""
         hit = self.memo.get(id(e))         # keyed by node identity (hash-consed DAGs, see Differ)
@@ -218,10 +223,10 @@ class SymbolicPoint:
             return hit[1]
         deadline.check()            # a safe point of the job's time budget (every new node value)
         if e.is_Rational:
-            v = Fraction(int(e.p), int(e.q))
+            v = QQ(int(e.p), int(e.q))
         elif e.is_Symbol:
             g = self.gen.get(e)
-            v = LazyFrac(g, {}, self.A) if g is not None else self.point.value(e)
+            v = LazyFrac(g, {}, self.A) if g is not None else _rational(self.point.value(e))
         elif e.is_Add or e.is_Mul:
             v = self._ev_assoc(e)
         elif e.is_Pow:
@@ -241,7 +246,7 @@ class SymbolicPoint:
         if e.is_Mul:
             # a product's polynomial and its factored denominator do not depend on the order
             # of its factors: the rational ones are multiplied first, as one ground factor
-            c = Fraction(1)
+            c = QQ(1)
             for w in vals:
                 if not isinstance(w, LazyFrac):
                     c = c * w
@@ -252,9 +257,9 @@ class SymbolicPoint:
                 v = v * w
             if not c or not v.n:
                 return self.zero()
-            return v if c == 1 else LazyFrac(v.n.mul_ground(QQ(c.numerator, c.denominator)), v.d, self.A)
+            return v if c == 1 else LazyFrac(v.n.mul_ground(c), v.d, self.A)
         if not lazies:
-            out = Fraction(0)
+            out = QQ(0)
             for w in vals:
                 out = out + w
             return out
@@ -267,7 +272,7 @@ class SymbolicPoint:
         b, x = e.args
         if not x.is_Integer:
             if b == sympy.E and not x.has(*self.unknowns):
-                return exp_value_q(x, self.point)
+                return _rational(exp_value_q(x, self.point))
             raise NotExact(f"power {e}")
         bv = self._ev(b)
         k = int(x)
@@ -281,11 +286,11 @@ class SymbolicPoint:
         if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            return trig_from_unit(e, *unit_complex_q(e.args[0], self.point))
+            return _rational(trig_from_unit(e, *unit_complex_q(e.args[0], self.point)))
         if isinstance(e, sympy.exp):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            return exp_value_q(e.args[0], self.point)
+            return _rational(exp_value_q(e.args[0], self.point))
         raise NotExact(type(e).__name__)
 
 
