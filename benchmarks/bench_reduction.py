@@ -97,13 +97,15 @@ a decided case also drops its frame's references to its points (they outlived
 ``PointStore.forget``); ``SymbolicPoint._ev``, ``LambdaBatch.vec`` and :func:`sample_span` are safe
 points; the restriction's "cannot solve" messages (up to 150 000 characters in the report) print
 their DAG node by node (``restrict.dag_sstr``, sympy's text); a Q(λ) point shares one zero value
-(a fresh ``ring.zero`` per sum was 9 % of the pre-checks).  3D rigid body, CLI ``--jobs 1``
-(``/usr/bin/time -v``): before (e280c66) 76.0 + 8.5 CPU s, 131 s wall, peak 2.14 GB at load 3.8;
-after (fc1f0e0) 50.6 + 7.7 CPU s, 71.5 s wall, 1.81 GB at load 3.6 (f6499e7, before the shared zero:
-51.7 + 8.4 at load 7.3; PYTHONHASHSEED=1: 57.7 + 11.9 at load 8.8).  In process (this benchmark,
+(a fresh ``ring.zero`` per sum was 9 % of the pre-checks) and computes its coordinate-only subtrees
+in QQ's rationals, not ``fractions.Fraction`` (no conversion per product's ground factor; the spans
+20.4 -> 17.2 CPU s at load 2).  3D rigid body, CLI ``--jobs 1`` (``/usr/bin/time -v``), both at
+load 1.0-1.2: before (e280c66) 68.2 user + 7.8 sys = 76.0 CPU s, 76.0 s wall, peak 2.14 GB; after
+(c62b624) 46.0 + 6.7 = 52.8 CPU s, 52.8 s wall, 1.81 GB (PYTHONHASHSEED=1: 45.2 + 6.9 at load 1.4;
+at load 3.8 before: 84.5 CPU s, 131 s wall).  In process (this benchmark,
 ``benchmarks/results/reduction.json``): before 74.7 CPU s, 97.1 s wall at load 3.3-4.2; after
-51.7 CPU s, 78.2 s wall at load 3.4-3.7.  The JSON of the seven reduction models is identical
-(``benchmarks/compare_reports.py``, both hash seeds).
+48.5 CPU s, 48.5 s wall at load 1.0 (51.7 CPU s at load 3.4-3.7 at fc1f0e0).  The JSON of the seven
+reduction models is identical (``benchmarks/compare_reports.py``, both hash seeds).
 Small models unchanged (car with two trailers 4.1 CPU s in the CLI; its rewrites,
 ``bench_invariance.py --only reduction_car_2_trailers --tests reduction --seeds 0,1``: at most 4.0 s,
 none over 10 s).  ``tests/test_batch.py`` passes whole, and inside one process with
