@@ -48,7 +48,8 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 import sympy
 import yaml
 
-from .model import Candidate, Expect, Location, Model, Parameter, jet_symbol, split_jet
+from .kernel.jets import jet_orders
+from .model import Candidate, Expect, Location, Model, Parameter, jet_symbol
 from .parser import RESERVED_NAMES, parse_expression
 
 __all__ = ["Transformation", "make_transformation", "rewrite_model", "model_yaml",
@@ -327,12 +328,9 @@ def rewrite_model(model: Model, seed: int, state_map: bool = True, feedback: boo
 def _jet_order(model: Model) -> int:
     """The highest derivative of a variable in an implicit model's equations, candidate families
     and expected flat output."""
-    names = {q.name for q in model.variables}
     exprs = list(model.implicit) + [o for c in model.candidates for o in c.outputs]
     exprs += list(model.expect.flat_output or ())
-    orders = [split_jet(x)[1] for e in exprs for x in sympy.sympify(e).free_symbols
-              if split_jet(x)[0] in names]
-    return max(orders, default=0)
+    return max(jet_orders(model.variables, [sympy.sympify(e) for e in exprs]).values(), default=0)
 
 
 def _as_written(model: Model) -> Model:

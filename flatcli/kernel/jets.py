@@ -216,15 +216,15 @@ def _triangular_solve(equations: List[sympy.Expr], unknowns: List[sympy.Symbol],
     in every velocity) ran without bound."""
     eqs, left, sol = list(equations), list(unknowns), {}
     while left:
-        step = next(((i, h) for i, eq in enumerate(eqs) for h in left
-                     if _linear_pivot(eq, h, left, oracle) is not None), None)
+        step = next(((i, h, coef) for i, eq in enumerate(eqs) for h in left
+                     for coef in [_linear_pivot(eq, h, left, oracle)] if coef is not None), None)
         if step is None:
             raise ConversionError(f"the equations are nonlinear in every remaining highest derivative "
                                   f"({', '.join(map(str, left))}): no branch-free explicit form was found; "
                                   f"write the model in explicit form")
-        i, h = step
+        i, h, coef = step
         eq = eqs.pop(i)
-        value = sympy.together(-eq.xreplace({h: 0}) / sympy.diff(eq, h))
+        value = sympy.together(-eq.xreplace({h: 0}) / coef)
         left.remove(h)
         sol = {k: v.xreplace({h: value}) for k, v in sol.items()}
         sol[h] = value
