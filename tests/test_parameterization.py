@@ -10,6 +10,7 @@ from flatcli.checks import parameterization as P
 from flatcli.checks import param_chain as C
 from flatcli.checks import param_solvers as S
 from flatcli.checks import param_pairs as PP
+from flatcli.kernel import dag_walk as W
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.jets import ExplicitSystem, model_to_explicit
@@ -426,15 +427,15 @@ def test_dag_walks_are_sympy_walks_on_shared_subexpressions():
     next (a tree of 2^40 nodes, a DAG of 40) ends at once with the same fixpoint."""
     x, y, z = sp.symbols("x y z")
     e = sp.atan2(x * y, z - 1) + sp.sqrt(x + sp.sin(y * z)) * sp.Integral(x * z, (z, 0, 1))
-    assert S.dag_free_symbols(e) == e.free_symbols
+    assert W.dag_free_symbols(e) == e.free_symbols
     rule = {x: y - 1, y: sp.cos(x)}
-    assert S.dag_xreplace(e, rule, {}) == e.xreplace(rule)
+    assert W.dag_xreplace(e, rule, {}) == e.xreplace(rule)
     us = sp.symbols("u0:41")
     solved = {us[k]: us[k + 1] * sp.sin(us[k + 1]) + us[k + 1] for k in range(40)}
     start = time.process_time()
     final = C.back_substitute(solved)
     assert time.process_time() - start < 10
-    assert S.dag_free_symbols(final[us[0]]) == {us[40]}
+    assert W.dag_free_symbols(final[us[0]]) == {us[40]}
     assert S.tree_size(final[us[0]], 10 ** 4) > 10 ** 4
 
 

@@ -12,7 +12,8 @@ from flatcli.checks.reduction.collector import collector_paused
 from flatcli.checks.reduction.points import LambdaBatch, SymbolicPoint
 from flatcli.kernel import deadline
 from flatcli.kernel.dag_oracle import FixedPoint, IdMemo
-from flatcli.kernel.restrict import Differ, dag_sstr, evaluated
+from flatcli.kernel.dag_walk import dag_sstr, evaluated
+from flatcli.kernel.restrict import Differ
 
 
 def test_xreplace_leaves_no_reference_cycle():

@@ -21,7 +21,8 @@ from ..kernel.jets import ExplicitSystem
 from ..kernel.ore_diff import diff
 from ..kernel.numeric import WORKING_FACTOR, Unsupported, numeric_value
 from ..model import jet_symbol, split_jet
-from .param_solvers import circle_reduced, dag_free_symbols, dag_xreplace, tree_size
+from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
+from .param_solvers import circle_reduced, tree_size
 
 INLINE_MAX_OPS = 12      # placeholders this small are written out where they are used
 

@@ -8,7 +8,7 @@ the caller checks the whole parameterization by substitution at random jets.
 """
 from __future__ import annotations
 
-from typing import Dict, Optional
+from typing import Optional
 
 import sympy
 
@@ -25,51 +25,6 @@ def tree_size(e: sympy.Expr, limit: int = 1200) -> int:
         if n > limit:
             break
     return n
-
-
-def dag_free_symbols(e: sympy.Expr) -> set:
-    """``e.free_symbols``, each distinct subexpression visited once: sympy's property walks the
-    tree, exponential in the depth of a back-substituted solution that shares its subexpressions
-    (a rewritten ball and beam's eliminated inputs: 30 million visits for one set).  Nodes that
-    bind variables (Derivative, Subs, Lambda...) are read by sympy itself."""
-    seen: Dict[int, sympy.Basic] = {}      # by identity (equal trees compare in time of their size)
-    out: set = set()
-    stack = [e]
-    while stack:
-        node = stack.pop()
-        if id(node) in seen:
-            continue
-        seen[id(node)] = node
-        if node.is_Symbol:
-            out.add(node)
-        elif node.is_Atom:
-            continue
-        elif node.is_Add or node.is_Mul or node.is_Pow or isinstance(node, sympy.Function):
-            stack.extend(node.args)
-        else:
-            out |= node.free_symbols
-    return out
-
-
-def dag_xreplace(e: sympy.Expr, rule: Dict, memo: Dict) -> sympy.Expr:
-    """``e.xreplace(rule)``, the same expression, each subexpression object rebuilt once (``memo``,
-    shared by the calls with the same ``rule``): sympy's xreplace walks the tree, exponential in
-    the nesting of back-substituted solutions that share their subexpressions (nodes that bind
-    variables are left to sympy)."""
-    hit = memo.get(id(e))
-    if hit is not None:
-        return hit[1]
-    if e.is_Atom or not e.args:
-        out = rule.get(e, e)
-    elif e in rule:
-        out = rule[e]
-    elif not (e.is_Add or e.is_Mul or e.is_Pow or isinstance(e, sympy.Function)):
-        out = e.xreplace(rule)          # nodes that bind variables (Integral, Subs...): sympy's own
-    else:
-        args = [dag_xreplace(a, rule, memo) if isinstance(a, sympy.Basic) else a for a in e.args]
-        out = e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
-    memo[id(e)] = (e, out)       # keyed by identity (equal trees compare in time of their size); e kept alive
-    return out
 
 
 def solve_quadratic(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.Expr]:

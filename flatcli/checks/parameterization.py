@@ -55,7 +55,8 @@ from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
 from .param_chain import FlagJets, back_substitute, check_chain, depends_numerically, hold_known, shown_chain
-from .param_solvers import (dag_free_symbols, dag_xreplace, solve_quadratic, solve_through_sine, solve_through_tangent,
+from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
+from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
                             trig_obstruction)
 

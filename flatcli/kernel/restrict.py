@@ -34,10 +34,10 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
-from sympy.printing.str import StrPrinter
 
 from ..model import jet_symbol, split_jet
 from . import deadline
+from .dag_walk import dag_size, dag_sstr, evaluated
 from .generic import GenericOracle, SingularPoint
 from .jets import TIME, ExplicitSystem, input_jet
 
@@ -231,67 +231,6 @@ class Differ:
             if base in time_functions:
                 out.append(self.mul([self._diff(e, sym), jet_symbol(sympy.Symbol(base, **sym.assumptions0), k + 1)]))
         return self.add(out)
-
-
-def dag_size(exprs, limit: Optional[int] = None) -> int:
-    """Number of distinct nodes (by identity) of the expression DAGs; stops counting past ``limit``."""
-    seen = set()
-    stack = [sympy.sympify(e) for e in exprs]
-    while stack:
-        e = stack.pop()
-        if id(e) in seen:
-            continue
-        seen.add(id(e))
-        if limit is not None and len(seen) > limit:
-            break
-        if not len(seen) & 0xFFF:
-            deadline.check()
-        stack.extend(e.args)
-    return len(seen)
-
-
-def evaluated(e) -> sympy.Expr:
-    """The expression rebuilt with sympy's evaluation (canonical form), for display only."""
-    memo: Dict[int, Tuple[sympy.Basic, sympy.Basic]] = {}
-
-    def go(x):
-        hit = memo.get(id(x))
-        if hit is not None:
-            return hit[1]
-        out = x.func(*[go(a) for a in x.args]) if x.args else x
-        memo[id(x)] = (x, out)
-        return out
-
-    try:
-        return go(sympy.sympify(e))
-    finally:
-        del go          # the self-reference of go: no reference cycle left behind
-
-
-class _SharedStrPrinter(StrPrinter):
-    """sympy's ``sstr`` printer that prints each shared node of a DAG once: a node's string does not
-    depend on where it occurs (its parent adds the parentheses; only a top-level Float's digits
-    depend on the nesting level, and atoms are not memoized), so the text is the same as
-    ``sympy.sstr``'s, in time linear in the DAG rather than in the tree."""
-
-    def __init__(self):
-        super().__init__()
-        self.memo: Dict[int, Tuple[sympy.Basic, str]] = {}
-
-    def _print(self, expr, **kwargs) -> str:
-        if kwargs or not isinstance(expr, sympy.Basic) or not expr.args:
-            return super()._print(expr, **kwargs)
-        hit = self.memo.get(id(expr))
-        if hit is None:
-            hit = self.memo[id(expr)] = (expr, super()._print(expr))
-        return hit[1]
-
-
-def dag_sstr(e) -> str:
-    """``sympy.sstr(e)`` (the same text) for a hash-consed DAG of shared nodes (:class:`Differ`):
-    the restriction's messages quote constraints of up to 150 000 characters whose tree printing
-    took seconds."""
-    return _SharedStrPrinter().doprint(e)
 
 
 class RestrictionError(Exception):

@@ -14,7 +14,8 @@ from ...kernel.distributions import Manifold
 from ...kernel.generic import GenericOracle, GenericPoint, SingularPoint
 from ...kernel.integrals import real_log_form
 from ...kernel.jets import TIME, ExplicitSystem
-from ...kernel.restrict import Differ, RestrictionError, RestrictionSizeLimit, dag_size, restrict
+from ...kernel.dag_walk import dag_size
+from ...kernel.restrict import Differ, RestrictionError, RestrictionSizeLimit, restrict
 from ...model import Candidate, Model, jet_symbol, split_jet
 from ...result import canonical
 from ..certificate import DerivativeSource, certify_flat_output

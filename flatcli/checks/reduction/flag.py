@@ -10,7 +10,8 @@ from typing import Dict, List, Optional, Tuple
 import sympy
 
 from ...kernel.generic import GenericOracle
-from ...kernel.restrict import Differ, Restriction, dag_size
+from ...kernel.dag_walk import dag_size
+from ...kernel.restrict import Differ, Restriction
 from .lam import field_solve_residual
 
 log = logging.getLogger(__name__)

@@ -15,7 +15,8 @@ from ...kernel.generic import PRIME, GenericPoint, NotExact, PointMatrix, Singul
 from ...kernel.modular import evaluate_mod
 from ...kernel.tower import ModP
 from ...kernel.jets import TIME, ExplicitSystem
-from ...kernel.restrict import Differ, Restriction, dag_size
+from ...kernel.dag_walk import dag_size
+from ...kernel.restrict import Differ, Restriction
 from ...kernel.seeds import purpose_seed
 from ..derived import find_first_integral
 from .points import SymbolicPoint

@@ -6,7 +6,8 @@ from typing import Dict, List
 
 import sympy
 
-from ...kernel.restrict import Restriction, evaluated
+from ...kernel.dag_walk import evaluated
+from ...kernel.restrict import Restriction
 from ...result import canonical
 
 
