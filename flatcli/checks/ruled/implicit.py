@@ -18,6 +18,7 @@ from .budget import OutOfTime, run_before
 from .common import TEST, THEOREM_5, THEOREM_6, Unsupported, assumptions
 from .decide import decide, real_points_allowed
 from .manifold import ImplicitProblem, ImplicitSampler, first_order_form
+from .modular import decide_in_field
 
 
 def check_implicit(model: Model, options: CheckOptions, oracle: GenericOracle, deadline: float) -> CheckResult:
@@ -79,8 +80,15 @@ def _bounded(deadline: float, what: str, model: Model, options: CheckOptions, or
     theorem = THEOREM_5 if problem.r == 1 else THEOREM_6
     real = real_points_allowed(model, problem.equations)
     try:
-        return run_before(deadline, what, decide, model, options, oracle, problem,
-                          lambda: ImplicitSampler(problem, oracle), extra, [], real)
+        try:
+            return run_before(deadline, what, decide, model, options, oracle, problem,
+                              lambda: ImplicitSampler(problem, oracle), extra, [], real)
+        except Unsupported as exc:
+            if problem.r != 1:
+                raise
+            # no exact rational points (:mod:`.modular`): the same theorem at points over GF(p)
+            return run_before(deadline, what + " over GF(p)", decide_in_field, model, options, oracle,
+                              problem, extra, str(exc))
     except OutOfTime as exc:
         return CheckResult(TEST, "inconclusive", theorem, reason=f"{exc} of the ruled test",
                            evidence={**extra, "order": problem.r, "attempts": [{"method": what, "outcome": str(exc)}]},
