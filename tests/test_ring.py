@@ -47,7 +47,8 @@ def test_exact_rational_values_agree_with_evaluate_exact():
 def test_expressions_outside_the_ring_are_refused():
     assert try_ring((x,), [sp.log(sp.sin(x))]) is None                 # a log outside the tower
     assert try_ring((x,), [sp.cbrt(5) * x]) is not None                # 5 is not a cube mod p: GF(p⁶) (issue 19)
-    assert try_ring((x,), [3 ** sp.Rational(1, 4) * x]) is None        # 3 is not a square mod p: no 4th root in GF(p⁶)
+    assert try_ring((x,), [3 ** sp.Rational(1, 4) * x]) is not None    # 3 is not a square mod p: its 4th root in GF(p²)
+    assert try_ring((x,), [5 ** sp.Rational(1, 27) * x]) is None       # 5 is not a cube: a 27th root needs GF(p^27), 27 ∤ p − 1
     assert try_ring((x,), [sp.cbrt(x)]) is not None                    # one cube root per factor (kernel/tower_roots.py)
     assert try_ring((x,), [sp.sin(x ** 2) / sp.sin(1 / x)]) is None    # an argument with a denominator
     assert try_ring((x,), [sp.sin(sp.asin(x) + x)]) is None            # an argument outside the ring

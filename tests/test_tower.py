@@ -350,9 +350,9 @@ def test_gf_p6_values_and_ranks():
     from flatcli.kernel.extension import ModPk
     from flatcli.kernel.modular import evaluate_ext
     from flatcli.kernel.tower import NeedsExtension
-    z = ModPk((5, 7, 0, 2))
+    z = ModPk((5, 7, 0, 2, 0, 0))
     assert z * z.inverse() == 1 and z ** -3 * z ** 3 == 1 and (z / 3) * 3 == z and z - z == 0
-    assert ModPk((0, 1)) ** 6 == 37
+    assert ModPk((0, 1, 0, 0, 0, 0)) ** 6 == 37 and ModPk((0, 1)) ** 2 == 37
     r3 = sp.sqrt(3)
     pt = GenericPoint(0, 0)
     assert evaluate_ext(r3, pt) ** 2 == 3 and evaluate_ext(r3 * sp.sqrt(7) - sp.sqrt(21), pt) == 0

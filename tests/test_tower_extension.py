@@ -12,7 +12,7 @@ from flatcli.kernel.generic import PRIME, GenericOracle, GenericPoint, NotExact
 from flatcli.kernel.jets import ExplicitSystem, TotalDerivative, input_jet
 from flatcli.kernel.modular import evaluate_ext
 from flatcli.kernel.series_ext import ExtSeriesEval, model_degree
-from flatcli.kernel.tower_roots import residue_root
+from flatcli.kernel.tower_roots import ORDER_FACTORS, residue_root
 from flatcli.loader import load_model
 from test_tower import exact_zero          # the oracle's zero test, asserting no numeric fallback
 
@@ -34,7 +34,7 @@ def test_gf_p6_is_a_field_and_frobenius_is_the_first_conjugation(a, b, c):
     assert (a * b) * c == a * (b * c) and a * (b + c) == a * b + a * c
     if a:
         assert a * a.inverse() == 1 and (b / a) * a == b
-    assert a ** PRIME == ModPk(conjugate(a.c, 1))
+    assert a ** PRIME == ModPk(conjugate(a.c, 1, a.degree))
 
 
 @settings(max_examples=30, deadline=None)
@@ -51,14 +51,60 @@ def test_constant_roots_are_consistent_over_the_divisors_of_6(c):
     assert subfield_degree([constant_root(c, 3)]) in (1, 3)
 
 
-def test_orders_outside_gf_p6_are_not_exact():
-    """3^(1/4) (3 is not a square, 4 ∤ p − 1) and 5^(1/9) (5 is not a cube) have no root here."""
+ORDERS = st.integers(min_value=1, max_value=60)
+
+
+@settings(max_examples=40, deadline=None)
+@given(PRIMES, ORDERS)
+def test_constant_roots_of_every_order_are_consistent(c, q):
+    """ρ(c, q)^q = c for every order q with an exact root (3^(1/4), 7^(1/8) in GF(p²), 5^(1/9) in
+    GF(p⁹), 3^(1/5) in GF(p⁵)), ρ(c, q)^(q/d) = ρ(c, d) for every divisor d (property (C), the
+    docstring of kernel/extension.py), GF(p)'s root where c is a q-th power residue, and the field
+    of the root the smallest one: its degree divides p − 1 and no proper subfield holds it."""
+    try:
+        r = constant_root(c, q)
+    except NotExact:
+        assert any(q % ell ** (k + 1) == 0 for ell, k in ORDER_FACTORS.items())   # a degree beyond p − 1
+        return
+    assert r ** q == c and (PRIME - 1) % r.degree == 0
+    for d in sp.divisors(q):
+        assert r ** (q // d) == constant_root(c, d)
+    if residue_root(c, q) is not None:
+        assert r == residue_root(c, q) and r.degree == 1
+    assert r.degree == 1 or r ** (q // 1) == c and ModPk(to_subfield(r, r.degree)) == r
+
+
+def test_roots_of_orders_not_dividing_6_are_exact():
+    """3^(1/4), 7^(1/8) lie in GF(p²) (the Sylow 2-subgroup of GF(p²)^× has order 2^62), 5^(1/9) in
+    GF(p⁹), 3^(1/5) in GF(p⁵), 7^(1/12) in GF(p⁶) (3^(1/12) in GF(p²): 3 is a cube); a 27th root of the non-cube 5 would need
+    GF(p^27) (27 ∤ p − 1): NotExact."""
+    assert [constant_root(c, q).degree for c, q in ((3, 4), (7, 8), (5, 9), (3, 5), (7, 12), (3, 12))] == [2, 2, 9, 5, 6, 2]
+    assert constant_root(3, 4) ** 2 == constant_root(3, 2) and constant_root(3, 12) ** 3 == constant_root(3, 4)
     with pytest.raises(NotExact):
-        constant_root(3, 4)
-    with pytest.raises(NotExact):
-        constant_root(5, 9)
-    assert model_degree([3 ** sp.Rational(1, 4) * x]) is None
+        constant_root(5, 27)
+    assert model_degree([5 ** sp.Rational(1, 27) * x]) is None
     assert (model_degree([R3 * x]), model_degree([C5 * x]), model_degree([R3 * C5 * x]), model_degree([x])) == (2, 3, 6, 1)
+    assert (model_degree([3 ** sp.Rational(1, 4) * x]), model_degree([3 ** sp.Rational(1, 4) * C5 * x])) == (2, 6)
+    assert model_degree([5 ** sp.Rational(2, 9) * x, 3 ** sp.Rational(1, 5)]) == 45
+
+
+def test_modular_exponents_other_than_fermat_raise():
+    """GF(p) code run on values of GF(p^K) (issue 19 item 4): x % p and pow(x, p − 2, p) = 1/x are
+    the same there, plain powers too; an exponent that is an identity of GF(p) only (Euler's
+    criterion (p−1)/2, an exponent reduced mod p − 1) and another modulus raise instead of
+    giving a wrong value."""
+    r = constant_root(3, 2)
+    assert r % PRIME is r and pow(r, PRIME - 2, PRIME) * r == 1 and pow(r, 5, PRIME) == r ** 5
+    with pytest.raises(TypeError):
+        pow(r, (PRIME - 1) // 2, PRIME)
+    with pytest.raises(TypeError):
+        pow(r, PRIME - 1, PRIME)
+    with pytest.raises(TypeError):
+        pow(r, 2, 7)
+    with pytest.raises(TypeError):
+        r % 7
+    with pytest.raises(ValueError):
+        ModPk((1, 2, 3, 4))              # 4 ∤ p − 1: X⁴ − g is reducible (p ≡ 3 mod 4)
 
 
 @settings(max_examples=20, deadline=None)

@@ -17,7 +17,7 @@ strict-feedback chain), at a point not generic for it from the gradients of trun
 Taylor series of dual numbers (:mod:`flatcli.kernel.sparse_series`,
 :mod:`flatcli.kernel.series`): no symbolic derivative of y is built, so high orders K
 cost polynomial time.  A model with roots of constants that are not residues mod p (√3, 5^(1/3))
-is read in GF(p^L), the smallest subfield of GF(p⁶) holding them (:mod:`flatcli.kernel.series_ext`:
+is read in GF(p^L), the smallest field GF(p^L), L | p − 1, holding them (:mod:`flatcli.kernel.series_ext`:
 L rows over GF(p) per row, every rank divided by L; the same K + 1 margin and points).
 Expressions outside the series evaluator fall back to sympy derivatives with ranks decided by
 the generic oracle.  Condition (b) is read as
@@ -244,7 +244,7 @@ def _series_certificate(system: ExplicitSystem, outputs: Sequence[sympy.Expr], o
     start = lower
     degree = model_degree(list(system.f) + list(outputs))      # GF(p^L) of the constants
     if degree is None:
-        raise NoSeries("a root of a constant outside GF(p^6)")
+        raise NoSeries("a root of a constant outside GF(p^K), K | p - 1")
     singular: set = set()
     radicals = _radicals(list(system.f) + list(outputs))
     while True:

@@ -1,47 +1,64 @@
-"""GF(p⁶) = GF(p)[τ]/(τ⁶ − g) for the roots of constants that are not residues mod p (issue 19).
+"""GF(p^K) = GF(p)[τ_K]/(τ_K^K − g) for the roots of constants that are not residues mod p (issue 19).
 
 The zero tests and ranks of :mod:`flatcli.kernel.generic` read a model's field through a ring
 homomorphism into a finite field at a random point (Schwartz-Zippel holds over any field: a
 non-zero element of degree d vanishes at a random point of F^N with probability ≤ d/|F|).  For
-p = 2^61 − 1 the constants √3, √7 (3, 7 are not squares: p ≡ 1 mod 3, p ≡ 3 mod 4) and 5^(1/3)
-(5 is not a cube) have no image in GF(p); they have one in an extension of GF(p).  Here one
-extension serves them all:
+p = 2^61 − 1 the constants √3, 3^(1/4), 5^(1/3), 5^(1/9), 3^(1/5) have no image in GF(p) (3 is not a
+square, 5 not a cube, 3 not a 5th power mod p); they have one in an extension of GF(p):
 
-* **The field.**  g = 37 generates GF(p)^× (kernel/tower_roots.py), so it is neither a square nor a
-  cube, and as 6 | p − 1 (and 4 ∤ 6) X⁶ − g is irreducible over GF(p) (Capelli's criterion; Lang,
-  *Algebra*, VI §9, Thm. 9.1).  GF(p⁶) = GF(p)[τ], τ⁶ = g, contains the subfields GF(p²) = GF(p)[τ³]
-  and GF(p³) = GF(p)[τ²]; an element is the tuple of its 6 coordinates on 1, τ, ..., τ⁵.  Its
-  automorphisms over GF(p) are σ_i(τ) = ζ^i τ (ζ = g^((p−1)/6), a primitive 6th root of unity in
-  GF(p)); 1/a = Π_(i=1..5) σ_i(a) / N(a) with the norm N(a) = Π σ_i(a) ∈ GF(p).
-* **The roots** (:func:`constant_root`).  For a prime c write c = g^m and j = m mod 6 (from the
-  characters c^((p−1)/2), c^((p−1)/3)).  Then c·g^(−j) is a 6th power in GF(p) and
-  ρ₆(c) = τ^j·ζ^i·r₀, r₀ = residue_root(c·g^(−j), 6), is a 6th root of c; ρ(c, q) = ρ₆(c)^(6/q) for
-  q | 6, so ρ(c, 6)^(6/q') = ρ(c, q') for every divisor q' of q -- property (C) of
-  kernel/tower_roots.py.  i ∈ [0, 6) is the first one for which ρ(c, q) = residue_root(c, q) for
-  every q | 6 for which c is a q-th power residue (c a square: ρ₆³ = g^(j/2) ζ^(3i) r₀³ fixes ζ^(3i) =
-  ±1; c a cube: ρ₆² fixes ζ^(2i) ∈ μ₃; only one of the two applies when j ≠ 0): so the roots
-  that GF(p) has are the same in GF(p⁶), and a value computed in GF(p) may meet one computed here.
-  Q(c_1^(1/N_1), …) is a field of degree Π N_i (Besicovitch 1940), and any choice of a root of
-  X^(N_i) − c_i per prime gives a ring homomorphism of it into GF(p⁶): with the consistency (C) the
-  evaluation of every radical of the model is that homomorphism, in every expression.  Orders
-  q ∤ 6 of a non-residue (3^(1/4), 5^(1/9)) have no root here (NotExact; numeric as before).
-* **The subfield of a model** (:func:`subfield_degree`): the values of a model whose constant roots
-  are square roots only lie in GF(p²) = span(1, τ³); the series of the certificate
-  (kernel/series_ext.py) compute in the smallest subfield GF(p^L) that holds the model's constants,
-  with the basis 1, β, …, β^(L−1), β = τ^(6/L), β^L = g (:func:`to_subfield`).
+* **The fields.**  g = 37 generates GF(p)^× (kernel/tower_roots.py).  For every divisor K of
+  p − 1 = 2·3²·5²·7·11·13·31·41·61·151·331·1321 the binomial X^K − g is irreducible over GF(p)
+  (every prime of K divides the order p − 1 of g, and 4 ∤ K: Lidl-Niederreiter, *Finite Fields*,
+  Thm. 3.75; Capelli), so F_K = GF(p)[τ_K], τ_K^K = g, is the field of p^K elements; an element is
+  the tuple of its K coordinates on 1, τ_K, …, τ_K^(K−1).  The fields are nested compatibly:
+  τ_K ↦ τ_K'^(K'/K) embeds F_K into F_K' for K | K' (both are K-th roots of g), and every element
+  is stored in the smallest F_K holding it (:class:`ModPk`).  The automorphisms of F_K over GF(p)
+  are σ_i(τ_K) = ζ_K^i τ_K, ζ_K = g^((p−1)/K) (Kummer theory: ζ_K ∈ GF(p) as K | p − 1), and
+  1/a = Π_(i≥1) σ_i(a) / N(a) with the norm N(a) = Π σ_i(a) ∈ GF(p).
+* **The roots** (:func:`constant_root`).  For a prime c and an order q = Π ℓ^e (prime powers
+  q_ℓ = ℓ^e), ρ(c, q) is assembled from one root per prime power:
+  - ℓ ∤ p − 1: ρ(c, ℓ^e) = residue_root(c, ℓ^e), the unique one in GF(p) (x ↦ x^ℓ is a bijection);
+  - ℓ | p − 1: write c = h·γ^j, γ = g^((p−1)/n) generating the Sylow ℓ-subgroup (order n = ℓ^v),
+    h in the complement H (order prime to ℓ), j the discrete logarithm (kernel/tower_roots.py's
+    table).  Then ρ(c, ℓ^e) = h^(ℓ^(−e) mod |H|) · γ_e^j with compatible roots γ_e of γ
+    (γ_e^(ℓ^e) = γ, γ_e^ℓ = γ_(e−1)): γ_e = τ_(ℓ^e)^((p−1)/n) for odd ℓ, and for ℓ = 2 (γ = −1,
+    4 ∤ K) γ_e = ω^(2^(61−e)) with ω a generator of the Sylow 2-subgroup of F_2^× (order
+    v_2(p² − 1) = 62; ω = (a + τ_2)^((p−1)/2) for the first a ≥ 0 with a² − g not a square).
+    These are compatible by construction: ρ(c, ℓ^e)^ℓ = ρ(c, ℓ^(e−1)).  Where ℓ^e | j (c an ℓ^e-th
+    power residue) γ_e^j = γ^(j/ℓ^e) is kernel/tower_roots.py's root, so GF(p)'s roots are kept.
+    γ_e^j lies in F_K for K = ℓ^(e − v_ℓ(j)); a root needing K ∤ p − 1 (a 27th root of a non-cube,
+    2^62-th roots) is NotExact;
+  - ρ(c, q) = c^(−(S−1)/q) · Π_ℓ ρ(c, q_ℓ)^(b_ℓ), b_ℓ = (q/q_ℓ)^(−1) mod q_ℓ, S = Σ b_ℓ·q/q_ℓ: the
+    unique r with r^(q/q_ℓ) = ρ(c, q_ℓ) for every ℓ (the CRT of the exponents; r^q = c).
+  **Consistency (C)**: ρ(c, q)^(q/q') = ρ(c, q') for every q' | q -- s = ρ(c, q)^(q/q') satisfies
+  s^(q'/q'_ℓ) = ρ(c, q_ℓ)^(q_ℓ/q'_ℓ) = ρ(c, q'_ℓ) by the compatibility per prime, and r is unique
+  with that property.  For c a q-th power residue every ρ(c, q_ℓ) is GF(p)'s root, and so is
+  residue_root(c, q) (its (C)), so ρ(c, q) = residue_root(c, q): a value computed in GF(p) may
+  meet one computed here.  Q(c_1^(1/N_1), …) (c_i distinct primes, real positive roots) has degree
+  Π N_i (Besicovitch 1940), so any choice of a root of X^(N_i) − c_i per prime is a ring
+  homomorphism into some F_K; with (C) the evaluation of every radical of the model (c^(n/q) =
+  ρ(c, q)^n) is that homomorphism, with N_i the lcm of the orders of c_i, in every expression.
+* **The subfield of a model** (:func:`subfield_degree`): the values of a model lie in the field
+  F_L generated by its constant roots (L = 2 for square and 4th roots, 3 for cube roots, 9 for
+  5^(1/9)); the series of the certificate (kernel/series_ext.py) compute there, with the basis
+  1, β, …, β^(L−1), β = τ_L, β^L = g (:func:`to_subfield`).
 """
 from __future__ import annotations
 
 import functools
+import math
 from fractions import Fraction
-from typing import Iterable, Optional, Sequence, Tuple
+from typing import Iterable, List, Optional, Sequence, Tuple
 
 from .tower import NotExact, SingularPoint
-from .tower_roots import PRIME, PRIMITIVE_ROOT, residue_root
+from .tower_roots import ORDER_FACTORS, PRIME, PRIMITIVE_ROOT, residue_root, sylow
 
-DEGREE = 6
-G = PRIMITIVE_ROOT                                  # τ⁶ = g
+DEGREE = 6                                          # F_6 ⊃ F_2, F_3: square roots and cube roots
+G = PRIMITIVE_ROOT                                  # τ_K^K = g
 ZETA = pow(G, (PRIME - 1) // DEGREE, PRIME)         # a primitive 6th root of unity in GF(p)
+TWO_ADIC = 62                                       # v_2(p² − 1): the Sylow 2-subgroup of F_2^×
+#: exponents beyond which ``pow(z, k, PRIME)`` on a value of F_K is refused (:meth:`ModPk.__pow__`)
+PLAIN_EXPONENT = 2 ** 32
 Coords = Tuple[int, ...]
 
 
@@ -68,8 +85,8 @@ def coords_mul(a: Sequence[int], b: Sequence[int], k: int = DEGREE, g: int = G) 
 
 
 def conjugate(a: Sequence[int], i: int, k: int = DEGREE) -> Coords:
-    """σ_i(a) with σ_i(β) = ζ_k^i β (ζ_k a primitive k-th root of unity in GF(p), k | 6)."""
-    z = pow(ZETA, DEGREE // k * i, PRIME)
+    """σ_i(a) with σ_i(β) = ζ_k^i β (ζ_k = g^((p−1)/k) a primitive k-th root of unity, k | p − 1)."""
+    z = pow(G, (PRIME - 1) // k * i % (PRIME - 1), PRIME)
     out, w = [], 1
     for x in a:
         out.append(x * w % PRIME)
@@ -91,19 +108,42 @@ def coords_inverse(a: Sequence[int], k: int = DEGREE, g: int = G) -> Coords:
     return tuple(x * n % PRIME for x in rest)
 
 
+def _normal(c: List[int]) -> Coords:
+    """The coordinates in the smallest F_K' holding the element (τ_K^(K/K') = τ_K')."""
+    k = len(c)
+    if (PRIME - 1) % k:
+        raise ValueError(f"F_{k}: the degree must divide p − 1")
+    d = k
+    for i in range(1, k):
+        if c[i]:
+            d = math.gcd(d, i)
+            if d == 1:
+                return tuple(c)
+    return tuple(c[::d])
+
+
+def embed(c: Sequence[int], k: int) -> List[int]:
+    """The coordinates of an element of F_len(c) in F_k (len(c) | k): τ_len(c) = τ_k^(k/len(c))."""
+    if len(c) == k:
+        return list(c)
+    out = [0] * k
+    out[::k // len(c)] = c
+    return out
+
+
 class ModPk:
-    """An element of GF(p⁶) = GF(p)[τ]/(τ⁶ − g) (module docstring): field operations with ints,
-    Fractions and ModPk; ==, !=, hash, bool.  No order and no rational reconstruction
+    """An element of F_K = GF(p)[τ_K]/(τ_K^K − g), K | p − 1 (module docstring), stored in the
+    smallest such field: field operations with ints, Fractions and ModPk (the operands are embedded
+    in the compositum F_lcm), ==, !=, hash, bool.  No order and no rational reconstruction
     (``numerator`` raises NotExact: callers fall back)."""
     __slots__ = ("c",)
 
     def __init__(self, c: Iterable[int] = (0,)):
-        c = tuple(x % PRIME for x in c)
-        self.c = c + (0,) * (DEGREE - len(c))
+        self.c = _normal([x % PRIME for x in c])
 
     @staticmethod
     def lift(x) -> "ModPk":
-        """x as an element of GF(p⁶) (ints and Fractions by their residues)."""
+        """x as an element of F_K (ints and Fractions by their residues)."""
         if isinstance(x, ModPk):
             return x
         if isinstance(x, int):
@@ -112,28 +152,41 @@ class ModPk:
             return ModPk((x.numerator * _inv(x.denominator),))
         raise TypeError(f"ModPk and {type(x).__name__}")
 
-    def __add__(self, o):
+    @property
+    def degree(self) -> int:
+        """K: the degree of the smallest field F_K holding the element."""
+        return len(self.c)
+
+    def _pair(self, o) -> Tuple[List[int], List[int], int]:
         o = ModPk.lift(o)
-        return ModPk(x + y for x, y in zip(self.c, o.c))
+        a, b = self.c, o.c
+        if len(a) == len(b):
+            return a, b, len(a)
+        k = len(a) * len(b) // math.gcd(len(a), len(b))
+        return embed(a, k), embed(b, k), k
+
+    def __add__(self, o):
+        a, b, _ = self._pair(o)
+        return ModPk([x + y for x, y in zip(a, b)])
 
     __radd__ = __add__
 
     def __sub__(self, o):
-        o = ModPk.lift(o)
-        return ModPk(x - y for x, y in zip(self.c, o.c))
+        a, b, _ = self._pair(o)
+        return ModPk([x - y for x, y in zip(a, b)])
 
     def __rsub__(self, o):
         return ModPk.lift(o) - self
 
     def __mul__(self, o):
-        o = ModPk.lift(o)
-        return ModPk(coords_mul(self.c, o.c))
+        a, b, k = self._pair(o)
+        return ModPk(coords_mul(a, b, k))
 
     __rmul__ = __mul__
 
     def inverse(self) -> "ModPk":
         """1/z (SingularPoint for 0)."""
-        return ModPk(coords_inverse(self.c))
+        return ModPk(coords_inverse(self.c, len(self.c)))
 
     def __truediv__(self, o):
         return self * ModPk.lift(o).inverse()
@@ -142,14 +195,18 @@ class ModPk:
         return ModPk.lift(o) * self.inverse()
 
     def __pow__(self, k: int, modulus: Optional[int] = None):
-        """z**k; ``pow(z, k, PRIME)`` is z**k too, except Fermat's inverse idiom of GF(p) code,
-        pow(z, PRIME − 2, PRIME), which is 1/z (code written for GF(p) values, kernel/ring.py and
-        the echelons, then runs on values in GF(p⁶) unchanged)."""
+        """z**k.  ``pow(z, k, PRIME)`` (GF(p) code run on values of F_K: kernel/ring.py, the
+        echelons) is z**k for a plain exponent |k| < 2^32, and Fermat's inverse idiom
+        pow(z, p − 2, p) is 1/z; every other exponent with a modulus is an identity of GF(p) only
+        (an exponent reduced mod p − 1, a character (p−1)/q: wrong in F_K, whose group has order
+        p^K − 1) and raises TypeError, as does another modulus than p."""
         if modulus is not None:
             if modulus != PRIME:
                 raise TypeError("ModPk powers modulo another number than p")
             if k == PRIME - 2:
                 return self.inverse()
+            if abs(k) >= PLAIN_EXPONENT:
+                raise TypeError(f"pow(z, {k}, p): a GF(p) exponent identity, not a power in GF(p^{len(self.c)})")
         z, out = (self if k >= 0 else self.inverse()), ModPk((1,))
         k = abs(k)
         while k:
@@ -159,7 +216,7 @@ class ModPk:
         return out
 
     def __neg__(self):
-        return ModPk(-x for x in self.c)
+        return ModPk([-x for x in self.c])
 
     def __mod__(self, modulus: int):
         """z mod p = z (the coordinates are reduced): GF(p) code's ``x % PRIME`` runs unchanged."""
@@ -178,17 +235,17 @@ class ModPk:
         return self.c == o.c
 
     def __hash__(self):
-        return hash(self.c)
+        return hash(self.c[0]) if len(self.c) == 1 else hash(self.c)
 
     @property
     def in_base(self) -> bool:
         """Whether the element lies in GF(p)."""
-        return not any(self.c[1:])
+        return len(self.c) == 1
 
     @property
     def numerator(self):
-        """No rational preimage is read from GF(p⁶): NotExact (callers fall back)."""
-        raise NotExact("a value in GF(p^6)")
+        """No rational preimage is read from F_K: NotExact (callers fall back)."""
+        raise NotExact("a value in an extension of GF(p)")
 
     denominator = numerator
 
@@ -196,62 +253,92 @@ class ModPk:
         return f"ModPk({self.c})"
 
 
-TAU = ModPk((0, 1))
+def tau_power(k: int, e: int) -> ModPk:
+    """τ_k^e = τ_k^(e mod k)·g^(e div k), stored in its smallest field (e ≥ 0)."""
+    c = [0] * k
+    c[e % k] = pow(G, e // k, PRIME)
+    return ModPk(c)
 
 
-def _class_mod6(c: int) -> int:
-    """j ∈ [0, 6) with c = g^m, j = m mod 6 (from the quadratic and cubic characters of c)."""
-    two = 0 if pow(c, (PRIME - 1) // 2, PRIME) == 1 else 1
-    chi = pow(c, (PRIME - 1) // 3, PRIME)
-    omega = pow(G, (PRIME - 1) // 3, PRIME)
-    three = next(t for t in range(3) if pow(omega, t, PRIME) == chi)
-    return next(j for j in range(6) if j % 2 == two and j % 3 == three)
+@functools.lru_cache(maxsize=1)
+def two_adic_generator() -> ModPk:
+    """ω: a generator of the Sylow 2-subgroup of F_2^× (order 2^62): (a + τ_2)^((p²−1)/2^62) =
+    (a + τ_2)^((p−1)/2) for the first a ≥ 0 whose norm a² − g is not a square in GF(p)."""
+    a = next(a for a in range(PRIME) if pow((a * a - G) % PRIME, (PRIME - 1) // 2, PRIME) != 1)
+    return ModPk((a, 1)) ** ((PRIME - 1) // 2)
 
 
-@functools.lru_cache(maxsize=1024)
-def sixth_root(c: int) -> ModPk:
-    """ρ₆(c): the 6th root of the prime ``c`` of the module docstring (agrees with
-    residue_root(c, q) for every q | 6 for which c is a q-th power residue)."""
-    c %= PRIME
-    j = _class_mod6(c)
-    r0 = residue_root(c * pow(_inv(G), j, PRIME) % PRIME, 6)
-    tau_j = TAU ** j
-    for i in range(6):
-        rho = tau_j * (pow(ZETA, i, PRIME) * r0 % PRIME)
-        if j % 2 == 0 and rho ** 3 != residue_root(c, 2):
-            continue
-        if j % 3 == 0 and rho ** 2 != residue_root(c, 3):
-            continue
-        return rho
-    raise AssertionError("no consistent 6th root")      # (excluded by the docstring's argument)
+def _prime_power_root(c: int, ell: int, e: int) -> ModPk:
+    """ρ(c, ℓ^e) of the module docstring (compatible over e; GF(p)'s root where it exists)."""
+    if ell not in ORDER_FACTORS:
+        return ModPk((residue_root(c, ell ** e),))
+    n, gamma, idem, table = sylow(ell)
+    cl = pow(c, idem, PRIME)
+    j = table[cl]
+    order_h = (PRIME - 1) // n
+    h = c * _inv(cl) % PRIME
+    base = pow(h, pow(ell ** e, -1, order_h), PRIME) if order_h > 1 else 1
+    if j == 0:
+        return ModPk((base,))
+    if ell == 2:
+        if e >= TWO_ADIC:
+            raise NotExact(f"2^{e}-th root of {c}: beyond the Sylow 2-subgroup of GF(p^2)")
+        return two_adic_generator() ** (j << (TWO_ADIC - 1 - e)) * base
+    t = 0
+    while j % ell ** (t + 1) == 0:
+        t += 1
+    if e - t > ORDER_FACTORS[ell]:
+        raise NotExact(f"{ell ** e}-th root of {c}: in GF(p^{ell ** (e - t)}), whose degree does not divide p − 1")
+    K = ell ** (e - t)
+    return tau_power(K, j // ell ** t * ((PRIME - 1) // n)) * base
 
 
+@functools.lru_cache(maxsize=4096)
 def constant_root(c: int, q: int) -> ModPk:
-    """ρ(c, q) in GF(p⁶) for a prime ``c``: residue_root(c, q) where c is a q-th power residue,
-    else ρ₆(c)^(6/q) for q | 6; NotExact for other orders (module docstring)."""
+    """ρ(c, q) for a prime ``c`` (module docstring): residue_root(c, q) where c is a q-th power
+    residue, else the CRT assembly of the prime-power roots in the smallest F_K; NotExact when F_K
+    would need a degree K ∤ p − 1."""
     r = residue_root(c, q)
     if r is not None:
         return ModPk((r,))
-    if DEGREE % q:
-        raise NotExact(f"{q}-th root of {c}: neither in GF(p) nor in GF(p^6)")
-    return sixth_root(c) ** (DEGREE // q)
+    parts = []
+    rest = q
+    for ell in sorted(_prime_factors(q)):
+        e = 0
+        while rest % ell == 0:
+            rest, e = rest // ell, e + 1
+        parts.append((ell ** e, _prime_power_root(c % PRIME, ell, e)))
+    out, s = ModPk((1,)), 0
+    for qe, x in parts:
+        b = pow(q // qe, -1, qe) if qe > 1 else 0
+        s += b * (q // qe)
+        out = out * x ** b
+    return out * ModPk((pow(_inv(c), (s - 1) // q, PRIME),))
+
+
+def _prime_factors(q: int) -> List[int]:
+    out, d = [], 2
+    while d * d <= q:
+        if q % d == 0:
+            out.append(d)
+            while q % d == 0:
+                q //= d
+        d += 1
+    if q > 1:
+        out.append(q)
+    return out
 
 
 def subfield_degree(values: Iterable[ModPk]) -> int:
-    """The degree L of the smallest subfield GF(p^L) ⊂ GF(p⁶) (L | 6) holding the values: the
-    coordinates on τ^i, i not a multiple of 6/L, are 0."""
-    used = set()
+    """The degree L of the smallest field F_L holding the values (the lcm of their degrees)."""
+    L = 1
     for v in values:
-        used.update(i for i, x in enumerate(v.c) if x)
-    for L in (1, 2, 3, 6):
-        if all(i % (DEGREE // L) == 0 for i in used):
-            return L
-    return DEGREE
+        L = L * len(v.c) // math.gcd(L, len(v.c))
+    return L
 
 
 def to_subfield(v: ModPk, L: int) -> Coords:
-    """The coordinates of v on 1, β, …, β^(L−1), β = τ^(6/L) (NotExact outside GF(p^L))."""
-    step = DEGREE // L
-    if any(x for i, x in enumerate(v.c) if i % step):
+    """The coordinates of v on 1, β, …, β^(L−1), β = τ_L (NotExact outside F_L)."""
+    if L % len(v.c):
         raise NotExact("a value outside the model's subfield")
-    return v.c[::step]
+    return tuple(embed(v.c, L))

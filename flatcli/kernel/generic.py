@@ -14,9 +14,9 @@ elementary atoms log, atan and radicals are generators of the differential-field
 tower of :mod:`flatcli.kernel.tower` (issue 19), exact as well; over Q, where they
 have no value, a matrix is read at the reduction mod p of the same rational point
 (:class:`ReducedPoint`, values :class:`ModP`); a square root of a constant that is not a
-square mod p (√3) or a cube root of a non-cube (5^(1/3)) is read in GF(p⁶)
+q-th power residue mod p (√3, 3^(1/4), 5^(1/3), 5^(1/9)) is read in GF(p^K), K | p − 1
 (:mod:`flatcli.kernel.extension`).  Anything else (``sin(sin(q)²)``, ``pi/3`` in an argument,
-3^(1/4)) makes the whole evaluation fall back to
+5^(1/27)) makes the whole evaluation fall back to
 60-digit floating point at a consistent real point, where "zero" means below 1e-40 relative to
 the inputs' scale, with the tower's branch convention (kernel/numeric_tower.py).
 
@@ -464,7 +464,7 @@ def evaluate_matrix(entries: Sequence[Sequence[sympy.Expr]], point: GenericPoint
 
 
 def _matrix_ext(entries, point: GenericPoint) -> PointMatrix:
-    """The matrix in GF(p⁶) (kernel/extension.py: √3, 5^(1/3)), exact, eliminated by the field
+    """The matrix in GF(p^K) (kernel/extension.py: √3, 5^(1/3), 3^(1/4)), exact, eliminated by the field
     operations of :class:`~flatcli.kernel.extension.ModPk`; numeric where that fails too."""
     memo: dict = {}
     try:

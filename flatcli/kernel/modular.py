@@ -394,24 +394,24 @@ def _vg_mod(e, point, index, memo, values):
 
 
 # ----------------------------------------------------------------------------
-# GF(p⁶) for roots of constants that are not residues mod p (issue 19 item 1, 2)
+# GF(p^K) for roots of constants that are not residues mod p (issue 19 item 1, 2)
 #
 # √3 and 5^(1/3) have no image in GF(p) (3 is not a square, 5 not a cube mod p); they have one in
-# GF(p⁶) = GF(p)[τ], τ⁶ = 37 (kernel/extension.py: the consistent roots, the proof).  A ring
-# homomorphism Q(c_1^(1/q_1), …)(x, tower) → GF(p⁶) that is the evaluation of kernel/tower.py on
+# GF(p^K) = GF(p)[τ_K], τ_K^K = 37, K | p − 1 (kernel/extension.py: the consistent roots, the
+# proof).  A ring homomorphism Q(c_1^(1/q_1), …)(x, tower) → GF(p^K) that is the evaluation of kernel/tower.py on
 # every other generator is a valid embedding for zero tests and ranks (Schwartz-Zippel holds over
 # any field); only the matrices of models with such a constant are read here (the GF(p) evaluators
 # raise NeedsExtension first), so the hot evaluators are unchanged.
 
 
 def evaluate_ext(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] = None) -> ModPk:
-    """Value of ``expr`` in GF(p⁶) at ``point``: the GF(p) value of every atom, and the roots of
+    """Value of ``expr`` in GF(p^K) at ``point``: the GF(p) value of every atom, and the roots of
     constants that are not residues by kernel/extension.py (raises NotExact / SingularPoint)."""
     return ExtEvaluator(point, {} if memo is None else memo).value(sympy.sympify(expr))
 
 
 def evaluate_field(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] = None):
-    """The value in GF(p) (an int) where the expression has one, else in GF(p⁶) (a ModPk; an int
+    """The value in GF(p) (an int) where the expression has one, else in GF(p^K) (a ModPk; an int
     when the value lies in GF(p)): √3·x at a point."""
     try:
         return evaluate_mod(expr, point, memo)
@@ -421,7 +421,7 @@ def evaluate_field(expr: sympy.Expr, point: GenericPoint, memo: Optional[dict] =
 
 
 class ExtEvaluator(TreeEvaluator):
-    """The walk of :class:`flatcli.kernel.tree_eval.TreeEvaluator` in GF(p⁶) (see above): every atom
+    """The walk of :class:`flatcli.kernel.tree_eval.TreeEvaluator` in GF(p^K) (see above): every atom
     but a constant radical by the GF(p) evaluator of the same point."""
     __slots__ = ()
 
@@ -437,7 +437,7 @@ class ExtEvaluator(TreeEvaluator):
         return ModPk((self.point.value_mod(e),))
 
     def div(self, a, b):
-        """a / b in GF(p⁶)."""
+        """a / b in GF(p^K)."""
         return ModPk.lift(a) / b
 
     def exp_value(self, arg):

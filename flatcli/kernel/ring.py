@@ -160,7 +160,7 @@ class DiffRing:
         ρ^q = b hold at every point where values are read, like S² + C² = 1)."""
         try:
             self._tlog, self._tatan, self._troot = atom_arguments(exprs)
-            model_degree([sympy.Pow(b, sympy.Rational(1, q)) for b, q in self._troot], strict=True)  # 3^(1/4): NotExact
+            model_degree([sympy.Pow(b, sympy.Rational(1, q)) for b, q in self._troot], strict=True)  # 5^(1/27): NotExact
         except NotExact as exc:
             raise NotInRing(str(exc)) from None
         inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
@@ -499,7 +499,7 @@ class DiffRing:
 
     @staticmethod
     def _atom_value(e: sympy.Expr, point: GenericPoint, modular: bool, memo: dict):
-        """The value of a generator's sympy expression at the point (GF(p) or Q; √3 in GF(p⁶), a
+        """The value of a generator's sympy expression at the point (GF(p) or Q; √3 in GF(p^K), a
         ModPk whose operators let the ring's GF(p) arithmetic run unchanged: evaluate_field)."""
         return evaluate_field(e, point, memo) if modular else evaluate_exact(e, point, memo)
 

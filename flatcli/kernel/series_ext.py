@@ -2,16 +2,16 @@
 
 :class:`~flatcli.kernel.series.SeriesEval` computes the gradients of y, ẏ, …, y^(K) along a
 generic trajectory in GF(p).  A model with √3, √7 or 5^(1/3) (constants that are not residues
-mod p) has no image in GF(p); its field Q(c^(1/q), …)(x, tower) embeds into GF(p⁶)
-(kernel/extension.py), and its values lie in the smallest subfield GF(p^L) that holds its
-constants (L = 2 for square roots, 3 for cube roots).  :class:`ExtSeriesEval` is SeriesEval with
+mod p) has no image in GF(p); its field Q(c^(1/q), …)(x, tower) embeds into a field GF(p^K), K | p − 1
+(kernel/extension.py), and its values lie in the smallest such field GF(p^L) that holds its
+constants (L = 2 for square and 4th roots, 3 for cube roots, 9 for 5^(1/9)).  :class:`ExtSeriesEval` is SeriesEval with
 coefficients in GF(p^L) = GF(p)[β]/(β^L − g):
 
 * a dual number is L GF(p) dual numbers laid end to end (component l: the coordinate on β^l), so the
   GF(p)-linear operations of SeriesEval (sums, integer multiples, d/dt, ∫) run unchanged and
   only products, inverses and the starts of the atoms' series are computed here;
 * the values at t = 0 are those of the oracle at the same point: GF(p) where the expression has one
-  (kernel/modular.py: evaluate_mod), else GF(p⁶) (evaluate_ext), so every decision at the point
+  (kernel/modular.py: evaluate_mod), else GF(p^K) (evaluate_ext), so every decision at the point
   reads one ring homomorphism of the model's field;
 * a gradient row v = Σ β^l v_l (v_l ∈ GF(p)^N) is handed to the certificate as the L rows β^j·v
   over GF(p), coordinate c of component l in column c·L + l: their GF(p)-span is the GF(p^L)-span
@@ -36,8 +36,8 @@ from .tower import NotExact, radical_parts
 
 
 def model_degree(exprs: Sequence[sympy.Expr], strict: bool = False) -> Optional[int]:
-    """The degree L of the smallest subfield GF(p^L) ⊂ GF(p⁶) holding the constant roots of the
-    expressions (1: GF(p) will do), or None when a root of a non-residue has no image in GF(p⁶)
+    """The degree L of the smallest field GF(p^L) (L | p − 1) holding the constant roots of the
+    expressions (1: GF(p) will do), or None when a root of a non-residue has no image there
     (``strict``: NotExact then)."""
     roots = []
     for e in exprs:
@@ -61,7 +61,7 @@ def model_degree(exprs: Sequence[sympy.Expr], strict: bool = False) -> Optional[
 
 
 class ExtSeriesEval(SeriesEval):
-    """SeriesEval in GF(p^L) (module docstring); ``degree`` is L (2, 3 or 6)."""
+    """SeriesEval in GF(p^L) (module docstring); ``degree`` is L (a divisor of p − 1: 2, 3, 6, 9, ...)."""
 
     def __init__(self, system, point, order: int, jet_depth: int, degree: int, unknown_constants: bool = True):
         super().__init__(system, point, order, jet_depth, unknown_constants=unknown_constants)
@@ -168,7 +168,7 @@ class ExtSeriesEval(SeriesEval):
 
     # -- values at the point -------------------------------------------------------------------
     def _generic_value(self, e):
-        """The value at t = 0: GF(p) where the oracle has one, else GF(p⁶) in the model's subfield."""
+        """The value at t = 0: GF(p) where the oracle has one, else GF(p^K) in the model's field GF(p^L)."""
         try:
             v = evaluate_field(e, self.pt)
             return v % self.p if isinstance(v, int) else to_subfield(v, self.L)

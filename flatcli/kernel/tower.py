@@ -49,14 +49,15 @@ with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ e
   c is a q-th power residue mod p (any root of x^q − c embeds Q(c^(1/q)); distinct primes are
   independent, Besicovitch 1940).  A square root of a non-square (√3, √7: p ≡ 1 mod 3, p ≡ 3
   mod 4) or a cube root of a non-cube (5^(1/3)) has no image in GF(p) (:class:`NeedsExtension`);
-  it has one in GF(p⁶) = GF(p)[τ], τ⁶ = 37, with roots chosen consistently over the divisors of 6
-  and equal to GF(p)'s where those exist (kernel/extension.py, the proof there): the oracle then
-  reads the matrix there (kernel/modular.py: evaluate_ext), and the certificate's series compute in
-  the smallest subfield GF(p^L) holding the model's constants (kernel/series_ext.py; the ring
-  refuses such a model and its callers use the oracle).  Roots of other orders of non-residues
-  (3^(1/4), 5^(1/9)) are not exact.
+  it has one in a field GF(p^K) = GF(p)[τ_K], τ_K^K = 37, K | p − 1 (3^(1/4), 7^(1/8) in GF(p²),
+  5^(1/9) in GF(p⁹)), with roots chosen consistently over the divisors of every order and equal to
+  GF(p)'s where those exist (kernel/extension.py, the proof there): the oracle then reads the
+  matrix there (kernel/modular.py: evaluate_ext), the ring's generators take their values there,
+  and the certificate's series compute in the smallest GF(p^L) holding the model's constants
+  (kernel/series_ext.py).  A root whose field would need a degree K ∤ p − 1 (5^(1/27)) is not
+  exact.
 
-**One branch convention** (issue 19 item 4), in every evaluator -- GF(p), GF(p⁶), Q, the ring,
+**One branch convention** (issue 19 item 4), in every evaluator -- GF(p), GF(p^K), Q, the ring,
 the certificate's series, and the numeric fallback (kernel/numeric_tower.py): log means log|·|
 (d log|f| = df/f), a root of a product is the product of the roots of the factors (the positive
 root where a factor is positive, the real root of an odd order), the constants of merged atans and
@@ -88,7 +89,7 @@ class NotExact(Exception):
 
 class NeedsExtension(NotExact):
     """A root of a constant that is not a residue in GF(p) (√3, √7): no image in GF(p); square
-    roots and cube roots have one in GF(p⁶) (kernel/extension.py)."""
+    roots of every order have one in an extension GF(p^K), K | p − 1 (kernel/extension.py)."""
 
 
 class SingularPoint(ArithmeticError):
@@ -167,7 +168,7 @@ def radical_parts(base: sympy.Expr, exponent: sympy.Rational, extension: bool = 
     at the reference point x* of kernel/tower_args.py (the component where the merged atans'
     constants are read, positive coordinates: √(x²) = x there).  NotExact for a root of a
     negative constant, or where f vanishes at x*; NeedsExtension for a root of a prime that is
-    not a residue mod p, unless ``extension`` (the caller evaluates it elsewhere: GF(p⁶), reals)."""
+    not a residue mod p, unless ``extension`` (the caller evaluates it elsewhere: GF(p^K), reals)."""
     sign, primes, factors = factorization(signed_abs(base))
     out = []
     signed = list(factors)
@@ -444,7 +445,7 @@ class ModP:
     __slots__ = ("v",)
 
     def __init__(self, v: int):
-        if not isinstance(v, int):      # a value in GF(p⁶) (kernel/extension.py) has no rational preimage
+        if not isinstance(v, int):      # a value in GF(p^K) (kernel/extension.py) has no rational preimage
             raise NotExact(f"a residue of GF(p) expected, not {type(v).__name__}")
         self.v = v % PRIME
 
@@ -554,7 +555,7 @@ def atom_arguments(exprs: Sequence[sympy.Expr]):
     for a in atans:
         atan_decomposition(a)
     for b, q in roots:
-        radical_parts(b, sympy.Rational(1, q), extension=True)     # √3: read in GF(p⁶) (kernel/extension.py)
+        radical_parts(b, sympy.Rational(1, q), extension=True)     # √3: read in GF(p^K) (kernel/extension.py)
     key = sympy.default_sort_key
     return (sorted(logs, key=key), sorted(atans, key=key),
             sorted(roots, key=lambda t: (key(t[0]), t[1])))
