@@ -361,16 +361,19 @@ def memory_result(test: str, memory_mb: int) -> CheckResult:
 
 
 def _run_here(job: Job, options: CheckOptions, limits: Limits,
-              provisional: Optional[Callable[[Dict], None]] = None) -> Dict:
+              provisional: Optional[Callable[[Dict], None]] = None,
+              stopped: Optional[Callable[[Dict], None]] = None) -> Dict:
     """Run one check in this process with its memory limit; never raises.
 
     ``provisional`` (the forked path) receives a ``flat`` result before its
-    parameterization is attempted (:func:`_check`).
+    parameterization is attempted (:func:`_check`); ``stopped`` (the forked path)
+    receives the result of a job stopped at its soft deadline while the stopped
+    test's frames are still alive (:func:`_check_reporting_errors`).
     """
     start = time.perf_counter()
     mem = [None]
     try:
-        result = _check_reporting_errors(job, options, limits, mem, provisional, start)
+        result = _check_reporting_errors(job, options, limits, mem, provisional, start, stopped)
     finally:
         _restore_memory(mem[0])
     return {"index": job.index, "result": result.to_dict(), "seconds": time.perf_counter() - start}
@@ -401,16 +404,24 @@ def _check(job: Job, model: Model, options: CheckOptions, provisional, start: fl
 
 
 def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem: List,
-                            provisional=None, start: float = 0.0) -> CheckResult:
+                            provisional=None, start: float = 0.0, stopped=None) -> CheckResult:
     """The check's result, or an ``error`` result for an exception (``mem[0]``:
-    the memory limit to restore, set here)."""
+    the memory limit to restore, set here).
+
+    A job stopped at its soft deadline hands its result to ``stopped`` inside the
+    ``except`` clause: the traceback still holds the stopped test's frames, whose
+    freeing (caches of millions of objects) can outlast the margin to the hard
+    timeout; the forked child sends the result and exits without freeing them."""
     try:
         model = job.job_model()
         mem[0] = _limit_memory(limits.memory_mb)
         return _check(job, model, options, provisional, start)
     except TimeBudgetReached as exc:
         deadline.disarm()
-        return budget_result(job.test, limits.timeout, exc.phase)
+        result = budget_result(job.test, limits.timeout, exc.phase)
+        if stopped is not None:
+            stopped({"index": job.index, "result": result.to_dict(), "seconds": time.perf_counter() - start})
+        return result
     except MemoryError:
         _restore_memory(mem[0])
         mem[0] = None
@@ -454,8 +465,11 @@ def _child(job: Job, options: CheckOptions, limits: Limits, wfd: int) -> None:
                     _send(fh, ("provisional", r))
                 except (MemoryError, OSError):
                     pass
+            def stopped(r):            # answer now and leave without unwinding the stopped test
+                _send(fh, ("final", r))
+                os._exit(0)
             deadline.arm(soft_deadline(limits.timeout) if limits.timeout else None)
-            final = _run_here(job, options, limits, provisional)
+            final = _run_here(job, options, limits, provisional, stopped)
             deadline.disarm()
             _send(fh, ("final", final))
     except BaseException:

@@ -158,6 +158,31 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal_or_quiet(monkeypatch):
 
 # ---------------------------------------------------------------- limits
 
+class _SlowToFree:
+    """Stands for the caches of a stopped test: freeing it takes longer than the margin to the timeout."""
+
+    def __del__(self):
+        import time
+        time.sleep(4)
+
+
+def test_a_stopped_job_answers_before_its_frames_are_freed(tmp_path, monkeypatch):
+    from flatcli.kernel.deadline import TimeBudgetReached
+
+    def stopped_check(name, model, options, before=None):
+        caches = _SlowToFree()          # alive in this frame until the traceback is dropped
+        raise TimeBudgetReached(f"the {name} test › {type(caches).__name__}")
+
+    monkeypatch.setattr(runner, "run_check", stopped_check)
+    out = tmp_path / "r.json"
+    r = run("check", DATA / "chain3.yaml", "--test", "derived", "--timeout", "3", "--jobs", "1",
+            "--format", "json", "-o", out, "-q")
+    assert r.exit_code == 0, r.output
+    res = report_of(out)["models"][0]["tests"]["derived"]
+    assert res["verdict"] == "inconclusive", res["reason"]      # not `timeout`: the 4 s of freeing were skipped
+    assert res["assumptions"]["time_budget"]["phase"] == "the derived test › _SlowToFree"
+
+
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_timeout_on_the_exploding_model_for_every_test(tmp_path, jobs, stopped_by_the_limit):
     # the ruled test decides this fixture (not_flat by a definite quadratic form) in about a
