@@ -68,10 +68,11 @@ def test_gf_p_route_agrees_with_the_exact_route_on_the_textbook_form(I2, n1, ver
     assert res.evidence["regular_points"] >= 3
 
 
-def test_rewritten_pendulum_is_decided_over_gf_p():
-    """The state-map rewrite has no rational points (cos of sums of coordinates, no affine
-    coordinates): the exact route stops, the GF(p) route decides as on the original."""
-    res = ruled.check(_pendulum(3, 5, seed=0), OPTS)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_rewritten_pendulum_is_decided_over_gf_p(seed):
+    """The state-map rewrites have no rational points (cos of sums of coordinates; for seed 0 no
+    affine coordinates either): the exact route stops, the GF(p) route decides as on the original."""
+    res = ruled.check(_pendulum(3, 5, seed=seed), OPTS)
     assert res.verdict == "not_flat", res.reason
     assert res.evidence["route"] == "GF(p) points of the manifold"
     assert res.evidence["exact_route"]            # why the exact route did not apply
