@@ -14,7 +14,9 @@ in an (n − rank)-dimensional K-space closed under d/dt: a torsion element.)
 
 The B_k are never built as expressions: at each of the oracle's seeded points of the jet space
 their values are the Taylor coefficients of the series of A and B along the generic solution,
-exactly in GF(p) (:class:`flatcli.kernel.series.SeriesEval`, the certificate's evaluator).  The
+exactly in GF(p) (:class:`flatcli.kernel.series.SeriesEval`, the certificate's evaluator), or in
+the model's GF(p^L) when it has roots of constants that are not residues mod p (√3, 3^(1/4):
+:mod:`flatcli.kernel.series_ext`; a rank does not change under a field extension).  The
 rank at a point is a lower bound of the rank over K (a nonzero minor mod p is a nonzero rational);
 a rank below n at every one of the seeded points is the generic answer (DESIGN §1).
 """
@@ -27,7 +29,8 @@ import sympy
 
 from ..kernel.generic import PRIME, GenericOracle, PointMatrix, SingularPoint, rank_at
 from ..kernel.jets import ExplicitSystem
-from ..kernel.series import NoSeries, SeriesEval
+from ..kernel.series import NoSeries
+from ..kernel.series_ext import model_degree, series_evaluator
 
 THEOREM = ("Lévine 2011, Prop. 3: a flat system has a hyper-regular P(F) (its variational module is free); "
            "for an explicit system P(F) = (d/dt·I − ∂f/∂x, −∂f/∂u) is hyper-regular iff its tangent linear "
@@ -60,10 +63,11 @@ def _jacobians(system: ExplicitSystem):
     return A, B
 
 
-def _ranks_at(system: ExplicitSystem, A, B, point) -> List[int]:
-    """Ranks of (B_0, …, B_k) at one point (GF(p) Taylor coefficients along the generic solution)."""
+def _ranks_at(system: ExplicitSystem, A, B, point, degree: int = 1) -> List[int]:
+    """Ranks of (B_0, …, B_k) at one point (Taylor coefficients along the generic solution, in GF(p),
+    or in GF(p^L) for a model with roots of non-residue constants: kernel/series_ext.py)."""
     n = len(system.states)
-    ev = SeriesEval(system, point, n - 1, n - 1, gradients=False)     # values only
+    ev = series_evaluator(system, point, n - 1, n - 1, degree, gradients=False)     # values only
     env = ev.trajectory()
     memo: dict = {}
     As = [[ev.evaluate(a, dict(env), memo) for a in row] for row in A]
@@ -71,7 +75,7 @@ def _ranks_at(system: ExplicitSystem, A, B, point) -> List[int]:
     cols: List[List[int]] = []
     ranks = []
     for k in range(n):
-        cols += [[Bk[i][j][0][0] % PRIME for i in range(n)] for j in range(len(B[0]))]
+        cols += [[ev.field_dual(Bk[i][j][0])[0] % PRIME for i in range(n)] for j in range(len(B[0]))]
         ranks.append(rank_at(PointMatrix(cols, True, PRIME)))
         if ranks[-1] == n:
             return ranks + [n] * (n - 1 - k)
@@ -96,13 +100,16 @@ def tangent_ranks(system: ExplicitSystem, oracle: GenericOracle) -> Optional[Tan
     if not system.states or not system.inputs:
         return None
     A, B = _jacobians(system)
+    degree = model_degree(list(system.f))
+    if degree is None:
+        return None
     best: Optional[List[int]] = None
     used = skipped = idx = 0
     while used < oracle.points and idx < oracle.max_tries:
         point = oracle.point(idx)
         idx += 1
         try:
-            ranks = _ranks_at(system, A, B, point)
+            ranks = _ranks_at(system, A, B, point, degree)
         except (SingularPoint, ZeroDivisionError):
             skipped += 1
             continue

@@ -474,4 +474,9 @@ class SeriesEval:
         """The rows that span (over GF(p)) the gradient of d times ``fact``: the gradient itself."""
         return [[g * fact % self.p for g in d[1:]]]
 
+    def field_dual(self, d) -> list:
+        """The dual number d as [value, ∂/∂z_1, ...] of elements of the coefficient field (ints of
+        GF(p) here; GF(p^L) elements in kernel/series_ext.py), for GF(p) code that reads values."""
+        return d
+
 

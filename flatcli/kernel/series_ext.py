@@ -25,11 +25,14 @@ bounds the chance that a point is not generic by degree/p^L ≤ degree/p.
 """
 from __future__ import annotations
 
-from typing import List, Optional, Sequence
+import functools
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from .extension import G, constant_root, coords_inverse, coords_mul, subfield_degree, to_subfield
+from .extension import G, ModPk, constant_root, coords_inverse, coords_mul, subfield_degree, to_subfield
+from .generic import SingularPoint
 from .modular import evaluate_field
 from .series import NoSeries, SeriesEval
 from .tower import NotExact, radical_parts
@@ -39,32 +42,74 @@ def model_degree(exprs: Sequence[sympy.Expr], strict: bool = False) -> Optional[
     """The degree L of the smallest field GF(p^L) (L | p − 1) holding the constant roots of the
     expressions (1: GF(p) will do), or None when a root of a non-residue has no image there
     (``strict``: NotExact then)."""
-    roots = []
+    L = 1
     for e in exprs:
-        for a in sympy.sympify(e).atoms(sympy.Pow):
-            b, x = a.args
-            if not x.is_Rational or x.is_Integer or b == sympy.E:
-                continue
-            try:
-                parts = radical_parts(b, x, extension=True)
-            except NotExact:
-                continue                    # not a radical of the tower: the series refuses it itself
-            for part in parts:
-                if part[0] == "p" and part[4]:
-                    try:
-                        roots.append(constant_root(int(part[1]), part[3]))
-                    except NotExact:
-                        if strict:
-                            raise
-                        return None
+        try:
+            d = expression_degree(sympy.sympify(e))
+        except NotExact:
+            if strict:
+                raise
+            return None
+        L = L * d // math.gcd(L, d)
+    return L
+
+
+@functools.lru_cache(maxsize=8192)
+def expression_degree(e: sympy.Expr) -> int:
+    """:func:`model_degree` of one expression (cached: the Smith test asks per point set)."""
+    roots = []
+    for a in e.atoms(sympy.Pow):
+        b, x = a.args
+        if not x.is_Rational or x.is_Integer or b == sympy.E:
+            continue
+        try:
+            parts = radical_parts(b, x, extension=True)
+        except NotExact:
+            continue                    # not a radical of the tower: the series refuses it itself
+        roots += [constant_root(int(part[1]), part[3]) for part in parts if part[0] == "p" and part[4]]
     return subfield_degree(roots)
+
+
+def series_evaluator(system, point, order: int, jet_depth: int, degree: int = 1, **options) -> SeriesEval:
+    """SeriesEval in GF(p) (``degree`` 1) or ExtSeriesEval in GF(p^L), L = ``degree``
+    (:func:`model_degree` of the model's expressions): the same series, the same points."""
+    if degree == 1:
+        return SeriesEval(system, point, order, jet_depth, **options)
+    return ExtSeriesEval(system, point, order, jet_depth, degree, **options)
+
+
+def oracle_point_duals(system, oracle, exprs: Sequence[sympy.Expr],
+                       jet_depth: int) -> List[Tuple[Dict[sympy.Symbol, int], List[list]]]:
+    """The dual numbers [v, ∂v/∂z_1, ...] at t = 0 of ``exprs`` at the oracle's regular points (the
+    Smith test's exact gradients), with the index of each jet coordinate in a dual vector: in GF(p)
+    (ints), or in the model's GF(p^L) (elements of kernel/extension.py, whose operators let the
+    caller's GF(p) code run unchanged) when its constants need it.  A point where an expression is
+    singular is skipped; NoSeries outside the series evaluator."""
+    exprs = [sympy.sympify(e) for e in exprs]
+    degree = model_degree(list(system.f) + exprs)
+    if degree is None:
+        raise NoSeries("a root of a constant outside GF(p^K), K | p - 1")
+    out = []
+    idx = 0
+    while len(out) < oracle.points and idx < oracle.max_tries:
+        ev = series_evaluator(system, oracle.point(idx), 0, jet_depth, degree)
+        idx += 1
+        env, _ = ev.initial_states()
+        memo: Dict = {}
+        try:
+            vals = [ev.field_dual(ev.evaluate(e, env, memo)[0]) for e in exprs]
+        except (SingularPoint, ZeroDivisionError):
+            continue
+        out.append(({c: i + 1 for c, i in ev.index.items()}, vals))
+    return out
 
 
 class ExtSeriesEval(SeriesEval):
     """SeriesEval in GF(p^L) (module docstring); ``degree`` is L (a divisor of p − 1: 2, 3, 6, 9, ...)."""
 
-    def __init__(self, system, point, order: int, jet_depth: int, degree: int, unknown_constants: bool = True):
-        super().__init__(system, point, order, jet_depth, unknown_constants=unknown_constants)
+    def __init__(self, system, point, order: int, jet_depth: int, degree: int, unknown_constants: bool = True,
+                 gradients: bool = True):
+        super().__init__(system, point, order, jet_depth, unknown_constants=unknown_constants, gradients=gradients)
         self.L = degree
         self.M = self.N + 1                 # the length of one component
         self._parts_memo: dict = {}
@@ -174,6 +219,15 @@ class ExtSeriesEval(SeriesEval):
             return v % self.p if isinstance(v, int) else to_subfield(v, self.L)
         except NotExact as exc:
             raise NoSeries(str(exc)) from None
+
+    def field_dual(self, d) -> list:
+        """[value, ∂/∂z_1, ...] of d as elements of GF(p^L) (ints where they lie in GF(p))."""
+        M = self.M
+        out = []
+        for i in range(M):
+            v = ModPk(d[i::M]) if d[i] is not None else None
+            out.append(v.c[0] if v is not None and v.in_base else v)
+        return out
 
     def _gradient_rows(self, d, fact: int) -> List[List[int]]:
         """The L rows β^j·v, j < L, over GF(p) of the gradient v of d (module docstring)."""

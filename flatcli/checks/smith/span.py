@@ -9,10 +9,11 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from ...kernel.generic import PRIME, PointMatrix, SingularPoint, rank_at
+from ...kernel.generic import PRIME, PointMatrix, rank_at
 from ...kernel.jets import ExplicitSystem
 from ...kernel.ore import ops as expr_ops
-from ...kernel.series import NoSeries, SeriesEval
+from ...kernel.series import NoSeries
+from ...kernel.series_ext import oracle_point_duals
 from ...model import split_jet
 from .forms import Form, JetForms, ONE, ZERO
 
@@ -188,26 +189,9 @@ def point_gradients(F: JetForms, exprs: Sequence[sympy.Expr],
     skipped).  No symbolic derivative is built.  Raises NoSeries when an expression is outside the
     series evaluator or no regular point is found.  ``extra``: coordinates that must get an index.
     """
-    oracle, system = F.oracle, F.system
     exprs = [sympy.sympify(e) for e in exprs]
-    depth = max(_jet_depth(system, exprs), _jet_depth(system, extra))
-    out = []
-    idx = 0
-    while len(out) < oracle.points and idx < oracle.max_tries:
-        ev = SeriesEval(system, oracle.point(idx), 0, depth)
-        idx += 1
-        env = {}
-        for i, st in enumerate(system.states):
-            c = ev._zero()
-            c[0] = ev.pt.value_mod(st)
-            c[i + 1] = 1
-            env[st] = [c]
-        memo: Dict = {}
-        try:
-            vals = [ev.evaluate(e, env, memo)[0] for e in exprs]
-        except (SingularPoint, ZeroDivisionError):
-            continue
-        out.append(({c: i + 1 for c, i in ev.index.items()}, vals))
+    depth = max(_jet_depth(F.system, exprs), _jet_depth(F.system, extra))
+    out = oracle_point_duals(F.system, F.oracle, exprs, depth)     # GF(p), or GF(p^L) for √3 (series_ext)
     if not out:
         raise NoSeries("no regular point")
     return out
