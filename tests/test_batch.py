@@ -3,6 +3,8 @@ limits on every test and backend, partial reports, resume, cache, Dask."""
 import io
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -225,11 +227,14 @@ def test_a_job_past_its_soft_deadline_stops_at_a_safe_point_and_names_its_phase(
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_memory_limit_gives_error_naming_the_limit(tmp_path, jobs):
     # the derived test on this fixture evaluates 60-digit numerics (irrational phases) with no
-    # size bound that could end it first: it reaches any small memory limit
+    # size bound that could end it first: it reaches any small memory limit.  In a fresh process:
+    # the limit is the job's address space at its start + 2 MiB, and a job forked from a process
+    # that has freed memory (this test run after others) reuses those free pages without growing it
     out = tmp_path / "r.json"
-    r = run("check", EXPLODING, DATA / "quadratic.yaml", "--test", "derived", "--memory", "2",
-            "--timeout", "60", "--jobs", jobs, "--format", "json", "-o", out, "-q")
-    assert r.exit_code in (0, 1)
+    r = subprocess.run([sys.executable, "-m", "flatcli", "check", str(EXPLODING), str(DATA / "quadratic.yaml"),
+                        "--test", "derived", "--memory", "2", "--timeout", "60", "--jobs", jobs,
+                        "--format", "json", "-o", str(out), "-q"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode in (0, 1), r.stderr
     rep = report_of(out)
     res = {m["name"]: m for m in rep["models"]}["exploding_multi"]["tests"]["derived"]
     assert res["verdict"] == "error", res["reason"]
