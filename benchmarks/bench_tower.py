@@ -12,8 +12,11 @@ c·sqrt(x_j)·sqrt(x_j x_k), c·(exp(x_j)·exp(2 x_j) + c'·x_k·exp(x_j)), cube
 c·(x_j x_k)^(2/3), exponentials of atans c·exp(±atan x_j), c·x_k·exp(atan(x_j)/2), and roots of constants
 that are not residues mod p (exact in GF(p⁶), kernel/extension.py; the certificate's series in GF(p^L),
 kernel/series_ext.py): c·sqrt(3)·x_j, c·sqrt(7)·x_j·x_k, c·5^(1/3)·x_j, c·5^(2/3)·atan x_j,
-c·sqrt(3)·(1 + x_j²)^(1/3), and such constants in phases, c·sin(sqrt(3)·x_j), c·x_k·exp(−sqrt(7)·x_j)
-(j, k ≤ i; issue 19 items 1-3): strict-feedback form, flat with flat output x1
+c·sqrt(3)·(1 + x_j²)^(1/3), and such constants in phases, c·sin(sqrt(3)·x_j), c·x_k·exp(−sqrt(7)·x_j), and
+roots of orders not dividing 6 of non-residues (GF(p^K), K | p − 1): c·3^(1/4)·x_j·x_k, c·7^(1/8)·atan x_j,
+c·5^(1/9)·x_j, c·3^(1/5)·x_j², c·x_k·exp(−7^(1/12)·x_j), and atan and log of arguments over such constants
+(primitives over E = Q(√3, ...), kernel/tower_ext.py): c·atan(sqrt(3)·x_j), c·x_k·log(1 + sqrt(3)·x_j²),
+c·atan(x_j + 5^(1/3)) (j, k ≤ i; issue 19 items 1-3): strict-feedback form, flat with flat output x1
 (Krstic-Kanellakopoulos-Kokotovic 1995, Ch. 2: backstepping; the output x1 has relative degree
 n).  Every third system gets a free coupling c·x_(i+2)² in one equation i ≤ n − 2: the input
 distribution span{g, ad_f g} is then not involutive at generic points, so the system is not
@@ -39,7 +42,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TERMS = ["sq", "prod", "sin", "cos", "exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod",
          "xatan", "atanrecip", "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan",
-         "sqrt3", "sqrt7", "cbrt5", "cbrt25atan", "sqrt3cbrt", "sinsqrt3", "xexpsqrt7"]
+         "sqrt3", "sqrt7", "cbrt5", "cbrt25atan", "sqrt3cbrt", "sinsqrt3", "xexpsqrt7", "qrt3", "oct7atan", "nonic5",
+         "quint3", "xexpdod7", "atansqrt3", "xlogsqrt3", "atancbrt5"]
 ELEMENTARY = ("exp", "atan", "log", "sqrt", "xexp", "logx", "sqrtx", "expprod", "atanprod", "xatan", "atanrecip",
               "atansum", "logsq", "sqrtprod", "expsq", "cbrt", "cbrtprod", "expatan", "xexpatan")
 #: terms that bring dependent atoms into one system (kernel/tower_args.py merges them)
@@ -62,7 +66,10 @@ def term(rng: random.Random, kind: str, i: int) -> str:
             "cbrtprod": f"({x}*{y})**(2/3)", "expatan": f"exp({rng.choice(['', '-'])}atan({x}))",
             "xexpatan": f"{y}*exp(atan({x})/2)", "sqrt3": f"sqrt(3)*{x}", "sqrt7": f"sqrt(7)*{x}*{y}",
             "cbrt5": f"5**(1/3)*{x}", "cbrt25atan": f"5**(2/3)*atan({x})", "sqrt3cbrt": f"sqrt(3)*(1 + {x}**2)**(1/3)",
-            "sinsqrt3": f"sin(sqrt(3)*{x})", "xexpsqrt7": f"{y}*exp(-sqrt(7)*{x})"}[kind]
+            "sinsqrt3": f"sin(sqrt(3)*{x})", "xexpsqrt7": f"{y}*exp(-sqrt(7)*{x})", "qrt3": f"3**(1/4)*{x}*{y}",
+            "oct7atan": f"7**(1/8)*atan({x})", "nonic5": f"5**(1/9)*{x}", "quint3": f"3**(1/5)*{x}**2",
+            "xexpdod7": f"{y}*exp(-7**(1/12)*{x})", "atansqrt3": f"atan(sqrt(3)*{x})",
+            "xlogsqrt3": f"{y}*log(1 + sqrt(3)*{x}**2)", "atancbrt5": f"atan({x} + 5**(1/3))"}[kind]
     return f"{c}*{body}"
 
 

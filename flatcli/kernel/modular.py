@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from .extension import ModPk, constant_root
+from .tower_ext import ext_atan_mod, ext_log_mod, over_radicals
 from .tree_eval import TreeEvaluator
 from .tower import (PRIME, NeedsExtension, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod,
                     log_mod, log_parts, power_mod, radical_parts, root_mod, split_log_terms)
@@ -296,8 +297,12 @@ class ModEvaluator(TreeEvaluator):
     def other(self, e):
         """log and atan (the tower's primitives) and π (its constant)."""
         if isinstance(e, sympy.log) and len(e.args) == 1:
+            if over_radicals(e.args[0]):    # log(x + √3): a primitive over E (kernel/tower_ext.py)
+                return ext_log_mod(e.args[0], self.point.tower(), self.value)
             return log_mod(e.args[0], self.point.tower(), self.value)
         if isinstance(e, sympy.atan):
+            if over_radicals(e.args[0]):
+                return ext_atan_mod(e.args[0], self.point.tower())
             return atan_mod(e.args[0], self.point.tower())
         if e is sympy.pi:               # a constant of the tower (kernel/tower_args.py)
             return self.point.tower().pi()

@@ -56,6 +56,11 @@ with its derivation rule (∂ log f = ∂f/f, ∂ atan a = ∂a/(1 + a²), ∂ e
   and the certificate's series compute in the smallest GF(p^L) holding the model's constants
   (kernel/series_ext.py).  A root whose field would need a degree K ∤ p − 1 (5^(1/27)) is not
   exact.
+* **primitives over radical constants**: log|f| and atan a for f, a rational in the symbols over
+  radical constants (atan(√3·x), log(x + √3)) are primitives of their own, each with a random
+  value after a check that their gradients and those of the primitives above are linearly
+  independent over the constants (Kolchin-Ostrowski for primitives of logarithmic type); a
+  dependent one is not merged but read by numbers (kernel/tower_ext.py).
 
 **One branch convention** (issue 19 item 4), in every evaluator -- GF(p), GF(p^K), Q, the ring,
 the certificate's series, and the numeric fallback (kernel/numeric_tower.py): log means log|·|
@@ -609,6 +614,11 @@ class Tower:
         self._values: Dict[Tuple[str, object], int] = {}
         self.atoms: set = set()         # (atom, derivation rule) met at this point, for reports
         self._noted: set = set()
+        # primitives over radical constants (kernel/tower_ext.py), its independence check, and
+        # whether a dependency among them and the primitives above was found at this point
+        self.ext_primitives: List[Tuple[str, sympy.Expr]] = []
+        self.ext_check: Optional[Callable[["Tower"], None]] = None
+        self.ext_dependent = False
 
     def note(self, kind: str, item) -> None:
         """Record an atom evaluated at this point for the report: ``kind`` "exp" (item: the
@@ -628,6 +638,12 @@ class Tower:
             self._values[key] = v
             if kind in ("log", "arg"):
                 self.primitives.append(key)
+                if self.ext_primitives and self.ext_check is not None:
+                    try:
+                        self.ext_check(self)        # kernel/tower_ext.py: NotExact on a dependency
+                    except NotExact:
+                        self.ext_dependent = True
+                        raise
         return v
 
     def primitive(self, kind: str, f: sympy.Expr) -> int:
@@ -691,6 +707,8 @@ def report_entry(kind: str, item) -> Tuple[str, str]:
         atom = item[0] ** sympy.Rational(1, item[1])
     elif kind == "log":
         atom = sympy.log(item)
+    elif kind == "atanx":
+        atom = sympy.atan(item)             # an argument over radical constants (kernel/tower_ext.py)
     else:
         atom = sympy.atan(atan_normal(item)[1])
     return sympy.sstr(atom), RULES[kind]
@@ -700,6 +718,7 @@ RULES = {
     "exp": "d exp(a) = exp(a) da",
     "log": "d log(a) = da / a",
     "atan": "d atan(a) = da / (1 + a^2)",
+    "atanx": "d atan(a) = da / (1 + a^2)",
     "root": "d a^(1/q) = a^(1/q) da / (q a); (a^(1/q))^q = a",
 }
 
