@@ -11,6 +11,7 @@ from flatcli.kernel.jets import ExplicitSystem, input_jet
 from flatcli.kernel.modular import evaluate_ext
 from flatcli.kernel.series_ext import oracle_point_duals
 from flatcli.loader import load_model
+from test_tower_extension import write_model
 
 x1, x2, x3, x4, u = sp.symbols("x1 x2 x3 x4 u")
 R3, Q4, C5 = sp.sqrt(3), 3 ** sp.Rational(1, 4), sp.Integer(5) ** sp.Rational(1, 3)
@@ -52,10 +53,7 @@ def test_smith_gradients_are_the_symbolic_ones_in_the_extension():
 def _model(tmp_path, name: str, coupled: bool) -> str:
     eqs = {"x1": "x2 + 3**(1/4)*x1*exp(-x1)", "x2": "x3 + 5**(1/3)*atan(x2) + sqrt(3)*cos(x1)" + (" + x4**2" if coupled else ""),
            "x3": "x4 + sqrt(7)*x2*x3", "x4": "u + 7**(1/8)*x1*x4"}
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(f"flatcli: 1\nname: {name}\nstates: [x1, x2, x3, x4]\ninputs: [u]\nequations:\n"
-                    + "".join(f"  {k}: {v}\n" for k, v in eqs.items()))
-    return str(path)
+    return write_model(tmp_path, name, eqs)
 
 
 @pytest.mark.parametrize("coupled", [False, True])

@@ -10,6 +10,7 @@ from flatcli.kernel.generic import GenericOracle
 from flatcli.kernel.tower_ext import ext_atan_normal, ext_items, gradients_independent, over_radicals
 from flatcli.loader import load_model
 from test_tower import exact_zero          # the oracle's zero test, asserting no numeric fallback
+from test_tower_extension import write_model
 
 x, y = sp.symbols("x y")
 w = sp.Symbol("w", positive=True)
@@ -66,10 +67,7 @@ def _model(tmp_path, coupled: bool) -> str:
     eqs = {"x1": "x2 + atan(sqrt(3)*x1)", "x2": "x3 + x1*log(1 + sqrt(3)*x2**2)" + (" + x4**2" if coupled else ""),
            "x3": "x4 + 2*atan(x2 + 5**(1/3))", "x4": "x5 - x3*atan(sqrt(7)*x1*x2)", "x5": "x6 + exp(x1)",
            "x6": "u + 3**(1/4)*log(x1**2 + sqrt(3))"}
-    path = tmp_path / "ext_atan.yaml"
-    path.write_text("flatcli: 1\nname: ext_atan\nstates: [x1, x2, x3, x4, x5, x6]\ninputs: [u]\nequations:\n"
-                    + "".join(f"  {k}: {v}\n" for k, v in eqs.items()))
-    return str(path)
+    return write_model(tmp_path, "ext_atan", eqs)
 
 
 @pytest.mark.parametrize("coupled", [False, True])

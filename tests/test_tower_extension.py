@@ -170,14 +170,20 @@ def test_extension_series_certificate_agrees_with_the_symbolic_one(f, outputs, d
         assert series.details["rank_next_order"] == symbolic.details["rank_next_order"]
 
 
+def write_model(folder, name: str, eqs: dict) -> str:
+    """A single-input model file (format v1) with states x1.. and the equations ``eqs``."""
+    path = folder / f"{name}.yaml"
+    states = ", ".join(eqs)
+    path.write_text(f"flatcli: 1\nname: {name}\nstates: [{states}]\ninputs: [u]\nequations:\n"
+                    + "".join(f"  {k}: {v}\n" for k, v in eqs.items()))
+    return str(path)
+
+
 def _strict_feedback(coupled: bool, folder) -> str:
     eqs = {"x1": "x2 + sqrt(3)*x1*exp(-x1)", "x2": "x3 + 5**(1/3)*atan(x2) + 2*cos(x1)",
            "x3": "x4 + sqrt(7)*x2*x3" + (" + x5**2" if coupled else ""), "x4": "x5 + exp(x3) + 5**(2/3)*x4",
            "x5": "x6 - atan(x4) + sqrt(3)*(1 + x1**2)**(1/3)", "x6": "u + x2*x4"}
-    path = folder / "ext_sf.yaml"
-    path.write_text("flatcli: 1\nname: ext_sf\nstates: [x1, x2, x3, x4, x5, x6]\ninputs: [u]\nequations:\n"
-                    + "".join(f"  {k}: {v}\n" for k, v in eqs.items()))
-    return str(path)
+    return write_model(folder, "ext_sf", eqs)
 
 
 @pytest.mark.parametrize("coupled", [False, True])

@@ -315,6 +315,12 @@ def atan_normal(arg: sympy.Expr) -> Tuple[int, sympy.Expr]:
     symbols (a rational number is one: atan of a constant, kernel/tower_args.py)."""
     if not _is_rational_in_symbols(arg):
         raise NotExact(f"atan of {arg}")
+    return odd_normal(arg)
+
+
+def odd_normal(arg: sympy.Expr) -> Tuple[int, sympy.Expr]:
+    """(sign, a) with arg = sign·a, a over a common denominator (sympy's cancel) with no extractable
+    minus sign: the argument of an odd function (atan) up to its sign."""
     a = sympy.cancel(sympy.together(arg))
     if a.could_extract_minus_sign():
         return -1, sympy.cancel(-a)
@@ -665,16 +671,20 @@ class Tower:
         return sorted(f"{k}({sympy.sstr(f)})" for k, f in self.primitives)
 
 
-def log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> int:
-    """log|arg| in GF(p) by :func:`log_parts`; ``value`` evaluates the exponents g of exp factors."""
+def log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int], parts=None,
+            primitive: Optional[Callable[[str, sympy.Expr], int]] = None) -> int:
+    """log|arg| in GF(p) by :func:`log_parts` (or the given ``parts``); ``value`` evaluates the
+    exponents g of exp factors, ``primitive`` the parts of other kinds (kernel/tower_ext.py)."""
     v = 0
-    for kind, obj, c in log_parts(arg):
+    for kind, obj, c in (log_parts(arg) if parts is None else parts):
         if kind == "prime":
             t = tower.log_prime(obj)
         elif kind == "log":
             t = tower.primitive("log", obj)
-        else:
+        elif kind == "value":
             t = value(obj)
+        else:
+            t = primitive(kind, obj)
         v += int(c.p) * pow(int(c.q), PRIME - 2, PRIME) % PRIME * t
     return v % PRIME
 

@@ -35,8 +35,8 @@ import sympy
 
 from .extension import ModPk, constant_root
 from .field_echelon import reduced_row_echelon
-from .tower import (AUX_POINT_KEY, PRIME, NotExact, SingularPoint, Tower, log_parts, primitive_gradients,
-                    radical_parts, seeded_residue)
+from .tower import (AUX_POINT_KEY, PRIME, NotExact, SingularPoint, Tower, log_mod, log_parts, odd_normal,
+                    primitive_gradients, radical_parts, seeded_residue)
 
 EXT_KINDS = ("logx", "atanx")
 
@@ -91,10 +91,7 @@ def ext_atan_normal(arg: sympy.Expr) -> Tuple[int, sympy.Expr]:
     (NotExact unless ``arg`` is over radical constants)."""
     if not over_radicals(arg):
         raise NotExact(f"atan of {arg}")
-    a = sympy.cancel(sympy.together(arg))
-    if a.could_extract_minus_sign():
-        return -1, sympy.cancel(-a)
-    return 1, a
+    return odd_normal(arg)
 
 
 def ext_value(e: sympy.Expr, vals: Dict[sympy.Symbol, int]):
@@ -184,18 +181,7 @@ def _ext_primitive(tower: Tower, kind: str, f: sympy.Expr) -> int:
 
 def ext_log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> int:
     """log|arg| in GF(p) for an argument with factors over radical constants (:func:`ext_log_parts`)."""
-    v = 0
-    for kind, obj, c in ext_log_parts(arg):
-        if kind == "prime":
-            t = tower.log_prime(obj)
-        elif kind == "log":
-            t = tower.primitive("log", obj)
-        elif kind == "logx":
-            t = _ext_primitive(tower, "logx", obj)
-        else:
-            t = value(obj)
-        v += int(c.p) * pow(int(c.q), PRIME - 2, PRIME) % PRIME * t
-    return v % PRIME
+    return log_mod(arg, tower, value, ext_log_parts(arg), lambda kind, f: _ext_primitive(tower, kind, f))
 
 
 def ext_atan_mod(arg: sympy.Expr, tower: Tower) -> int:
