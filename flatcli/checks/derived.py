@@ -14,14 +14,14 @@ import sympy
 from ..kernel.distributions import (annihilated_by, annihilator_at_points, derived_flag, system_distribution,
                                     system_manifold)
 from ..kernel.generic import GenericOracle
-from ..kernel.jets import TIME, ConversionError, ExplicitSystem, model_to_explicit
+from ..kernel.jets import TIME, ConversionError, ExplicitSystem, SolvedFormBound, model_to_explicit
 from ..model import Model
 from ..result import CheckResult, canonical, singular_set
 from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, simplify_integral
 from .certificate import certify_flat_output
-from .common import explicit_form, genericity, system_parameters
+from .common import genericity, system_parameters
 from ..kernel.deadline import phase
-from .derived_multi import multi_input_check
+from .derived_multi import multi_input_check, shown_explicit_form
 from .options import CheckOptions
 
 THEOREM_9 = ("Rathinam-Sluis 1995, Theorem 9: a codimension-2 system is flat iff dim I^(i) = dim I^(i-1) - 1 "
@@ -37,9 +37,14 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
         system = model_to_explicit(model, oracle)
     except ConversionError as exc:
         return CheckResult("derived", "inconclusive", reason=f"cannot bring the model to explicit form: {exc}")
-    if system.m == 1:
-        return single_input_check(system, oracle, options)
-    return multi_input_check(system, oracle, options)
+    try:
+        if system.m == 1:
+            return single_input_check(system, oracle, options)
+        return multi_input_check(system, oracle, options)
+    except SolvedFormBound as exc:
+        evidence = {"states": system.n, "inputs": system.m, "explicit_form": shown_explicit_form(system)}
+        return CheckResult("derived", "inconclusive", "", f"stopped: {exc}", None, evidence,
+                           {"singular_set": singular_set(system.singular), "genericity": genericity(oracle, options)})
 
 
 def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions,
@@ -52,7 +57,7 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
         flag = derived_flag(M, X0, V, oracle)
     dims = flag.dims()
     evidence = {"derived_flag_dims": dims, "integrable": flag.involutive, "states": n,
-                "explicit_form": explicit_form(system)}
+                "explicit_form": shown_explicit_form(system)}
     assumptions = {"singular_set": singular_set(system.singular), "genericity": genericity(oracle, options)}
     expected = list(range(n, -1, -1))
     for i, d in enumerate(dims):

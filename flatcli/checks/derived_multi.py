@@ -33,7 +33,7 @@ from ..kernel.distributions import (Manifold, cauchy_characteristics, derived_fl
 from ..kernel.characteristics import Characteristic
 from ..kernel.generic import GenericOracle
 from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, independent_extension, simplify_integral
-from ..kernel.jets import ExplicitSystem, input_jet
+from ..kernel.jets import ExplicitSystem, input_jet, solved_form_bound
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
@@ -73,7 +73,7 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         flag = derived_flag(M, X0, V, oracle)
     dims = flag.dims()
     evidence: Dict = {"derived_flag_dims": dims, "integrable": flag.involutive, "states": system.n,
-                      "inputs": system.m, "explicit_form": explicit_form(system)}
+                      "inputs": system.m, "explicit_form": shown_explicit_form(system)}
     singular = list(system.singular)
 
     def result(verdict, theorem, reason, outputs=None, **more):
@@ -99,6 +99,10 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         f"no: {{I^({first_bad}), dt}} is not integrable (this alone does not exclude dynamic feedback)")
 
     cache: Dict = {}
+    too_large = solved_form_bound(system)
+    if too_large is not None:
+        # the classes, the x-flat search and the velocity forms work on the right-hand side as expressions
+        return _implicit_only(system, oracle, options, evidence, result, too_large)
     with phase("the feedback-invariant classes"):
         decided = decided_class(system, oracle, evidence, cache)
     found = None
@@ -141,6 +145,36 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
     return result("inconclusive", "",
                   "not static feedback linearizable, in no decided class, and no prolongation within the "
                   f"search bound (total {_prolongation_bound(system)}) is linearizable")
+
+
+def _implicit_only(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict, result,
+                   too_large: str) -> CheckResult:
+    """The steps of :func:`multi_input_check` after the static test that need no expression of the
+    right-hand side (the prolongation search: flags of fields given by the implicit equations, see
+    :class:`~flatcli.kernel.ring_fields.ImplicitField`), for a system whose solved right-hand side
+    is over :data:`~flatcli.kernel.jets.SOLVED_FORM_BOUND`; the others are named as not run."""
+    found = prolongation_search(system, oracle, options, evidence)
+    if found is not None:
+        outputs, prolongation = found
+        return _flat_or_error(result, system, outputs, oracle, options, PROLONGATION,
+                              f"static feedback linearizable after prolonging the inputs {prolongation}")
+    evidence["not_run"] = ["the feedback-invariant classes", "the x-flat output search",
+                           "the prolongations after the feedback w = velocities"]
+    return result("inconclusive", "",
+                  "not static feedback linearizable and no prolongation within the search bound "
+                  f"(total {_prolongation_bound(system)}) is linearizable; the feedback-invariant classes, the "
+                  f"x-flat search and the velocity-input prolongations were not run: {too_large}")
+
+
+def shown_explicit_form(system: ExplicitSystem) -> List[str]:
+    """:func:`~flatcli.checks.common.explicit_form`, except for a solved right-hand side over
+    :data:`~flatcli.kernel.jets.SOLVED_FORM_BOUND`: its lines name the implicit equations instead."""
+    too_large = solved_form_bound(system)
+    if too_large is None:
+        return explicit_form(system)
+    slots = {s for s, _, _ in system.implicit.slots}
+    return [f"{s}' = (solved from the implicit equations; not shown: {too_large})" if s in slots
+            else f"{s}' = {canonical(e)}" for s, e in zip(system.states, system.f)]
 
 
 def _velocity_prolongation(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict,
@@ -366,7 +400,7 @@ def prolong(system: ExplicitSystem, counts: Sequence[int]) -> ExplicitSystem:
             states.append(input_jet(u, i))
             f.append(input_jet(u, i + 1))
         inputs.append(input_jet(u, a))
-    return ExplicitSystem(tuple(states), tuple(inputs), tuple(f), system.singular, system.origin)
+    return ExplicitSystem(tuple(states), tuple(inputs), tuple(f), system.singular, system.origin, system.implicit)
 
 
 def _counts_text(system: ExplicitSystem, counts: Sequence[int]) -> str:

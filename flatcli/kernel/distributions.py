@@ -39,10 +39,11 @@ from sympy.polys.domains import QQ, ZZ
 from ..model import jet_symbol, split_jet
 from .generic import PRIME, GenericOracle, NotExact, PointMatrix, SingularPoint, nullspace_at, rank_at
 from .modular import value_gradient_mod
-from .jets import TIME, ExplicitSystem
+from .jets import TIME, ExplicitSystem, solved_form_bound
 from .sparse_series import SparseEchelon, sparse_nullspace_q, sparse_row
 from .ring import NotInRing, gradient, try_ring
-from .ring_fields import (RingField, all_ring_fields, applied, applied_all_zero, apply_element,
+from .ring_implicit import LinearSlots
+from .ring_fields import (ImplicitField, RingField, all_ring_fields, applied, applied_all_zero, apply_element,
                           coordinate_field, element_is_zero, fields_independent, fields_rank,
                           fields_sparse_values_q, fields_values_q, lazy_bracket, lazy_combination)
 
@@ -102,8 +103,38 @@ def system_distribution(system: ExplicitSystem, manifold: Manifold) -> Tuple[Vec
         v = [sympy.Integer(0)] * (1 + n + m)
         v[1 + n + j] = sympy.Integer(1)
         inputs.append(tuple(v))
+    implicit = system.implicit
+    if implicit is not None and implicit.describes(system) and not manifold.time_functions:
+        fields = implicit_fields(manifold, system, X0, inputs)
+        if fields is not None:
+            return fields[0], fields[1:]
     fields = vector_fields(manifold, [X0] + inputs)
     return fields[0], fields[1:]
+
+
+def implicit_fields(manifold: Manifold, system: ExplicitSystem, X0, inputs) -> Optional[List[RingField]]:
+    """X0 as an :class:`~flatcli.kernel.ring_fields.ImplicitField` and the input fields, in a ring
+    built from the entries of A and r of the system's :class:`~flatcli.kernel.jets.LinearImplicit`
+    (A h + r = 0) and its other components, not from the solved right-hand side; None when these
+    are outside the ring."""
+    imp = system.implicit
+    index = {c: i for i, c in enumerate(manifold.coords)}
+    where = [index[s] for s, _, _ in imp.slots]
+    order = [j for _, j, _ in imp.slots]
+    if sorted(order) != list(range(len(imp.rest))):
+        return None
+    slot_at = set(where)
+    small = [e for c, e in enumerate(X0) if c not in slot_at] + [e for row in imp.matrix for e in row] + \
+        list(imp.rest)
+    R = try_ring(manifold.coords, [sympy.sympify(e) for e in small], (QQ,))
+    if R is None:
+        return None
+    # row i of A h + r = 0 with h ordered as the slots: columns permuted to the slots' order
+    matrix = [[R.convert(imp.matrix[i][j]) for j in order] for i in range(len(imp.rest))]
+    slots = LinearSlots(R, matrix, [R.convert(e) for e in imp.rest], where)
+    explicit = [None if c in slot_at else R.convert(e) for c, e in enumerate(X0)]
+    drift = ImplicitField(R, explicit, slots, X0, solved_form_bound(system))
+    return [drift] + [RingField(R, [R.convert(e) for e in comp]) for comp in inputs]
 
 
 def vector_fields(manifold: Manifold, components: Sequence[Sequence[sympy.Expr]]) -> List[VectorField]:

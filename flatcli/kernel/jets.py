@@ -25,9 +25,70 @@ from .generic import GenericOracle, factor_for_report
 
 TIME = sympy.Symbol("t", real=True)
 
+#: operations (a tree count, shared subexpressions counted at each use) of a solved right-hand side
+#: beyond which it is handled only through its implicit equations (:class:`LinearImplicit`): no step
+#: converts, differentiates or prints it as one expression (the steps that would are not run and say
+#: so).  The models' own implicit forms have at most 1 686; the invariance benchmark's changes of
+#: coordinates take the double pendulums' to 9 420-15 236 (benchmarks/results/invariance_implicit_derived.json)
+SOLVED_FORM_BOUND = 5000
+
 
 class ConversionError(Exception):
     """A model cannot be brought to the form a test needs (message says why)."""
+
+
+class SolvedFormBound(Exception):
+    """A step needs the solved right-hand side of an implicit model as one expression, and it is
+    larger than :data:`SOLVED_FORM_BOUND` (the message names the bound)."""
+
+
+def expression_size(exprs: Sequence[sympy.Expr]) -> int:
+    """The largest tree size (operations, a shared subexpression counted at each use) of the
+    expressions, counted over their DAG in linear time."""
+    memo: Dict[sympy.Basic, int] = {}
+    best = 0
+    for e in exprs:
+        stack = [(sympy.sympify(e), False)]
+        while stack:
+            x, done = stack.pop()
+            if x in memo:
+                continue
+            if done:
+                memo[x] = 1 + sum(memo[a] for a in x.args)
+                continue
+            stack.append((x, True))
+            stack.extend((a, False) for a in x.args if a not in memo)
+        best = max(best, memo[sympy.sympify(e)])
+    return best
+
+
+def solved_form_bound(system: "ExplicitSystem") -> Optional[str]:
+    """The sentence naming :data:`SOLVED_FORM_BOUND` when the system's solved right-hand side (its
+    :class:`LinearImplicit`) is larger, else None."""
+    imp = system.implicit
+    if imp is None or imp.size <= SOLVED_FORM_BOUND or not imp.describes(system):
+        return None
+    return (f"the solved right-hand side of the implicit equations has {imp.size} operations, over the bound of "
+            f"{SOLVED_FORM_BOUND} (flatcli.kernel.jets.SOLVED_FORM_BOUND) for handling it as one expression")
+
+
+@dataclass(frozen=True)
+class LinearImplicit:
+    """The solved highest derivatives h of an implicit model as the solution of A h + r = 0.
+
+    ``matrix`` (A = ∂F/∂h) and ``rest`` (r = F at h = 0) are free of h; ``slots`` lists
+    (state, j, expression): the state whose derivative is h_j, and the right-hand side the
+    explicit system shows for it (the object itself, so that :meth:`describes` can tell a system
+    whose right-hand side was replaced since)."""
+    matrix: Tuple[Tuple[sympy.Expr, ...], ...]
+    rest: Tuple[sympy.Expr, ...]
+    slots: Tuple[Tuple[sympy.Symbol, int, sympy.Expr], ...]
+    size: int = 0       # expression_size of the solved right-hand sides
+
+    def describes(self, system: "ExplicitSystem") -> bool:
+        """Whether the system's right-hand side at every slot is the solution recorded here."""
+        rhs = dict(zip(system.states, system.f))
+        return all(s in rhs and rhs[s] is e for s, _, e in self.slots)
 
 
 @dataclass(frozen=True)
@@ -43,6 +104,7 @@ class ExplicitSystem:
     f: Tuple[sympy.Expr, ...]
     singular: Tuple[str, ...] = ()
     origin: str = "explicit"
+    implicit: Optional[LinearImplicit] = field(default=None, compare=False, repr=False)
 
     @property
     def n(self) -> int:
@@ -198,11 +260,28 @@ def implicit_to_explicit(variables: Sequence[sympy.Symbol], equations: Sequence[
     if linear:
         rest = sympy.Matrix([eq.xreplace({h: 0 for h in solved}) for eq in equations])
         sol_vec = A.LUsolve(-rest)
-        sol = {h: sympy.together(sol_vec[i]) for i, h in enumerate(solved)}
-    else:
-        sol = _triangular_solve(list(equations), solved, oracle)
-
+        # over the bound the solved form is only shown by name (SOLVED_FORM_BOUND): not brought together
+        large = expression_size(list(sol_vec)) > SOLVED_FORM_BOUND
+        sol = {h: sol_vec[i] if large else sympy.together(sol_vec[i]) for i, h in enumerate(solved)}
+        system = _first_order(variables, order, sol, singular)
+        return _with_linear_implicit(system, A, rest, solved)
+    sol = _triangular_solve(list(equations), solved, oracle)
     return _first_order(variables, order, sol, singular)
+
+
+def _with_linear_implicit(system: ExplicitSystem, A: sympy.Matrix, rest: sympy.Matrix,
+                          solved: Sequence[sympy.Symbol]) -> ExplicitSystem:
+    """``system`` with its :class:`LinearImplicit` (A h + r = 0 for the solved derivatives h)."""
+    where = {h: j for j, h in enumerate(solved)}
+    slots = []
+    for s, e in zip(system.states, system.f):
+        base, k = split_jet(s)
+        h = jet_symbol(sympy.Symbol(base, **s.assumptions0), k + 1)
+        if h in where:
+            slots.append((s, where[h], e))
+    implicit = LinearImplicit(tuple(tuple(A.row(i)) for i in range(A.rows)), tuple(rest), tuple(slots),
+                              expression_size([e for _, _, e in slots]))
+    return ExplicitSystem(system.states, system.inputs, system.f, system.singular, system.origin, implicit)
 
 
 def _triangular_solve(equations: List[sympy.Expr], unknowns: List[sympy.Symbol],

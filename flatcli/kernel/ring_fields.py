@@ -23,8 +23,10 @@ from sympy.polys.rings import PolyElement
 
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix,
                       independent_in_order, rank_at)
+from .jets import SolvedFormBound
 from .ring import DiffRing, NotInRing, gradient, point_key
 from .ring_flows import IteratedBrackets, NoFlow, RationalIteratedBrackets
+from .ring_implicit import ImplicitIteratedBrackets, LinearSlots
 
 
 class RingField:
@@ -35,6 +37,7 @@ class RingField:
     """
 
     __slots__ = ("ring", "_elems", "parents", "_jac", "_vals", "_jvals", "_sym", "_jcols", "_flows")
+    implicit = False        # components given by equations (:class:`ImplicitField`)
 
     def __init__(self, ring_: DiffRing, elems=None, parents=None):
         self.ring = ring_
@@ -239,6 +242,13 @@ class RingField:
             # the length asked for at other points too (the same levels are read everywhere)
             K = max(k, 2, (len(old[1]) * 3) // 2 if old is not None and old[0] is A else 0,
                     prog[1].longest if prog is not None and prog[0] is A and prog[1] is not None else 0)
+            if (prog is None or prog[0] is not A) and (A.implicit or B.implicit):
+                try:
+                    prog = (A, ImplicitIteratedBrackets(self.ring, flow_components(A), flow_components(B),
+                                                        A._flows.setdefault(("implicit runs",), {})))
+                except NoFlow:
+                    prog = (A, None)
+                B._flows[(id(A), "program")] = prog
             if prog is None or prog[0] is not A:
                 if not all(isinstance(e, PolyElement) for e in A.elems + B.elems if e):
                     # a denominator: series quotients along the flow where multiplying out would cancel
@@ -300,6 +310,113 @@ class RingField:
         return self.exprs()[i]
 
 
+class ImplicitField(RingField):
+    """A field whose components at ``slots.where`` are given by equations M h + r = 0
+    (:class:`~flatcli.kernel.ring_flows.LinearSlots`: the drift X0 of an implicit model linear in
+    its solved derivatives, kernel/jets.py :class:`LinearImplicit`); the other components are
+    ring elements (``explicit``, None at the slots).
+
+    Values, Jacobians and the series along its flow are read through the equations at the points
+    (the implicit function theorem), so the solved right-hand side, a large rational function after
+    a change of coordinates, is never converted.  Where code needs the components themselves (a
+    bracket multiplied out), they are converted on first use from ``sources``, the sympy
+    right-hand side (the same rational functions)."""
+
+    __slots__ = ("explicit", "slots", "sources", "bound")
+    implicit = True
+
+    def __init__(self, ring_: DiffRing, explicit: Sequence, slots: LinearSlots, sources: Sequence[sympy.Expr],
+                 bound: Optional[str] = None):
+        super().__init__(ring_, None, parents=("implicit",))
+        self.explicit, self.slots, self.sources, self.bound = tuple(explicit), slots, tuple(sources), bound
+
+    @property
+    def elems(self) -> tuple:
+        """The components as ring elements (the slots converted from the sympy right-hand side;
+        SolvedFormBound when ``bound`` says that it is too large for that)."""
+        if self._elems is None:
+            if self.bound is not None:
+                raise SolvedFormBound(f"a bracket had to be multiplied out, but {self.bound}")
+            R = self.ring
+            self._elems = tuple(R.reduce_circle(R.convert(src)) if e is None else e
+                                for e, src in zip(self.explicit, self.sources))
+        return self._elems
+
+    def support(self) -> List[int]:
+        """The nonzero explicit components and the slots (a slot's solution is taken as nonzero)."""
+        where = set(self.slots.where)
+        return [c for c, e in enumerate(self.explicit) if e or c in where]
+
+    def structural_columns(self) -> Dict[int, List[int]]:
+        """As :meth:`RingField.structural_columns`; a slot may depend on every coordinate of M and r."""
+        if self._jcols is None:
+            R = self.ring
+            cols: Dict[int, List[int]] = {}
+            for c, e in enumerate(self.explicit):
+                if e:
+                    for a in R.coordinates_of(e):
+                        cols.setdefault(a, []).append(c)
+            slot_coords = sorted({a for e in self.slots.entries() if e for a in R.coordinates_of(e)})
+            for a in slot_coords:
+                cols[a] = sorted(set(cols.get(a, [])) | set(self.slots.where))
+            self._jcols = cols
+        return self._jcols
+
+    def values_mod(self, point: GenericPoint) -> tuple:
+        """The components' values in GF(p), the slots solved at the point."""
+        key = point_key(point)
+        v = self._vals.get(key)
+        if v is None:
+            R = self.ring
+            out = [R.value_mod(e, point) if e else 0 for e in self.explicit]
+            for c, x in zip(self.slots.where, self.slots.values_mod(point)):
+                out[c] = x
+            v = self._vals[key] = tuple(out)
+        return v
+
+    def jacobian_mod(self, point: GenericPoint) -> Dict[int, Dict[int, int]]:
+        """The Jacobian by columns in GF(p): the slots' from ∂h = −M⁻¹(∂r + (∂M) h)."""
+        key = point_key(point)
+        v = self._jvals.get(key)
+        if v is None:
+            R = self.ring
+            acc: Dict[int, Dict[int, int]] = {}
+            vals = [0] * len(self.explicit)
+            for c, e in enumerate(self.explicit):
+                if e:
+                    vals[c], row = R.value_and_sparse_partials_mod(e, point)
+                    for a, x in row.items():
+                        acc.setdefault(a, {})[c] = x
+            h, jac = self.slots.jacobian_mod(point)
+            for l, c in enumerate(self.slots.where):
+                vals[c] = h[l]
+            for a, col in jac.items():
+                for l, x in col.items():
+                    acc.setdefault(a, {})[self.slots.where[l]] = x
+            v = self._jvals[key] = acc
+            self._vals.setdefault(key, tuple(vals))
+        return v
+
+    def values_q(self, point: GenericPoint) -> tuple:
+        """Exact values at the rational point (the slots solved over Q)."""
+        try:
+            R = self.ring
+            out = [R.value_q(e, point) if e else Fraction(0) for e in self.explicit]
+            for c, x in zip(self.slots.where, self.slots.values_q(point)):
+                out[c] = x
+            return tuple(out)
+        except NotExact:
+            return tuple(ModP(v) for v in self.values_mod(point.reduced()))
+
+
+def flow_components(F: RingField) -> Tuple[Sequence, Optional[LinearSlots]]:
+    """(components with None at the slots, slots or None) of a field, for
+    :class:`~flatcli.kernel.ring_flows.ImplicitIteratedBrackets`."""
+    if F.implicit:
+        return F.explicit, F.slots
+    return F.elems, None
+
+
 #: values of an iterated bracket come from its own series (values only) from this length on; a
 #: shorter one reads them off its parents' values and Jacobians (a pair bracket [Z_1, [A, Z_1]]
 #: of a flag level is a chain of length 2 of its own, not worth a series program)
@@ -307,8 +424,8 @@ VALUES_FROM_CHAIN = 3
 
 
 def _cheap(F: RingField) -> bool:
-    """Components at hand, or one bracket of fields whose components are at hand."""
-    if F.has_elems():
+    """Components at hand (or given by equations), or one bracket of fields whose components are at hand."""
+    if F.has_elems() or F.implicit:
         return True
     par = F.parents
     return par is not None and par[0] != "comb" and par[0].has_elems() and par[1].has_elems()
@@ -350,7 +467,10 @@ def _has_denominator(A: RingField, B: RingField) -> bool:
     is not a monomial (a rewritten Lagrangian model's J M + J m sin²(…) + M m): multiplying out even
     one bracket [A, B] then cancels polynomial gcds at every sum, the series quotients of
     :mod:`.ring_flows` never do.  Monomial denominators (R, cos θ) cancel by exponents: multiplied out
-    as before.  A lazy A or B is not multiplied out to find out."""
+    as before.  A lazy A or B is not multiplied out to find out.  A field given by equations
+    (:class:`ImplicitField`) counts as one with a denominator (its components are quotients by det M)."""
+    if (A.implicit and _cheap(B)) or (B.implicit and _cheap(A)):
+        return True
     return A.has_elems() and B.has_elems() and any(e and not isinstance(e, PolyElement) and len(e.denom) > 1
                                                    for F in (A, B) for e in F.elems)
 

@@ -38,11 +38,12 @@ class NoFlow(Exception):
     """The fields are outside the series evaluator (a denominator): multiply out instead."""
 
 
-def _generators_of(p: PolyElement) -> set:
+def generators_of(p: PolyElement) -> set:
+    """The indices of the generators occurring in the polynomial."""
     return {g for m in p.keys() for g, e in enumerate(m) if e}
 
 
-class _Products:
+class MonomialTrie:
     """Monomials of the generators as a trie of online products of series: node i is
     parent(i)·gen(i); coefficient k of every node is computed once the generators are known to
     order k (the Cauchy product needs nothing beyond)."""
@@ -67,7 +68,7 @@ class _Products:
         return cur
 
 
-def _compile(R, p, trie: _Products) -> List[Tuple[int, int]]:
+def compile_poly(R, p, trie: MonomialTrie) -> List[Tuple[int, int]]:
     """[(coefficient mod p, node)] of a polynomial (NoFlow for a fraction)."""
     if not isinstance(p, PolyElement):
         raise NoFlow("an element with a denominator")
@@ -79,7 +80,7 @@ def _compile(R, p, trie: _Products) -> List[Tuple[int, int]]:
     return out
 
 
-def _dual_mul_acc(acc: list, x: list, y: list) -> None:
+def dual_mul_acc(acc: list, x: list, y: list) -> None:
     """acc += x·y for dual numbers [value, gradient...] (no reduction)."""
     x0, y0 = x[0], y[0]
     acc[0] += x0 * y0
@@ -91,7 +92,7 @@ def _dual_mul_acc(acc: list, x: list, y: list) -> None:
         acc[1:] = [a + y0 * c for a, c in zip(acc[1:], x[1:])]
 
 
-def _poly_coeff(terms, nodes, gser, k: int, width: int) -> list:
+def poly_coeff(terms, nodes, gser, k: int, width: int) -> list:
     """Coefficient k of Σ c · node (the nodes known to order k), reduced mod p."""
     acc = [0] * width
     for c, nd in terms:
@@ -103,7 +104,7 @@ def _poly_coeff(terms, nodes, gser, k: int, width: int) -> list:
     return [a % PRIME for a in acc]
 
 
-def _initial_series(R, rules, need: Sequence[int], S: Sequence[int], point, T: int, width: int) -> Dict[int, list]:
+def initial_series(R, rules, need: Sequence[int], S: Sequence[int], point, T: int, width: int) -> Dict[int, list]:
     """The series of the needed generators with their constant coefficients (value and gradient along
     the coordinates S at the point) and T − 1 zero coefficients to be filled."""
     vals = R.generator_values_mod(point)
@@ -119,7 +120,7 @@ def _initial_series(R, rules, need: Sequence[int], S: Sequence[int], point, T: i
     return gser
 
 
-def _node_products(trie: "_Products", nodes: List[list], gser: Dict[int, list], k: int, width: int) -> None:
+def node_products(trie: "MonomialTrie", nodes: List[list], gser: Dict[int, list], k: int, width: int) -> None:
     """Coefficient k of every product node of the trie (Cauchy product of its parent and generator)."""
     for i, (par, g) in enumerate(zip(trie.parent, trie.gen)):
         if par < 0:
@@ -127,7 +128,7 @@ def _node_products(trie: "_Products", nodes: List[list], gser: Dict[int, list], 
         acc = [0] * width
         P, G = nodes[par], gser[g]
         for j in range(k + 1):
-            _dual_mul_acc(acc, P[j], G[k - j])
+            dual_mul_acc(acc, P[j], G[k - j])
         nodes[i][k] = [a % PRIME for a in acc]
 
 
@@ -142,16 +143,16 @@ class IteratedBrackets:
         N = self.N = len(R.coords)
         rules = self.rules = R.chain_rules()
         moving = [a for a in range(N) if A[a]]
-        trie = self.trie = _Products()
-        self.comp_B = {c: _compile(R, B[c], trie) for c in range(N) if B[c]}
-        self.comp_J = {ca: _compile(R, d, trie) for ca, d in JA.items() if d}
+        trie = self.trie = MonomialTrie()
+        self.comp_B = {c: compile_poly(R, B[c], trie) for c in range(N) if B[c]}
+        self.comp_J = {ca: compile_poly(R, d, trie) for ca, d in JA.items() if d}
         # the generators whose series are needed, closed under the right-hand sides of their ODE
         need = set()
         for e in list(A) + list(B) + list(JA.values()):
             if e:
                 if not isinstance(e, PolyElement):
                     raise NoFlow("an element with a denominator")
-                need |= _generators_of(e)
+                need |= generators_of(e)
         rhs: Dict[int, object] = {}
         todo = sorted(need)
         while todo:
@@ -162,11 +163,11 @@ class IteratedBrackets:
                     if gg == g:
                         acc = acc + (A[a] if mult == 1 else mult * A[a])
             rhs[g] = acc
-            for h in sorted(_generators_of(acc) - need):
+            for h in sorted(generators_of(acc) - need):
                 need.add(h)
                 todo.append(h)
         self.need = sorted(need)
-        self.comp_rhs = {g: _compile(R, e, trie) for g, e in sorted(rhs.items()) if e}
+        self.comp_rhs = {g: compile_poly(R, e, trie) for g, e in sorted(rhs.items()) if e}
         # gradient directions: the coordinates along which some needed generator varies
         self.S = sorted({a for a in range(N) for g, _ in rules[a] if g in need})
         self.longest = 0            # the largest K run so far
@@ -185,17 +186,17 @@ class IteratedBrackets:
         S = self.S
         width = len(S) + 1
         T = K + 1
-        gser = _initial_series(R, rules, self.need, S, point, T, width)
+        gser = initial_series(R, rules, self.need, S, point, T, width)
         nodes: List[list] = [gser[g] if par < 0 else [None] * T for par, g in zip(trie.parent, trie.gen)]
         for k in range(T):
-            _node_products(trie, nodes, gser, k, width)
+            node_products(trie, nodes, gser, k, width)
             if k + 1 < T:
                 inv = pow(k + 1, PRIME - 2, PRIME)
                 for g, terms in self.comp_rhs.items():
-                    gser[g][k + 1] = [x * inv % PRIME for x in _poly_coeff(terms, nodes, gser, k, width)]
-        zs = {c: [_poly_coeff(t, nodes, gser, k, width) for k in range(T)] for c, t in self.comp_B.items()}
-        Js = {ca: [_poly_coeff(t, nodes, gser, k, width) for k in range(T)] for ca, t in self.comp_J.items()}
-        return _bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)
+                    gser[g][k + 1] = [x * inv % PRIME for x in poly_coeff(terms, nodes, gser, k, width)]
+        zs = {c: [poly_coeff(t, nodes, gser, k, width) for k in range(T)] for c, t in self.comp_B.items()}
+        Js = {ca: [poly_coeff(t, nodes, gser, k, width) for k in range(T)] for ca, t in self.comp_J.items()}
+        return bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)
 
 
     def _values(self, point, K: int) -> List[tuple]:
@@ -259,7 +260,7 @@ def _read(zs: Dict[int, list], S: Sequence[int], N: int) -> Tuple[tuple, Jacobia
     return tuple(values), jac
 
 
-def _bracket_recurrence(zs: Dict[int, list], Js: Dict[tuple, list], by_row: Dict[int, list], S: Sequence[int],
+def bracket_recurrence(zs: Dict[int, list], Js: Dict[tuple, list], by_row: Dict[int, list], S: Sequence[int],
                         N: int, K: int, width: int) -> List[Tuple[tuple, Jacobian]]:
     """[(values, Jacobian)] of z_0 = B, …, z_K from the series of z_0 = B(x(t)) and DA(x(t)) (K + 1
     coefficients each, dual numbers of ``width``): z_(k+1) = z_k' − DA·z_k (module docstring)."""
@@ -280,7 +281,7 @@ def _bracket_recurrence(zs: Dict[int, list], Js: Dict[tuple, list], by_row: Dict
                     neg = [0] * width
                     Jser = Js[ca]
                     for i in range(j + 1):
-                        _dual_mul_acc(neg, Jser[i], za[j - i])
+                        dual_mul_acc(neg, Jser[i], za[j - i])
                     acc = [u - v for u, v in zip(acc, neg)]
                 ser.append([u % PRIME for u in acc])
             if any(any(x) for x in ser):
@@ -290,12 +291,12 @@ def _bracket_recurrence(zs: Dict[int, list], Js: Dict[tuple, list], by_row: Dict
     return out
 
 
-def _parts(el) -> Tuple[PolyElement, Optional[PolyElement]]:
+def parts(el) -> Tuple[PolyElement, Optional[PolyElement]]:
     """(numerator, denominator or None) of a ring element."""
     return (el, None) if isinstance(el, PolyElement) else (el.numer, el.denom)
 
 
-def _dual_quotient(num: list, den: Optional[list], q: list, k: int, width: int, inverses: Dict[tuple, int],
+def dual_quotient(num: list, den: Optional[list], q: list, k: int, width: int, inverses: Dict[tuple, int],
                    key: tuple) -> list:
     """Coefficient k of the series q = num/den (dual numbers; q known below k, den[0] invertible;
     ``den`` None: q = num): q_k = (num_k − Σ_(j=1..k) den_j q_(k−j)) / den_0 (the inverse of den_0
@@ -305,7 +306,7 @@ def _dual_quotient(num: list, den: Optional[list], q: list, k: int, width: int, 
     acc = list(num)
     for j in range(1, k + 1):
         neg = [0] * width
-        _dual_mul_acc(neg, den[j], q[k - j])
+        dual_mul_acc(neg, den[j], q[k - j])
         acc = [u - v for u, v in zip(acc, neg)]
     d0 = den[0]
     iv = inverses.get(key)
@@ -331,28 +332,28 @@ class RationalIteratedBrackets:
         self.R = R
         N = self.N = len(R.coords)
         rules = R.chain_rules()
-        trie = self.trie = _Products()
+        trie = self.trie = MonomialTrie()
 
         def rational(el):
-            num, den = _parts(el)
-            return _compile(R, num, trie), (_compile(R, den, trie) if den is not None else None)
+            num, den = parts(el)
+            return compile_poly(R, num, trie), (compile_poly(R, den, trie) if den is not None else None)
         moving = [a for a in range(N) if A[a]]
         self.comp_A = {a: rational(A[a]) for a in moving}
         self.comp_B = {c: rational(B[c]) for c in range(N) if B[c]}
         self.comp_J: Dict[Tuple[int, int], tuple] = {}
         need = set()
         for e in [A[a] for a in moving] + [e for e in B if e]:
-            for p in _parts(e):
+            for p in parts(e):
                 if p is not None:
-                    need |= _generators_of(p)
+                    need |= generators_of(p)
         for c in moving:
-            num, den = _parts(A[c])
+            num, den = parts(A[c])
             for a in R.coordinates_of(A[c]):
                 dn = R.partial(num, a)
                 dd = R.partial(den, a) if den is not None else R.zero
                 if dn or dd:
-                    self.comp_J[(c, a)] = (_compile(R, dn, trie), _compile(R, dd, trie))
-                    need |= _generators_of(dn) | _generators_of(dd)
+                    self.comp_J[(c, a)] = (compile_poly(R, dn, trie), compile_poly(R, dd, trie))
+                    need |= generators_of(dn) | generators_of(dd)
         # gen_g' = Σ_a mult · A_a over the coordinates a whose chain rule names g
         self.rhs: Dict[int, List[Tuple[Optional[list], int]]] = {}
         todo = sorted(need)
@@ -362,9 +363,9 @@ class RationalIteratedBrackets:
             for a in moving:
                 for gg, mult in rules[a]:
                     if gg == g:
-                        terms.append((None if mult == 1 else _compile(R, mult, trie), a))
+                        terms.append((None if mult == 1 else compile_poly(R, mult, trie), a))
                         if mult != 1:
-                            for h in sorted(_generators_of(mult) - need):
+                            for h in sorted(generators_of(mult) - need):
                                 need.add(h)
                                 todo.append(h)
             if terms:
@@ -384,22 +385,22 @@ class RationalIteratedBrackets:
         S = self.S if jacobians else []
         width = len(S) + 1
         T = K + 1
-        gser = _initial_series(R, self.rules, self.need, S, point, T, width)
+        gser = initial_series(R, self.rules, self.need, S, point, T, width)
         nodes: List[list] = [gser[g] if par < 0 else [None] * T for par, g in zip(trie.parent, trie.gen)]
         one = [[1] + [0] * (width - 1)] + [[0] * width for _ in range(T - 1)]
 
         def series_of(terms, k):
-            return _poly_coeff(terms, nodes, gser, k, width) if terms is not None else one[k]
+            return poly_coeff(terms, nodes, gser, k, width) if terms is not None else one[k]
         inverses: Dict[tuple, int] = {}
         qA: Dict[int, list] = {a: [] for a in self.comp_A}
         dA: Dict[int, list] = {a: [] for a in self.comp_A}
         mults: Dict[int, list] = {}
         for k in range(T):
-            _node_products(trie, nodes, gser, k, width)
+            node_products(trie, nodes, gser, k, width)
             for a, (nt, dt) in self.comp_A.items():
                 if dt is not None:
                     dA[a].append(series_of(dt, k))
-                qA[a].append(_dual_quotient(series_of(nt, k), dA[a] if dt is not None else None, qA[a], k, width,
+                qA[a].append(dual_quotient(series_of(nt, k), dA[a] if dt is not None else None, qA[a], k, width,
                                             inverses, ("A", a)))
             if k + 1 < T:
                 inv = pow(k + 1, PRIME - 2, PRIME)
@@ -410,30 +411,31 @@ class RationalIteratedBrackets:
                         while len(ms) <= k:
                             ms.append(series_of(mt, len(ms)))
                         for j in range(k + 1):
-                            _dual_mul_acc(acc, ms[j], qA[a][k - j])
+                            dual_mul_acc(acc, ms[j], qA[a][k - j])
                     gser[g][k + 1] = [x * inv % PRIME for x in acc]
         zs: Dict[int, list] = {}
         for c, (nt, dt) in self.comp_B.items():
             den = [series_of(dt, k) for k in range(T)] if dt is not None else None
             q: list = []
             for k in range(T):
-                q.append(_dual_quotient(series_of(nt, k), den, q, k, width, inverses, ("B", c)))
+                q.append(dual_quotient(series_of(nt, k), den, q, k, width, inverses, ("B", c)))
             zs[c] = q
         Js: Dict[tuple, list] = {}
         for (c, a), (dnt, ddt) in self.comp_J.items():
             # ∂_a A^c = (∂_a N − q ∂_a D)/D
             num = []
-            dd = [_poly_coeff(ddt, nodes, gser, j, width) for j in range(T)] if ddt else []
+            dd = [poly_coeff(ddt, nodes, gser, j, width) for j in range(T)] if ddt else []
             for k in range(T):
-                acc = list(_poly_coeff(dnt, nodes, gser, k, width))
+                acc = list(poly_coeff(dnt, nodes, gser, k, width))
                 for j in range(k + 1 if dd else 0):
                     neg = [0] * width
-                    _dual_mul_acc(neg, qA[c][k - j], dd[j])
+                    dual_mul_acc(neg, qA[c][k - j], dd[j])
                     acc = [u - v for u, v in zip(acc, neg)]
                 num.append([u % PRIME for u in acc])
             q = []
             for k in range(T):
-                q.append(_dual_quotient(num[k], dA[c] if self.comp_A[c][1] is not None else None, q, k, width,
+                q.append(dual_quotient(num[k], dA[c] if self.comp_A[c][1] is not None else None, q, k, width,
                                         inverses, ("A", c)))
             Js[(c, a)] = q
-        return _bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)
+        return bracket_recurrence(zs, Js, self.by_row, S, self.N, K, width)
+
