@@ -37,6 +37,24 @@ m = 2 or 3 inputs, at least 2m + 2 states (with fewer, Q has no room), an affine
 rank G_1 = 2m, linear factors rational at rational points, and a model whose atoms are functions
 of the coordinates' values (no log, atan, radicals, no sine of a non-linear argument: those get
 independent values at each point, so nearby points would not be near in them).
+
+Outside the scope: the planar coupled rigid bodies (Rathinam-Sluis 1995 §4.1, eq. (8)-(13);
+/work/shared/acceptance/rs95_coupled_rigid_bodies.yaml, 8 states, inputs x'', y'', θ2'').  The
+hypothesis that fails is the rank: for the paper's x-flat output (the body point of body 2,
+x − l1 sin θ2, y + l1 cos θ2 with l1 = μ r2/(1 + μ − r1), and the combination of θ1, θ2 of eq. (13),
+as the reduction test certifies it) ∂ÿ/∂u has rank 2, not 1 (exact, at a rational point with
+rational parameters), so no isotropic direction or plane of Q belongs to it (the search reports none)
+and dy annihilates G + ad_f K for K = ker ∂ÿ/∂u of rank 1 only, a distribution this search has no
+way to select.  The three-input extension the issue cites, Hartl-Gstöttner-Schöberl, arXiv
+2602.17562 ("On the Linearization of Flat Multi-Input Systems via Prolongations"; read: its abstract
+and introduction, the full statements were not at hand), is about exactly such outputs (summaries of
+it state that three-input flat systems with ∂_u φ^[K] of rank 2 become static feedback linearizable by
+a minimal number of prolongations of suitably chosen inputs), but its sufficient conditions are
+stated in terms of the flat output's derivatives and the prolonged inputs come after a static input
+transformation built from that output: neither is known before the output is, so the hypotheses
+cannot be checked exactly here, and the derived test's prolongation search (pure integrators on the
+given inputs, derived_multi.prolongation_search) does not try input transformations.  The test stays
+inconclusive on this model; the reduction test decides it (flat) with the body-point family.
 """
 from __future__ import annotations
 

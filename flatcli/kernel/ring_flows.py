@@ -318,6 +318,28 @@ def dual_quotient(num: list, den: Optional[list], q: list, k: int, width: int, i
     return [r0] + [(acc[i] - r0 * d0[i]) * iv % PRIME for i in range(1, width)]
 
 
+def generator_odes(R, rules, moving: Sequence[int], need: set, trie: MonomialTrie):
+    """(rhs, need): the generators' ODE along the flow of A, gen_g' = Σ_a mult(a, g) · A_a over the
+    moving coordinates a whose chain rule names g ({g: [(compiled multiplier or None for 1, a)]}), for
+    the generators ``need`` closed under the multipliers' generators (sorted)."""
+    rhs: Dict[int, List[Tuple[Optional[list], int]]] = {}
+    todo = sorted(need)
+    while todo:
+        g = todo.pop()
+        terms = []
+        for a in moving:
+            for gg, mult in rules[a]:
+                if gg == g:
+                    terms.append((None if mult == 1 else compile_poly(R, mult, trie), a))
+                    if mult != 1:
+                        for h in sorted(generators_of(mult) - need):
+                            need.add(h)
+                            todo.append(h)
+        if terms:
+            rhs[g] = terms
+    return rhs, sorted(need)
+
+
 class RationalIteratedBrackets:
     """:class:`IteratedBrackets` for fields whose components have denominators (a Lagrangian model's
     mass matrix inverse, a rewritten model's Jacobian determinant): every element N/D is the
@@ -354,23 +376,7 @@ class RationalIteratedBrackets:
                 if dn or dd:
                     self.comp_J[(c, a)] = (compile_poly(R, dn, trie), compile_poly(R, dd, trie))
                     need |= generators_of(dn) | generators_of(dd)
-        # gen_g' = Σ_a mult · A_a over the coordinates a whose chain rule names g
-        self.rhs: Dict[int, List[Tuple[Optional[list], int]]] = {}
-        todo = sorted(need)
-        while todo:
-            g = todo.pop()
-            terms = []
-            for a in moving:
-                for gg, mult in rules[a]:
-                    if gg == g:
-                        terms.append((None if mult == 1 else compile_poly(R, mult, trie), a))
-                        if mult != 1:
-                            for h in sorted(generators_of(mult) - need):
-                                need.add(h)
-                                todo.append(h)
-            if terms:
-                self.rhs[g] = terms
-        self.need = sorted(need)
+        self.rhs, self.need = generator_odes(R, rules, moving, need, trie)
         self.rules = rules
         self.S = sorted({a for a in range(N) for g, _ in rules[a] if g in need})
         self.longest = 0

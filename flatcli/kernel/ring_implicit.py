@@ -19,10 +19,11 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from sympy.polys.rings import PolyElement
 
-from .generic import PRIME, SingularPoint
+from .field_echelon import reduced_row_echelon
+from .generic import PRIME, SingularPoint, reduced_echelon_mod
 from .ring import point_key
 from .ring_flows import (Jacobian, MonomialTrie, NoFlow, bracket_recurrence, compile_poly, dual_mul_acc, dual_quotient,
-                         generators_of, initial_series, node_products, parts, poly_coeff)
+                         generator_odes, generators_of, initial_series, node_products, parts, poly_coeff)
 
 
 class LinearSlots:
@@ -83,37 +84,19 @@ class LinearSlots:
 def solve_mod(M: List[List[int]], rhs: List[List[int]]) -> List[List[int]]:
     """X with M X = rhs in GF(p) (M square; several right-hand columns); SingularPoint if det M = 0."""
     k = len(M)
-    A = [[x % PRIME for x in M[i]] + [x % PRIME for x in rhs[i]] for i in range(k)]
-    for c in range(k):
-        p = next((r for r in range(c, k) if A[r][c]), None)
-        if p is None:
-            raise SingularPoint("the coefficient matrix of the solved derivatives is singular at the point")
-        A[c], A[p] = A[p], A[c]
-        inv = pow(A[c][c], PRIME - 2, PRIME)
-        A[c] = [x * inv % PRIME for x in A[c]]
-        for r in range(k):
-            if r != c and A[r][c]:
-                f = A[r][c]
-                A[r] = [(x - f * y) % PRIME for x, y in zip(A[r], A[c])]
-    return [row[k:] for row in A]
+    rows, pivots = reduced_echelon_mod([list(M[i]) + list(rhs[i]) for i in range(k)], k + len(rhs[0]) if rhs else k)
+    if pivots[:k] != list(range(k)):
+        raise SingularPoint("the coefficient matrix of the solved derivatives is singular at the point")
+    return [row[k:] for row in rows[:k]]
 
 
 def solve_q(M: List[List[Fraction]], rhs: List[Fraction]) -> List[Fraction]:
     """x with M x = rhs over Q (M square); SingularPoint if det M = 0."""
     k = len(M)
-    A = [list(M[i]) + [rhs[i]] for i in range(k)]
-    for c in range(k):
-        p = next((r for r in range(c, k) if A[r][c]), None)
-        if p is None:
-            raise SingularPoint("the coefficient matrix of the solved derivatives is singular at the point")
-        A[c], A[p] = A[p], A[c]
-        piv = A[c][c]
-        A[c] = [x / piv for x in A[c]]
-        for r in range(k):
-            if r != c and A[r][c]:
-                f = A[r][c]
-                A[r] = [x - f * y for x, y in zip(A[r], A[c])]
-    return [row[k] for row in A]
+    rows, pivots = reduced_row_echelon([list(M[i]) + [rhs[i]] for i in range(k)])
+    if pivots[:k] != list(range(k)):
+        raise SingularPoint("the coefficient matrix of the solved derivatives is singular at the point")
+    return [row[k] for row in rows[:k]]
 
 
 def _dual_solve(inv0: List[List[int]], M0: List[List[list]], c: List[list], width: int) -> List[list]:
@@ -213,7 +196,7 @@ class ImplicitIteratedBrackets:
                 for a in coords:
                     self.comp_dM[a] = [[comp(R.partial(e, a)) if e else None for e in row] for row in sl.M]
                     self.comp_dr[a] = [comp(R.partial(e, a)) if e else None for e in sl.r]
-        self._close(need)
+        self.rhs, self.need = generator_odes(R, rules, self.moving, need, trie)
         self.S = sorted({a for a in range(N) for g, _ in rules[a] if g in self.need})
         self.longest = 0
         self._runs: Dict[tuple, "_FlowRun"] = {}      # per (point, with gradients): the series so far
@@ -221,26 +204,6 @@ class ImplicitIteratedBrackets:
         keys = list(self.comp_J) + [(c, a) for c in slot_A for a in self.comp_dM]
         for (c, a) in sorted(keys):
             self.by_row.setdefault(c, []).append((a, (c, a)))
-
-    def _close(self, need: set) -> None:
-        """The generators' ODE gen_g' = Σ_a mult · A_a, closed under the multipliers' generators."""
-        R, trie = self.R, self.trie
-        self.rhs: Dict[int, List[Tuple[Optional[list], int]]] = {}
-        todo = sorted(need)
-        while todo:
-            g = todo.pop()
-            terms = []
-            for a in self.moving:
-                for gg, mult in self.rules[a]:
-                    if gg == g:
-                        terms.append((None if mult == 1 else compile_poly(R, mult, trie), a))
-                        if mult != 1:
-                            for h in sorted(generators_of(mult) - need):
-                                need.add(h)
-                                todo.append(h)
-            if terms:
-                self.rhs[g] = terms
-        self.need = sorted(need)
 
     def run(self, point, K: int, jacobians: bool = True) -> List[Tuple[tuple, Jacobian]]:
         """As :meth:`IteratedBrackets.run`; the series at a point are kept and extended when a longer
