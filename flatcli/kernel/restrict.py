@@ -320,6 +320,14 @@ def _angle_solution(e: sympy.Expr, c: sympy.Symbol):
     return A, B
 
 
+def _inside_compound_phase(e: sympy.Expr, c: sympy.Symbol) -> bool:
+    """Whether ``c`` occurs in the argument of a sin/cos/tan that is not c alone (a rewritten model's
+    sin(2·z3/3 − 3·z4 + 4·cos(z1/3))): such an equation is periodic in c, so it has no single
+    solution for sympy's solver to return, and its search there does not end (measured: minutes in
+    ``checksol``)."""
+    return any(f.args[0] != c and f.args[0].has(c) for f in e.atoms(sympy.sin, sympy.cos, sympy.tan))
+
+
 def _default_pivot_key(coeff: sympy.Expr, unknowns: Sequence[sympy.Symbol]) -> int:
     if coeff.is_number:
         return 0
@@ -393,6 +401,8 @@ class _State:
                 self.roles.append(f"coefficient of sin({c}) in {what} (solved as {c} = atan(...), principal branch)")
                 return c, sympy.atan(-B / A), {sympy.sin(c): -B / rho, sympy.cos(c): A / rho, sympy.tan(c): -B / A}
         for c in real:
+            if _inside_compound_phase(e, c):
+                continue
             try:
                 sols = sympy.solve(e, c, dict=False)
             except Exception:  # sympy's solver may fail in many ways: try the next coordinate

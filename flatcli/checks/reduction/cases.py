@@ -25,6 +25,7 @@ from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
 from .lam import PointPool, PointStore, lambda_components, sample_span
+from .points import QLambdaSizeLimit
 from .output import MAX_INTEGRATION_NODES, alpha_from_flag, alpha_string, integration_bound_reached, last_output
 from .show import PRINT_LIMIT, component_string, eq_string, pivot_string, restricted_dict, size_at_most
 
@@ -96,12 +97,13 @@ class CaseConditions:
                          if not any(fam.oracle.is_zero(sympy.sympify(e).xreplace({lam[0]: c})) for e in nonzero)]
                 return comps, []
         if self.pool_lam is not None and not full:
-            polys1 = sample_span(self.pool_lam, fn)
+            rep = {u: sympy.Rational(v.numerator, v.denominator)
+                   for u, v in ((u, self.fixed[u.name]) for u in self.params_here)}
+            nz1 = [sympy.sympify(e).xreplace(rep) for e in nonzero]
+            nz1 = [e for e in nz1 if e.has(*lam)]
+            polys1 = sample_span(self.pool_lam, fn, inconsistent=lambda ps: self.solver_lam.components(ps, nz1)
+                                 == ([], []))
             if polys1 is not None:
-                rep = {u: sympy.Rational(v.numerator, v.denominator)
-                       for u, v in ((u, self.fixed[u.name]) for u in self.params_here)}
-                nz1 = [sympy.sympify(e).xreplace(rep) for e in nonzero]
-                nz1 = [e for e in nz1 if e.has(*lam)]
                 c1, u1 = self.solver_lam.components(polys1, nz1)
                 if not [c for c in c1 if c] and not u1:
                     if what:
@@ -206,16 +208,30 @@ class Family:
         if "verdict" in node:
             return node
         log.debug("case %s: start (depth %d)", node["conditions"], depth)
+        try:
+            branches, cache = self._decide_case(node, sub, depth, cache)
+        except QLambdaSizeLimit as exc:
+            # a deterministic bound, never a negative: the case's conditions are not computed
+            self.points.forget_symbolic()
+            node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the conditions: {exc}")
+            return node
+        if branches is not None:
+            self._explore_children(node, sub, key, depth, branches, cache)
+        return node
+
+    def _decide_case(self, node: dict, sub, depth: int, cache):
+        """The case's restriction, flag and verdict (:meth:`explore_case`): (its sub-cases' branches, the
+        flag cache), or (None, None) when the node is decided without sub-cases."""
         case = CaseConditions(self, sub, depth)
         if case.outputs:
             node["outputs"] = [canonical(o) for o in case.outputs]
         R = self._restricted(case, node)
         if R is None:
-            return node
+            return None, None
         branches = self._restriction_branches(case, R, sub)
         flag, cache = self._flag(case, R, cache, node)
         if flag is None:
-            return node
+            return None, None
         node["derived_flag_dims"] = flag.dims
         node["integrable"] = flag.integrable
         log.debug("case %s: flag %s at level %d, dims %s", node["conditions"], flag.kind, flag.level, flag.dims)
@@ -233,9 +249,7 @@ class Family:
                 f"were not searched" for w in case.pruned))
         # a sub-case has fewer unknowns, so it never reads this case's symbolic points: drop them
         self.points.forget({case.unknowns, case.lam})
-        del case            # and this frame's references to them (its pools) while the sub-cases run
-        self._explore_children(node, sub, key, depth, branches, cache)
-        return node
+        return branches, cache
 
     def _open(self, sub) -> Tuple[dict, tuple]:
         """The node of a case, counted against ``MAX_CASES`` (its verdict set when over budget)."""
@@ -425,7 +439,8 @@ class Family:
     def _flat_leaf(self, node, R, flag, sub, unknowns):
         n = R.n
         M = Manifold((TIME,) + tuple(R.coords), R.time_functions)
-        z = last_output(R, flag.fields[:n], self.oracle, unknowns, self.options.seed) if n > 0 else None
+        z = (last_output(R, flag.fields[:n], self.oracle, unknowns, self.options.seed, self.points.phases)
+             if n > 0 else None)
         if n == 0:
             node.update(verdict="inconclusive", reason="the restricted system has no state: nothing to find")
             return

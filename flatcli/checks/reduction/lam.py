@@ -11,7 +11,7 @@ from sympy import QQ
 
 from ...kernel.generic import PRIME, NotExact, SingularPoint, rational_reconstruction
 from ...kernel import deadline, unipoly
-from .points import MAX_LAMBDA_DEGREE, BatchPoint, LambdaBatch, SymbolicPoint
+from .points import MAX_LAMBDA_DEGREE, BatchPoint, LambdaBatch, SymbolicPoint, check_term_pairs, field_term_pairs
 from ...kernel.dag_oracle import FixedPoint, IdMemo
 from ...kernel.field_echelon import subtract_scaled
 from ...kernel.seeds import purpose_seed
@@ -24,16 +24,17 @@ class PointStore:
     nodes (hash-consed, and a child's brackets are its parent's with a substitution, which keeps
     every node free of the substituted unknowns), so sibling and nested cases read them once."""
 
-    def __init__(self):
+    def __init__(self, phases: bool = False):
         self.symbolic: Dict[tuple, SymbolicPoint] = {}
         self.fixed: Dict[tuple, tuple] = {}
+        self.phases = phases        # the symbolic points read sin/cos by phase terms (SymbolicPoint)
 
     def symbolic_point(self, unknowns, seed: int, index: int, fixed) -> SymbolicPoint:
         """The :class:`SymbolicPoint` of these arguments (created once)."""
         key = (tuple(unknowns), seed, index, tuple(sorted((fixed or {}).items())))
         sp = self.symbolic.get(key)
         if sp is None:
-            sp = self.symbolic[key] = SymbolicPoint(unknowns, seed, index, fixed)
+            sp = self.symbolic[key] = SymbolicPoint(unknowns, seed, index, fixed, self.phases)
         return sp
 
     def forget(self, unknown_sets) -> None:
@@ -43,6 +44,10 @@ class PointStore:
         no CPU time lost, peak memory 3.1 -> 2.1 GB when dropped after the sub-cases)."""
         for key in [k for k in self.symbolic if k[0] in unknown_sets]:
             del self.symbolic[key]
+
+    def forget_symbolic(self) -> None:
+        """Drop every symbolic point (a case stopped by a size bound leaves its points behind)."""
+        self.symbolic.clear()
 
     def fixed_point(self, seed: int, index: int, fixed) -> tuple:
         """(the :class:`FixedPoint` of these arguments, its GF(p) memo), created once."""
@@ -221,6 +226,10 @@ class RowSpace:
         self.rows[lead] = v
         return True
 
+    def lowest_degree(self) -> int:
+        """The total degree of the lowest leading monomial (-1 for the empty basis)."""
+        return min((sum(m) for m in self.rows), default=-1)
+
     def polys(self) -> List[sympy.Poly]:
         """The basis as sympy polynomials over Q, lowest leading monomial first."""
         out = []
@@ -231,10 +240,26 @@ class RowSpace:
         return out
 
 
-def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16) -> Optional[List[sympy.Poly]]:
+#: the partial spans whose lowest polynomial has at most this total degree are given to the
+#: caller's inconsistency proof (3D rigid body: the proofs end at degree 0 or 2; at degree 3-4 the
+#: solver factored partial spans for seconds each)
+INCONSISTENCY_DEGREE = 2
+
+
+def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16,
+                inconsistent=None) -> Optional[List[sympy.Poly]]:
     """The span of the polynomials fn(point) over random coordinate points (λ symbolic).
 
     Points are added until two consecutive ones add nothing.  None if no point is regular.
+
+    ``inconsistent(polys)``, if given, is asked after every point that enlarged the span while its
+    lowest polynomial has total degree at most ``INCONSISTENCY_DEGREE`` (the solver factors the
+    lowest polynomial first, and a partial span of high degree costs seconds to factor): True
+    means the polynomials of the span so far have no common solution (a proof by the caller's
+    solver, e.g. every branch of :meth:`Solver.components` ends in a nonzero constant); the span
+    is then returned at once.  This is exact, not a heuristic: the span read at more points
+    contains the span read so far, so its solutions are among those of the partial span, and
+    there are none (Rathinam-Sluis 1995 §3: the conditions must hold at every point).
     """
     space = RowSpace(pool.unknowns)
     used = stable = 0
@@ -255,6 +280,9 @@ def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16) 
         stable = 0 if grew else stable + 1
         if used >= min_points and stable >= 2:
             break
+        if grew and inconsistent is not None and space.lowest_degree() <= INCONSISTENCY_DEGREE:
+            if inconsistent(space.polys()):
+                break
     if used == 0:
         return None
     return space.polys()
@@ -264,7 +292,8 @@ def field_solve_residual(B, C, Q):
     """Residual of the row C modulo the rows B (field elements), pivot columns Q.
 
     Returns (residual entries outside Q, det of B_Q) or raises ZeroDivisionError
-    when B_Q is singular at this point.
+    when B_Q is singular at this point (:class:`~.points.QLambdaSizeLimit` where a step in
+    Q(unknowns) would exceed ``MAX_QLAMBDA_TERM_PAIRS``).
     """
     r = len(B)
     M = [list(B[i][c] for c in Q) for i in range(r)]
@@ -279,11 +308,13 @@ def field_solve_residual(B, C, Q):
             A[col], A[piv] = A[piv], A[col]
             det = -det
         p = A[col][col]
+        check_term_pairs(max(field_term_pairs(x, p) for x in A[col] + [det]), "an elimination step")
         det = det * p
         A[col] = [x / p for x in A[col]]
         for i in range(r):
             if i != col and A[i][col] != 0:
                 f = A[i][col]
+                check_term_pairs(max(field_term_pairs(f, b) for b in A[col]), "an elimination step")
                 A[i] = [a - f * b for a, b in zip(A[i], A[col])]
     alpha = [A[i][r] for i in range(r)]
     res = []
@@ -292,6 +323,7 @@ def field_solve_residual(B, C, Q):
             continue
         v = C[j]
         for i in range(r):
+            check_term_pairs(field_term_pairs(alpha[i], B[i][j]), "a residual")
             v = v - alpha[i] * B[i][j]
         res.append(v)
     return res, det

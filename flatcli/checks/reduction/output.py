@@ -66,17 +66,21 @@ def _ansatz_basis(support, X, coords, degree):
     return basis
 
 
-def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M, degree, exact=True):
+def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M, degree, exact=True,
+                           phases=False):
     """z = Σ c_b b over a monomial basis with Y(z) = 0 for every field (c_b in Q(λ)), or None.
 
     First at fully random points (λ too) to find which monomials occur and that the
     solution is unique (in GF(p) when the coefficients are then computed with λ symbolic, over Q
     when they are read off these points); then the coefficients with λ symbolic, at as few
     points as needed.  None at once for fields without exact values at rational points
-    (``exact`` False): no exact coefficient can be read there.
+    (``exact`` False): no exact coefficient can be read there -- unless ``phases`` (the family's
+    symbolic points read sin/cos of nonlinear arguments by their phase terms,
+    :class:`~.points.SymbolicPoint`) and λ is symbolic: the kernel is then found in GF(p) and
+    its coefficients in Q(λ) at those points (z is checked by the oracle either way).
     """
     basis = _ansatz_basis(support, X, coords, degree)
-    if not exact or not basis or len(basis) > 60:
+    if not basis or len(basis) > 60 or not (exact or (phases and unknowns)):
         return None
     idx = [coords.index(q) for q in support]
     D = Differ()            # Y(b) as unevaluated DAG nodes: sympy's evaluation of products with the
@@ -105,7 +109,7 @@ def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M
         sub = [[entries[r][j] for j in cols] for r in range(len(entries))]
         srows = []
         for k in range(12):
-            sp = SymbolicPoint(unknowns, purpose_seed(seed, "reduction.last_output.symbolic"), k)
+            sp = SymbolicPoint(unknowns, purpose_seed(seed, "reduction.last_output.symbolic"), k, phases=phases)
             try:
                 new_rows = [[sp.fe(x) for x in r] for r in sub]
             except (SingularPoint, ZeroDivisionError, NotExact):
@@ -273,8 +277,9 @@ def tree_size(exprs) -> int:
     return total
 
 
-def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[sympy.Expr]:
-    """A first integral z of the fields (besides t): z spans {I^(n-1), dt} = {dz, dt}."""
+def last_output(R: Restriction, fields, oracle, unknowns, seed, phases: bool = False) -> Optional[sympy.Expr]:
+    """A first integral z of the fields (besides t): z spans {I^(n-1), dt} = {dz, dt} (``phases``: see
+    :func:`_ansatz_first_integral`)."""
     M = Manifold((TIME,) + tuple(R.coords), R.time_functions)
     exact = _exact_somewhere(flag_rows(fields), oracle)
     sup = _support(_kernels(fields, oracle, exact))
@@ -283,7 +288,7 @@ def last_output(R: Restriction, fields, oracle, unknowns, seed) -> Optional[symp
     coords = list(R.coords)
     support = [coords[i] for i in sup]
     for degree in (1, 2):
-        z = _ansatz_first_integral(fields, coords, support, R.X, unknowns, seed, oracle, M, degree, exact)
+        z = _ansatz_first_integral(fields, coords, support, R.X, unknowns, seed, oracle, M, degree, exact, phases)
         if z is not None:
             return z
     if integration_bound_reached(fields, oracle):

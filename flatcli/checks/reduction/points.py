@@ -12,8 +12,39 @@ from sympy import QQ
 from sympy.polys.fields import field as frac_field
 
 from ...kernel import deadline
-from ...kernel.generic import PRIME, NotExact, SingularPoint, exp_value_q, trig_from_unit, unit_complex_q
+from ...kernel.generic import (PRIME, GenericPoint, NotExact, SingularPoint, exp_value_q, point_rng, trig_from_unit,
+                               unit_complex_q)
+from ...kernel.modular import PHASE_DENOMINATOR, cmul, cpow, phase_terms
 from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
+
+
+#: deterministic size bound on one operation on values with the unknowns symbolic (issue 20): the
+#: pairs of terms an operation multiplies, counted before it runs -- |a|·|b| for a product a·b (and
+#: for lifting a sum's term to the common denominator), |a|^k for a power, |n|·|d| for the gcd that
+#: converts n / d to the field Q(unknowns), |n|^2 for factoring a denominator n.  The bundled models
+#: and the acceptance suite reach at most 930 (3D rigid body); the planar coupled rigid bodies'
+#: body-1 families without candidates (eight unknowns) reached 10^6 pairs in one product, which ran
+#: past the job's timeout.  A case that reaches it ends ``inconclusive`` with the bound named.
+MAX_QLAMBDA_TERM_PAIRS = 100_000
+
+
+class QLambdaSizeLimit(Exception):
+    """An operation on Q(unknowns) values would exceed :data:`MAX_QLAMBDA_TERM_PAIRS`."""
+
+
+def check_term_pairs(pairs: int, what: str) -> None:
+    """Raise :class:`QLambdaSizeLimit` if an operation of ``pairs`` pairs of terms exceeds the bound."""
+    if pairs > MAX_QLAMBDA_TERM_PAIRS:
+        raise QLambdaSizeLimit(f"{what} of polynomials in the unknowns would multiply {pairs} pairs of terms, more "
+                               f"than MAX_QLAMBDA_TERM_PAIRS = {MAX_QLAMBDA_TERM_PAIRS} (deterministic size limit "
+                               f"of the symbolic conditions, counted before the operation)")
+
+
+def field_term_pairs(x, y) -> int:
+    """The pairs of terms of x·y for elements of Q(unknowns) (0 for GF(p) elements)."""
+    if not hasattr(x, "denom"):
+        return 0
+    return len(x.numer) * len(y.numer) + len(x.denom) * len(y.denom)
 
 
 class _Atoms:
@@ -86,7 +117,11 @@ class LazyFrac:
 
     def _lift(self, L):
         key = tuple(sorted((i, e - self.d.get(i, 0)) for i, e in L.items() if e - self.d.get(i, 0)))
-        return self.n * self.A.product(key) if key else self.n
+        if not key:
+            return self.n
+        f = self.A.product(key)
+        check_term_pairs(len(self.n) * len(f), "a sum's common denominator")
+        return self.n * f
 
     def __add__(self, o):
         if not o.n:
@@ -112,6 +147,7 @@ class LazyFrac:
     def __mul__(self, o):
         if not self.n or not o.n:
             return LazyFrac(self.A.ring.zero, {}, self.A)
+        check_term_pairs(len(self.n) * len(o.n), "a product")
         d = dict(self.d)
         for i, e in o.d.items():
             d[i] = d.get(i, 0) + e
@@ -126,12 +162,15 @@ class LazyFrac:
             num = num * self.A.power(i, e)
         if self.n.is_ground:
             return LazyFrac(num * (1 / self.n.LC), {}, self.A)
+        check_term_pairs(len(self.n) ** 2, "the factorization of a denominator")
         c, d = self.A.factor(self.n)
         return LazyFrac(num * (1 / c), d, self.A)
 
     def __pow__(self, k: int):
         if k < 0:
             return self.inverse() ** (-k)
+        if k > 1:
+            check_term_pairs(len(self.n) ** k, "a power")
         return LazyFrac(self.n ** k, {i: e * k for i, e in self.d.items()}, self.A)
 
     def __bool__(self):
@@ -162,20 +201,55 @@ class LazyFrac:
         return out
 
 
+def _phase_root(seed: int, index: int, key: str) -> tuple:
+    """exp(i·t/PHASE_ROOT) for the phase term named ``key``: a seeded rational point of the unit circle."""
+    rng = point_rng(seed, index, "phase:" + key)
+    s = Fraction(rng.randint(1, 97), rng.randint(1, 31)) * (1 if rng.random() < 0.5 else -1)
+    return ((1 - s * s) / (1 + s * s), 2 * s / (1 + s * s))
+
+
 def _rational(v):
     """A ``Fraction`` (or int) of the point's coordinates as an element of QQ."""
     return QQ(v.numerator, v.denominator)
+
+
+#: exp(i·t/PHASE_ROOT) is one rational point of the unit circle per phase term t at a symbolic point
+#: with ``phases`` on: sin/cos of rational multiples a·t with 6a an integer are exact in Q
+PHASE_ROOT = 6
+
+
+def needs_phases(exprs) -> bool:
+    """Whether a sin/cos/tan in ``exprs`` has an argument that is not an integer combination of
+    coordinates plus a multiple of π/2 (a rewritten model's sin(3·z4/2 − 1)): the family's symbolic
+    points then read every such function by its phase decomposition (:class:`SymbolicPoint`)."""
+    probe = GenericPoint(0, 0)
+    for e in exprs:
+        for f in sympy.sympify(e).atoms(sympy.sin, sympy.cos, sympy.tan):
+            try:
+                unit_complex_q(f.args[0], probe)
+            except NotExact:
+                return True
+    return False
 
 
 class SymbolicPoint:
     """A random point of the coordinates and Y-jets; ``unknowns`` stay symbolic.
 
     Values are :class:`LazyFrac` over Q[unknowns] (``fe`` converts to the field Q(unknowns)).
+    With ``phases``, sin/cos/tan are read by the phase decomposition of the GF(p) evaluator
+    (:func:`~flatcli.kernel.modular.phase_terms`: arg = q·π/2 + Σ a_t·t over terms t that are
+    Q-linearly independent modulo constants, the constant 1 a term of its own), each exp(i·t/6) an
+    independent random rational point of the unit circle: the functions exp(i·t/6) are
+    algebraically independent over the coordinates (Ax 1971; exp(i/6) transcendental by
+    Lindemann-Weierstrass), so an expression vanishes identically iff it vanishes at such generic
+    values, and the conditions read there are those of the model (Rathinam-Sluis 1995 §3).
     """
 
     def __init__(self, unknowns: Sequence[sympy.Symbol], seed: int, index: int,
-                 fixed: Optional[Dict[str, Fraction]] = None):
+                 fixed: Optional[Dict[str, Fraction]] = None, phases: bool = False):
         self.unknowns = tuple(unknowns)
+        self.phases = phases
+        self._roots: Dict[str, tuple] = {}
         self.point = FixedPoint(seed, index, fixed=dict(fixed or {}))
         self.F, *gens = frac_field(list(self.unknowns), QQ)
         self.ring = self.F.ring
@@ -197,7 +271,9 @@ class SymbolicPoint:
     def fe(self, e):
         """The value of e in the field Q(unknowns)."""
         v = self.ev(e)
-        return self.F(v.n) / self.F(v.den_poly())
+        d = v.den_poly()
+        check_term_pairs(len(v.n) * len(d), "the reduction of a fraction")
+        return self.F(v.n) / self.F(d)
 
     def ev(self, e):
         """The value of e as a :class:`LazyFrac`."""
@@ -286,12 +362,29 @@ class SymbolicPoint:
         if isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
-            return _rational(trig_from_unit(e, *unit_complex_q(e.args[0], self.point)))
+            z = self._unit_by_phases(e.args[0]) if self.phases else unit_complex_q(e.args[0], self.point)
+            return _rational(trig_from_unit(e, *z))
         if isinstance(e, sympy.exp):
             if e.args[0].has(*self.unknowns):
                 raise NotExact(f"unknown inside {e}")
             return _rational(exp_value_q(e.args[0], self.point))
         raise NotExact(type(e).__name__)
+
+    def _unit_by_phases(self, arg):
+        """exp(i·arg) = i^q · Π exp(i·t/PHASE_ROOT)^(PHASE_ROOT·a_t) exactly (NotExact when some
+        PHASE_ROOT·a_t is not an integer)."""
+        quarter, terms = phase_terms(arg)
+        r = {0: (1, 0), 1: (0, 1), 2: (-1, 0), 3: (0, -1)}[quarter % 4]
+        z = (Fraction(r[0]), Fraction(r[1]))
+        for key, _sym, k in terms:
+            e = Fraction(k) * PHASE_ROOT / PHASE_DENOMINATOR
+            if e.denominator != 1:
+                raise NotExact(f"phase coefficient {e / PHASE_ROOT} in {arg}")
+            w = self._roots.get(key)
+            if w is None:
+                w = self._roots[key] = _phase_root(self.point.seed, self.point.index, key)
+            z = cmul(z, cpow(w, int(e)))
+        return z
 
 
 class _Mod:

@@ -17,7 +17,9 @@ from ..options import CheckOptions
 from .cases import MAX_CASES, Family
 from .collector import collector_paused
 from .conditions import Solver, nonzero_symbols, positive_symbols
+from .lam import PointStore
 from .merge import leaf_order, no_flat_family_reason
+from .points import needs_phases
 from ...kernel.dag_oracle import DagOracle
 
 
@@ -146,7 +148,8 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
                                                  if any(f.has(p) for f in base.f) or
                                                  any(sympy.sympify(h).has(p) for h in cand.outputs))
         solver = Solver(unknowns, positive, nonzero, frozenset(cand.unknowns))
-        fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver)
+        fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver,
+                     points=PointStore(needs_phases(list(base.f) + list(cand.outputs))))
         with phase(f"family {cand.name}"), collector_paused(keep=(fam, oracle)):
             root = fam.explore({})
             fam.release()        # the caches go before the collector resumes (it would traverse them)

@@ -1,0 +1,48 @@
+"""The reduction test on rewritten models (issue 20 line 3): the coupled rigid bodies of Rathinam-Sluis
+1995 §4.1 after a random state map (flatcli.rewrite), the family pulled back through it."""
+import pytest
+
+from flatcli.checks.options import CheckOptions
+from flatcli.checks.reduction import check
+from flatcli.checks.reduction.points import SymbolicPoint, needs_phases
+
+from test_reduction import leaves          # the case tree's decided nodes
+
+OPT = CheckOptions()
+
+
+def _rewritten(acceptance_model, seed):
+    from flatcli.rewrite import rewrite_model
+    return rewrite_model(acceptance_model("rs95_coupled_rigid_bodies"), seed, True, False)
+
+
+def test_phase_terms_give_exact_values_consistent_with_trigonometry():
+    import sympy as sp
+    z, w = sp.symbols("z w")
+    assert needs_phases([sp.sin(3 * z / 2 - 1)]) and not needs_phases([sp.sin(2 * z) + sp.cos(z - w)])
+    pt = SymbolicPoint((), 0, 3, phases=True)
+    a, b = pt.ev(sp.sin(3 * z / 2 - 1)), pt.ev(sp.cos(3 * z / 2 - 1))
+    assert (a * a + b * b).n == pt.ring.one            # a point of the unit circle
+    s2, c3 = pt.ev(sp.sin(3 * z - 2)), pt.ev(sp.cos(3 * z / 2 - 1))
+    assert (s2 - pt.const(2) * a * c3).n == pt.ring.zero       # sin 2x = 2 sin x cos x, exactly
+    with pytest.raises(Exception, match="phase coefficient"):
+        pt.ev(sp.sin(z / 4))                           # 6·(1/4) is not an integer
+
+
+def test_rewritten_coupled_rigid_bodies_keep_the_papers_flat_output(acceptance_model):
+    """seed 1: sin(3·z4/2 − 1) in the model; the conditions at symbolic points by phase terms, the
+    paper's case l1 = mu·r2/(1 + mu − r1), l2 = 0 (eq. 12), z linear in the angles, certified."""
+    r = check(_rewritten(acceptance_model, 1), OPT)
+    assert r.verdict == "flat"
+    leaf = next(lf for f in r.evidence["families"].values() for lf in leaves(f["cases"][0])
+                if lf.get("verdict") == "flat")
+    assert leaf["conditions"] == ["l1 = mu*r2/(mu - r1 + 1)", "l2 = 0"] and leaf["certificate"]["ok"]
+
+
+def test_rewritten_outputs_with_no_solvable_coordinate_give_up_by_name(acceptance_model):
+    """seed 0: every coordinate of the outputs is inside a compound trigonometric argument, so the
+    restriction cannot solve them (no sympy search that does not end)."""
+    r = check(_rewritten(acceptance_model, 0), OPT)
+    assert r.verdict == "inconclusive"
+    root = next(iter(r.evidence["families"].values()))["cases"][0]
+    assert "cannot solve the output constraint" in root["reason"]
