@@ -88,6 +88,43 @@ rw1-state inconclusive (timeout) -> flat, 7.7 / 4.5 / 10.8 / 5.5 CPU s in proces
 (``results/invariance_cranes_derived.json``): the 2D cranes' 18 rewrites flat (mech_crane_2d's at
 11-19.6 s wall), the 3D crane's four still over 20 s wall at that load (2 cores, 9 runnable
 processes: about 3-4 wall seconds per CPU second), its two feedback rewrites flat.
+
+Rewritten implicit models (issue 15 item 3, 2026-12-18): ``PYTHONPATH=. python
+benchmarks/bench_invariance.py --no-cores --only si_second_order_example
+r92_double_inverted_pendulum_sweep mech_double_inverted_pendulum --tests derived --seeds 0,1
+--timeout 20 --jobs 1`` (16 rewritten pairs: the state maps of the three implicit models at their
+8 grid points), a worktree of fd2681d (before) and the working tree at 4ecd5a6 (after; the other
+engineers' uncommitted files are listed in the JSON, none of them in the derived test) one after the
+other, load average 3.3-3.8 (``results/invariance_implicit_derived_before.json``, ``..._derived.json``):
+
+=====================================  ==============  ==============
+derived test, 16 rewritten pairs       before          after
+=====================================  ==============  ==============
+same verdict as the original           13 / 16         16 / 16
+timeouts (20 s)                        3               0
+slowest rewritten job                  20.0 s          6.5 s (8.4 s in a second run, load 3.8)
+all 16 rewritten jobs                  129.4 s         22.8 s
+the 8 original jobs                    15.1 s          6.1 s
+wall time of the benchmark             144.9 s         29.3 s
+=====================================  ==============  ==============
+
+(At the previous session's load of 9, --jobs 2: 8 of 16 timeouts, ``results/invariance_implicit.json``.)
+Where the time went (py-spy on the double pendulum's rewrite rw0, state map): the explicit form
+the implicit equations give after a change of coordinates is a rational expression of 158 000
+characters (70 000 operations as a tree; the models' own are at most 1 686); converting it into the
+differential ring took 12 s per flag (again for every prolongation trial), and the series of its
+600-term numerators along the drift's flow 50 s.  After: the drift is read through its equations
+A h + r = 0 (kernel/ring_implicit.py, kernel/ring_fields.py ``ImplicitField``: values, Jacobians
+and flow series at points mod p, the series kept and extended from K = 2 to 4 instead of
+recomputed, one run of the drift's series for all input fields), never converted.  What still needs
+the solved form as an expression (a pair bracket of chains multiplied out, the affine form of the
+feedback classes, the x-flat search, the velocity forms, the printed explicit form) is not run when
+it is over ``jets.SOLVED_FORM_BOUND`` (5000 operations) and the result names the bound: the
+rewrite rw0 of the double pendulum and the r92 sweep's rw1 at I2 = 0.5, n1 = 14 stop in their
+derived flags that way (inconclusive, as the originals), the others run the flag and the whole
+prolongation search (r92's rw0 has no branch-free explicit form: inconclusive, as before).  The models/ report of
+``--test derived`` is identical (compare_reports, PYTHONHASHSEED 0 and 1), the golden report
+byte-identical.
 """
 from __future__ import annotations
 
