@@ -90,3 +90,28 @@ def test_a_rewritten_double_pendulum_stops_by_the_named_bound_and_never_converts
     slots = {f"{s}'" for s, _, _ in system.implicit.slots}
     shown = {line.split(" = ")[0]: line for line in r.evidence["explicit_form"]}
     assert slots and all("not shown" in shown[s] for s in slots)
+
+
+def test_over_the_bound_the_expression_steps_are_named_not_run_and_the_verdict_stays(monkeypatch):
+    from flatcli.kernel import jets
+    model = _model("r92_double_inverted_pendulum_sweep")
+    before = derived.check(model, CheckOptions())
+    monkeypatch.setattr(jets, "SOLVED_FORM_BOUND", 100)     # the sweep's solved form has 186 operations
+    after = derived.check(model, CheckOptions())
+    assert before.verdict == after.verdict == "inconclusive"
+    assert "SOLVED_FORM_BOUND" not in before.reason and "SOLVED_FORM_BOUND" in after.reason
+    assert after.evidence.get("not_run") and "not_run" not in before.evidence
+    assert after.evidence["derived_flag_dims"] == before.evidence["derived_flag_dims"]
+    assert after.evidence["prolongations_tried"] == before.evidence["prolongations_tried"]
+    assert any("not shown" in line for line in after.evidence["explicit_form"])
+
+
+def test_an_oversized_drift_is_never_multiplied_out(monkeypatch):
+    from flatcli.kernel import jets
+    monkeypatch.setattr(jets, "SOLVED_FORM_BOUND", 100)
+    system = model_to_explicit(_model("r92_double_inverted_pendulum_sweep"), CheckOptions().oracle())
+    X0, V = system_distribution(system, system_manifold(system))
+    pt = CheckOptions().oracle().point(0)
+    assert X0.values_mod(pt) and lazy_bracket(X0, V[0]).jacobian_mod(pt) is not None    # through the equations
+    with pytest.raises(jets.SolvedFormBound, match="SOLVED_FORM_BOUND"):
+        X0.elems
