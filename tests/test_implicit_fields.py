@@ -50,6 +50,9 @@ def test_values_jacobians_and_brackets_through_the_equations_equal_the_converted
         assert X0.values_mod(pt) == Y0.values_mod(pt)
         assert X0.jacobian_mod(pt) == Y0.jacobian_mod(pt)
         for v, w in zip(V, W):
+            # [∂u, X0]: the field given by equations is the chain's base, moved along the flow of ∂u
+            assert lazy_bracket(v, X0).values_mod(pt) == lazy_bracket(w, Y0).values_mod(pt)
+            assert lazy_bracket(v, X0).jacobian_mod(pt) == lazy_bracket(w, Y0).jacobian_mod(pt)
             Z, U = v, w
             for _ in range(3):          # ad_X0^k ∂u, k = 1..3, from the series along the flow of X0
                 Z, U = lazy_bracket(X0, Z), lazy_bracket(Y0, U)
