@@ -118,3 +118,21 @@ def test_an_oversized_drift_is_never_multiplied_out(monkeypatch):
     assert X0.values_mod(pt) and lazy_bracket(X0, V[0]).jacobian_mod(pt) is not None    # through the equations
     with pytest.raises(jets.SolvedFormBound, match="SOLVED_FORM_BOUND"):
         X0.elems
+
+
+@pytest.mark.parametrize("equations, variables", [
+    (["x'' - sin(x) - y"], ["x", "y"]),                                           # one input: Theorem 9
+    (["x1'' - x2*x1' - u1", "x2'' - cos(x1) - u2"], ["x1", "x2", "u1", "u2"]),   # Gardner-Shadwick
+])
+def test_a_proven_flat_verdict_stands_over_the_bound(monkeypatch, tmp_path, equations, variables):
+    from flatcli.kernel import jets
+    path = tmp_path / "implicit_flat.yaml"
+    path.write_text("flatcli: 1\nname: implicit_flat\nvariables: [" + ", ".join(variables) + "]\nimplicit:\n"
+                    + "".join(f'  - "{e}"\n' for e in equations))
+    model = load_model(str(path))
+    plain = derived.check(model, CheckOptions())
+    monkeypatch.setattr(jets, "SOLVED_FORM_BOUND", 0)
+    bounded = derived.check(model, CheckOptions())
+    assert plain.verdict == bounded.verdict == "flat"
+    # the outputs come from values at points through the equations: found and certified all the same
+    assert plain.flat_output and bounded.flat_output == plain.flat_output

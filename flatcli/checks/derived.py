@@ -79,7 +79,10 @@ def single_input_check(system: ExplicitSystem, oracle: GenericOracle, options: C
     # flat: z is a first integral of V^(n-1) = D^(n-1) ∩ ker dt, besides t
     bottom = flag.levels[n - 1]
     with phase("the first integral z of I^(n-1)"):
-        z = find_first_integral(M, bottom, system, oracle)
+        try:
+            z = find_first_integral(M, bottom, system, oracle)
+        except SolvedFormBound:
+            z = None        # Theorem 9's conditions hold: flat all the same, no output shown
     if z is None:
         # Theorem 9 is a complete criterion: its conditions are a proof of flatness (DESIGN §2.5)
         evidence["flat_output_form"] = "not integrated in closed form; z exists by Frobenius (Theorem 9)"

@@ -18,6 +18,13 @@ Order of the decisions, each with its theorem:
    (:mod:`.derived_xflat`: the crane's load, PVTOL's Huygens point), certified;
    else ``inconclusive``.
 
+An implicit model whose solved right-hand side is over :data:`~flatcli.kernel.jets.SOLVED_FORM_BOUND`
+(a rewritten double pendulum's) runs 1, 2 and 5 only, on its drift read through the implicit
+equations (:class:`~flatcli.kernel.ring_fields.ImplicitField`); the steps that need the right-hand
+side as an expression (3, 4, 6 and the velocity forms) are named as not run, and when 1, 2 and 5 do
+not decide, the verdict is ``inconclusive`` with the bound named (:func:`_implicit_only`); a flat
+verdict of 2 or 5 stands without shown outputs when integrating them would need that expression.
+
 Flat outputs always pass :func:`certify_flat_output` on the original system.
 """
 from __future__ import annotations
@@ -33,7 +40,7 @@ from ..kernel.distributions import (Manifold, cauchy_characteristics, derived_fl
 from ..kernel.characteristics import Characteristic
 from ..kernel.generic import GenericOracle
 from ..kernel.integrals import ansatz_bases, ansatz_first_integrals, independent_extension, simplify_integral
-from ..kernel.jets import ExplicitSystem, input_jet, solved_form_bound
+from ..kernel.jets import ExplicitSystem, SolvedFormBound, input_jet, solved_form_bound
 from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
@@ -91,7 +98,7 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         indices = brunovsky_indices(dims)
         evidence["brunovsky_indices"] = indices
         with phase("the first integrals of the flag (static linearizing outputs)"):
-            outputs = static_linearizing_outputs(system, M, X0, flag, oracle)
+            outputs = linearizing_outputs_or_none(system, M, X0, flag, oracle)
         return _flat_or_error(result, system, outputs, oracle, options, GARDNER_SHADWICK,
                               f"static feedback linearizable with Brunovsky indices {indices}")
     first_bad = next(k for k, ok in enumerate(flag.involutive) if not ok)
@@ -277,6 +284,16 @@ def static_linearizing_outputs(system: ExplicitSystem, M: Manifold, X0, flag, or
     return [z for z, _ in found]
 
 
+def linearizing_outputs_or_none(system: ExplicitSystem, M: Manifold, X0, flag, oracle: GenericOracle
+                                ) -> Optional[List[sympy.Expr]]:
+    """:func:`static_linearizing_outputs`, or None when finding them would need the solved right-hand
+    side as an expression over SOLVED_FORM_BOUND (Gardner-Shadwick proves flatness without them)."""
+    try:
+        return static_linearizing_outputs(system, M, X0, flag, oracle)
+    except SolvedFormBound:
+        return None
+
+
 def _affine_fields(system: ExplicitSystem, oracle: GenericOracle, cache: Optional[Dict] = None):
     """(state manifold, drift f0, input fields g_i, form) of an affine system x' = f0(x) + Σ g_i(x) v_i
     static feedback equivalent to ``system``, or None when there is none (built once per check).
@@ -431,7 +448,7 @@ def prolongation_search(system: ExplicitSystem, oracle: GenericOracle, options: 
                 evidence["prolongation"] = {str(u): a for u, a in zip(system.inputs, counts)}
                 evidence["prolonged_brunovsky_indices"] = brunovsky_indices(flag.dims())
                 with phase(f"the linearizing outputs of prolongation {_counts_text(system, counts)}"):
-                    outputs = static_linearizing_outputs(ext, M, X0, flag, oracle)
+                    outputs = linearizing_outputs_or_none(ext, M, X0, flag, oracle)
                 if outputs is None:
                     if proven is None:
                         proven = (None, {str(u): a for u, a in zip(system.inputs, counts)},

@@ -95,7 +95,8 @@ def system_manifold(system: ExplicitSystem, time_functions: Sequence[str] = ()) 
 
 
 def system_distribution(system: ExplicitSystem, manifold: Manifold) -> Tuple[VectorField, List[VectorField]]:
-    """X0 = ∂t + f·∂x and the input fields ∂u_j (the distribution D annihilated by I)."""
+    """X0 = ∂t + f·∂x and the input fields ∂u_j (the distribution D annihilated by I); for an implicit
+    model linear in its solved derivatives, X0 is read through its equations (:func:`implicit_fields`)."""
     n, m = system.n, system.m
     X0 = (sympy.Integer(1),) + tuple(system.f) + (sympy.Integer(0),) * m
     inputs = []

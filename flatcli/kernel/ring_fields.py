@@ -11,7 +11,8 @@ bracket, a symbolic kernel); the Jacobian of an iterated bracket ±ad_A^k B
 (:mod:`flatcli.kernel.ring_flows`) instead.  Rank questions about fields are answered by
 :func:`fields_rank` / :func:`fields_independent` with exactly the oracle's
 point-selection rules (``GenericOracle._eval_matrix_at_points``); the brackets
-serve the derived flags of Rathinam-Sluis 1995 (Def. 8).
+serve the derived flags of Rathinam-Sluis 1995 (Def. 8).  :class:`ImplicitField` is the drift of an
+implicit model given by its equations M h + r = 0 (:mod:`flatcli.kernel.ring_implicit`).
 """
 from __future__ import annotations
 
