@@ -24,6 +24,7 @@ from sympy.polys.rings import PolyElement
 
 from .generic import (PRIME, GenericOracle, GenericPoint, ModP, NotExact, PointMatrix,
                       independent_in_order, rank_at)
+from .deadline import current_phase
 from .jets import SolvedFormBound
 from .ring import DiffRing, NotInRing, gradient, point_key
 from .ring_flows import IteratedBrackets, NoFlow, RationalIteratedBrackets
@@ -337,7 +338,9 @@ class ImplicitField(RingField):
         SolvedFormBound when ``bound`` says that it is too large for that)."""
         if self._elems is None:
             if self.bound is not None:
-                raise SolvedFormBound(f"a bracket had to be multiplied out, but {self.bound}")
+                where = current_phase()
+                raise SolvedFormBound(f"a bracket had to be multiplied out{' in ' + where if where else ''}, "
+                                      f"but {self.bound}")
             R = self.ring
             self._elems = tuple(R.reduce_circle(R.convert(src)) if e is None else e
                                 for e, src in zip(self.explicit, self.sources))
