@@ -106,20 +106,16 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
         f"no: {{I^({first_bad}), dt}} is not integrable (this alone does not exclude dynamic feedback)")
 
     cache: Dict = {}
-    too_large = solved_form_bound(system)
-    if too_large is not None:
-        # the classes, the x-flat search and the velocity forms work on the right-hand side as expressions
-        return _implicit_only(system, oracle, options, evidence, result, too_large)
+    if solved_form_bound(system) is not None:     # the classes, x-flat and velocity forms need expressions
+        return _implicit_only(system, oracle, options, evidence, result)
     with phase("the feedback-invariant classes"):
         decided = decided_class(system, oracle, evidence, cache)
-    found = None
     if decided is not None and decided[1] in (GOURSAT, ENGEL):
         with phase("the Goursat flat outputs"):
             outputs = goursat_flat_outputs(system, oracle, options, evidence, cache)
         if outputs is not None:
             return _flat_or_error(result, system, outputs, oracle, options, decided[1], decided[2], cache)
-    # flat outputs through prolongations (also for the other decided classes)
-    found = prolongation_search(system, oracle, options, evidence)
+    found = prolongation_search(system, oracle, options, evidence)    # also for the other decided classes
     if decided is not None and decided[0] == "not_flat":
         if found is not None:
             return result("error", decided[1], f"BUG: {decided[2]}, yet a prolongation is linearizable")
@@ -154,12 +150,13 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
                   f"search bound (total {_prolongation_bound(system)}) is linearizable")
 
 
-def _implicit_only(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict, result,
-                   too_large: str) -> CheckResult:
+def _implicit_only(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions, evidence: Dict,
+                   result) -> CheckResult:
     """The steps of :func:`multi_input_check` after the static test that need no expression of the
     right-hand side (the prolongation search: flags of fields given by the implicit equations, see
     :class:`~flatcli.kernel.ring_fields.ImplicitField`), for a system whose solved right-hand side
     is over :data:`~flatcli.kernel.jets.SOLVED_FORM_BOUND`; the others are named as not run."""
+    too_large = solved_form_bound(system)
     found = prolongation_search(system, oracle, options, evidence)
     if found is not None:
         outputs, prolongation = found
