@@ -83,3 +83,21 @@ def test_strict_feedback_with_atan_and_log_over_radicals_is_decided_exactly(tmp_
     else:
         assert result["verdict"] == "flat" and result["flat_output"] == ["x1"]
         assert {"atom": "atan(sqrt(3)*x1)", "rule": "d atan(a) = da / (1 + a^2)"} in gen["tower"]
+
+
+def test_the_ring_reads_primitives_over_radicals_and_refuses_dependent_ones():
+    """kernel/ring.py: atan(√3·x) and log(x + √3) are ring generators with the oracle's values and
+    their derivation rules (∂ atan(√3x) = √3/(1 + 3x²) exactly); a model whose primitives over E are
+    dependent (atan(√3x), atan(1/(√3x))) is refused (the oracle decides it, by numbers)."""
+    from flatcli.kernel.generic import GenericPoint
+    from flatcli.kernel.modular import evaluate_ext
+    from flatcli.kernel.ring import try_ring
+    exprs = [sp.atan(R3 * x) * y, sp.log(x + R3)]
+    R = try_ring((x, y), exprs)
+    assert R is not None
+    pt = GenericPoint(0, 1)
+    for e in exprs:
+        assert R.value_mod(R.convert(e), pt) == evaluate_ext(e, pt)
+        assert R.value_mod(R.partial(R.convert(e), 0), pt) == evaluate_ext(sp.diff(e, x), pt)
+    assert try_ring((x,), [sp.atan(R3 * x) + sp.atan(1 / (R3 * x))]) is None
+    assert try_ring((x,), [sp.log(x ** 2 - 3) * sp.log(x - R3) * sp.log(x + R3)]) is None

@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING, Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from .extension import ModPk, constant_root
-from .tower_ext import ext_atan_mod, ext_log_mod, over_radicals
+from .tower_ext import ext_atan_mod, ext_log_mod
 from .tree_eval import TreeEvaluator
 from .tower import (PRIME, NeedsExtension, NotExact, SingularPoint, abs_sign, atan_decomposition, atan_mod,
-                    log_mod, log_parts, power_mod, radical_parts, root_mod, split_log_terms)
+                    log_mod, log_parts, over_radicals, power_mod, radical_parts, root_mod, split_log_terms)
 
 if TYPE_CHECKING:          # annotations only: generic imports this module
     from .generic import GenericPoint

@@ -37,10 +37,11 @@ from sympy.polys.fields import FracElement
 from sympy.polys.rings import PolyElement, ring
 
 from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact
-from .modular import HALF_PI_ROTATION, evaluate_field
+from .modular import HALF_PI_ROTATION, evaluate_field, evaluate_mod
 from .series_ext import model_degree
 from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
 from .tower import abs_sign, atan_fraction, atom_arguments, atom_depth, generator_expr
+from .tower_ext import checked_atom_value, require_independent
 
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
@@ -52,8 +53,7 @@ def _diff_poly(p: PolyElement, i: int) -> PolyElement:
     for m, c in p.items():
         e = m[i]
         if e:
-            mm = m[:i] + (e - 1,) + m[i + 1:]
-            terms[mm] = c * e
+            terms[m[:i] + (e - 1,) + m[i + 1:]] = c * e
     return p.ring.from_dict(terms) if terms else p.ring.zero
 
 
@@ -161,6 +161,7 @@ class DiffRing:
         try:
             self._tlog, self._tatan, self._troot = atom_arguments(exprs)
             model_degree([sympy.Pow(b, sympy.Rational(1, q)) for b, q in self._troot], strict=True)  # 5^(1/27): NotExact
+            require_independent(self._tlog, self._tatan)    # atan(√3x), atan(1/(√3x)): NotExact, the oracle decides
         except NotExact as exc:
             raise NotInRing(str(exc)) from None
         inverses = sorted(set(self._tlog) | {b for b, _ in self._troot}, key=sympy.default_sort_key)
@@ -499,9 +500,10 @@ class DiffRing:
 
     @staticmethod
     def _atom_value(e: sympy.Expr, point: GenericPoint, modular: bool, memo: dict):
-        """The value of a generator's sympy expression at the point (GF(p) or Q; √3 in GF(p^K), a
-        ModPk whose operators let the ring's GF(p) arithmetic run unchanged: evaluate_field)."""
-        return evaluate_field(e, point, memo) if modular else evaluate_exact(e, point, memo)
+        """The value of a generator's sympy expression at the point (GF(p) or Q; √3 in GF(p^K), a ModPk whose
+        operators let the ring's GF(p) arithmetic run unchanged; atan(√3x): checked by _tower_generators)."""
+        v = checked_atom_value(e, point.tower(), lambda g: evaluate_mod(g, point)) if modular else None
+        return v if v is not None else evaluate_field(e, point, memo) if modular else evaluate_exact(e, point, memo)
 
     @staticmethod
     def _angle_value(key, point: GenericPoint, modular: bool):

@@ -546,6 +546,23 @@ def split_log_terms(arg: sympy.Expr) -> Tuple[Tuple[Tuple[sympy.Expr, sympy.Rati
     return tuple(sorted(logs, key=lambda t: sympy.default_sort_key(t[0]))), sympy.Add(*rest)
 
 
+@functools.lru_cache(maxsize=8192)
+def over_radicals(e: sympy.Expr) -> bool:
+    """Whether ``e`` is a rational function of the symbols over radical constants n^(r) (no other
+    function, no π, e or floats) that has a radical constant: the arguments of this module."""
+    if e.atoms(sympy.Function) or e.has(sympy.pi, sympy.E, sympy.Float):
+        return False
+    radical = False
+    for p in e.atoms(sympy.Pow):
+        b, x = p.args
+        if x.is_Integer:
+            continue
+        if not (b.is_Integer and b > 0 and x.is_Rational):
+            return False
+        radical = True
+    return radical
+
+
 def atom_arguments(exprs: Sequence[sympy.Expr]):
     """The tower atoms of kernel/tower.py in the expressions: arguments of log and atan, and
     (base, q) of the radicals base**(n/q), sorted canonically."""
@@ -561,10 +578,12 @@ def atom_arguments(exprs: Sequence[sympy.Expr]):
             if x.is_Rational and not x.is_Integer and b != sympy.E:
                 roots.add((b, int(x.q)))
     # only atoms the tower evaluates exactly (their values are read at every point); NotExact otherwise
-    for a in logs:
-        log_parts(a)
+    for a in logs:                  # (over radical constants: primitives of kernel/tower_ext.py)
+        if not over_radicals(a):
+            log_parts(a)
     for a in atans:
-        atan_decomposition(a)
+        if not over_radicals(a):
+            atan_decomposition(a)
     for b, q in roots:
         radical_parts(b, sympy.Rational(1, q), extension=True)     # √3: read in GF(p^K) (kernel/extension.py)
     key = sympy.default_sort_key

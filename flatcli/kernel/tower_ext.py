@@ -29,33 +29,16 @@ with no extractable minus sign), atan is odd.
 from __future__ import annotations
 
 import functools
-from typing import Callable, Dict, List, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
 from .extension import ModPk, constant_root
 from .field_echelon import reduced_row_echelon
-from .tower import (AUX_POINT_KEY, PRIME, NotExact, SingularPoint, Tower, log_mod, log_parts, odd_normal,
-                    primitive_gradients, radical_parts, seeded_residue)
+from .tower import (AUX_POINT_KEY, PRIME, NotExact, SingularPoint, Tower, atan_decomposition, log_mod, log_parts,
+                    odd_normal, over_radicals, primitive_gradients, radical_parts, seeded_residue)
 
 EXT_KINDS = ("logx", "atanx")
-
-
-@functools.lru_cache(maxsize=8192)
-def over_radicals(e: sympy.Expr) -> bool:
-    """Whether ``e`` is a rational function of the symbols over radical constants n^(r) (no other
-    function, no π, e or floats) that has a radical constant: the arguments of this module."""
-    if e.atoms(sympy.Function) or e.has(sympy.pi, sympy.E, sympy.Float):
-        return False
-    radical = False
-    for p in e.atoms(sympy.Pow):
-        b, x = p.args
-        if x.is_Integer:
-            continue
-        if not (b.is_Integer and b > 0 and x.is_Rational):
-            return False
-        radical = True
-    return radical
 
 
 @functools.lru_cache(maxsize=4096)
@@ -161,9 +144,14 @@ def check_tower(tower: Tower) -> None:
         raise NotExact("dependent primitives over radical constants: " + ", ".join(f"{k}({f})" for k, f in items))
 
 
-def _ext_primitive(tower: Tower, kind: str, f: sympy.Expr) -> int:
+def _ext_primitive(tower: Tower, kind: str, f: sympy.Expr, check: bool = True) -> int:
     """The seeded value of the primitive (kind, f) over E, after the independence check (NotExact
-    at a point where a dependency was found: Tower.ext_dependent)."""
+    at a point where a dependency was found: Tower.ext_dependent).  ``check`` False: the caller has
+    checked the independence of every primitive its values combine (kernel/ring.py:
+    :func:`atoms_independent` of the model)."""
+    if not check:
+        tower.note("log" if kind == "logx" else "atanx", f)
+        return tower.generator(kind, f)
     if tower.ext_dependent:
         raise NotExact("dependent primitives over radical constants at this point")
     if (kind, f) not in tower.ext_primitives:
@@ -179,15 +167,52 @@ def _ext_primitive(tower: Tower, kind: str, f: sympy.Expr) -> int:
     return tower.generator(kind, f)
 
 
-def ext_log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> int:
+def ext_log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int], check: bool = True) -> int:
     """log|arg| in GF(p) for an argument with factors over radical constants (:func:`ext_log_parts`)."""
-    return log_mod(arg, tower, value, ext_log_parts(arg), lambda kind, f: _ext_primitive(tower, kind, f))
+    return log_mod(arg, tower, value, ext_log_parts(arg), lambda kind, f: _ext_primitive(tower, kind, f, check))
 
 
-def ext_atan_mod(arg: sympy.Expr, tower: Tower) -> int:
+def ext_atan_mod(arg: sympy.Expr, tower: Tower, check: bool = True) -> int:
     """atan(arg) in GF(p) for an argument over radical constants: ±(its primitive's value)."""
     sign, a = ext_atan_normal(arg)
-    return sign * _ext_primitive(tower, "atanx", a) % PRIME
+    return sign * _ext_primitive(tower, "atanx", a, check) % PRIME
+
+
+def checked_atom_value(e: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> Optional[int]:
+    """The GF(p) value of a log or atan atom over radical constants of a model whose primitives
+    passed :func:`atoms_independent` (kernel/ring.py), without the per-point check; None for any
+    other expression."""
+    if not isinstance(e, (sympy.log, sympy.atan)) or not over_radicals(e.args[0]):
+        return None
+    if isinstance(e, sympy.atan):
+        return ext_atan_mod(e.args[0], tower, check=False)
+    return ext_log_mod(e.args[0], tower, value, check=False)
+
+
+def atoms_independent(logs: Sequence[sympy.Expr], atans: Sequence[sympy.Expr]) -> bool:
+    """Whether the primitives of the log and atan atoms (arguments ``logs``, ``atans``) -- the
+    canonical ones over Q of kernel/tower.py and those over radical constants -- are independent
+    (:func:`gradients_independent`; True without primitives over radical constants: kernel/tower.py
+    merges the others)."""
+    items = set()
+    for a in logs:
+        parts = ext_log_parts(a) if over_radicals(a) else log_parts(a)
+        items.update(("log" if k == "log" else k, f) for k, f, _ in parts if k in ("log", "logx"))
+    for a in atans:
+        if over_radicals(a):
+            items.add(("atanx", ext_atan_normal(a)[1]))
+        else:
+            items.update(("arg", g) for g, _ in atan_decomposition(a)[0])
+    if not any(k in EXT_KINDS for k, _ in items):
+        return True
+    key = sympy.default_sort_key
+    return gradients_independent(tuple(sorted(items, key=lambda t: (t[0], key(t[1])))))
+
+
+def require_independent(logs: Sequence[sympy.Expr], atans: Sequence[sympy.Expr]) -> None:
+    """NotExact unless :func:`atoms_independent` (kernel/ring.py refuses such a model)."""
+    if not atoms_independent(logs, atans):
+        raise NotExact("dependent primitives over radical constants")
 
 
 def ext_items(exprs: Sequence[sympy.Expr]) -> List[Tuple[str, sympy.Expr]]:
