@@ -101,3 +101,18 @@ def test_the_ring_reads_primitives_over_radicals_and_refuses_dependent_ones():
         assert R.value_mod(R.partial(R.convert(e), 0), pt) == evaluate_ext(sp.diff(e, x), pt)
     assert try_ring((x,), [sp.atan(R3 * x) + sp.atan(1 / (R3 * x))]) is None
     assert try_ring((x,), [sp.log(x ** 2 - 3) * sp.log(x - R3) * sp.log(x + R3)]) is None
+
+
+def test_ring_values_never_raise_and_unchecked_primitives_are_checked_at_the_next_use():
+    """At a point where the oracle met atan(1/(√3x)), the ring of atan(√3x) reads its generator
+    without the per-point check (its own primitives are independent: no NotExact out of the ring);
+    the next checked use of atan(√3x) there finds the dependency and falls back (NotExact)."""
+    from flatcli.kernel.generic import PRIME, GenericPoint, NotExact
+    from flatcli.kernel.modular import evaluate_mod
+    from flatcli.kernel.ring import try_ring
+    pt = GenericPoint(0, 3)
+    evaluate_mod(sp.atan(1 / (R3 * x)), pt)
+    R = try_ring((x,), [sp.atan(R3 * x)])
+    assert R.value_mod(R.convert(sp.atan(R3 * x)), pt) == -evaluate_mod(sp.atan(-R3 * x), GenericPoint(0, 3)) % PRIME
+    with pytest.raises(NotExact):
+        evaluate_mod(sp.atan(R3 * x) * x, pt)

@@ -37,11 +37,11 @@ from sympy.polys.fields import FracElement
 from sympy.polys.rings import PolyElement, ring
 
 from .generic import PRIME, GenericPoint, NotExact, ReducedPoint, SingularPoint, evaluate_exact
-from .modular import HALF_PI_ROTATION, evaluate_field, evaluate_mod
+from .modular import HALF_PI_ROTATION, evaluate_field
 from .series_ext import model_degree
 from .ring_scan import NotInRing, angle_key, general_atoms, integer_linear, scan_generators
 from .tower import abs_sign, atan_fraction, atom_arguments, atom_depth, generator_expr
-from .tower_ext import checked_atom_value, require_independent
+from .tower_ext import require_independent, trusted
 
 _STRIDE = 64          # power-table stride: exponents up to 63 use the table
 
@@ -502,8 +502,8 @@ class DiffRing:
     def _atom_value(e: sympy.Expr, point: GenericPoint, modular: bool, memo: dict):
         """The value of a generator's sympy expression at the point (GF(p) or Q; √3 in GF(p^K), a ModPk whose
         operators let the ring's GF(p) arithmetic run unchanged; atan(√3x): checked by _tower_generators)."""
-        v = checked_atom_value(e, point.tower(), lambda g: evaluate_mod(g, point)) if modular else None
-        return v if v is not None else evaluate_field(e, point, memo) if modular else evaluate_exact(e, point, memo)
+        with trusted(point.tower() if modular else None):       # primitives over E: checked by _tower_generators
+            return evaluate_field(e, point, memo) if modular else evaluate_exact(e, point, memo)
 
     @staticmethod
     def _angle_value(key, point: GenericPoint, modular: bool):

@@ -644,6 +644,8 @@ class Tower:
         self.ext_primitives: List[Tuple[str, sympy.Expr]] = []
         self.ext_check: Optional[Callable[["Tower"], None]] = None
         self.ext_dependent = False
+        self.ext_unchecked = False      # a primitive joined without the check (inside tower_ext.trusted)
+        self.trusted = 0
 
     def note(self, kind: str, item) -> None:
         """Record an atom evaluated at this point for the report: ``kind`` "exp" (item: the
@@ -663,7 +665,9 @@ class Tower:
             self._values[key] = v
             if kind in ("log", "arg"):
                 self.primitives.append(key)
-                if self.ext_primitives and self.ext_check is not None:
+                if self.ext_primitives and self.ext_check is not None and self.trusted:
+                    self.ext_unchecked = True
+                elif self.ext_primitives and self.ext_check is not None:
                     try:
                         self.ext_check(self)        # kernel/tower_ext.py: NotExact on a dependency
                     except NotExact:

@@ -28,6 +28,7 @@ with no extractable minus sign), atan is odd.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -145,26 +146,41 @@ def check_tower(tower: Tower) -> None:
 
 
 def _ext_primitive(tower: Tower, kind: str, f: sympy.Expr, check: bool = True) -> int:
-    """The seeded value of the primitive (kind, f) over E, after the independence check (NotExact
-    at a point where a dependency was found: Tower.ext_dependent).  ``check`` False: the caller has
-    checked the independence of every primitive its values combine (kernel/ring.py:
-    :func:`atoms_independent` of the model)."""
-    if not check:
-        tower.note("log" if kind == "logx" else "atanx", f)
-        return tower.generator(kind, f)
-    if tower.ext_dependent:
+    """The seeded value of the primitive (kind, f) over E, after the independence check of the
+    point's primitives (NotExact where a dependency was found: Tower.ext_dependent).  Inside
+    :func:`trusted` (or ``check`` False) the check is left to the caller, who has checked every
+    primitive its values combine (kernel/ring.py: :func:`require_independent` on the model); the
+    next checked use at the point checks again (Tower.ext_unchecked)."""
+    trust = not check or tower.trusted
+    if not trust and tower.ext_dependent:
         raise NotExact("dependent primitives over radical constants at this point")
     if (kind, f) not in tower.ext_primitives:
         tower.ext_primitives.append((kind, f))
         tower.ext_check = check_tower
+        tower.ext_unchecked = True
+    if not trust and tower.ext_unchecked:
         try:
             check_tower(tower)
         except NotExact:
-            tower.ext_primitives.remove((kind, f))
             tower.ext_dependent = True
             raise
+        tower.ext_unchecked = False
     tower.note("log" if kind == "logx" else "atanx", f)
     return tower.generator(kind, f)
+
+
+@contextlib.contextmanager
+def trusted(tower: Optional[Tower]):
+    """Values of the tower read without the per-point independence check (module docstring), for a
+    caller that checked its primitives itself (kernel/ring.py); no tower (None): nothing to do."""
+    if tower is None:
+        yield tower
+        return
+    tower.trusted += 1
+    try:
+        yield tower
+    finally:
+        tower.trusted -= 1
 
 
 def ext_log_mod(arg: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int], check: bool = True) -> int:
@@ -176,17 +192,6 @@ def ext_atan_mod(arg: sympy.Expr, tower: Tower, check: bool = True) -> int:
     """atan(arg) in GF(p) for an argument over radical constants: ±(its primitive's value)."""
     sign, a = ext_atan_normal(arg)
     return sign * _ext_primitive(tower, "atanx", a, check) % PRIME
-
-
-def checked_atom_value(e: sympy.Expr, tower: Tower, value: Callable[[sympy.Expr], int]) -> Optional[int]:
-    """The GF(p) value of a log or atan atom over radical constants of a model whose primitives
-    passed :func:`atoms_independent` (kernel/ring.py), without the per-point check; None for any
-    other expression."""
-    if not isinstance(e, (sympy.log, sympy.atan)) or not over_radicals(e.args[0]):
-        return None
-    if isinstance(e, sympy.atan):
-        return ext_atan_mod(e.args[0], tower, check=False)
-    return ext_log_mod(e.args[0], tower, value, check=False)
 
 
 def atoms_independent(logs: Sequence[sympy.Expr], atans: Sequence[sympy.Expr]) -> bool:
