@@ -14,6 +14,7 @@ import sympy
 
 from ..kernel.generic import GenericOracle, SingularPoint
 from ..kernel.ore_cancel import cancel
+from ..kernel.ore_diff import diff
 
 
 def tree_size(e: sympy.Expr, limit: int = 1200) -> int:
@@ -74,7 +75,7 @@ def solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol, two_argument: b
     rest = sympy.Mul(*[f for f in factors if not (f == c or (f.is_Pow and f.base == c))])
     if unknown in rest.free_symbols or T not in rest.free_symbols:
         return None
-    slope = sympy.diff(rest, T)
+    slope = diff(rest, T)
     if T not in slope.free_symbols:
         if slope == 0:
             return None
@@ -110,7 +111,7 @@ def solve_through_tangent_reduced(eq: sympy.Expr, unknown: sympy.Symbol,
             g = sympy.factor(sympy.numer(sympy.together(part)))
             for factor in sorted({f.base if f.is_Pow else f for f in sympy.Mul.make_args(g)
                                   if T in f.free_symbols}, key=sympy.default_sort_key):
-                slope = sympy.diff(factor, T)
+                slope = diff(factor, T)
                 root = (cancel(-factor.xreplace({T: 0}) / slope) if T not in slope.free_symbols
                         else solve_quadratic(factor, T))
                 if root is None:
@@ -135,7 +136,7 @@ def solve_through_sine(eq: sympy.Expr, unknown: sympy.Symbol) -> Optional[sympy.
     e = eq.xreplace({f: S})
     if unknown in e.free_symbols:
         return None
-    slope = sympy.diff(e, S)
+    slope = diff(e, S)
     if S in slope.free_symbols or slope == 0:
         return None
     inverse = sympy.asin if isinstance(f, sympy.sin) else sympy.acos
@@ -218,12 +219,14 @@ def on_circle_zero(p: sympy.Expr, S: sympy.Symbol, C: sympy.Symbol, a: sympy.Exp
                    oracle: GenericOracle) -> bool:
     """Whether the polynomial p(S, C) vanishes at (S, C) = (−b, a)/√(a² + b²), decided exactly: with
     S = −b·t, C = a·t, p is A(t²) + t·B(t²); t² = 1/(a² + b²) makes A and B rational in the jets, and
-    t is not (generically), so p vanishes there iff A ≡ 0 and B ≡ 0 (at the oracle's random points)."""
-    t = sympy.Dummy("t")
+    t is not (generically), so p vanishes there iff A ≡ 0 and B ≡ 0 (at the oracle's random points).
+    A and B are built from the coefficients of p in (S, C), unexpanded (the oracle evaluates them
+    as they stand; expanding p(−b·t, a·t) multiplied out the large a, b of the satellite)."""
     q = 1 / (a ** 2 + b ** 2)
-    poly = sympy.Poly(sympy.expand(p.xreplace({S: -b * t, C: a * t})), t)
-    even = sum((k * q ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 0), sympy.Integer(0))
-    odd = sum((k * q ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
+    parts = {0: [], 1: []}
+    for (i, j), k in sympy.Poly(p, S, C).terms():      # k S^i C^j -> k (-b)^i a^j t^(i+j), t^2 = q
+        parts[(i + j) % 2].append(k * (-b) ** i * a ** j * q ** ((i + j) // 2))
+    even, odd = sympy.Add(*parts[0]), sympy.Add(*parts[1])
     return oracle.is_zero(even) and oracle.is_zero(odd)
 
 

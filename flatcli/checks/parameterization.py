@@ -43,10 +43,8 @@ from typing import Dict, List, Optional, Sequence
 import sympy
 
 from ..kernel.generic import NUMERIC_DIGITS, GenericOracle, SingularPoint
-from ..kernel.modular import evaluate_mod
-from ..kernel.tower import NotExact
 from ..kernel.jets import ConversionError, ExplicitSystem, model_to_explicit
-from ..kernel.ore_diff import jet_derivative
+from ..kernel.ore_diff import diff, jet_derivative
 from ..kernel.series import NoSeries
 from ..model import Location, jet_symbol, split_jet
 from ..parser import parse_expression
@@ -54,7 +52,8 @@ from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
-from .param_chain import FlagJets, back_substitute, check_chain, depends_numerically, hold_known, shown_chain
+from .param_values import Decisions, decide_dependence, displayed, nonzero_at_first_point, remembered
+from .param_chain import FlagJets, back_substitute, check_chain, hold_known, shown_chain
 from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
 from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
@@ -82,6 +81,7 @@ class _Work:
         self.spent = 0
         self.last_branch: Optional[str] = None    # the branch the last nonlinear solution took
         self.obstruction: Optional[str] = None    # why the last equation tried by factors has no closed form
+        self.decisions = Decisions()              # the dependences already decided in this search
 
     def spend(self, n: int = 1) -> None:
         """Count ``n`` expensive steps; past the limit the search stops (a named bound, never a verdict)."""
@@ -123,11 +123,11 @@ def _solve_small(eq: sympy.Expr, unknown: sympy.Symbol, oracle: GenericOracle, s
                  work: _Work, extended: bool = False) -> Optional[sympy.Expr]:
     """:func:`_solve_one` on an equation within the size bounds: linear, then angle (tangent; with
     ``extended``, the flag-order route, also asin/acos), then quadratic."""
-    coeff = sympy.diff(eq, unknown)
+    coeff = diff(eq, unknown)
     if unknown not in coeff.free_symbols:                   # linear in the unknown
         work.spend()
         try:
-            if oracle.is_zero(coeff):
+            if not nonzero_at_first_point(coeff, oracle) and oracle.is_zero(coeff):
                 return None
         except SingularPoint:
             return None
@@ -217,39 +217,15 @@ def _abstract(eq: sympy.Expr, unknown: sympy.Symbol):
 def _depends(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, work: _Work) -> bool:
     """Whether e really depends on u (sympy keeps terms such as v·sin θ − v·cos θ·tan θ):
     e(u) − e(u*) ≢ 0 for a fresh symbol u*, decided at random points (no symbolic derivative):
-    exactly mod p where the functions allow it, else numerically with one shared evaluation of each
-    subexpression (:func:`depends_numerically`; counted as 10 decisions)."""
+    exactly mod p where the functions allow it (a nonzero value at the first point decides,
+    :func:`flatcli.checks.param_values.nonzero_at_first_point`), else numerically with one shared
+    evaluation of each subexpression (:func:`flatcli.checks.param_values.decide_dependence`; counted as 10
+    decisions).  A
+    question asked again in the same search is answered from its memo, charged the same
+    (:class:`flatcli.checks.param_values.Decisions`)."""
     if u not in dag_free_symbols(e):
         return False
-    work.spend()
-    other = sympy.Symbol(u.name + "_other_value", **u.assumptions0)
-    difference = e - dag_xreplace(e, {u: other}, {})
-    if not _exact_at(difference, oracle):
-        work.spend(10)
-        return depends_numerically(e, u, oracle)
-    before = oracle.numeric_fallbacks
-    try:
-        return not oracle.is_zero(difference)
-    except SingularPoint:
-        return True
-    finally:
-        if oracle.numeric_fallbacks > before:       # numeric decisions cost ~100x exact ones
-            work.spend(10)
-
-
-def _exact_at(e: sympy.Expr, oracle: GenericOracle) -> bool:
-    """Whether ``e`` has an exact value mod p at the oracle's first point (directly or through the
-    tower's atoms at its reduction, :func:`flatcli.kernel.modular.evaluate_mod`); a pole counts as exact."""
-    point = oracle.point(0)
-    for at in (point, point.reduced()):
-        try:
-            evaluate_mod(e, at)
-            return True
-        except NotExact:
-            continue
-        except (SingularPoint, ZeroDivisionError):
-            return True
-    return False
+    return work.decisions.ask(e, u, work, lambda: decide_dependence(e, u, oracle, work))
 
 
 def _clean(e: sympy.Expr, symbols, oracle: GenericOracle, work: _Work) -> sympy.Expr:
@@ -272,6 +248,13 @@ def _drop(e: sympy.Expr, symbols) -> sympy.Expr:
 
 
 def _display(e: sympy.Expr) -> sympy.Expr:
+    """The form of ``e`` the report shows: ``sympy.simplify`` when that is not longer (count_ops),
+    once per process and expression (:func:`flatcli.checks.param_values.displayed`)."""
+    return displayed(e, _simplified)
+
+
+def _simplified(e: sympy.Expr) -> sympy.Expr:
+    """simplify(e) when it has at most DISPLAY_MAX_OPS operations and the result is not longer."""
     if tree_size(e, 2000) > 2000 or sympy.count_ops(e) > DISPLAY_MAX_OPS:
         return e
     try:
@@ -289,6 +272,15 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
     "check": ...}`` or ``{"found": False, "reason": ...}``.
     """
     outputs = [sympy.sympify(y) for y in outputs]
+    key = (tuple(system.states), tuple(system.inputs), tuple(sympy.sympify(e) for e in system.f), tuple(outputs),
+           order, oracle.seed, oracle.points, oracle.max_tries, work_limit,
+           (SOLVE_MAX_OPS, LINEAR_MAX_OPS, ABSTRACT_MAX_OPS, DISPLAY_MAX_OPS, COMPACT_MAX_OPS))
+    return remembered(key, lambda: _parameterized(system, outputs, order, oracle, work_limit))
+
+
+def _parameterized(system: ExplicitSystem, outputs: List[sympy.Expr], order: int, oracle: GenericOracle,
+                   work_limit: int) -> Dict:
+    """:func:`parameterize`, computed."""
     solved = solve_parameterization(system, outputs, order, oracle, work_limit)
     if not solved["found"]:
         return solved
@@ -427,7 +419,7 @@ def _dY(e: sympy.Expr, Ys) -> sympy.Expr:
     for s in sorted(e.free_symbols, key=lambda s: s.name):
         b, k = split_jet(s)
         if b in names:
-            out += sympy.diff(e, s) * jet_symbol(names[b], k + 1)
+            out += diff(e, s) * jet_symbol(names[b], k + 1)
     return out
 
 
@@ -526,7 +518,7 @@ def _direct_solutions(raw, eliminated, final, flag: FlagJets, allowed: set) -> N
             if u not in e.free_symbols:
                 continue
             e = e.xreplace(others)
-            coeff = sympy.diff(e, u)
+            coeff = diff(e, u)
             if not (e.free_symbols <= known | {u}) or not coeff.is_number or coeff == 0:
                 continue
             sol = -e.xreplace({u: 0}) / coeff
@@ -715,7 +707,7 @@ def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Ex
             b, k = split_jet(s)
             for Y in Ys:
                 if b == Y.name:
-                    out += sympy.diff(e, s) * jet_symbol(Y, k + 1)
+                    out += diff(e, s) * jet_symbol(Y, k + 1)
         return out
 
     residuals = [dY(phi[x]) - sympy.sympify(f).xreplace(phi) for x, f in zip(system.states, system.f)]
