@@ -122,6 +122,40 @@ the lowest polynomial first, so a partial span can end "unsolved" where the full
 inconsistent), and ``LazyFrac.numer`` strips the denominator atoms met on the evaluation path, so
 neither an early stop nor an interpolated span is guaranteed to give the same pruning decisions; the
 one safe early stop (a nonzero constant in the span) occurs in none of the rigid body's pre-check spans.
+
+Issue 15 item 1 / issue 20, 2026-12-18, fifth session (seed 0; 1-minute load 3.4-4.1 from other
+sessions; CPU seconds are user + sys of ``flatcli check MODEL --test reduction --jobs 1``,
+``/usr/bin/time``, before and after run alternately, base/new/new/base).  3D rigid body: before
+(fd2681d) 59.6 and 56.3 CPU s (97.7 and 104.8 s wall), 1.81 GB; after 56.2 and 54.4 CPU s (99.1 and
+92.7 s wall), 1.81 GB: about 2 CPU s (4 %) less, within the noise of the shared machine; in process
+(this benchmark, ``benchmarks/results/reduction.json``) 49.7 CPU s, 72.6 s wall at load 3.0-3.3 (the
+fourth session: 48.5 CPU s at load 1.0, 51.7 at load 3.4-3.7), the same 46 cases; the 20 s target is
+not reached.  The JSON of the seven reduction models is identical
+(``benchmarks/compare_reports.py``, PYTHONHASHSEED 0 and 1; the same bytes across hash seeds).
+What changed for it: a pre-check span (at random parameter values) stops as soon as the solver proves
+the partial span inconsistent (:func:`~flatcli.checks.reduction.lam.sample_span`, ``inconsistent``):
+exact, since more points only add polynomials, so the full span has no solution either; it is asked
+only while the span's lowest polynomial has total degree <= 2 (at degree 3-4 the solver factored
+partial spans for 2-20 s each: measured, every proof on the rigid body ends at degree 0 or 2).  Probe
+of where the time goes now (load 4.5): the spans 20.6 CPU s (the five pre-checks of 2-3 unknowns:
+1.2, 1.5, 3.1, 3.5, 3.8 s, against 1.3, 2.4, 3.7, 3.9, 4.1 before; 1.37 M of their 1.53 M node values
+depend on λ, so the coordinate-only rationals are not the cost), Theorem 9's brackets and their GF(p)
+ranks 15.5 s, the λ batches 12.0 s (46 calls, every one with 19 λ values: the 16-point reconstruction
+always suffices, so a degree bound would not shorten them; four calls of 1.3-1.5 s are the first
+GF(p) walk of the λ-free DAG at a new coordinate point), the restriction 5.5 s, and 7.5 s of system
+time (2 M minor page faults: the memos' dict tables reallocated as they grow).  Not done: a canonical
+numerator for ``LazyFrac.numer``: the residual spans go through ``SymbolicPoint.fe`` (sympy's
+fraction field, reduced numerators), so only the restriction's pivot spans read the path-dependent
+numerator; the GF(p)-first pre-check still needs the exact solver's decision on its span.
+Bounds (issue 20, :mod:`flatcli.checks.reduction.points`): ``MAX_QLAMBDA_TERM_PAIRS`` = 100 000 pairs
+of terms per Q(λ) product, lift, power or factorization and ``MAX_QLAMBDA_REDUCTION_PAIRS`` = 8 M per
+reduction of a fraction (sympy's gcd), counted before the operation; the seven models reach at most
+270 and 930 (3D rigid body), the acceptance models at most 70 and 288, the 2D crane's flat automatic
+family 1 365 and 105 840.  The coupled rigid bodies without candidates (``--auto-candidates``) now end
+their body-1 families ``inconclusive`` naming the first bound at a product of 136 896 pairs, about 11
+CPU s each (was: both killed at the job's timeout, inside a product of 969 000 pairs of 100-bit
+rational coefficients in eight unknowns); mech_crane_2d's automatic families give the verdicts of
+``auto_outputs.json`` (its two families killed at 60 s remain: not looked at).
 """
 from __future__ import annotations
 

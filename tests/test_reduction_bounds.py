@@ -44,6 +44,18 @@ def test_the_bound_fires_in_the_field_elimination():
     assert det == one and res == [spt.F(gens[0]) - 2 * spt.F(gens[1])]
 
 
+def test_the_reduction_of_a_fraction_has_its_own_bound(monkeypatch):
+    gens = sp.symbols("c0:3")
+    spt = SymbolicPoint(gens, 0, 2)
+    e = _dense(gens, 3) / (_dense(gens, 2) + 1)          # 20 / 10 terms
+    assert spt.fe(e) == spt.F(_dense(gens, 3)) / spt.F(_dense(gens, 2) + 1)
+    v = spt.ev(e)
+    assert len(v.n) * len(v.den_poly()) == 200 < MAX_QLAMBDA_TERM_PAIRS
+    monkeypatch.setattr(points, "MAX_QLAMBDA_REDUCTION_PAIRS", 199)
+    with pytest.raises(QLambdaSizeLimit, match="MAX_QLAMBDA_REDUCTION_PAIRS"):
+        SymbolicPoint(gens, 0, 2).fe(e)
+
+
 def test_a_case_over_the_bound_is_inconclusive_naming_it(acceptance_model, monkeypatch):
     monkeypatch.setattr(points, "MAX_QLAMBDA_TERM_PAIRS", 0)
     r = check(acceptance_model("rs95_example4_implicit"), OPT)

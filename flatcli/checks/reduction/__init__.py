@@ -30,10 +30,17 @@ of the flag) is built as an unevaluated, hash-consed expression DAG
 persistent memo per point (:class:`DagOracle`); sympy's canonical form is
 rebuilt only for what the report shows.  Deterministic bounds, each reported
 where it stops a case: ``MAX_CASES`` nodes per family, the DAG size limits
-``MAX_RESTRICTION_NODES`` / ``MAX_BRACKET_NODES``, and relations among the
+``MAX_RESTRICTION_NODES`` / ``MAX_BRACKET_NODES``, ``MAX_QLAMBDA_TERM_PAIRS`` and
+``MAX_QLAMBDA_REDUCTION_PAIRS`` on one operation on values with the unknowns symbolic (the
+pairs of terms it multiplies, counted before it runs: :mod:`.points`), and relations among the
 model's parameters are split on at the root only (the paper's cases, e.g.
 k1 = 0 for the 3D rigid body of §4.2); below the root, once every λ is fixed,
 the remaining conditions would only be parameter relations and are not searched.
+
+Where a model's sin/cos have arguments that are not integer combinations of coordinates (a
+rewritten model's sin(3·z4/2 − 1)), the family's symbolic points read them by their phase terms,
+each exp(i·t/6) an independent rational point of the unit circle, as the GF(p) evaluator does
+(:class:`~flatcli.checks.reduction.points.SymbolicPoint`).
 
 The symbolic points and the GF(p) λ-sample points are kept per family
 (:class:`~flatcli.checks.reduction.lam.PointStore`): a node's value depends on the node and the

@@ -18,26 +18,33 @@ from ...kernel.modular import PHASE_DENOMINATOR, cmul, cpow, phase_terms
 from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
 
 
-#: deterministic size bound on one operation on values with the unknowns symbolic (issue 20): the
+#: deterministic size bounds on one operation on values with the unknowns symbolic (issue 20): the
 #: pairs of terms an operation multiplies, counted before it runs -- |a|·|b| for a product a·b (and
-#: for lifting a sum's term to the common denominator), |a|^k for a power, |n|·|d| for the gcd that
-#: converts n / d to the field Q(unknowns), |n|^2 for factoring a denominator n.  The bundled models
-#: and the acceptance suite reach at most 930 (3D rigid body); the planar coupled rigid bodies'
-#: body-1 families without candidates (eight unknowns) reached 10^6 pairs in one product, which ran
-#: past the job's timeout.  A case that reaches it ends ``inconclusive`` with the bound named.
+#: for lifting a sum's term to the common denominator), |a|^k for a power, |n|^2 for factoring a
+#: denominator n, each at most MAX_QLAMBDA_TERM_PAIRS; |n|·|d| for the gcd that converts n / d to
+#: the field Q(unknowns) at most MAX_QLAMBDA_REDUCTION_PAIRS (sympy's heuristic gcd: 1.5 s at 5·10^6
+#: pairs in eight unknowns, where a product of 10^6 pairs of 100-bit rational coefficients ran past
+#: 20 s).  The bundled models and the acceptance suite reach at most 270 / 930 (3D rigid body); with
+#: ``--auto-candidates`` the 2D crane's flat family 1 365 / 105 840; the planar coupled rigid bodies'
+#: body-1 families (eight unknowns) reached 10^6 pairs in one product, which ran past the job's
+#: timeout.  A case that reaches a bound ends ``inconclusive`` with the bound named.
 MAX_QLAMBDA_TERM_PAIRS = 100_000
+MAX_QLAMBDA_REDUCTION_PAIRS = 8_000_000
 
 
 class QLambdaSizeLimit(Exception):
-    """An operation on Q(unknowns) values would exceed :data:`MAX_QLAMBDA_TERM_PAIRS`."""
+    """An operation on Q(unknowns) values would exceed :data:`MAX_QLAMBDA_TERM_PAIRS` (or, for the
+    reduction of a fraction, :data:`MAX_QLAMBDA_REDUCTION_PAIRS`)."""
 
 
-def check_term_pairs(pairs: int, what: str) -> None:
-    """Raise :class:`QLambdaSizeLimit` if an operation of ``pairs`` pairs of terms exceeds the bound."""
-    if pairs > MAX_QLAMBDA_TERM_PAIRS:
+def check_term_pairs(pairs: int, what: str, reduction: bool = False) -> None:
+    """Raise :class:`QLambdaSizeLimit` if an operation of ``pairs`` pairs of terms exceeds its bound."""
+    bound, name = ((MAX_QLAMBDA_REDUCTION_PAIRS, "MAX_QLAMBDA_REDUCTION_PAIRS") if reduction
+                   else (MAX_QLAMBDA_TERM_PAIRS, "MAX_QLAMBDA_TERM_PAIRS"))
+    if pairs > bound:
         raise QLambdaSizeLimit(f"{what} of polynomials in the unknowns would multiply {pairs} pairs of terms, more "
-                               f"than MAX_QLAMBDA_TERM_PAIRS = {MAX_QLAMBDA_TERM_PAIRS} (deterministic size limit "
-                               f"of the symbolic conditions, counted before the operation)")
+                               f"than {name} = {bound} (deterministic size limit of the symbolic conditions, "
+                               f"counted before the operation)")
 
 
 def field_term_pairs(x, y) -> int:
@@ -272,7 +279,7 @@ class SymbolicPoint:
         """The value of e in the field Q(unknowns)."""
         v = self.ev(e)
         d = v.den_poly()
-        check_term_pairs(len(v.n) * len(d), "the reduction of a fraction")
+        check_term_pairs(len(v.n) * len(d), "the reduction of a fraction", reduction=True)
         return self.F(v.n) / self.F(d)
 
     def ev(self, e):
