@@ -49,6 +49,28 @@ DAG walks of back-substituted solutions and ABSTRACT_MAX_OPS named on them), thi
 the same arguments, e280c66 and e280c66 + e10a5d8 at once (load 4.4-7.3 / 5.4-7.5): every row the
 same (84 of 85 found, chars 103 974 both); CPU seconds models/ 157.5 -> 132.9, acceptance 44.1 ->
 42.9.  results/parameterization.json is the after run.
+
+Session smith12 (issue 15 item 1: the parameterization's decisions by values,
+:mod:`flatcli.checks.param_values`: a dependence or a coefficient nonzero mod p at the oracle's first
+point decided there, a dependence asked again answered from a memo and charged to WORK_LIMIT as the
+first time, on_circle_zero from the unexpanded coefficients, kernel/ore_diff.diff for sympy.diff; per
+process, the display form of each expression and the parameterization of each system, output and
+order), c5d4a9c and c5d4a9c + ff1ecc0 (clean worktrees, one after the other):
+
+* this benchmark with the same arguments (load 2.5-2.6 before, 2.3-4.0 after): every row the same (84 of 85 found,
+  chars 103 974 both); CPU seconds models/ 128.2 -> 123.9, acceptance 32.4 -> 29.4.  Its jobs run
+  with --timeout, each in a forked child, so the per-process memos help only within a job;
+* in process (``flatcli.checks.run_check`` over the derived and Smith jobs of models/, one process,
+  load 1.9-2.6): the parameterization step 31.4 -> 22.4 CPU s (derived 18.7 -> 14.0, Smith 12.7 ->
+  8.3; the memos shared across jobs about 6 s of it, the decisions by values about 3 s); whole jobs
+  57.6 -> 49.2 CPU s.  Where the rest goes (cProfile): sympy.simplify for the displayed forms ~8 s,
+  sympy.factor/together in circle_reduced (the `where` values) ~5 s, the equations' derivatives
+  (ore_diff) ~2.5 s, dependences ~3 s (one radical decision of the dc motor's Smith output skips
+  2 560 points, 0.7 s); the oracle's substitution checks ~1 s.  Both displayed and `where` forms are
+  shown in the report, which must stay byte-identical, so they are still built by sympy.
+* JSON report of ``flatcli check models/ --test derived --test smith --format json --jobs 1`` identical
+  (benchmarks/compare_reports.py), PYTHONHASHSEED 0 and 1; golden report identical.
+results/parameterization.json is the after run.
 """
 from __future__ import annotations
 
