@@ -34,7 +34,8 @@ from ..kernel.modular import evaluate_mod
 from ..kernel.tower import NotExact, SingularPoint
 from .param_chain import depends_numerically
 
-MEMO_SIZE = 20000         # entries of the display memo before it is cleared (bounded memory)
+DISPLAY_MEMO_SIZE = 4096  # entries of the display memo before it is cleared (bounded memory in sweeps)
+FOUND_MEMO_SIZE = 256     # parameterizations kept (a few KB each) before the memo is cleared
 
 _DISPLAYED: Dict[sympy.Expr, sympy.Expr] = {}
 _FOUND: Dict[tuple, dict] = {}
@@ -43,7 +44,9 @@ _FOUND: Dict[tuple, dict] = {}
 def nonzero_at_first_point(e: sympy.Expr, oracle: GenericOracle) -> bool:
     """True when ``e`` has a nonzero exact value in GF(p) at the oracle's first point (then
     ``oracle.is_zero(e)`` is False: that point is regular and the generic rank is the maximum over
-    the points); False says nothing (zero there, a pole, a non-square radicand, no exact value)."""
+    the points); False says nothing (zero there, a pole, a non-square radicand, no exact value).
+    A value is a proof of non-vanishing; only zero answers are probabilistic (Schwartz 1980,
+    Zippel 1979: a nonzero rational function vanishes at a random point with small probability)."""
     try:
         return evaluate_mod(e, oracle.point(0)) != 0
     except (NotExact, SingularPoint, ZeroDivisionError):
@@ -116,7 +119,7 @@ def displayed(e: sympy.Expr, simplify: Callable[[sympy.Expr], sympy.Expr]) -> sy
     function of its argument: the report's display form)."""
     shown = _DISPLAYED.get(e)
     if shown is None:
-        if len(_DISPLAYED) >= MEMO_SIZE:
+        if len(_DISPLAYED) >= DISPLAY_MEMO_SIZE:
             _DISPLAYED.clear()
         shown = _DISPLAYED[e] = simplify(e)
     return shown
@@ -127,7 +130,7 @@ def remembered(key: tuple, compute: Callable[[], dict]) -> dict:
     key; a copy is returned (a step interrupted by its time budget raises and is not kept)."""
     found = _FOUND.get(key)
     if found is None:
-        if len(_FOUND) >= MEMO_SIZE:
+        if len(_FOUND) >= FOUND_MEMO_SIZE:
             _FOUND.clear()
         found = _FOUND[key] = compute()
     return copy.deepcopy(found)
