@@ -64,6 +64,7 @@ from .checks.options import CheckOptions
 from .checks.parameterization import PARAMETERIZATION_CUT
 from .model import TEST_NAMES, Model
 from .result import CheckResult, point_value
+from .schedule import longest_first, model_point_tasks, run_task
 
 Point = Tuple[Tuple[str, sympy.Rational], ...]
 BACKENDS = ("loky", "dask")
@@ -597,33 +598,6 @@ def _interruption(exc: BaseException, seen: Dict[str, object]) -> str:
     return f"batch aborted: {type(exc).__name__}: {exc}".splitlines()[0]
 
 
-#: relative cost of a job by test (the reduction's case trees are the long ones: the 3D rigid
-#: body's takes minutes), times the square of the model's size
-TEST_COST = {"reduction": 20, "smith": 5, "derived": 2, "ruled": 1}
-LONGEST_FIRST_WINDOW = 256
-
-
-def job_cost(job: Job) -> int:
-    """The estimated cost of a job: the test's weight times (1 + model size)², for scheduling."""
-    m = job.model
-    size = len(m.states) + len(m.inputs) if m.is_explicit else len(m.variables)
-    return TEST_COST.get(job.test, 1) * (1 + size) ** 2
-
-
-def longest_first(jobs: Iterable[Job], window: int = LONGEST_FIRST_WINDOW) -> Iterator[Job]:
-    """The jobs, each window of ``window`` of them reordered by decreasing :func:`job_cost` (ties
-    in their order): with several workers the long jobs start first, so that no single job is
-    left as the critical path at the end (issue 15).  Results are placed by job index, so the
-    report does not depend on the order; the window keeps the memory bounded on huge sweeps."""
-    buf: List[Job] = []
-    for job in jobs:
-        buf.append(job)
-        if len(buf) >= window:
-            yield from sorted(buf, key=lambda j: -job_cost(j))
-            buf = []
-    yield from sorted(buf, key=lambda j: -job_cost(j))
-
-
 def stream_jobs(jobs: Iterable[Job], options: CheckOptions, on_result: Callable[[Job, Dict], None],
                 n_jobs: int = 1, timeout: Optional[float] = None, *, memory_mb: Optional[int] = None,
                 backend: str = "loky", scheduler: Optional[str] = None, cache=None,
@@ -652,19 +626,27 @@ def stream_jobs(jobs: Iterable[Job], options: CheckOptions, on_result: Callable[
                 cache.put(job, options, r)
             on_result(job, r)
 
-    def pending() -> Iterator[Job]:
-        for job in jobs:
-            hit = cache.get(job, options) if cache is not None else None
-            if hit is not None:
-                done(job, hit, False)
-                continue
-            with lock:
-                inflight[job.index] = job
-            yield job
+    def pending() -> Iterator[List[Job]]:
+        for task in tasks:
+            todo = []
+            for job in task:
+                hit = cache.get(job, options) if cache is not None else None
+                if hit is not None:
+                    done(job, hit, False)
+                    continue
+                with lock:
+                    inflight[job.index] = job
+                todo.append(job)
+            if todo:
+                yield todo
 
     seen: Dict[str, object] = {}
-    if n_jobs > 1:
-        jobs = longest_first(jobs)
+    if n_jobs == 1:
+        tasks: Iterable[List[Job]] = ([job] for job in jobs)
+    elif limits.active:              # each job forks its own child: nothing is shared, keep them apart
+        tasks = ([job] for job in longest_first(jobs))
+    else:
+        tasks = model_point_tasks(jobs, n_jobs)
     try:
         with _sigterm_raises(seen):
             _dispatch(pending(), func, options, limits, n_jobs, backend, scheduler,
@@ -675,26 +657,29 @@ def stream_jobs(jobs: Iterable[Job], options: CheckOptions, on_result: Callable[
         raise BatchInterrupted(_interruption(exc, seen), []) from None
 
 
-def _dispatch(pending: Iterator[Job], func, options: CheckOptions, limits: Limits, n_jobs: int,
+def _dispatch(pending: Iterator[List[Job]], func, options: CheckOptions, limits: Limits, n_jobs: int,
               backend: str, scheduler: Optional[str], finished: Callable[[Dict], None], seen: Dict) -> None:
-    """Run the pending jobs in process or on the backend; ``finished`` gets each result."""
+    """Run the pending tasks (lists of jobs, :func:`run_task`) in process or on the backend;
+    ``finished`` gets each job's result."""
     # without joblib (a declared dependency, but e.g. a bare interpreter running the
     # checkout with ``python -m flatcli``) the loky backend degrades to in-process runs
     head = list(itertools.islice(pending, 2))
     if not head:
         return
-    if backend == "loky" and (n_jobs == 1 or len(head) <= 1 or not have_joblib()):
-        for job in itertools.chain(head, pending):
-            finished(func(job, options, limits))
+    if backend == "loky" and (n_jobs == 1 or (len(head) <= 1 and len(head[0]) <= 1) or not have_joblib()):
+        for task in itertools.chain(head, pending):
+            for job in task:
+                finished(func(job, options, limits))
         return
     pending = itertools.chain(head, pending)
     from joblib import delayed
     ctx, par, client = _parallel(backend, n_jobs, scheduler)
     with ctx, _watch_client(client, seen):
-        out = par(delayed(func)(job, options, limits) for job in pending)
+        out = par(delayed(run_task)(task, func, options, limits) for task in pending)
         try:
-            for r in out:
-                finished(r)
+            for rs in out:
+                for r in rs:
+                    finished(r)
         finally:
             out.close()          # on an interruption: joblib stops the workers and removes its folders
 

@@ -13,6 +13,7 @@ from click.testing import CliRunner
 import flatcli.cli as cli
 import flatcli.merge as merge
 import flatcli.runner as runner
+import flatcli.schedule as schedule
 from flatcli.checks.options import CheckOptions
 from flatcli.checks.reduction.merge import merge_families
 from flatcli.cli import main
@@ -575,13 +576,41 @@ def test_long_jobs_are_dispatched_first_within_a_window():
     places results by index, so it does not depend on the order)."""
     models = [load_model(str(DATA / "chain3.yaml")), load_model(str(PVTOL))]
     jobs = runner.build_jobs(models, ["derived", "reduction", "ruled"], {})
-    order = list(runner.longest_first(jobs))
+    order = list(schedule.longest_first(jobs))
     assert sorted(j.index for j in order) == [j.index for j in jobs]
     assert order[0].test == "reduction" and order[0].model.name == "reduction_pvtol"
-    costs = [runner.job_cost(j) for j in order]
+    costs = [schedule.job_cost(j) for j in order]
     assert costs == sorted(costs, reverse=True)
-    small = list(runner.longest_first(jobs, window=1))
+    small = list(schedule.longest_first(jobs, window=1))
     assert [j.index for j in small] == [j.index for j in jobs]
+
+
+def test_short_tests_of_one_model_point_are_one_task():
+    """Issue 15: with many model points, derived/ruled/smith/expect of one (model, point) run as one
+    task (one worker, shared per-process memos); reduction families stay apart; few model points
+    keep job-by-job tasks so that every worker is busy."""
+    models = [load_model(str(p)) for p in sorted(DATA.glob("chain*.yaml"))] + [load_model(str(PVTOL))]
+    jobs = runner.build_jobs(models, ["derived", "reduction", "ruled", "smith"], {})
+    tasks = list(schedule.model_point_tasks(jobs, n_jobs=1))
+    assert sorted(j.index for t in tasks for j in t) == [j.index for j in jobs]
+    for t in tasks:
+        if len(t) > 1:
+            assert len({j.entry for j in t}) == 1 and all(j.test != "reduction" for j in t)
+            assert [j.index for j in t] == sorted(j.index for j in t)
+        elif t[0].test != "reduction":
+            assert sum(j.entry == t[0].entry and j.test != "reduction" for j in jobs) == 1
+    assert any(len(t) > 1 for t in tasks)
+    few = list(schedule.model_point_tasks(jobs, n_jobs=len(jobs)))
+    assert all(len(t) == 1 for t in few)
+
+
+def test_bundled_tasks_give_the_same_report(tmp_path):
+    args = ["--test", "derived", "--test", "ruled", "--test", "smith", "--format", "json", "-q"]
+    files = sorted(DATA.glob("chain*.yaml")) + [PVTOL, DATA / "quadratic.yaml"]
+    one = run("check", *files, *args, "--jobs", "1", "-o", tmp_path / "1.json")
+    two = run("check", *files, *args, "--jobs", "2", "-o", tmp_path / "2.json")
+    assert one.exit_code == two.exit_code
+    assert report_of(tmp_path / "1.json")["models"] == report_of(tmp_path / "2.json")["models"]
 
 
 def test_merge_prefers_the_models_own_family_as_the_single_run_does():
