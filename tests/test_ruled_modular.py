@@ -78,3 +78,15 @@ def test_rewritten_pendulum_is_decided_over_gf_p(seed):
     assert res.evidence["exact_route"]            # why the exact route did not apply
     assert all(p["no_direction_over_closure"] for p in res.evidence["points"])
     assert res.assumptions["genericity"]["rule"].startswith("verdict confirmed at every regular random point")
+
+
+def test_both_routes_refused_is_inconclusive_naming_both():
+    """F with sin of a velocity and cos of a sum of coordinates: no exact point, and over GF(p) F is
+    not rational in the derivatives (Theorem 5 needs the λ-expansion): inconclusive, both reasons."""
+    from flatcli.model import Model, jet_symbol
+    x1, x2, x3 = sympy.symbols("x1 x2 x3")
+    eq = jet_symbol(x3, 1) - sympy.sin(jet_symbol(x1, 1)) * sympy.cos(x1 + x2 * x3) - jet_symbol(x2, 1) ** 2
+    model = Model(name="t", path="t.yaml", sha256="", kind="implicit", variables=(x1, x2, x3), implicit=(eq,))
+    res = ruled.check(model, OPTS)
+    assert res.verdict == "inconclusive"
+    assert "cannot be evaluated exactly" in res.reason and "over GF(p): F is not rational" in res.reason

@@ -87,8 +87,11 @@ def _bounded(deadline: float, what: str, model: Model, options: CheckOptions, or
             if problem.r != 1:
                 raise
             # no exact rational points (:mod:`.modular`): the same theorem at points over GF(p)
-            return run_before(deadline, what + " over GF(p)", decide_in_field, model, options, oracle,
-                              problem, extra, str(exc))
+            try:
+                return run_before(deadline, what + " over GF(p)", decide_in_field, model, options, oracle,
+                                  problem, extra, str(exc))
+            except Unsupported as field_exc:
+                raise Unsupported(f"{exc}; at points over GF(p): {field_exc}") from None
     except OutOfTime as exc:
         return CheckResult(TEST, "inconclusive", theorem, reason=f"{exc} of the ruled test",
                            evidence={**extra, "order": problem.r, "attempts": [{"method": what, "outcome": str(exc)}]},
