@@ -11,7 +11,7 @@ import itertools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Dict, List, Sequence, Tuple
+from typing import Callable, Dict, List, Sequence, Tuple
 
 import sympy
 
@@ -52,14 +52,23 @@ def first_order_form(variables, eqs, order):
     return tuple(newvars), feqs, dict(sorted(names.items()))
 
 
-def partial(expr: sympy.Expr, point: GenericPoint, keep: frozenset, memo: dict) -> sympy.Expr:
-    """``expr`` with every subexpression free of ``keep`` replaced by its exact value at ``point``."""
+def exact_rational(expr: sympy.Expr, point: GenericPoint, memo: dict) -> sympy.Rational:
+    """The exact rational value of ``expr`` at ``point`` as a sympy number."""
+    v = evaluate_exact(expr, point, memo)
+    return sympy.Rational(v.numerator, v.denominator)
+
+
+def partial(expr: sympy.Expr, point: GenericPoint, keep: frozenset, memo: dict,
+            value: Callable[[sympy.Expr, GenericPoint, dict], sympy.Expr] = exact_rational) -> sympy.Expr:
+    """``expr`` with every subexpression free of ``keep`` replaced by its ``value`` at ``point``
+    (exact over Q by default; :mod:`.modular` passes the value in GF(p)).  Exponents stay exponents."""
     if not (expr.free_symbols & keep):
-        v = evaluate_exact(expr, point, memo)
-        return sympy.Rational(v.numerator, v.denominator)
+        return value(expr, point, memo)
     if expr.is_Symbol:
         return expr
-    return expr.func(*[partial(a, point, keep, memo) for a in expr.args])
+    if expr.is_Pow:
+        return sympy.Pow(partial(expr.base, point, keep, memo, value), expr.exp)
+    return expr.func(*[partial(a, point, keep, memo, value) for a in expr.args])
 
 
 @dataclass

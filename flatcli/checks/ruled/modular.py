@@ -37,7 +37,7 @@ from ...result import CheckResult, canonical
 from ..common import genericity_block
 from ..options import CheckOptions
 from .common import MAX_TRIES, TEST, THEOREM_5, Skip, Unsupported, assumptions, needed_points
-from .manifold import ImplicitProblem, direction_symbol, lambda_symbol, split_by_lambda
+from .manifold import ImplicitProblem, direction_symbol, lambda_symbol, partial, split_by_lambda
 
 #: How this route uses its points (the genericity block's rule).
 MODULAR_RULE = ("verdict confirmed at every regular random point of {F = 0} over GF(p) (coordinates and "
@@ -59,15 +59,9 @@ class FieldPoint(GenericPoint):
         return super().value_mod(sym) if v is None else v
 
 
-def reduce_free_parts(expr: sympy.Expr, point: GenericPoint, keep: frozenset, memo: dict) -> sympy.Expr:
-    """``expr`` with every subexpression free of ``keep`` replaced by its GF(p) value at ``point``."""
-    if not (expr.free_symbols & keep):
-        return sympy.Integer(evaluate_mod(expr, point, memo))
-    if expr.is_Symbol:
-        return expr
-    if expr.is_Pow:          # the exponent stays an exponent (an integer one keeps F rational)
-        return sympy.Pow(reduce_free_parts(expr.base, point, keep, memo), expr.exp)
-    return expr.func(*[reduce_free_parts(a, point, keep, memo) for a in expr.args])
+def value_in_field(expr: sympy.Expr, point: GenericPoint, memo: dict) -> sympy.Integer:
+    """The GF(p) value of ``expr`` at ``point`` as a sympy integer (for :func:`.manifold.partial`)."""
+    return sympy.Integer(evaluate_mod(expr, point, memo))
 
 
 def field_roots(poly: sympy.Poly) -> List[int]:
@@ -135,7 +129,7 @@ class FieldSampler:
         memo: dict = {}
         numerators, denominators = [], []
         for e in self.problem.equations:
-            reduced = reduce_free_parts(e, gp, keep, memo)
+            reduced = partial(e, gp, keep, memo, value_in_field)
             if not reduced.is_rational_function(*self.velocities):
                 raise Unsupported("F is not rational in the derivatives")
             num, den = sympy.together(reduced).as_numer_denom()
