@@ -262,6 +262,7 @@ def test_uncontrollable_not_hyper_regular():
 def test_two_input_search_without_flat_output_is_inconclusive(monkeypatch):
     # no candidate is accepted: the test reports the order it searched, never flat
     monkeypatch.setattr(SS, "is_unimodular", lambda M, **k: (False, None))
+    monkeypatch.setattr(SV, "decide_on_values", lambda V, budget=None: None)    # the search's own report
     res = S.check(CAR, CheckOptions(smith_max_order=1))
     assert res.verdict == "inconclusive"
     assert "degree ≤ 1" in res.reason
@@ -285,6 +286,7 @@ def test_unimodularity_too_large_but_certified_is_flat_without_moving_frame(monk
 
 def test_unimodularity_too_large_and_uncertified_is_never_flat(monkeypatch):
     monkeypatch.setattr(SS, "is_unimodular", _too_large)
+    monkeypatch.setattr(SV, "decide_on_values", lambda V, budget=None: None)    # the search's own report
     for mod in (SS, SV):
         monkeypatch.setattr(mod, "certify_flat_output", lambda *a, **k: Certificate(False, None, "rejected by the test"))
     res = S.check(CAR, CheckOptions(smith_max_order=0))
@@ -388,6 +390,7 @@ def test_uncontrollable_decided_by_values_when_the_smith_form_is_out_of_budget(m
 def test_work_bound_reached_is_inconclusive_naming_it(monkeypatch):
     from flatcli.rewrite import rewrite_model
     monkeypatch.setattr(SV, "WORK_LIMIT", 2000)
+    monkeypatch.setattr(SV, "decide_on_values", lambda V, budget=None: None)    # the bound's own report
     res = S.check(rewrite_model(_core("core_brunovsky_2_2"), 0), OPTS)
     assert res.verdict == "inconclusive" and res.flat_output is None
     assert "symbolic work bound of 2000 operations" in res.reason
@@ -476,6 +479,7 @@ def test_spent_clock_stops_by_name_and_describes_p(monkeypatch):
 def test_work_bound_is_named_as_the_work_bound(monkeypatch):
     """The reason names the bound that fired (the work bound here), whatever the clock says."""
     monkeypatch.setattr(SV, "WORK_LIMIT", 10)
+    monkeypatch.setattr(SV, "decide_on_values", lambda V, budget=None: None)    # the bound's own report
     res = S.check(_core("core_chained_4"), OPTS)
     assert res.verdict == "inconclusive"
     assert "symbolic work bound of 10 operations" in res.reason and "deterministic bound" in res.reason

@@ -10,11 +10,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ...kernel.generic import PRIME, PointMatrix, rank_at
-from ...kernel.jets import ExplicitSystem
 from ...kernel.ore import ops as expr_ops
+from ...kernel.ore_values import input_jet_depth
 from ...kernel.series import NoSeries
 from ...kernel.series_ext import oracle_point_duals
-from ...model import split_jet
 from .forms import Form, JetForms, ONE, ZERO
 
 
@@ -168,18 +167,6 @@ def _x_apply(A, piv, j, f) -> sympy.Expr:
     return out
 
 
-def _jet_depth(system: ExplicitSystem, exprs: Sequence[sympy.Expr]) -> int:
-    """Highest input derivative order (above the input itself) among the symbols of ``exprs``."""
-    bases = {split_jet(u)[0]: split_jet(u)[1] for u in system.inputs}
-    depth = 0
-    for e in exprs:
-        for c in sympy.sympify(e).free_symbols:
-            b, k = split_jet(c)
-            if c not in system.states and b in bases:
-                depth = max(depth, k - bases[b])
-    return depth
-
-
 def point_gradients(F: JetForms, exprs: Sequence[sympy.Expr],
                     extra: Sequence[sympy.Symbol] = ()) -> List[Tuple[Dict[sympy.Symbol, int], List[list]]]:
     """Exact values and gradients in GF(p) of ``exprs`` at the oracle's regular points.
@@ -190,7 +177,7 @@ def point_gradients(F: JetForms, exprs: Sequence[sympy.Expr],
     series evaluator or no regular point is found.  ``extra``: coordinates that must get an index.
     """
     exprs = [sympy.sympify(e) for e in exprs]
-    depth = max(_jet_depth(F.system, exprs), _jet_depth(F.system, extra))
+    depth = max(input_jet_depth(F.system, exprs), input_jet_depth(F.system, extra))
     out = oracle_point_duals(F.system, F.oracle, exprs, depth)     # GF(p), or GF(p^L) for √3 (series_ext)
     if not out:
         raise NoSeries("no regular point")

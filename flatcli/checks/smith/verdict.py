@@ -28,6 +28,7 @@ from .integrals import INTEGRAND_SIZE_LIMIT
 from .single import THEOREM_VALUES, SingleInputForm, single_input_closedness
 from .search import SEARCH_SIZE_LIMIT, UNIMODULAR_SIZE_LIMIT, Found, moving_frame_check, search_unimodular
 from .variational import Variational, variational_system
+from .values import THEOREM_FROBENIUS, THEOREM_NOT_HYPER_REGULAR, decide_on_values
 
 
 TEST = "smith"
@@ -324,6 +325,37 @@ def _tangent_result(V: Variational, ranks: TangentRanks, options: CheckOptions) 
                        {"genericity": _genericity(V, options, ranks.points, ranks.skipped)})
 
 
+def _value_result(res: CheckResult, V: Variational, options: CheckOptions,
+                  ranks: Optional[TangentRanks]) -> CheckResult:
+    """An ``inconclusive`` symbolic result decided on values (:mod:`.values`): ``flat`` when W_0 = span ω
+    is integrable (Frobenius, Theorems 3-4), ``not_flat`` when the Smith form of P(F) is not (I, 0) at
+    every seeded point and no tangent ranks decided it; otherwise ``res`` unchanged."""
+    if V.budget is not None and V.budget.out_of_time():
+        return res
+    try:
+        dec = decide_on_values(V, V.budget)
+    except BudgetExhausted:
+        return res
+    if dec is None:
+        return res
+    hr = dec.hyper_regular
+    block = {"points": dec.points, "smith_degrees": dec.degrees, "series_order": dec.order,
+             "w0_integrable": dec.integrable}
+    evidence = {**res.evidence, "values": block}
+    assumptions = {**res.assumptions, "genericity": _genericity(V, options, dec.points, dec.skipped)}
+    if hr is False and ranks is None:
+        return CheckResult(TEST, "not_flat", THEOREM_NOT_HYPER_REGULAR,
+                           f"P(F) is not hyper-regular: its Smith form on exact GF(p) values has diagonal degrees "
+                           f"{dec.degrees[0]} at every one of {dec.points} seeded points (the symbolic "
+                           f"decomposition stopped: {res.reason})", None, evidence, assumptions)
+    if hr and dec.integrable and (ranks is None or ranks.controllable):
+        return CheckResult(TEST, "flat", THEOREM_FROBENIUS,
+                           f"hyper-regular, and W_0 = span ω is integrable (dω ≡ 0 mod ω) at {dec.points} seeded "
+                           f"points in GF(p): a flat output exists with M of degree 0, but it was not integrated "
+                           f"in closed form ({res.reason})", None, evidence, assumptions)
+    return replace(res, evidence=evidence)
+
+
 def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[TangentRanks],
                      closed_by_values: bool = False) -> CheckResult:
     """:func:`analyse` under the work budget; the value-based tangent ranks (explicit models)
@@ -339,6 +371,8 @@ def _analyse_bounded(V: Variational, options: CheckOptions, ranks: Optional[Tang
         res = _budget_result(exc, V, options, budget)
     if res.verdict == "inconclusive" and uncontrollable:
         return _tangent_result(V, ranks, options)
+    if res.verdict == "inconclusive" and not (V.m == 1 and ranks is not None):   # one input: Corollary 5
+        res = _value_result(res, V, options, ranks)
     if ranks is not None and res.verdict == "not_flat" and res.theorem == THEOREM_NOT_FLAT and ranks.controllable:
         return CheckResult(TEST, "error", "", "internal error: the Smith form of P(F) is not hyper-regular but the "
                            "tangent system is controllable at a random point", None, res.evidence, res.assumptions)

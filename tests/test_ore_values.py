@@ -1,0 +1,114 @@
+"""The Smith decomposition of P(F) on values (flatcli.kernel.ore_values, flatcli.checks.smith.values)."""
+import os
+import random
+import sys
+
+import pytest
+import sympy as sp
+
+from flatcli.checks.options import CheckOptions
+from flatcli.checks.smith import verdict as SV
+from flatcli.checks.smith.values import THEOREM_FROBENIUS, decide_on_values
+from flatcli.checks.smith.variational import variational_system
+from flatcli.kernel.generic import PRIME
+from flatcli.kernel.ore_smith import smith
+from flatcli.kernel.ore_values import ValueRing, integrable_at, omega_at_point
+from flatcli.loader import load_model
+from flatcli.model import Model
+from flatcli.rewrite import rewrite_model
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from invariance_cores import CORES  # noqa: E402
+
+MODELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
+x, y, th, u, phi = sp.symbols("x y theta u phi")
+
+
+def _random_ser(rng, R, T):
+    return [[rng.randrange(PRIME) for _ in range(R.N + 1)] for _ in range(T)]
+
+
+def _apply(R, a, f):
+    """(Σ a_k D^k) f for a series f: the operator acting on a function (values and gradients)."""
+    out = None
+    g = f
+    for k, c in enumerate(a):
+        t = R.mul(c, g)
+        out = t if out is None else R.add(out[:len(t)], t[:len(out)])
+        g = R.deriv(g)
+    return out
+
+
+def test_product_and_divisions_are_exact_on_values():
+    rng = random.Random(3)
+    R = ValueRing(3)
+    T = 12
+    a = [_random_ser(rng, R, T) for _ in range(3)]
+    b = [_random_ser(rng, R, T) for _ in range(2)]
+    f = _random_ser(rng, R, T)
+    ab = R.pmul(a, b)
+    lhs, rhs = _apply(R, ab, f), _apply(R, a, _apply(R, b, f))
+    n = min(len(lhs), len(rhs))
+    assert n > 0 and lhs[:n] == rhs[:n]                 # (ab) f = a (b f): eq. (21)
+    for left in (True, False):
+        q, r = R.divmod(a, b, left)
+        assert len(r) < len(b)
+        back = R.padd(R.pmul(b, q) if left else R.pmul(q, b), r)
+        assert len(back) == len(a)
+        for c1, c2 in zip(back, a):
+            n = min(len(c1), len(c2))
+            assert n > 0 and c1[:n] == c2[:n]
+
+
+def _variational(model):
+    return variational_system(SV.plain_model(model), CheckOptions().oracle())
+
+
+@pytest.mark.parametrize("name", ["mi_car_1_trailer", "mi_uncontrollable_3x2", "mi_pvtol", "mi_chained_4"])
+def test_hyper_regularity_on_values_agrees_with_the_symbolic_smith_form(name):
+    V = _variational(load_model(os.path.join(MODELS, name + ".yaml")))
+    dec = decide_on_values(V)
+    assert dec is not None and dec.points >= 2
+    assert dec.hyper_regular == smith(V.P).hyper_regular
+
+
+def test_w0_of_the_car_is_integrable_and_a_perturbed_form_is_not():
+    car = Model(name="car", path="", sha256="", kind="explicit", states=(x, y, th), inputs=(u, phi),
+                equations=(u * sp.cos(th), u * sp.sin(th), u * sp.tan(phi)))
+    V = _variational(car)
+    dec = decide_on_values(V)
+    assert dec.hyper_regular and dec.integrable is True
+    orc = CheckOptions().oracle()
+    P = [[list(e.coeffs) for e in row] for row in V.P.rows]
+    pw = omega_at_point(V.system, orc.point(0), V.variables, P, 6)
+    assert integrable_at(pw) is True
+    # add dθ ∧ du to dω_1 (jet coordinates: x, y, θ, u, φ, u', φ', ...): not ≡ 0 mod ω = span(dx, dy)
+    N = len(pw.omega[0])
+    unit = [[1 if i == k else 0 for i in range(N)] for k in range(N)]
+    pw.domega[0].append((unit[2], unit[3]))
+    assert integrable_at(pw) is False
+
+
+def test_rewritten_chain_is_flat_by_frobenius_when_the_symbolic_decomposition_swells():
+    model = rewrite_model(CORES["core_chained_6"](), 0, False, True)
+    res = SV.check(model, CheckOptions())
+    assert res.verdict == "flat" and res.theorem == THEOREM_FROBENIUS
+    assert res.evidence["values"]["w0_integrable"] is True
+    assert res.assumptions["genericity"]["points"] >= 2
+
+
+def test_work_bound_reached_then_flat_on_values_names_the_bound(monkeypatch):
+    monkeypatch.setattr(SV, "WORK_LIMIT", 10)
+    res = SV.check(CORES["core_chained_4"](), CheckOptions())
+    assert res.verdict == "flat" and res.theorem == THEOREM_FROBENIUS and res.flat_output is None
+    assert "work bound of 10" in res.reason and "not integrated" in res.reason
+
+
+def test_not_hyper_regular_on_values_without_tangent_ranks():
+    model = Model(name="unc", path="", sha256="", kind="explicit", states=(x, y), inputs=(u,),
+                  equations=(u, -y))
+    V = _variational(model)
+    dec = decide_on_values(V)
+    assert dec.hyper_regular is False and dec.integrable is None
+    res = SV._value_result(SV.CheckResult(SV.TEST, "inconclusive", "", "bound"), V, CheckOptions(), None)
+    assert res.verdict == "not_flat" and "Prop. 3" in res.theorem
