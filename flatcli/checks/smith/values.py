@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import List, Optional
 
+from ...kernel import deadline
 from ...kernel.generic import SingularPoint
 from ...kernel.ore_values import Exhausted, integrable_at, omega_at_point
 from ...kernel.series import NoSeries
@@ -63,7 +64,7 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
     oracle = V.F.oracle
     P = [[list(x.coeffs) for x in row] for row in V.P.rows]
     n = len(system.states)
-    orders = [n + 2, 2 * n + 3]
+    orders = [n + 2, (3 * n) // 2 + 3, 2 * n + 3]     # the series' truncation: longer only when needed
     out = ValueDecision(rows=len(P))
     idx = 0
     flags = []
@@ -76,6 +77,9 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
         for order in orders:
             if order < out.order:
                 continue
+            deadline.check()                # safe points of the job's and of the test's time budgets
+            if budget is not None:
+                budget.check_clock()
             try:
                 pw = omega_at_point(system, point, V.variables, P, order)
                 out.order = order

@@ -330,12 +330,11 @@ def _value_result(res: CheckResult, V: Variational, options: CheckOptions,
     """An ``inconclusive`` symbolic result decided on values (:mod:`.values`): ``flat`` when W_0 = span ω
     is integrable (Frobenius, Theorems 3-4), ``not_flat`` when the Smith form of P(F) is not (I, 0) at
     every seeded point and no tangent ranks decided it; otherwise ``res`` unchanged."""
-    if V.budget is not None and V.budget.out_of_time():
-        return res
-    try:
-        dec = decide_on_values(V, V.budget)
+    try:                # under the test's clock (checked between points): past it, ``res`` stands
+        with phase("the Smith decomposition of P(F) on values (Frobenius on W_0)"):
+            dec = decide_on_values(V, V.budget)
     except BudgetExhausted:
-        return res
+        return replace(res, evidence={**res.evidence, "values": "not decided: the time budget of the test was reached"})
     if dec is None:
         return res
     hr = dec.hyper_regular
