@@ -24,6 +24,7 @@ import sympy
 
 from ..kernel.generic import GenericOracle, SingularPoint
 from ..kernel.ore_cancel import cancel
+from .param_factor import factor
 from .param_solvers import circle_reduced, in_sine_cosine, shifted_trig_rules, tree_size
 
 PAIR_MAX_OPS = 400       # equations up to this size (tree nodes) are read as linear in (cos a, sin a)
@@ -98,18 +99,18 @@ def solve_angle_pair(first: Form, second: Form, oracle: GenericOracle):
         if oracle.is_zero(det):
             return None
         if oracle.is_zero(r1) and oracle.is_zero(r2):
-            return "condition", _gram_combination(first, second), sympy.factor(det)
+            return "condition", _gram_combination(first, second), factor(det)
         sn, cn = sympy.expand(q1 * r2 - q2 * r1), sympy.expand(p2 * r1 - p1 * r2)
         common = sympy.gcd(sympy.gcd(sn, cn), det)
-        sn, cn, det = (sympy.factor(cancel(t / common)) for t in (sn, cn, det))
-        rest = circle_reduced(sympy.factor(sn ** 2 + cn ** 2 - det ** 2), PAIR_MAX_OPS)
+        sn, cn, det = (factor(cancel(t / common)) for t in (sn, cn, det))
+        rest = circle_reduced(factor(sn ** 2 + cn ** 2 - det ** 2), PAIR_MAX_OPS)
         left = None if oracle.is_zero(rest) else rest
     except SingularPoint:
         return None
     if det.is_number:
         sign = sympy.sign(det)
         return "angle", sympy.atan2(sign * sn, sign * cn), left
-    return "angle", sympy.atan2(sympy.factor(sn * det), sympy.factor(cn * det)), left
+    return "angle", sympy.atan2(factor(sn * det), factor(cn * det)), left
 
 
 def _gram_combination(first: Form, second: Form) -> sympy.Expr:

@@ -15,6 +15,7 @@ import sympy
 from ..kernel.generic import GenericOracle, SingularPoint
 from ..kernel.ore_cancel import cancel
 from ..kernel.ore_diff import diff
+from . import param_factor
 
 
 def tree_size(e: sympy.Expr, limit: int = 1200) -> int:
@@ -70,7 +71,7 @@ def solve_through_tangent(eq: sympy.Expr, unknown: sympy.Symbol, two_argument: b
     T = sympy.Dummy("T")
     c = sympy.cos(unknown)
     e = sympy.together(eq.xreplace({sympy.tan(unknown): T, sympy.sin(unknown): T * c}))
-    num = sympy.factor(sympy.numer(e))
+    num = param_factor.factor(sympy.numer(e))
     factors = sympy.Mul.make_args(num)
     rest = sympy.Mul(*[f for f in factors if not (f == c or (f.is_Pow and f.base == c))])
     if unknown in rest.free_symbols or T not in rest.free_symbols:
@@ -108,7 +109,7 @@ def solve_through_tangent_reduced(eq: sympy.Expr, unknown: sympy.Symbol,
     odd = sum((k * (1 / (1 + T ** 2)) ** (d[0] // 2) for d, k in poly.terms() if d[0] % 2 == 1), sympy.Integer(0))
     for part, other in ((even, odd), (odd, even)):
         if other == 0 or cancel(other) == 0:
-            g = sympy.factor(sympy.numer(sympy.together(part)))
+            g = param_factor.factor(sympy.numer(sympy.together(part)))
             for factor in sorted({f.base if f.is_Pow else f for f in sympy.Mul.make_args(g)
                                   if T in f.free_symbols}, key=sympy.default_sort_key):
                 slope = diff(factor, T)
@@ -311,7 +312,7 @@ def circle_reduced(e: sympy.Expr, limit: int = CIRCLE_MAX_OPS) -> sympy.Expr:
         return e
     back = {S[a]: sympy.sin(a) for a in angles}
     back.update({C[a]: sympy.cos(a) for a in angles})
-    out = sympy.factor(cancel(parts[0] / parts[1])).xreplace(back)
+    out = param_factor.factor(cancel(parts[0] / parts[1])).xreplace(back)   # = sympy.factor, faster
     return out if tree_size(out, limit) < tree_size(e, limit) else e
 
 

@@ -52,6 +52,7 @@ from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
+from .param_factor import factor
 from .param_values import Decisions, decide_dependence, displayed, nonzero_at_first_point, remembered
 from .param_chain import FlagJets, back_substitute, check_chain, hold_known, shown_chain
 from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
@@ -184,7 +185,7 @@ def _compact(e: sympy.Expr) -> sympy.Expr:
     inner = {f: f.func(_compact(f.args[0])) for f in e.atoms(sympy.atan, sympy.sin, sympy.cos) if f.args[0].args}
     c = e.xreplace(inner) if inner else e
     if not (c.is_Add and all(isinstance(a, (sympy.atan, sympy.Symbol)) for a in c.args)):
-        c = sympy.factor(sympy.together(c))
+        c = factor(sympy.together(c))       # sympy.factor (checks/param_factor.py)
     return c if tree_size(c) < tree_size(e) else e
 
 
