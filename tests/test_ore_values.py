@@ -112,3 +112,17 @@ def test_not_hyper_regular_on_values_without_tangent_ranks():
     assert dec.hyper_regular is False and dec.integrable is None
     res = SV._value_result(SV.CheckResult(SV.TEST, "inconclusive", "", "bound"), V, CheckOptions(), None)
     assert res.verdict == "not_flat" and "Prop. 3" in res.theorem
+
+
+def test_implicit_models_on_values():
+    from flatcli.model import jet_symbol
+    z = sp.Symbol("z")
+
+    def implicit(name, variables, eqs):
+        return Model(name=name, path="", sha256="", kind="implicit", variables=tuple(variables), implicit=tuple(eqs))
+    car = implicit("car_implicit", (x, y, th), (jet_symbol(x, 1) * sp.sin(th) - jet_symbol(y, 1) * sp.cos(th),))
+    torsion = implicit("torsion", (x, y, z), (jet_symbol(x, 1) - y, jet_symbol(z, 1) + z))    # z' = -z
+    dec = decide_on_values(_variational(car))
+    assert dec.hyper_regular and dec.integrable is True
+    dec = decide_on_values(_variational(torsion))
+    assert dec.hyper_regular is False and dec.degrees[0] == [0, 1]

@@ -65,6 +65,7 @@ class ValueRing:
         return not any(a[0][1:]) and not any(any(c) for c in a[1:])
 
     def add(self, a: Ser, b: Ser, sign: int = 1) -> Ser:
+        """a + sign·b, term by term (exact to the shorter length)."""
         p = self.p
         return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
 
@@ -86,6 +87,7 @@ class ValueRing:
         return out
 
     def scal(self, c: int, a: Ser) -> Ser:
+        """c·a for an integer c."""
         p = self.p
         return [[c * x % p for x in d] for d in a]
 
@@ -126,18 +128,21 @@ class ValueRing:
         return [[k * x % p for x in a[k]] for k in range(1, len(a))]
 
     def deriv_k(self, a: Ser, k: int) -> Ser:
+        """D^k a (k exact terms fewer)."""
         for _ in range(k):
             a = self.deriv(a)
         return a
 
     # -- polynomials -------------------------------------------------------------------
     def trim(self, cs: Poly) -> Poly:
+        """The polynomial without its trailing coefficients that vanish at the point."""
         cs = list(cs)
         while cs and self.is_zero(cs[-1]):
             cs.pop()
         return cs
 
     def padd(self, a: Poly, b: Poly, sign: int = 1) -> Poly:
+        """a + sign·b for polynomials (trimmed)."""
         out = []
         for k in range(max(len(a), len(b))):
             if k >= len(b):
@@ -170,6 +175,7 @@ class ValueRing:
         return self.trim([x if x is not None else self.const(0, n) for x in out])
 
     def monomial(self, c: Ser, k: int) -> Poly:
+        """The monomial c·D^k."""
         return [self.const(0, len(c)) for _ in range(k)] + [c]
 
     def divmod(self, a: Poly, b: Poly, left: bool) -> Tuple[Poly, Poly]:
@@ -204,6 +210,7 @@ class ValueSmith:
 
     @property
     def hyper_regular(self) -> bool:
+        """Every diagonal entry of degree 0 (Lévine 2011, Prop. 3; the caller compares the rank with p)."""
         return all(d == 0 for d in self.degrees)
 
 

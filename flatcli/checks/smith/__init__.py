@@ -20,7 +20,12 @@ Pipeline (DESIGN §2.4):
 5. when found: μ = −M⁻¹𝔡(M) and a check of dω = μω and 𝔡(μ) = μ² (Theorem 4),
    then the independent certificate :func:`certify_flat_output`;  a claimed
    output that fails it is a bug (verdict ``error``), never ``flat``;
-6. nothing found ⇒ ``inconclusive`` with the order searched.
+6. nothing found ⇒ ``inconclusive`` with the order searched;
+7. an ``inconclusive`` (a size or work bound of the symbolic steps, or no M found) is then decided on
+   values where it can be (:mod:`.values`): the Smith decomposition of P(F) on truncated series of dual
+   numbers in GF(p) along generic trajectories (:mod:`flatcli.kernel.ore_values`, no symbolic
+   derivative): ``flat`` when W_0 = span ω is integrable at every seeded point (Frobenius: M of degree
+   0, no output shown), ``not_flat`` when its Smith form is not (I, 0) and no tangent ranks decided it.
 
 All zero / rank / pivot decisions are taken by the generic oracle.  Decided on values
 before any symbolic work: hyper-regularity of an explicit model (the tangent ranks,
@@ -33,7 +38,8 @@ bound reached is named in an ``inconclusive`` reason.
 Package layout: :mod:`.forms` (exterior algebra on the jet space), :mod:`.span` (1-forms
 over K, derived flag), :mod:`.integrals` (first integrals), :mod:`.operators` (operators
 with form coefficients), :mod:`.variational` (P(F)), :mod:`.display`, :mod:`.search`
-(unimodular M, moving frame), :mod:`.single` (one input, on values), :mod:`.verdict` (the
+(unimodular M, moving frame), :mod:`.single` (one input, on values), :mod:`.values` (P(F) on values),
+:mod:`.verdict` (the
 verdict; ``check`` is the entry point the runner calls through :func:`flatcli.checks.get_check`).
 """
 from __future__ import annotations
