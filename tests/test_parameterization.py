@@ -408,11 +408,13 @@ def test_crane_trolley_acceleration_is_regular_at_rest():
 
 
 def test_lagrangian_crane_with_double_angles_in_its_explicit_form():
-    # mech_crane_2d: the explicit form from its Lagrangian holds sin(2*th), cos(2*th); written in sin th, cos th
-    # before solving, the rope angle follows from a factor of its equation (atan2 of the load's acceleration)
+    # mech_crane_2d's explicit form from its Lagrangian, written with sin(2*th), cos(2*th) (trigsimp; the
+    # mechanics reader keeps sin th cos th since 2026-12-18); written in sin th, cos th before solving,
+    # the rope angle follows from a factor of its equation (atan2 of the load's acceleration)
     model = load_model(str(pathlib.Path(__file__).parent.parent / "models" / "mech_crane_2d.yaml"))
     oracle = GenericOracle()
     system = model_to_explicit(model, oracle)
+    system = dataclasses.replace(system, f=tuple(sp.trigsimp(e) for e in system.f))
     assert any(e.has(sp.sin(2 * sp.Symbol("th"))) or "sin(2*th)" in str(e) for e in system.f)
     start = time.process_time()
     p = P.parameterize(system, P.parse_outputs(model, ["R*cos(th)", "R*sin(th) + x"]), 4, oracle)
