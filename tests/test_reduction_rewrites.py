@@ -39,10 +39,22 @@ def test_rewritten_coupled_rigid_bodies_keep_the_papers_flat_output(acceptance_m
     assert leaf["conditions"] == ["l1 = mu*r2/(mu - r1 + 1)", "l2 = 0"] and leaf["certificate"]["ok"]
 
 
-def test_rewritten_outputs_with_no_solvable_coordinate_give_up_by_name(acceptance_model):
-    """seed 0: every coordinate of the outputs is inside a compound trigonometric argument, so the
-    restriction cannot solve them (no sympy search that does not end)."""
-    r = check(_rewritten(acceptance_model, 0), OPT)
-    assert r.verdict == "inconclusive"
-    root = next(iter(r.evidence["families"].values()))["cases"][0]
-    assert "cannot solve the output constraint" in root["reason"]
+def test_rewritten_outputs_inside_a_compound_angle_are_read_in_its_chart(acceptance_model):
+    """seed 0: every coordinate of the outputs is inside the compound angle th2 = 2 z3/3 - 3 z4 + 4 cos(z1/3)
+    - cos(2 z2); in the chart (th2, y) of checks/reduction/angles.py the paper's case (eq. 12) is found and
+    the flat output, mapped back to the model's coordinates, is certified there."""
+    from flatcli.checks.certificate import certify_flat_output
+    from flatcli.kernel.generic import GenericOracle
+    from flatcli.kernel.jets import model_to_explicit
+    import sympy as sp
+    model = _rewritten(acceptance_model, 0)
+    r = check(model, OPT)
+    assert r.verdict == "flat"
+    fam = next(iter(r.evidence["families"].values()))
+    assert sorted(fam["chart"]) == ["a1", "b2"]
+    leaf = next(lf for lf in leaves(fam["cases"][0]) if lf.get("verdict") == "flat")
+    assert leaf["conditions"] == ["l1 = mu*r2/(mu - r1 + 1)", "l2 = 0"] and leaf["certificate"]["ok"]
+    # the report's output is in the model's own variables z1..z4 and certified on the model's system
+    assert all(not ({str(s) for s in sp.sympify(y).free_symbols} & {"a1", "b2"}) for y in r.flat_output_exprs)
+    oracle = GenericOracle()
+    assert certify_flat_output(model_to_explicit(model, oracle), r.flat_output_exprs, oracle, 8).ok

@@ -14,6 +14,7 @@ from ...result import CheckResult, canonical, singular_set
 from ...kernel.deadline import phase
 from ..common import genericity
 from ..options import CheckOptions
+from .angles import family_chart, in_model_chart
 from .cases import MAX_CASES, Family
 from .collector import collector_paused
 from .conditions import Solver, nonzero_symbols, positive_symbols
@@ -142,23 +143,28 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     leaf_outputs: Dict = {}
     findings: List[str] = []
     names = _time_function_names(model, original.m - 1)
-    for cand in model.candidates:
-        base = prolong(original, cand.prolong)
+    for model_cand in model.candidates:
+        # a compound angle of the outputs becomes a coordinate (angles.py); None: the model's chart
+        chart, cand, fam_original = family_chart(model, model_cand, original, names, oracle)
+        base = prolong(fam_original, cand.prolong)
         unknowns = tuple(cand.unknowns) + tuple(p for p in solver_order_params
                                                  if any(f.has(p) for f in base.f) or
                                                  any(sympy.sympify(h).has(p) for h in cand.outputs))
         solver = Solver(unknowns, positive, nonzero, frozenset(cand.unknowns))
-        fam = Family(model, cand, base, original, names, unknowns, options, oracle, solver,
+        fam = Family(model, cand, base, fam_original, names, unknowns, options, oracle, solver,
                      points=PointStore(needs_phases(list(base.f) + list(cand.outputs))))
         with phase(f"family {cand.name}"), collector_paused(keep=(fam, oracle)):
             root = fam.explore({})
             fam.release()        # the caches go before the collector resumes (it would traverse them)
         entry, finding = _family_entry(cand, root, unknowns)
+        if chart:
+            entry["chart"] = chart.evidence()
         if finding:
             findings.append(f"{cand.name}: {finding}")
         families[cand.name] = entry
         flat_leaves += fam.flat_leaves
-        leaf_outputs.update(fam.leaf_outputs)
+        leaf_outputs.update({k: in_model_chart(chart, v, original, oracle, options) if chart else v
+                             for k, v in fam.leaf_outputs.items()})
     evidence = {"families": families, "time_functions": list(names)}
     assumptions = {"singular_set": singular_set(original.singular),
                    "genericity": genericity(oracle, options, REDUCTION_RULE),
@@ -173,9 +179,15 @@ def check(model: Model, options: CheckOptions) -> CheckResult:
     if generic_flat:
         best = generic_flat[0]
         conds = " and ".join(best["conditions"]) or "all values of the unknowns"
+        outputs = leaf_outputs[tuple(best["flat_output"])]
+        if outputs is None:         # found in a compound-angle chart, refused in the model's (angles.py)
+            return CheckResult("reduction", "inconclusive", THEOREM,
+                               f"family {best['family']} ({conds}): the flat output found in the chart of "
+                               f"evidence.families.{best['family']}.chart fails the certificate in the model's "
+                               f"coordinates", None, evidence, assumptions)
         return CheckResult.certified_flat(
             "reduction", THEOREM, f"family {best['family']} ({conds}): the restricted system is flat and (h, z) "
-            f"is a certified flat output", leaf_outputs[tuple(best["flat_output"])], original, evidence, assumptions)
+            f"is a certified flat output", outputs, original, evidence, assumptions)
     if flat_leaves:
         findings.append("flat only for special parameter values: " +
                         "; ".join(" and ".join(f["conditions"]) for f in flat_leaves))
