@@ -21,7 +21,7 @@ velocities of a second-order model) the derivatives L_f^j A replace the state's 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
@@ -144,20 +144,24 @@ def _trig_arguments(exprs: Sequence[sympy.Expr]) -> List[sympy.Expr]:
     return sorted(args, key=sympy.default_sort_key)
 
 
-def _choice(arg: sympy.Expr, states: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], angle: bool = True):
+def _is_trig(t) -> bool:
+    return isinstance(t, (sympy.sin, sympy.cos, sympy.tan))
+
+
+def _choice(arg: sympy.Expr, states: Sequence[sympy.Symbol], exprs: Sequence[sympy.Expr], angle: bool = True,
+            among: Optional[Sequence[sympy.Symbol]] = None):
     """The state to replace by ``arg``: one in which ``arg`` is affine with a rational coefficient. For an
     angle, the one least used in ``exprs`` outside the trigonometric functions, then inside other ones;
     for a base point (``angle`` False) the one in the fewest trigonometric arguments first (ties: the
-    states' order)."""
+    states' order); only states of ``among`` when given."""
     free = arg.free_symbols
     if not free <= set(states) or len(free) < 2:
         return None                          # parameters/λ inside, or a function of one state already
-    trig = lambda t: isinstance(t, (sympy.sin, sympy.cos, sympy.tan))       # noqa: E731
-    bare = [sympy.sympify(e).replace(trig, lambda t: sympy.Integer(0)) for e in exprs]
+    bare = [sympy.sympify(e).replace(_is_trig, lambda t: sympy.Integer(0)) for e in exprs]
     others = [a for a in _trig_arguments(exprs) if a != arg]
     best = None
     for k, s in enumerate(states):
-        c = sympy.diff(arg, s) if s in free else sympy.Integer(0)
+        c = sympy.diff(arg, s) if s in free and (among is None or s in among) else sympy.Integer(0)
         if not (c.is_Rational and c != 0):
             continue
         outside = sum(1 for e in bare if e.has(s))
@@ -176,11 +180,13 @@ def _fresh(taken: set, k: int, like: sympy.Symbol, stem: str = "a") -> sympy.Sym
 
 
 def compound_angle_chart(states: Sequence[sympy.Symbol], outputs: Sequence[sympy.Expr], unknowns: Sequence = (),
-                         taken: Sequence[str] = (), implicit: bool = False) -> Optional[AngleChart]:
+                         taken: Sequence[str] = (), implicit: bool = False,
+                         system_exprs: Optional[Callable] = None) -> Optional[AngleChart]:
     """The chart in which every trigonometric argument of ``outputs`` that combines several of ``states``
     (an explicit model's states, an implicit model's variables) is a coordinate, and so is the family's
-    base point (module docstring), or None when there is none (the textbook forms: nothing changes).
-    ``taken``: names the new coordinates must avoid (the model's symbols)."""
+    base point, and so is every angle of the system (``system_exprs(steps, time_functions)``: its
+    expressions in a chart) that holds a state solved from {h = Y} (module docstring); None when there
+    is none (the textbook forms: nothing changes). ``taken``: names the new coordinates must avoid."""
     names = {str(s) for s in states} | set(taken)
     for e in outputs:
         names |= {str(s) for s in sympy.sympify(e).free_symbols}
@@ -188,39 +194,49 @@ def compound_angle_chart(states: Sequence[sympy.Symbol], outputs: Sequence[sympy
     variables = tuple(str(s) for s in states)
     outs = [sympy.sympify(h) for h in outputs]
     steps: List[AngleStep] = []
+
+    def add(form: sympy.Expr, s: sympy.Symbol, c: sympy.Expr, stem: str, k: int) -> None:
+        new = _fresh(names, k, s, stem)
+        names.add(new.name)
+        inverse = sympy.expand((new - form.xreplace({s: sympy.Integer(0)})) / c)
+        steps.append(AngleStep(s, new, form, inverse))
+        outs[:] = [o.xreplace({s: inverse}) for o in outs]
+        states[:] = [new if q == s else q for q in states]
+
+    def time_functions() -> Tuple[str, ...]:
+        return variables + tuple(st.angle.name for st in steps) if implicit else ()
+
     while True:
-        found = None
-        for arg in _trig_arguments(outs):
-            choice = _choice(arg, states, outs)
-            if choice is not None:
-                found = (arg,) + choice
-                break
+        found = next(((arg,) + ch for arg in _trig_arguments(outs)
+                      for ch in [_choice(arg, states, outs)] if ch is not None), None)
         if found is None:
             break
-        arg, s, c = found
-        a = _fresh(names, len(steps) + 1, s)
-        names.add(a.name)
-        inverse = sympy.expand((a - arg.xreplace({s: sympy.Integer(0)})) / c)
-        steps.append(AngleStep(s, a, arg, inverse))
-        outs = [o.xreplace({s: inverse}) for o in outs]
-        states = [a if q == s else q for q in states]
+        add(found[0], found[1], found[2], "a", len(steps) + 1)
     # the family's base point: an output's part free of the unknowns that combines several states
     # (y = 3 z4/2 - 2 cos(z1/3)) becomes a coordinate too, so the outputs read as in the textbook chart
-    for k, o in enumerate(outs):
+    for k, o in enumerate(list(outs)):
         base = sympy.expand(o.xreplace({u: sympy.Integer(0) for u in unknowns}))
         choice = _choice(base, states, outs, angle=False) if not base.has(*(st.angle for st in steps)) else None
-        if choice is None:
-            continue
-        s, c = choice
-        b = _fresh(names, k + 1, s, "b")
-        names.add(b.name)
-        inverse = sympy.expand((b - base.xreplace({s: sympy.Integer(0)})) / c)
-        steps.append(AngleStep(s, b, base, inverse))
-        outs = [q.xreplace({s: inverse}) for q in outs]
-        states = [b if q == s else q for q in states]
-    if not steps:
-        return None
-    return AngleChart(tuple(steps), variables + tuple(st.angle.name for st in steps) if implicit else ())
+        if choice is not None:
+            add(base, choice[0], choice[1], "b", k + 1)
+    # an angle of the system that holds a state solved from {h = Y} (th1 = 2 x^2 - 3 z4/2) would put λ
+    # inside a sine after the restriction: it becomes a coordinate in place of a state the outputs lack
+    for k in range(len(states) if system_exprs is not None else 0):
+        solved = _solved(outs, states)
+        exprs = system_exprs(tuple(steps), time_functions())
+        spare = [q for q in states if not any(o.has(q) for o in outs)]
+        found = next(((arg,) + ch for arg in _trig_arguments(exprs) if arg.free_symbols & solved
+                      for ch in [_choice(arg, states, exprs, among=spare)] if ch is not None), None)
+        if found is None:
+            break
+        add(found[0], found[1], found[2], "c", k + 1)
+    return AngleChart(tuple(steps), time_functions()) if steps else None
+
+
+def _solved(outs: Sequence[sympy.Expr], states: Sequence[sympy.Symbol]) -> set:
+    """The states of the outputs outside their trigonometric functions (those {h = Y} is solved for)."""
+    bare = [o.replace(_is_trig, lambda t: sympy.Integer(0)) for o in outs]
+    return {q for q in states if any(b.has(q) for b in bare)}
 
 
 def chart_candidate(chart: AngleChart, cand):
@@ -243,8 +259,13 @@ def family_chart(model: Model, cand, original: ExplicitSystem, taken: Sequence[s
     model's states by :meth:`AngleChart.system`; an implicit model's variables before its explicit form,
     which then solves the equations in the new chart (a pivot constant there may not be in the model's)."""
     from ...kernel.jets import ConversionError, model_to_explicit
-    states = original.states if model.is_explicit else model.variables
-    chart = compound_angle_chart(states, cand.outputs, cand.unknowns, taken, implicit=not model.is_explicit)
+    if model.is_explicit:
+        states = original.states
+        exprs = lambda steps, tf: AngleChart(steps).system(original).f               # noqa: E731
+    else:
+        states = model.variables
+        exprs = lambda steps, tf: AngleChart(steps, tf).implicit_model(model).implicit  # noqa: E731
+    chart = compound_angle_chart(states, cand.outputs, cand.unknowns, taken, not model.is_explicit, exprs)
     if chart is None:
         return None, cand, original
     if model.is_explicit:
