@@ -68,6 +68,7 @@ class Differ:
         self._free: Dict[int, Tuple[sympy.Basic, frozenset]] = {}
         self._d: Dict[Tuple[sympy.Basic, sympy.Symbol], sympy.Expr] = {}
         self._nodes: Dict[tuple, sympy.Basic] = {}
+        self._lie: Dict[tuple, tuple] = {}       # per field: (the field, id(node) -> (node, X(node)), jet images)
 
     # -- unevaluated, hash-consed construction ------------------------------------
     #
@@ -220,6 +221,73 @@ class Differ:
         else:
             out = sympy.diff(e, s)
         self._d[key] = out
+        return out
+
+    def lie(self, e, field: Sequence[sympy.Expr], coords: Sequence[sympy.Symbol], time_functions: Sequence[str]):
+        """X(e) for the field X = ``field`` over (t, *coords), built in one pass over the DAG of e
+        (forward mode: the derivation δ with δt = X^t, δY^(k) = X^t Y^(k+1) for the jets of the free
+        functions of time, δc = X^c), memoized per field.  The same element of the field of
+        expressions as ``X^t·time_derivative(e) + Σ_c X^c·diff(e, c)`` (Leibniz and chain rules on
+        the same atoms), with one derivative node per node of e instead of one per node and
+        coordinate."""
+        key = (tuple(map(id, field)), tuple(coords), tuple(time_functions))
+        hit = self._lie.get(key)
+        if hit is None:
+            hit = self._lie[key] = (tuple(field), {}, {})
+        _field, memo, delta = hit
+        x0 = field[0]
+        syms = {c: xc for c, xc in zip(coords, field[1:]) if xc != 0}
+        if x0 != 0:
+            syms[TIME] = x0
+            for s in self.free(sympy.sympify(e)):
+                base, k = split_jet(s)
+                if base in time_functions and s not in syms:
+                    syms[s] = delta.get(s) or delta.setdefault(
+                        s, self.mul([x0, jet_symbol(sympy.Symbol(base, **s.assumptions0), k + 1)]))
+        keys = frozenset(syms)
+        return self._lie_go(sympy.sympify(e), syms, keys, memo)
+
+    def _lie_go(self, e, syms, keys, memo):
+        if not (self.free(e) & keys):
+            return sympy.Integer(0)
+        hit = memo.get(id(e))
+        if hit is not None:
+            return hit[1]
+        deadline.check()            # a safe point of the job's time budget (every new derivative)
+        go = self._lie_go
+        if e.is_Symbol:
+            out = syms[e]
+        elif e.is_Add:
+            out = self.add([go(a, syms, keys, memo) for a in e.args])
+        elif e.is_Mul:
+            args = e.args
+            terms = []
+            for i, a in enumerate(args):
+                da = go(a, syms, keys, memo)
+                if da is not _ZERO and (not da.is_Number or da != 0):
+                    terms.append(self.mul(args[:i] + (da,) + args[i + 1:]))
+            out = self.add(terms)
+        elif e.is_Pow:
+            b, x = e.args
+            if not (self.free(x) & keys):
+                out = self.mul([x, self.pow(b, x - 1), go(b, syms, keys, memo)])
+            else:
+                out = self.mul([e, self.add([self.mul([go(x, syms, keys, memo), sympy.log(b)]),
+                                           self.mul([x, go(b, syms, keys, memo), self.inv(b)])])])
+        elif isinstance(e, sympy.sin):
+            out = self.mul([sympy.cos(e.args[0]), go(e.args[0], syms, keys, memo)])
+        elif isinstance(e, sympy.cos):
+            out = self.mul([-1, sympy.sin(e.args[0]), go(e.args[0], syms, keys, memo)])
+        elif isinstance(e, sympy.tan):
+            out = self.mul([self.add([1, self.pow(e, 2)]), go(e.args[0], syms, keys, memo)])
+        elif isinstance(e, sympy.exp):
+            out = self.mul([e, go(e.args[0], syms, keys, memo)])
+        elif isinstance(e, sympy.log) and len(e.args) == 1:
+            out = self.mul([go(e.args[0], syms, keys, memo), self.inv(e.args[0])])
+        else:
+            out = self.add([self.mul([syms[s], self._diff(e, s)]) for s in sorted(self.free(e) & keys,
+                                                                                 key=lambda q: q.name)])
+        memo[id(e)] = (e, out)
         return out
 
     def time_derivative(self, e, time_functions: Sequence[str]):

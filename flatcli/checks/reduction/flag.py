@@ -158,6 +158,18 @@ def _bracket(D: Differ, coords, tf, X, Y):
                  for xc, yc in zip(X, Y))
 
 
+def _bracket_lie(D: Differ, coords, tf, X, Y):
+    """[X, Y] as :func:`_bracket`, with X(Y^c) by :meth:`Differ.lie` (one pass over Y^c's DAG for the
+    field X, not one per coordinate): the same vector field, a smaller DAG, for the involutivity
+    brackets [W_i, W_k] (i < k) of Theorem 9, which are only evaluated at points.  Y(X^c) stays
+    coordinate-wise: with the large W_k's components injected at the leaves of W_i's DAG, its
+    values at points with the unknowns symbolic cost more than the partial derivatives do
+    (measured on the 3D rigid body: brackets and GF(p) samples 35.5 -> 24.6 CPU s, the Q(λ) spans
+    30 -> 36 s with both terms by ``lie``, 46 s)."""
+    return tuple(D.add([D.lie(yc, X, coords, tf), D.mul([-1, _apply(D, coords, tf, Y, xc)])])
+                 for xc, yc in zip(X, Y))
+
+
 class BracketSizeLimit(Exception):
     """A bracket of the derived flag exceeds ``MAX_BRACKET_NODES``."""
 
@@ -203,7 +215,7 @@ def theorem9_flag(R: Restriction, oracle: GenericOracle, unknowns,
         for i in range(k):
             C = cache.brackets.get((i, k))
             if C is None:
-                C = _bracket(D, coords, tf, Ws[i], Wk)
+                C = _bracket_lie(D, coords, tf, Ws[i], Wk)
                 cache.brackets[(i, k)] = C
             if oracle.rank(rows + [list(C[1:])]) > k + 1:
                 bad.append(C)

@@ -58,6 +58,14 @@ class PointStore:
         return hit
 
 
+#: the values of λ of a first reconstruction (and 3 more to check it), doubled while it fails: the
+#: reconstructed N/D and so the gcd and its roots do not depend on it (unique when deg N + deg D is
+#: small enough for the points, MCA Thm 5.16; a wrong fit fails the 3 checks but with probability
+#: about deg/p each).  3D rigid body: every reconstruction has deg N + deg D <= 9, 16 values were
+#: always used, 8 suffice in most calls (11 values instead of 19)
+FIRST_LAMBDA_VALUES = 8
+
+
 def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
                coordinate_points: int = 2, store: Optional[PointStore] = None) -> Optional[list]:
     """The gcd (mod p) of the numerators of the entries of fn, as rational functions of the
@@ -76,7 +84,7 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
         xs: List[int] = []
         cols: Optional[List[List[int]]] = None
         x = 0
-        need = 16
+        need = FIRST_LAMBDA_VALUES
         while True:
             while len(xs) < need + 3:
                 want = need + 3 - len(xs)
