@@ -65,3 +65,15 @@ def test_zz_factor_linear_split():
     p = Poly(sympy.expand(-4 * (x * y + 1) * (y ** 2 + z) ** 2 * (x * z - y)), x, y, z)
     rep = p.rep.to_list()
     assert zz_factor(rep, 2, ZZ) == dmp_zz_factor(rep, 2, ZZ)
+
+
+def test_simplify_within_linear_splitting_is_simplify():
+    from flatcli.checks.param_factor import linear_splitting
+    th = sympy.Symbol("th")
+    for e in [(x * y - y) / (x ** 2 - 1) + sympy.sin(th) ** 2 * x + sympy.cos(th) ** 2 * x,
+              (x * sympy.sin(th) + y * sympy.cos(th)) ** 2 / (a * x + b * y) - sympy.sqrt(x ** 2 + 2 * x * y + y ** 2)]:
+        with linear_splitting():
+            inside = sympy.simplify(e)
+        assert sympy.srepr(inside) == sympy.srepr(sympy.simplify(e))
+    from sympy.polys import factortools
+    assert factortools.dmp_zz_factor is not zz_factor

@@ -16,10 +16,15 @@ Irreducible factors over Z are unique up to sign; sympy normalizes each to a pos
 coefficient (lex order of its generators) and the content to the sign that makes the product
 equal the polynomial, and sorts them (``_sort_factors``): :func:`factor` normalizes and sorts the
 same way, so it returns exactly ``sympy.factor(e)`` — the same expression, not only an equal one
-(tests/test_param_factor.py compares them on the parameterization's inputs and random ones).
+(tests/test_param_factor.py compares them on random inputs).  Inside :func:`linear_splitting`,
+sympy's own factorizations (those of ``sympy.simplify`` for the displayed text) go through
+:func:`zz_factor` as well.  Wang's algorithm draws its evaluation points from sympy's randomly
+seeded generator, so its time varies from run to run (once minutes on a fraction that
+:func:`zz_factor` splits in milliseconds); its result does not.
 """
 from __future__ import annotations
 
+import contextlib
 from collections import defaultdict
 
 import sympy
@@ -30,6 +35,7 @@ from sympy.polys.densebasic import (dmp_convert, dmp_degree_list, dmp_exclude, d
                                     dmp_ground_LC, dmp_include, dmp_swap, dmp_terms_gcd, dmp_zero_p)
 from sympy.polys.densetools import dmp_clear_denoms, dmp_ground_primitive
 from sympy.polys.euclidtools import dmp_primitive
+from sympy.polys import factortools
 from sympy.polys.factortools import dmp_zz_factor, dup_zz_factor
 from sympy.polys.polyerrors import DomainError, PolificationFailed
 from sympy.polys.polytools import _poly_from_expr, _factors_product
@@ -173,3 +179,16 @@ def _split_linear(g, i: int, u: int, K):
         result.append((p, k))
     return result
 
+
+@contextlib.contextmanager
+def linear_splitting():
+    """Within the block, sympy's ``factortools.dmp_zz_factor`` (through which every factorization over
+    Z and Q goes: ``factor``, ``factor_list``, the ``factor`` steps of ``trigsimp``) is
+    :func:`zz_factor`, which returns the same content and factors; restored on exit.  For
+    ``sympy.simplify`` of the report's display forms (:func:`flatcli.checks.parameterization._simplified`)."""
+    saved = factortools.dmp_zz_factor
+    factortools.dmp_zz_factor = zz_factor
+    try:
+        yield
+    finally:
+        factortools.dmp_zz_factor = saved

@@ -52,7 +52,7 @@ from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
-from .param_factor import factor
+from .param_factor import factor, linear_splitting
 from .param_values import Decisions, decide_dependence, displayed, nonzero_at_first_point, remembered
 from .param_chain import FlagJets, back_substitute, check_chain, hold_known, shown_chain
 from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
@@ -259,7 +259,8 @@ def _simplified(e: sympy.Expr) -> sympy.Expr:
     if tree_size(e, 2000) > 2000 or sympy.count_ops(e) > DISPLAY_MAX_OPS:
         return e
     try:
-        s = sympy.simplify(e)
+        with linear_splitting():    # sympy's factorizations, faster, the same result (checks/param_factor.py)
+            s = sympy.simplify(e)
     except Exception:  # display only
         return e
     return s if sympy.count_ops(s) <= sympy.count_ops(e) else e
