@@ -126,3 +126,15 @@ def test_implicit_models_on_values():
     assert dec.hyper_regular and dec.integrable is True
     dec = decide_on_values(_variational(torsion))
     assert dec.hyper_regular is False and dec.degrees[0] == [0, 1]
+
+
+def test_another_decomposition_makes_w0_integrable_after_a_change_of_coordinates():
+    # rewritten kinematic car: no pair of coordinates is a flat output; the default decomposition's W_0 is
+    # not integrable, the one leaving two other columns free is (Frobenius: flat, M of degree 0)
+    model = rewrite_model(load_model(os.path.join(MODELS, "mi_kinematic_car.yaml")), 0, True, True)
+    V = _variational(model)
+    dec = decide_on_values(V)
+    assert dec.hyper_regular and dec.integrable is True and dec.preference is not None
+    assert 1 <= dec.preferences_tried <= 16
+    res = SV.check(model, CheckOptions())
+    assert res.verdict == "flat" and res.theorem == THEOREM_FROBENIUS and "free" in res.reason

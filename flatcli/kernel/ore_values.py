@@ -46,6 +46,7 @@ class ValueRing:
     def __init__(self, N: int):
         self.N = N
         self.p = PRIME
+        self.work = 0           # dual-number products so far (a deterministic measure of the cost)
 
     # -- coefficients ------------------------------------------------------------------
     def const(self, v: int, length: int) -> Ser:
@@ -72,6 +73,7 @@ class ValueRing:
     def mul(self, a: Ser, b: Ser) -> Ser:
         """The Cauchy product of the series, products of dual numbers (exact to the shorter length)."""
         p, T = self.p, min(len(a), len(b))
+        self.work += T * (T + 1) // 2
         out = []
         for k in range(T):
             v = 0
@@ -330,6 +332,7 @@ class PointOmega:
     omega: List[List[int]]
     domega: List[List[Tuple[List[int], List[int]]]]
     degrees: List[int]
+    work: int = 0                       # the ring's dual-number products (deterministic cost)
 
 
 def input_jet_depth(system, exprs: Sequence[sympy.Expr]) -> int:
@@ -345,10 +348,11 @@ def input_jet_depth(system, exprs: Sequence[sympy.Expr]) -> int:
 
 
 def omega_at_point(system, point, variables: Sequence[sympy.Symbol], P: List[List[List[sympy.Expr]]],
-                   order: int) -> PointOmega:
+                   order: int, column_preference: Optional[Sequence[int]] = None) -> PointOmega:
     """The value-based Smith reduction of P(F) (entries given by their symbolic coefficient lists) at
     ``point`` with series of ``order`` + 1 terms, and ω = Q̃₀ dz, dω there (Lévine 2011, eq. (22)-(25)).
-    Raises NoSeries / Exhausted (truncation too short) / SingularPoint."""
+    ``column_preference`` as in :func:`value_smith` (another decomposition: another basis ω of the same
+    module).  Raises NoSeries / Exhausted (truncation too short) / SingularPoint."""
     flat = [c for row in P for e in row for c in e]
     depth = order + input_jet_depth(system, flat)
     ev = SeriesEval(system, point, order, depth)
@@ -364,9 +368,9 @@ def omega_at_point(system, point, variables: Sequence[sympy.Symbol], P: List[Lis
 
     A = [[R.trim([ser(c) for c in e]) for e in row] for row in P]
     p, q = len(A), len(A[0])
-    red = value_smith(R, A)
+    red = value_smith(R, A, column_preference)
     if red.rank < p or not red.hyper_regular:
-        return PointOmega([], [], red.degrees)
+        return PointOmega([], [], red.degrees, R.work)
     Q = inverse_rows(R, red.right, q, list(range(p, q)), ev.T)
     # d(z_j^(k)): the gradient of D^k z_j = k!·(dual part of the t^k coefficient of z_j's series)
     zs = []
@@ -392,7 +396,7 @@ def omega_at_point(system, point, variables: Sequence[sympy.Symbol], P: List[Lis
                     terms.append((list(c[0][1:]), dz))
         omega.append(w)
         domega.append(terms)
-    return PointOmega(omega, domega, red.degrees)
+    return PointOmega(omega, domega, red.degrees, R.work)
 
 
 def _kernel(rows: List[List[int]], N: int) -> Tuple[int, List[List[int]]]:

@@ -15,7 +15,8 @@ nothing here), at the oracle's seeded points:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional
+import itertools
+from typing import List, Optional, Sequence
 
 from ...kernel import deadline
 from ...kernel.generic import SingularPoint
@@ -45,6 +46,8 @@ class ValueDecision:
     integrable: Optional[bool] = None
     order: int = 0                  # the truncation of the series that sufficed
     rows: int = 0                   # the rows of P(F)
+    preference: Optional[List[int]] = None      # the columns left free when not the default decomposition
+    preferences_tried: int = 0
 
     @property
     def hyper_regular(self) -> Optional[bool]:
@@ -53,11 +56,53 @@ class ValueDecision:
         return flags.pop() if len(flags) == 1 else None
 
 
+MAX_PREFERENCES = 16     # column preferences (m free columns) tried after the default one (deterministic bound)
+
+
+PREFERENCE_WORK = 6      # ... within this many times the work (dual-number products) of the default one
+
+
+def _preference(q: int, free: Sequence[int]) -> List[int]:
+    """The column preference that pivots on the other columns first (later ones first, as the default)
+    and leaves the columns ``free`` for last: another decomposition, another basis ω."""
+    rest = [j for j in range(q) if j not in free]
+    pref = [0] * q
+    for r, j in enumerate(reversed(rest)):
+        pref[j] = r
+    for r, j in enumerate(free):
+        pref[j] = q + r
+    return pref
+
+
+def _one_point(V: Variational, P, point, orders, out: ValueDecision, pref, budget):
+    """ω at one point with the shortest truncation that suffices (None: singular point); NoSeries raised."""
+    for order in orders:
+        if order < out.order:
+            continue
+        deadline.check()                # safe points of the job's and of the test's time budgets
+        if budget is not None:
+            budget.check_clock()
+        try:
+            pw = omega_at_point(V.system, point, V.variables, P, order, pref)
+            out.order = order
+            return pw
+        except Exhausted:
+            continue
+        except (SingularPoint, ZeroDivisionError):
+            return None
+    return None
+
+
 def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
     """The value-based decomposition at the oracle's seeded points (None outside the series
-    evaluator or when no point is regular).  ``budget``: its clock is checked between points.  A
-    point where P(F) is hyper-regular and W_0 is not integrable ends the search (neither verdict
-    can follow: the points left would only confirm it)."""
+    evaluator or when no point is regular).  ``budget``: its clock is checked between points.
+
+    Hyper-regularity is decided with the default column preference of the Smith algorithm.  When
+    W_0 is not integrable there, the decompositions that leave other m columns free (another basis
+    ω = N ω' of the same free module, N unimodular: Lévine 2011, Theorems 3-4 hold for any of them)
+    are tried at the first regular point, at most ``MAX_PREFERENCES`` of them and within
+    ``PREFERENCE_WORK`` times the work of the default one; one that makes W_0 integrable there is
+    confirmed at the other points."""
     system = V.system
     if model_degree(list(system.f)) != 1:          # GF(p) only (the ring has no GF(p^L) layout)
         return None
@@ -66,40 +111,68 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
     n = len(system.states)
     orders = [n + 2, (3 * n) // 2 + 3, 2 * n + 3]     # the series' truncation: longer only when needed
     out = ValueDecision(rows=len(P))
+    regular = []            # (index, ω) of the regular points
     idx = 0
     flags = []
-    while out.points < oracle.points and idx < oracle.max_tries:
-        if budget is not None:
-            budget.check_clock()
-        point = oracle.point(idx)
+    while len(regular) < oracle.points and idx < oracle.max_tries:
+        try:
+            pw = _one_point(V, P, oracle.point(idx), orders, out, None, budget)
+        except NoSeries:
+            return None
         idx += 1
-        pw = None
-        for order in orders:
-            if order < out.order:
-                continue
-            deadline.check()                # safe points of the job's and of the test's time budgets
-            if budget is not None:
-                budget.check_clock()
-            try:
-                pw = omega_at_point(system, point, V.variables, P, order)
-                out.order = order
-                break
-            except Exhausted:
-                continue
-            except (SingularPoint, ZeroDivisionError):
-                break
-            except NoSeries:
-                return None
         if pw is None:
             out.skipped += 1
             continue
-        out.points += 1
+        regular.append((idx - 1, pw))
         out.degrees.append(list(pw.degrees))
         flags.append(integrable_at(pw) if pw.omega else None)
-        if flags[-1] is False:          # hyper-regular, W_0 not integrable: nothing to decide at other points
+        if flags[-1] is False:          # hyper-regular, W_0 not integrable: try other decompositions
             break
-    if not out.points:
+    if not regular:
         return None
-    if out.hyper_regular:
-        out.integrable = True if all(f is True for f in flags) else False if False in flags else None
+    out.points = len(regular)
+    if not out.hyper_regular:
+        return out
+    if all(f is True for f in flags):
+        out.integrable = True
+        return out
+    out.integrable = False if False in flags else None
+    if out.integrable is False:
+        try:
+            _other_preferences(V, P, orders, out, regular[0], budget)
+        except NoSeries:
+            pass
     return out
+
+
+def _other_preferences(V: Variational, P, orders, out: ValueDecision, first, budget) -> None:
+    """The bounded search of a column preference whose ω spans an integrable W_0 (see
+    :func:`decide_on_values`); sets ``out.integrable``, ``out.preference`` when one is found."""
+    oracle = V.F.oracle
+    q = len(P[0])
+    limit = PREFERENCE_WORK * max(first[1].work, 1)
+    spent = 0
+    for tried, free in enumerate(itertools.combinations(range(q), V.m)):
+        if tried >= MAX_PREFERENCES or spent > limit:
+            out.preferences_tried = tried
+            return
+        pref = _preference(q, free)
+        pw = _one_point(V, P, oracle.point(first[0]), orders, out, pref, budget)
+        spent += pw.work if pw is not None else 0
+        if pw is None or not pw.omega or integrable_at(pw) is not True:
+            continue
+        confirmed, idx, points = True, first[0] + 1, 1
+        while points < oracle.points and idx < oracle.max_tries:
+            other = _one_point(V, P, oracle.point(idx), orders, out, pref, budget)
+            idx += 1
+            if other is None:
+                continue
+            points += 1
+            if not other.omega or integrable_at(other) is not True:
+                confirmed = False
+                break
+        if confirmed:
+            out.integrable, out.preference, out.preferences_tried = True, list(free), tried + 1
+            out.points = points
+            return
+    out.preferences_tried = min(MAX_PREFERENCES, tried + 1) if q else 0
