@@ -121,11 +121,12 @@ def marker(tmp_path):
 
 
 def timed(function, *args, limit=TIME_LIMIT, **kwargs):
-    """Call ``function``; return the ModelError it raises, checking the time limit."""
-    start = time.perf_counter()
+    """Call ``function``; return the ModelError it raises, checking the time limit (CPU time of this
+    process: what a hostile input could blow up, independent of the machine's load)."""
+    start = time.process_time()
     with pytest.raises(ModelError) as info:
         function(*args, **kwargs)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     assert elapsed < limit, f"took {elapsed:.2f} s"
     return info.value
 
@@ -307,7 +308,7 @@ _PIECES = st.sampled_from(["x", "y", "u", "'", "''", "(", ")", "[", "]", "+", "-
 @given(pieces=st.lists(_PIECES, max_size=30), derivatives=st.booleans())
 def test_fuzz_expressions_raise_only_model_errors(pieces, derivatives):
     text = "".join(pieces)
-    start = time.perf_counter()
+    start = time.process_time()
     try:
         result = parse_expression(text, SYMBOLS, Location("m.yaml", 1, 1),
                                   allow_derivatives=derivatives, bases={"x", "y"})
@@ -315,7 +316,7 @@ def test_fuzz_expressions_raise_only_model_errors(pieces, derivatives):
         assert_located(error, "m.yaml")
     else:
         assert isinstance(result, sympy.Basic)
-    assert time.perf_counter() - start < TIME_LIMIT
+    assert time.process_time() - start < TIME_LIMIT
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -332,12 +333,12 @@ def test_fuzz_files_raise_only_model_errors(data):
         path = os.path.join(folder, "m.yaml")
         with open(path, "wb") as handle:
             handle.write(data)
-        start = time.perf_counter()
+        start = time.process_time()
         try:
             load_model(path)
         except ModelError as error:
             assert_located(error, path)
-        assert time.perf_counter() - start < TIME_LIMIT
+        assert time.process_time() - start < TIME_LIMIT
 
 
 @pytest.mark.parametrize("key", ["\n", "a\rb", "x\ty", "\x00"])
