@@ -156,6 +156,29 @@ their body-1 families ``inconclusive`` naming the first bound at a product of 13
 CPU s each (was: both killed at the job's timeout, inside a product of 969 000 pairs of 100-bit
 rational coefficients in eight unknowns); mech_crane_2d's automatic families give the verdicts of
 ``auto_outputs.json`` (its two families killed at 60 s remain: not looked at).
+
+Issue 15 item 1, 2026-12-18, sixth session (seed 0; 1-minute load 5-10 from other sessions, so CPU
+seconds are noisy by +-10 %).  Theorem 9's involutivity brackets [W_i, W_k] take W_i(W_k^c) by
+forward mode (:meth:`~flatcli.kernel.restrict.Differ.lie`: one pass over the DAG per field instead of
+one partial derivative per coordinate; W_k(W_i^c) stays coordinate-wise: with the large W_k injected
+at the leaves of W_i's DAG, its Q(λ) values cost more), and the λ samples reconstruct from 8 values
+first (``FIRST_LAMBDA_VALUES``; every reconstruction of the rigid body has deg N + deg D <= 9).  3D
+rigid body in process (probe of the components, cumulative CPU s): brackets and GF(p) ranks
+20.0 -> 12.3, λ samples 15.5 -> 10.7, Q(λ) spans 30 -> 31 (unchanged), total 75 -> 62 (before at load
+3, after at load 5-8); CLI ``--jobs 1`` alternated at load 7-10: before 78.8, 93.1 CPU s, after 82.2,
+84.0: the gain is within the noise there; the 20 s target is not reached.  The reports are identical
+(compare_reports: rigid body, crane, PVTOL, car with two trailers, rs95_*, l11_pendulum).  Measured
+against: both bracket terms by ``lie`` (spans 30 -> 46 s), W_k = [X, W_(k-1)] by ``lie`` (spans -> 49 s;
+it also changes the fields' DAGs that the flat leaves integrate), building both forms (brackets
+27.7 s).  A cost: where the flag goes on past level k, the coordinate-wise partials of W_k are
+built anyway for W_(k+1) and shared by the brackets, so ``lie`` adds nodes: the car with two trailers
+rewritten (seed 1, state map) 1.7 -> 2.4 s in its flag (same report).  What is left is the Q(λ)
+evaluation of the spans (about half the time): each point adds about one dimension to the span
+(the 3-unknown pre-check: 9 dimensions at 11 points, 0.5 s each), so fewer points cannot give the same
+span, and the GF(p)-first decisions of the earlier sessions still need the exact solver's input.
+This benchmark at 14fed56, load 10.7: every model 1.5-2x its CPU seconds in
+``benchmarks/results/reduction.json`` (untouched ones too: l11_pendulum 0.081 -> 0.161), the rigid
+body 71.99 (1.45x), the same cases and verdicts; the results file is not rewritten at that load.
 """
 from __future__ import annotations
 
