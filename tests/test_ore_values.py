@@ -135,6 +135,6 @@ def test_another_decomposition_makes_w0_integrable_after_a_change_of_coordinates
     V = _variational(model)
     dec = decide_on_values(V)
     assert dec.hyper_regular and dec.integrable is True and dec.preference is not None
-    assert 1 <= dec.preferences_tried <= 16
+    assert 1 <= dec.preferences_tried <= 8
     res = SV.check(model, CheckOptions())
     assert res.verdict == "flat" and res.theorem == THEOREM_FROBENIUS and "free" in res.reason

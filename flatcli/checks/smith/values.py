@@ -56,10 +56,10 @@ class ValueDecision:
         return flags.pop() if len(flags) == 1 else None
 
 
-MAX_PREFERENCES = 16     # column preferences (m free columns) tried after the default one (deterministic bound)
+MAX_PREFERENCES = 8      # column preferences (m free columns) tried after the default one (deterministic bound)
 
 
-PREFERENCE_WORK = 6      # ... within this many times the work (dual-number products) of the default one
+PREFERENCE_WORK = 3      # ... within this many times the work (dual-number products) of the default one
 
 
 def _preference(q: int, free: Sequence[int]) -> List[int]:
@@ -153,7 +153,7 @@ def _other_preferences(V: Variational, P, orders, out: ValueDecision, first, bud
     limit = PREFERENCE_WORK * max(first[1].work, 1)
     spent = 0
     for tried, free in enumerate(itertools.combinations(range(q), V.m)):
-        if tried >= MAX_PREFERENCES or spent > limit:
+        if tried >= MAX_PREFERENCES or spent + first[1].work > limit:     # the next one would pass the bound
             out.preferences_tried = tried
             return
         pref = _preference(q, free)
