@@ -48,6 +48,7 @@ class ValueDecision:
     rows: int = 0                   # the rows of P(F)
     preference: Optional[List[int]] = None      # the columns left free when not the default decomposition
     preferences_tried: int = 0
+    preferences_skipped: Optional[str] = None   # why the other decompositions were not tried
 
     @property
     def hyper_regular(self) -> Optional[bool]:
@@ -60,6 +61,9 @@ MAX_PREFERENCES = 8      # column preferences (m free columns) tried after the d
 
 
 PREFERENCE_WORK = 3      # ... within this many times the work (dual-number products) of the default one
+MAX_PREFERENCE_STATES = 8    # ... and only for systems of at most this many states: the rewritten models the
+                             # search is for have 3-8; on the 10-12-state cranes and rigid body of models/ it
+                             # found nothing and cost 7 of the first command's CPU seconds (deterministic bound)
 
 
 def _preference(q: int, free: Sequence[int]) -> List[int]:
@@ -100,7 +104,8 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
     Hyper-regularity is decided with the default column preference of the Smith algorithm.  When
     W_0 is not integrable there, the decompositions that leave other m columns free (another basis
     ω = N ω' of the same free module, N unimodular: Lévine 2011, Theorems 3-4 hold for any of them)
-    are tried at the first regular point, at most ``MAX_PREFERENCES`` of them and within
+    are tried at the first regular point (systems of at most ``MAX_PREFERENCE_STATES`` states), at
+    most ``MAX_PREFERENCES`` of them and within
     ``PREFERENCE_WORK`` times the work of the default one; one that makes W_0 integrable there is
     confirmed at the other points."""
     system = V.system
@@ -137,7 +142,9 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
         out.integrable = True
         return out
     out.integrable = False if False in flags else None
-    if out.integrable is False:
+    if out.integrable is False and n > MAX_PREFERENCE_STATES:
+        out.preferences_skipped = f"more than MAX_PREFERENCE_STATES = {MAX_PREFERENCE_STATES} states"
+    elif out.integrable is False:
         try:
             _other_preferences(V, P, orders, out, regular[0], budget)
         except NoSeries:

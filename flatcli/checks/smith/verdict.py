@@ -350,6 +350,8 @@ def _value_result(res: CheckResult, V: Variational, options: CheckOptions,
              "w0_integrable": dec.integrable, "column_preferences_tried": dec.preferences_tried}
     if dec.preference is not None:
         block["free_columns"] = [V.variables[j].name for j in dec.preference]
+    if dec.preferences_skipped:
+        block["column_preferences_skipped"] = dec.preferences_skipped
     evidence = {**res.evidence, "values": block}
     assumptions = {**res.assumptions, "genericity": _genericity(V, options, dec.points, dec.skipped)}
     if hr is False and ranks is None:
