@@ -20,6 +20,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 import sympy
 
+from flatcli.kernel.seeds import seed_sympy
 from flatcli.mechanics import read_mechanics
 from flatcli.model import (TEST_NAMES, VERDICTS, Candidate, Expect, Location, Model,
                            ModelError, Parameter)
@@ -581,6 +582,7 @@ def load_model(path: str) -> Model:
         ``path:line:col`` location.
     """
     path = os.fspath(path)
+    seed_sympy(0)          # a Lagrangian's factorizations (mechanics): the same time whatever was loaded before
     data, text = read_source(path)
     node = compose(path, text)
     if node is None:
