@@ -63,6 +63,8 @@ def test_chart_is_a_change_of_coordinates_of_the_vector_field():
     inv[v2] = (a1 + sp.sin(x1) * v1) * sp.Rational(2, 3)
     assert sp.simplify(rhs_new[a1] - lie(lie(A)).xreplace(inv)) == 0
     assert rhs_new[a] == a1 and rhs_new[v1] == u1
+    # back to the model's states: a_1 is the derivative of A along the flow
+    assert sp.expand(chart.to_model(a1) - lie(A)) == 0 and sp.expand(chart.to_model(a) - A) == 0
 
 
 def test_textbook_families_get_no_chart():

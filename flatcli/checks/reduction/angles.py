@@ -20,7 +20,7 @@ velocities of a second-order model) the derivatives L_f^j A replace the state's 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy
@@ -45,12 +45,16 @@ class AngleChart:
     """A chain of :class:`AngleStep` (each in the chart of the one before)."""
     steps: Tuple[AngleStep, ...]
     time_functions: Tuple[str, ...] = ()      # the variables of an implicit model (jets: x', x'', …)
+    #: an explicit model's chain coordinates a_j = L_f^j A (each in the chart before its step), filled by
+    #: :meth:`system`, for :meth:`to_model`
+    chains: Dict[sympy.Symbol, sympy.Expr] = field(default_factory=dict, compare=False)
 
     def system(self, system: ExplicitSystem) -> ExplicitSystem:
         """``system`` in the new chart (:func:`chain_chart`)."""
         states, f = system.states, system.f
         for st in self.steps:
-            states, f = chain_chart(states, f, st)
+            states, f, chain = chain_chart(states, f, st)
+            self.chains.update(chain)
         return ExplicitSystem(states, system.inputs, f, system.singular, system.origin)
 
     def to_chart(self, e: sympy.Expr) -> sympy.Expr:
@@ -65,7 +69,9 @@ class AngleChart:
         a^(k) of an implicit model's variable ↦ the k-th total derivative of A)."""
         e = sympy.sympify(e)
         for st in reversed(self.steps):
-            e = e.xreplace(_jets_of(st.angle, st.form, e, self.time_functions))
+            back = _jets_of(st.angle, st.form, e, self.time_functions)
+            back.update({a: form for a, form in self.chains.items() if a.name.startswith(st.angle.name + "_")})
+            e = e.xreplace(back)
         return e
 
     def implicit_model(self, model: Model) -> Model:
@@ -104,7 +110,7 @@ def _lie(e: sympy.Expr, rhs: Dict[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
 
 
 def chain_chart(states, f, st: AngleStep):
-    """The states and right-hand sides with x_k ↦ a = A and, along x_k's chain of integrators
+    """The states, right-hand sides and {a_j: L_f^j A} with x_k ↦ a = A and, along x_k's chain of integrators
     (ẋ_k = x_k', ẋ_k' = x_k'', … while the rate is a state: the velocities of a second-order model),
     x_k^(j) ↦ a^(j) = L_f^j A, each affine in x_k^(j) with the coefficient c of x_k in A (checked; the
     chain stops where it is not). The rates are reduced by ``cancel`` (trigonometric functions as
@@ -133,7 +139,7 @@ def chain_chart(states, f, st: AngleStep):
             e = sympy.cancel(e.xreplace(inverse))
         out_states.append(new[chain.index(s)] if s in chain else s)
         out_f.append(e)
-    return tuple(out_states), tuple(out_f)
+    return tuple(out_states), tuple(out_f), dict(zip(new[1:], forms[1:]))
 
 
 def _trig_arguments(exprs: Sequence[sympy.Expr]) -> List[sympy.Expr]:
