@@ -2,6 +2,7 @@
 is a compound expression of several states gets a chart in which it is a coordinate, and so is the
 family's base point; textbook families get none (their reports do not change)."""
 import glob
+import pathlib
 
 import sympy as sp
 
@@ -10,6 +11,8 @@ from flatcli.kernel.dag_oracle import DagOracle
 from flatcli.kernel.jets import ExplicitSystem, model_to_explicit
 from flatcli.loader import load_model
 from flatcli.model import jet_symbol
+
+MODELS = pathlib.Path(__file__).parent.parent / "models"
 
 
 def _rewritten(acceptance_model, seed):
@@ -67,10 +70,19 @@ def test_chart_is_a_change_of_coordinates_of_the_vector_field():
     assert sp.expand(chart.to_model(a1) - lie(A)) == 0 and sp.expand(chart.to_model(a) - A) == 0
 
 
+def _no_chart(model, oracle):
+    system = model_to_explicit(model, oracle)
+    for c in model.candidates:
+        assert family_chart(model, c, system, (), oracle)[0] is None, (model.name, c.name)
+
+
 def test_textbook_families_get_no_chart():
     oracle = DagOracle(seed=0, points=3)
-    for path in sorted(glob.glob("models/reduction_*.yaml")) + ["../shared/acceptance/rs95_coupled_rigid_bodies.yaml"]:
-        model = load_model(path)
-        system = model_to_explicit(model, oracle)
-        for c in model.candidates:
-            assert family_chart(model, c, system, (), oracle)[0] is None, (path, c.name)
+    models = [load_model(p) for p in sorted(glob.glob(str(MODELS / "reduction_*.yaml")))]
+    assert len(models) >= 4
+    for model in models:
+        _no_chart(model, oracle)
+
+
+def test_the_papers_coupled_rigid_bodies_get_no_chart(acceptance_model):
+    _no_chart(acceptance_model("rs95_coupled_rigid_bodies"), DagOracle(seed=0, points=3))
