@@ -325,14 +325,6 @@ def _tangent_result(V: Variational, ranks: TangentRanks, options: CheckOptions) 
                        {"genericity": _genericity(V, options, ranks.points, ranks.skipped)})
 
 
-def _free_columns(V: Variational, dec) -> str:
-    """The decomposition used, when not the default one (for the reason)."""
-    if dec.preference is None:
-        return ""
-    names = ", ".join(V.variables[j].name for j in dec.preference)
-    return f" (the decomposition leaving the columns of {names} free)"
-
-
 def _value_result(res: CheckResult, V: Variational, options: CheckOptions,
                   ranks: Optional[TangentRanks]) -> CheckResult:
     """An ``inconclusive`` symbolic result decided on values (:mod:`.values`): ``flat`` when W_0 = span ω
@@ -348,8 +340,10 @@ def _value_result(res: CheckResult, V: Variational, options: CheckOptions,
     hr = dec.hyper_regular
     block = {"points": dec.points, "smith_degrees": dec.degrees, "series_order": dec.order,
              "w0_integrable": dec.integrable, "column_preferences_tried": dec.preferences_tried}
+    free = ""
     if dec.preference is not None:
         block["free_columns"] = [V.variables[j].name for j in dec.preference]
+        free = f" (the decomposition leaving the columns of {', '.join(block['free_columns'])} free)"
     if dec.preferences_skipped:
         block["column_preferences_skipped"] = dec.preferences_skipped
     evidence = {**res.evidence, "values": block}
@@ -362,7 +356,7 @@ def _value_result(res: CheckResult, V: Variational, options: CheckOptions,
     if hr and dec.integrable and (ranks is None or ranks.controllable):
         return CheckResult(TEST, "flat", THEOREM_FROBENIUS,
                            f"hyper-regular, and W_0 = span ω is integrable (dω ≡ 0 mod ω) at {dec.points} seeded "
-                           f"points in GF(p){_free_columns(V, dec)}: a flat output exists with M of degree 0, but it "
+                           f"points in GF(p){free}: a flat output exists with M of degree 0, but it "
                            f"was not integrated in closed form ({res.reason})", None, evidence, assumptions)
     return replace(res, evidence=evidence)
 
