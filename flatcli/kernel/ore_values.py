@@ -347,37 +347,60 @@ def input_jet_depth(system, exprs: Sequence[sympy.Expr]) -> int:
     return depth
 
 
+class PointSeries:
+    """P(F) on series at one point and truncation (what :func:`omega_at_point` evaluates before the
+    reduction; independent of the column preference, so the decompositions tried at the same point
+    share it): ``A`` the entries of P(F), :meth:`variables` the series of the variables (on demand)."""
+
+    def __init__(self, system, point, variables: Sequence[sympy.Symbol], P: List[List[List[sympy.Expr]]],
+                 order: int):
+        flat = [c for row in P for e in row for c in e]
+        depth = order + input_jet_depth(system, flat)
+        self.ev = ev = SeriesEval(system, point, order, depth)
+        self.N, self.T = ev.N, ev.T
+        self.env = ev.trajectory()
+        self.memo: Dict = {}
+        self._variables = list(variables)
+        self._zs: Optional[List[Ser]] = None
+        self.A: List[List[Poly]] = [[ValueRing(ev.N).trim([self.ser(c) for c in e]) for e in row] for row in P]
+
+    def ser(self, e) -> Ser:
+        """The series of an expression of the jet space along the trajectory."""
+        e = sympy.sympify(e)
+        if e == 0:
+            return ValueRing(self.N).const(0, self.T)
+        return self.ev.evaluate(e, self.env, self.memo)
+
+    def variables(self) -> List[Ser]:
+        """The series of the variables z_j (their t^k coefficient's dual part: the gradient of D^k z_j / k!)."""
+        if self._zs is None:
+            ev, env = self.ev, self.env
+            self._zs = [env[z] if z in env else ev.input_series(z) if ev.is_input_jet(z) else self.ser(z)
+                        for z in self._variables]
+        return self._zs
+
+
 def omega_at_point(system, point, variables: Sequence[sympy.Symbol], P: List[List[List[sympy.Expr]]],
-                   order: int, column_preference: Optional[Sequence[int]] = None) -> PointOmega:
+                   order: int, column_preference: Optional[Sequence[int]] = None,
+                   series: Optional[PointSeries] = None) -> PointOmega:
     """The value-based Smith reduction of P(F) (entries given by their symbolic coefficient lists) at
     ``point`` with series of ``order`` + 1 terms, and ω = Q̃₀ dz, dω there (Lévine 2011, eq. (22)-(25)).
     ``column_preference`` as in :func:`value_smith` (another decomposition: another basis ω of the same
-    module).  Raises NoSeries / Exhausted (truncation too short) / SingularPoint."""
-    flat = [c for row in P for e in row for c in e]
-    depth = order + input_jet_depth(system, flat)
-    ev = SeriesEval(system, point, order, depth)
-    R = ValueRing(ev.N)
-    env = ev.trajectory()
-    memo: Dict = {}
-
-    def ser(e):
-        e = sympy.sympify(e)
-        if e == 0:
-            return R.const(0, ev.T)
-        return ev.evaluate(e, env, memo)
-
-    A = [[R.trim([ser(c) for c in e]) for e in row] for row in P]
+    module); ``series``: the :class:`PointSeries` of the same arguments when already evaluated.
+    Raises NoSeries / Exhausted (truncation too short) / SingularPoint."""
+    if series is None:
+        series = PointSeries(system, point, variables, P, order)
+    R = ValueRing(series.N)
+    A = series.A
     p, q = len(A), len(A[0])
     red = value_smith(R, A, column_preference)
     if red.rank < p or not red.hyper_regular:
         return PointOmega([], [], red.degrees, R.work)
-    Q = inverse_rows(R, red.right, q, list(range(p, q)), ev.T)
+    Q = inverse_rows(R, red.right, q, list(range(p, q)), series.T)
     # d(z_j^(k)): the gradient of D^k z_j = k!·(dual part of the t^k coefficient of z_j's series)
-    zs = []
-    for z in variables:
-        zs.append(env[z] if z in env else ev.input_series(z) if ev.is_input_jet(z) else ser(z))
+    zs = series.variables()
     fact = [1]
-    for k in range(1, ev.T):
+    for k in range(1, series.T):
         fact.append(fact[-1] * k % PRIME)
     omega, domega = [], []
     for row in Q:

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import itertools
-from typing import List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence
 
 from ...kernel import deadline
 from ...kernel.generic import SingularPoint
-from ...kernel.ore_values import Exhausted, integrable_at, omega_at_point
+from ...kernel.ore_values import Exhausted, PointSeries, integrable_at, omega_at_point
 from ...kernel.series import NoSeries
 from ...kernel.series_ext import model_degree
 from .variational import Variational
@@ -78,8 +78,11 @@ def _preference(q: int, free: Sequence[int]) -> List[int]:
     return pref
 
 
-def _one_point(V: Variational, P, point, orders, out: ValueDecision, pref, budget):
-    """ω at one point with the shortest truncation that suffices (None: singular point); NoSeries raised."""
+def _one_point(V: Variational, P, idx: int, orders, out: ValueDecision, pref, budget, cache: Dict):
+    """ω at the seeded point ``idx`` with the shortest truncation that suffices (None: singular point);
+    NoSeries raised.  ``cache``: the series of P(F) by (point, truncation), evaluated once in the test
+    (they do not depend on the column preference ``pref``); an evaluation that raised raises again."""
+    point = V.F.oracle.point(idx)
     for order in orders:
         if order < out.order:
             continue
@@ -87,7 +90,17 @@ def _one_point(V: Variational, P, point, orders, out: ValueDecision, pref, budge
         if budget is not None:
             budget.check_clock()
         try:
-            pw = omega_at_point(V.system, point, V.variables, P, order, pref)
+            series = cache.get((idx, order))
+            if series is None:
+                try:
+                    series = PointSeries(V.system, point, V.variables, P, order)
+                except (NoSeries, SingularPoint, ZeroDivisionError) as exc:     # again at the next use
+                    cache[(idx, order)] = exc
+                    raise
+                cache[(idx, order)] = series
+            elif isinstance(series, Exception):
+                raise series
+            pw = omega_at_point(V.system, point, V.variables, P, order, pref, series)
             out.order = order
             return pw
         except Exhausted:
@@ -116,12 +129,13 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
     n = len(system.states)
     orders = [n + 2, (3 * n) // 2 + 3, 2 * n + 3]     # the series' truncation: longer only when needed
     out = ValueDecision(rows=len(P))
+    cache: Dict = {}        # the series of P(F) by (point, truncation), shared by the column preferences
     regular = []            # (index, ω) of the regular points
     idx = 0
     flags = []
     while len(regular) < oracle.points and idx < oracle.max_tries:
         try:
-            pw = _one_point(V, P, oracle.point(idx), orders, out, None, budget)
+            pw = _one_point(V, P, idx, orders, out, None, budget, cache)
         except NoSeries:
             return None
         idx += 1
@@ -146,13 +160,13 @@ def decide_on_values(V: Variational, budget=None) -> Optional[ValueDecision]:
         out.preferences_skipped = f"more than MAX_PREFERENCE_STATES = {MAX_PREFERENCE_STATES} states"
     elif out.integrable is False:
         try:
-            _other_preferences(V, P, orders, out, regular[0], budget)
+            _other_preferences(V, P, orders, out, regular[0], budget, cache)
         except NoSeries:
             pass
     return out
 
 
-def _other_preferences(V: Variational, P, orders, out: ValueDecision, first, budget) -> None:
+def _other_preferences(V: Variational, P, orders, out: ValueDecision, first, budget, cache: Dict) -> None:
     """The bounded search of a column preference whose ω spans an integrable W_0 (see
     :func:`decide_on_values`); sets ``out.integrable``, ``out.preference`` when one is found."""
     oracle = V.F.oracle
@@ -164,13 +178,13 @@ def _other_preferences(V: Variational, P, orders, out: ValueDecision, first, bud
             out.preferences_tried = tried
             return
         pref = _preference(q, free)
-        pw = _one_point(V, P, oracle.point(first[0]), orders, out, pref, budget)
+        pw = _one_point(V, P, first[0], orders, out, pref, budget, cache)
         spent += pw.work if pw is not None else 0
         if pw is None or not pw.omega or integrable_at(pw) is not True:
             continue
         confirmed, idx, points = True, first[0] + 1, 1
         while points < oracle.points and idx < oracle.max_tries:
-            other = _one_point(V, P, oracle.point(idx), orders, out, pref, budget)
+            other = _one_point(V, P, idx, orders, out, pref, budget, cache)
             idx += 1
             if other is None:
                 continue
