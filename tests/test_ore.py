@@ -367,3 +367,26 @@ def test_diff_is_sympy_diff():
     v1 = jet_symbol(v, 1)
     for e in exprs + [x * v1 + sp.cos(th * v)]:
         assert J(e) == D(e), e
+
+
+def test_pythagoras_in_the_ring_is_the_expand_reduction():
+    """``ore_cancel.pythagoras_reduced`` (sin(a)^k rewritten on exponent vectors in Q[generators]) returns
+    the very expression of ``ore._reduce_pythagoras`` (repeated ``expand``) for each angle in turn:
+    several angles, odd and even powers, rational coefficients, parameters; it declines (None) what
+    ``expand`` would rewrite otherwise (a generator holding sin(a), an unexpanded argument, exp, floats)."""
+    from flatcli.kernel.ore import _reduce_pythagoras
+    from flatcli.kernel.ore_cancel import pythagoras_reduced
+    y, m, l = sp.symbols("y m l")
+    a, b = th, th - x
+    sa, ca, sb = sp.sin(a), sp.cos(a), sp.sin(b)
+    polys = [sa ** 2, sa ** 3 * ca - y, 2 * m * l * sa ** 4 * sb ** 2 + ca ** 2 * sb ** 3 / 3 - sa * sb,
+             (sa ** 2 + sb ** 2) ** 3 - u * v, sa ** 5 * sp.sin(y) ** 2 + 1, x * y - sa * ca, sp.Rational(1, 2) * sa ** 2]
+    for e in polys:
+        e = sp.expand(e)
+        want = e
+        for g in (a, b):
+            want = _reduce_pythagoras(want, sp.sin(g), sp.cos(g))
+        assert pythagoras_reduced(e, [a, b]) == want, e
+    for e in [sp.cos(sa) * sa ** 2, sp.sin(y * (x + 1)) * sa ** 2, sp.exp(x) * sa ** 2, sp.Float(0.5) * sa ** 2]:
+        assert pythagoras_reduced(e, [a]) is None, e
+    assert pythagoras_reduced(sp.expand(sa ** 2 * sp.sin(x - th) ** 2), [x - th]) is None     # -sin(θ - x)

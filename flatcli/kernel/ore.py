@@ -30,7 +30,7 @@ import sympy
 from . import deadline
 from .generic import GenericOracle
 from .opcount import ops
-from .ore_cancel import cancel
+from .ore_cancel import cancel, pythagoras_reduced
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
@@ -47,6 +47,17 @@ def _reduce_pythagoras(poly_expr: sympy.Expr, s: sympy.Expr, c: sympy.Expr) -> s
             break
         e = sympy.expand(e.xreplace({p: S ** (p.exp - 2) * (1 - C ** 2) for p in pows}))
     return e.xreplace({S: s, C: c})
+
+
+def _pythagoras(poly_expr: sympy.Expr, angles: Sequence[sympy.Expr]) -> sympy.Expr:
+    """:func:`_reduce_pythagoras` for each angle in turn: in Q[generators] where that gives the same
+    expression (:func:`flatcli.kernel.ore_cancel.pythagoras_reduced`), else by ``expand``."""
+    out = pythagoras_reduced(poly_expr, angles)
+    if out is not None:
+        return out
+    for a in angles:
+        poly_expr = _reduce_pythagoras(poly_expr, sympy.sin(a), sympy.cos(a))
+    return poly_expr
 
 
 NORMALIZE_LIMIT = 250       # larger coefficients are left as they are (cancel's cost explodes)
@@ -122,11 +133,9 @@ def _normal_form(e: sympy.Expr) -> sympy.Expr:
     if not sq:
         return e
     num, den = sympy.fraction(e)
+    angles = sorted(sq, key=sympy.default_sort_key)
     try:
-        for a in sorted(sq, key=sympy.default_sort_key):
-            s, c = sympy.sin(a), sympy.cos(a)
-            num = _reduce_pythagoras(num, s, c)
-            den = _reduce_pythagoras(den, s, c)
+        num, den = (_pythagoras(x, angles) for x in (num, den))
         out = cancel(num / den)
     except (sympy.PolynomialError, TypeError, ValueError):  # pragma: no cover - defensive
         return e

@@ -155,3 +155,74 @@ def _stable(g: sympy.Expr) -> bool:
     if g.as_base_exp() != (g, 1) or g.as_numer_denom() != (g, sympy.S.One):
         return False
     return sympy.cancel(g) == g
+
+
+_EXPAND_STABLE: Dict[sympy.Expr, bool] = {}     # function application -> expand leaves it unchanged
+
+
+def pythagoras_reduced(e: sympy.Expr, angles) -> "sympy.Expr | None":
+    """``expand`` of the polynomial ``e`` with sin(a)^k (k ≥ 2) rewritten s^(k mod 2)·(1 − cos(a)²)^(k div 2)
+    for every a of ``angles`` in turn (sin² + cos² = 1; the result is linear in each sin(a)): the
+    expression :func:`flatcli.kernel.ore._reduce_pythagoras` returns, computed in Q[generators] (one
+    conversion, the reduction on exponent vectors, one ``as_expr``) instead of repeated ``expand`` of
+    the whole expression.  The expanded form of a polynomial is its sum of monomials, one expression per
+    polynomial, so the two agree where ``e`` is a polynomial with rational coefficients in generators
+    that ``expand`` leaves unchanged and that hold no sin(a), cos(a) of ``angles`` but as themselves
+    (which ``_reduce_pythagoras`` hides from ``expand``); None otherwise (the caller expands)."""
+    e = sympy.sympify(e)
+    if not isinstance(e, sympy.Expr) or not _plain_generators(e):
+        return None
+    pairs = [(sympy.sin(a), sympy.cos(a)) for a in angles]
+    if any(not (isinstance(s, sympy.sin) and isinstance(c, sympy.cos)) for s, c in pairs):
+        return None                 # sin(-a) = -sin(a): not a generator
+    hidden = {g for sc in pairs for g in sc}
+    for g in e.atoms(sympy.Function):
+        if g in hidden:
+            continue
+        if any(g.has(h) for h in hidden) or not _expand_stable(g):
+            return None
+    gens = frozenset(e.atoms(sympy.Symbol) | e.atoms(sympy.Function) | hidden)
+    ring = _ring_of(gens)
+    index = {g: i for i, g in enumerate(ring.symbols)}
+    try:
+        num, den = _fraction_in(ring, e, index, {})
+    except _NotPolynomial:
+        return None
+    if not den.is_ground or not den:
+        return None
+    poly = num.quo_ground(den.LC) if den != ring.one else num
+    for s, c in pairs:
+        poly = _linear_in(poly, ring, index[s], index[c])
+        if poly is None:
+            return None
+    return poly.as_expr()
+
+
+def _expand_stable(g: sympy.Expr) -> bool:
+    hit = _EXPAND_STABLE.get(g)
+    if hit is None:
+        if len(_EXPAND_STABLE) > MEMO_SIZE:
+            _EXPAND_STABLE.clear()
+        hit = _EXPAND_STABLE[g] = sympy.expand(g) == g
+    return hit
+
+
+def _linear_in(poly, ring: PolyRing, i_s: int, i_c: int):
+    """``poly`` with s^k = s^(k mod 2)·(1 − c²)^(k div 2), s, c the generators ``i_s``, ``i_c``
+    (None past the 64 rewriting rounds of ``_reduce_pythagoras``: an s-degree above 129)."""
+    groups: Dict[int, Dict] = {}
+    for monom, coeff in poly.items():
+        k = monom[i_s]
+        if k > 129:
+            return None
+        m = list(monom)
+        m[i_s] = k % 2
+        groups.setdefault(k // 2, {})[tuple(m)] = coeff
+    if set(groups) <= {0}:
+        return poly
+    one_minus_c2 = ring.one - ring.gens[i_c] ** 2
+    out = ring.zero
+    for j in sorted(groups):
+        part = ring.from_dict(groups[j])
+        out += part * one_minus_c2 ** j if j else part
+    return out
