@@ -39,6 +39,40 @@ def _apply(R, a, f):
     return out
 
 
+def _entrywise_product(a, b, N):
+    """The Cauchy product of two series of dual numbers entry by entry (the loop dual_pack replaces)."""
+    out = []
+    for k in range(min(len(a), len(b))):
+        v, g = 0, [0] * N
+        for i in range(k + 1):
+            x0, y0 = a[i][0], b[k - i][0]
+            v += x0 * y0
+            g = [w + x0 * yg + y0 * xg for w, xg, yg in zip(g, a[i][1:], b[k - i][1:])]
+        out.append([v % PRIME] + [w % PRIME for w in g])
+    return out
+
+
+def test_packed_cauchy_product_is_the_entrywise_one():
+    """kernel/dual_pack.cauchy (Kronecker substitution, gradients packed in 144-bit slots) gives the
+    numbers of the entry-by-entry loop, Python ints: zeros, p - 1 everywhere, lengths 1 to 16."""
+    from flatcli.kernel.dual_pack import cauchy
+    rng = random.Random(5)
+    for trial in range(300):
+        N = rng.choice([1, 2, 5, 30])
+        zp = rng.random()
+        a, b = ([[0 if rng.random() < zp else rng.randrange(PRIME) for _ in range(N + 1)]
+                 for _ in range(rng.randint(1, 16))] for _ in range(2))
+        T = min(len(a), len(b))
+        got = cauchy(a, b, T, N, PRIME)
+        assert got == _entrywise_product(a, b, N), trial
+        assert all(type(v) is int for d in got for v in d)
+    top = [[PRIME - 1] * 31 for _ in range(16)]
+    assert cauchy(top, top, 16, 30, PRIME) == _entrywise_product(top, top, 30)
+    R = ValueRing(4)
+    a, b = _random_ser(rng, R, 9), _random_ser(rng, R, 7)
+    assert R.mul(a, b) == _entrywise_product(a, b, 4) and R.work == 28
+
+
 def test_product_and_divisions_are_exact_on_values():
     rng = random.Random(3)
     R = ValueRing(3)

@@ -26,6 +26,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
+from .dual_pack import cauchy, worth_packing
 from .packed_echelon import rref_mod
 from ..model import split_jet
 from .generic import PRIME, SingularPoint, kernel_from_echelon
@@ -74,6 +75,8 @@ class ValueRing:
         """The Cauchy product of the series, products of dual numbers (exact to the shorter length)."""
         p, T = self.p, min(len(a), len(b))
         self.work += T * (T + 1) // 2
+        if worth_packing(T, self.N):
+            return cauchy(a, b, T, self.N, p)
         out = []
         for k in range(T):
             v = 0
