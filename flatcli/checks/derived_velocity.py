@@ -23,7 +23,8 @@ from typing import Iterator, List, Optional, Sequence, Tuple
 
 import sympy
 
-from ..kernel.generic import GenericOracle
+from ..kernel.generic import GenericOracle, NotExact
+from ..kernel.modular import value_gradient_mod
 from ..kernel.jets import ExplicitSystem
 
 VELOCITY_SUBSETS_UP_TO = 6      # subsets of input-dependent states tried (deterministic order; beyond: not tried)
@@ -73,7 +74,7 @@ def _velocity_system(system: ExplicitSystem, subset: Sequence[int], oracle: Gene
     det = _leibniz_det(B)
     # decided by values (∂det/∂x = 0 at random points), not by sympy's simplifying det: on a mass matrix
     # of a double pendulum that took minutes
-    if not oracle.all_zero([sympy.diff(det, x) for x in system.states if det.has(x)]):
+    if not _free_of_states(det, system.states, oracle):
         return None          # B^(-1) would carry a state-dependent denominator into every equation (swell)
     zero = {u: 0 for u in inputs}
     a = sympy.Matrix([e.xreplace(zero) for e in fI])
@@ -91,6 +92,32 @@ def _velocity_system(system: ExplicitSystem, subset: Sequence[int], oracle: Gene
     states = [system.states[i] for i in subset]
     new = ExplicitSystem(system.states, tuple(ws), tuple(f), system.singular, system.origin)
     return new, states, det
+
+
+#: the atoms of an expression whose gradient :func:`_free_of_states` reads by forward mode: there the
+#: oracle's points and what they record (skipped points; no tower atom is met) are those of the
+#: derivative expressions
+_FORWARD_ATOMS = (sympy.Symbol, sympy.Number, sympy.Add, sympy.Mul, sympy.sin, sympy.cos)
+
+
+def _free_of_states(det: sympy.Expr, states: Sequence[sympy.Symbol], oracle: GenericOracle) -> bool:
+    """Whether ∂det/∂x ≡ 0 for every state x, decided at the oracle's points: the gradient in GF(p) by
+    forward mode over det's expression DAG (:func:`~flatcli.kernel.modular.value_gradient_mod`), the same
+    exact values as the symbolic derivatives (which are not built: on a double pendulum's mass matrix
+    they were most of this route's time).  Only for rational expressions in the symbols and sines and
+    cosines (whose derivatives have the same atoms and denominators); otherwise the symbolic derivatives
+    at the same points."""
+    moving = [x for x in states if det.has(x)]
+    if not moving:
+        return True
+    if all(isinstance(a, _FORWARD_ATOMS) or (a.is_Pow and a.exp.is_Integer) for a in sympy.preorder_traversal(det)):
+        skipped = oracle.skipped
+        try:
+            grads = oracle.at_regular_points(lambda pt: value_gradient_mod(det, pt, moving)[1])
+            return not any(any(g) for g in grads)
+        except NotExact:
+            oracle.skipped = skipped          # the points are visited again below
+    return oracle.all_zero([sympy.diff(det, x) for x in moving])
 
 
 def _leibniz_det(B: sympy.Matrix) -> sympy.Expr:

@@ -600,7 +600,7 @@ def _cluster_rows(named, roots_at, n_branches: int, basis, need_w: int, need: in
         for (rows, count), l in zip(per_branch, roots):
             rows += [r for r in g_rows if any(r)]
             for kvec in hyperplane_basis(l):
-                ks = [reduce_fraction(c) for c in kvec]
+                ks = [int(reduce_fraction(c)) for c in kvec]      # the factors' entries may be mpq
                 combo = [sum(c * r[i] for c, r in zip(ks, w_rows)) % PRIME for i in range(len(basis))]
                 if any(combo):
                     rows.append(combo)

@@ -14,6 +14,11 @@ sparse polynomials and fractions of :mod:`flatcli.kernel.ring`) are all that is 
 polynomial is evaluated once, with its partials of first and second order in its generators, in
 integers over one common denominator (no gcd per operation); the directions are applied after.
 
+The arithmetic is gmpy2's (C integers and rationals, the ground types of sympy here): the points
+near a base point have values of large height (denominators of 10^9 and more per coordinate, their
+powers in every monomial), where Python's :class:`fractions.Fraction` spends most of its time in
+gcds; the values are the same rationals.
+
 Derivatives are the ring's formal derivations (:meth:`~flatcli.kernel.ring.DiffRing.chain_rules`):
 DP·u = Σ_g P_g α_g(u) and D²P(u, v) = Σ_(g,h) P_gh α_g(u) α_h(v) + Σ_g P_g β_g(u, v), with P_g,
 P_gh the partials of the polynomial in its generators, α_g(u) = Σ_a u_a m_ag, β_g(u, v) =
@@ -23,19 +28,20 @@ so the values equal those of the sympy expressions (module docstring of :mod:`fl
 """
 from __future__ import annotations
 
-from fractions import Fraction
 from math import gcd
 from typing import Dict, List, Sequence, Tuple
 
+from gmpy2 import mpq, mpz
 from sympy.polys.fields import FracElement
 
 from .generic import GenericPoint, SingularPoint
 
-PolyJet = Tuple[Fraction, Dict[int, Fraction], Dict[Tuple[int, int], Fraction]]
+PolyJet = Tuple[mpq, Dict[int, mpq], Dict[Tuple[int, int], mpq]]
 
 
-def _fraction(c) -> Fraction:
-    return Fraction(int(c.numerator), int(c.denominator)) if hasattr(c, "denominator") else Fraction(int(c))
+def _fraction(c) -> mpq:
+    """A rational (a coefficient of the ring's domain, a value of the ring at the point) as an mpq."""
+    return mpq(int(c.numerator), int(c.denominator)) if hasattr(c, "denominator") else mpq(int(c))
 
 
 class SecondOrder:
@@ -44,25 +50,25 @@ class SecondOrder:
     def __init__(self, R, point: GenericPoint):
         self.R = R
         self.n = len(R.coords)
-        self.vals = [Fraction(v) for v in R.generator_values_q(point)]
+        self.vals = [_fraction(v) for v in R.generator_values_q(point)]
         if any(v == 0 for v in self.vals):
             raise SingularPoint("a generator vanishes at the point (its partials are read by division)")
-        self.nums = [v.numerator for v in self.vals]
-        self.dens = [v.denominator for v in self.vals]
+        self.nums = [mpz(v.numerator) for v in self.vals]
+        self.dens = [mpz(v.denominator) for v in self.vals]
         # the chain rule at the point: m[g] = {a: m_ag}, dm[g] = {(a, b): ∂_b m_ag}
-        self.m: Dict[int, Dict[int, Fraction]] = {}
-        self.dm: Dict[int, Dict[Tuple[int, int], Fraction]] = {}
+        self.m: Dict[int, Dict[int, mpq]] = {}
+        self.dm: Dict[int, Dict[Tuple[int, int], mpq]] = {}
         for a, rule in enumerate(R.chain_rules()):
             for g, mult in rule:
                 mg = self.m.setdefault(g, {})
-                mg[a] = mg.get(a, Fraction(0)) + (1 if mult == 1 else R.value_q(mult, point))
+                mg[a] = mg.get(a, mpq(0)) + (1 if mult == 1 else _fraction(R.value_q(mult, point)))
                 if mult == 1:
                     continue
                 for b in R.coordinates_of(mult):
                     d = R.partial(mult, b)
                     if d:
                         dmg = self.dm.setdefault(g, {})
-                        dmg[(a, b)] = dmg.get((a, b), Fraction(0)) + R.value_q(d, point)
+                        dmg[(a, b)] = dmg.get((a, b), mpq(0)) + _fraction(R.value_q(d, point))
         self._memo: Dict[int, tuple] = {}
 
     def poly(self, p) -> PolyJet:
@@ -106,36 +112,36 @@ class SecondOrder:
         for g, dg in enumerate(maxdeg):
             if dg:
                 den *= dens[g] ** dg
-        out = (Fraction(total, den), {g: Fraction(x * dens[g], den) for g, x in grad.items() if x},
-               {(g, h): Fraction(x * dens[g] * dens[h], den) for (g, h), x in hess.items() if x})
+        out = (mpq(total, den), {g: mpq(x * dens[g], den) for g, x in grad.items() if x},
+               {(g, h): mpq(x * dens[g] * dens[h], den) for (g, h), x in hess.items() if x})
         self._memo[id(p)] = (p, out)
         return out
 
-    def alpha(self, u: Sequence[Fraction]) -> Dict[int, Fraction]:
+    def alpha(self, u: Sequence[mpq]) -> Dict[int, mpq]:
         """α_g(u) = Σ_a u_a m_ag: the derivatives of the generators along u."""
         out = {}
         for g, mg in self.m.items():
-            x = sum((u[a] * y for a, y in mg.items() if u[a]), Fraction(0))
+            x = sum((u[a] * y for a, y in mg.items() if u[a]), mpq(0))
             if x:
                 out[g] = x
         return out
 
-    def beta(self, u: Sequence[Fraction], v: Sequence[Fraction]) -> Dict[int, Fraction]:
+    def beta(self, u: Sequence[mpq], v: Sequence[mpq]) -> Dict[int, mpq]:
         """β_g(u, v) = Σ_(a,b) u_a v_b ∂_b m_ag: the second derivatives of the generators along u, v."""
         out = {}
         for g, dmg in self.dm.items():
-            x = sum((u[a] * v[b] * y for (a, b), y in dmg.items() if u[a] and v[b]), Fraction(0))
+            x = sum((u[a] * v[b] * y for (a, b), y in dmg.items() if u[a] and v[b]), mpq(0))
             if x:
                 out[g] = x
         return out
 
 
-def _d1(pj: PolyJet, al: Dict[int, Fraction]) -> Fraction:
-    return sum((x * al[g] for g, x in pj[1].items() if g in al), Fraction(0))
+def _d1(pj: PolyJet, al: Dict[int, mpq]) -> mpq:
+    return sum((x * al[g] for g, x in pj[1].items() if g in al), mpq(0))
 
 
-def _d2(pj: PolyJet, au, av, buv) -> Fraction:
-    out = sum((x * buv[g] for g, x in pj[1].items() if g in buv), Fraction(0))
+def _d2(pj: PolyJet, au, av, buv) -> mpq:
+    out = sum((x * buv[g] for g, x in pj[1].items() if g in buv), mpq(0))
     for (g, h), x in pj[2].items():
         if g == h:
             out += x * au.get(g, 0) * av.get(g, 0)
@@ -151,7 +157,7 @@ class _Element:
         self._d1: Dict[int, tuple] = {}
         if not el:
             self.num, self.den = None, None
-            self.value = Fraction(0)
+            self.value = mpq(0)
             return
         if isinstance(el, FracElement):
             self.num, self.den = so.poly(el.numer), so.poly(el.denom)
@@ -162,28 +168,28 @@ class _Element:
             self.num, self.den = so.poly(el), None
             self.value = self.num[0]
 
-    def d1(self, al) -> Fraction:
+    def d1(self, al) -> mpq:
         """D el · u (from α(u)), and for a fraction D(denominator) · u (cached per α)."""
         return self._first(al)[0]
 
-    def _first(self, al) -> Tuple[Fraction, Fraction]:
+    def _first(self, al) -> Tuple[mpq, mpq]:
         hit = self._d1.get(id(al))
         if hit is not None and hit[0] is al:
             return hit[1]
         if self.num is None:
-            out = (Fraction(0), Fraction(0))
+            out = (mpq(0), mpq(0))
         elif self.den is None:
-            out = (_d1(self.num, al), Fraction(0))
+            out = (_d1(self.num, al), mpq(0))
         else:
             dd = _d1(self.den, al)
             out = ((_d1(self.num, al) - self.value * dd) / self.den[0], dd)
         self._d1[id(al)] = (al, out)
         return out
 
-    def d2(self, au, av, buv) -> Fraction:
+    def d2(self, au, av, buv) -> mpq:
         """D² el (u, v): (D²N − Dq·u DD·v − Dq·v DD·u − q D²D)/D for el = q = N/D."""
         if self.num is None:
-            return Fraction(0)
+            return mpq(0)
         if self.den is None:
             return _d2(self.num, au, av, buv)
         (du, ddu), (dv, ddv) = self._first(au), self._first(av)
@@ -208,7 +214,7 @@ def second_brackets_q(R, f: Sequence, gs: Sequence[Sequence], point: GenericPoin
     m = len(gs)
     w = [[a - b for a, b in zip([x.d1(a_f) for x in Gs[j]], [x.d1(a_g[j]) for x in F])] for j in range(m)]
     out: Dict[str, tuple] = {}
-    hess_f: Dict[Tuple[int, int], List[Fraction]] = {}
+    hess_f: Dict[Tuple[int, int], List[mpq]] = {}
     for i in range(m):
         out[f"g{i + 1}"] = tuple(gv[i])
         out[f"w{i + 1}"] = tuple(w[i])
