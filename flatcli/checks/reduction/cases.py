@@ -213,6 +213,7 @@ class Family:
         except QLambdaSizeLimit as exc:
             # a deterministic bound, never a negative: the case's conditions are not computed
             self.points.forget_symbolic()
+            self.points.forget_batches()
             node.update(verdict="inconclusive", size_limit=True, reason=f"size limit of the conditions: {exc}")
             return node
         if branches is not None:
@@ -249,6 +250,7 @@ class Family:
                 f"were not searched" for w in case.pruned))
         # a sub-case has fewer unknowns, so it never reads this case's symbolic points: drop them
         self.points.forget({case.unknowns, case.lam})
+        self.points.forget_batches()
         return branches, cache
 
     def _open(self, sub) -> Tuple[dict, tuple]:

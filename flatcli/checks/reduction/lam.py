@@ -27,6 +27,7 @@ class PointStore:
     def __init__(self, phases: bool = False):
         self.symbolic: Dict[tuple, SymbolicPoint] = {}
         self.fixed: Dict[tuple, tuple] = {}
+        self.batches: Dict[tuple, LambdaBatch] = {}
         self.phases = phases        # the symbolic points read sin/cos by phase terms (SymbolicPoint)
 
     def symbolic_point(self, unknowns, seed: int, index: int, fixed) -> SymbolicPoint:
@@ -44,6 +45,22 @@ class PointStore:
         no CPU time lost, peak memory 3.1 -> 2.1 GB when dropped after the sub-cases)."""
         for key in [k for k in self.symbolic if k[0] in unknown_sets]:
             del self.symbolic[key]
+
+    def lambda_batch(self, base: FixedPoint, lam: sympy.Symbol, xs, shared: IdMemo, differ) -> LambdaBatch:
+        """The :class:`LambdaBatch` of these values of ``lam`` at the GF(p) point ``base`` (created once
+        per case: the pivot minors of every level and the residuals of a case read the same fields,
+        W_0 .. W_k, at the same values 1, 2, ... of λ).  What is read from a batch does not depend on
+        what it holds: the N/D reconstructed from its values is unique, and a value of λ at which a
+        node divided by zero is skipped by every reader."""
+        key = (id(base), lam, tuple(xs))
+        batch = self.batches.get(key)
+        if batch is None:
+            batch = self.batches[key] = LambdaBatch(base, lam, xs, shared, differ)
+        return batch
+
+    def forget_batches(self) -> None:
+        """Drop the λ batches (their node values) once a case is decided."""
+        self.batches.clear()
 
     def forget_symbolic(self) -> None:
         """Drop every symbolic point (a case stopped by a size bound leaves its points behind)."""
@@ -90,7 +107,7 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
                 want = need + 3 - len(xs)
                 if x + want > 4 * MAX_LAMBDA_DEGREE + 64:
                     return None
-                batch = LambdaBatch(base, lam, range(x + 1, x + 1 + want), shared, differ)
+                batch = store.lambda_batch(base, lam, range(x + 1, x + 1 + want), shared, differ)
                 x += want
                 for j, xv in enumerate(batch.xs):
                     try:
@@ -162,7 +179,7 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
         # c must make fn vanish at random values of everything (the other unknowns too)
         for index in range(2):
             point, shared = store.fixed_point(purpose_seed(seed, "reduction.conditions"), 2000 + index, {})
-            batch = LambdaBatch(point, lam, [r], shared, differ)
+            batch = store.lambda_batch(point, lam, [r], shared, differ)
             try:
                 vals = [v.v for v in fn(BatchPoint(batch, 0))]
             except (SingularPoint, ZeroDivisionError, NotExact):
