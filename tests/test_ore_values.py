@@ -53,9 +53,11 @@ def _entrywise_product(a, b, N):
 
 
 def test_packed_cauchy_product_is_the_entrywise_one():
-    """kernel/dual_pack.cauchy (Kronecker substitution, gradients packed in 144-bit slots) gives the
-    numbers of the entry-by-entry loop, Python ints: zeros, p - 1 everywhere, lengths 1 to 16."""
-    from flatcli.kernel.dual_pack import cauchy
+    """kernel/dual_pack.cauchy (Kronecker substitution, gradients packed in 192-bit slots, reduced mod
+    2^61 - 1 on the packed integer) gives the numbers of the entry-by-entry loop, Python ints: zeros,
+    p - 1 everywhere, lengths 1 to 16; reduced_slots on slot values up to 2^143."""
+    from gmpy2 import pack
+    from flatcli.kernel.dual_pack import SLOT_BITS, cauchy, reduced_slots
     rng = random.Random(5)
     for trial in range(300):
         N = rng.choice([1, 2, 5, 30])
@@ -63,11 +65,14 @@ def test_packed_cauchy_product_is_the_entrywise_one():
         a, b = ([[0 if rng.random() < zp else rng.randrange(PRIME) for _ in range(N + 1)]
                  for _ in range(rng.randint(1, 16))] for _ in range(2))
         T = min(len(a), len(b))
-        got = cauchy(a, b, T, N, PRIME)
+        got = cauchy(a, b, T, N)
         assert got == _entrywise_product(a, b, N), trial
         assert all(type(v) is int for d in got for v in d)
     top = [[PRIME - 1] * 31 for _ in range(16)]
-    assert cauchy(top, top, 16, 30, PRIME) == _entrywise_product(top, top, 30)
+    assert cauchy(top, top, 16, 30) == _entrywise_product(top, top, 30)
+    big = [0, 1, PRIME - 1, PRIME, PRIME + 1, 2 * PRIME, 2 ** 61, 2 ** 122, 2 ** 143 - 1] + \
+        [rng.randrange(2 ** 143) for _ in range(200)]
+    assert reduced_slots(pack(big, SLOT_BITS), len(big)) == [v % PRIME for v in big]
     R = ValueRing(4)
     a, b = _random_ser(rng, R, 9), _random_ser(rng, R, 7)
     assert R.mul(a, b) == _entrywise_product(a, b, 4) and R.work == 28

@@ -75,8 +75,8 @@ class ValueRing:
         """The Cauchy product of the series, products of dual numbers (exact to the shorter length)."""
         p, T = self.p, min(len(a), len(b))
         self.work += T * (T + 1) // 2
-        if worth_packing(T, self.N):
-            return cauchy(a, b, T, self.N, p)
+        if worth_packing(T, self.N, p):
+            return cauchy(a, b, T, self.N)
         out = []
         for k in range(T):
             v = 0

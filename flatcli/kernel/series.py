@@ -207,8 +207,8 @@ class SeriesEval:
             if c is None:
                 raise NoSeries("an unknown constant (log) in a product")
             return self.scal(c, a)
-        if type(self)._dconv is SeriesEval._dconv and worth_packing(T, self.N):
-            return cauchy(a, b, T, self.N, self.p)          # GF(p): the same numbers, gradients packed
+        if type(self)._dconv is SeriesEval._dconv and worth_packing(T, self.N, self.p):
+            return cauchy(a, b, T, self.N)          # GF(p): the same numbers, gradients packed
         na = [i for i in range(T) if any(a[i])]
         nb = {j for j in range(T) if any(b[j])}
         return [self._dconv([(1, a[i], b[k - i]) for i in na if i <= k and k - i in nb]) for k in range(T)]
