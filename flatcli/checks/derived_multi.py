@@ -316,8 +316,8 @@ def _affine_fields(system: ExplicitSystem, oracle: GenericOracle, cache: Optiona
 def _affine_form(system: ExplicitSystem, oracle: GenericOracle):
     """(f0, [g_i], form) as in :func:`_affine_fields`, as plain expression tuples, or None."""
     inputs = list(system.inputs)
-    jac = [[sympy.diff(e, u) for e in system.f] for u in inputs]      # columns g_i = ∂f/∂u_i
-    second = [sympy.diff(c, u) for col in jac for c in col for u in inputs]
+    jac = [[partial_of_terms(e, u) for e in system.f] for u in inputs]      # columns g_i = ∂f/∂u_i
+    second = [partial_of_terms(c, u) for col in jac for c in col for u in inputs]
     if oracle.all_zero(second):
         zero = {u: 0 for u in inputs}
         return (tuple(e.xreplace(zero) for e in system.f), [tuple(c.xreplace(zero) for c in col) for col in jac],
@@ -335,6 +335,13 @@ def _affine_form(system: ExplicitSystem, oracle: GenericOracle):
                     f"affine after the feedback v = f(x, u) (velocity sets are affine; u* = "
                     f"{', '.join(f'{u} = {v}' for u, v in star.items())})")
     return None
+
+
+def partial_of_terms(e: sympy.Expr, u: sympy.Symbol) -> sympy.Expr:
+    """∂e/∂u, the expression ``sympy.diff`` returns (a sum is differentiated term by term, the terms
+    without u give 0), with only the terms holding u differentiated: sympy's Derivative costs an
+    assumption query per term otherwise (a double pendulum's solved right-hand side has hundreds)."""
+    return sympy.Add(*[sympy.diff(a, u) for a in sympy.Add.make_args(e) if a.has(u)])
 
 
 def _input_distribution_flag(system: ExplicitSystem, oracle: GenericOracle, cache: Optional[Dict] = None):
