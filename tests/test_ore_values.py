@@ -177,3 +177,20 @@ def test_another_decomposition_makes_w0_integrable_after_a_change_of_coordinates
     assert 1 <= dec.preferences_tried <= 8
     res = SV.check(model, CheckOptions())
     assert res.verdict == "flat" and res.theorem == THEOREM_FROBENIUS and "free" in res.reason
+
+
+def test_trajectory_memo_returns_the_same_series_in_a_new_dict():
+    """SeriesEval.trajectory remembers the series for the same system and point objects, truncation and
+    options: equal to a fresh Picard iteration, a new dict each call, another point another series."""
+    from flatcli.kernel import series as S
+    from flatcli.kernel.generic import GenericOracle
+    V = variational_system(SV.plain_model(load_model(os.path.join(MODELS, "mi_pvtol.yaml"))),
+                           GenericOracle(seed=0))
+    pt = V.F.oracle.point(0)
+    ev = S.SeriesEval(V.system, pt, 6, 8)
+    first = ev.trajectory()
+    first["extra"] = None                       # a caller's addition stays its own
+    again = S.SeriesEval(V.system, pt, 6, 8).trajectory()
+    assert "extra" not in again and again == ev._trajectory()
+    other = S.SeriesEval(V.system, V.F.oracle.point(1), 6, 8).trajectory()
+    assert other != again and other == S.SeriesEval(V.system, V.F.oracle.point(1), 6, 8)._trajectory()

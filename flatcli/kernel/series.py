@@ -82,6 +82,10 @@ class NoSeries(Exception):
     """The expression is outside what the series evaluator handles (fall back to sympy)."""
 
 
+TRAJECTORY_MEMO = 64
+_TRAJECTORIES: Dict[tuple, tuple] = {}     # SeriesEval.trajectory: (system, point, series) by their ids
+
+
 class SeriesEval:
     """``unknown_constants``: allow log(f), whose value at t = 0 (log f(0)) is not in GF(p), as a
     series with that one value unknown (``None``): its gradient df/f and its higher Taylor
@@ -414,6 +418,24 @@ class SeriesEval:
         return v
 
     def trajectory(self) -> Dict:
+        """Series of the states along the generic solution (:meth:`_trajectory`), remembered for the
+        same system and point objects, truncation and options (GF(p) only): the certificate of each
+        candidate output of a search, the value-based decompositions and the tangent ranks at a point
+        share one Picard iteration.  The same series (a function of those alone: the point's values
+        and its tower, whose atoms were met at the first computation); a new dict each call (callers
+        add input series to it).  A bounded memo (``TRAJECTORY_MEMO`` entries) holding its system and
+        point, so that their ids stay theirs."""
+        if type(self) is not SeriesEval:
+            return self._trajectory()
+        key = (id(self.system), id(self.pt), self.T, self.jet_depth, self.gradients, self.unknown_constants)
+        hit = _TRAJECTORIES.get(key)
+        if hit is None or hit[0] is not self.system or hit[1] is not self.pt:
+            if len(_TRAJECTORIES) >= TRAJECTORY_MEMO:
+                _TRAJECTORIES.clear()
+            hit = _TRAJECTORIES[key] = (self.system, self.pt, self._trajectory())
+        return dict(hit[2])
+
+    def _trajectory(self) -> Dict:
         """Series of the states along the generic solution (Picard iteration x ← x0 + ∫ f(x, u)).
 
         Each step makes one more Taylor coefficient exact (the k-th coefficient of f(x, u) only
