@@ -13,11 +13,12 @@ denominators of a sum (issue 15 item 1: sympy.cancel was ~43 % of a Smith job).
 """
 from __future__ import annotations
 
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 import sympy
 from sympy.polys.domains import QQ
 from sympy.polys.orderings import lex
+from sympy.polys.polyutils import _gens_order, _max_order, _re_gen
 from sympy.polys.rings import PolyRing, sring
 
 MEMO_SIZE = 100000        # entries of each memo below before it is cleared (bounded memory)
@@ -40,11 +41,12 @@ def cancel(e: sympy.Expr) -> sympy.Expr:
     Used only when every power has an integer exponent, there is no float, I or number symbol,
     and every function application is a generator that ``sympy.cancel`` leaves unchanged, that is
     its own base (``as_base_exp``: exp(2x) is exp(x)**2 to ``sring``) and has no denominator
-    (:func:`_plain_generators`); anything else goes to ``sympy.cancel``."""
+    (:func:`_generators`); anything else goes to ``sympy.cancel``."""
     e = sympy.sympify(e)
-    if not isinstance(e, sympy.Expr) or not _plain_generators(e):
+    found = _generators(e) if isinstance(e, sympy.Expr) else None
+    if found is None:
         return sympy.cancel(e)
-    gens = frozenset(e.atoms(sympy.Symbol) | e.atoms(sympy.Function))
+    gens = found[0] | found[1]
     if not gens:
         return sympy.cancel(e)
     ring = _ring_of(gens)
@@ -65,9 +67,44 @@ def _ring_of(gens: frozenset) -> PolyRing:
     if hit is None:
         if len(_RINGS) > MEMO_SIZE:
             _RINGS.clear()
-        order = sring(sympy.Add(*gens))[0].symbols
+        order = _sorted_generators(gens)
+        if order is None:
+            order = sring(sympy.Add(*gens))[0].symbols
         hit = _RINGS[gens] = PolyRing(order, QQ, lex)
     return hit
+
+
+_ORDER_KEYS: Dict[sympy.Expr, object] = {}     # generator -> its key in sympy's _sort_gens (False: none)
+
+
+def _sorted_generators(gens: frozenset):
+    """``sring(Add(*gens))``'s generators without building the polynomial: sympy sorts them by a key
+    of each generator alone (``polyutils._sort_gens``: the preferred letters, then name and index of
+    ``str(g)``), once ``expand`` has rewritten their arguments.  So where every generator is left
+    unchanged by ``expand``, is not a number (a coefficient to ``sring``) and no two keys tie (the
+    sort would keep the set's order), the order is the generators sorted by their keys (each
+    computed once); None otherwise (``sring`` decides)."""
+    keyed = []
+    for g in gens:
+        k = _ORDER_KEYS.get(g)
+        if k is None:
+            if len(_ORDER_KEYS) > MEMO_SIZE:
+                _ORDER_KEYS.clear()
+            k = _ORDER_KEYS[g] = _order_key(g) if not g.is_number and _expand_stable(g) else False
+        if k is False:
+            return None
+        keyed.append((k, g))
+    keyed.sort(key=lambda kg: kg[0])
+    if any(a[0] == b[0] for a, b in zip(keyed, keyed[1:])):
+        return None
+    return tuple(g for _, g in keyed)
+
+
+def _order_key(g: sympy.Expr) -> tuple:
+    """``polyutils._sort_gens``'s key of a generator (no ``wrt``, no ``sort`` option: ``sring``'s)."""
+    name, index = _re_gen.match(str(g)).groups()
+    index = int(index) if index else 0
+    return (_gens_order.get(name, _max_order), name, index)
 
 
 class _NotPolynomial(Exception):
@@ -122,25 +159,34 @@ def _sum_in(ring: PolyRing, e: sympy.Expr, index: Dict[sympy.Expr, int], memo: D
     return num, lcm
 
 
-def _plain_generators(e: sympy.Expr) -> bool:
-    """Whether ``e``'s only non-polynomial parts are function applications that ``sympy.cancel``
-    takes as generators and returns unchanged (no radicals, no symbolic exponents, no Piecewise,
-    no exp), with rational coefficients only (no floats, no I, no pi or E: other domains or
-    generators)."""
-    if e.has(sympy.Float, sympy.I, sympy.pi, sympy.E, sympy.exp):
-        return False
-    for p in e.atoms(sympy.Pow):
-        if not p.exp.is_Integer:
-            return False
-    for g in e.atoms(sympy.Function):
+def _generators(e: sympy.Expr) -> Optional[Tuple[frozenset, frozenset]]:
+    """(symbols, function applications) of ``e`` (its ``atoms(Symbol)``, ``atoms(Function)``) when its
+    only non-polynomial parts are function applications that ``sympy.cancel`` takes as generators and
+    returns unchanged (no radicals, no symbolic exponents, no Piecewise, no exp), with rational
+    coefficients only (no floats, no I, no pi or E: other domains or generators); else None.  One
+    walk of the tree (``e.has(Float, I, pi, E, exp)``, every Pow's exponent, every function)."""
+    syms, funcs = set(), set()
+    for node in sympy.preorder_traversal(e):
+        if node.is_Symbol:
+            syms.add(node)
+        elif node.is_Float or node is sympy.I or node is sympy.pi or node is sympy.E:
+            return None
+        elif node.is_Pow:
+            if not node.exp.is_Integer:
+                return None
+        elif isinstance(node, sympy.Function):
+            if isinstance(node, sympy.exp):
+                return None
+            funcs.add(node)
+    for g in funcs:
         hit = _STABLE.get(g)
         if hit is None:
             if len(_STABLE) > MEMO_SIZE:
                 _STABLE.clear()
             hit = _STABLE[g] = _stable(g)
         if not hit:
-            return False
-    return True
+            return None
+    return frozenset(syms), frozenset(funcs)
 
 
 def _stable(g: sympy.Expr) -> bool:
@@ -170,18 +216,19 @@ def pythagoras_reduced(e: sympy.Expr, angles) -> "sympy.Expr | None":
     that ``expand`` leaves unchanged and that hold no sin(a), cos(a) of ``angles`` but as themselves
     (which ``_reduce_pythagoras`` hides from ``expand``); None otherwise (the caller expands)."""
     e = sympy.sympify(e)
-    if not isinstance(e, sympy.Expr) or not _plain_generators(e):
+    found = _generators(e) if isinstance(e, sympy.Expr) else None
+    if found is None:
         return None
     pairs = [(sympy.sin(a), sympy.cos(a)) for a in angles]
     if any(not (isinstance(s, sympy.sin) and isinstance(c, sympy.cos)) for s, c in pairs):
         return None                 # sin(-a) = -sin(a): not a generator
     hidden = {g for sc in pairs for g in sc}
-    for g in e.atoms(sympy.Function):
+    for g in found[1]:
         if g in hidden:
             continue
         if any(g.has(h) for h in hidden) or not _expand_stable(g):
             return None
-    gens = frozenset(e.atoms(sympy.Symbol) | e.atoms(sympy.Function) | hidden)
+    gens = found[0] | found[1] | hidden
     ring = _ring_of(gens)
     index = {g: i for i, g in enumerate(ring.symbols)}
     try:

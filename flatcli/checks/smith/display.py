@@ -1,6 +1,6 @@
 """Display of operators, matrices and forms for the report (symbolic simplification for what is shown only)."""
 from __future__ import annotations
-from typing import List
+from typing import Dict, List, Tuple
 
 import sympy
 
@@ -44,7 +44,21 @@ def cap(text: str) -> str:
 SHOW_OPS_LIMIT = 800     # an operator whose coefficients are larger is summarised without printing it
 
 
+_SHOWN: Dict[Tuple, str] = {}      # (coefficients, nice) -> the text: a pure function of both (printing P
+#                                     twice, in the evidence and then in a bound's result, costs once)
+
+
 def _show_poly(p: OrePoly, nice: bool = False) -> str:
+    key = (tuple(p.coeffs), nice)
+    hit = _SHOWN.get(key)
+    if hit is None:
+        if len(_SHOWN) > 10000:
+            _SHOWN.clear()
+        hit = _SHOWN[key] = _show_poly_text(p, nice)
+    return hit
+
+
+def _show_poly_text(p: OrePoly, nice: bool) -> str:
     size = sum(expr_ops(c) for c in p.coeffs)
     if size > SHOW_OPS_LIMIT:           # printing alone would take seconds (and be capped anyway)
         return f"<operator of degree {p.degree()} with coefficients of {size} operations>"
