@@ -527,14 +527,15 @@ class DiffRing:
         return z
 
     def _coeff_mod(self, coeff) -> int:
-        den = coeff.denominator
+        """The residue as an int (gmpy ground types: the coefficients are mpz/mpq; GF(p^K) takes ints)."""
+        den = int(coeff.denominator)
         if den == 1:
-            return coeff.numerator % PRIME
+            return int(coeff.numerator) % PRIME
         iv = self._inv.get(den)
         if iv is None:
             iv = pow(den, PRIME - 2, PRIME)
             self._inv[den] = iv
-        return coeff.numerator * iv % PRIME
+        return int(coeff.numerator) * iv % PRIME
 
     def _compile(self, p: PolyElement):
         """The terms of p as (coefficient mod p, indices into the power table), cached per element."""
