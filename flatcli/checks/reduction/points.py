@@ -208,6 +208,43 @@ class LazyFrac:
         return out
 
 
+def lazy_sum(terms: Sequence[LazyFrac], zero: LazyFrac) -> LazyFrac:
+    """The sum of ``terms`` with the numerator and the factored denominator of ``((0 + t1) + t2) + ...``
+    by :meth:`LazyFrac.__add__` (the lcm of the denominators since the last zero partial sum, term by
+    term in order), the partial numerators accumulated in place: the sequential sums copied the
+    growing numerator at every term (a sum of k terms cost k copies)."""
+    A = zero.A
+    acc, accd = None, {}
+    for w in terms:
+        if not w.n:
+            continue
+        if acc is None:
+            acc, accd = w.n.copy(), w.d
+            continue
+        add = w.n
+        if accd != w.d:
+            L = dict(accd)
+            for i, e in w.d.items():
+                if e > L.get(i, 0):
+                    L[i] = e
+            acc = LazyFrac(acc, accd, A)._lift(L)
+            add, accd = w._lift(L), L
+        get = acc.get
+        for mon, c in add.items():
+            old = get(mon)
+            if old is None:
+                acc[mon] = c
+            else:
+                c = old + c
+                if c:
+                    acc[mon] = c
+                else:
+                    del acc[mon]
+        if not acc:
+            acc, accd = None, {}
+    return zero if acc is None else LazyFrac(acc, accd, A)
+
+
 def _phase_root(seed: int, index: int, key: str) -> tuple:
     """exp(i·t/PHASE_ROOT) for the phase term named ``key``: a seeded rational point of the unit circle."""
     rng = point_rng(seed, index, "phase:" + key)
@@ -346,10 +383,7 @@ class SymbolicPoint:
             for w in vals:
                 out = out + w
             return out
-        v = self.zero()           # a sum, term by term in order (a zero partial sum resets the denominator)
-        for a, w in zip(e.args, vals):
-            v = v + self._lazy_of(a, w)
-        return v
+        return lazy_sum([self._lazy_of(a, w) for a, w in zip(e.args, vals)], self.zero())
 
     def _ev_pow(self, e):
         b, x = e.args
