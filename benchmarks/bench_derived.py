@@ -125,6 +125,17 @@ derived flags that way (inconclusive, as the originals), the others run the flag
 prolongation search (r92's rw0 has no branch-free explicit form: inconclusive, as before).  The models/ report of
 ``--test derived`` is identical (compare_reports, PYTHONHASHSEED 0 and 1), the golden report
 byte-identical.
+
+Session 14 (2026-12-18, ``results/derived_speed.json``; load 1.8-4.8, in-process CPU, worktrees of
+56d2813 before and 38d0074 after, alternated): the 51 derived jobs of models/ 33.8 / 29.0 -> 29.1 /
+27.4 CPU s (check 14.7 / 12.9 -> 12.1 / 11.4, parameterization 19.1 / 16.1 -> 17.0 / 16.0: the
+parameterization, checks/param*.py, is over half of a derived job), reports identical.  What changed:
+the x-flat search's exact second brackets in gmpy2 integers and rationals (kernel/ring_second.py),
+the velocity route's "det B free of the states" by the GF(p) gradient of det (derived_velocity), ∂f/∂u
+of the affine form differentiating only the terms holding u (derived_multi.partial_of_terms).  Rewritten
+jobs (check + parameterization, A/B job by job): mech_crane_2d rw1 9.2 -> 5.9 s, rw0-state 6.7 -> 5.7,
+mi_crane_3d rw1 19.0 -> 14.9, rw0 12.8 -> 11.8 (10 states; still over 10 s: its x-flat search, 5 dictionaries
+of up to 465 functions, and 12 prolongation trials), the double pendulum's rw1-state 5.7 -> 4.9.
 """
 from __future__ import annotations
 
