@@ -102,6 +102,17 @@ trees (57 CPU s, then the job's time limit); with DAG walks (param_solvers.dag_f
 dag_xreplace) and the bound ABSTRACT_MAX_OPS = 20000 tree nodes on the back-substituted solutions,
 named in the reason, its parameterization gives up in 1.2 s (no solution of models/ or the
 acceptance suite reaches 311 nodes there).
+
+Session 14 (issue 15 item 1; ``smith_speed.json``, ``issue15_item1_session14``): every smith job of
+models/ in a forked child, CPU seconds (``benchmarks/bench_smith_jobs.py``), 56d2813 -> 59bc2a1
+alternated at a load of 3.7-4.0: 69.1 / 56.8 -> 44.7 / 43.2 (the check 47.3 / 39.3 -> 29.1 / 27.6; the
+parameterization of the flat outputs, not this test, about 15 s of the rest); the sums of per-job minima
+56.3 -> 41.9 (check 39.2 -> 26.5).  By method, every report identical: the value route evaluates the
+series of P(F) at a point once for all column preferences; the Pythagorean reduction of ``normalize``
+on exponent vectors in Q[generators]; Cauchy products of dual-number series by Kronecker substitution
+(``kernel/dual_pack.py``); the Picard trajectory remembered per system and point objects; one walk of
+``cancel``'s generators and sympy's generator order from each generator's key; and sympy.physics.units
+(imported by ``sympy.simplify`` at its first call, 0.2 s) imported with the test before the runner forks.
 """
 from __future__ import annotations
 
