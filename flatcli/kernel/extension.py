@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from fractions import Fraction
 from typing import Iterable, List, Optional, Sequence, Tuple
 
@@ -150,6 +151,11 @@ class ModPk:
             return ModPk((x,))
         if isinstance(x, Fraction):
             return ModPk((x.numerator * _inv(x.denominator),))
+        # gmpy2's mpz / mpq (sympy's ground types when gmpy2 is installed) by their residues too
+        if isinstance(x, numbers.Integral):
+            return ModPk((int(x),))
+        if isinstance(x, numbers.Rational):
+            return ModPk((int(x.numerator) * _inv(int(x.denominator)),))
         raise TypeError(f"ModPk and {type(x).__name__}")
 
     @property
