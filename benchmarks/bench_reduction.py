@@ -179,6 +179,24 @@ span, and the GF(p)-first decisions of the earlier sessions still need the exact
 This benchmark at 14fed56, load 10.7: every model 1.5-2x its CPU seconds in
 ``benchmarks/results/reduction.json`` (untouched ones too: l11_pendulum 0.081 -> 0.161), the rigid
 body 71.99 (1.45x), the same cases and verdicts; the results file is not rewritten at that load.
+
+Issue 15 item 1, 2026-12-18, session 14 (seed 0).  gmpy2 as sympy's ground types (C mpz/mpq under
+every Q(λ) polynomial): 3D rigid body, CLI ``--jobs 1``, idle, 56.5 -> 45.1 user CPU s, the same
+report.  The λ batches of one case are shared by its pivot minors and residuals
+(``PointStore.lambda_batch``: 213 000 of 1.3 M λ-dependent node evaluations were repeats) and a Q(λ)
+sum accumulates its numerator in place (``lazy_sum``): side by side with the commit before, both
+processes at once, twice: 56.0 / 54.1 against 58.2 / 56.0 user s.  Reports identical.  The system
+time (6-12 s of a 50-60 s run, 1.5 M minor page faults) is not the memos: it is CPython 3.11's frame
+stack, which maps a new 16 KiB chunk whenever a recursion crosses a chunk boundary and unmaps it on
+return (strace: 414 000 mmap + 414 000 munmap of 16 KiB from ``_PyThreadState_BumpFramePointerSlow``);
+the recursive walks (SymbolicPoint._ev, LambdaBatch.vec, evaluate_dag_mod, Differ) cross them all
+the time.  Iterative walks (explicit stacks, the same post-order) cut it to 126 000 and the system
+time to 2.5-4.8 s, but cost 7-11 s more user time (measured side by side) and were not kept.  Tried
+and not kept either: the pre-checks' unit-ideal test in GF(p) with λ symbolic (values as fractions
+with unfactored denominators, residuals as bordered minors by Bareiss): the multiples of the
+numerators come out of degree 22 with 530 terms where the reduced ones have degree 3-4 and 2-4
+terms, and a Gröbner basis of those in sympy does not end; a canonical multiple needs a GF(p)
+multivariate gcd.  The 20 s target is not reached (45-51 s).
 """
 from __future__ import annotations
 
