@@ -29,7 +29,9 @@ def values_at(point):
     return {s: mpmath.mpf(point.value(s).numerator) / point.value(s).denominator for s in (x, y, z)}
 
 
-@settings(max_examples=60, deadline=None)
+# derandomized: a random draw such as sin(exp(exp(exp(pi)))) sends sympy's own 60-digit reference
+# (argument reduction of a number near e^(e^23)) into a computation of hours (a full run hung there once)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(expressions(), st.integers(0, 5))
 def test_values_agree_with_evalf(expr, index):
     point = GenericPoint(3, index)
