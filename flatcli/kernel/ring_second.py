@@ -31,7 +31,11 @@ from __future__ import annotations
 from math import gcd
 from typing import Dict, List, Sequence, Tuple
 
-from gmpy2 import mpq, mpz
+try:
+    from gmpy2 import mpq, mpz
+except ImportError:             # pragma: no cover - gmpy2 is a dependency; the same rationals without it
+    from fractions import Fraction as mpq
+    mpz = int
 from sympy.polys.fields import FracElement
 
 from .generic import GenericPoint, SingularPoint
