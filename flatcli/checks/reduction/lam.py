@@ -51,7 +51,8 @@ class PointStore:
         per case: the pivot minors of every level and the residuals of a case read the same fields,
         W_0 .. W_k, at the same values 1, 2, ... of λ).  What is read from a batch does not depend on
         what it holds: the N/D reconstructed from its values is unique, and a value of λ at which a
-        node divided by zero is skipped by every reader."""
+        node divided by zero is skipped by every reader.  Not for the check of a root (one value, where
+        a pole decides: :func:`lambda_components` builds that batch itself)."""
         key = (id(base), lam, tuple(xs))
         batch = self.batches.get(key)
         if batch is None:
@@ -179,7 +180,7 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
         # c must make fn vanish at random values of everything (the other unknowns too)
         for index in range(2):
             point, shared = store.fixed_point(purpose_seed(seed, "reduction.conditions"), 2000 + index, {})
-            batch = store.lambda_batch(point, lam, [r], shared, differ)
+            batch = LambdaBatch(point, lam, [r], shared, differ)   # its own: any pole met there decides (None)
             try:
                 vals = [v.v for v in fn(BatchPoint(batch, 0))]
             except (SingularPoint, ZeroDivisionError, NotExact):
