@@ -443,9 +443,14 @@ def _check_reporting_errors(job: Job, options: CheckOptions, limits: Limits, mem
 
 
 def _import_checks() -> None:
-    """Import every check module (once per process), so that forked children inherit them."""
+    """Import every check module (once per process), so that forked children inherit them; and the
+    sympy modules that ``sympy.simplify`` (sympy.physics.units) and ``sympy.integrate``
+    (manualintegrate) import at their first call, 0.2 CPU s that every flat job's display and
+    parameterization (derived and Smith tests) would otherwise pay again in its child."""
     for module in sorted(set(available_tests().values())):
         importlib.import_module(f"flatcli.checks.{module}")
+    for module in ("sympy.physics.units", "sympy.integrals.manualintegrate"):
+        importlib.import_module(module)
 
 
 def _send(fh, message) -> None:

@@ -3,7 +3,6 @@ the search and the verdict (see the package docstring)."""
 from __future__ import annotations
 from dataclasses import replace
 from typing import Dict, List, Optional, Sequence, Tuple
-import importlib
 import time
 
 import sympy
@@ -33,14 +32,6 @@ from .values import THEOREM_FROBENIUS, THEOREM_NOT_HYPER_REGULAR, decide_on_valu
 
 
 TEST = "smith"
-
-
-# sympy.simplify imports sympy.physics.units at its first call (0.2 CPU s) and sympy.integrate its
-# manualintegrate: imported with the test, before the runner forks its jobs (runner._import_checks),
-# every job inherits them instead of importing them again (the display of y and the parameterization
-# of every flat job simplify)
-for _module in ("sympy.physics.units", "sympy.integrals.manualintegrate"):
-    importlib.import_module(_module)
 
 
 THEOREM_NOT_FLAT = ("Lévine 2011, Prop. 3: a flat system has a hyper-regular P(F) (its tangent system is "
