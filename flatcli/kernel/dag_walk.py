@@ -115,7 +115,9 @@ def dag_xreplace(e: sympy.Expr, rule: Dict, memo: Dict) -> sympy.Expr:
     elif not (e.is_Add or e.is_Mul or e.is_Pow or isinstance(e, sympy.Function)):
         out = e.xreplace(rule)          # nodes that bind variables (Integral, Subs...): sympy's own
     else:
-        args = [dag_xreplace(a, rule, memo) if isinstance(a, sympy.Basic) else a for a in e.args]
+        args = []
+        for a in e.args:        # a loop, not a comprehension: one interpreter frame per level of the recursion
+            args.append(dag_xreplace(a, rule, memo) if isinstance(a, sympy.Basic) else a)
         out = e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
     memo[id(e)] = (e, out)       # keyed by identity (equal trees compare in time of their size); e kept alive
     return out

@@ -46,7 +46,13 @@ def _has(e: Basic, s: sympy.Symbol, free: Dict[int, tuple]) -> bool:
     elif e.is_Atom or not e.args:
         out = s in e.free_symbols
     elif e.is_Add or e.is_Mul or e.is_Pow or isinstance(e, Function):
-        out = any(_has(a, s, free) for a in e.args)
+        # loops, not comprehensions, in these recursive walks: one interpreter frame per level (every
+        # frame-stack chunk a recursion crosses is mapped and unmapped again, CPython 3.11)
+        out = False
+        for a in e.args:
+            if _has(a, s, free):
+                out = True
+                break
     else:
         out = s in e.free_symbols
     free[id(e)] = (e, out)
@@ -64,7 +70,10 @@ def _d(e: Basic, s: sympy.Symbol, memo: Dict, free: Dict) -> sympy.Expr:
     if e.is_Symbol:
         out = e._eval_derivative(s)
     elif cls is sympy.Add and cls._eval_derivative is _ADD_RULE:
-        out = e.func(*[_d(a, s, memo, free) for a in e.args])
+        terms = []
+        for a in e.args:            # a loop: one frame per level (see _has)
+            terms.append(_d(a, s, memo, free))
+        out = e.func(*terms)
     elif cls is sympy.Mul and cls._eval_derivative_n_times is _MUL_N_TIMES:
         out = _leibniz(e, s, memo, free)
     elif cls is sympy.Pow and cls._eval_derivative is _POW_RULE and cls._eval_derivative_n_times is _BASIC_N_TIMES:
@@ -85,8 +94,10 @@ def _leibniz(e: sympy.Expr, s: sympy.Symbol, memo: Dict, free: Dict) -> sympy.Ex
     args = e.args
     terms = []
     for kvals, c in multinomial_coefficients_iterator(len(args), 1):
-        p = sympy.Mul(*[_d(arg, s, memo, free) if k else arg for k, arg in zip(kvals, args)])
-        terms.append(c * p)
+        factors = []
+        for k, arg in zip(kvals, args):     # a loop: one frame per level (see _has)
+            factors.append(_d(arg, s, memo, free) if k else arg)
+        terms.append(c * sympy.Mul(*factors))
     return sympy.Add(*terms)
 
 

@@ -137,7 +137,12 @@ class Differ:
         elif not e.args:
             out = frozenset()
         else:
-            out = frozenset().union(*(self.free(a) for a in e.args))
+            # a loop, not a generator: one interpreter frame per level of the recursion (every
+            # frame-stack chunk the recursion crosses is mapped and unmapped again, CPython 3.11)
+            parts = []
+            for a in e.args:
+                parts.append(self.free(a))
+            out = frozenset().union(*parts)
         self._free[id(e)] = (e, out)
         return out
 
@@ -162,12 +167,11 @@ class Differ:
                 out = rep[x]
             elif not x.args or not (self.free(x) & keys):
                 out = x
-            elif x.is_Add:
-                out = self.add([go(a) for a in x.args])
-            elif x.is_Mul:
-                out = self.mul([go(a) for a in x.args])
             else:
-                out = x.func(*[go(a) for a in x.args])
+                images = []
+                for a in x.args:        # a loop: one frame per level (see :meth:`free`)
+                    images.append(go(a))
+                out = (self.add(images) if x.is_Add else self.mul(images) if x.is_Mul else x.func(*images))
             memo[id(x)] = (x, out)
             return out
 
@@ -192,7 +196,10 @@ class Differ:
         if e.is_Symbol:
             out = sympy.Integer(1)
         elif e.is_Add:
-            out = self.add([self._diff(a, s) for a in e.args])
+            terms = []
+            for a in e.args:            # a loop: one frame per level (see :meth:`free`)
+                terms.append(self._diff(a, s))
+            out = self.add(terms)
         elif e.is_Mul:
             args = e.args
             terms = []
@@ -258,7 +265,10 @@ class Differ:
         if e.is_Symbol:
             out = syms[e]
         elif e.is_Add:
-            out = self.add([go(a, syms, keys, memo) for a in e.args])
+            terms = []
+            for a in e.args:            # a loop: one frame per level (see :meth:`free`)
+                terms.append(go(a, syms, keys, memo))
+            out = self.add(terms)
         elif e.is_Mul:
             args = e.args
             terms = []

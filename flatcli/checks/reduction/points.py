@@ -348,7 +348,14 @@ class SymbolicPoint:
             g = self.gen.get(e)
             v = LazyFrac(g, {}, self.A) if g is not None else _rational(self.point.value(e))
         elif e.is_Add or e.is_Mul:
-            v = self._ev_assoc(e)
+            memo = self.memo
+            vals = []
+            for a in e.args:
+                h = memo.get(id(a))         # most arguments are shared nodes met before
+                vals.append(h[1] if h is not None else self._ev(a))
+            # combined apart from the recursion: one interpreter frame per level of the DAG (every
+            # frame-stack chunk a recursion crosses is mapped and unmapped again, CPython 3.11)
+            v = self._combine(e, vals)
         elif e.is_Pow:
             v = self._ev_pow(e)
         else:
@@ -356,12 +363,8 @@ class SymbolicPoint:
         self.memo[id(e)] = (e, v)
         return v
 
-    def _ev_assoc(self, e):
-        memo = self.memo
-        vals = []
-        for a in e.args:
-            h = memo.get(id(a))             # most arguments are shared nodes met before
-            vals.append(h[1] if h is not None else self._ev(a))
+    def _combine(self, e, vals):
+        """The value of the sum or product ``e`` from the values ``vals`` of its arguments."""
         lazies = [w for w in vals if isinstance(w, LazyFrac)]
         if e.is_Mul:
             # a product's polynomial and its factored denominator do not depend on the order
