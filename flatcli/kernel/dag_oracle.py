@@ -73,6 +73,46 @@ def evaluate_dag_mod(e, point: GenericPoint, memo: "IdMemo") -> int:
     return v
 
 
+def evaluate_dag_mod3(e, points, memo: "IdMemo", memos) -> tuple:
+    """The values of ``e`` at three points at once (a tuple), in one walk of the DAG: the same values
+    as :func:`evaluate_dag_mod` at each point, each node dispatched once instead of three times
+    (``memo``: the three values by node; ``memos``: each point's own memo, for the nodes that
+    :func:`~flatcli.kernel.modular.evaluate_mod` evaluates).  Raises :class:`SingularPoint` when a
+    division by zero occurs at any of the points (the caller then asks point by point)."""
+    hit = dict.get(memo, id(e))
+    if hit is not None:
+        return hit[1]
+    p = PRIME
+    get = dict.get
+    if e.is_Add or e.is_Mul:
+        add = e.is_Add
+        s0 = s1 = s2 = 0 if add else 1
+        for a in e.args:
+            h = get(memo, id(a))
+            a0, a1, a2 = h[1] if h is not None else evaluate_dag_mod3(a, points, memo, memos)
+            if add:
+                s0 += a0
+                s1 += a1
+                s2 += a2
+            else:
+                s0 = s0 * a0 % p
+                s1 = s1 * a1 % p
+                s2 = s2 * a2 % p
+        v = (s0 % p, s1 % p, s2 % p)
+    elif e.is_Pow and e.args[1].is_Integer:
+        b = evaluate_dag_mod3(e.args[0], points, memo, memos)
+        k = int(e.args[1])
+        if k < 0:
+            if not (b[0] and b[1] and b[2]):
+                raise SingularPoint("division by zero")
+            b, k = tuple(pow(x, -1, p) for x in b), -k
+        v = tuple(pow(x, k, p) for x in b)
+    else:
+        v = tuple(evaluate_mod(e, pt, m) for pt, m in zip(points, memos))
+    dict.__setitem__(memo, id(e), (e, v))
+    return v
+
+
 class IdMemo(dict):
     """An evaluation memo keyed by node identity (the node is kept alive with its value): the
     DAGs are hash-consed (:class:`Differ`), and equality of deep unevaluated trees is slow."""
@@ -93,11 +133,13 @@ class DagOracle(GenericOracle):
     whose entries share most of their DAG (DESIGN §1, random-point evaluation)."""
     _memos: Dict[int, IdMemo] = field(default_factory=dict, repr=False)
     _points: Dict[int, GenericPoint] = field(default_factory=dict, repr=False)
+    _memo3: IdMemo = field(default_factory=IdMemo, repr=False)
 
     def forget_values(self) -> None:
         """Drop the memoized node values (they keep their DAG nodes alive): for the end of a family
         of questions whose DAGs are not asked about again.  Only time depends on the memo."""
         self._memos.clear()
+        self._memo3.clear()
 
     def point(self, index: int) -> GenericPoint:
         """The generic point of ``index`` (created once from the seed, then reused with its memo)."""
@@ -109,6 +151,18 @@ class DagOracle(GenericOracle):
     def _eval_matrix_at_points(self, entries, modular: bool = True):
         if not modular:
             return super()._eval_matrix_at_points(entries, modular)
+        if self.points == 3:
+            # the first three points in one walk; where one of them is singular, point by point below
+            # (the same matrices, the same points skipped)
+            deadline.check()
+            pts = [self.point(i) for i in range(3)]
+            memos = [self._memos.setdefault(i, IdMemo()) for i in range(3)]
+            try:
+                vals = [[evaluate_dag_mod3(sympify(x), pts, self._memo3, memos) for x in row] for row in entries]
+            except (SingularPoint, ZeroDivisionError, NotExact):
+                pass
+            else:
+                return [PointMatrix([[v[j] for v in row] for row in vals], True, PRIME) for j in range(3)]
         out = []
         idx = 0
         while len(out) < self.points and idx < self.max_tries:

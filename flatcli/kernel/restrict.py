@@ -255,11 +255,11 @@ class Differ:
         return self._lie_go(sympy.sympify(e), syms, keys, memo)
 
     def _lie_go(self, e, syms, keys, memo):
-        if not (self.free(e) & keys):
-            return sympy.Integer(0)
-        hit = memo.get(id(e))
+        hit = memo.get(id(e))           # only nodes that depend on the keys are remembered
         if hit is not None:
             return hit[1]
+        if not (self.free(e) & keys):
+            return sympy.Integer(0)
         deadline.check()            # a safe point of the job's time budget (every new derivative)
         go = self._lie_go
         if e.is_Symbol:

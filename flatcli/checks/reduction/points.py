@@ -496,21 +496,22 @@ class LambdaBatch:
 
     def vec(self, e):
         """The value of ``e`` over the batch: a list (one GF(p) value per λ) if it depends on λ, else one scalar
-        (both memoized per node of the batch, so each node's free symbols are read once per batch)."""
+        (both memoized per node of the batch; the scalars also in the memo shared by every batch of the
+        point, as :func:`~flatcli.kernel.dag_oracle.evaluate_dag_mod` keeps them).  Whether a node
+        depends on λ is read off its arguments' values (no free-symbol sets: one lookup per node)."""
         memo = self.memo
         hit = dict.get(memo, id(e))        # the IdMemo read as the plain dict it is
         if hit is not None:
             return hit[1]
-        if self.lam not in self.differ.free(e):
-            v = evaluate_dag_mod(e, self.base, self.shared)
+        shared = self.shared
+        hit = dict.get(shared, id(e))
+        if hit is not None:
+            v = hit[1]
             dict.__setitem__(memo, id(e), (e, v))
             return v
-        deadline.check()            # a safe point of the job's time budget (every new λ-dependent node)
         p = PRIME
         get = dict.get
-        if e.is_Symbol:
-            v = [x % p for x in self.xs]
-        elif e.is_Add:
+        if e.is_Add:
             s, vecs = 0, []
             for a in e.args:
                 h = get(memo, id(a))
@@ -519,7 +520,10 @@ class LambdaBatch:
                     s += w
                 else:
                     vecs.append(w)
-            v = [(s + sum(col)) % p for col in zip(*vecs)] if len(vecs) > 1 else [(s + t) % p for t in vecs[0]]
+            if not vecs:
+                v = s % p
+            else:
+                v = [(s + sum(col)) % p for col in zip(*vecs)] if len(vecs) > 1 else [(s + t) % p for t in vecs[0]]
         elif e.is_Mul:
             s, v = 1, None
             for a in e.args:
@@ -529,15 +533,32 @@ class LambdaBatch:
                     s = s * w % p
                 else:
                     v = w if v is None else [t * u % p for t, u in zip(v, w)]
-            if s != 1:
+            if v is None:
+                v = s
+            elif s != 1:
                 v = [t * s % p for t in v]
         elif e.is_Pow and e.args[1].is_Integer:
             b, k = self.vec(e.args[0]), int(e.args[1])
-            if k < 0:
-                b, k = self._inverses(b), -k
-            v = b if k == 1 else [t * t % p for t in b] if k == 2 else [pow(t, k, p) for t in b]
-        else:
+            if isinstance(b, int):
+                if k < 0:
+                    if not b:
+                        raise SingularPoint("division by zero")
+                    b, k = pow(b, -1, p), -k
+                v = pow(b, k, p)
+            else:
+                if k < 0:
+                    b, k = self._inverses(b), -k
+                v = b if k == 1 else [t * t % p for t in b] if k == 2 else [pow(t, k, p) for t in b]
+        elif e.is_Symbol and e == self.lam:
+            v = [x % p for x in self.xs]
+        elif self.lam in self.differ.free(e):
             raise NotExact(f"{type(e).__name__} of the unknown")
+        else:
+            v = evaluate_dag_mod(e, self.base, shared)     # coordinates, numbers, functions free of λ
+        if isinstance(v, int):
+            dict.__setitem__(shared, id(e), (e, v))
+        else:
+            deadline.check()        # a safe point of the job's time budget (every new λ-dependent node)
         dict.__setitem__(memo, id(e), (e, v))
         return v
 
