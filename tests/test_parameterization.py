@@ -53,10 +53,10 @@ def test_a_wrong_solution_fails_the_substitution_check():
              v: d(Y1, 1) * sp.sqrt(1 + d(Y2, 1) ** 2 / d(Y1, 1) ** 2),     # the sign of ẋ matters
              w: (d(Y1, 1) * d(Y2, 2) - d(Y1, 2) * d(Y2, 1)) / (d(Y1, 1) ** 2 + d(Y2, 1) ** 2)}
     oracle = GenericOracle(points=3)
-    assert P._check(CAR, [x, y], [Y1, Y2], right, 2, oracle)["ok"]
+    assert C.check_substituted(CAR, [x, y], [Y1, Y2], right, 2, oracle)["ok"]
     wrong = dict(right)
     wrong[w] = d(Y2, 2)
-    assert not P._check(CAR, [x, y], [Y1, Y2], wrong, 2, oracle)["ok"]
+    assert not C.check_substituted(CAR, [x, y], [Y1, Y2], wrong, 2, oracle)["ok"]
 
 
 def test_unsolvable_is_reported_not_guessed():
@@ -239,7 +239,11 @@ def test_pendulum_angle_through_the_form_on_the_circle():
     s = ExplicitSystem((x, x1, z, z1, t, t1), (x2, z2),
                        (x1, x2, z1, z2, t1, (-x2 * sp.cos(t) + (z2 + 1) * sp.sin(t)) / a))
     p = P.parameterize(s, [a * sp.sin(t) + x, a * sp.cos(t) + z], 4, O)
-    assert p["found"] and p["x"]["theta"] == "atan2(-Y1'', -Y2'' - 1)"
+    # solved as its representative (a cos th + z, a sin th + x) (checks/param_affine.py), whose
+    # factor gives the other branch, atan2(-Y1'', -Y2'' - 1) + pi; checked on the output itself
+    assert p["found"] and p["x"]["theta"] == "atan2(Y1'', Y2'' + 1)"
+    q = P.parameterize(s, [a * sp.cos(t) + z, a * sp.sin(t) + x], 4, O)
+    assert q["x"]["theta"] == "atan2(Y2'', Y1'' + 1)"       # the same, Y1 and Y2 exchanged
 
 
 def test_the_form_on_the_circle_drops_a_part_that_vanishes_there():
@@ -288,7 +292,7 @@ def test_a_radicand_negative_at_every_exact_point_is_checked_with_complex_roots(
     d = lambda k: jet_symbol(Y1, k)  # noqa: E731
     phi = {r: Y1, rd: d(1), th: Y2, z: jet_symbol(Y2, 1), u1: jet_symbol(Y2, 2)}
     root = sp.sqrt(2 * (d(2) + B * g * sp.sin(Y2) - B * Y1 * jet_symbol(Y2, 1) ** 2) / (B * Y1))
-    right = {**phi, u2: root, w2: P._dY(root, [Y1, Y2])}
+    right = {**phi, u2: root, w2: C.flat_derivative(root, [Y1, Y2])}
     wrong = {**right, w2: right[w2] + 1}
     flag = C.FlagJets([Y1, Y2])
     assert C.check_chain(s, [r, th], [Y1, Y2], right, flag, O, complex_values=True)["ok"]

@@ -285,3 +285,49 @@ def depends_numerically(e: sympy.Expr, u: sympy.Symbol, oracle: GenericOracle, d
             if regular >= oracle.points:
                 return False
     return True
+
+
+def verified(system: ExplicitSystem, outputs, Ys, phi, flag: Optional[FlagJets], oracle: GenericOracle):
+    """(the substitution check of φ, whether it was numeric with complex roots): :func:`check_substituted`, or
+    :func:`check_chain` through the placeholders of ``flag``."""
+    check = check_substituted(system, outputs, Ys, phi, 0, oracle) if flag is None else \
+        check_chain(system, outputs, Ys, phi, flag, oracle)
+    if check["failed"] != "no regular point":
+        return check, False
+    # a radicand of phi negative at every exact point (the ball and beam's sqrt): the identities are
+    # checked numerically at the same points with the principal complex roots; an identity of the
+    # algebraic functions phi holds for every choice of the roots, a nonzero residual vanishes nowhere
+    # generically
+    return check_chain(system, outputs, Ys, phi, flag or FlagJets(Ys), oracle, complex_values=True), True
+
+
+def flat_derivative(e: sympy.Expr, Ys) -> sympy.Expr:
+    """d/dt on functions of the flat jets: Σ Y_{i,k+1} ∂/∂Y_{i,k}."""
+    out = sympy.Integer(0)
+    names = {Y.name: Y for Y in Ys}
+    for s in sorted(e.free_symbols, key=lambda s: s.name):
+        b, k = split_jet(s)
+        if b in names:
+            out += diff(e, s) * jet_symbol(names[b], k + 1)
+    return out
+
+
+def check_substituted(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], order: int,
+           oracle: GenericOracle) -> Dict:
+    """x' = f(x, u) and y(x, u) = Y under x = φ(Y), u = ψ(Y), at random jets of Y."""
+    def dY(e: sympy.Expr) -> sympy.Expr:
+        out = sympy.Integer(0)
+        for s in e.free_symbols:
+            b, k = split_jet(s)
+            for Y in Ys:
+                if b == Y.name:
+                    out += diff(e, s) * jet_symbol(Y, k + 1)
+        return out
+
+    residuals = [dY(phi[x]) - sympy.sympify(f).xreplace(phi) for x, f in zip(system.states, system.f)]
+    residuals += [sympy.sympify(y).xreplace(phi) - Y for y, Y in zip(outputs, Ys)]
+    try:
+        ok = oracle.all_zero(residuals)
+    except SingularPoint:
+        return {"ok": False, "failed": "no regular point"}
+    return {"ok": ok, "failed": "" if ok else "a residual is nonzero at a random jet"}

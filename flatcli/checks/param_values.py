@@ -16,7 +16,9 @@ return the oracle's own answers with fewer evaluations:
 
 :func:`remembered` keeps, per process, the parameterization of each (system, flat output, order,
 oracle seed and points, search bound): two models with the same explicit system and flat output
-(a model and its reduced twin) share it.  :func:`displayed` keeps, per process, the simplified form shown for each expression
+(a model and its reduced twin) share it; :func:`solved_once` keeps the solution behind it (sympy
+expressions and their displayed forms), which the outputs y = A z + b of one representative z share
+(:mod:`flatcli.checks.param_affine`).  :func:`displayed` keeps, per process, the simplified form shown for each expression
 (``sympy.simplify`` is about 40 % of the step, and the derived and Smith jobs of one model, or two
 models with the same explicit system, often show the same formulas); a pure function of the
 expression, so the report is the same whatever ran before.
@@ -39,6 +41,7 @@ FOUND_MEMO_SIZE = 256     # parameterizations kept (a few KB each) before the me
 
 _DISPLAYED: Dict[sympy.Expr, sympy.Expr] = {}
 _FOUND: Dict[tuple, dict] = {}
+_SOLVED: Dict[tuple, dict] = {}
 
 
 def nonzero_at_first_point(e: sympy.Expr, oracle: GenericOracle) -> bool:
@@ -134,3 +137,14 @@ def remembered(key: tuple, compute: Callable[[], dict]) -> dict:
             _FOUND.clear()
         found = _FOUND[key] = compute()
     return copy.deepcopy(found)
+
+
+def solved_once(key: tuple, compute: Callable[[], dict]) -> dict:
+    """``compute()`` (a solution with sympy expressions, a pure function of ``key``), once per process
+    and key; the same object is returned: callers read it and never change it."""
+    found = _SOLVED.get(key)
+    if found is None:
+        if len(_SOLVED) >= FOUND_MEMO_SIZE:
+            _SOLVED.clear()
+        found = _SOLVED[key] = compute()
+    return found

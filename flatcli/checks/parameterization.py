@@ -53,8 +53,10 @@ from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
 from .param_factor import factor, linear_splitting
-from .param_values import Decisions, decide_dependence, displayed, nonzero_at_first_point, remembered
-from .param_chain import FlagJets, back_substitute, check_chain, hold_known, shown_chain
+from .param_values import (Decisions, decide_dependence, displayed, nonzero_at_first_point, remembered,
+                           solved_once)
+from .param_affine import affine_form, mapped
+from .param_chain import FlagJets, back_substitute, hold_known, shown_chain, verified as _verified
 from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
 from .param_solvers import (solve_quadratic, solve_through_sine, solve_through_tangent,
                             solve_through_tangent_reduced, solve_through_trig_factors, tree_size,
@@ -271,23 +273,75 @@ def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: i
     """φ, ψ for a flat output certified at ``order`` K, checked by substitution; JSON-ready.
 
     Returns ``{"found": True, "flat_symbols", "x": {state: φ}, "u": {input: ψ},
-    "check": ...}`` or ``{"found": False, "reason": ...}``.
+    "check": ...}`` or ``{"found": False, "reason": ...}``.  An output y = P z, P a permutation, of
+    its representative z (in the system with plain states:
+    :func:`flatcli.checks.param_affine.affine_form`) is parameterized through z's parameterization,
+    Z = Pᵀ Y, checked on y (:func:`_through`); z's is computed once per process.
     """
     outputs = [sympy.sympify(y) for y in outputs]
-    key = (tuple(system.states), tuple(system.inputs), tuple(sympy.sympify(e) for e in system.f), tuple(outputs),
-           order, oracle.seed, oracle.points, oracle.max_tries, work_limit,
-           (SOLVE_MAX_OPS, LINEAR_MAX_OPS, ABSTRACT_MAX_OPS, DISPLAY_MAX_OPS, COMPACT_MAX_OPS))
-    return remembered(key, lambda: _parameterized(system, outputs, order, oracle, work_limit))
+    return remembered(_key(system, outputs, order, oracle, work_limit),
+                      lambda: _parameterized(system, outputs, order, oracle, work_limit))
+
+
+def _key(system: ExplicitSystem, outputs, order: int, oracle: GenericOracle, work_limit: int) -> tuple:
+    return (tuple(system.states), tuple(system.inputs), tuple(sympy.sympify(e) for e in system.f), tuple(outputs),
+            order, oracle.seed, oracle.points, oracle.max_tries, work_limit,
+            (SOLVE_MAX_OPS, LINEAR_MAX_OPS, ABSTRACT_MAX_OPS, DISPLAY_MAX_OPS, COMPACT_MAX_OPS))
+
+
+def _solved_shown(system: ExplicitSystem, outputs, order: int, oracle: GenericOracle, work_limit: int) -> Dict:
+    """:func:`solve_parameterization` with the displayed forms (``shown``), once per process and key."""
+    def compute():
+        solved = solve_parameterization(system, outputs, order, oracle, work_limit)
+        if solved["found"]:
+            solved["shown"] = {u: _display(e) for u, e in solved["phi"].items()}
+        return solved
+    return solved_once(_key(system, outputs, order, oracle, work_limit), compute)
 
 
 def _parameterized(system: ExplicitSystem, outputs: List[sympy.Expr], order: int, oracle: GenericOracle,
                    work_limit: int) -> Dict:
     """:func:`parameterize`, computed."""
-    solved = solve_parameterization(system, outputs, order, oracle, work_limit)
+    form = affine_form(system, outputs)
+    if form is not None:
+        base = _solved_shown(form.system, list(form.z), order, oracle, work_limit)
+        through = _through(form, base, system, outputs, oracle) if base["found"] else None
+        if through is not None:
+            return _report(system, outputs, through, oracle)
+    return _report(system, outputs, _solved_shown(system, outputs, order, oracle, work_limit), oracle)
+
+
+def _through(form, base: Dict, system: ExplicitSystem, outputs, oracle: GenericOracle) -> Optional[Dict]:
+    """z's solution ``base`` written in the flat jets of y = P z and the system's own states, checked by
+    substitution on y (:func:`_verified`), or None (then y is solved itself)."""
+    Zs, Ys = base["flat_symbols"], _flat_symbols(system, outputs, system.m)
+    raw, flag = base["raw"]
+    raw = {form.targets.get(u, u): e for u, e in raw.items()}
+    targets = list(raw)
+    values = list(flag.values.items()) if flag is not None else []
+    exprs = mapped([raw[u] for u in targets] + [v for _, v in values], form, Zs, Ys)
+    phi = dict(zip(targets, exprs))
+    if flag is not None:
+        flag_y = FlagJets(Ys)
+        flag_y.values = {p: e for (p, _), e in zip(values, exprs[len(targets):])}
+        flag_y.dots, flag_y.branches = dict(flag.dots), list(flag.branches)
+        flag = flag_y
+    check, numeric = _verified(system, outputs, Ys, phi, flag, oracle)
+    where = base.get("where") or []
+    taken = {s.name for y in outputs for s in y.free_symbols}
+    if not check["ok"] or any(w.name in taken for w, _ in where):
+        return None
+    shown = mapped(list(base["shown"].values()) + [e for _, e in where], form, Zs, Ys)
+    return {**base, "flat_symbols": Ys, "numeric_check": numeric,
+            "shown": {form.targets.get(u, u): e for u, e in zip(base["shown"], shown)},
+            "where": [(w, e) for (w, _), e in zip(where, shown[len(base["shown"]):])]}
+
+
+def _report(system: ExplicitSystem, outputs, solved: Dict, oracle: GenericOracle) -> Dict:
+    """The JSON-ready parameterization of ``outputs`` from its solution with displayed forms."""
     if not solved["found"]:
-        return solved
-    Ys, phi = solved["flat_symbols"], solved["phi"]
-    shown = {u: _display(e) for u, e in phi.items()}
+        return {"found": False, "reason": solved["reason"]}
+    Ys, shown = solved["flat_symbols"], solved["shown"]
     out = {
         "found": True,
         "flat_symbols": {Y.name: canonical(y) for Y, y in zip(Ys, outputs)},
@@ -349,6 +403,7 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
         first = _attempt(checked, outputs, Ys, order, oracle,
                          lambda: _solve_triangular(eqs, targets, jets, unknowns, oracle, work), work_limit)
         if first["found"]:
+            first["raw"] = (first["phi"], None)
             return first
     # second route (flag order): the state equations of the states already known
     work = _Work(work_limit)
@@ -356,6 +411,7 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
                     lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work), work_limit)
     if flag["found"]:
         chain = flag.pop("flag")
+        flag["raw"] = (flag["phi"], chain)        # what was checked (:func:`_through` maps it)
         flag["phi"], flag["where"] = shown_chain(flag["phi"], chain, system, outputs, Ys, LINEAR_MAX_OPS)
         flag["branches"] = list(chain.branches)
         return flag
@@ -391,20 +447,12 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
             return {"found": False, "reason": f"the solution for {u.name} still depends on "
                                               f"{', '.join(sorted(s.name for s in extra))}"}
     phi = {u: final[u] for u in targets}
-    check = _check(system, outputs, Ys, phi, order, oracle) if flag is None else \
-        check_chain(system, outputs, Ys, phi, flag, oracle)
-    numeric = False
-    if check["failed"] == "no regular point":
-        # a radicand of phi negative at every exact point (the ball and beam's sqrt): the identities are
-        # checked numerically at the same points with the principal complex roots; an identity of the
-        # algebraic functions phi holds for every choice of the roots, a nonzero residual vanishes nowhere
-        # generically
-        check, numeric = check_chain(system, outputs, Ys, phi, flag or FlagJets(Ys), oracle,
-                                      complex_values=True), True
+    check, numeric = _verified(system, outputs, Ys, phi, flag, oracle)
     if not check["ok"]:
         return {"found": False, "reason": f"the solution found by sympy fails the substitution check "
                                           f"({check['failed']})"}
     return {"found": True, "flat_symbols": Ys, "phi": phi, "flag": flag, "numeric_check": numeric}
+
 
 
 def _allowed(system: ExplicitSystem, Ys, order: int, outputs: Sequence[sympy.Expr] = ()) -> set:
@@ -413,16 +461,6 @@ def _allowed(system: ExplicitSystem, Ys, order: int, outputs: Sequence[sympy.Exp
     trailer's axis)."""
     return {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)} | _parameter_symbols(system, outputs)
 
-
-def _dY(e: sympy.Expr, Ys) -> sympy.Expr:
-    """d/dt on functions of the flat jets: Σ Y_{i,k+1} ∂/∂Y_{i,k}."""
-    out = sympy.Integer(0)
-    names = {Y.name: Y for Y in Ys}
-    for s in sorted(e.free_symbols, key=lambda s: s.name):
-        b, k = split_jet(s)
-        if b in names:
-            out += diff(e, s) * jet_symbol(names[b], k + 1)
-    return out
 
 
 def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work):
@@ -698,28 +736,6 @@ def _next_step(eqs: Sequence[sympy.Expr], live: Sequence[sympy.Symbol], oracle: 
             if sol is not None:
                 return i, u, sol
     return None
-
-
-def _check(system: ExplicitSystem, outputs, Ys, phi: Dict[sympy.Symbol, sympy.Expr], order: int,
-           oracle: GenericOracle) -> Dict:
-    """x' = f(x, u) and y(x, u) = Y under x = φ(Y), u = ψ(Y), at random jets of Y."""
-    def dY(e: sympy.Expr) -> sympy.Expr:
-        out = sympy.Integer(0)
-        for s in e.free_symbols:
-            b, k = split_jet(s)
-            for Y in Ys:
-                if b == Y.name:
-                    out += diff(e, s) * jet_symbol(Y, k + 1)
-        return out
-
-    residuals = [dY(phi[x]) - sympy.sympify(f).xreplace(phi) for x, f in zip(system.states, system.f)]
-    residuals += [sympy.sympify(y).xreplace(phi) - Y for y, Y in zip(outputs, Ys)]
-    try:
-        ok = oracle.all_zero(residuals)
-    except SingularPoint:
-        return {"ok": False, "failed": "no regular point"}
-    return {"ok": ok, "failed": "" if ok else "a residual is nonzero at a random jet"}
-
 
 
 def parse_outputs(model, strings: Sequence[str]) -> Optional[List[sympy.Expr]]:
