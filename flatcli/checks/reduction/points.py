@@ -154,10 +154,17 @@ class LazyFrac:
     def __mul__(self, o):
         if not self.n or not o.n:
             return LazyFrac(self.A.ring.zero, {}, self.A)
-        check_term_pairs(len(self.n) * len(o.n), "a product")
-        d = dict(self.d)
-        for i, e in o.d.items():
-            d[i] = d.get(i, 0) + e
+        pairs = len(self.n) * len(o.n)
+        if pairs > MAX_QLAMBDA_TERM_PAIRS:
+            check_term_pairs(pairs, "a product")
+        if not o.d:
+            d = self.d          # denominators are never changed in place: shared
+        elif not self.d:
+            d = o.d
+        else:
+            d = dict(self.d)
+            for i, e in o.d.items():
+                d[i] = d.get(i, 0) + e
         return LazyFrac(self.n * o.n, d, self.A)
 
     def inverse(self):
@@ -365,22 +372,24 @@ class SymbolicPoint:
 
     def _combine(self, e, vals):
         """The value of the sum or product ``e`` from the values ``vals`` of its arguments."""
-        lazies = [w for w in vals if isinstance(w, LazyFrac)]
         if e.is_Mul:
             # a product's polynomial and its factored denominator do not depend on the order
             # of its factors: the rational ones are multiplied first, as one ground factor
             c = QQ(1)
+            v = None
             for w in vals:
-                if not isinstance(w, LazyFrac):
+                if type(w) is LazyFrac:
+                    if not w.n:
+                        return self.zero()      # the product of the lazies would be zero
+                    v = w if v is None else v * w
+                else:
                     c = c * w
-            if not lazies:
+            if v is None:
                 return c
-            v = lazies[0]
-            for w in lazies[1:]:
-                v = v * w
-            if not c or not v.n:
+            if not c:
                 return self.zero()
             return v if c == 1 else LazyFrac(v.n.mul_ground(c), v.d, self.A)
+        lazies = [w for w in vals if isinstance(w, LazyFrac)]
         if not lazies:
             out = QQ(0)
             for w in vals:
