@@ -39,6 +39,15 @@ class FixedPoint(GenericPoint):
         return v.numerator % PRIME * pow(v.denominator % PRIME, PRIME - 2, PRIME) % PRIME
 
 
+def int_power_mod(b: int, k: int) -> int:
+    """b**k in GF(PRIME) for an integer k (SingularPoint for 0 to a negative power)."""
+    if k < 0:
+        if not b:
+            raise SingularPoint("division by zero")
+        b, k = pow(b, -1, PRIME), -k
+    return pow(b, k, PRIME)
+
+
 def evaluate_dag_mod(e, point: GenericPoint, memo: "IdMemo") -> int:
     """:func:`~flatcli.kernel.modular.evaluate_mod` for DAG nodes, with the same values and
     the same memo: sums, products and integer powers are evaluated here (the memo read as the
@@ -60,13 +69,7 @@ def evaluate_dag_mod(e, point: GenericPoint, memo: "IdMemo") -> int:
             h = get(memo, id(a))
             v = v * (h[1] if h is not None else evaluate_dag_mod(a, point, memo)) % p
     elif e.is_Pow and e.args[1].is_Integer:
-        bv = evaluate_dag_mod(e.args[0], point, memo)
-        k = int(e.args[1])
-        if k < 0:
-            if not bv:
-                raise SingularPoint("division by zero")
-            bv, k = pow(bv, -1, p), -k
-        v = pow(bv, k, p)
+        v = int_power_mod(evaluate_dag_mod(e.args[0], point, memo), int(e.args[1]))
     else:
         return evaluate_mod(e, point, memo)
     dict.__setitem__(memo, id(e), (e, v))
@@ -100,13 +103,8 @@ def evaluate_dag_mod3(e, points, memo: "IdMemo", memos) -> tuple:
                 s2 = s2 * a2 % p
         v = (s0 % p, s1 % p, s2 % p)
     elif e.is_Pow and e.args[1].is_Integer:
-        b = evaluate_dag_mod3(e.args[0], points, memo, memos)
         k = int(e.args[1])
-        if k < 0:
-            if not (b[0] and b[1] and b[2]):
-                raise SingularPoint("division by zero")
-            b, k = tuple(pow(x, -1, p) for x in b), -k
-        v = tuple(pow(x, k, p) for x in b)
+        v = tuple(int_power_mod(x, k) for x in evaluate_dag_mod3(e.args[0], points, memo, memos))
     else:
         v = tuple(evaluate_mod(e, pt, m) for pt, m in zip(points, memos))
     dict.__setitem__(memo, id(e), (e, v))

@@ -15,7 +15,7 @@ from ...kernel import deadline
 from ...kernel.generic import (PRIME, GenericPoint, NotExact, SingularPoint, exp_value_q, point_rng, trig_from_unit,
                                unit_complex_q)
 from ...kernel.modular import PHASE_DENOMINATOR, cmul, cpow, phase_terms
-from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod
+from ...kernel.dag_oracle import FixedPoint, IdMemo, evaluate_dag_mod, int_power_mod
 
 
 #: deterministic size bounds on one operation on values with the unknowns symbolic (issue 20): the
@@ -549,11 +549,7 @@ class LambdaBatch:
         elif e.is_Pow and e.args[1].is_Integer:
             b, k = self.vec(e.args[0]), int(e.args[1])
             if isinstance(b, int):
-                if k < 0:
-                    if not b:
-                        raise SingularPoint("division by zero")
-                    b, k = pow(b, -1, p), -k
-                v = pow(b, k, p)
+                v = int_power_mod(b, k)
             else:
                 if k < 0:
                     b, k = self._inverses(b), -k
