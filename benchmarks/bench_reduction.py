@@ -197,6 +197,23 @@ with unfactored denominators, residuals as bordered minors by Bareiss): the mult
 numerators come out of degree 22 with 530 terms where the reduced ones have degree 3-4 and 2-4
 terms, and a Gröbner basis of those in sympy does not end; a canonical multiple needs a GF(p)
 multivariate gcd.  The 20 s target is not reached (45-51 s).
+
+Session 15 (2026-12-18, seed 0; the machine ~20 % slower than the day before: the same commit's rigid
+body 57 CPU s where it had been 45-51).  The frame-stack chunks again: a recursion that passes through
+a comprehension or a generator pushes two frames per level of the DAG, so it crosses chunk
+boundaries twice as often; the walks now recurse through one frame per level (loops in
+Differ.free/xreplace/_diff/_lie_go, ore_diff, dag_xreplace; SymbolicPoint._ev combines a sum or
+product apart from its recursion): strace on the rigid body 414 000 -> 145 000 mmap (and as many
+munmap).  The oracle's three points in one walk (``evaluate_dag_mod3``), λ-dependence in
+``LambdaBatch.vec`` read off the arguments' values instead of a free-symbol set per node, memo
+first in ``_lie_go``.  Side by side with 7767b60, both processes at once (load 2-3 from a helper):
+the rigid body 59.1 user + 6.9 sys -> 48.9 + 3.8 CPU s; the reduction test over models/ (``--jobs
+1``) 72.3 + 13.9 -> 57.3 + 6.1.  Reports identical (models/, and the invariance bench's reduction
+rewrites of the car with two trailers, the crane and PVTOL: 7/18 kept as in session 13, none over
+10 s).  Tried and not kept: a GF(p) Gröbner test of the pre-check spans for the unit ideal (the
+rigid body's spans are never the unit ideal: the pre-check's "no solution" comes from the real and
+admissibility conditions of the solver); a cheaper CPU-time clock in the Smith test's WorkBudget
+(py-spy put 12 % there; side by side it saved nothing: the samples were the profiler's artefact).
 """
 from __future__ import annotations
 
