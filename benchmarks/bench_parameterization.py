@@ -71,6 +71,23 @@ order), c5d4a9c and c5d4a9c + ff1ecc0 (clean worktrees, one after the other):
 * JSON report of ``flatcli check models/ --test derived --test smith --format json --jobs 1`` identical
   (benchmarks/compare_reports.py), PYTHONHASHSEED 0 and 1; golden report identical.
 results/parameterization.json is the after run.
+
+Session 15 (issue 15 item 1: one solution per representative output, :mod:`flatcli.checks.param_affine`:
+outputs in another order, and the derived test's real states against the Smith test's plain ones,
+solved once and renamed, checked by substitution on each output; the derived and Smith jobs of one
+model had shared no solution, their systems' symbols differ), 7767b60 -> de60ce2, in process
+(/work/notes/param_times.py: derived, Smith and reduction jobs of models/ in one process, the rigid
+body's reduction left out; CPU s of the parameterization step), three alternated pairs at load
+2.2-4.0: 31.1 / 37.0 / 32.2 -> 26.0 / 23.6 / 27.0 (mean 33.4 -> 25.5).  The report of models/: verdicts,
+outputs and every derived text identical, 31 Smith lines renamed (count_ops equal, or smaller: the
+kinematic car's w 665 -> 568, a `where` value of the rewritten car 136 -> 126); golden identical,
+acceptance 48 ok.  Not used: outputs related by a scale or an offset (y = A z + b), exact as well,
+but their texts through z were longer than the ones solved for y (the DC motor's u 336 -> 1171
+operations, the PVTOL's z 9 -> 11).  This benchmark runs every job in a forked child (--timeout):
+nothing is shared there, and its figures are unchanged.  Left: sympy.simplify of the displayed
+forms, 10.5 CPU s over models/ and the acceptance models (153 calls; 3.4 s of them return their
+input or a longer form, no cheap test found that predicts it), and the solve (circle_reduced,
+dependences, derivatives).
 """
 from __future__ import annotations
 
