@@ -45,7 +45,9 @@ def longest_first(jobs: Iterable[Job], window: int = LONGEST_FIRST_WINDOW) -> It
 #: tests whose jobs of one (model, point) run as one task in a worker when the jobs run in the
 #: worker's own process (no limits): the derived and Smith tests parameterize outputs of the same
 #: system and share the per-process memos of :mod:`flatcli.checks.param_values` and the kernel
-#: (5 of 60 CPU s over models/); the reduction's family jobs stay tasks of their own
+#: (since session 15 for outputs in another order and states with other assumptions too, through
+#: :mod:`flatcli.checks.param_affine`: before, the two tests' systems never matched); the
+#: reduction's family jobs stay tasks of their own
 BUNDLED_TESTS = frozenset({"derived", "ruled", "smith", EXPECT_JOB})
 
 
