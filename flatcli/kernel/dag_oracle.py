@@ -149,7 +149,7 @@ class DagOracle(GenericOracle):
     def _eval_matrix_at_points(self, entries, modular: bool = True):
         if not modular:
             return super()._eval_matrix_at_points(entries, modular)
-        if self.points == 3:
+        if self.points == 3 and self.max_tries >= 3:
             # the first three points in one walk; where one of them is singular, point by point below
             # (the same matrices, the same points skipped)
             deadline.check()
