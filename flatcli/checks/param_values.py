@@ -17,7 +17,7 @@ return the oracle's own answers with fewer evaluations:
 :func:`remembered` keeps, per process, the parameterization of each (system, flat output, order,
 oracle seed and points, search bound): two models with the same explicit system and flat output
 (a model and its reduced twin) share it; :func:`solved_once` keeps the solution behind it (sympy
-expressions and their displayed forms), which the outputs y = A z + b of one representative z share
+expressions and their displayed forms), which the outputs y = P z (P a permutation) of one representative z share
 (:mod:`flatcli.checks.param_affine`).  :func:`displayed` keeps, per process, the simplified form shown for each expression
 (``sympy.simplify`` is about 40 % of the step, and the derived and Smith jobs of one model, or two
 models with the same explicit system, often show the same formulas); a pure function of the

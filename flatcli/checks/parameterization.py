@@ -454,13 +454,11 @@ def _attempt(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOra
     return {"found": True, "flat_symbols": Ys, "phi": phi, "flag": flag, "numeric_check": numeric}
 
 
-
 def _allowed(system: ExplicitSystem, Ys, order: int, outputs: Sequence[sympy.Expr] = ()) -> set:
     """The symbols a parameterization may contain: the flat jets up to K + 1 and the parameters
     (of the system, and the constants of the flat output, e.g. the distance lam of a point on a
     trailer's axis)."""
     return {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)} | _parameter_symbols(system, outputs)
-
 
 
 def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work):
