@@ -25,7 +25,7 @@ x, y, th, u, phi = sp.symbols("x y theta u phi")
 
 
 def _random_ser(rng, R, T):
-    return [[rng.randrange(PRIME) for _ in range(R.N + 1)] for _ in range(T)]
+    return R.from_list([[rng.randrange(PRIME) for _ in range(R.N + 1)] for _ in range(T)])
 
 
 def _apply(R, a, f):
@@ -34,7 +34,7 @@ def _apply(R, a, f):
     g = f
     for k, c in enumerate(a):
         t = R.mul(c, g)
-        out = t if out is None else R.add(out[:len(t)], t[:len(out)])
+        out = t if out is None else R.add(out, t)
         g = R.deriv(g)
     return out
 
@@ -75,7 +75,7 @@ def test_packed_cauchy_product_is_the_entrywise_one():
     assert reduced_slots(pack(big, SLOT_BITS), len(big)) == [v % PRIME for v in big]
     R = ValueRing(4)
     a, b = _random_ser(rng, R, 9), _random_ser(rng, R, 7)
-    assert R.mul(a, b) == _entrywise_product(a, b, 4) and R.work == 28
+    assert R.to_list(R.mul(a, b)) == _entrywise_product(R.to_list(a), R.to_list(b), 4) and R.work == 28
 
 
 def test_product_and_divisions_are_exact_on_values():
@@ -86,7 +86,7 @@ def test_product_and_divisions_are_exact_on_values():
     b = [_random_ser(rng, R, T) for _ in range(2)]
     f = _random_ser(rng, R, T)
     ab = R.pmul(a, b)
-    lhs, rhs = _apply(R, ab, f), _apply(R, a, _apply(R, b, f))
+    lhs, rhs = R.to_list(_apply(R, ab, f)), R.to_list(_apply(R, a, _apply(R, b, f)))
     n = min(len(lhs), len(rhs))
     assert n > 0 and lhs[:n] == rhs[:n]                 # (ab) f = a (b f): eq. (21)
     for left in (True, False):
@@ -95,6 +95,7 @@ def test_product_and_divisions_are_exact_on_values():
         back = R.padd(R.pmul(b, q) if left else R.pmul(q, b), r)
         assert len(back) == len(a)
         for c1, c2 in zip(back, a):
+            c1, c2 = R.to_list(c1), R.to_list(c2)
             n = min(len(c1), len(c2))
             assert n > 0 and c1[:n] == c2[:n]
 

@@ -26,14 +26,13 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import sympy
 
-from .dual_pack import cauchy, worth_packing
 from .packed_echelon import rref_mod
 from ..model import split_jet
 from .generic import PRIME, SingularPoint, kernel_from_echelon
+from .packed_series import PackedOps, PSer
 from .series import NoSeries, SeriesEval
 
-Dual = List[int]
-Ser = List[Dual]          # exact Taylor coefficients t^0 .. t^(len-1), each a dual number
+Ser = PSer               # exact Taylor coefficients t^0 .. t^(len-1), each a dual number (packed)
 Poly = List[Ser]          # Σ a_k D^k (no trailing zero coefficient)
 
 
@@ -42,95 +41,63 @@ class Exhausted(NoSeries):
 
 
 class ValueRing:
-    """K[d/dt] on series of dual numbers at one point (module docstring); GF(p) only."""
+    """K[d/dt] on series of dual numbers at one point (module docstring); GF(p) only.  A coefficient is a
+    :class:`flatcli.kernel.packed_series.PSer` (values listed, gradients packed in one integer)."""
 
     def __init__(self, N: int):
         self.N = N
         self.p = PRIME
         self.work = 0           # dual-number products so far (a deterministic measure of the cost)
+        self.ops = PackedOps(N)
 
     # -- coefficients ------------------------------------------------------------------
     def const(self, v: int, length: int) -> Ser:
         """The series of the constant ``v`` (exact to any order: ``length`` terms)."""
-        s = [[0] * (self.N + 1) for _ in range(length)]
-        s[0][0] = v % self.p
-        return s
+        return self.ops.const(v, length)
+
+    def from_list(self, s: Sequence[Sequence[int]]) -> Ser:
+        """The coefficient of a series given as a list of dual numbers [value, g_1, …, g_N]."""
+        return self.ops.from_list(s)
+
+    def to_list(self, a: Ser) -> List[List[int]]:
+        """The coefficient as a list of dual numbers."""
+        return self.ops.to_list(a)
 
     def is_zero(self, a: Ser) -> bool:
         """The value at the point is zero (the generic zero test)."""
         if not a:
             raise Exhausted("a coefficient has no exact term left")
-        return a[0][0] == 0
+        return a.v[0] == 0
 
     def is_const(self, a: Ser) -> bool:
         """No gradient and no higher Taylor term: a constant (a preference of the pivot choice only)."""
-        return not any(a[0][1:]) and not any(any(c) for c in a[1:])
+        return not a.g and not any(a.v[1:])
 
     def add(self, a: Ser, b: Ser, sign: int = 1) -> Ser:
         """a + sign·b, term by term (exact to the shorter length)."""
-        p = self.p
-        return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
+        return self.ops.add(a, b, sign)
 
     def mul(self, a: Ser, b: Ser) -> Ser:
         """The Cauchy product of the series, products of dual numbers (exact to the shorter length)."""
-        p, T = self.p, min(len(a), len(b))
+        T = min(len(a), len(b))
         self.work += T * (T + 1) // 2
-        if worth_packing(T, self.N, p):
-            return cauchy(a, b, T, self.N)
-        out = []
-        for k in range(T):
-            v = 0
-            g = [0] * self.N
-            for i in range(k + 1):
-                x, y = a[i], b[k - i]
-                x0, y0 = x[0], y[0]
-                if not x0 and not y0:
-                    continue
-                v += x0 * y0
-                g = [u + x0 * yg + y0 * xg for u, xg, yg in zip(g, x[1:], y[1:])]
-            out.append([v % p] + [u % p for u in g])
-        return out
+        return self.ops.mul(a, b)
 
     def scal(self, c: int, a: Ser) -> Ser:
         """c·a for an integer c."""
-        p = self.p
-        return [[c * x % p for x in d] for d in a]
+        return self.ops.scal(c, a)
 
     def inv(self, a: Ser) -> Ser:
         """1/a (SingularPoint when a vanishes at the point)."""
         p = self.p
-        v = a[0][0]
+        v = a.v[0]
         if v == 0:
             raise SingularPoint("division by a coefficient that vanishes at the point")
-        iv = pow(v, p - 2, p)
-        b0 = [iv] + [(-iv * iv * g) % p for g in a[0][1:]]
-        b = [b0]
-        for k in range(1, len(a)):
-            acc = self._conv_tail(a, b, k)          # Σ_{j=1..k} a_j b_{k−j}
-            b.append(self._dneg(self._dmul(b0, acc)))
-        return b
-
-    def _conv_tail(self, a: Ser, b: Ser, k: int) -> Dual:
-        p = self.p
-        v = 0
-        g = [0] * self.N
-        for j in range(1, k + 1):
-            x, y = a[j], b[k - j]
-            v += x[0] * y[0]
-            g = [u + x[0] * yg + y[0] * xg for u, xg, yg in zip(g, x[1:], y[1:])]
-        return [v % p] + [u % p for u in g]
-
-    def _dmul(self, x: Dual, y: Dual) -> Dual:
-        p = self.p
-        return [x[0] * y[0] % p] + [(x[0] * b + y[0] * a) % p for a, b in zip(x[1:], y[1:])]
-
-    def _dneg(self, x: Dual) -> Dual:
-        return [(-v) % self.p for v in x]
+        return self.ops.inv(a, pow(v, p - 2, p))
 
     def deriv(self, a: Ser) -> Ser:
         """D a: the series shifted (times k); one exact term fewer."""
-        p = self.p
-        return [[k * x % p for x in a[k]] for k in range(1, len(a))]
+        return self.ops.deriv(a)
 
     def deriv_k(self, a: Ser, k: int) -> Ser:
         """D^k a (k exact terms fewer)."""
@@ -365,13 +332,14 @@ class PointSeries:
         self.memo: Dict = {}
         self._variables = list(variables)
         self._zs: Optional[List[Ser]] = None
-        self.A: List[List[Poly]] = [[ValueRing(ev.N).trim([self.ser(c) for c in e]) for e in row] for row in P]
+        R = ValueRing(ev.N)
+        self.A: List[List[Poly]] = [[R.trim([R.from_list(self.ser(c)) for c in e]) for e in row] for row in P]
 
     def ser(self, e) -> Ser:
         """The series of an expression of the jet space along the trajectory."""
         e = sympy.sympify(e)
         if e == 0:
-            return ValueRing(self.N).const(0, self.T)
+            return [[0] * (self.N + 1) for _ in range(self.T)]
         return self.ev.evaluate(e, self.env, self.memo)
 
     def variables(self) -> List[Ser]:
@@ -416,10 +384,10 @@ def omega_at_point(system, point, variables: Sequence[sympy.Symbol], P: List[Lis
                 if not c:
                     raise Exhausted("a coefficient of ω has no exact term left")
                 dz = [g * fact[k] % PRIME for g in zs[j][k][1:]]
-                v = c[0][0]
+                v = c.v[0]
                 w = [(a + v * b) % PRIME for a, b in zip(w, dz)]
-                if any(c[0][1:]):
-                    terms.append((list(c[0][1:]), dz))
+                if not R.ops.gradient_zero(c, 0):
+                    terms.append((R.ops.gradient(c, 0), dz))
         omega.append(w)
         domega.append(terms)
     return PointOmega(omega, domega, red.degrees, R.work)

@@ -1,0 +1,116 @@
+"""kernel/packed_series (series of dual numbers with packed gradients) gives the numbers of the
+entry-by-entry loops it replaced in kernel/ore_values.ValueRing (sums, scalings, Cauchy products,
+d/dt, inverses; polynomial products and divisions of Lévine 2011 eq. (21) on values)."""
+import random
+
+import pytest
+
+from flatcli.kernel.generic import PRIME, SingularPoint
+from flatcli.kernel.ore_values import Exhausted, ValueRing
+from flatcli.kernel.packed_series import SLOT_BITS, masks, pack, reduce_full, unpack
+
+p = PRIME
+
+
+def _add(a, b, sign=1):
+    return [[(x + sign * y) % p for x, y in zip(ca, cb)] for ca, cb in zip(a, b)]
+
+
+def _scal(c, a):
+    return [[c * x % p for x in d] for d in a]
+
+
+def _mul(a, b, N):
+    out = []
+    for k in range(min(len(a), len(b))):
+        v, g = 0, [0] * N
+        for i in range(k + 1):
+            x, y = a[i], b[k - i]
+            v += x[0] * y[0]
+            g = [u + x[0] * yg + y[0] * xg for u, xg, yg in zip(g, x[1:], y[1:])]
+        out.append([v % p] + [u % p for u in g])
+    return out
+
+
+def _deriv(a):
+    return [[k * x % p for x in a[k]] for k in range(1, len(a))]
+
+
+def _dmul(x, y):
+    return [x[0] * y[0] % p] + [(x[0] * b + y[0] * a) % p for a, b in zip(x[1:], y[1:])]
+
+
+def _inv(a, N):
+    iv = pow(a[0][0], p - 2, p)
+    b0 = [iv] + [(-iv * iv * g) % p for g in a[0][1:]]
+    b = [b0]
+    for k in range(1, len(a)):
+        acc = _mul([[0] * (N + 1)] + a[1:k + 1], b[:k] + [[0] * (N + 1)], N)[k]
+        b.append([(-v) % p for v in _dmul(b0, acc)])
+    return b
+
+
+def _ser(rng, N, T, zp):
+    return [[0 if rng.random() < zp else rng.randrange(p) for _ in range(N + 1)] for _ in range(T)]
+
+
+def test_packed_operations_are_the_entrywise_ones():
+    rng = random.Random(11)
+    for trial in range(400):
+        N = rng.choice([0, 1, 3, 30, 72])
+        zp = rng.choice([0, 0.3, 0.9, 1.0])
+        R = ValueRing(N)
+        a, b = _ser(rng, N, rng.randint(1, 16), zp), _ser(rng, N, rng.randint(1, 16), zp)
+        if rng.random() < 0.3:
+            a[0][0] = rng.randrange(1, p)
+        A, B = R.from_list(a), R.from_list(b)
+        assert R.to_list(A) == a
+        assert R.to_list(R.add(A, B)) == _add(a, b), trial
+        assert R.to_list(R.add(A, B, -1)) == _add(a, b, -1), trial
+        c = rng.choice([0, 1, -1, 2, p - 1, rng.randrange(p), -7])
+        assert R.to_list(R.scal(c, A)) == _scal(c, a), trial
+        assert R.to_list(R.mul(A, B)) == _mul(a, b, N), trial
+        T = min(len(a), len(b))
+        assert R.work == T * (T + 1) // 2
+        assert R.to_list(R.deriv(A)) == _deriv(a), trial
+        assert R.is_zero(A) == (a[0][0] == 0)
+        assert R.is_const(A) == (not any(a[0][1:]) and not any(any(d) for d in a[1:]))
+        if a[0][0]:
+            assert R.to_list(R.inv(A)) == _inv(a, N), trial
+        else:
+            with pytest.raises(SingularPoint):
+                R.inv(A)
+    top = [[p - 1] * 31 for _ in range(16)]
+    R = ValueRing(30)
+    assert R.to_list(R.mul(R.from_list(top), R.from_list(top))) == _mul(top, top, 30)
+    with pytest.raises(Exhausted):
+        R.is_zero(R.deriv(R.from_list(top[:1])))
+
+
+def test_slot_reduction_up_to_2_143():
+    rng = random.Random(2)
+    big = [0, 1, p - 1, p, p + 1, 2 * p, 2 ** 61, 2 ** 122, 2 ** 143 - 1] + [rng.randrange(2 ** 143) for _ in range(200)]
+    g = 0
+    for i, v in enumerate(big):
+        g += v << (SLOT_BITS * i)
+    assert unpack(reduce_full(g, len(big)), len(big)) == [v % p for v in big]
+    assert unpack(pack([5, 0, p - 1]), 3) == [5, 0, p - 1] and masks(0)[5] == 0
+
+
+def test_polynomial_products_and_divisions_agree_with_the_lists():
+    """(a·b) f = a (b f) and a = b·q + r on packed coefficients, read back as lists."""
+    rng = random.Random(4)
+    R = ValueRing(5)
+    for trial in range(30):
+        a = [R.from_list(_ser(rng, 5, 10, 0.2)) for _ in range(rng.randint(1, 3))]
+        b = [R.from_list(_ser(rng, 5, 10, 0.2)) for _ in range(rng.randint(1, 3))]
+        for poly in (a, b):             # leading coefficients nonzero at the point
+            poly[-1] = R.from_list([[rng.randrange(1, p)] + [0] * 5] + R.to_list(poly[-1])[1:])
+        for left in (True, False):
+            q, r = R.divmod(a, b, left)
+            back = R.padd(R.pmul(b, q) if left else R.pmul(q, b), r)
+            assert len(back) == len(a), trial
+            for c1, c2 in zip(back, a):
+                l1, l2 = R.to_list(c1), R.to_list(c2)
+                n = min(len(l1), len(l2))
+                assert n > 0 and l1[:n] == l2[:n], trial
