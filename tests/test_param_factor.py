@@ -77,3 +77,26 @@ def test_simplify_within_linear_splitting_is_simplify():
         assert sympy.srepr(inside) == sympy.srepr(sympy.simplify(e))
     from sympy.polys import factortools
     assert factortools.dmp_zz_factor is not zz_factor
+
+
+def test_dict_comparisons_answer_as_sympy():
+    """Within dict_comparisons, an Integer compared with a dict (plain, defaultdict, OrderedDict) is
+    False as outside, every other comparison is sympy's own, and simplify / factor_terms / cancel
+    return the same expressions (srepr); Integer.__eq__ is restored on exit."""
+    from collections import OrderedDict, defaultdict
+    from sympy.core.numbers import Integer
+    from flatcli.checks.param_factor import dict_comparisons
+    saved = Integer.__eq__
+    others = [{}, {x: 1}, defaultdict(int, {x: 2}), OrderedDict([(sympy.S.One, 1)]), 1, 1.0, sympy.S.One,
+              sympy.Rational(1, 2), x, None, "1", (1,), sympy.nan]
+    th = sympy.Symbol("th")
+    exprs = [(x * y - y) / (x ** 2 - 1) + sympy.sin(th) ** 2 * x + sympy.cos(th) ** 2 * x,
+             (2 * x * y + 2 * x) / (4 * x ** 2) + sympy.sqrt(x ** 2 * y ** 2 + 2 * x ** 2 * y + x ** 2)]
+    outside = [[n == o for o in others] + [n != o for o in others] for n in (sympy.S.One, sympy.S.Zero, Integer(3))]
+    results = [sympy.srepr(f(e)) for e in exprs for f in (sympy.simplify, sympy.factor_terms, sympy.cancel)]
+    with dict_comparisons():
+        assert Integer.__eq__ is not saved
+        inside = [[n == o for o in others] + [n != o for o in others] for n in (sympy.S.One, sympy.S.Zero, Integer(3))]
+        again = [sympy.srepr(f(e)) for e in exprs for f in (sympy.simplify, sympy.factor_terms, sympy.cancel)]
+    assert inside == outside and again == results
+    assert Integer.__eq__ is saved

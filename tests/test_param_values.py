@@ -68,3 +68,20 @@ def test_remembered_returns_copies():
     first["where"].append(["W2", "Y2"])
     second = V.remembered(key, compute)
     assert second == {"found": True, "where": [["W1", "Y1"]]} and len(calls) == 1
+
+
+def test_output_derivatives_computed_once_each():
+    """OutputDerivatives gives D^k y, each order computed once whatever the order of the questions."""
+    import sympy
+    from flatcli.checks.param_values import OutputDerivatives
+    x, v = sympy.symbols("x v")
+    calls = []
+
+    def D(e):
+        calls.append(e)
+        return sympy.diff(e, x) * v
+
+    levels = OutputDerivatives(D, [x ** 3, x * v])
+    assert levels[2] == [6 * x * v ** 2, 0]
+    assert levels[0] == [x ** 3, x * v] and levels[1] == [3 * x ** 2 * v, v ** 2]
+    assert len(calls) == 4

@@ -21,14 +21,21 @@ sympy's own factorizations (those of ``sympy.simplify`` for the displayed text) 
 :func:`zz_factor` as well.  Wang's algorithm draws its evaluation points from sympy's randomly
 seeded generator, so its time varies from run to run (once minutes on a fraction that
 :func:`zz_factor` splits in milliseconds); its result does not.
+
+:func:`dict_comparisons` removes a cost that no result depends on: sympy's ``Factors(d)`` (of
+``factor_terms``, ``gcd_terms``, ``cancel``, hence of every ``simplify``) starts with
+``d in (None, S.One)``, and ``S.One == d`` for a Python dict ``d`` (or defaultdict) converts the dict to a sympy
+``Dict`` of its items (sympify's converter, sorting them) only to answer False (a ``Dict`` is no
+number: ``Rational.__eq__``).  About 20 % of the display ``simplify`` over models/.
 """
 from __future__ import annotations
 
 import contextlib
-from collections import defaultdict
+from collections import OrderedDict, defaultdict
 
 import sympy
 from sympy.core.evalf import pure_complex
+from sympy.core.numbers import Integer
 from sympy.core.mul import _keep_coeff
 from sympy.polys.densearith import dmp_neg
 from sympy.polys.densebasic import (dmp_convert, dmp_degree_list, dmp_exclude, dmp_from_dict,
@@ -192,3 +199,28 @@ def linear_splitting():
         yield
     finally:
         factortools.dmp_zz_factor = saved
+
+
+_INTEGER_EQ = Integer.__eq__
+_PLAIN_DICTS = (dict, defaultdict, OrderedDict)   # sympify: no converter of their own, dict's (to Dict)
+
+
+def _integer_eq(self, other):
+    """``Integer.__eq__`` with the answer for a Python dict given directly: False, as sympy's own
+    (which first builds the sympy ``Dict`` of its items, never a number; ``Rational.__eq__``)."""
+    if type(other) in _PLAIN_DICTS:
+        return False
+    return _INTEGER_EQ(self, other)
+
+
+@contextlib.contextmanager
+def dict_comparisons():
+    """Within the block, an Integer compared with a Python dict is False at once (module docstring;
+    the answer sympy gives, without converting the dict); restored on exit.  For the whole
+    parameterization step (:func:`flatcli.checks.parameterization.with_parameterization`)."""
+    saved = Integer.__eq__
+    Integer.__eq__ = _integer_eq
+    try:
+        yield
+    finally:
+        Integer.__eq__ = saved

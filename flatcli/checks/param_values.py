@@ -21,12 +21,14 @@ expressions and their displayed forms), which the outputs y = P z (P a permutati
 (:mod:`flatcli.checks.param_affine`).  :func:`displayed` keeps, per process, the simplified form shown for each expression
 (``sympy.simplify`` is about 40 % of the step, and the derived and Smith jobs of one model, or two
 models with the same explicit system, often show the same formulas); a pure function of the
-expression, so the report is the same whatever ran before.
+expression, so the report is the same whatever ran before.  :class:`OutputDerivatives` keeps, for one
+search, the flat output's total derivatives y^(k) = D^k y, which its two routes (the output
+equations, then the flag order) both read: computed once, the same expressions.
 """
 from __future__ import annotations
 
 import copy
-from typing import Callable, Dict, Tuple
+from typing import Callable, Dict, List, Sequence, Tuple
 
 import sympy
 
@@ -115,6 +117,22 @@ class Decisions:
         answer = decide()
         self.answers[key] = (answer, work.spent - before)
         return answer
+
+
+class OutputDerivatives:
+    """The derivatives y^(k) = D^k y of the flat output, ``self[k]`` (a list, one per component),
+    each order computed once, on first use, by the total derivative ``D`` of the system solved
+    (:func:`flatcli.kernel.ore_diff.jet_derivative`; Fliess-Levine-Martin-Rouchon 1995 Def. 1:
+    the equations y^(k)(x, u, u', ...) = Y^(k))."""
+
+    def __init__(self, D: Callable[[sympy.Expr], sympy.Expr], outputs: Sequence[sympy.Expr]):
+        self.D = D
+        self.levels: List[List[sympy.Expr]] = [list(outputs)]
+
+    def __getitem__(self, k: int) -> List[sympy.Expr]:
+        while len(self.levels) <= k:
+            self.levels.append([self.D(e) for e in self.levels[-1]])
+        return self.levels[k]
 
 
 def displayed(e: sympy.Expr, simplify: Callable[[sympy.Expr], sympy.Expr]) -> sympy.Expr:

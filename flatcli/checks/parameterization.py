@@ -52,9 +52,9 @@ from ..result import CheckResult, canonical
 from .certificate import Certificate, certify_flat_output
 from ..kernel.deadline import TimeBudgetReached
 from .param_pairs import expand_multiple_angles, is_angle_of, linear_on_circle, solve_angle_pair
-from .param_factor import factor, linear_splitting
-from .param_values import (Decisions, decide_dependence, displayed, nonzero_at_first_point, remembered,
-                           solved_once)
+from .param_factor import dict_comparisons, factor, linear_splitting
+from .param_values import (Decisions, OutputDerivatives, decide_dependence, displayed, nonzero_at_first_point,
+                           remembered, solved_once)
 from .param_affine import affine_form, mapped
 from .param_chain import FlagJets, back_substitute, hold_known, shown_chain, verified as _verified
 from ..kernel.dag_walk import dag_free_symbols, dag_xreplace
@@ -365,19 +365,16 @@ def _report(system: ExplicitSystem, outputs, solved: Dict, oracle: GenericOracle
     return out
 
 
-def _output_equations(system: ExplicitSystem, outputs: Sequence[sympy.Expr], Ys, order: int):
+def _output_equations(levels: OutputDerivatives, Ys, order: int):
     """y_i^(k)(x, u, u', ...) - Y_i^(k) for k <= K, or a reason string when a derivative is too big."""
-    D = jet_derivative(system)
     eqs: List[sympy.Expr] = []
-    level = list(outputs)
     for k in range(order + 1):
+        level = levels[k]
         if any(tree_size(e) > LINEAR_MAX_OPS for e in level):
             return (f"size bound reached: the derivatives of order {k} of the flat "
                     f"output exceed LINEAR_MAX_OPS = {LINEAR_MAX_OPS} nodes: not solved")
         eqs += [sympy.expand(e - jet_symbol(Y, k)) if e.is_polynomial() else e - jet_symbol(Y, k)
                 for e, Y in zip(level, Ys)]
-        if k < order:
-            level = [D(e) for e in level]
     return eqs
 
 
@@ -388,7 +385,8 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
     work = _Work(work_limit)
     Ys = _flat_symbols(system, outputs, system.m)
     checked, system = system, _without_multiple_angles(system)
-    eqs = _output_equations(system, outputs, Ys, order)
+    levels = OutputDerivatives(jet_derivative(system), outputs)     # shared by both routes
+    eqs = _output_equations(levels, Ys, order)
     if isinstance(eqs, str):
         first = {"found": False, "reason": eqs}
     else:
@@ -408,7 +406,7 @@ def solve_parameterization(system: ExplicitSystem, outputs: Sequence[sympy.Expr]
     # second route (flag order): the state equations of the states already known
     work = _Work(work_limit)
     flag = _attempt(checked, outputs, Ys, order, oracle,
-                    lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work), work_limit)
+                    lambda: _solve_by_flag(system, outputs, Ys, order, oracle, work, levels), work_limit)
     if flag["found"]:
         chain = flag.pop("flag")
         flag["raw"] = (flag["phi"], chain)        # what was checked (:func:`_through` maps it)
@@ -461,7 +459,8 @@ def _allowed(system: ExplicitSystem, Ys, order: int, outputs: Sequence[sympy.Exp
     return {jet_symbol(Y, k) for Y in Ys for k in range(order + 2)} | _parameter_symbols(system, outputs)
 
 
-def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work):
+def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: GenericOracle, work: _Work,
+                   levels: OutputDerivatives):
     """Triangular solving in the order of the flag (Fliess-Levine-Martin-Rouchon 1995, §3; the
     car with n trailers: x_n, y_n give θ_n, then θ_{n-1}, ..., θ_0, then v, w).
 
@@ -474,7 +473,7 @@ def _solve_by_flag(system: ExplicitSystem, outputs, Ys, order: int, oracle: Gene
     """
     targets = list(system.states) + list(system.inputs)
     eqs = [sympy.sympify(y) - Y for y, Y in zip(outputs, Ys)]
-    later, extra = _flag_levels(system, outputs, Ys, order)
+    later, extra = _flag_levels(levels, Ys, order)
     jets = _input_jets(system, eqs + [e for lv in later for e in lv])
     unknowns = targets + sorted(jets, key=lambda s: s.name)
     flag = FlagJets(Ys)
@@ -642,14 +641,13 @@ def _pair_step(eqs, live: Sequence[sympy.Symbol], oracle: GenericOracle, work: _
     return None
 
 
-def _flag_levels(system: ExplicitSystem, outputs, Ys, order: int):
+def _flag_levels(levels: OutputDerivatives, Ys, order: int):
     """The equations y^(k) = Y^(k), k = 1..K, of the flag order: ``later``, the orders whose
     derivatives stay within SOLVE_MAX_OPS nodes, and ``extra``, the next ones within LINEAR_MAX_OPS
     (used only once everything else failed: the coupled rigid bodies need their accelerations)."""
-    D = jet_derivative(system)
-    level, later, extra = list(outputs), [], []
+    later, extra = [], []
     for k in range(1, order + 1):
-        level = [D(e) for e in level]
+        level = levels[k]
         size = max(tree_size(e) for e in level)
         if size > LINEAR_MAX_OPS:
             break
@@ -783,7 +781,8 @@ def with_parameterization(model, result: CheckResult, options) -> CheckResult:
             found = {"found": False, "reason": f"no certificate order on the model's explicit form "
                                                f"({cert.reason})"}
         else:
-            found = parameterize(system, outputs, cert.order, oracle)
+            with dict_comparisons():    # sympy's answers, without its dict conversions (checks/param_factor.py)
+                found = parameterize(system, outputs, cert.order, oracle)
     except TimeBudgetReached:
         # the job's soft deadline: the verdict was reached within the limit, only the evidence is cut short
         found = {"found": False, "reason": PARAMETERIZATION_CUT}
