@@ -114,3 +114,23 @@ def test_polynomial_products_and_divisions_agree_with_the_lists():
                 l1, l2 = R.to_list(c1), R.to_list(c2)
                 n = min(len(l1), len(l2))
                 assert n > 0 and l1[:n] == l2[:n], trial
+
+
+def test_packed_sincos_is_the_series_one():
+    """SeriesEval.sincos in GF(p) on packed gradients (PackedOps.sincos) gives the lists of its loop."""
+    from flatcli.kernel.packed_series import PackedOps
+    from flatcli.kernel.series import SeriesEval
+
+    class ListPath(SeriesEval):         # a subclass keeps the entry-by-entry loop
+        pass
+    rng = random.Random(3)
+    for trial in range(120):
+        N, T, zp = rng.choice([1, 4, 30, 72]), rng.randint(3, 16), rng.choice([0, .5, .95])
+        g = _ser(rng, N, T, zp)
+        s0, c0 = rng.randrange(p), rng.randrange(p)
+        ev = object.__new__(ListPath)
+        ev.p, ev.N, ev.T = p, N, T
+        ev._circle = lambda arg: (c0, s0)
+        ops = PackedOps(N)
+        S, C = ops.sincos(ops.from_list(g), s0, c0, [0] + [pow(k, p - 2, p) for k in range(1, T)])
+        assert (ops.to_list(S), ops.to_list(C)) == SeriesEval.sincos(ev, g, None), trial

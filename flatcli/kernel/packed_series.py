@@ -283,3 +283,40 @@ class PackedOps:
             if part:
                 acc += part << b
         return PSer(v, reduce_full(acc, (T - 1) * self.N))
+
+    def sincos(self, g: PSer, s0: int, c0: int, inverses: Sequence[int]) -> Tuple[PSer, PSer]:
+        """(sin g, cos g) given their values s0, c0 at t = 0 and inverses[k] = 1/k: S_0, C_0 with the
+        gradients c0·∇g_0, −s0·∇g_0, then S_k = Σ_{j=1..k} (j/k) g_j ⊙ C_{k−j}, C_k = −Σ (j/k) g_j ⊙ S_{k−j}
+        (S' = g'·C, C' = −g'·S: :meth:`flatcli.kernel.series.SeriesEval.sincos`, the same residues)."""
+        p, N = self.p, self.N
+        T = len(g)
+        stride, block = self.stride, self._block
+        gv = g.v
+        gg = [(g.g >> (stride * j)) & block for j in range(T)] if g.g else [mpz(0)] * T
+        Sv, Cv = [s0 % p], [c0 % p]
+        Sg = [reduce_full(gg[0] * (c0 % p), N) if gg[0] else mpz(0)]
+        Cg = [reduce_full(gg[0] * (-s0 % p), N) if gg[0] else mpz(0)]
+        for k in range(1, T):
+            ik = inverses[k]
+            for out_v, out_g, other_v, other_g, sign in ((Sv, Sg, Cv, Cg, 1), (Cv, Cg, Sv, Sg, -1)):
+                v = 0
+                acc = mpz(0)
+                for j in range(1, k + 1):
+                    c = sign * j * ik % p
+                    x0, y0 = c * gv[j] % p, c * other_v[k - j] % p      # c·(g_j ⊙ other_{k−j})
+                    v += x0 * other_v[k - j]
+                    if x0 and other_g[k - j]:
+                        acc += other_g[k - j] * x0
+                    if y0 and gg[j]:
+                        acc += gg[j] * y0
+                out_v.append(v % p)
+                out_g.append(reduce_full(acc, N) if acc else mpz(0))
+        return PSer(Sv, _join(Sg, stride)), PSer(Cv, _join(Cg, stride))
+
+
+def _join(blocks: Sequence, stride: int):
+    """The packed integer of coefficient blocks (block k at bit stride·k)."""
+    g = mpz(0)
+    for b in reversed(blocks):
+        g = (g << stride) + b
+    return g

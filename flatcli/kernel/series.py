@@ -21,6 +21,7 @@ ZERO = sympy.Integer(0)
 
 from ..model import split_jet
 from .dual_pack import cauchy, worth_packing
+from .packed_series import PackedOps
 from .generic import PRIME, NotExact, SingularPoint
 from .modular import evaluate_mod
 from .tower import abs_sign
@@ -268,12 +269,25 @@ class SeriesEval:
         """Series of (sin g, cos g); the value at t = 0 from the unit-circle point of the argument."""
         T = self.T
         c0v, s0v = self._circle(arg)
+        if type(self) is SeriesEval and len(g) == T and worth_packing(T, self.N, self.p):
+            return self._packed_sincos(g, s0v, c0v)
         S, C = [self._start(s0v, c0v, g[0])], [self._start(c0v, s0v, g[0], -1)]
         for k in range(1, T):
             ik = self.inv_int(k)
             S.append(self._dconv([(j * ik, g[j], C[k - j]) for j in range(1, k + 1)]))
             C.append(self._dconv([(-j * ik, g[j], S[k - j]) for j in range(1, k + 1)]))
         return S, C
+
+    def _packed_sincos(self, g, s0v: int, c0v: int):
+        """:meth:`sincos` in GF(p) on series with packed gradients (:meth:`PackedOps.sincos`: the same
+        residues, the same lists)."""
+        ops = self.__dict__.get("_packed")
+        if ops is None or ops.N != self.N:
+            ops = self.__dict__["_packed"] = PackedOps(self.N)
+        inv = self._inverse_integers()
+        inverses = [0] + (inv[:self.T - 1] if len(inv) >= self.T - 1 else [self.inv_int(k) for k in range(1, self.T)])
+        S, C = ops.sincos(ops.from_list(g), s0v, c0v, inverses)
+        return ops.to_list(S), ops.to_list(C)
 
     def expo(self, g, arg: sympy.Expr):
         """The series of exp(arg), given the series ``g`` of arg."""
