@@ -134,3 +134,37 @@ def test_packed_sincos_is_the_series_one():
         ops = PackedOps(N)
         S, C = ops.sincos(ops.from_list(g), s0, c0, [0] + [pow(k, p - 2, p) for k in range(1, T)])
         assert (ops.to_list(S), ops.to_list(C)) == SeriesEval.sincos(ev, g, None), trial
+
+
+@pytest.mark.parametrize("name", ["mi_pvtol", "mech_crane_2d", "si_magnetic_levitation", "mi_car_2_trailers",
+                                  "mi_kapitsa_averaged", "mech_double_inverted_pendulum"])
+def test_packed_evaluation_is_the_list_one(name):
+    """SeriesEval.evaluate in GF(p) on packed series (trajectory, jet rows of the right-hand sides and of
+    expressions with powers, tan, exp, atan, radicals) gives the lists of the entry-by-entry path."""
+    import os
+    import sympy as sp
+    from flatcli.checks.options import CheckOptions
+    from flatcli.kernel.generic import NotExact
+    from flatcli.kernel.jets import model_to_explicit
+    from flatcli.kernel.series import NoSeries, SeriesEval
+    from flatcli.loader import load_model
+
+    class ListPath(SeriesEval):         # a subclass keeps the entry-by-entry path (and no trajectory memo)
+        pass
+    models = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
+    model = load_model(os.path.join(models, name + ".yaml"))
+    oracle = CheckOptions().oracle()
+    system = model_to_explicit(model, oracle)
+    x0, u0 = system.states[0], system.inputs[0]
+    exprs = list(system.f) + [sp.tan(x0) / (1 + u0 ** 2), sp.exp(x0) * u0 - x0 ** -3, sp.atan(u0 * x0),
+                              sp.Rational(3, 7) * system.f[0] ** 2]
+    for order, extra in ((2, []), (6, []), (11, []), (6, [sp.sqrt(2 + x0 ** 2)])):
+        got = []
+        for cls in (SeriesEval, ListPath):
+            ev = cls(system, oracle.point(0), order, order + 2)
+            try:
+                got.append((ev.trajectory(), ev.jet_rows(exprs + extra)))
+            except (NoSeries, NotExact, SingularPoint, ZeroDivisionError) as exc:
+                got.append(type(exc))
+        assert got[0] == got[1], order
+        assert extra or not isinstance(got[0], type), got[0]      # evaluated, not only refused

@@ -79,8 +79,24 @@ def plain_map(exprs: Sequence[sympy.Expr], system: ExplicitSystem, rep: Dict) ->
 # computed without building the (huge) symbolic derivatives.
 
 
+def _power(base, k: int, mul, one):
+    """base**k (k ≥ 0) by square-and-multiply with the product ``mul`` and the unit ``one``."""
+    out = one
+    while k:
+        if k & 1:
+            out = mul(out, base)
+        k >>= 1
+        if k:
+            base = mul(base, base)
+    return out
+
+
 class NoSeries(Exception):
     """The expression is outside what the series evaluator handles (fall back to sympy)."""
+
+
+_PACKED = object()      # the key, in an evaluation memo, of its packed series (SeriesEval._evaluate_packed)
+_ENV = object()         # ... and, in that one, of the packed series of the environment's
 
 
 TRAJECTORY_MEMO = 64
@@ -232,15 +248,7 @@ class SeriesEval:
         """a**k for an integer k by square-and-multiply (k < 0: powers of 1/a)."""
         if k < 0:
             return self.powi(self.inv(a), -k)
-        out = self.const(1)
-        base = a
-        while k:
-            if k & 1:
-                out = self.mul(out, base)
-            k >>= 1
-            if k:
-                base = self.mul(base, base)
-        return out
+        return _power(a, k, self.mul, self.const(1))
 
     def deriv(self, a):
         """Series of d/dt (coefficients shifted down, times k)."""
@@ -281,12 +289,8 @@ class SeriesEval:
     def _packed_sincos(self, g, s0v: int, c0v: int):
         """:meth:`sincos` in GF(p) on series with packed gradients (:meth:`PackedOps.sincos`: the same
         residues, the same lists)."""
-        ops = self.__dict__.get("_packed")
-        if ops is None or ops.N != self.N:
-            ops = self.__dict__["_packed"] = PackedOps(self.N)
-        inv = self._inverse_integers()
-        inverses = [0] + (inv[:self.T - 1] if len(inv) >= self.T - 1 else [self.inv_int(k) for k in range(1, self.T)])
-        S, C = ops.sincos(ops.from_list(g), s0v, c0v, inverses)
+        ops = self._ops()
+        S, C = ops.sincos(ops.from_list(g), s0v, c0v, self._inverses_to(self.T))
         return ops.to_list(S), ops.to_list(C)
 
     def expo(self, g, arg: sympy.Expr):
@@ -381,6 +385,13 @@ class SeriesEval:
         hit = memo.get(e)
         if hit is not None:
             return hit
+        if self._packable():
+            ops = self._ops()
+            packed = memo.get(_PACKED)
+            if packed is None:
+                packed = memo[_PACKED] = {_ENV: {}}
+            v = memo[e] = ops.to_list(self._evaluate_packed(e, env, packed))
+            return v
         if e.is_Rational:
             v = self.const(int(e.p) * self.inv_int(int(e.q)))
         elif e.is_Symbol:
@@ -421,15 +432,104 @@ class SeriesEval:
         elif isinstance(e, sympy.atan):
             v = self.atan(self._known(self.evaluate(e.args[0], env, memo)), e.args[0])
         elif isinstance(e, (sympy.Abs, sympy.sign)):    # |g| = σ·g, sign g = σ (kernel/tower.py: abs_sign)
-            try:
-                sigma = self.const(abs_sign(e.args[0]) % self.p)
-            except NotExact as exc:
-                raise NoSeries(str(exc)) from None
+            sigma = self.const(self._sign_at(e.args[0]))
             v = sigma if isinstance(e, sympy.sign) else self.mul(sigma, self.evaluate(e.args[0], env, memo))
         else:
             raise NoSeries(type(e).__name__)
         memo[e] = v
         return v
+
+    def _sign_at(self, arg) -> int:
+        """σ = sign of ``arg`` at the point, in GF(p) (kernel/tower.py: abs_sign; NoSeries where unknown)."""
+        try:
+            return abs_sign(arg) % self.p
+        except NotExact as exc:
+            raise NoSeries(str(exc)) from None
+
+    # -- GF(p): the same series with packed gradients (kernel/packed_series.py) ----------------
+    def _packable(self) -> bool:
+        """Whether :meth:`evaluate` runs on packed series: GF(p) (this class, not a field extension),
+        gradients, no unknown constant, and a truncation where packing pays."""
+        return (type(self) is SeriesEval and self.gradients and not self.unknown_constants
+                and worth_packing(self.T, self.N, self.p))
+
+    def _ops(self) -> PackedOps:
+        ops = self.__dict__.get("_packed")
+        if ops is None or ops.N != self.N:
+            ops = self.__dict__["_packed"] = PackedOps(self.N)
+        return ops
+
+    def _evaluate_packed(self, e: sympy.Expr, env: Dict, memo: Dict):
+        """:meth:`evaluate` on :class:`flatcli.kernel.packed_series.PSer` (the same traversal, the same
+        residues; ``memo`` of packed series, its ``_ENV`` entry the packed series of ``env``'s)."""
+        hit = memo.get(e)
+        if hit is not None:
+            return hit
+        ops = self._ops()
+        T = self.T
+        if e.is_Rational:
+            v = ops.const(int(e.p) * self.inv_int(int(e.q)), T)
+        elif e.is_Symbol:
+            if e not in env and self.is_input_jet(e):
+                env[e] = self.input_series(e)
+            if e in env:
+                known = memo[_ENV].get(e)
+                if known is None or known[0] is not env[e]:
+                    known = memo[_ENV][e] = (env[e], ops.from_list(env[e]))
+                v = known[1]
+            else:
+                v = ops.const(self.pt.value_mod(e), T)
+        elif e.is_Add or e.is_Mul:
+            op = ops.add if e.is_Add else ops.mul
+            v = None
+            for a in e.args:
+                w = self._evaluate_packed(a, env, memo)
+                v = w if v is None else op(v, w)
+        elif e.is_Pow:
+            b, x = e.args
+            if x.is_Integer:
+                v = self._powi_packed(self._evaluate_packed(b, env, memo), int(x))
+            elif b == sympy.E:
+                v = ops.from_list(self.expo(ops.to_list(self._evaluate_packed(x, env, memo)), x))
+            elif x.is_Rational:
+                v = ops.from_list(self.radical(ops.to_list(self._evaluate_packed(b, env, memo)), b, x))
+            else:
+                raise NoSeries(f"power {e}")
+        elif isinstance(e, (sympy.sin, sympy.cos, sympy.tan)):
+            arg = e.args[0]
+            g = self._evaluate_packed(arg, env, memo)
+            c0v, s0v = self._circle(arg)
+            S, C = ops.sincos(g, s0v, c0v, self._inverses_to(T))
+            v = S if isinstance(e, sympy.sin) else C if isinstance(e, sympy.cos) else ops.mul(S, self._inv_packed(C))
+        elif isinstance(e, sympy.exp):
+            v = ops.from_list(self.expo(ops.to_list(self._evaluate_packed(e.args[0], env, memo)), e.args[0]))
+        elif isinstance(e, sympy.log) and len(e.args) == 1:
+            v = ops.from_list(self.log(ops.to_list(self._evaluate_packed(e.args[0], env, memo)), e.args[0]))
+        elif isinstance(e, sympy.atan):
+            v = ops.from_list(self.atan(ops.to_list(self._evaluate_packed(e.args[0], env, memo)), e.args[0]))
+        elif isinstance(e, (sympy.Abs, sympy.sign)):
+            sigma = ops.const(self._sign_at(e.args[0]), T)
+            v = sigma if isinstance(e, sympy.sign) else ops.mul(sigma, self._evaluate_packed(e.args[0], env, memo))
+        else:
+            raise NoSeries(type(e).__name__)
+        memo[e] = v
+        return v
+
+    def _inv_packed(self, a):
+        """:meth:`inv` on a packed series (SingularPoint when a(0) = 0)."""
+        return self._ops().inv(a, self._inverse_value(a.v[0]))
+
+    def _powi_packed(self, a, k: int):
+        """:meth:`powi` on a packed series (the same square-and-multiply)."""
+        if k < 0:
+            return self._powi_packed(self._inv_packed(a), -k)
+        ops = self._ops()
+        return _power(a, k, ops.mul, ops.const(1, self.T))
+
+    def _inverses_to(self, T: int) -> List[int]:
+        """[0, 1/1, …, 1/(T−1)] in GF(p)."""
+        inv = self._inverse_integers()
+        return [0] + (inv[:T - 1] if len(inv) >= T - 1 else [self.inv_int(k) for k in range(1, T)])
 
     def trajectory(self) -> Dict:
         """Series of the states along the generic solution (:meth:`_trajectory`), remembered for the
