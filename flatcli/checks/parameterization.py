@@ -258,14 +258,15 @@ def _display(e: sympy.Expr) -> sympy.Expr:
 
 def _simplified(e: sympy.Expr) -> sympy.Expr:
     """simplify(e) when it has at most DISPLAY_MAX_OPS operations and the result is not longer."""
-    if tree_size(e, 2000) > 2000 or sympy.count_ops(e) > DISPLAY_MAX_OPS:
+    ops = sympy.count_ops(e) if tree_size(e, 2000) <= 2000 else None
+    if ops is None or ops > DISPLAY_MAX_OPS:
         return e
     try:
         with linear_splitting():    # sympy's factorizations, faster, the same result (checks/param_factor.py)
             s = sympy.simplify(e)
     except Exception:  # display only
         return e
-    return s if sympy.count_ops(s) <= sympy.count_ops(e) else e
+    return s if sympy.count_ops(s) <= ops else e
 
 
 def parameterize(system: ExplicitSystem, outputs: Sequence[sympy.Expr], order: int, oracle: GenericOracle,
