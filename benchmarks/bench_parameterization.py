@@ -88,6 +88,24 @@ nothing is shared there, and its figures are unchanged.  Left: sympy.simplify of
 forms, 10.5 CPU s over models/ and the acceptance models (153 calls; 3.4 s of them return their
 input or a longer form, no cheap test found that predicts it), and the solve (circle_reduced,
 dependences, derivatives).
+
+Session 16 (helper param16, issue 15 item 1), faed445 -> fa39e2b, clean worktrees: (1) within the
+step an Integer compared with a Python dict is False at once (:func:`flatcli.checks.param_factor.dict_comparisons`):
+sympy's ``Factors(d)`` (factor_terms, gcd_terms, cancel: every simplify) asks ``d in (None, S.One)``,
+and sympify turned each dict or defaultdict into a sympy ``Dict`` of its sorted items to answer False
+(Integer.__eq__ ~20 % of the display simplify under cProfile); (2) the output's derivatives D^k y
+computed once for the two routes (:class:`flatcli.checks.param_values.OutputDerivatives`; before, the
+flag order recomputed those of the output equations); (3) count_ops of a displayed input once.  The
+same expressions everywhere: the 349 display simplify calls of models/ (derived, Smith, reduction
+jobs, one process each) replayed in fresh processes give srepr-identical results, 15.8-16.1 ->
+13.2-13.7 CPU s; the report of ``flatcli check models/ --jobs 2 --format json`` (all four tests)
+identical (compare_reports).  Parameterization CPU s (load 3-5): /work/notes/param_times.py (one
+process, memos shared) 21.3 / 19.7 -> 16.4 / 17.6 (alternated pairs); forked per job (nothing shared,
+as the reduction's jobs run) 37.2 / 41.5 -> 33.1 / 37.2.  Left, as measured per job: the display
+simplify ~12 s (cancel, factor_terms, trigsimp inside sympy; 260 of 349 calls return their input),
+the flag order ~8 s (circle_reduced's factor and together, the chain rule's derivatives by
+kernel/ore_diff), dependences ~4 s (dag_xreplace and the subtraction e(u) - e(u*), the oracle's
+zero tests at 3 points: 115 calls 3 s under cProfile).
 """
 from __future__ import annotations
 
