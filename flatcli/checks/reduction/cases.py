@@ -24,7 +24,8 @@ from ...kernel.seeds import purpose_seed
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
-from .lam import PointPool, PointStore, lambda_components, sample_span
+from .lam import INCONSISTENCY_DEGREE, PointPool, PointStore, lambda_components, sample_span
+from .saturation import UNIT, saturation_basis
 from .points import QLambdaSizeLimit
 from .output import MAX_INTEGRATION_NODES, alpha_from_flag, alpha_string, integration_bound_reached, last_output
 from .show import PRINT_LIMIT, component_string, eq_string, pivot_string, restricted_dict, size_at_most
@@ -101,8 +102,21 @@ class CaseConditions:
                    for u, v in ((u, self.fixed[u.name]) for u in self.params_here)}
             nz1 = [sympy.sympify(e).xreplace(rep) for e in nonzero]
             nz1 = [e for e in nz1 if e.has(*lam)]
-            polys1 = sample_span(self.pool_lam, fn, inconsistent=lambda ps: self.solver_lam.components(ps, nz1)
-                                 == ([], []))
+            proved: List[bool] = []
+            asked = [0]
+
+            def no_solution(ps) -> bool:
+                asked[0] += 1
+                # the saturation's basis after the 1st, 2nd, 4th, 8th ... enlargement of the span
+                if self.no_solution(ps, nz1, saturate=asked[0] & (asked[0] - 1) == 0):
+                    proved.append(True)
+                    return True
+                return False
+            polys1 = sample_span(self.pool_lam, fn, inconsistent=no_solution)
+            if proved:
+                if what:
+                    self.pruned.append(what)
+                return [], []
             if polys1 is not None:
                 c1, u1 = self.solver_lam.components(polys1, nz1)
                 if not [c for c in c1 if c] and not u1:
@@ -118,6 +132,20 @@ class CaseConditions:
         if not polys:
             return [], []
         return fam.solver.components(polys, nonzero)
+
+    def no_solution(self, polys, nonzero, saturate: bool = True) -> bool:
+        """Whether {polys = 0, nonzero ≠ 0} provably has no admissible solution in the unknowns λ (the
+        parameters fixed): the saturation by the excluded factors is the unit ideal, or the solver finds
+        no component of its basis (:mod:`.saturation`; exact, over Q, tried where GF(p) predicts a
+        proof); else the solver reads the polynomials themselves, only when the lowest has total degree
+        at most ``INCONSISTENCY_DEGREE`` (at degree 3-4 it factored partial spans for seconds each)."""
+        def solver_proves(ps) -> bool:
+            return bool(ps) and min(p.total_degree() for p in ps) <= INCONSISTENCY_DEGREE \
+                and self.solver_lam.components(ps, nonzero) == ([], [])
+        basis = saturation_basis(polys, nonzero, self.lam, solver_proves) if saturate else None
+        if basis == UNIT or (basis is not None and solver_proves(basis)):
+            return True
+        return solver_proves(polys)
 
     def special(self, expr):
         """Components of the unknowns for which expr vanishes identically in the coordinates."""

@@ -266,9 +266,9 @@ class RowSpace:
         return out
 
 
-#: the partial spans whose lowest polynomial has at most this total degree are given to the
-#: caller's inconsistency proof (3D rigid body: the proofs end at degree 0 or 2; at degree 3-4 the
-#: solver factored partial spans for seconds each)
+#: the factoring solver reads a partial span (or its saturation's basis) for an inconsistency
+#: proof only when its lowest polynomial has at most this total degree (3D rigid body: at degree
+#: 3-4 it factored partial spans for seconds each)
 INCONSISTENCY_DEGREE = 2
 
 
@@ -278,12 +278,11 @@ def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16,
 
     Points are added until two consecutive ones add nothing.  None if no point is regular.
 
-    ``inconsistent(polys)``, if given, is asked after every point that enlarged the span while its
-    lowest polynomial has total degree at most ``INCONSISTENCY_DEGREE`` (the solver factors the
-    lowest polynomial first, and a partial span of high degree costs seconds to factor): True
-    means the polynomials of the span so far have no common solution (a proof by the caller's
-    solver, e.g. every branch of :meth:`Solver.components` ends in a nonzero constant); the span
-    is then returned at once.  This is exact, not a heuristic: the span read at more points
+    ``inconsistent(polys)``, if given, is asked after every point that enlarged the span: True
+    means the polynomials of the span so far have no common solution (an exact proof by the
+    caller, e.g. :meth:`~.cases.CaseConditions.no_solution`: a unit saturation ideal, or every
+    branch of :meth:`Solver.components` ending in a nonzero constant); the span is then
+    returned at once.  This is exact, not a heuristic: the span read at more points
     contains the span read so far, so its solutions are among those of the partial span, and
     there are none (Rathinam-Sluis 1995 §3: the conditions must hold at every point).
     """
@@ -306,7 +305,7 @@ def sample_span(pool: PointPool, fn, min_points: int = 3, max_points: int = 16,
         stable = 0 if grew else stable + 1
         if used >= min_points and stable >= 2:
             break
-        if grew and inconsistent is not None and space.lowest_degree() <= INCONSISTENCY_DEGREE:
+        if grew and inconsistent is not None:
             if inconsistent(space.polys()):
                 break
     if used == 0:
