@@ -58,3 +58,17 @@ def test_rewritten_outputs_inside_a_compound_angle_are_read_in_its_chart(accepta
     assert all(not ({str(s) for s in sp.sympify(y).free_symbols} & {"a1", "b2"}) for y in r.flat_output_exprs)
     oracle = GenericOracle()
     assert certify_flat_output(model_to_explicit(model, oracle), r.flat_output_exprs, oracle, 8).ok
+
+
+def test_feedback_rewritten_crane_finds_the_load_height():
+    """models/reduction_crane.yaml after the static feedback of seed 0: one of the restricted system's
+    three fields has no component along the support (R, th) of the last output, so each point gives two
+    rows of the ansatz, not three; the kernel is read until the points stop shrinking it (12 points, not
+    the 6 that a count of width + 3 rows took) and z = R cos(th) is found, as in the original."""
+    from flatcli.loader import load_model
+    from flatcli.rewrite import rewrite_model
+    import pathlib
+    model = load_model(str(pathlib.Path(__file__).resolve().parents[1] / "models" / "reduction_crane.yaml"))
+    r = check(rewrite_model(model, 0, state_map=False, feedback=True), OPT)
+    assert r.verdict == "flat"
+    assert [str(y) for y in r.flat_output_exprs] == ["R*sin(th) + x", "R*cos(th)"]

@@ -133,10 +133,16 @@ def _ansatz_first_integral(fields, coords, support, X, unknowns, seed, oracle, M
 def _ansatz_kernel(entries, width: int, seed, fixed, modular: bool) -> Optional[list]:
     """The kernel of the ansatz's rows stacked over seeded points (``fixed``: the unknowns' values),
     in GF(p) (``modular``; NotExact where GF(p) cannot evaluate them) or over Q; None when too
-    few nonzero rows are found or the entries have no exact value."""
+    few nonzero rows are found or the entries have no exact value.
+
+    Points are added until there are ``width + 3`` nonzero rows and the last point left the kernel's
+    dimension unchanged: a field may have no component along the support at every point (a rewritten
+    model's crane: two of the three fields' rows per point), so a count of rows alone stopped with
+    the kernel still too large."""
     rows = []
     i = 0
-    while len(rows) < width + 3 and i < 4 * width + 12:
+    kernel = None
+    while i < 4 * width + 12:
         point = FixedPoint(purpose_seed(seed, "reduction.last_output.points"), i, fixed=fixed)
         i += 1
         try:
@@ -151,6 +157,10 @@ def _ansatz_kernel(entries, width: int, seed, fixed, modular: bool) -> Optional[
         if m is None:           # no exact value (a numeric one cannot give the exact coefficients)
             return None
         rows += [r for r in m.rows if any(x != 0 for x in r)]
+        if len(rows) >= width + 3:
+            previous, kernel = kernel, nullspace_at(PointMatrix(rows, True, PRIME if modular else None))
+            if not kernel or (previous is not None and len(previous) == len(kernel)):
+                return kernel
     if len(rows) < width:
         return None
     return nullspace_at(PointMatrix(rows, True, PRIME if modular else None))
