@@ -46,9 +46,12 @@ def longest_first(jobs: Iterable[Job], window: int = LONGEST_FIRST_WINDOW) -> It
 #: worker's own process (no limits): the derived and Smith tests parameterize outputs of the same
 #: system and share the per-process memos of :mod:`flatcli.checks.param_values` and the kernel
 #: (since session 15 for outputs in another order and states with other assumptions too, through
-#: :mod:`flatcli.checks.param_affine`: before, the two tests' systems never matched); the
-#: reduction's family jobs stay tasks of their own
-BUNDLED_TESTS = frozenset({"derived", "ruled", "smith", EXPECT_JOB})
+#: :mod:`flatcli.checks.param_affine`: before, the two tests' systems never matched); since session
+#: 16 the reduction's family jobs too, whose flat leaves parameterize the same outputs again
+#: (reduction_crane: (R sin th + x, R cos th), derived's in the other order; about 4 CPU s over
+#: models/ in separate processes).  The 3D rigid body's task is then its reduction plus ~4 s, still
+#: far under half the batch (the critical path stays the total over the workers)
+BUNDLED_TESTS = frozenset({"derived", "reduction", "ruled", "smith", EXPECT_JOB})
 
 
 def model_point_tasks(jobs: Iterable[Job], n_jobs: int, window: int = LONGEST_FIRST_WINDOW) -> Iterator[List[Job]]:

@@ -586,20 +586,22 @@ def test_long_jobs_are_dispatched_first_within_a_window():
 
 
 def test_short_tests_of_one_model_point_are_one_task():
-    """Issue 15: with many model points, derived/ruled/smith/expect of one (model, point) run as one
-    task (one worker, shared per-process memos); reduction families stay apart; few model points
-    keep job-by-job tasks so that every worker is busy."""
+    """Issue 15: with many model points, derived/reduction/ruled/smith/expect of one (model, point) run
+    as one task (one worker, shared per-process memos: the reduction's flat leaves parameterize the
+    derived test's outputs again); few model points keep job-by-job tasks so that every worker is busy."""
     models = [load_model(str(p)) for p in sorted(DATA.glob("chain*.yaml"))] + [load_model(str(PVTOL))]
     jobs = runner.build_jobs(models, ["derived", "reduction", "ruled", "smith"], {})
     tasks = list(schedule.model_point_tasks(jobs, n_jobs=1))
     assert sorted(j.index for t in tasks for j in t) == [j.index for j in jobs]
     for t in tasks:
         if len(t) > 1:
-            assert len({j.entry for j in t}) == 1 and all(j.test != "reduction" for j in t)
+            assert len({j.entry for j in t}) == 1
             assert [j.index for j in t] == sorted(j.index for j in t)
-        elif t[0].test != "reduction":
-            assert sum(j.entry == t[0].entry and j.test != "reduction" for j in jobs) == 1
+        else:
+            assert sum(j.entry == t[0].entry for j in jobs) == 1
     assert any(len(t) > 1 for t in tasks)
+    pvtol = [t for t in tasks if t[0].model.name == "reduction_pvtol"]
+    assert len(pvtol) == 1 and {j.test for j in pvtol[0]} >= {"derived", "reduction", "smith"}
     few = list(schedule.model_point_tasks(jobs, n_jobs=len(jobs)))
     assert all(len(t) == 1 for t in few)
 
