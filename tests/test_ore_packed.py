@@ -168,3 +168,27 @@ def test_packed_evaluation_is_the_list_one(name):
                 got.append(type(exc))
         assert got[0] == got[1], order
         assert extra or not isinstance(got[0], type), got[0]      # evaluated, not only refused
+
+
+def test_online_trajectory_is_picards():
+    """kernel/online_series (each coefficient once, order after order) gives the trajectory of Picard's
+    iteration on a system with sums, products, negative powers, tan, exp, a parameter and rationals; a
+    node it does not handle (log) leaves the trajectory to Picard's iteration."""
+    import sympy as sp
+    from flatcli.checks.options import CheckOptions
+    from flatcli.kernel.jets import ExplicitSystem
+    from flatcli.kernel.online_series import online_trajectory
+    from flatcli.kernel.series import SeriesEval
+
+    class ListPath(SeriesEval):
+        pass
+    a, b, c, u, v, k = sp.symbols("a b c u v k")
+    f = (b * sp.cos(a) + u / 3, sp.tan(c) - sp.exp(a * b) * v, k * a ** 2 / (1 + b ** 2) - sp.sin(u) ** 3 * c ** -2)
+    system = ExplicitSystem((a, b, c), (u, v), f)
+    oracle = CheckOptions().oracle()
+    for order, options in ((2, {}), (5, {}), (9, {}), (6, {"gradients": False}), (6, {"unknown_constants": True})):
+        got = online_trajectory(SeriesEval(system, oracle.point(1), order, order + 1, **options))
+        ref = ListPath(system, oracle.point(1), order, order + 1, **options).trajectory()
+        assert got is not None and got == ref and list(got) == list(ref), (order, options)
+    logged = ExplicitSystem((a, b, c), (u, v), f[:2] + (sp.log(1 + a ** 2),))
+    assert online_trajectory(SeriesEval(logged, oracle.point(1), 5, 6)) is None

@@ -21,6 +21,7 @@ ZERO = sympy.Integer(0)
 
 from ..model import split_jet
 from .dual_pack import cauchy, worth_packing
+from .online_series import online_trajectory
 from .packed_series import PackedOps
 from .generic import PRIME, NotExact, SingularPoint
 from .modular import evaluate_mod
@@ -557,8 +558,14 @@ class SeriesEval:
         NoSeries / SingularPoint condition shows, as they depend on the values at t = 0 and the
         shape of f only) x is exact to order 1, and step i only needs the series to order i + 1,
         so it runs at that truncation.  The coefficients are the exact truncated Taylor
-        coefficients, whatever the truncation schedule.
+        coefficients, whatever the truncation schedule.  In GF(p) on packed series, the same
+        coefficients are computed once each, order after order (:mod:`flatcli.kernel.online_series`),
+        where f has only the nodes that evaluation handles.
         """
+        if type(self) is SeriesEval and self.p == PRIME and self.T >= 3:     # GF(p); logs: None
+            out = online_trajectory(self)
+            if out is not None:
+                return out
         env, x0 = self.initial_states()
         states = list(self.system.states)
         fs = [sympy.sympify(f) for f in self.system.f]
