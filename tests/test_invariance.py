@@ -296,10 +296,9 @@ _UNDECIDED = ("reduction: inconclusive after the state map of seed 0 (flat on th
 LOST = {
     ("reduction_pvtol", 0, "both"): _UNDECIDED,
     ("reduction_pvtol", 0, "state"): _UNDECIDED,
-    ("reduction_crane", 0, "feedback"):
-        "reduction: inconclusive after the feedback of seed 0 (flat on the original): point_on_the_rope has "
-        "an undecided case, point_at_fixed_distance_below_the_trolley 'no member' (Prop. 16)",
 }
+# ("reduction_crane", 0, "feedback") was lost until session 16 (the last output's ansatz kernel read
+# at too few points: one field without components along the support), kept since
 
 CASES = [(name, tests, seed, kind) for name, tests, seed_list, _, *first in SAMPLE for seed in seed_list
          for kind in ((first[0] if first else ("both", "state", "feedback")) if seed == seed_list[0]
