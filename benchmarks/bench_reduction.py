@@ -214,6 +214,22 @@ rewrites of the car with two trailers, the crane and PVTOL: 7/18 kept as in sess
 rigid body's spans are never the unit ideal: the pre-check's "no solution" comes from the real and
 admissibility conditions of the solver); a cheaper CPU-time clock in the Smith test's WorkBudget
 (py-spy put 12 % there; side by side it saved nothing: the samples were the profiler's artefact).
+
+Session 16 (2026-12-18, seed 0).  The unit-ideal idea of session 15 again, with the excluded factors:
+the pre-check's "no solution" holds off the pivots' zero sets, and {f = 0, g != 0} is empty iff
+1 in <f, 1 - t*g> (Rabinowitsch); where it is not, the solver reads the saturation's basis (the
+elimination ideal of that system, block order t first), far smaller than the raw span
+(``checks/reduction/saturation.py``; a basis over Q, tried only where the same computation in GF(p),
+with counted pairs and terms, predicts a proof: the span's coefficients have 100-550 digits and an
+unpredicted basis over Q cost up to 18 s).  The rigid body's '{I^(3), dt} integrable' pre-checks end
+after 4 points instead of 11 (k1 = 0, k2 = k3: the saturation is <lam2^2 + lam3^2>, no real zero
+with lam2 != 0) and after 1 instead of 8 (the unit ideal); the pivot minors' pre-checks are
+consistent and unchanged.  Side by side with faed445 (both at once, loaded by two helpers): 36.9 ->
+32.4 CPU s; in the idle first command (--jobs 2, two runs each, alternated) the rigid body's job
+36.6 / 35.7 -> 31.4 / 31.0 s.  Reports identical (models/ --test reduction; the invariance bench's
+reduction rewrites 7/18 -> 9/18 kept, the gain from the last output's ansatz, checks/reduction/output.py).
+What is left of the rigid body (py-spy): the λ batches in GF(p) 25 %, the Q(λ) values 16 %, the
+involutivity brackets' DAGs 15 %, the restriction 13 %, the oracle's ranks 10 %, the saturation 5 %.
 """
 from __future__ import annotations
 
