@@ -192,3 +192,19 @@ def test_online_trajectory_is_picards():
         assert got is not None and got == ref and list(got) == list(ref), (order, options)
     logged = ExplicitSystem((a, b, c), (u, v), f[:2] + (sp.log(1 + a ** 2),))
     assert online_trajectory(SeriesEval(logged, oracle.point(1), 5, 6)) is None
+
+
+def test_packing_without_gmpy2_is_the_same(monkeypatch):
+    """flatcli runs without gmpy2 (a bare interpreter): the pure-Python packing gives the same integers,
+    for slot values beyond 64 bits too (the masks' 70-bit slots), and the same masks."""
+    import flatcli.kernel.packed_series as ps
+    rng = random.Random(5)
+    cases = [[rng.randrange(1 << bits) for _ in range(n)] for bits in (10, 61, 64, 70, 143) for n in (0, 1, 7)]
+    with_gmpy = [int(pack(v)) for v in cases]
+    gmpy_masks = [tuple(int(x) for x in masks(n)) for n in (1, 3, 9)]
+    monkeypatch.setattr(ps, "_gmpy_pack", None)
+    monkeypatch.setattr(ps, "mpz", int)
+    monkeypatch.setattr(ps, "_MASKS", {})
+    assert [ps.pack(v) for v in cases] == with_gmpy
+    assert [tuple(ps.masks(n)) for n in (1, 3, 9)] == gmpy_masks
+    assert ps.unpack(ps.pack([3, PRIME - 1, 0]), 3) == [3, PRIME - 1, 0]

@@ -14,7 +14,7 @@ and rank decided on them is unchanged.  A slot receives at most 2·T products be
 a reduction: exact while T < 2^20.
 
 With gmpy2 (a dependency of flatcli) the integers are ``mpz`` and packing is ``gmpy2.pack``; without
-it, Python ints through ``array('Q')`` (the same numbers, slower).
+it, Python ints built from the slots' bytes (the same numbers, slower).
 """
 from __future__ import annotations
 
@@ -36,14 +36,12 @@ assert PRIME == 2 ** 61 - 1, "the slot reduction is the one of p = 2^61 - 1"
 
 
 def pack(values: Sequence[int]):
-    """The integer whose 192-bit slots hold ``values`` (each in [0, 2^64))."""
+    """The integer whose 192-bit slots hold ``values`` (each in [0, 2^192): the masks of
+    :func:`masks` have 70-bit slots)."""
     if _gmpy_pack is not None:
         return _gmpy_pack(list(values), SLOT_BITS) if values else mpz(0)
-    words = array("Q", bytes(8 * _WORDS * len(values)))     # pragma: no cover - without gmpy2
-    words[::_WORDS] = array("Q", values)
-    if not _LITTLE:
-        words.byteswap()
-    return int.from_bytes(words.tobytes(), "little")
+    # without gmpy2: each value as its slot's 24 little-endian bytes (linear in the count)
+    return int.from_bytes(b"".join(int(v).to_bytes(8 * _WORDS, "little") for v in values), "little")
 
 
 def unpack(g, count: int) -> List[int]:
