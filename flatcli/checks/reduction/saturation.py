@@ -50,8 +50,8 @@ _ELIMINATE_T = ProductOrder((lex, lambda m: m[:1]), (grevlex, lambda m: m[1:]))
 
 def bounded_groebner(F, R) -> Optional[list]:
     """A reduced Gröbner basis of the ideal of the ring elements ``F`` (Buchberger's algorithm with
-    the normal selection strategy and the coprime-leading-monomial criterion; Cox-Little-O'Shea
-    §2.7, §2.9), or None when more than ``MAX_SATURATION_PAIRS`` S-polynomials would be reduced or
+    the normal selection strategy, the coprime-leading-monomial criterion and the chain criterion;
+    Cox-Little-O'Shea §2.7, §2.9 Thm 6 and Prop. 10), or None when more than ``MAX_SATURATION_PAIRS`` S-polynomials would be reduced or
     a basis element has more than ``MAX_SATURATION_TERMS`` terms.  [1] as soon as a nonzero constant
     appears (the unit ideal)."""
     order = R.order
