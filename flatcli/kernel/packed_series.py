@@ -6,8 +6,8 @@ generic trajectory) of dual numbers a_k = [value, g_1, ..., g_N] (value and exac
 respect to the jet coordinates).  :class:`PSer` keeps the T values as a list of ints and the T·N
 gradient entries packed, coefficient after coefficient, in the slots of one integer (slots of
 ``SLOT_BITS`` = 192 bits, each holding a residue in [0, p), p = 2^61 − 1), so that a sum, a
-scaling, the Cauchy product (Kronecker substitution, as :func:`flatcli.kernel.dual_pack.cauchy`) and
-d/dt are a few operations on big integers instead of loops over the T·N entries.  Every slot is
+scaling, the Cauchy product (each value times the other series' packed gradients, shifted by its
+order and summed) and d/dt are a few operations on big integers instead of loops over the T·N entries.  Every slot is
 reduced mod p on the packed integer (2^61 ≡ 1: the 61-bit parts of a slot summed, then p subtracted
 where reached), so the residues are the ones the entry-by-entry loops compute: every value, zero test
 and rank decided on them is unchanged.  A slot receives at most 2·T products below p² < 2^122 before
@@ -243,10 +243,7 @@ class PackedOps:
             if accv and gb[0]:
                 t += gb[0] * accv
             gb.append(reduce_small(pm - reduce_full(t, N), N) if t else mpz(0))
-        g = mpz(0)
-        for k in range(T - 1, -1, -1):
-            g = (g << stride) + gb[k]
-        return PSer(bv, g)
+        return PSer(bv, _join(gb, stride))
 
     def _deriv_mask_list(self, T: int) -> list:
         """For d/dt of a series of T terms: the masks, by bit b, of the coefficients j of a >> stride
