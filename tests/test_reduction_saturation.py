@@ -83,8 +83,7 @@ def test_bounded_groebner_is_the_reduced_basis(seed, k, modular):
     R = PolyRing(GENS, GF(S.PRIME) if modular else QQ, grevlex)
     F = _random_system(rng, R, k)
     G = S.bounded_groebner(F, R)
-    if G is None:           # a work bound reached: allowed, never a wrong basis
-        return
+    assert G is not None    # up to four polynomials of degree <= 6 in three variables: within the bounds
     expected = groebner([f for f in F if f], R) if any(F) else []
     assert sorted(G, key=str) == sorted(expected, key=str) or (G == [R.one] and expected == [R.one])
 
