@@ -9,8 +9,9 @@ import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 from flatcli.checks.derived import check
-from flatcli.checks.derived_xflat import NearbyPoint, angle_coordinates, hyperplane_basis, integer_angles, \
-    bracket_expressions, bracket_values, isotropic_hyperplanes, split_quadratic_form
+from flatcli.checks.derived_xflat import NearbyPoint, hyperplane_basis, bracket_expressions, bracket_values, \
+    isotropic_hyperplanes, split_quadratic_form
+from flatcli.kernel.angle_charts import angle_coordinates, integer_angles
 from flatcli.checks.options import CheckOptions
 from flatcli.kernel.generic import GenericPoint, evaluate_exact
 from flatcli.kernel.jets import ExplicitSystem
