@@ -41,3 +41,36 @@ def test_bracket_lie_equals_bracket():
         p, q = _bracket_lie(D, COORDS, TF, A, B), _bracket(D, COORDS, TF, A, B)
         for index in range(3):
             assert _values(p, index) == _values(q, index)
+
+
+
+def test_only_the_last_bracket_can_leave_the_flag():
+    """Theorem 9's involutivity check builds [W_(k-1), W_k] only: by the Jacobi identity
+    [W_i, W_k] = [X, [W_i, W_(k-1)]] + [W_(k-1), W_(i+1)] (W_(k) = [X, W_(k-1)]), so every other
+    [W_i, W_k] lies in V^(k) once V^(k-1) is involutive.  The identity at points, and on a flat
+    chain (every V^(k) involutive) the brackets that are no longer built are in V^(k)."""
+    from flatcli.kernel.generic import GenericOracle
+    D = Differ()
+    z = sp.Symbol("z")
+    coords = (x, y, z, v)
+    # strict-feedback form x' = f1(x, y), y' = f2(x, y, z), z' = v (flat: every V^(k) involutive)
+    X = (sp.Integer(1), y ** 3 + lam * sp.sin(x) + Y1, z * (1 + x ** 2 + y ** 2) + Y0, v, sp.Integer(0))
+    W = (sp.Integer(0), sp.Integer(0), sp.Integer(0), sp.Integer(0), sp.Integer(1))
+    Ws = [W]
+    for _ in range(3):
+        Ws.append(_bracket(D, coords, TF, X, Ws[-1]))
+
+    def br(A, B):
+        return _bracket_lie(D, coords, TF, A, B)
+    for i, k in ((0, 2), (0, 3), (1, 3)):
+        lhs = br(Ws[i], Ws[k])
+        rhs = tuple(D.add([a, b]) for a, b in zip(_bracket(D, coords, TF, X, br(Ws[i], Ws[k - 1])),
+                                                   br(Ws[k - 1], Ws[i + 1])))
+        for index in range(3):
+            assert _values(lhs, index) == _values(rhs, index)
+    oracle = GenericOracle(seed=3)
+    rows = [list(f[1:]) for f in Ws]
+    assert oracle.rank(rows) == 4
+    for k in range(1, 4):
+        for i in range(k):
+            assert oracle.rank(rows[:k + 1] + [list(br(Ws[i], Ws[k])[1:])]) == k + 1

@@ -177,7 +177,15 @@ class BracketSizeLimit(Exception):
 def theorem9_flag(R: Restriction, oracle: GenericOracle, unknowns,
                   cache: Optional[FlagCache] = None, differ: Optional[Differ] = None
                   ) -> Tuple[FlagOutcome, FlagCache]:
-    """Theorem 9 on span{X, W}: V^(k) = span{W, ad_X W, ..., ad_X^k W} when V^(k-1) is involutive."""
+    """Theorem 9 on span{X, W}: V^(k) = span{W, ad_X W, ..., ad_X^k W} when V^(k-1) is involutive.
+
+    V^(k) is involutive iff [W_(k-1), W_k] ∈ V^(k), once V^(k-1) is: for i <= k-2 the Jacobi identity
+    gives [W_i, W_k] = [W_i, [X, W_(k-1)]] = [X, [W_i, W_(k-1)]] + [W_(k-1), W_(i+1)], where
+    [W_i, W_(k-1)] = Σ_(j<k) a_j W_j (V^(k-1) involutive) brackets with X into Σ X(a_j) W_j + a_j W_(j+1)
+    ∈ V^(k), and [W_(k-1), W_(i+1)] is 0 or in V^(k-1) (every field here is a derivation of the functions
+    of t, the coordinates and the jets of Y, X the total one).  So only that bracket is built and its
+    residual is the obstruction (condition 2 of Theorem 9, Rathinam-Sluis 1995; with the unknowns
+    random the oracle found every other bracket in V^(k) on the models here, as it must)."""
     coords = R.coords
     D = differ or Differ()
     tf = R.time_functions
@@ -212,13 +220,12 @@ def theorem9_flag(R: Restriction, oracle: GenericOracle, unknowns,
             integrable.append(True)
             break
         bad = []
-        for i in range(k):
-            C = cache.brackets.get((i, k))
-            if C is None:
-                C = _bracket_lie(D, coords, tf, Ws[i], Wk)
-                cache.brackets[(i, k)] = C
-            if oracle.rank(rows + [list(C[1:])]) > k + 1:
-                bad.append(C)
+        C = cache.brackets.get((k - 1, k))      # the only bracket that can leave V^(k): see the docstring
+        if C is None:
+            C = _bracket_lie(D, coords, tf, Ws[k - 1], Wk)
+            cache.brackets[(k - 1, k)] = C
+        if oracle.rank(rows + [list(C[1:])]) > k + 1:
+            bad.append(C)
         if not bad:
             integrable.append(True)
             continue

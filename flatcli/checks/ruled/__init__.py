@@ -46,7 +46,11 @@ points (display only).  Points where a denominator vanishes or ∂F/∂x^(r) dro
 rank are skipped and counted.
 
 Explicit models (:mod:`.explicit`): control-affine f is trivially ruled
-(x' ∈ f0(x) + im G(x), a = G v).  Otherwise, in this order, the first that
+(x' ∈ f0(x) + im G(x), a = G v); the test then runs on the reduced system, the
+first integrals of the involutive input distribution (and of the members of the
+derived flag while the reduced systems stay affine, :mod:`.flag`; Rouchon's
+momenta reduction §3.3 without coordinates, invariant under changes of state
+coordinates and static feedback).  Otherwise, in this order, the first that
 decides wins: the parametric second-order test (a definite quadratic form
 ν·f_uu(x, u0) at regular real points, no elimination; exact rationals, or
 certified intervals where exp, log, roots or trigonometric functions of
@@ -63,7 +67,7 @@ seconds; the symbolic routes run in a child process killed at the deadline
 Modules: :mod:`.common` (names, report pieces), :mod:`.manifold` (points and the
 line identity), :mod:`.directions` (real directions), :mod:`.second_order`,
 :mod:`.taylor`, :mod:`.decide` (per-point loop, verdict), :mod:`.explicit`,
-:mod:`.implicit`, :mod:`.budget`.
+:mod:`.implicit`, :mod:`.flag`, :mod:`.budget`.
 """
 from __future__ import annotations
 

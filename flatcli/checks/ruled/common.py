@@ -39,6 +39,13 @@ RULED_RULE = ("verdict confirmed at every regular random exact point; a directio
               "one is exhibited")
 
 
+def evaluations(points: Sequence[dict]) -> str:
+    """How the values at the certified real points were obtained, for a reason ("exact rational
+    arithmetic and/or certified interval arithmetic")."""
+    return " and ".join(sorted({"exact rational arithmetic" if p["evaluation"].startswith("exact") else
+                                "certified interval arithmetic" for p in points}))
+
+
 def needed_points(options: CheckOptions) -> int:
     """The number of regular points the ruled test requires (at least MIN_POINTS)."""
     return max(MIN_POINTS, options.points)

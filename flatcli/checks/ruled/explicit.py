@@ -3,7 +3,10 @@
 Order of attempts (the first that decides wins; the evidence lists the earlier ones under
 ``attempts``):
 
-1. f affine in u: ruled (x' ∈ f0(x) + im G(x)), ``inconclusive`` at once;
+1. f affine in u: ruled (x' ∈ f0(x) + im G(x)); Theorem 5 then runs on the reduced system
+   (:mod:`.flag`: the first integrals of the involutive input distribution, Rouchon 1992 §3.3,
+   coordinate-free, no integration): a definite second fundamental form at the required real
+   points ⇒ ``not_flat``; otherwise ``inconclusive`` ("ruled");
 2. the parametric second-order test (:mod:`.second_order`): a definite quadratic form
    ν·f_uu at regular real points ⇒ ``not_flat``, without eliminating the inputs;
 3. the inputs eliminated (:mod:`flatcli.kernel.eliminate`) and Theorem 5 on F(x, x') = 0
@@ -27,8 +30,10 @@ from ...model import Model
 from ...result import CheckResult, canonical
 from ..options import CheckOptions
 from .budget import OutOfTime, run_before
-from .common import BUDGET_SECONDS, REAL_PROVED, TEST, THEOREM_5, Unsupported, assumptions, needed_points
+from .common import (BUDGET_SECONDS, REAL_PROVED, TEST, THEOREM_5, Unsupported, assumptions, evaluations,
+                     needed_points)
 from .decide import decide, real_points_allowed, result
+from .flag import reduced_route
 from .manifold import ExplicitSampler, ImplicitProblem
 from .second_order import (METHOD as SECOND_ORDER, InputDerivatives, SecondOrderOutcome, parametric_second_order,
                            state_names)
@@ -51,6 +56,8 @@ def check_explicit(model: Model, options: CheckOptions, oracle: Optional[Generic
     system = ExplicitSystem(tuple(model.states), tuple(model.inputs), tuple(model.equations))
     der = InputDerivatives.of(system)
     early = _structural(model, options, oracle, system, der)
+    if early is not None and early.evidence.get("form") == "explicit, control-affine":
+        return reduced_route(model, options, oracle, system, deadline) or early
     if early is not None:
         return early
     attempts: List[dict] = []
@@ -198,11 +205,9 @@ def _second_order_result(model: Model, options: CheckOptions, system: ExplicitSy
     indices = ", ".join(str(p["index"]) for p in points)
     signs = {p["combination"]["definite"] for p in points}
     sign = signs.pop() + " " if len(signs) == 1 else ""
-    how = sorted({"exact rational arithmetic" if p["evaluation"].startswith("exact") else
-                  "certified interval arithmetic" for p in points})
     form = "a combination Σ c_k ν_k·f_uu(x, u0)[w, w]" if multi else "ν·f_uu(x, u0)[w, w]"
     reason = (f"Rouchon 1992 Thm 5: the quadratic form {form} is {sign}definite at the regular real points "
-              f"{indices} ({' and '.join(how)}): no real line lies in the velocity surface {{f(x, u)}} through "
+              f"{indices} ({evaluations(points)}): no real line lies in the velocity surface {{f(x, u)}} through "
               "them (a line needs a real w ≠ 0 with ν·f_uu[w, w] = 0 for every normal ν, a = ∂f/∂u·w); "
               "definiteness holds on an open set, so the velocity surface is not ruled there and the system "
               "is not flat")
