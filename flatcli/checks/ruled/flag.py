@@ -53,7 +53,7 @@ from ...model import Model
 from ...result import CheckResult, canonical
 from ..options import CheckOptions
 from .budget import OutOfTime, run_before
-from .common import MAX_TRIES, TEST, THEOREM_5, assumptions, needed_points
+from .common import MAX_TRIES, TEST, THEOREM_5, assumptions, evaluations, needed_points
 
 METHOD = ("reduced system (first integrals of the involutive input distribution, Rouchon 1992 §3.3): "
           "a definite combination of its second fundamental forms ω·[d_a, [d_b, f0]]")
@@ -227,8 +227,6 @@ def _result(model: Model, options: CheckOptions, chart: ExplicitSystem, back: Di
     indices = ", ".join(str(p["index"]) for p in points)
     level = len(out.levels)
     dims = out.levels[-1]
-    how = sorted({"exact rational arithmetic" if p["evaluation"].startswith("exact") else
-                  "certified interval arithmetic" for p in points})
     flag = ("the input distribution D = span ∂f/∂u is involutive" if level == 1 else
             f"the derived flag D0 = span ∂f/∂u ⊂ … ⊂ D{level - 1} (D_(i+1) = D_i + [D_i, f0]) is involutive and "
             f"the reduced systems of the first {level - 1} level(s) are affine in their inputs")
@@ -236,7 +234,7 @@ def _result(model: Model, options: CheckOptions, chart: ExplicitSystem, back: Di
               f"y satisfy y' = Y(y, w) with {dims['reduced_inputs']} input(s) w (the model is its prolongation, "
               "a Lie-Bäcklund isomorphism), and a combination of the second fundamental forms "
               "ω·[d_a, [d_b, f0]] (ω ⊥ D + [D, f0]) of its velocity surface is definite at the regular real "
-              f"points {indices} ({' and '.join(how)}): no real line lies in it, so the reduced system and the "
+              f"points {indices} ({evaluations(points)}): no real line lies in it, so the reduced system and the "
               "model are not flat")
     evidence = {
         "form": "explicit, control-affine: reduced system (first integrals of the input distribution)",
