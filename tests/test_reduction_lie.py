@@ -74,3 +74,16 @@ def test_only_the_last_bracket_can_leave_the_flag():
     for k in range(1, 4):
         for i in range(k):
             assert oracle.rank(rows[:k + 1] + [list(br(Ws[i], Ws[k])[1:])]) == k + 1
+
+
+def test_xreplace_with_unevaluated_powers_has_the_same_values():
+    """Differ.xreplace(..., evaluate_powers=False) keeps a power with an integer exponent unevaluated
+    (sympy's Pow would distribute it over a product or pull a sign out of a sum): the same values."""
+    D = Differ()
+    e = D.add([D.pow(D.add([x * lam, -y, v]), -2), D.pow(D.mul([lam, x, sp.sin(y)]), 3), sp.exp(x + lam)])
+    for rep in ({lam: sp.Integer(-1)}, {lam: 2 * y}, {x: sp.Integer(0)}):
+        a, b = D.xreplace(e, rep), D.xreplace(e, rep, evaluate_powers=False)
+        for index in range(3):
+            assert _values([a], index) == _values([b], index)
+    b = D.xreplace(D.pow(D.mul([lam, x]), -1), {lam: sp.Integer(-2)}, evaluate_powers=False)
+    assert b.is_Pow and b.args[0].is_Mul

@@ -150,10 +150,14 @@ class Differ:
         """Whether ``e`` depends on the symbol ``s`` (memoized free symbols)."""
         return s in self.free(sympy.sympify(e))
 
-    def xreplace(self, e, rep: Dict[sympy.Basic, sympy.Basic], memo: Optional[dict] = None):
+    def xreplace(self, e, rep: Dict[sympy.Basic, sympy.Basic], memo: Optional[dict] = None,
+                 evaluate_powers: bool = True):
         """``e.xreplace(rep)`` for symbol keys, linear in the size of the expression DAG
         (``Basic.xreplace`` walks shared subexpressions again at every occurrence);
-        sums and products are rebuilt unevaluated."""
+        sums and products are rebuilt unevaluated.  ``evaluate_powers=False``: powers with a
+        numeric exponent too (:meth:`pow`), for DAGs that are only evaluated at points (the same
+        values; sympy's ``Pow`` of a sum asks the sum's assumptions, 3D rigid body: 1.3 CPU s of
+        the flag's rank checks after a substitution)."""
         if not rep:
             return e
         keys = frozenset(rep)
@@ -171,7 +175,9 @@ class Differ:
                 images = []
                 for a in x.args:        # a loop: one frame per level (see :meth:`free`)
                     images.append(go(a))
-                out = (self.add(images) if x.is_Add else self.mul(images) if x.is_Mul else x.func(*images))
+                out = (self.add(images) if x.is_Add else self.mul(images) if x.is_Mul
+                       else self.pow(*images) if x.is_Pow and not evaluate_powers and images[1].is_Integer
+                       else x.func(*images))
             memo[id(x)] = (x, out)
             return out
 

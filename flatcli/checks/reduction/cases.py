@@ -162,7 +162,7 @@ class CaseConditions:
     def vanishes_at_origin(self, a) -> bool:
         """Whether ``a`` vanishes at the case's origin point (a singular evaluation counts as vanishing)."""
         try:
-            return self.family.oracle.is_zero(self.family.differ.xreplace(a, self.origin))
+            return self.family.oracle.is_zero(self.family.differ.xreplace(a, self.origin, evaluate_powers=False))
         except (SingularPoint, ZeroDivisionError):
             return True
 
@@ -443,7 +443,8 @@ class Family:
 
     def _rank_drops(self, fields, comp) -> bool:
         memo: dict = {}
-        rows = [[self.differ.xreplace(sympy.sympify(x), comp, memo) for x in r] for r in flag_rows(fields)]
+        rows = [[self.differ.xreplace(sympy.sympify(x), comp, memo, evaluate_powers=False) for x in r]
+                for r in flag_rows(fields)]
         try:
             return self.oracle.rank(rows) < len(fields)
         except SingularPoint:

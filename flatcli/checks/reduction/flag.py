@@ -95,7 +95,12 @@ class _LazyCache(FlagCache):
         self.structure = parent.structure
         memo: dict = {}
         subst = lambda F: tuple(differ.xreplace(sympy.sympify(x), rep, memo) for x in F)  # noqa: E731
-        self.brackets = _LazyBrackets(parent.brackets, subst)
+        # the involutivity brackets are only evaluated at points: their powers stay unevaluated
+        # (the fields W_k are shown and integrated at a flat leaf, and keep sympy's)
+        memo_b: dict = {}
+        subst_b = lambda F: tuple(differ.xreplace(sympy.sympify(x), rep, memo_b, evaluate_powers=False)  # noqa: E731
+                                  for x in F)
+        self.brackets = _LazyBrackets(parent.brackets, subst_b)
         self.Ws = _LazyList(parent.Ws, subst)
 
 
