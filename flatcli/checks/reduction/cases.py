@@ -85,12 +85,13 @@ class CaseConditions:
                 self.pruned.append(what)
             return [], []
         if roots_only and len(self.unknowns) == 1 and lam and not nonzero:
-            cs = lambda_components(fn, lam[0], {}, None, fam.options.seed, fam.differ, fam.points)
+            cs = lambda_components(fn, lam[0], {}, None, fam.options.seed, fam.differ, fam.points, kind=what)
             if cs is not None:
                 return [{lam[0]: c} for c in cs], []
         if self.pool_lam is not None and not full and len(lam) == 1:
             # one unknown left: its values from GF(p) samples, without symbolic λ arithmetic
-            cs = lambda_components(fn, lam[0], self.fixed, self.fixed2, fam.options.seed, fam.differ, fam.points)
+            cs = lambda_components(fn, lam[0], self.fixed, self.fixed2, fam.options.seed, fam.differ, fam.points,
+                                   kind=what)
             if cs is not None:
                 if what:
                     self.pruned.append(what)

@@ -29,6 +29,9 @@ class PointStore:
         self.fixed: Dict[tuple, tuple] = {}
         self.batches: Dict[tuple, LambdaBatch] = {}
         self.phases = phases        # the symbolic points read sin/cos by phase terms (SymbolicPoint)
+        #: the number of values of λ a reconstruction of this kind of condition needed last (see
+        #: :func:`lambda_gcd`), by the caller's name of the condition
+        self.lambda_values: Dict[str, int] = {}
 
     def symbolic_point(self, unknowns, seed: int, index: int, fixed) -> SymbolicPoint:
         """The :class:`SymbolicPoint` of these arguments (created once)."""
@@ -85,7 +88,7 @@ FIRST_LAMBDA_VALUES = 8
 
 
 def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, differ,
-               coordinate_points: int = 2, store: Optional[PointStore] = None) -> Optional[list]:
+               coordinate_points: int = 2, store: Optional[PointStore] = None, kind: str = "") -> Optional[list]:
     """The gcd (mod p) of the numerators of the entries of fn, as rational functions of the
     single unknown ``lam`` at random coordinate points with the other unknowns ``fixed``;
     ``[]`` when every entry vanishes there, None when undecided (singular samples, degree
@@ -94,15 +97,22 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
     Each entry is evaluated in GF(p) at many values of λ and reconstructed as N/D by
     :func:`~flatcli.kernel.unipoly.rational_function_reconstruction` (checked at three extra values).
     Its roots are the values of λ for which fn vanishes at these coordinate points: a
-    superset (equal with high probability) of those for which it vanishes identically."""
+    superset (equal with high probability) of those for which it vanishes identically.
+
+    ``kind`` names the condition (e.g. "{I^(2), dt} integrable"): a reconstruction starts with as
+    many values as the last one of its kind in the family needed (every walk over a batch
+    dispatches each node of the DAG once, whatever the batch's length: the integrability residuals
+    of the 3D rigid body need 16 values, and 8 first cost a second walk).  The reconstructed N/D,
+    and so the gcd, do not depend on it (unique once deg N + deg D < the values used)."""
     g: list = []
     store = store or PointStore()
+    first = max(FIRST_LAMBDA_VALUES, store.lambda_values.get(kind, 0)) if kind else FIRST_LAMBDA_VALUES
     for index in range(coordinate_points):
         base, shared = store.fixed_point(purpose_seed(seed, "reduction.conditions"), 1000 + index, fixed)
         xs: List[int] = []
         cols: Optional[List[List[int]]] = None
         x = 0
-        need = FIRST_LAMBDA_VALUES
+        need = first
         while True:
             while len(xs) < need + 3:
                 want = need + 3 - len(xs)
@@ -137,6 +147,8 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
                     break
                 nums.append(rec[0])
             if nums is not None:
+                if kind:
+                    store.lambda_values[kind] = need
                 break
             if need >= MAX_LAMBDA_DEGREE:
                 return None
@@ -149,7 +161,8 @@ def lambda_gcd(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], seed: int, dif
 
 
 def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2: Optional[Dict[str, Fraction]],
-                      seed: int, differ, store: Optional[PointStore] = None) -> Optional[List[sympy.Rational]]:
+                      seed: int, differ, store: Optional[PointStore] = None,
+                      kind: str = "") -> Optional[List[sympy.Rational]]:
     """The rational values c of the single unknown ``lam`` for which fn vanishes identically
     (for generic values of the other unknowns), from GF(p) values only; None if undecided.
 
@@ -161,7 +174,7 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
     found = []
     store = store or PointStore()
     for fx in (fixed,) if fixed2 is None else (fixed, fixed2):
-        g = lambda_gcd(fn, lam, fx, seed, differ, store=store)
+        g = lambda_gcd(fn, lam, fx, seed, differ, store=store, kind=kind)
         if g is None or not g:
             return None
         rts = unipoly.roots(g, seed)

@@ -1,0 +1,31 @@
+"""The λ samples of the reduction's conditions (checks/reduction/lam.py): the number of values a
+reconstruction starts with is remembered per kind of condition, and never changes the answer."""
+from fractions import Fraction
+
+import sympy
+
+from flatcli.checks.reduction.lam import FIRST_LAMBDA_VALUES, PointStore, lambda_components, lambda_gcd
+from flatcli.kernel.restrict import Differ
+
+lam, x, y, k = sympy.symbols("lam2 x y k2")
+
+
+def _fn(*exprs):
+    return lambda sp: [sp.fe(e).numer for e in exprs]
+
+
+def test_remembered_number_of_values_gives_the_same_gcd():
+    D = Differ()
+    # deg N + deg D = 11 > FIRST_LAMBDA_VALUES - 1: the first reconstruction needs more values
+    e = (lam - 2) * (lam + 5) * (x + lam ** 3 * y) ** 3 / (1 + lam ** 2 * x * y)
+    plain = lambda_gcd(_fn(e), lam, {"k2": Fraction(1, 3)}, 0, D)
+    store = PointStore()
+    first = lambda_gcd(_fn(e), lam, {"k2": Fraction(1, 3)}, 0, D, store=store, kind="c")
+    assert store.lambda_values["c"] > FIRST_LAMBDA_VALUES
+    store.forget_batches()
+    again = lambda_gcd(_fn(e), lam, {"k2": Fraction(1, 3)}, 0, D, store=store, kind="c")
+    assert plain == first == again and len(plain) == 3          # the roots 2 and -5
+    # a kind that needed more values before does not change a small condition's answer either
+    store.lambda_values["small"] = 64
+    assert lambda_components(_fn((lam - 3) * (x + lam * y)), lam, {}, None, 0, D, store=store, kind="small") == [3]
+    assert lambda_components(_fn((lam - 3) * (x + lam * y)), lam, {}, None, 0, D) == [3]
