@@ -91,3 +91,47 @@ def test_reduced_route_is_deterministic():
     model = rewrite_model(load_model("models/mech_cart_pole.yaml"), 0, True, True)
     a, b = run_check("ruled", model, OPTS), run_check("ruled", model, OPTS)
     assert a.to_dict() == b.to_dict()
+
+
+# -- implicit models: the chart of flatcli.checks.ruled.chart ----------------------------------
+
+y1, y2, y3 = sympy.symbols("y1 y2 y3")
+
+
+def implicit(variables, eqs):
+    return Model(name="t", path="t.yaml", sha256="", kind="implicit", variables=tuple(variables),
+                 implicit=tuple(eqs))
+
+
+def test_implicit_chart_makes_the_arguments_integer_linear():
+    from flatcli.checks.ruled.chart import implicit_chart, needs_chart
+    from flatcli.model import jet_symbol
+    eq = jet_symbol(y3, 2) - sympy.sin(y1 / 3 - y2 ** 2 / 2) * jet_symbol(y1, 2)
+    assert needs_chart([y1, y2, y3], [eq])
+    eqs, back = implicit_chart([y1, y2, y3], [eq])
+    assert not needs_chart([y1, y2, y3], eqs)
+    assert back == {y1: y1 / 3 - y2 ** 2 / 2}
+    # y1 = 3 (ŷ1 + y2²/2): y1'' = 3 ŷ1'' + 3 y2'² + 3 y2 y2''
+    assert sympy.expand(eqs[0] - (jet_symbol(y3, 2) - sympy.sin(y1) * 3 * (
+        jet_symbol(y1, 2) + jet_symbol(y2, 1) ** 2 + y2 * jet_symbol(y2, 2)))) == 0
+
+
+def test_theorem_6_keeps_its_verdict_after_a_change_of_variables():
+    """y3'' = y1''² + y2''² + sin(y1) is not ruled (Thm 6); after y1 ↦ y1 - y2²/2 the sine's argument
+    has no exact value at rational points: the test runs in the chart and keeps not_flat."""
+    from flatcli.model import jet_symbol as d
+    plain = d(y3, 2) - d(y1, 2) ** 2 - d(y2, 2) ** 2 - sympy.sin(y1)
+    mixed = d(y3, 2) - (d(y1, 2) - d(y2, 1) ** 2 - y2 * d(y2, 2)) ** 2 - d(y2, 2) ** 2 - sympy.sin(y1 - y2 ** 2 / 2)
+    a = run_check("ruled", implicit([y1, y2, y3], [plain]), OPTS)
+    b = run_check("ruled", implicit([y1, y2, y3], [mixed]), OPTS)
+    assert a.verdict == b.verdict == "not_flat" and a.theorem == b.theorem
+    assert "chart" not in a.evidence and b.evidence["chart"] == {"y1": "y1 - y2**2/2"}
+
+
+def test_rewritten_double_inverted_pendulum_is_ruled_in_the_chart():
+    """The rewritten implicit pendulum (forces mixed into the differentiated variables) is ruled as
+    written, like the original's Euler-Lagrange form; only the momenta reduction of the original
+    model is not ruled (the rewrite drops it): inconclusive, never a contradiction."""
+    model = rewrite_model(load_model("models/mech_double_inverted_pendulum.yaml"), 1, True, False)
+    res = run_check("ruled", model, OPTS)
+    assert res.verdict == "inconclusive" and "ruled" in res.reason and "chart" in res.evidence

@@ -7,14 +7,17 @@ test's wall-clock budget (:mod:`.budget`).
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import sympy
 
 from ...kernel.generic import GenericOracle
 from ...kernel.jets import jet_orders
 from ...model import Model, jet_symbol
-from ...result import CheckResult
+from ...result import CheckResult, canonical
 from ..options import CheckOptions
 from .budget import OutOfTime, run_before
+from .chart import implicit_chart, needs_chart
 from .common import TEST, THEOREM_5, THEOREM_6, Unsupported, assumptions
 from .decide import decide, real_points_allowed
 from .manifold import ImplicitProblem, ImplicitSampler, first_order_form
@@ -22,7 +25,26 @@ from .modular import decide_in_field
 
 
 def check_implicit(model: Model, options: CheckOptions, oracle: GenericOracle, deadline: float) -> CheckResult:
-    """Theorem 5 (r = 1) or 6 (r > 1), then Theorem 5 on the first-order form (module docstring)."""
+    """Theorem 5 (r = 1) or 6 (r > 1), then Theorem 5 on the first-order form (module docstring);
+    in the chart of :mod:`.chart` when a trigonometric argument is not integer-linear."""
+    variables = tuple(model.variables)
+    eqs = tuple(sympy.sympify(e) for e in model.implicit)
+    if needs_chart(variables, eqs):
+        chart = implicit_chart(variables, eqs)
+        if chart is not None:
+            res = _check_implicit(replace(model, implicit=chart[0]), options, oracle, deadline)
+            return res.with_evidence(chart={q.name: canonical(e) for q, e in sorted(chart[1].items(),
+                                                                                   key=lambda t: t[0].name)},
+                                     chart_meaning=CHART_MEANING)
+    return _check_implicit(model, options, oracle, deadline)
+
+
+CHART_MEANING = ("the test ran in variables where every trigonometric argument is integer-linear (each listed "
+                 "variable as a function of the model's variables, prolonged to the jets; the other variables "
+                 "unchanged): an equivalent system, so its verdict is the model's")
+
+
+def _check_implicit(model: Model, options: CheckOptions, oracle: GenericOracle, deadline: float) -> CheckResult:
     variables = tuple(model.variables)
     eqs = tuple(sympy.sympify(e) for e in model.implicit)
     n, k = len(variables), len(eqs)
