@@ -71,8 +71,15 @@ def test_gf_p_route_agrees_with_the_exact_route_on_the_textbook_form(I2, n1, ver
 @pytest.mark.parametrize("seed", [0, 1])
 def test_rewritten_pendulum_is_decided_over_gf_p(seed):
     """The state-map rewrites have no rational points (cos of sums of coordinates; for seed 0 no
-    affine coordinates either): the exact route stops, the GF(p) route decides as on the original."""
-    res = ruled.check(_pendulum(3, 5, seed=seed), OPTS)
+    affine coordinates either): the exact route stops, the GF(p) route decides as on the original.
+    (The test itself first looks for a chart with exact points, checks/ruled/chart.py: for seed 0 it
+    finds one and decides there; the GF(p) route is tested here without the chart.)"""
+    import time
+    from flatcli.checks.ruled.implicit import _check_implicit
+    model = _pendulum(3, 5, seed=seed)
+    assert ruled.check(model, OPTS).verdict == "not_flat"
+    oracle = GenericOracle(seed=OPTS.seed, points=OPTS.points)
+    res = _check_implicit(model, OPTS, oracle, time.monotonic() + 30)
     assert res.verdict == "not_flat", res.reason
     assert res.evidence["route"] == "GF(p) points of the manifold"
     assert res.evidence["exact_route"]            # why the exact route did not apply
