@@ -29,3 +29,16 @@ def test_remembered_number_of_values_gives_the_same_gcd():
     store.lambda_values["small"] = 64
     assert lambda_components(_fn((lam - 3) * (x + lam * y)), lam, {}, None, 0, D, store=store, kind="small") == [3]
     assert lambda_components(_fn((lam - 3) * (x + lam * y)), lam, {}, None, 0, D) == [3]
+
+
+def test_a_root_that_moves_with_the_parameters_is_rejected_without_a_second_parameter_point():
+    """The roots are read at one random value of the other unknowns; a root λ = φ(k) there fails the
+    check at random values of everything (None: the exact span decides), constant roots pass it."""
+    D = Differ()
+    fixed = {"k2": Fraction(1, 3)}
+    assert lambda_components(_fn((lam - k) * (x + lam * y)), lam, fixed, None, 0, D) is None
+    assert lambda_components(_fn((lam - k) * (lam + 1) * (x + lam * y), (lam + 1) * y), lam, fixed, None, 0, D) == [-1]
+    assert lambda_components(_fn((lam - k) * (lam + 1) * x, (lam - k) * (lam + 1) * y), lam, fixed, None, 0, D) is None
+    e1 = (lam - 3) * lam * (x ** 2 + lam * y) / (1 + lam ** 2 * x)
+    e2 = (lam - 3) * lam * (y + lam) + k * (lam - 3) ** 2 * x * lam
+    assert lambda_components(_fn(e1, e2), lam, fixed, None, 0, D) == [0, 3]

@@ -166,27 +166,23 @@ def lambda_components(fn, lam: sympy.Symbol, fixed: Dict[str, Fraction], fixed2:
     """The rational values c of the single unknown ``lam`` for which fn vanishes identically
     (for generic values of the other unknowns), from GF(p) values only; None if undecided.
 
-    The roots of :func:`lambda_gcd` at two random values of the other unknowns (``fixed``,
-    ``fixed2``) must be the same residues, each the image of a small rational c (Wang's
-    rational reconstruction); c is then checked at random values of everything.  A root that
-    moves with the other unknowns (λ = φ(parameters)) leaves the question undecided.  With no
-    other unknown, ``fixed2`` is None and one set of roots is read."""
-    found = []
+    The roots of :func:`lambda_gcd` at random values ``fixed`` of the other unknowns (a superset of
+    the constant roots for generic values: none is lost), each the image of a small rational c
+    (Wang's rational reconstruction); c is then checked at random values of everything.  A root
+    that moves with the other unknowns (λ = φ(parameters)) fails that check and leaves the
+    question undecided.  ``fixed2`` (other random values of the other unknowns, None when there
+    is none) is not read: the roots there had to be the same residues, which the check at random
+    values of everything already requires of each (3D rigid body: half of the GF(p) walks of a
+    condition with a root)."""
     store = store or PointStore()
-    for fx in (fixed,) if fixed2 is None else (fixed, fixed2):
-        g = lambda_gcd(fn, lam, fx, seed, differ, store=store, kind=kind)
-        if g is None or not g:
-            return None
-        rts = unipoly.roots(g, seed)
-        if rts is None:
-            return None
-        if not rts and not found:
-            return []          # no root at random parameter values: none for generic ones
-        found.append(rts)
-    if found[0] != found[-1]:
+    g = lambda_gcd(fn, lam, fixed, seed, differ, store=store, kind=kind)
+    if g is None or not g:
+        return None
+    rts = unipoly.roots(g, seed)
+    if rts is None:
         return None
     out = []
-    for r in found[0]:
+    for r in rts:
         c = rational_reconstruction(r)
         if c is None:
             return None
