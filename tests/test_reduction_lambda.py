@@ -42,3 +42,21 @@ def test_a_root_that_moves_with_the_parameters_is_rejected_without_a_second_para
     e1 = (lam - 3) * lam * (x ** 2 + lam * y) / (1 + lam ** 2 * x)
     e2 = (lam - 3) * lam * (y + lam) + k * (lam - 3) ** 2 * x * lam
     assert lambda_components(_fn(e1, e2), lam, fixed, None, 0, D) == [0, 3]
+
+
+def test_specialized_points_read_the_values_at_fixed_parameters():
+    """SpecializedPool: the points with every unknown symbolic, read with the parameters substituted,
+    give the field elements (and so the span) of the points with the parameters fixed."""
+    from flatcli.checks.reduction.lam import PointPool, SpecializedPool, sample_span
+    lam1 = sympy.Symbol("lam1")
+    fixed = {"k2": Fraction(2, 7)}
+    e = (lam * x + k * y) ** 2 / (1 + lam1 * k * x) - lam1 * sympy.cos(y) / (k + lam * x ** 2)
+    store = PointStore()
+    full = PointPool((lam, lam1, k), 0, store=store)
+    at_fixed = PointPool((lam, lam1), 0, fixed, store)
+    spec = SpecializedPool(full, (lam, lam1), fixed)
+    for i in range(3):
+        assert spec.get(i).fe(e) == at_fixed.get(i).fe(e)
+    fn = _fn(e, (lam - lam1) * x * e)
+    got = sample_span(spec, fn)
+    assert [p.as_expr() for p in got] == [p.as_expr() for p in sample_span(at_fixed, fn)]

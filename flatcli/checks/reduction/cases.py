@@ -24,7 +24,7 @@ from ...kernel.seeds import purpose_seed
 from ..options import CheckOptions
 from .conditions import Solver, negative_lead, nice
 from .flag import BracketSizeLimit, FlagCache, flag_rows, minor_at, theorem9_flag
-from .lam import INCONSISTENCY_DEGREE, PointPool, PointStore, lambda_components, sample_span
+from .lam import INCONSISTENCY_DEGREE, PointPool, PointStore, SpecializedPool, lambda_components, sample_span
 from .saturation import UNIT, saturation_basis
 from .points import QLambdaSizeLimit
 from .output import MAX_INTEGRATION_NODES, alpha_from_flag, alpha_string, integration_bound_reached, last_output
@@ -113,7 +113,17 @@ class CaseConditions:
                     proved.append(True)
                     return True
                 return False
-            polys1 = sample_span(self.pool_lam, fn, inconsistent=no_solution)
+            polys1 = None
+            if roots_only:
+                # a pivot minor's components are read with every unknown symbolic unless the fixed
+                # values decide: read those from the same points (SpecializedPool)
+                try:
+                    polys1 = sample_span(SpecializedPool(self.pool, lam, self.fixed), fn, inconsistent=no_solution)
+                except QLambdaSizeLimit:        # a bound the fixed values may not reach: read them as before
+                    proved.clear()
+                    asked[0] = 0
+            if polys1 is None and not proved:
+                polys1 = sample_span(self.pool_lam, fn, inconsistent=no_solution)
             if proved:
                 if what:
                     self.pruned.append(what)

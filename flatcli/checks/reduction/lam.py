@@ -14,6 +14,7 @@ from ...kernel import deadline, unipoly
 from .points import MAX_LAMBDA_DEGREE, BatchPoint, LambdaBatch, SymbolicPoint, check_term_pairs, field_term_pairs
 from ...kernel.dag_oracle import FixedPoint, IdMemo
 from ...kernel.field_echelon import subtract_scaled
+from sympy.polys.fields import field as frac_field
 from ...kernel.seeds import purpose_seed
 
 
@@ -219,6 +220,59 @@ class PointPool:
                                            self.fixed)
             self._points[i] = sp
         return sp
+
+
+class SpecializedPool:
+    """The points of ``full`` (a pool with every unknown of the case symbolic) read with the unknowns
+    ``values`` substituted: the values of :class:`PointPool` ``(lam, fixed=values)`` at the same
+    coordinates (a node's value is a rational function of the unknowns; substituted and reduced, it is
+    the one computed with them fixed: the same field elements, so the same spans), from the symbolic
+    points that the conditions with every unknown symbolic read afterwards when the ones at fixed
+    values do not decide (3D rigid body: the pivot minors of V^(3) at k1 = 0, k2 = k3 were evaluated
+    at 16 points twice).  A value whose denominator vanishes there is a singular point (skipped)."""
+
+    def __init__(self, full: PointPool, lam, values: Dict[str, Fraction]):
+        self.full, self.unknowns, self.fixed = full, tuple(lam), values
+        self.F = frac_field(list(self.unknowns), QQ)[0]
+        self.ring = self.F.ring
+        names = [u.name for u in full.unknowns]
+        self._keep = [names.index(u.name) for u in self.unknowns]
+        self._subst = [(j, QQ(values[n].numerator, values[n].denominator)) for j, n in enumerate(names)
+                       if j not in self._keep]
+
+    def get(self, i: int) -> "_SpecializedPoint":
+        """The full pool's point ``i``, read with the values substituted."""
+        return _SpecializedPoint(self, self.full.get(i))
+
+    def _poly(self, f):
+        out: Dict[tuple, object] = {}
+        keep, subst = self._keep, self._subst
+        for mon, c in f.items():
+            for j, a in subst:
+                if mon[j]:
+                    c = c * a ** mon[j]
+            m = tuple(mon[j] for j in keep)
+            out[m] = out.get(m, 0) + c
+        return self.ring.from_dict({m: c for m, c in out.items() if c})
+
+    def specialize(self, v):
+        """The field element ``v`` of Q(every unknown) with the values substituted (ZeroDivisionError
+        where its denominator vanishes)."""
+        den = self._poly(v.denom)
+        if not den:
+            raise ZeroDivisionError("a denominator vanishes at the fixed values")
+        return self.F(self._poly(v.numer)) / self.F(den)
+
+
+class _SpecializedPoint:
+    """A point of a :class:`SpecializedPool` (``F``, ``fe`` of a :class:`SymbolicPoint`)."""
+
+    def __init__(self, pool: SpecializedPool, sp: SymbolicPoint):
+        self.pool, self.sp, self.F = pool, sp, pool.F
+
+    def fe(self, e):
+        """The value of e in the field Q(the pool's unknowns)."""
+        return self.pool.specialize(self.sp.fe(e))
 
 
 class RowSpace:
