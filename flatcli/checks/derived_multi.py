@@ -45,6 +45,7 @@ from ..result import CheckResult, canonical, singular_set
 from .certificate import certify_flat_output
 from .common import explicit_form, genericity, system_parameters
 from .derived_velocity import PROLONGATION_AFTER_FEEDBACK, velocity_input_systems
+from .derived_config import CONFIG_SEARCH, configuration_flat_outputs
 from .derived_xflat import XFLAT_SEARCH, rank_one_xflat_outputs
 from ..kernel.deadline import phase
 from .options import CheckOptions
@@ -130,6 +131,15 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
             reason = (decided[2] + "; " if decided else "") + \
                 "x-flat output found as first integrals of G + ad_f K, K = ker l for a rational linear factor l " \
                 "of [g, ad_f g] mod G + ad_f G on G = span{g_i} (the input directions y'' does not see), and certified"
+            return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
+        with phase("the configuration flat output search (one fibre direction)"):
+            outputs = configuration_flat_outputs(system, oracle, evidence,
+                                                 lambda ys: _certify(system, ys, oracle, options, cache, system.n))
+        if outputs is not None:
+            theorem = decided[1] if decided else CONFIG_SEARCH
+            reason = (decided[2] + "; " if decided else "") + \
+                "configuration flat output found as first integrals of the one direction v with a·v = b·v = 0 and " \
+                "vᵀ(Γ − ∂a/∂q) = 0 of the equation a·q'' + q'ᵀΓq' + b·q' + V = 0 left by the inputs, and certified"
             return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
     if found is not None:
         outputs, prolongation = found

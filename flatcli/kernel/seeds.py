@@ -17,6 +17,7 @@ OFFSETS = {
     "reduction.case.parameters": 43,       # random parameter values below the root of a case tree
     "reduction.case.parameters_again": 47, # a second, independent set of them
     "derived.xflat.nearby": 53,            # the cluster of nearby points of the x-flat search (derived_xflat.py)
+    "derived.configuration": 61,           # points of the configuration flat output search (derived_config.py)
     "sympy": 59,                           # sympy's own generator (factorization), seed_sympy
 }
 
