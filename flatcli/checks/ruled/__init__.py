@@ -67,7 +67,8 @@ seconds; the symbolic routes run in a child process killed at the deadline
 Modules: :mod:`.common` (names, report pieces), :mod:`.manifold` (points and the
 line identity), :mod:`.directions` (real directions), :mod:`.second_order`,
 :mod:`.taylor`, :mod:`.decide` (per-point loop, verdict), :mod:`.explicit`,
-:mod:`.implicit`, :mod:`.flag`, :mod:`.budget`.
+:mod:`.implicit`, :mod:`.flag`, :mod:`.chart` (implicit models whose trigonometric
+arguments have no exact values run in a chart where they are integer-linear), :mod:`.budget`.
 """
 from __future__ import annotations
 

@@ -3,7 +3,9 @@
 Theorem 6 on the order-r form; where it does not decide, Theorem 5 on the first-order form
 (velocity variables for the jets below each variable's order), which can be stronger when the
 variables have different orders relative to a flat output.  Each attempt runs under the
-test's wall-clock budget (:mod:`.budget`).
+test's wall-clock budget (:mod:`.budget`).  When a trigonometric argument is not integer-linear
+(a rewritten model), the test runs in the chart of :mod:`.chart` (an equivalent system whose
+random points are exact), and the evidence names the chart.
 """
 from __future__ import annotations
 
