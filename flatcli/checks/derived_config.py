@@ -44,6 +44,7 @@ sines and cosines of the model's arguments, their products of degree ≤ 2).
 from __future__ import annotations
 
 import itertools
+import math
 import random
 from fractions import Fraction
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -229,7 +230,8 @@ def _parametric_integrals(rows, q, supports: List[List[sympy.Expr]], params, see
     """One first integral Σ c_k b_k per support (the basis functions of one integral found at fixed
     parameter values) with c_k polynomials in the parameters: the one-dimensional kernel of the ansatz
     rows at symbolic points (exact in Q[parameters]); [] when a kernel is not one-dimensional."""
-    from .reduction.points import LazyFrac, SymbolicPoint, lazy_sum   # exact values in Q(parameters), phases
+    # (imported here: the reduction package imports the derived test)
+    from .reduction.points import LazyFrac, SymbolicPoint, lazy_sum
     need = max(len(sp) for sp in supports) + PARAMETRIC_EXTRA_ROWS
     directions = []                                   # (point, fibre direction over Q[parameters])
     k = 0
@@ -272,7 +274,7 @@ def _primitive_combination(vec, support: List[sympy.Expr]) -> sympy.Expr:
         g = g.gcd(c)
     polys = [c.exquo(g) if c else c for c in vec]
     coeffs = [sympy.Rational(x) for p in polys if p for x in p.coeffs()]
-    scale = sympy.Rational(sympy.ilcm(*[x.q for x in coeffs]), sympy.igcd(*[x.p for x in coeffs]))
+    scale = sympy.Rational(math.lcm(*[x.q for x in coeffs]), math.gcd(*[x.p for x in coeffs]))
     if next(p for p in polys if p).LC < 0:
         scale = -scale
     return sum(((p.as_expr() * scale).expand() * f for p, f in zip(polys, support) if p), sympy.Integer(0))
@@ -318,9 +320,11 @@ def configuration_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, ev
                                certify) -> Optional[List[sympy.Expr]]:
     """Certified configuration flat outputs found as in the module docstring, or None; what the search
     found is recorded in ``evidence["configuration_search"]`` (``certify(outputs).ok`` decides)."""
-    mech, _why = mechanical_equation(system, oracle)
-    if mech is None:                  # not a mechanical system underactuated by one control: no record
-        return None
+    mech, why = mechanical_equation(system, oracle)
+    if mech is None:
+        if "size bound" in why:       # a mechanical system, but too large for this search: say so
+            evidence["configuration_search"] = {"not_attempted": why}
+        return None                   # not a mechanical system underactuated by one control: no record
     record: Dict = {}
     evidence["configuration_search"] = record
     q, w, a, b, gamma = mech
@@ -349,8 +353,13 @@ def configuration_flat_outputs(system: ExplicitSystem, oracle: GenericOracle, ev
         if len(first) < len(q) - 1 or None in classes:
             continue
         if params:
-            chosen = independent_extension([], _parametric_integrals(rows, q, classes, params, seed), q,
-                                           oracle, len(q) - 1)
+            from .reduction.points import QLambdaSizeLimit
+            try:
+                exact = _parametric_integrals(rows, q, classes, params, seed)
+            except QLambdaSizeLimit as exc:
+                record["not_attempted"] = f"the integrals over Q(parameters): {exc}"
+                return None
+            chosen = independent_extension([], exact, q, oracle, len(q) - 1)
         else:
             chosen = [sympy.Add(*c) for c in classes]       # one class each: Σ (c_k / c_r) b_k
         if len(chosen) < len(q) - 1:

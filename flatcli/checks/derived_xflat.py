@@ -53,8 +53,10 @@ a minimal number of prolongations of suitably chosen inputs), but its sufficient
 stated in terms of the flat output's derivatives and the prolonged inputs come after a static input
 transformation built from that output: neither is known before the output is, so the hypotheses
 cannot be checked exactly here, and the derived test's prolongation search (pure integrators on the
-given inputs, derived_multi.prolongation_search) does not try input transformations.  The test stays
-inconclusive on this model; the reduction test decides it (flat) with the body-point family.
+given inputs, derived_multi.prolongation_search) does not try input transformations.  This search
+returns nothing on this model; :mod:`flatcli.checks.derived_config` (the configuration flat outputs of
+systems underactuated by one control) finds and certifies the paper's output, in any configuration
+coordinates.
 """
 from __future__ import annotations
 
