@@ -1,7 +1,7 @@
 """Flat outputs found without a guess (issue 20 line 4): the seconds each model takes.
 
 usage: PYTHONPATH=. python benchmarks/bench_auto_outputs.py [--timeout S] [--jobs N] [--out PATH]
-       [--only NAME ...] [--rewrites SEEDS]
+       [--only NAME ...] [--rewrites SEEDS] [--tests TEST ...]
 
 Every model below is stripped of what a user could have guessed — its ``candidates:`` families
 and its ``expect:`` block (so the expected-output job certifies nothing) — and given only the
@@ -112,13 +112,13 @@ def independent_certificate(model, outputs) -> bool:
     return certify_expected(replace(model, expect=Expect(flat_output=exprs)), CheckOptions()).verdict == "flat"
 
 
-def run(ms, timeout, jobs):
-    """{model name: record} (module doc) for the models ``ms``."""
+def run(ms, timeout, jobs, tests=TESTS):
+    """{model name: record} (module doc) for the models ``ms`` and the ``tests``."""
     from flatcli.checks.combined import combine
     from flatcli.checks.options import CheckOptions
     from flatcli.merge import collect
     from flatcli.runner import build_jobs, run_jobs
-    job_list = [j for j in build_jobs(ms, list(TESTS)) if j.test in TESTS]
+    job_list = [j for j in build_jobs(ms, list(tests)) if j.test in tests]
     job_list = [replace(j, index=i) for i, j in enumerate(job_list)]
     results = run_jobs(job_list, CheckOptions(), n_jobs=jobs, timeout=timeout)
     family_seconds = {}
@@ -131,7 +131,7 @@ def run(ms, timeout, jobs):
     out = {}
     for m in ms:
         entry = table.get(m.name, {})
-        results_by_test = {t: entry[t][0] for t in TESTS if t in entry}
+        results_by_test = {t: entry[t][0] for t in tests if t in entry}
         verdict, decided_by, flat_output = combine(results_by_test)
         families = ((results_by_test.get("reduction") or {}).get("evidence") or {}).get("families") or {}
         out[m.name] = {
@@ -152,6 +152,7 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--rewrites", default="", help="rewrite seeds, comma-separated (default: none)")
+    ap.add_argument("--tests", nargs="*", default=list(TESTS), help="the tests to run (default: all three)")
     ap.add_argument("--out", default=os.path.join(HERE, "results", "auto_outputs.json"))
     a = ap.parse_args(argv)
     ms = models()
@@ -162,13 +163,13 @@ def main(argv=None):
         ms = ms + rewrites(ms, seeds)
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
-    records = run(ms, a.timeout, a.jobs)
+    records = run(ms, a.timeout, a.jobs, tuple(a.tests))
     wall = time.perf_counter() - t0
     for name, r in records.items():
         out = ", ".join(r["flat_output"] or []) or "-"
         print(f"{name:<34} {r['verdict']:<12} {r['decided_by'] or '-':<9} certified={r['certified']} "
               f"{' '.join(f'{t}={s:.1f}s' for t, s in r['seconds'].items())}  {out[:80]}")
-    doc = {"config": {"timeout_seconds": a.timeout, "jobs": a.jobs, "tests": list(TESTS), "rewrite_seeds": seeds},
+    doc = {"config": {"timeout_seconds": a.timeout, "jobs": a.jobs, "tests": list(a.tests), "rewrite_seeds": seeds},
            "machine": {"cores": os.cpu_count(), "load_1min_before": round(load, 2),
                        "load_1min_after": round(os.getloadavg()[0], 2)},
            "wall_seconds": round(wall, 1), "models": records}
