@@ -18,7 +18,7 @@ import sympy
 
 from .jets import ExplicitSystem
 
-__all__ = ["angle_coordinates", "integer_angles", "search_coordinates", "integer_linear"]
+__all__ = ["angle_coordinates", "angle_step", "integer_angles", "search_coordinates", "integer_linear"]
 
 
 def integer_linear(arg: sympy.Expr, states) -> bool:
@@ -29,7 +29,7 @@ def integer_linear(arg: sympy.Expr, states) -> bool:
     return p.total_degree() <= 1 and p.coeff_monomial(1) == 0 and all(c.is_Rational for c in p.coeffs())
 
 
-def _angle_step(system: ExplicitSystem, used: set):
+def angle_step(system: ExplicitSystem, used: set):
     """(state s, argument a, coefficient c) for the first sine/cosine argument a that is not an
     integer-linear combination of the states but is linear in an unused state s with a constant
     rational coefficient c; None when there is none."""
@@ -60,7 +60,7 @@ def angle_coordinates(system: ExplicitSystem) -> Tuple[ExplicitSystem, Dict[symp
     back: Dict[sympy.Symbol, sympy.Expr] = {q: q for q in system.states}
     used: set = set()
     for _ in range(len(system.states)):
-        step = _angle_step(system, used)
+        step = angle_step(system, used)
         if step is None:
             break
         q, arg, c = step

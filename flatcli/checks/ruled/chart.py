@@ -15,7 +15,7 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import sympy
 
-from ...kernel.angle_charts import _angle_step, integer_angles, integer_linear
+from ...kernel.angle_charts import angle_step, integer_angles, integer_linear
 from ...kernel.jets import ExplicitSystem, jet_orders
 from ...model import jet_symbol
 
@@ -53,7 +53,7 @@ def implicit_chart(variables: Sequence[sympy.Symbol], eqs: Sequence[sympy.Expr]
     back: Dict[sympy.Symbol, sympy.Expr] = {q: q for q in variables}
     used: set = set()
     for _ in range(len(variables)):
-        step = _angle_step(ExplicitSystem(tuple(variables), (), eqs), used)
+        step = angle_step(ExplicitSystem(tuple(variables), (), eqs), used)
         if step is None:
             break
         q, arg, c = step
