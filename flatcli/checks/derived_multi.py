@@ -68,6 +68,11 @@ MARTIN_ROUCHON_1995 = ("Martin-Rouchon 1995 (Proc. 34th IEEE CDC; 3 inputs and 5
                        "a controllable driftless system with m inputs and m + 2 states is flat")
 PROLONGATION = ("a Cartan prolongation (inputs through integrators) of the system is static feedback linearizable "
                 "(Gardner-Shadwick 1992), hence the system is flat (Rathinam-Sluis 1995 §2, Def. 4 and 7)")
+#: the reasons of the two output searches when they find a certified output
+XFLAT_FOUND = ("x-flat output found as first integrals of G + ad_f K, K = ker l for a rational linear factor l "
+               "of [g, ad_f g] mod G + ad_f G on G = span{g_i} (the input directions y'' does not see), and certified")
+CONFIG_FOUND = ("configuration flat output found as first integrals of the one direction v with a·v = b·v = 0 and "
+                "vᵀ(Γ − ∂a/∂q) = 0 of the equation a·q'' + q'ᵀΓq' + b·q' + V = 0 left by the inputs, and certified")
 
 
 def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: CheckOptions) -> CheckResult:
@@ -122,25 +127,20 @@ def multi_input_check(system: ExplicitSystem, oracle: GenericOracle, options: Ch
             return result("error", decided[1], f"BUG: {decided[2]}, yet a prolongation is linearizable")
         return result("not_flat", decided[1], decided[2])
     if found is None or found[0] is None:          # (a decided not_flat has returned above)
-        with phase("the x-flat output search (one input direction in y'')"):
-            outputs = rank_one_xflat_outputs(
-                system, oracle, lambda s: _affine_fields(s, oracle, cache if s is system else None), evidence,
-                lambda ys: _certify(system, ys, oracle, options, cache, system.n))   # the search's own bound: n
-        if outputs is not None:
-            theorem = decided[1] if decided else XFLAT_SEARCH
-            reason = (decided[2] + "; " if decided else "") + \
-                "x-flat output found as first integrals of G + ad_f K, K = ker l for a rational linear factor l " \
-                "of [g, ad_f g] mod G + ad_f G on G = span{g_i} (the input directions y'' does not see), and certified"
-            return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
-        with phase("the configuration flat output search (one fibre direction)"):
-            outputs = configuration_flat_outputs(system, oracle, evidence,
-                                                 lambda ys: _certify(system, ys, oracle, options, cache, system.n))
-        if outputs is not None:
-            theorem = decided[1] if decided else CONFIG_SEARCH
-            reason = (decided[2] + "; " if decided else "") + \
-                "configuration flat output found as first integrals of the one direction v with a·v = b·v = 0 and " \
-                "vᵀ(Γ − ∂a/∂q) = 0 of the equation a·q'' + q'ᵀΓq' + b·q' + V = 0 left by the inputs, and certified"
-            return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
+        certify = lambda ys: _certify(system, ys, oracle, options, cache, system.n)  # noqa: E731 (bound: n)
+        searches = (
+            ("the x-flat output search (one input direction in y'')", XFLAT_SEARCH, XFLAT_FOUND,
+             lambda: rank_one_xflat_outputs(system, oracle, lambda s: _affine_fields(
+                 s, oracle, cache if s is system else None), evidence, certify)),
+            ("the configuration flat output search (one fibre direction)", CONFIG_SEARCH, CONFIG_FOUND,
+             lambda: configuration_flat_outputs(system, oracle, evidence, certify)))
+        for title, search, found_how, run in searches:
+            with phase(title):
+                outputs = run()
+            if outputs is not None:
+                theorem = decided[1] if decided else search
+                reason = (decided[2] + "; " if decided else "") + found_how
+                return _flat_or_error(result, system, outputs, oracle, options, theorem, reason, cache)
     if found is not None:
         outputs, prolongation = found
         theorem = decided[1] if decided else PROLONGATION
