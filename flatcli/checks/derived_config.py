@@ -36,7 +36,8 @@ linear combination of the angles (eq. (12)-(13)).
 
 Hypotheses (outside them the search returns nothing and the test stays inconclusive; a search, not a
 criterion: finding no direction proves nothing, flatness with outputs that depend on velocities is not
-excluded): the states pair into configurations q_i with q_i' = w_i and velocities w_i; n − 1 inputs
+excluded): a time-invariant system whose states pair into configurations q_i with q_i' = w_i and
+velocities w_i; n − 1 inputs
 entering w' affinely through B(q); the eliminated equation quadratic in the velocities; the matrix
 above of rank n − 1 at random points; first integrals within the dictionaries (the coordinates, the
 sines and cosines of the model's arguments, their products of degree ≤ 2).
@@ -79,6 +80,8 @@ def mechanical_equation(system: ExplicitSystem, oracle: GenericOracle):
     """(q, w, a, b, Γ) of the module docstring, or (None, why): q the configuration states, w their
     velocity states (q_i' = w_i), a = ω the cofactor vector of B = ∂w'/∂u (ω B = 0), and the
     velocity coefficients of R = −ω·w'(u = 0) = b·w + wᵀΓw + V."""
+    if not system.is_time_invariant():
+        return None, "the equations depend on the time explicitly"
     rhs = system.rhs()
     states = set(system.states)
     pairs = [(s, e) for s, e in rhs.items() if isinstance(e, sympy.Symbol) and e in states and e != s]
