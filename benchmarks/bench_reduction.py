@@ -230,6 +230,21 @@ consistent and unchanged.  Side by side with faed445 (both at once, loaded by tw
 reduction rewrites 7/18 -> 9/18 kept, the gain from the last output's ansatz, checks/reduction/output.py).
 What is left of the rigid body (py-spy): the λ batches in GF(p) 25 %, the Q(λ) values 16 %, the
 involutivity brackets' DAGs 15 %, the restriction 13 %, the oracle's ranks 10 %, the saturation 5 %.
+
+Session 17 (2026-12-18, seed 0; 1-minute load 1.3-3 from other helpers).  Rigid body, alternated with
+the session's start daf3570 (a worktree, run from its own directory): in process 39.7 / 35.8 / 39.0
+-> 34.9 / 30.3 / 30.8 CPU s; CLI ``--jobs 1`` (user + sys) 40.5 / 39.8 / 37.8 -> 33.8 / 35.5 / 33.5.
+The JSON of the seven reduction models (models/reduction_*.yaml, the acceptance's rs95_*) is the
+same bytes.  What changed: Theorem 9's involutivity check builds [W_(k-1), W_k] only (Jacobi: every
+other [W_i, W_k] is in V^(k) once V^(k-1) is involutive; 75 -> 38 brackets); substitutions into
+DAGs that are only evaluated keep integer powers unevaluated (sympy's Pow of a sum asked its
+assumptions); a λ reconstruction starts with the number of values its kind of condition needed last
+(the residuals need 16: one GF(p) walk instead of two); the roots of a one-unknown condition are read
+at one random value of the parameters (the check at random values of everything rejects a moving
+root); a pivot minor's pre-check at random parameter values reads the fully symbolic points with the
+parameters substituted, so the exact span after it reuses them.  Not reached: the issue's 20 s.
+Left (py-spy): λ batches 20 %, Q(λ) values of the residuals and minors 28 %, the brackets' DAGs 13 %,
+the oracle's ranks 8 %, the restriction 14 %, the saturation 5 %.
 """
 from __future__ import annotations
 
