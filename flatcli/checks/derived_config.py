@@ -223,10 +223,32 @@ def _kernel_vector(R, rows, ncols: int, tries: int = 10):
                           R).det() * (-1) ** i for i in range(ncols)]
         if not any(v):
             continue
-        ok = all(not sum((r[j] * v[j] for j in range(ncols) if r[j] and v[j]), R.zero)
+        # the other rows are checked at random parameter values mod p (Schwartz-Zippel; the products
+        # of the polynomials themselves cost more than the minors): the certificate decides anyway
+        at = _random_values_mod(R, len(rows))
+        vm = [_poly_mod(c, at) for c in v]
+        ok = all(sum(_poly_mod(r[j], at) * vm[j] for j in range(ncols) if r[j] and v[j]) % PRIME == 0
                  for i, r in enumerate(rows) if i not in chosen)
         return v if ok else None
     return None
+
+
+def _random_values_mod(R, salt: int) -> List[int]:
+    """Seeded random values mod p of the polynomial ring's generators."""
+    rng = random.Random(1_000_003 * salt + len(R.symbols))
+    return [rng.randrange(1, PRIME) for _ in R.symbols]
+
+
+def _poly_mod(p, values: Sequence[int]) -> int:
+    """The value mod p of a polynomial over Q at ``values`` (mod p) of its generators."""
+    out = 0
+    for monom, c in p.terms():
+        t = int(c.numerator) % PRIME * pow(int(c.denominator) % PRIME, PRIME - 2, PRIME) % PRIME
+        for x, e in zip(values, monom):
+            if e:
+                t = t * pow(x, e, PRIME) % PRIME
+        out += t
+    return out % PRIME
 
 
 def _parametric_integrals(rows, q, supports: List[List[sympy.Expr]], params, seed: int) -> List[sympy.Expr]:
