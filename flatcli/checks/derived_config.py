@@ -212,7 +212,8 @@ def _kernel_vector(R, rows, ncols: int, tries: int = 10):
     """The one kernel vector of a matrix of polynomials, or None when the kernel is not
     one-dimensional: the signed maximal minors (cofactors) of ncols − 1 rows (the first such choice
     with a non-zero vector; rows at random points are independent with probability 1), checked
-    against every other row.  Determinants and products only: no polynomial gcd, no division."""
+    against every other row at random parameter values mod p.  Fraction-free determinants (exact
+    division only): no polynomial gcd."""
     from sympy.polys.matrices import DomainMatrix
     rows = [r for r in rows if any(r)]
     if ncols == 1:                     # Σ c b with one (combined) function b: b itself, if every row is 0
