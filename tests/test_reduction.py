@@ -10,6 +10,7 @@ from flatcli.checks.reduction import cases as reduction_cases, verdict as reduct
 from flatcli.checks.options import CheckOptions
 from flatcli.checks.reduction import PROP16, RowSpace, Solver, check, theorem9_flag
 from flatcli.kernel.jets import TIME, model_to_explicit
+from flatcli.kernel.seeds import seed_sympy
 from flatcli.kernel.restrict import Differ, RestrictionError, prolong, restrict
 from flatcli.model import Candidate
 
@@ -199,6 +200,10 @@ def test_3d_crane_load_restriction_solves_the_rope_azimuth_and_reads_off_removab
     assert sorted(str(c) for c in r.coords) == ["R", "Rd", "th", "thd", "u2"]
     assert str(dict(r.solved)[ph]) == "atan(Y2''/Y1'')"
     fixed = replace(model, candidates=(Candidate("load", h),))
+    # as every pipeline does (flatcli.checks.run_check): this case's restricted system depends on sympy's
+    # own random state (its gcds' evaluation points), unseeded 2 of 12 states give "{I^(3), dt} not
+    # integrable" and the case undecided (session 17 closing note: a branch choice to make canonical)
+    seed_sympy(OPT.seed)
     res = check(fixed, OPT)
     assert res.verdict == "flat"
     assert res.flat_output[:2] == ["R*sin(th)*cos(ph) + x", "R*sin(ph)*sin(th) + y"]
