@@ -69,7 +69,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import sympy
 
 from ..kernel import deadline
-from ..kernel.distributions import fields_rank_generic
+from ..kernel.distributions import component_bracket, fields_rank_generic
 from ..kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoint, evaluate_exact, point_rng
 from ..kernel.field_echelon import reduced_row_echelon
 from ..kernel.forward import directional_derivatives_at
@@ -443,12 +443,9 @@ def bracket_expressions(coords, f0, G) -> Tuple[tuple, List[tuple]]:
     def comps(F):
         return tuple(F.exprs()) if hasattr(F, "exprs") else tuple(sympy.sympify(c) for c in F)
 
-    def bracket(A, B):
-        return tuple(sum((a * sympy.diff(bc, x) - b * sympy.diff(ac, x) for x, a, b in zip(coords, A, B)
-                          if a != 0 or b != 0), sympy.Integer(0)) for ac, bc in zip(A, B))
     f = comps(f0)
     ges = tuple(comps(g) for g in G)
-    return ges, [bracket(f, g) for g in ges]
+    return ges, [tuple(component_bracket(f, g, coords)) for g in ges]
 
 
 def bracket_values(coords, fields: Tuple[tuple, List[tuple]], pt) -> Dict[str, tuple]:

@@ -89,6 +89,24 @@ class Manifold:
         return tuple(self.apply(X, yc) - self.apply(Y, xc) for xc, yc in zip(X, Y))
 
 
+def component_bracket(X: Sequence[sympy.Expr], Y: Sequence[sympy.Expr], coords: Sequence[sympy.Symbol]
+                      ) -> List[sympy.Expr]:
+    """[X, Y] = DY·X − DX·Y of two fields given by their components (sympy expressions, in the order of
+    ``coords``), differentiated without simplification: for brackets whose values at points are all
+    that is used."""
+    X, Y = [sympy.sympify(e) for e in X], [sympy.sympify(e) for e in Y]
+    out = []
+    for i in range(len(coords)):
+        e = sympy.Integer(0)
+        for j, s in enumerate(coords):
+            if X[j] != 0 and Y[i].has(s):
+                e += sympy.diff(Y[i], s) * X[j]
+            if Y[j] != 0 and X[i].has(s):
+                e -= sympy.diff(X[i], s) * Y[j]
+        out.append(e)
+    return out
+
+
 def system_manifold(system: ExplicitSystem, time_functions: Sequence[str] = ()) -> Manifold:
     """The manifold with coordinates (t, x, u) of ``system``, with the given time functions."""
     return Manifold((TIME,) + tuple(system.states) + tuple(system.inputs), tuple(time_functions))

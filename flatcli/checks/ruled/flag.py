@@ -44,6 +44,7 @@ from typing import Dict, List, Optional, Sequence
 import sympy
 
 from ...kernel.angle_charts import search_coordinates
+from ...kernel.distributions import component_bracket
 from ...kernel.generic import GenericOracle, GenericPoint, NotExact, SingularPoint
 from ...kernel.jets import ExplicitSystem
 from ...kernel.quadratic import (PRECISION, RankDeficient, RealPoint, Uncertain, definite_combination,
@@ -74,19 +75,8 @@ class FlagOutcome:
     stopped: Optional[str] = None
 
 
-def bracket(X: Sequence[sympy.Expr], Y: Sequence[sympy.Expr], states: Sequence[sympy.Symbol]) -> List[sympy.Expr]:
-    """[X, Y] = DY·X - DX·Y (components in the order of ``states``)."""
-    X, Y = [sympy.sympify(e) for e in X], [sympy.sympify(e) for e in Y]
-    out = []
-    for i in range(len(states)):
-        e = sympy.Integer(0)
-        for j, s in enumerate(states):
-            if X[j] != 0 and Y[i].has(s):
-                e += sympy.diff(Y[i], s) * X[j]
-            if Y[j] != 0 and X[i].has(s):
-                e -= sympy.diff(X[i], s) * Y[j]
-        out.append(e)
-    return out
+#: [X, Y] of fields by their components (the kernel's; the name the tests use)
+bracket = component_bracket
 
 
 def _size(fields: Sequence[Sequence[sympy.Expr]]) -> int:
