@@ -48,7 +48,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 import sympy
 import yaml
 
-from .kernel.jets import jet_orders
+from .kernel.jets import jet_orders, total_derivative
 from .model import Candidate, Expect, Location, Model, Parameter, jet_symbol
 from .parser import RESERVED_NAMES, parse_expression
 
@@ -112,7 +112,7 @@ class Transformation:
         for q, expr in zip(self.states, self.psi_inverse):
             for k in range(order + 1):
                 out[jet_symbol(q, k)] = expr
-                expr = _tidy(_total_derivative(expr, self.new_states, k))
+                expr = _tidy(total_derivative(expr, self.new_states, k))
         return out
 
     def vector_field(self, equations: Sequence[sympy.Expr]) -> Tuple[sympy.Expr, ...]:
@@ -121,12 +121,6 @@ class Transformation:
         jac = sympy.Matrix(self.psi).jacobian(sympy.Matrix(self.states))
         pushed = jac * fu
         return tuple(_tidy(e.xreplace(self.to_old)) for e in pushed)
-
-
-def _total_derivative(expr: sympy.Expr, variables: Sequence[sympy.Symbol], order: int) -> sympy.Expr:
-    """D expr for an expression in the jets of ``variables`` up to ``order`` (D z^(l) = z^(l+1))."""
-    return sum((sympy.diff(expr, jet_symbol(z, l)) * jet_symbol(z, l + 1)
-                for z in variables for l in range(order + 1)), sympy.Integer(0))
 
 
 # -- random pieces --------------------------------------------------------------------

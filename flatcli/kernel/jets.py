@@ -189,6 +189,12 @@ def model_to_explicit(model: Model, oracle: GenericOracle) -> ExplicitSystem:
     return implicit_to_explicit(model.variables, model.implicit, oracle)
 
 
+def total_derivative(expr: sympy.Expr, variables: Sequence[sympy.Symbol], order: int) -> sympy.Expr:
+    """D expr for an expression in the jets of ``variables`` up to ``order``: D = Σ_z Σ_l z^(l+1) ∂/∂z^(l)."""
+    return sum((sympy.diff(expr, jet_symbol(z, l)) * jet_symbol(z, l + 1)
+                for z in variables for l in range(order + 1) if expr.has(jet_symbol(z, l))), sympy.Integer(0))
+
+
 def jet_orders(variables, equations) -> Dict[sympy.Symbol, int]:
     """The highest derivative order of each variable occurring in the equations (0 if none)."""
     names = {v.name: v for v in variables}

@@ -16,7 +16,7 @@ from typing import Dict, Optional, Sequence, Tuple
 import sympy
 
 from ...kernel.angle_charts import angle_step, integer_angles, integer_linear
-from ...kernel.jets import ExplicitSystem, jet_orders
+from ...kernel.jets import ExplicitSystem, jet_orders, total_derivative
 from ...model import jet_symbol
 
 
@@ -26,12 +26,6 @@ def needs_chart(variables: Sequence[sympy.Symbol], eqs: Sequence[sympy.Expr]) ->
     return any(not integer_linear(t.args[0], list(variables)) for t in atoms)
 
 
-def _total_derivative(expr: sympy.Expr, variables: Sequence[sympy.Symbol], top: int) -> sympy.Expr:
-    """D expr on the jets of ``variables`` up to order ``top`` (D q^(l) = q^(l+1))."""
-    return sum((sympy.diff(expr, jet_symbol(q, l)) * jet_symbol(q, l + 1)
-                for q in variables for l in range(top + 1) if expr.has(jet_symbol(q, l))), sympy.Integer(0))
-
-
 def _on_jets(eqs, variables, q: sympy.Symbol, inverse: sympy.Expr):
     """The equations after q = inverse (an expression in the variables), on every jet of q."""
     order = jet_orders(variables, eqs)[q]
@@ -39,7 +33,7 @@ def _on_jets(eqs, variables, q: sympy.Symbol, inverse: sympy.Expr):
     rep, expr = {}, inverse
     for k in range(order + 1):
         rep[jet_symbol(q, k)] = expr
-        expr = _total_derivative(expr, variables, top + k)
+        expr = total_derivative(expr, variables, top + k)
     return tuple(sympy.sympify(e).xreplace(rep) for e in eqs)
 
 
